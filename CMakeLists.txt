@@ -1,0 +1,62 @@
+cmake_minimum_required(VERSION 3.25)
+project(feedtune VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(FEEDTUNE_WERROR "Treat warnings as errors (CI turns this on)" OFF)
+option(FEEDTUNE_SANITIZE "Build with address and undefined-behaviour sanitizers" OFF)
+option(FEEDTUNE_BENCHMARKS "Build the Google Benchmark programs" OFF)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(fmt REQUIRED)
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+find_package(Ceres REQUIRED)
+find_package(NLopt REQUIRED)
+
+set(FEEDTUNE_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wsign-conversion
+    -Wnon-virtual-dtor -Wold-style-cast -Woverloaded-virtual)
+if(FEEDTUNE_WERROR)
+  list(APPEND FEEDTUNE_WARNINGS -Werror)
+endif()
+
+add_library(feedtune_options INTERFACE)
+target_compile_options(feedtune_options INTERFACE ${FEEDTUNE_WARNINGS})
+if(FEEDTUNE_SANITIZE)
+  target_compile_options(feedtune_options INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer)
+  target_link_options(feedtune_options INTERFACE -fsanitize=address,undefined)
+endif()
+
+# Git revision for the results' context block, taken at configure time.
+execute_process(COMMAND git rev-parse --short=12 HEAD
+  WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} OUTPUT_VARIABLE FEEDTUNE_GIT_REVISION
+  OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+if(NOT FEEDTUNE_GIT_REVISION)
+  set(FEEDTUNE_GIT_REVISION "unknown")
+endif()
+
+# One folder per concept under src/; every .cpp there belongs to the core library.
+file(GLOB FEEDTUNE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*/*.cpp)
+list(FILTER FEEDTUNE_SOURCES EXCLUDE REGEX ".*/src/cli/.*")
+add_library(feedtune_core STATIC ${FEEDTUNE_SOURCES})
+target_include_directories(feedtune_core PUBLIC ${CMAKE_SOURCE_DIR}/src)
+target_link_libraries(feedtune_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json fmt::fmt
+  OpenMP::OpenMP_CXX PRIVATE feedtune_options)
+target_compile_definitions(feedtune_core PRIVATE
+  FEEDTUNE_GIT_REVISION="${FEEDTUNE_GIT_REVISION}"
+  FEEDTUNE_BUILD_TYPE="${CMAKE_BUILD_TYPE}"
+  FEEDTUNE_VERSION="${PROJECT_VERSION}")
+
+file(GLOB FEEDTUNE_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/cli/*.cpp)
+add_executable(feedtune ${FEEDTUNE_CLI_SOURCES})
+target_link_libraries(feedtune PRIVATE feedtune_core CLI11::CLI11 feedtune_options)
+
+enable_testing()
+add_subdirectory(tests)

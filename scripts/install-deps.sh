@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# Installs feedtune's build and test dependencies from Debian's packages.
+# Idempotent: packages already present are left alone; safe to run repeatedly.
+set -euo pipefail
+
+PACKAGES=(
+  build-essential cmake ninja-build pkg-config git
+  libeigen3-dev          # small fixed-size linear algebra in the hot loop
+  libceres-dev           # system identification (later issue), autodiff Jets
+  libnlopt-cxx-dev       # gain tuning (later issue)
+  nlohmann-json3-dev     # scenario and results JSON (I/O layer only)
+  libcli11-dev           # command-line parsing: header-only, subcommands, typed options
+  libfmt-dev             # formatting of tables and messages
+  libgtest-dev libgmock-dev  # unit and system tests
+  libbenchmark-dev       # closed-loop cost benchmark
+  python3 python3-matplotlib python3-numpy  # reports and plots
+)
+
+missing=()
+for p in "${PACKAGES[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "install-deps: all ${#PACKAGES[@]} packages present"
+  exit 0
+fi
+
+SUDO=""
+if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+echo "install-deps: installing ${missing[*]}"
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -q
+$SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"
