@@ -1,0 +1,59 @@
+#include "controller/registry.h"
+
+#include "controller/pid.h"
+
+#include <fmt/format.h>
+
+#include <functional>
+#include <stdexcept>
+
+namespace feedtune {
+
+namespace {
+
+struct Registration {
+  std::string type;
+  std::function<std::vector<GainSpec>()> specs;
+  std::function<ControllerPtr(const GainVector&, const FeedDrive&, double)> make;
+};
+
+template <typename C>
+Registration registration(std::string type) {
+  return Registration{std::move(type), &C::gain_specs,
+                      [](const GainVector& g, const FeedDrive& n, double ts) -> ControllerPtr {
+                        return std::make_shared<const C>(g, n, ts);
+                      }};
+}
+
+const std::vector<Registration>& registry() {
+  static const std::vector<Registration> r = {
+      registration<PdFeedforwardController>("pd"),
+      registration<PidController>("pid"),
+  };
+  return r;
+}
+
+const Registration& find(std::string_view type) {
+  for (const Registration& r : registry()) {
+    if (r.type == type) return r;
+  }
+  throw std::invalid_argument(fmt::format("unknown controller type '{}' (known: {})", type,
+                                          fmt::join(controller_types(), ", ")));
+}
+
+}  // namespace
+
+std::vector<std::string> controller_types() {
+  std::vector<std::string> types;
+  for (const Registration& r : registry()) types.push_back(r.type);
+  return types;
+}
+
+std::vector<GainSpec> controller_gain_specs(std::string_view type) { return find(type).specs(); }
+
+ControllerPtr make_controller(std::string_view type, const GainVector& gains,
+                              const FeedDrive& nominal, double sample_time) {
+  return find(type).make(gains, nominal, sample_time);
+}
+
+}  // namespace feedtune

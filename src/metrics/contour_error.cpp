@@ -1,0 +1,210 @@
+#include "metrics/contour_error.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+namespace feedtune {
+
+namespace {
+
+using Eigen::Vector2d;
+
+constexpr double kEpsilon = std::numeric_limits<double>::epsilon();
+
+/// Samples of the window scanned when Newton fails. 128 intervals of a 0.5 s window are
+/// 4 ms apart: 0.35 mm of the butterfly at its 88 mm/s peak, about the radius of its
+/// tightest turn, so every separate approach of the path to the point is seen.
+constexpr int kScanIntervals = 128;
+
+/// Bound on the bracketed refinement after the scan. Bisection alone shrinks a 4 ms bracket
+/// below 1e-12 s in 32 steps; the Newton steps it takes when they stay inside the bracket
+/// only make it faster.
+constexpr int kRefineIterations = 100;
+
+double cross(const Vector2d& a, const Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
+
+/// The squared distance phi(t) = |p - r(t)|^2 / 2 at one path time, with its derivatives
+///   phi' = -(p - r) . r',   phi'' = |r'|^2 - (p - r) . r''.
+struct DistanceProbe {
+  double t = 0.0;
+  double phi = 0.0;
+  double dphi = 0.0;
+  double d2phi = 0.0;
+  /// |p| + |r(t)| [m]: the magnitude the rounding error of p - r is relative to.
+  double scale = 0.0;
+};
+
+DistanceProbe probe(const Trajectory& path, const Vector2d& p, double t) {
+  const PathSample sample = path.evaluate(t);
+  const Vector2d offset = p - sample.position;
+  DistanceProbe result;
+  result.t = t;
+  result.phi = 0.5 * offset.squaredNorm();
+  result.dphi = -offset.dot(sample.velocity);
+  result.d2phi = sample.velocity.squaredNorm() - offset.dot(sample.acceleration);
+  result.scale = p.norm() + sample.position.norm();
+  return result;
+}
+
+/// How much a computed phi may exceed the true one from rounding alone: p - r carries an
+/// absolute error of a few eps * scale, so phi one of a few eps * scale * |p - r|.
+double rounding_slack(const DistanceProbe& at) {
+  return 8.0 * kEpsilon * at.scale * (std::sqrt(2.0 * at.phi) + kEpsilon * at.scale);
+}
+
+/// Plain (undamped) Newton on phi from `start`, each iterate clamped to [lo, hi]. Returns true
+/// when the step fell below the tolerance at positive curvature (a local minimum, or a
+/// window end the minimum lies beyond); false when the curvature is not positive, a step
+/// did not decrease phi, or the iterations ran out. `best` is the last accepted iterate.
+bool newton_search(const Trajectory& path, const Vector2d& p, double lo, double hi,
+                   const ContourErrorOptions& options, DistanceProbe& best) {
+  for (int iteration = 0; iteration < options.max_iterations; ++iteration) {
+    if (!(best.d2phi > 0.0)) return false;
+    const double next = std::clamp(best.t - best.dphi / best.d2phi, lo, hi);
+    if (std::abs(next - best.t) <= options.tolerance_s) return true;
+    const DistanceProbe trial = probe(path, p, next);
+    if (!(trial.phi <= best.phi + rounding_slack(best))) return false;
+    best = trial;
+  }
+  return false;
+}
+
+/// A local minimum of phi inside a bracket where phi' changes sign from - to +: Newton steps
+/// on phi' while they stay inside the bracket, bisection otherwise (rtsafe). The bracket keeps
+/// phi'(left) < 0 < phi'(right), so the result is a minimum, never a maximum.
+DistanceProbe refine_bracket(const Trajectory& path, const Vector2d& p, const DistanceProbe& a,
+                             const DistanceProbe& b, double tolerance) {
+  double left = a.t;
+  double right = b.t;
+  DistanceProbe current = a.phi <= b.phi ? a : b;
+  DistanceProbe best = current;
+  for (int iteration = 0; iteration < kRefineIterations; ++iteration) {
+    double next = 0.5 * (left + right);
+    if (current.d2phi > 0.0) {
+      const double newton = current.t - current.dphi / current.d2phi;
+      if (newton > left && newton < right) next = newton;
+    }
+    const double step = next - current.t;
+    current = probe(path, p, next);
+    if (current.phi < best.phi) best = current;
+    if (current.dphi < 0.0) {
+      left = next;
+    } else if (current.dphi > 0.0) {
+      right = next;
+    } else {
+      break;
+    }
+    if (std::abs(step) <= tolerance || right - left <= tolerance) break;
+  }
+  return best;
+}
+
+/// Coarse scan of [lo, hi]: every sample is a candidate, and every interval where phi'
+/// turns from negative to positive is refined to its minimum. Returns the nearest candidate
+/// (or `best` if nothing in the window beats it). No allocation: candidates are kept one
+/// at a time.
+DistanceProbe scan_window(const Trajectory& path, const Vector2d& p, double lo, double hi,
+                          double tolerance, DistanceProbe best) {
+  DistanceProbe previous = probe(path, p, lo);
+  if (previous.phi < best.phi) best = previous;
+  for (int i = 1; i <= kScanIntervals; ++i) {
+    const double t = i == kScanIntervals
+                         ? hi
+                         : lo + (hi - lo) * (static_cast<double>(i) / kScanIntervals);
+    const DistanceProbe current = probe(path, p, t);
+    if (current.phi < best.phi) best = current;
+    if (previous.dphi < 0.0 && current.dphi > 0.0) {
+      const DistanceProbe refined = refine_bracket(path, p, previous, current, tolerance);
+      if (refined.phi < best.phi) best = refined;
+    }
+    previous = current;
+  }
+  return best;
+}
+
+/// The direction of travel at path time t. Where the path stands still (v = 0, as the
+/// butterfly does at both ends and the heart at its cusp), it is the limit of v(t + h) for
+/// h -> 0 from the side the path is travelled on: v(t + h) ~ a h + j h^2 / 2 leaving t,
+/// v(t - h) ~ -a h + j h^2 / 2 arriving at the end of the path.
+Vector2d travel_direction(const PathSample& sample, bool arriving) {
+  if (sample.velocity.squaredNorm() > 0.0) return sample.velocity;
+  if (sample.acceleration.squaredNorm() > 0.0) {
+    return arriving ? Vector2d(-sample.acceleration) : sample.acceleration;
+  }
+  return sample.jerk;
+}
+
+void validate(const ContourErrorOptions& options, double t_guess) {
+  if (!(std::isfinite(options.window_s) && options.window_s > 0.0)) {
+    throw std::invalid_argument("contour error window_s must be finite and positive, got " +
+                                std::to_string(options.window_s));
+  }
+  if (options.max_iterations < 0) {
+    throw std::invalid_argument("contour error max_iterations must be >= 0, got " +
+                                std::to_string(options.max_iterations));
+  }
+  if (!(std::isfinite(options.tolerance_s) && options.tolerance_s > 0.0)) {
+    throw std::invalid_argument("contour error tolerance_s must be finite and positive, got " +
+                                std::to_string(options.tolerance_s));
+  }
+  if (!std::isfinite(t_guess)) {
+    throw std::invalid_argument("contour error t_guess must be finite");
+  }
+}
+
+}  // namespace
+
+ContourPoint contour_error(const Trajectory& path, const Eigen::Vector2d& p, double t_guess,
+                           const ContourErrorOptions& options) {
+  validate(options, t_guess);
+  const double duration = path.duration();
+  const double start = std::clamp(t_guess, 0.0, duration);
+  if (!p.allFinite()) {
+    // A diverged simulation: report it as such rather than as a distance.
+    return {std::numeric_limits<double>::quiet_NaN(), start};
+  }
+  const double lo = std::max(0.0, start - options.window_s);
+  const double hi = std::min(duration, start + options.window_s);
+
+  DistanceProbe nearest = probe(path, p, start);
+  if (!newton_search(path, p, lo, hi, options, nearest)) {
+    nearest = scan_window(path, p, lo, hi, options.tolerance_s, nearest);
+  }
+
+  const PathSample foot = path.evaluate(nearest.t);
+  const Vector2d offset = p - foot.position;
+  const Vector2d tangent = travel_direction(foot, nearest.t >= duration);
+  return {std::copysign(offset.norm(), cross(tangent, offset)), nearest.t};
+}
+
+double contour_error_tangential(const PathSample& reference, const Eigen::Vector2d& p) {
+  const Vector2d direction = travel_direction(reference, false);
+  const Vector2d offset = p - reference.position;
+  const double length = direction.norm();
+  // A reference that stands still with no acceleration or jerk has no direction: the
+  // distance to that point is all that is left.
+  if (!(length > 0.0)) return offset.norm();
+  return cross(direction, offset) / length;
+}
+
+double contour_error_circular(const PathSample& reference, const Eigen::Vector2d& p) {
+  const double speed = reference.velocity.norm();
+  if (!(speed > 0.0)) return contour_error_tangential(reference, p);
+  const Vector2d tangent = reference.velocity / speed;
+  const Vector2d normal(-tangent.y(), tangent.x());  // left of the direction of travel
+  const double curvature = cross(reference.velocity, reference.acceleration) / (speed * speed * speed);
+  const Vector2d offset = p - reference.position;
+  // Signed distance to the osculating circle (centre r + normal / kappa, radius 1/|kappa|),
+  //   sgn(kappa) (1/|kappa| - |p - centre|),
+  // rewritten as (2 e.n - kappa |e|^2) / (1 + |kappa e - n|) with e = p - r. This form has no
+  // cancellation as kappa -> 0, where it becomes the tangential value e.n, so straight
+  // pieces need no special case.
+  const Vector2d to_centre_scaled = curvature * offset - normal;
+  return (2.0 * offset.dot(normal) - curvature * offset.squaredNorm()) /
+         (1.0 + to_centre_scaled.norm());
+}
+
+}  // namespace feedtune

@@ -1,0 +1,284 @@
+#include "sim/simulator.h"
+
+#include "sim/rk4.h"
+
+#include <Eigen/Core>
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <stdexcept>
+
+namespace feedtune {
+
+const char* to_string(RunStatus status) {
+  switch (status) {
+    case RunStatus::kCompleted: return "completed";
+    case RunStatus::kDiverged: return "diverged";
+    case RunStatus::kOutOfBounds: return "out_of_bounds";
+  }
+  return "unknown";
+}
+
+namespace {
+
+// Axis state augmented with the energy quadratures integrated alongside it:
+// [q, q', W_mech, W_mech_no_regen, W_viscous, W_coulomb, W_disturbance].
+using AxisAugmentedState = Eigen::Matrix<double, 7, 1>;
+
+// RK4's stability interval on the negative real axis is about [-2.785, 0]; stay inside it
+// with margin for the smooth friction's stiff slope L / (m v_s) near zero speed.
+constexpr double kRk4StiffnessMargin = 2.5;
+
+const char* axis_name(int i) {
+  static const char* names[kMaxAxes] = {"x", "y", "z", "w"};
+  return names[i];
+}
+
+int sample_count(const SimulationOptions& o, const Trajectory& traj) {
+  const double duration = o.duration_s > 0.0 ? o.duration_s : traj.duration();
+  return static_cast<int>(std::llround(duration / o.sample_time_s));
+}
+
+}  // namespace
+
+std::string validate(const SimulationOptions& o, const FeedDrive& truth,
+                     const Controller& controller, const Trajectory& trajectory) {
+  if (!(o.sample_time_s > 0.0) || !std::isfinite(o.sample_time_s)) {
+    return fmt::format("sample time {} s must be > 0", o.sample_time_s);
+  }
+  if (o.substeps < 1) return fmt::format("substeps {} must be >= 1", o.substeps);
+  if (!(o.duration_s >= 0.0)) return fmt::format("duration {} s must be >= 0", o.duration_s);
+  if (sample_count(o, trajectory) < 1) return "the run is shorter than one sample";
+  if (std::abs(controller.sample_time() - o.sample_time_s) > 1e-15) {
+    return fmt::format("controller sample time {} s differs from the simulation's {} s",
+                       controller.sample_time(), o.sample_time_s);
+  }
+  if (const std::string err = validate(truth); !err.empty()) return "true plant: " + err;
+  if (truth.axis_count() > 2) {
+    return fmt::format("{} axes: the trajectories are two-dimensional (1 or 2 axes)",
+                       truth.axis_count());
+  }
+  if (controller.nominal().axis_count() != truth.axis_count()) {
+    return fmt::format("controller knows {} axes, the plant has {}",
+                       controller.nominal().axis_count(), truth.axis_count());
+  }
+  if (!o.initial_offset_m.empty() &&
+      static_cast<int>(o.initial_offset_m.size()) != truth.axis_count()) {
+    return fmt::format("initial offset has {} entries for {} axes", o.initial_offset_m.size(),
+                       truth.axis_count());
+  }
+  if (!(o.actuator.force_limit_n > 0.0)) {
+    return fmt::format("force limit {} N must be > 0", o.actuator.force_limit_n);
+  }
+  if (o.sensor.kind == SensorKind::kRealistic &&
+      (!(o.sensor.encoder_resolution_m >= 0.0) || !(o.sensor.noise_std_m >= 0.0) ||
+       !(o.sensor.velocity_filter_hz > 0.0) || !(o.sensor.acceleration_filter_hz > 0.0))) {
+    return "sensor: resolution and noise must be >= 0, filter cutoffs > 0";
+  }
+  if (truth.friction.shape == FrictionShape::kSmooth) {
+    const double h = o.sample_time_s / o.substeps;
+    for (int i = 0; i < truth.axis_count(); ++i) {
+      const AxisParameters& p = truth.axes[static_cast<std::size_t>(i)];
+      const double slope = (p.viscous + p.coulomb / truth.friction.velocity_scale) / p.mass;
+      if (slope * h > kRk4StiffnessMargin) {
+        return fmt::format(
+            "axis {}: smooth Coulomb friction is too stiff for the sub-step {} s (slope {:.3g} "
+            "1/s x step = {:.3g} > {}): raise substeps or friction velocity_scale",
+            i, h, slope, slope * h, kRk4StiffnessMargin);
+      }
+    }
+  }
+  if (o.log_every < 0) return fmt::format("log_every {} must be >= 0", o.log_every);
+  return {};
+}
+
+SimulationSummary simulate(const FeedDrive& truth, const DisturbanceSet& disturbances,
+                           const Trajectory& trajectory, const Controller& controller,
+                           const SimulationOptions& o) {
+  if (const std::string err = validate(o, truth, controller, trajectory); !err.empty()) {
+    throw std::invalid_argument(err);
+  }
+  const auto wall_start = std::chrono::steady_clock::now();
+  const int axes = truth.axis_count();
+  const int n = sample_count(o, trajectory);
+  const double ts = o.sample_time_s;
+  const double h = ts / o.substeps;
+  const FrictionModel& friction = truth.friction;
+
+  ControllerState cstate = controller.make_state();
+  const std::vector<std::string> signal_names = controller.signal_names();
+  const int n_signals = static_cast<int>(signal_names.size());
+  MetricsRecorder recorder(o.metrics, trajectory, axes, n + 1, ts, signal_names);
+  SensorState sensor(o.sensor, ts, o.seed);
+
+  SimulationSummary summary;
+  TimeSeries& log = summary.log;
+  if (o.log_every > 0) {
+    log.columns.push_back("t");
+    for (int i = 0; i < axes; ++i) {
+      for (const char* c : {"ref_", "pos_", "vel_", "force_", "command_"}) {
+        log.columns.push_back(std::string(c) + axis_name(i));
+      }
+    }
+    log.columns.push_back("contour_error");
+    for (int i = 0; i < axes; ++i) {
+      for (const std::string& s : signal_names) log.columns.push_back(s + "_" + axis_name(i));
+    }
+    log.values.reserve(static_cast<std::size_t>(n / o.log_every + 2) * log.columns.size());
+  }
+
+  std::array<double, kMaxAxes> q{}, v{}, a_true{}, commanded{}, applied{}, delayed{}, force{};
+  std::array<AxisReference, kMaxAxes> ref{};
+  std::array<AxisMeasurement, kMaxAxes> meas{};
+  std::array<AxisActuatorFeedback, kMaxAxes> feedback{};
+  std::array<AxisDisturbance, kMaxAxes> dist{};
+  std::array<AxisEnergy, kMaxAxes> energy{};
+  std::array<double, kMaxAxes> v_initial{};
+
+  const PathSample start = trajectory.evaluate(0.0);
+  for (int i = 0; i < axes; ++i) {
+    const auto a = static_cast<std::size_t>(i);
+    q[a] = start.position[i] + (o.initial_offset_m.empty() ? 0.0 : o.initial_offset_m[a]);
+    v[a] = 0.0;  // the machine starts at rest
+    const AxisReference r0{start.position[i], start.velocity[i], start.acceleration[i], start.jerk[i]};
+    dist[a] = disturbances.evaluate(0.0, i, r0);
+    a_true[a] = axis_acceleration(truth.axes[a], friction, dist[a], q[a], v[a], 0.0);
+  }
+  sensor.reset(axes, q.data());
+
+  const double limit = o.actuator.force_limit_n;
+  int k = 0;
+  for (; k <= n; ++k) {
+    const double t = k * ts;
+    const PathSample sample = trajectory.evaluate(t);
+    for (int i = 0; i < axes; ++i) {
+      ref[static_cast<std::size_t>(i)] = AxisReference{sample.position[i], sample.velocity[i],
+                                                       sample.acceleration[i], sample.jerk[i]};
+    }
+    bool finite = true;
+    double worst_error = 0.0;
+    int worst_axis = 0;
+    for (int i = 0; i < axes; ++i) {
+      const auto a = static_cast<std::size_t>(i);
+      finite = finite && std::isfinite(q[a]) && std::isfinite(v[a]);
+      const double e = std::abs(ref[a].position - q[a]);
+      if (e > worst_error) {
+        worst_error = e;
+        worst_axis = i;
+      }
+    }
+    if (!finite) {
+      summary.status = RunStatus::kDiverged;
+      summary.reason = fmt::format("plant state became non-finite at t = {:.6g} s", t);
+      break;
+    }
+    const double contour = recorder.record_position(t, sample, q.data());
+    if (worst_error > o.abort.max_tracking_error_m) {
+      summary.status = RunStatus::kOutOfBounds;
+      summary.reason = fmt::format("axis {} tracking error {:.4g} m exceeds the bound {:.4g} m at t = {:.6g} s",
+                                   axis_name(worst_axis), worst_error, o.abort.max_tracking_error_m, t);
+      break;
+    }
+
+    const bool control_this_sample = k < n;
+    if (control_this_sample) {
+      for (int i = 0; i < axes; ++i) {
+        const auto a = static_cast<std::size_t>(i);
+        meas[a] = sensor.measure(i, q[a], v[a], a_true[a]);
+      }
+      const ControllerInput input{t, std::span<const AxisReference>(ref.data(), static_cast<std::size_t>(axes)),
+                                  std::span<const AxisMeasurement>(meas.data(), static_cast<std::size_t>(axes)),
+                                  std::span<const AxisActuatorFeedback>(feedback.data(), static_cast<std::size_t>(axes))};
+      if (k == 0) controller.initialize(cstate, input);
+      controller.compute(cstate, input, std::span<double>(force.data(), static_cast<std::size_t>(axes)));
+      bool command_finite = true;
+      for (int i = 0; i < axes; ++i) {
+        const auto a = static_cast<std::size_t>(i);
+        command_finite = command_finite && std::isfinite(force[a]);
+        commanded[a] = o.actuator.computation_delay ? delayed[a] : force[a];
+        delayed[a] = force[a];
+        applied[a] = std::clamp(commanded[a], -limit, limit);
+        feedback[a] = AxisActuatorFeedback{commanded[a], applied[a]};
+      }
+      if (!command_finite) {
+        summary.status = RunStatus::kDiverged;
+        summary.reason = fmt::format("controller command became non-finite at t = {:.6g} s", t);
+        break;
+      }
+      recorder.record_control(applied.data(), commanded.data(), cstate.signals.data());
+    }
+
+    if (o.log_every > 0 && (k % o.log_every == 0 || k == n)) {
+      log.values.push_back(t);
+      for (int i = 0; i < axes; ++i) {
+        const auto a = static_cast<std::size_t>(i);
+        for (double x : {ref[a].position, q[a], v[a], applied[a], commanded[a]}) log.values.push_back(x);
+      }
+      log.values.push_back(contour);
+      for (int i = 0; i < axes; ++i) {
+        for (int s = 0; s < n_signals; ++s) log.values.push_back(cstate.axis_signals(i)[s]);
+      }
+    }
+    if (!control_this_sample) break;
+
+    // Hold the command over [t, t + Ts]; disturbances at the interval midpoint.
+    const double t_mid = t + 0.5 * ts;
+    const PathSample mid = trajectory.evaluate(t_mid);
+    for (int i = 0; i < axes; ++i) {
+      const auto a = static_cast<std::size_t>(i);
+      const AxisParameters& p = truth.axes[a];
+      const MotorConstants& motor = truth.motors[a];
+      const AxisReference rm{mid.position[i], mid.velocity[i], mid.acceleration[i], mid.jerk[i]};
+      const AxisDisturbance d = disturbances.evaluate(t_mid, i, rm);
+      dist[a] = d;
+      // Force that makes the true plant follow the reference exactly (midpoint rule).
+      const double tau_ideal = p.mass * rm.acceleration + friction_force(p, friction, rm.velocity) +
+                               d.exogenous + d.k_q * rm.position + d.k_v * rm.velocity +
+                               d.k_a * rm.acceleration;
+      const double i_ideal = tau_ideal / motor.force_constant;
+      energy[a].ideal += (motor.resistance * i_ideal * i_ideal + tau_ideal * rm.velocity) * ts;
+      const double current = applied[a] / motor.force_constant;
+      energy[a].copper += motor.resistance * current * current * ts;
+
+      const double tau = applied[a];
+      const auto derivative = [&](double, const AxisAugmentedState& x) {
+        const double qq = x[0], vv = x[1];
+        const double acc = axis_acceleration(p, friction, d, qq, vv, tau);
+        const double power = tau * vv;
+        AxisAugmentedState dx;
+        dx << vv, acc, power, std::max(power, 0.0), p.viscous * vv * vv,
+            p.coulomb * friction_shape(friction, vv) * vv,
+            (d.exogenous + d.k_q * qq + d.k_v * vv + d.k_a * acc) * vv;
+        return dx;
+      };
+      AxisAugmentedState x;
+      x << q[a], v[a], 0.0, 0.0, 0.0, 0.0, 0.0;
+      for (int s = 0; s < o.substeps; ++s) x = rk4_step(derivative, t + s * h, x, h);
+      q[a] = x[0];
+      v[a] = x[1];
+      energy[a].mechanical += x[2];
+      energy[a].no_regen_mechanical += x[3];
+      energy[a].viscous += x[4];
+      energy[a].coulomb += x[5];
+      energy[a].disturbance += x[6];
+      a_true[a] = axis_acceleration(p, friction, d, q[a], v[a], tau);
+    }
+  }
+
+  summary.end_time_s = std::min(k, n) * ts;
+  summary.metrics = recorder.finish(summary.end_time_s);
+  for (int i = 0; i < axes; ++i) {
+    const auto a = static_cast<std::size_t>(i);
+    const double effective_mass = truth.axes[a].mass + dist[a].k_a;
+    energy[a].kinetic_change = 0.5 * effective_mass * (v[a] * v[a] - v_initial[a] * v_initial[a]);
+    summary.metrics.axes[a].energy = energy[a];
+  }
+  summary.wall_time_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  return summary;
+}
+
+}  // namespace feedtune

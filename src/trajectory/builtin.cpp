@@ -1,0 +1,269 @@
+#include "trajectory/builtin.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <stdexcept>
+#include <string>
+
+namespace feedtune {
+
+namespace {
+
+using Eigen::Vector2d;
+
+constexpr double kTwoPi = 2.0 * std::numbers::pi;
+
+/// A planar curve q(u) and its first three derivatives with respect to its parameter u.
+struct CurveJet {
+  Vector2d q;
+  Vector2d dq;
+  Vector2d d2q;
+  Vector2d d3q;
+};
+
+/// A time law u(t) and its first three time derivatives [rad, rad/s, rad/s^2, rad/s^3].
+struct TimeLawJet {
+  double u = 0.0;
+  double du = 0.0;
+  double d2u = 0.0;
+  double d3u = 0.0;
+};
+
+/// r(t) = q(u(t)) by the chain rule (Faa di Bruno up to third order):
+///   r' = q' u',  r'' = q'' u'^2 + q' u'',  r''' = q''' u'^3 + 3 q'' u' u'' + q' u'''.
+PathSample compose(const CurveJet& curve, const TimeLawJet& law) {
+  PathSample sample;
+  sample.position = curve.q;
+  sample.velocity = curve.dq * law.du;
+  sample.acceleration = curve.d2q * (law.du * law.du) + curve.dq * law.d2u;
+  sample.jerk = curve.d3q * (law.du * law.du * law.du) + curve.d2q * (3.0 * law.du * law.d2u) +
+                curve.dq * law.d3u;
+  return sample;
+}
+
+/// The quintic smoothstep S(s) = 10 s^3 - 15 s^4 + 6 s^5 on [0, 1] and its derivatives.
+/// S(0) = 0, S(1) = 1, and S', S'' vanish at both ends, so a motion timed by S starts and
+/// stops with zero speed and acceleration.
+struct Smoothstep {
+  double value;
+  double d1;
+  double d2;
+  double d3;
+};
+
+Smoothstep quintic_smoothstep(double s) {
+  const double s2 = s * s;
+  return {s2 * s * (10.0 - 15.0 * s + 6.0 * s2), 30.0 * s2 * (1.0 - s) * (1.0 - s),
+          60.0 * s * (1.0 - s) * (1.0 - 2.0 * s), 60.0 - 360.0 * s + 360.0 * s2};
+}
+
+void require_positive(double value, const char* what) {
+  if (!(std::isfinite(value) && value > 0.0)) {
+    throw std::invalid_argument(std::string(what) + " must be finite and positive, got " +
+                                std::to_string(value));
+  }
+}
+
+// ---------------------------------------------------------------------------------------
+// Butterfly
+
+class Butterfly final : public Trajectory {
+ public:
+  explicit Butterfly(const ButterflyOptions& options) : options_(options) {}
+
+  std::string_view name() const override { return "butterfly"; }
+  double duration() const override { return options_.period_s; }
+
+  PathSample evaluate(double t) const override {
+    const double period = options_.period_s;
+    const double tau = std::clamp(t, 0.0, period) / period;
+    const Smoothstep step = quintic_smoothstep(tau);
+    const TimeLawJet law{kTwoPi * step.value, kTwoPi * step.d1 / period,
+                         kTwoPi * step.d2 / (period * period),
+                         kTwoPi * step.d3 / (period * period * period)};
+    return compose(curve(law.u), law);
+  }
+
+ private:
+  // x = A sin(u) r(u), y = A (cos(u) r(u) - (e - 2)) with r = exp(cos u) - 2 cos 4u.
+  // The products are differentiated by Leibniz' rule, using the derivatives of r:
+  //   r'   = -sin u e^cos u + 8 sin 4u
+  //   r''  = (sin^2 u - cos u) e^cos u + 32 cos 4u
+  //   r''' = sin u (1 + 3 cos u - sin^2 u) e^cos u - 128 sin 4u
+  CurveJet curve(double u) const {
+    const double amplitude = options_.amplitude_m;
+    const double s = std::sin(u);
+    const double c = std::cos(u);
+    const double s4 = std::sin(4.0 * u);
+    const double c4 = std::cos(4.0 * u);
+    const double ec = std::exp(c);
+    const double r0 = ec - 2.0 * c4;
+    const double r1 = -s * ec + 8.0 * s4;
+    const double r2 = (s * s - c) * ec + 32.0 * c4;
+    const double r3 = s * (1.0 + 3.0 * c - s * s) * ec - 128.0 * s4;
+    // Offset that puts u = 0, where r = e - 2, at the origin.
+    const double y_offset = std::numbers::e - 2.0;
+
+    CurveJet jet;
+    jet.q = amplitude * Vector2d(s * r0, c * r0 - y_offset);
+    jet.dq = amplitude * Vector2d(c * r0 + s * r1, -s * r0 + c * r1);
+    jet.d2q = amplitude * Vector2d(-s * r0 + 2.0 * c * r1 + s * r2,  //
+                                   -c * r0 - 2.0 * s * r1 + c * r2);
+    jet.d3q = amplitude * Vector2d(-c * r0 - 3.0 * s * r1 + 3.0 * c * r2 + s * r3,
+                                   s * r0 - 3.0 * c * r1 - 3.0 * s * r2 + c * r3);
+    return jet;
+  }
+
+  ButterflyOptions options_;
+};
+
+// ---------------------------------------------------------------------------------------
+// Circle
+
+class Circle final : public Trajectory {
+ public:
+  explicit Circle(const CircleOptions& options) : options_(options) {}
+
+  std::string_view name() const override { return "circle"; }
+  double duration() const override { return options_.duration_s; }
+
+  PathSample evaluate(double t) const override {
+    const double clamped = std::clamp(t, 0.0, options_.duration_s);
+    const double omega = kTwoPi * options_.frequency_hz;
+    const TimeLawJet phase = phase_law(clamped);
+    const TimeLawJet law{omega * phase.u, omega * phase.du, omega * phase.d2u,
+                         omega * phase.d3u};
+
+    const double radius = options_.radius_m;
+    const double s = std::sin(law.u);
+    const double c = std::cos(law.u);
+    CurveJet jet;
+    jet.q = radius * Vector2d(s, c - 1.0);
+    jet.dq = radius * Vector2d(c, -s);
+    jet.d2q = radius * Vector2d(-s, -c);
+    jet.d3q = radius * Vector2d(-c, s);
+    return compose(jet, law);
+  }
+
+ private:
+  // phi(t) [s]: the circle's own clock. During the ramp phi' follows the quintic smoothstep
+  // from 0 to 1, so phi = Tr g(t/Tr) with g(s) = 5/2 s^4 - 3 s^5 + s^6 (g' = S, g(1) = 1/2).
+  // At t = Tr, phi = Tr/2, phi' = 1 and phi'' = phi''' = 0, matching phi = t - Tr/2: the
+  // join is continuous up to jerk.
+  TimeLawJet phase_law(double t) const {
+    const double ramp = options_.ramp_in_s;
+    if (ramp <= 0.0) return {t, 1.0, 0.0, 0.0};
+    if (t >= ramp) return {t - 0.5 * ramp, 1.0, 0.0, 0.0};
+    const double s = t / ramp;
+    const double s2 = s * s;
+    const double g = s2 * s2 * (2.5 - 3.0 * s + s2);
+    const Smoothstep step = quintic_smoothstep(s);
+    return {ramp * g, step.value, step.d1 / ramp, step.d2 / (ramp * ramp)};
+  }
+
+  CircleOptions options_;
+};
+
+// ---------------------------------------------------------------------------------------
+// Heart
+
+// Coefficients of the heart curve at scale 1 [m]:
+//   x = kHeartX sin^3 th,  y = sum_k kHeartY[k-1] cos(k th) + kHeartYOffset.
+constexpr double kHeartX = 0.06;
+constexpr double kHeartY[4] = {0.065, -0.025, -0.01, -0.005};
+constexpr double kHeartYOffset = -0.025;
+
+class Heart final : public Trajectory {
+ public:
+  explicit Heart(const HeartOptions& options) : options_(options) {}
+
+  std::string_view name() const override { return "heart"; }
+  double duration() const override { return options_.duration_s; }
+
+  PathSample evaluate(double t) const override {
+    const double clamped = std::clamp(t, 0.0, options_.duration_s);
+    const double rate = kTwoPi / options_.period_s;
+    const TimeLawJet law{rate * clamped, rate, 0.0, 0.0};
+
+    const double scale = options_.scale;
+    const double s = std::sin(law.u);
+    const double c = std::cos(law.u);
+    const double kx = scale * kHeartX;
+
+    // d/dth of sin^3: 3 s^2 c, 3 s (2 c^2 - s^2), 3 c (2 c^2 - 7 s^2).
+    CurveJet jet;
+    jet.q.x() = kx * s * s * s;
+    jet.dq.x() = 3.0 * kx * s * s * c;
+    jet.d2q.x() = 3.0 * kx * s * (2.0 * c * c - s * s);
+    jet.d3q.x() = 3.0 * kx * c * (2.0 * c * c - 7.0 * s * s);
+
+    jet.q.y() = scale * kHeartYOffset;
+    jet.dq.y() = 0.0;
+    jet.d2q.y() = 0.0;
+    jet.d3q.y() = 0.0;
+    for (int k = 1; k <= 4; ++k) {
+      const double kd = static_cast<double>(k);
+      const double b = scale * kHeartY[k - 1];
+      const double sk = std::sin(kd * law.u);
+      const double ck = std::cos(kd * law.u);
+      jet.q.y() += b * ck;
+      jet.dq.y() -= kd * b * sk;
+      jet.d2q.y() -= kd * kd * b * ck;
+      jet.d3q.y() += kd * kd * kd * b * sk;
+    }
+    return compose(jet, law);
+  }
+
+ private:
+  HeartOptions options_;
+};
+
+}  // namespace
+
+TrajectoryPtr make_butterfly(const ButterflyOptions& options) {
+  require_positive(options.period_s, "butterfly period_s");
+  require_positive(options.amplitude_m, "butterfly amplitude_m");
+  return std::make_shared<const Butterfly>(options);
+}
+
+TrajectoryPtr make_circle(const CircleOptions& options) {
+  require_positive(options.radius_m, "circle radius_m");
+  require_positive(options.frequency_hz, "circle frequency_hz");
+  require_positive(options.duration_s, "circle duration_s");
+  if (!(std::isfinite(options.ramp_in_s) && options.ramp_in_s >= 0.0)) {
+    throw std::invalid_argument("circle ramp_in_s must be finite and >= 0, got " +
+                                std::to_string(options.ramp_in_s));
+  }
+  if (options.ramp_in_s > options.duration_s) {
+    throw std::invalid_argument("circle ramp_in_s (" + std::to_string(options.ramp_in_s) +
+                                ") must not exceed duration_s (" +
+                                std::to_string(options.duration_s) + ")");
+  }
+  return std::make_shared<const Circle>(options);
+}
+
+TrajectoryPtr make_heart(const HeartOptions& options) {
+  require_positive(options.period_s, "heart period_s");
+  require_positive(options.duration_s, "heart duration_s");
+  require_positive(options.scale, "heart scale");
+  return std::make_shared<const Heart>(options);
+}
+
+// On the curve, nu = |sin th|^2, so 1 - 2 nu = cos 2th and 2 (1 - 2 nu)^2 - 1 = cos 4th; then
+// Om = a cos th - c cos 3th = cos th (a + 3c - 4c cos^2 th) = cos th Xi, hence
+// Om^2 = Xi^2 cos^2 th = Xi^2 (1 - nu) and f = 0.
+double heart_implicit_function(double x, double y) {
+  const double a = kHeartY[0];
+  const double b = -kHeartY[1];
+  const double c = -kHeartY[2];
+  const double d = -kHeartY[3];
+  const double rho = -kHeartYOffset;
+  const double nu = std::cbrt((x / kHeartX) * (x / kHeartX));
+  const double cos2 = 1.0 - 2.0 * nu;
+  const double om = y + b * cos2 + d * (2.0 * cos2 * cos2 - 1.0) + rho;
+  const double xi = a + 3.0 * c - 4.0 * c * (1.0 - nu);
+  return om * om - xi * xi * (1.0 - nu);
+}
+
+}  // namespace feedtune
