@@ -35,17 +35,17 @@ double final_error(int steps) {
 }
 
 TEST(Integrator, Rk4IsFourthOrderOnMassDamper) {
-  // Halving h must divide the error by 2^4 = 16; allow 14.5..17.5 for the asymptotic regime.
-  constexpr double kMinRatio = 14.5, kMaxRatio = 17.5;
-  double previous = final_error(10);
-  for (int steps : {20, 40, 80}) {
+  // Halving h divides the error by 2^p; in the asymptotic regime p must be 4 to within 0.1
+  // (round-off stays far below the errors at these step counts).
+  constexpr double kOrderTolerance = 0.1;
+  double previous = final_error(40);
+  for (int steps : {80, 160, 320}) {
     const double e = final_error(steps);
-    const double ratio = previous / e;
-    EXPECT_GT(ratio, kMinRatio) << steps << " steps";
-    EXPECT_LT(ratio, kMaxRatio) << steps << " steps";
+    const double order = std::log2(previous / e);
+    EXPECT_NEAR(order, 4.0, kOrderTolerance) << steps << " steps";
     previous = e;
   }
-  EXPECT_LT(final_error(80), 1e-9);
+  EXPECT_LT(final_error(320), 1e-10);
 }
 
 }  // namespace

@@ -56,8 +56,8 @@ int run_simulate(const std::string& scenario_path, std::string output, const std
   if (output.empty()) output = (std::filesystem::path("results") / (scenario.name + ".json")).string();
   if (!log_path.empty()) scenario.options.log_every = log_every;
   const std::vector<ScenarioRun> runs = run_scenario(scenario);
-  const nlohmann::json context = make_context({{"cli11", CLI11_VERSION}});
-  const nlohmann::json results = simulation_results_json(scenario, runs, context);
+  const nlohmann::ordered_json context = make_context({{"cli11", CLI11_VERSION}});
+  const nlohmann::ordered_json results = simulation_results_json(scenario, runs, context);
   write_file_atomically(output, results.dump(2) + "\n");
   if (!log_path.empty()) {
     for (const ScenarioRun& run : runs) {

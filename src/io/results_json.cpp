@@ -45,7 +45,7 @@ std::string host_name() {
   return buf;
 }
 
-nlohmann::json error_json(const ErrorStats& s, const std::string& what) {
+nlohmann::ordered_json error_json(const ErrorStats& s, const std::string& what) {
   return {{"mean_abs_" + what + "_um", s.mean_abs * kMicrometresPerMetre},
           {"rms_" + what + "_um", s.rms * kMicrometresPerMetre},
           {"max_abs_" + what + "_um", s.max_abs * kMicrometresPerMetre}};
@@ -58,8 +58,8 @@ const char* axis_name(std::size_t i) {
 
 }  // namespace
 
-nlohmann::json make_context(const nlohmann::json& extra) {
-  nlohmann::json c = {
+nlohmann::ordered_json make_context(const nlohmann::ordered_json& extra) {
+  nlohmann::ordered_json c = {
       {"date", utc_now()},
       {"host", host_name()},
       {"feedtune_version", FEEDTUNE_VERSION},
@@ -83,11 +83,11 @@ nlohmann::json make_context(const nlohmann::json& extra) {
   return c;
 }
 
-nlohmann::json metrics_to_json(const RunMetrics& m) {
-  nlohmann::json axes = nlohmann::json::array();
+nlohmann::ordered_json metrics_to_json(const RunMetrics& m) {
+  nlohmann::ordered_json axes = nlohmann::ordered_json::array();
   for (std::size_t i = 0; i < m.axes.size(); ++i) {
     const AxisMetrics& a = m.axes[i];
-    nlohmann::json j = error_json(a.tracking, "error");
+    nlohmann::ordered_json j = error_json(a.tracking, "error");
     j["axis"] = axis_name(i);
     j["convergence_time_s"] = a.convergence_time_s;
     j["convergence_band_um"] = a.convergence_band_m * kMicrometresPerMetre;
@@ -105,16 +105,16 @@ nlohmann::json metrics_to_json(const RunMetrics& m) {
     j["control_hf_energy_n2s"] = a.control_hf_energy_n2s;
     j["peak_force_n"] = a.peak_force_n;
     j["saturation_time_s"] = a.saturation_time_s;
-    nlohmann::json signals = nlohmann::json::object();
+    nlohmann::ordered_json signals = nlohmann::ordered_json::object();
     for (const SignalStats& s : a.signals) {
       signals[s.name] = {{"rms", s.rms}, {"max_abs", s.max_abs}, {"final", s.final_value}};
     }
     j["controller_signals"] = signals;
     axes.push_back(j);
   }
-  nlohmann::json out = {{"samples", m.samples}, {"duration_s", m.duration_s}, {"axes", axes}};
+  nlohmann::ordered_json out = {{"samples", m.samples}, {"duration_s", m.duration_s}, {"axes", axes}};
   if (m.has_contour) {
-    nlohmann::json c = error_json(m.contour.exact, "contour_error");
+    nlohmann::ordered_json c = error_json(m.contour.exact, "contour_error");
     c["convergence_time_s"] = m.contour.convergence_time_s;
     c["tangential_approximation"] = error_json(m.contour.tangential, "contour_error");
     c["circular_approximation"] = error_json(m.contour.circular, "contour_error");
@@ -132,15 +132,15 @@ nlohmann::json metrics_to_json(const RunMetrics& m) {
   return out;
 }
 
-nlohmann::json simulation_results_json(const Scenario& scenario, const std::vector<ScenarioRun>& runs,
-                                       const nlohmann::json& context) {
-  nlohmann::json ctx = context;
+nlohmann::ordered_json simulation_results_json(const Scenario& scenario, const std::vector<ScenarioRun>& runs,
+                                       const nlohmann::ordered_json& context) {
+  nlohmann::ordered_json ctx = context;
   ctx["seeds"] = {scenario.options.seed};
-  nlohmann::json jruns = nlohmann::json::array();
+  nlohmann::ordered_json jruns = nlohmann::ordered_json::array();
   for (std::size_t i = 0; i < runs.size(); ++i) {
     const ScenarioRun& run = runs[i];
     const Controller& c = *scenario.controllers[i].controller;
-    nlohmann::json gains = nlohmann::json::object();
+    nlohmann::ordered_json gains = nlohmann::ordered_json::object();
     for (int g = 0; g < c.gains().size(); ++g) gains[c.gains().specs()[static_cast<std::size_t>(g)].name] = c.gains().value(g);
     jruns.push_back({{"controller", run.controller_name},
                      {"controller_type", c.type()},

@@ -15,14 +15,14 @@ inline constexpr int kResultsSchemaVersion = 1;
 
 /// The `context` block: date, host, git revision, build type, compiler, threads, library
 /// versions. `extra` entries (for example the CLI library's version) are merged in.
-nlohmann::json make_context(const nlohmann::json& extra = nlohmann::json::object());
+nlohmann::ordered_json make_context(const nlohmann::ordered_json& extra = nlohmann::ordered_json::object());
 
 /// Metrics of one run, named with their units (for example "rms_contour_error_um").
-nlohmann::json metrics_to_json(const RunMetrics& metrics);
+nlohmann::ordered_json metrics_to_json(const RunMetrics& metrics);
 
 /// The whole results document of one `feedtune simulate`.
-nlohmann::json simulation_results_json(const Scenario& scenario, const std::vector<ScenarioRun>& runs,
-                                       const nlohmann::json& context);
+nlohmann::ordered_json simulation_results_json(const Scenario& scenario, const std::vector<ScenarioRun>& runs,
+                                       const nlohmann::ordered_json& context);
 
 /// Writes text to `path` atomically: a temporary file in the same folder, then rename, so a
 /// reader never sees a half-written file and a failure leaves any old file untouched.

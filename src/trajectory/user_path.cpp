@@ -190,16 +190,21 @@ std::string lowercase(std::string_view text) {
   return out;
 }
 
+enum class NumberStatus { kParsed, kMalformed, kOutOfRange };
+
 /// Parses a whole field as a decimal or scientific number (locale independent). std::from_chars
-/// rejects a leading '+', which spreadsheets sometimes write, so one is skipped here.
-bool parse_number(std::string_view text, double& value) {
+/// rejects a leading '+', which spreadsheets sometimes write, so one is skipped here. "nan" and
+/// "inf" parse; the caller rejects them as not finite.
+NumberStatus parse_number(std::string_view text, double& value) {
   if (text.size() > 1 && text.front() == '+' && text[1] != '-' && text[1] != '+') {
     text.remove_prefix(1);
   }
-  if (text.empty()) return false;
+  if (text.empty()) return NumberStatus::kMalformed;
   const char* const end = text.data() + text.size();
   const auto result = std::from_chars(text.data(), end, value);
-  return result.ec == std::errc() && result.ptr == end;
+  if (result.ptr != end) return NumberStatus::kMalformed;
+  if (result.ec == std::errc::result_out_of_range) return NumberStatus::kOutOfRange;
+  return result.ec == std::errc() ? NumberStatus::kParsed : NumberStatus::kMalformed;
 }
 
 std::string line_field(std::size_t line, std::string_view column) {
@@ -307,9 +312,12 @@ TrajectoryPtr load_user_path(const std::string& csv_file) {
                              " fields, but column " + kColumns[c] + " is field " +
                              std::to_string(column_index[c] + 1));
       }
-      if (!parse_number(text, values[c])) {
-        throw InputError(csv_file, line_field(line_number, kColumns[c]), "'" + std::string(text) + "'",
-                         "not a number");
+      const NumberStatus status = parse_number(text, values[c]);
+      if (status != NumberStatus::kParsed) {
+        throw InputError(csv_file, line_field(line_number, kColumns[c]),
+                         "'" + std::string(text) + "'",
+                         status == NumberStatus::kOutOfRange ? "number out of the range of double"
+                                                             : "not a number");
       }
       if (!std::isfinite(values[c])) {
         throw InputError(csv_file, line_field(line_number, kColumns[c]), std::string(text),

@@ -1,0 +1,253 @@
+// Closed-loop physics: energy balance, PD/PID tracking, anti-windup, determinism, divergence.
+
+#include "sim/simulator.h"
+
+#include "test_support.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+namespace feedtune {
+namespace {
+
+using testing::butterfly;
+using testing::controller;
+
+constexpr double kTs = 1e-4;
+
+SimulationSummary run(const FeedDrive& truth, const DisturbanceSet& d, const Trajectory& traj,
+                      const Controller& c, SimulationOptions o = {}) {
+  o.sample_time_s = kTs;
+  return simulate(truth, d, traj, c, o);
+}
+
+TEST(Simulator, EnergyBalanceCloses) {
+  // Work of the applied force = kinetic energy change + viscous + Coulomb + disturbance work.
+  // The terms are RK4 quadratures of the same steps, so the balance closes to integrator
+  // accuracy; 1e-7 of the gross work leaves room for round-off over 4e5 sub-steps.
+  constexpr double kRelativeTolerance = 1e-7;
+  const FeedDrive drive = paper000_feed_drive();
+  DisturbanceSet d;
+  d.add(std::make_shared<Paper000Disturbance>(Paper000Disturbance::Form::kReference,
+                                              Paper000Disturbance::Coefficients{}), {});
+  d.add(std::make_shared<SinusoidalDisturbance>(50.0, 7.0, 0.3), {0});
+  const auto c = controller("pid", drive, kTs);
+  SimulationOptions o;
+  o.initial_offset_m = {1e-4, -2e-4};  // a transient, so kinetic energy matters
+  const SimulationSummary s = run(drive, d, *butterfly(), *c, o);
+  ASSERT_EQ(s.status, RunStatus::kCompleted);
+  for (const AxisMetrics& a : s.metrics.axes) {
+    const AxisEnergy& e = a.energy;
+    const double balance = e.mechanical - (e.kinetic_change + e.viscous + e.coulomb + e.disturbance);
+    const double scale = std::abs(e.viscous) + std::abs(e.coulomb) + std::abs(e.disturbance);
+    EXPECT_LT(std::abs(balance), kRelativeTolerance * scale) << "balance " << balance;
+    EXPECT_GT(e.copper, 0.0);
+    EXPECT_GE(e.no_regen(), e.net());
+  }
+}
+
+TEST(Simulator, EnergyBalanceClosesWithLiteralStateDisturbance) {
+  constexpr double kRelativeTolerance = 1e-7;
+  const FeedDrive drive = paper000_feed_drive();
+  DisturbanceSet d;
+  d.add(std::make_shared<Paper000Disturbance>(Paper000Disturbance::Form::kState,
+                                              Paper000Disturbance::Coefficients{}), {});
+  const auto c = controller("pid", drive, kTs);
+  const SimulationSummary s = run(drive, d, *butterfly(), *c);
+  ASSERT_EQ(s.status, RunStatus::kCompleted);
+  for (const AxisMetrics& a : s.metrics.axes) {
+    const AxisEnergy& e = a.energy;
+    const double balance = e.mechanical - (e.kinetic_change + e.viscous + e.coulomb + e.disturbance);
+    EXPECT_LT(std::abs(balance), kRelativeTolerance * (e.viscous + e.coulomb + std::abs(e.disturbance)));
+  }
+}
+
+TEST(Simulator, PdWithFeedforwardTracksNominalPlantClosely) {
+  // Exact nominal plant, no disturbance: only the zero-order hold of the feedforward
+  // separates plant and model, so the error stays far below a micrometre.
+  constexpr double kMaxErrorM = 0.2e-6;
+  const FeedDrive drive = paper000_feed_drive();
+  const auto c = controller("pd", drive, kTs);
+  const DisturbanceSet none;
+  for (const TrajectoryPtr& traj :
+       {butterfly(), make_circle(CircleOptions{0.02, 1.0, 2.0, 0.5}), make_heart(HeartOptions{})}) {
+    const SimulationSummary s = run(drive, none, *traj, *c);
+    ASSERT_EQ(s.status, RunStatus::kCompleted) << traj->name();
+    for (const AxisMetrics& a : s.metrics.axes) {
+      EXPECT_LT(a.tracking.max_abs, kMaxErrorM) << traj->name();
+    }
+    EXPECT_LT(s.metrics.contour.exact.max_abs, kMaxErrorM) << traj->name();
+  }
+}
+
+TEST(Simulator, PdSteadyErrorIsDisturbanceOverStiffness) {
+  // A constant force d against a PD loop of stiffness kp leaves e = d / kp. The butterfly's
+  // own dynamic error is below 0.1 um, so 1% of the 250 um offset is a fair tolerance.
+  constexpr double kRelativeTolerance = 0.01;
+  const FeedDrive drive = paper000_feed_drive();
+  const double force = 1000.0, kp = 4.0e6;
+  const auto c = controller("pd", drive, kTs, {{"kp", kp}});
+  DisturbanceSet d;
+  d.add(std::make_shared<ConstantDisturbance>(force), {});
+  SimulationOptions o;
+  o.log_every = 1;
+  const SimulationSummary s = run(drive, d, *butterfly(), *c, o);
+  ASSERT_EQ(s.status, RunStatus::kCompleted);
+  // Signed error over the second half of the run, from the log: e = ref - pos.
+  const auto& cols = s.log.columns;
+  const auto col = [&](const std::string& n) {
+    return static_cast<std::size_t>(std::find(cols.begin(), cols.end(), n) - cols.begin());
+  };
+  for (const std::string axis : {"x", "y"}) {
+    double sum = 0.0;
+    int count = 0;
+    for (int r = s.log.rows() / 2; r < s.log.rows(); ++r) {
+      const double* row = s.log.values.data() + static_cast<std::size_t>(r) * cols.size();
+      sum += row[col("ref_" + axis)] - row[col("pos_" + axis)];
+      ++count;
+    }
+    const double mean_error = sum / count;
+    // d opposes positive motion, so the axis lags below the reference: e = +d/kp.
+    EXPECT_NEAR(mean_error, force / kp, kRelativeTolerance * force / kp) << axis;
+  }
+}
+
+TEST(Simulator, PidRemovesConstantDisturbanceError) {
+  constexpr double kResidualFraction = 0.01;  // of d/kp, after the integrator has settled
+  const FeedDrive drive = paper000_feed_drive();
+  const double force = 1000.0, kp = 4.0e6;
+  const auto c = controller("pid", drive, kTs, {{"kp", kp}});
+  DisturbanceSet d;
+  d.add(std::make_shared<ConstantDisturbance>(force), {});
+  const SimulationSummary s = run(drive, d, *butterfly(), *c);
+  ASSERT_EQ(s.status, RunStatus::kCompleted);
+  for (const AxisMetrics& a : s.metrics.axes) {
+    EXPECT_LT(a.convergence_band_m / 2.0, kResidualFraction * force / kp);
+    EXPECT_LT(a.convergence_time_s, 1.0);
+  }
+}
+
+TEST(Simulator, PidAntiWindupKeepsIntegratorBoundedAndRecovers) {
+  // A 1700 N push for 0.1 s against a 1500 N actuator: the loop saturates. With the integrator
+  // frozen while it winds up, its force stays near what it held when saturation began, and
+  // once the push ends the error returns within the recovery time.
+  const FeedDrive drive = paper000_feed_drive();
+  const auto c = controller("pid", drive, kTs);
+  DisturbanceSet d;
+  d.add(std::make_shared<StepDisturbance>(1700.0, 1.0), {0});
+  d.add(std::make_shared<StepDisturbance>(-1700.0, 1.1), {0});
+  SimulationOptions o;
+  o.actuator.force_limit_n = 1500.0;
+  o.abort.max_tracking_error_m = 1.0;
+  o.log_every = 1;
+  const SimulationSummary s = run(drive, d, *butterfly(), *c, o);
+  ASSERT_EQ(s.status, RunStatus::kCompleted);
+  EXPECT_GT(s.metrics.axes[0].saturation_time_s, 0.09);
+  const auto& cols = s.log.columns;
+  const auto col = [&](const std::string& n) {
+    return static_cast<std::size_t>(std::find(cols.begin(), cols.end(), n) - cols.begin());
+  };
+  double max_integral = 0.0, late_error = 0.0;
+  for (int r = 0; r < s.log.rows(); ++r) {
+    const double* row = s.log.values.data() + static_cast<std::size_t>(r) * cols.size();
+    max_integral = std::max(max_integral, std::abs(row[col("integral_force_x")]));
+    if (row[0] > 2.1) late_error = std::max(late_error, std::abs(row[col("ref_x")] - row[col("pos_x")]));
+  }
+  // Bounded: no more than the actuator limit plus the largest feedforward on the butterfly.
+  constexpr double kIntegralBoundN = 1500.0 + 500.0;
+  EXPECT_LT(max_integral, kIntegralBoundN);
+  constexpr double kRecoveredErrorM = 1e-6;  // 1 s after the push ended
+  EXPECT_LT(late_error, kRecoveredErrorM);
+}
+
+TEST(Simulator, RerunIsBitIdentical) {
+  const FeedDrive drive = paper000_feed_drive();
+  const auto c = controller("pid", drive, kTs);
+  DisturbanceSet d;
+  d.add(std::make_shared<RandomDisturbance>(20.0, 1.0, 200.0, 32, 7), {});
+  SimulationOptions o;
+  o.sensor.kind = SensorKind::kRealistic;
+  o.sensor.noise_std_m = 0.2e-6;
+  o.seed = 42;
+  o.duration_s = 2.0;
+  const SimulationSummary a = run(drive, d, *butterfly(), *c, o);
+  const SimulationSummary b = run(drive, d, *butterfly(), *c, o);
+  EXPECT_EQ(a.metrics.axes[0].tracking.rms, b.metrics.axes[0].tracking.rms);
+  EXPECT_EQ(a.metrics.axes[1].energy.net(), b.metrics.axes[1].energy.net());
+  EXPECT_EQ(a.metrics.contour.exact.max_abs, b.metrics.contour.exact.max_abs);
+  o.seed = 43;
+  const SimulationSummary other = run(drive, d, *butterfly(), *c, o);
+  EXPECT_NE(a.metrics.axes[0].tracking.rms, other.metrics.axes[0].tracking.rms);
+}
+
+TEST(Simulator, UnstableLoopIsAResultNotACrash) {
+  const FeedDrive drive = paper000_feed_drive();
+  // kd Ts / m = 11 >> 2: the sampled derivative loop is violently unstable.
+  const auto c = controller("pd", drive, kTs, {{"kp", 1e9}, {"kd", 1e7}});
+  const DisturbanceSet none;
+  SimulationOptions o;
+  o.initial_offset_m = {1e-6, 0.0};
+  SimulationSummary s;
+  ASSERT_NO_THROW(s = run(drive, none, *butterfly(), *c, o));
+  EXPECT_NE(s.status, RunStatus::kCompleted);
+  EXPECT_FALSE(s.reason.empty());
+  EXPECT_LT(s.end_time_s, 1.0);
+}
+
+TEST(Simulator, RealisticSensorQuantisesPositions) {
+  const FeedDrive drive = paper000_feed_drive();
+  SensorModel m;
+  m.kind = SensorKind::kRealistic;
+  m.encoder_resolution_m = 0.5e-6;
+  SensorState sensor(m, kTs, 1);
+  const double q0[2] = {0.0, 0.0};
+  sensor.reset(2, q0);
+  for (int k = 1; k < 100; ++k) {
+    const double q = 1e-3 * std::sin(0.01 * k);
+    const AxisMeasurement y = sensor.measure(0, q, 0.0, 0.0);
+    const double counts = y.position / m.encoder_resolution_m;
+    EXPECT_NEAR(counts, std::round(counts), 1e-9);
+    EXPECT_LE(std::abs(y.position - q), 0.5 * m.encoder_resolution_m + 1e-15);
+  }
+}
+
+TEST(Simulator, RealisticSensorEstimatesVelocityOfRamp) {
+  // A constant-velocity ramp: after the filters settle, velocity estimate equals the slope
+  // to within one count per sample (quantisation) and the acceleration estimate is near 0.
+  SensorModel m;
+  m.kind = SensorKind::kRealistic;
+  SensorState sensor(m, kTs, 1);
+  const double q0[1] = {0.0};
+  sensor.reset(1, q0);
+  const double speed = 0.05;
+  AxisMeasurement y;
+  for (int k = 1; k <= 2000; ++k) y = sensor.measure(0, speed * k * kTs, speed, 0.0);
+  EXPECT_NEAR(y.velocity, speed, 0.5e-6 / kTs);
+  EXPECT_NEAR(y.acceleration, 0.0, 0.5);
+}
+
+TEST(Simulator, ComputationDelayDegradesTracking) {
+  const FeedDrive drive = paper000_feed_drive();
+  const auto c = controller("pd", drive, kTs);
+  DisturbanceSet d;
+  d.add(std::make_shared<SinusoidalDisturbance>(200.0, 20.0, 0.0), {});
+  SimulationOptions o;
+  const SimulationSummary fast = run(drive, d, *butterfly(), *c, o);
+  o.actuator.computation_delay = true;
+  const SimulationSummary slow = run(drive, d, *butterfly(), *c, o);
+  EXPECT_GT(slow.metrics.axes[0].tracking.rms, fast.metrics.axes[0].tracking.rms);
+}
+
+TEST(Simulator, ValidationRejectsStiffFrictionForSubstep) {
+  FeedDrive drive = paper000_feed_drive();
+  drive.friction.velocity_scale = 1e-8;
+  const auto c = controller("pd", paper000_feed_drive(), kTs);
+  SimulationOptions o;
+  o.sample_time_s = kTs;
+  EXPECT_NE(validate(o, drive, *c, *butterfly()).find("too stiff"), std::string::npos);
+  EXPECT_THROW(simulate(drive, DisturbanceSet{}, *butterfly(), *c, o), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace feedtune
