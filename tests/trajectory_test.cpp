@@ -466,6 +466,30 @@ TEST(UserPathSpline, DerivativesMatchFiniteDifferencesInsideEachPiece) {
   }
 }
 
+TEST(UserPathSpline, PositionErrorFallsWithTheFourthPowerOfTheSpacing) {
+  const TrajectoryPtr circle = make_circle({});
+  const auto worst_error = [&](int intervals) {
+    std::vector<double> times;
+    std::vector<Vector2d> points;
+    for (int k = 0; k <= intervals; ++k) {
+      times.push_back(static_cast<double>(k) / intervals);
+      points.push_back(circle->evaluate(times.back()).position);
+    }
+    const TrajectoryPtr path = make_user_path(times, points, "sampled circle");
+    double worst = 0.0;
+    for (int i = 0; i <= 20000; ++i) {
+      const double t = static_cast<double>(i) / 20000.0;
+      worst = std::max(worst, (path->evaluate(t).position - circle->evaluate(t).position).norm());
+    }
+    return worst;
+  };
+  // Halving h divides an O(h^4) error by 16 (measured 16.0); an O(h^2) end effect, such as a
+  // natural spline's, would only divide it by 4.
+  const double ratio = worst_error(100) / worst_error(200);
+  EXPECT_GT(ratio, 12.0);
+  EXPECT_LT(ratio, 20.0);
+}
+
 TEST(UserPathSpline, RejectsBadPoints) {
   const std::vector<Vector2d> four(4, Vector2d(0.0, 0.0));
   EXPECT_THROW(make_user_path({0.0, 1.0, 2.0}, {four.begin(), four.end() - 1}, "three"), InputError);
@@ -586,12 +610,13 @@ TEST_F(UserPathLoader, RoundTripsASampledCircle) {
   }
   const TrajectoryPtr path = load_user_path(write("circle.csv", csv));
   EXPECT_DOUBLE_EQ(path->duration(), circle->duration());
-  // Cubic spline interpolation errs by at most (5/384) h^4 max|r''''| in position, with
-  // |r''''| = (2 pi f)^4 R = 31 m/s^4: 2.5e-10 m; velocity errs by O(h^3 |r''''|) ~ 4e-6 m/s
-  // with de Boor's constant, acceleration by O(h^2 |r''''|) ~ 1e-3 m/s^2 at most.
-  constexpr double kPositionTolerance = 5e-10;   // [m]
-  constexpr double kVelocityTolerance = 5e-6;    // [m/s], of 0.126 m/s
-  constexpr double kAccelerationTolerance = 2e-3;  // [m/s^2], of 0.79 m/s^2
+  // In the interior a cubic spline errs by about (5/384) h^4 max|r''''| in position, with
+  // |r''''| = (2 pi f)^4 R = 31 m/s^4 and h = 5 ms: 2.5e-10 m (measured 6e-11). In the first
+  // and last two intervals the not-a-knot conditions leave about ten times more (measured
+  // 5.5e-10 m, 7e-7 m/s, 5.5e-4 m/s^2); the tolerances sit about twice above those.
+  constexpr double kPositionTolerance = 1e-9;      // [m]
+  constexpr double kVelocityTolerance = 2e-6;      // [m/s], of 0.126 m/s
+  constexpr double kAccelerationTolerance = 1e-3;  // [m/s^2], of 0.79 m/s^2
   for (int i = 0; i <= 1999; ++i) {
     const double t = circle->duration() * i / 1999.0;
     const PathSample got = path->evaluate(t);

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <initializer_list>
 #include <limits>
 #include <stdexcept>
 #include <string>
@@ -137,6 +138,21 @@ Vector2d travel_direction(const PathSample& sample, bool arriving) {
   return sample.jerk;
 }
 
+/// Where velocity, acceleration and jerk all vanish (the ramped circle at t = 0 starts with
+/// a snap), the direction of the chord to a nearby path point, the shortest of
+/// window * 1e-6, 1e-4, 1e-2, 1 that the rounding of the positions does not swallow.
+/// Zero when the path does not move within the window.
+Vector2d chord_direction(const Trajectory& path, double t, bool arriving, double window) {
+  const Vector2d here = path.evaluate(t).position;
+  for (const double fraction : {1e-6, 1e-4, 1e-2, 1.0}) {
+    const double h = fraction * window;
+    const Vector2d chord = arriving ? Vector2d(here - path.evaluate(t - h).position)
+                                    : Vector2d(path.evaluate(t + h).position - here);
+    if (chord.squaredNorm() > 0.0) return chord;
+  }
+  return Vector2d::Zero();
+}
+
 void validate(const ContourErrorOptions& options, double t_guess) {
   if (!(std::isfinite(options.window_s) && options.window_s > 0.0)) {
     throw std::invalid_argument("contour error window_s must be finite and positive, got " +
@@ -176,7 +192,11 @@ ContourPoint contour_error(const Trajectory& path, const Eigen::Vector2d& p, dou
 
   const PathSample foot = path.evaluate(nearest.t);
   const Vector2d offset = p - foot.position;
-  const Vector2d tangent = travel_direction(foot, nearest.t >= duration);
+  const bool arriving = nearest.t >= duration;
+  Vector2d tangent = travel_direction(foot, arriving);
+  if (!(tangent.squaredNorm() > 0.0)) {
+    tangent = chord_direction(path, nearest.t, arriving, options.window_s);
+  }
   return {std::copysign(offset.norm(), cross(tangent, offset)), nearest.t};
 }
 

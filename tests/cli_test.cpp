@@ -1,0 +1,195 @@
+// System tests through the feedtune binary: every shipped scenario runs, bad input gets one
+// clear error and exit code 2, and no output file is left behind or half-overwritten.
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <sys/wait.h>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct CommandResult {
+  int exit_code = -1;
+  std::string output;  // stdout and stderr together
+};
+
+CommandResult run_feedtune(const std::string& args) {
+  const std::string command = std::string(FEEDTUNE_BINARY) + " " + args + " 2>&1";
+  CommandResult r;
+  FILE* pipe = popen(command.c_str(), "r");
+  if (!pipe) return r;
+  char buffer[4096];
+  while (std::fgets(buffer, sizeof buffer, pipe)) r.output += buffer;
+  const int status = pclose(pipe);
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+class CliTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("feedtune_cli_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string write(const std::string& name, const std::string& text) {
+    const fs::path p = dir_ / name;
+    std::ofstream(p) << text;
+    return p.string();
+  }
+  std::string path(const std::string& name) const { return (dir_ / name).string(); }
+  fs::path dir_;
+};
+
+// A valid minimal scenario to mutate; short so each bad-input case is cheap.
+const char* kMinimalScenario = R"({
+  "name": "minimal",
+  "sample_time_s": 1e-4,
+  "duration_s": 0.2,
+  "trajectory": {"kind": "circle", "duration_s": 0.5, "ramp_in_s": 0.1},
+  "controllers": [{"type": "pd"}]
+})";
+
+nlohmann::json minimal() { return nlohmann::json::parse(kMinimalScenario); }
+
+TEST_F(CliTest, EveryShippedScenarioRuns) {
+  int count = 0;
+  for (const auto& entry : fs::directory_iterator(fs::path(FEEDTUNE_SOURCE_DIR) / "scenarios")) {
+    if (entry.path().extension() != ".json") continue;
+    ++count;
+    const std::string out = path(entry.path().stem().string() + ".json");
+    const CommandResult r = run_feedtune("simulate " + entry.path().string() + " -o " + out);
+    ASSERT_EQ(r.exit_code, 0) << entry.path() << "\n" << r.output;
+    std::ifstream in(out);
+    const nlohmann::json j = nlohmann::json::parse(in);
+    EXPECT_EQ(j.at("schema_version"), 1);
+    EXPECT_TRUE(j.at("context").contains("git_revision"));
+    for (const auto& run : j.at("runs")) {
+      EXPECT_EQ(run.at("status"), "completed") << entry.path() << " " << run.at("controller");
+      EXPECT_TRUE(run.at("metrics").at("axes").at(0).contains("rms_error_um"));
+      EXPECT_TRUE(run.at("metrics").at("contour").contains("rms_contour_error_um"));
+      EXPECT_TRUE(run.at("metrics").at("axes").at(0).contains("energy_net_j"));
+    }
+  }
+  EXPECT_GE(count, 5);
+}
+
+TEST_F(CliTest, LogWritesCsvTimeSeries) {
+  const std::string scenario = write("s.json", kMinimalScenario);
+  const CommandResult r = run_feedtune("simulate " + scenario + " -q -o " + path("o.json") +
+                                       " --log " + path("log.csv") + " --log-every 10");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  std::ifstream in(path("log.csv"));
+  std::string header;
+  std::getline(in, header);
+  EXPECT_EQ(header.rfind("t,ref_x,pos_x,vel_x,force_x,command_x,ref_y,pos_y,vel_y,force_y,command_y,contour_error", 0), 0u);
+  int rows = 0;
+  for (std::string line; std::getline(in, line);) ++rows;
+  EXPECT_EQ(rows, 2000 / 10 + 1);
+}
+
+struct BadInputCase {
+  std::string label;
+  std::string document;         // written as the scenario file ("" means: no file)
+  std::string expected_field;   // must appear in the message
+};
+
+std::vector<BadInputCase> bad_inputs() {
+  std::vector<BadInputCase> cases;
+  cases.push_back({"missing file", "", "cannot open"});
+  cases.push_back({"malformed json", "{\"name\": \"x\", ", "malformed JSON"});
+  nlohmann::json j = minimal();
+  j["trajectory"]["radius_mm"] = 3;
+  cases.push_back({"unknown key", j.dump(), "/trajectory/radius_mm"});
+  j = minimal();
+  j["sample_time_s"] = "fast";
+  cases.push_back({"wrong type", j.dump(), "/sample_time_s"});
+  j = minimal();
+  j.erase("trajectory");
+  cases.push_back({"missing field", j.dump(), "/trajectory"});
+  j = minimal();
+  j["plant"] = {{"axes", {{{"mass_kg", -1.0}}, {{"mass_kg", 90.0}}}}};
+  cases.push_back({"mass <= 0", j.dump(), "/plant/axes/0/mass_kg"});
+  j = minimal();
+  j["sample_time_s"] = 0.0;
+  cases.push_back({"sample time <= 0", j.dump(), "/sample_time_s"});
+  j = minimal();
+  j["substeps"] = 0;
+  cases.push_back({"substeps < 1", j.dump(), "/substeps"});
+  j = minimal();
+  j["controllers"][0]["gains"] = {{"kp", -5.0}};
+  cases.push_back({"gain out of bounds", j.dump(), "/controllers/0/gains/kp"});
+  j = minimal();
+  j["controllers"][0]["type"] = "lqr";
+  cases.push_back({"unknown controller", j.dump(), "/controllers/0/type"});
+  j = minimal();
+  j["disturbances"] = {{{"kind", "random"}, {"rms_n", 1.0}, {"f_min_hz", 50.0}, {"f_max_hz", 10.0}}};
+  cases.push_back({"bad random band", j.dump(), "/disturbances/0/f_max_hz"});
+  return cases;
+}
+
+TEST_F(CliTest, BadInputGivesClearErrorExitTwoAndNoOutput) {
+  for (const BadInputCase& c : bad_inputs()) {
+    const std::string scenario = c.document.empty() ? path("does_not_exist.json") : write("bad.json", c.document);
+    const std::string out = path("out.json");
+    fs::remove(out);
+    const CommandResult r = run_feedtune("simulate " + scenario + " -o " + out);
+    EXPECT_EQ(r.exit_code, 2) << c.label << "\n" << r.output;
+    EXPECT_NE(r.output.find(scenario), std::string::npos) << c.label << ": message names the file\n" << r.output;
+    EXPECT_NE(r.output.find(c.expected_field), std::string::npos) << c.label << "\n" << r.output;
+    EXPECT_FALSE(fs::exists(out)) << c.label;
+  }
+}
+
+TEST_F(CliTest, FailedRunLeavesExistingOutputUntouched) {
+  const std::string out = write("out.json", "previous results\n");
+  nlohmann::json j = minimal();
+  j["substeps"] = 0;
+  const CommandResult r = run_feedtune("simulate " + write("bad.json", j.dump()) + " -o " + out);
+  EXPECT_EQ(r.exit_code, 2);
+  std::ifstream in(out);
+  std::stringstream text;
+  text << in.rdbuf();
+  EXPECT_EQ(text.str(), "previous results\n");
+  for (const auto& e : fs::directory_iterator(dir_)) {
+    EXPECT_EQ(e.path().string().find(".tmp"), std::string::npos) << "temporary left: " << e.path();
+  }
+}
+
+TEST_F(CliTest, UsageErrorExitsTwo) {
+  EXPECT_EQ(run_feedtune("simulate").exit_code, 2);
+  EXPECT_EQ(run_feedtune("no-such-command").exit_code, 2);
+  EXPECT_EQ(run_feedtune("--help").exit_code, 0);
+}
+
+TEST_F(CliTest, GainsListsBounds) {
+  const CommandResult r = run_feedtune("gains pid");
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_NE(r.output.find("ki"), std::string::npos);
+  EXPECT_EQ(run_feedtune("gains nonsense").exit_code, 2);
+}
+
+TEST_F(CliTest, DivergentRunIsReportedNotCrashed) {
+  nlohmann::json j = minimal();
+  j["controllers"][0]["gains"] = {{"kp", 1e9}, {"kd", 1e7}};
+  j["initial_offset_m"] = {1e-6, 0.0};
+  const std::string out = path("o.json");
+  const CommandResult r = run_feedtune("simulate " + write("s.json", j.dump()) + " -q -o " + out);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  std::ifstream in(out);
+  const nlohmann::json res = nlohmann::json::parse(in);
+  EXPECT_NE(res["runs"][0]["status"], "completed");
+  EXPECT_FALSE(res["runs"][0]["reason"].get<std::string>().empty());
+}
+
+}  // namespace

@@ -1,0 +1,339 @@
+// Tests of the contour error (notes section 4): the exact local search and its approximations.
+
+#include "metrics/contour_error.h"
+#include "trajectory/builtin.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <stdexcept>
+#include <vector>
+
+namespace feedtune {
+namespace {
+
+using Eigen::Vector2d;
+
+/// Unit normal to the left of the direction of travel. Where the path is at rest, the
+/// direction of travel is that of the first non-zero derivative (acceleration, then jerk).
+Vector2d left_normal(const PathSample& s) {
+  Vector2d direction = s.velocity;
+  if (direction.squaredNorm() == 0.0) direction = s.acceleration;
+  if (direction.squaredNorm() == 0.0) direction = s.jerk;
+  direction.normalize();
+  return Vector2d(-direction.y(), direction.x());
+}
+
+/// Unit vector from the centre (0, -R) of paper 001's circle to the path point.
+Vector2d outward(const Vector2d& position, double radius) {
+  return (position - Vector2d(0.0, -radius)).normalized();
+}
+
+// The exact contour error is |p - r(t*)| with t* found to ~1e-12 s; since the distance is
+// stationary in t* at the optimum, the only first-order error is the rounding of p - r, a few
+// eps of the 2 cm radius (~1e-17 m). 1e-13 m leaves room for points where the search ends on
+// the flat bottom of phi near a standstill, and is still 1e-8 of the smallest offset tested.
+constexpr double kDistanceTolerance = 1e-13;  // [m]
+// The nearest point is r(t) itself; where the path moves, t* is found to the Newton tolerance
+// and the foot lies within |v| * 1e-12 s of r(t). Near a standstill t* is less determined, but
+// the foot position still is: phi grows like |v|^2 dt^2 there too.
+constexpr double kFootTolerance = 1e-10;  // [m]
+
+// ---------------------------------------------------------------------------------------
+// Circle at a constant radial offset
+
+struct CircleCase {
+  const char* label;
+  CircleOptions options;
+};
+
+TEST(ContourErrorCircle, ConstantRadialOffsetIsRecoveredWithItsSignEverywhere) {
+  const CircleCase cases[] = {
+      {"no ramp", CircleOptions{}},
+      {"ramp 0.2 s", CircleOptions{.radius_m = 0.02, .frequency_hz = 1.0, .duration_s = 1.2,
+                                   .ramp_in_s = 0.2}},
+  };
+  // The circle runs clockwise (x = R sin, y = R cos - R), so its left is the outside: an
+  // outward offset is positive, an inward one negative.
+  const double offsets[] = {5e-6, -5e-6, 1e-4, -2e-3};
+  std::vector<double> times = {0.0, 1e-9, 1e-6, 1e-4, 1e-3, 0.01, 0.1};
+  for (int i = 1; i < 200; ++i) times.push_back(static_cast<double>(i) / 200.0);
+
+  for (const CircleCase& c : cases) {
+    const TrajectoryPtr path = make_circle(c.options);
+    std::vector<double> sample_times = times;
+    sample_times.push_back(path->duration() - 1e-6);
+    sample_times.push_back(path->duration());
+    for (const double t : sample_times) {
+      const Vector2d on_path = path->evaluate(t).position;
+      for (const double offset : offsets) {
+        const Vector2d p = on_path + offset * outward(on_path, c.options.radius_m);
+        // The guess is the reference time itself, or a little off either way as in tracking.
+        for (const double guess : {t, t + 0.01, t - 0.01}) {
+          const ContourPoint found = contour_error(*path, p, guess);
+          EXPECT_NEAR(found.signed_distance, offset, kDistanceTolerance)
+              << c.label << ", t = " << t << ", guess " << guess;
+          EXPECT_LE((path->evaluate(found.path_time).position - on_path).norm(), kFootTolerance)
+              << c.label << ", t = " << t << ", guess " << guess << ", found t* = "
+              << found.path_time;
+        }
+      }
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------------------
+// Butterfly: standstills at both ends and self-intersections
+
+TEST(ContourErrorButterfly, TracksAConstantNormalOffsetAlongTheWholePath) {
+  const TrajectoryPtr path = make_butterfly({});
+  // 5 um is far below the tightest turn radius (0.18 mm, at the origin), so the foot of the
+  // normal is the nearest point of the local branch.
+  constexpr double kOffset = 5e-6;        // [m]
+  constexpr double kReferenceLead = 2e-3;  // [s] the reference runs a little ahead, as in tracking
+  constexpr int kSamples = 4000;
+  for (const double side : {1.0, -1.0}) {
+    for (int i = 0; i <= kSamples; ++i) {
+      const double t = path->duration() * static_cast<double>(i) / kSamples;
+      const PathSample s = path->evaluate(t);
+      const Vector2d p = s.position + side * kOffset * left_normal(s);
+      const ContourPoint found = contour_error(*path, p, t + kReferenceLead);
+      EXPECT_NEAR(found.signed_distance, side * kOffset, kDistanceTolerance) << "t = " << t;
+      EXPECT_LE((path->evaluate(found.path_time).position - s.position).norm(), kFootTolerance)
+          << "t = " << t << ", found t* = " << found.path_time;
+    }
+  }
+}
+
+TEST(ContourErrorButterfly, StartAndEndAtTheOriginAreNotConfused) {
+  // The butterfly is closed: r(0) = r(T) = 0. A point near the origin belongs to the start
+  // when the reference is at the start, and to the end when it is at the end.
+  const TrajectoryPtr path = make_butterfly({});
+  const double end = path->duration();
+  constexpr double kNearOrigin = 3e-6;  // [m]
+  for (const Vector2d& p : {Vector2d(kNearOrigin, kNearOrigin), Vector2d(-kNearOrigin, -kNearOrigin),
+                            Vector2d(0.0, kNearOrigin), Vector2d(kNearOrigin, 0.0)}) {
+    for (const double guess : {0.0, 0.05, 0.2}) {
+      const ContourPoint found = contour_error(*path, p, guess);
+      EXPECT_LE(found.path_time, guess + ContourErrorOptions{}.window_s) << p.transpose();
+      EXPECT_LE(std::abs(found.signed_distance), p.norm() + kDistanceTolerance);
+    }
+    for (const double guess : {end, end - 0.05, end - 0.2}) {
+      const ContourPoint found = contour_error(*path, p, guess);
+      EXPECT_GE(found.path_time, guess - ContourErrorOptions{}.window_s) << p.transpose();
+      EXPECT_LE(std::abs(found.signed_distance), p.norm() + kDistanceTolerance);
+    }
+  }
+  // At both ends the path leaves/arrives along +x, so the point above the origin is on the
+  // left at both ends.
+  EXPECT_NEAR(contour_error(*path, Vector2d(0.0, kNearOrigin), 0.0).signed_distance, kNearOrigin,
+              kDistanceTolerance);
+  EXPECT_NEAR(contour_error(*path, Vector2d(0.0, kNearOrigin), end).signed_distance, kNearOrigin,
+              kDistanceTolerance);
+  EXPECT_NEAR(contour_error(*path, Vector2d(0.0, -kNearOrigin), end).signed_distance, -kNearOrigin,
+              kDistanceTolerance);
+}
+
+/// Times at which the butterfly passes through P = (0, -A (e - 2)), the pole of its polar form
+/// x + i (y + A (e - 2)) = A r(u) e^{i (pi/2 - u)}: every zero of r(u) = e^{cos u} - 2 cos 4u
+/// maps to P, so P is a point where several branches of the path cross. Found as the minima of
+/// |r(t) - P| on a fine grid, refined by bisection on d/dt |r(t) - P|^2 = 2 (r - P) . v.
+std::vector<double> pole_passes(const Trajectory& path, const Vector2d& pole) {
+  const auto slope = [&](double t) {
+    const PathSample s = path.evaluate(t);
+    return (s.position - pole).dot(s.velocity);
+  };
+  const auto distance = [&](double t) { return (path.evaluate(t).position - pole).norm(); };
+  std::vector<double> passes;
+  constexpr int kGrid = 20000;
+  const double step = path.duration() / kGrid;
+  for (int i = 1; i < kGrid; ++i) {
+    const double t = step * i;
+    if (!(slope(t - step) < 0.0 && slope(t + step) > 0.0)) continue;
+    if (distance(t) > distance(t - step) || distance(t) > distance(t + step)) continue;
+    double left = t - step;
+    double right = t + step;
+    for (int k = 0; k < 100; ++k) {
+      const double mid = 0.5 * (left + right);
+      (slope(mid) < 0.0 ? left : right) = mid;
+    }
+    const double pass = 0.5 * (left + right);
+    if (distance(pass) < 1e-12) passes.push_back(pass);
+  }
+  return passes;
+}
+
+TEST(ContourErrorButterfly, PointNearASelfIntersectionStaysOnItsOwnBranch) {
+  const TrajectoryPtr path = make_butterfly({});
+  const double amplitude = ButterflyOptions{}.amplitude_m;
+  const Vector2d pole(0.0, -amplitude * (std::numbers::e - 2.0));
+  const std::vector<double> passes = pole_passes(*path, pole);
+  // Six branches cross at the pole (measured t = 3.363, 3.882, 4.708, 5.292, 6.118, 6.637 s).
+  ASSERT_EQ(passes.size(), 6u);
+
+  const double window = ContourErrorOptions{}.window_s;
+  for (std::size_t k = 0; k + 1 < passes.size(); ++k) {
+    // The passes are further apart in time than the window, so each search window holds one
+    // branch through the pole: the premise of "local".
+    ASSERT_GT(passes[k + 1] - passes[k], 2.0 * window);
+  }
+
+  constexpr double kOffset = 2e-6;  // [m] off the pole, along the normal of one branch
+  for (const double pass : passes) {
+    const PathSample own = path->evaluate(pass);
+    const Vector2d p = pole + kOffset * left_normal(own);
+
+    // A global search over the whole path finds another branch nearer than ours: a point off
+    // a crossing is nearer the crossing branch, by the factor |cos| of the crossing angle.
+    double global_distance = std::numeric_limits<double>::infinity();
+    double global_time = 0.0;
+    constexpr int kGlobalSamples = 400000;  // 25 us apart: < 3 nm of path at the pole
+    for (int i = 0; i <= kGlobalSamples; ++i) {
+      const double t = path->duration() * static_cast<double>(i) / kGlobalSamples;
+      const double d = (path->evaluate(t).position - p).norm();
+      if (d < global_distance) {
+        global_distance = d;
+        global_time = t;
+      }
+    }
+    EXPECT_LT(global_distance, 0.999 * kOffset) << "pass at " << pass;
+    EXPECT_GT(std::abs(global_time - pass), window) << "pass at " << pass;
+
+    // The local search, started from guesses on our branch, keeps our branch.
+    for (const double lead : {0.0, 0.02, -0.05, 0.15, -0.2}) {
+      const ContourPoint found = contour_error(*path, p, pass + lead);
+      EXPECT_NEAR(found.path_time, pass, 1e-9) << "pass at " << pass << ", lead " << lead;
+      EXPECT_NEAR(found.signed_distance, kOffset, kDistanceTolerance)
+          << "pass at " << pass << ", lead " << lead;
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------------------
+// Window, points on the path, misuse
+
+TEST(ContourErrorWindow, SearchStaysInsideTheWindow) {
+  const TrajectoryPtr path = make_circle({});
+  const ContourErrorOptions options{.window_s = 0.1};
+  // A point beside r(0.5) with the reference at 0.2: the nearest point inside the window is
+  // its end, r(0.3), and it is not the foot of a normal.
+  const Vector2d on_path = path->evaluate(0.5).position;
+  const Vector2d p = on_path + 1e-5 * outward(on_path, 0.02);
+  const ContourPoint found = contour_error(*path, p, 0.2, options);
+  EXPECT_NEAR(found.path_time, 0.3, 1e-12);
+  EXPECT_NEAR(std::abs(found.signed_distance), (p - path->evaluate(0.3).position).norm(), 1e-15);
+}
+
+TEST(ContourErrorWindow, PointsOnThePathAreAtZeroDistance) {
+  const TrajectoryPtr paths[] = {make_butterfly({}), make_circle({}),
+                                 make_circle({.duration_s = 1.0, .ramp_in_s = 0.3}),
+                                 make_heart({})};
+  for (const TrajectoryPtr& path : paths) {
+    for (int i = 0; i <= 400; ++i) {
+      const double t = path->duration() * static_cast<double>(i) / 400.0;
+      const ContourPoint found = contour_error(*path, path->evaluate(t).position, t);
+      EXPECT_LE(std::abs(found.signed_distance), kDistanceTolerance) << path->name() << " t = " << t;
+    }
+  }
+}
+
+TEST(ContourErrorWindow, RejectsMisuseAndPropagatesNonFinitePoints) {
+  const TrajectoryPtr path = make_circle({});
+  const Vector2d p(0.001, 0.0);
+  EXPECT_THROW(contour_error(*path, p, 0.0, {.window_s = 0.0}), std::invalid_argument);
+  EXPECT_THROW(contour_error(*path, p, 0.0, {.max_iterations = -1}), std::invalid_argument);
+  EXPECT_THROW(contour_error(*path, p, 0.0, {.tolerance_s = 0.0}), std::invalid_argument);
+  EXPECT_THROW(contour_error(*path, p, std::numeric_limits<double>::quiet_NaN()),
+               std::invalid_argument);
+  const ContourPoint diverged =
+      contour_error(*path, Vector2d(std::numeric_limits<double>::quiet_NaN(), 0.0), 0.5);
+  EXPECT_TRUE(std::isnan(diverged.signed_distance));
+  // Without Newton iterations the scan alone still finds the exact point.
+  const Vector2d on_path = path->evaluate(0.4).position;
+  const Vector2d beside = on_path - 1e-5 * outward(on_path, 0.02);
+  EXPECT_NEAR(contour_error(*path, beside, 0.45, {.max_iterations = 0}).path_time,
+              contour_error(*path, beside, 0.45).path_time, 1e-10);
+}
+
+// ---------------------------------------------------------------------------------------
+// Approximations
+
+TEST(ContourErrorApproximation, AgreesWithTheExactValueForSmallOffsetsOnACircle) {
+  constexpr double kRadius = 0.02;
+  const TrajectoryPtr path = make_circle({.radius_m = kRadius});
+  for (int i = 0; i <= 100; ++i) {
+    const double t = 0.05 + 0.9 * static_cast<double>(i) / 100.0;
+    const PathSample reference = path->evaluate(t);
+    for (const double offset : {1e-6, -1e-6, 1e-5, -1e-5}) {
+      // The actual point lags the reference by `lag` along the circle and sits `offset` off it.
+      for (const double lag : {0.0, 1e-4, 1e-3}) {
+        const Vector2d behind = path->evaluate(t - lag).position;
+        const Vector2d p = behind + offset * outward(behind, kRadius);
+        const double exact = contour_error(*path, p, t).signed_distance;
+        ASSERT_NEAR(exact, offset, kDistanceTolerance);
+        // The osculating circle of a circle is the circle: the circular approximation is
+        // exact up to rounding of the tracking error, whatever the lag.
+        EXPECT_NEAR(contour_error_circular(reference, p), exact, 1e-15) << "lag " << lag;
+        // The tangent line departs from the circle by |e|^2 / 2R over a tracking error e.
+        const double tracking_error = (p - reference.position).norm();
+        const double tangent_bound = tracking_error * tracking_error / kRadius + 1e-16;
+        EXPECT_NEAR(contour_error_tangential(reference, p), exact, tangent_bound) << "lag " << lag;
+      }
+    }
+  }
+}
+
+TEST(ContourErrorApproximation, AgreesWithTheExactValueOnTheButterflyToSecondOrder) {
+  // Away from the standstills, for an offset of 1 um and a lag of 1 ms (<= 95 nm along the
+  // path), both approximations err by O(kappa |e|^2) <= |e|^2 / 0.18 mm ~ 6e-9 m.
+  const TrajectoryPtr path = make_butterfly({});
+  constexpr double kOffset = 1e-6;
+  constexpr double kLag = 1e-3;
+  for (int i = 1; i < 1000; ++i) {
+    const double t = path->duration() * static_cast<double>(i) / 1000.0;
+    const PathSample behind = path->evaluate(t - kLag);
+    const Vector2d p = behind.position + kOffset * left_normal(behind);
+    const PathSample reference = path->evaluate(t);
+    const double exact = contour_error(*path, p, t).signed_distance;
+    ASSERT_NEAR(exact, kOffset, 1e-12) << "t = " << t;
+    const double e = (p - reference.position).norm();
+    const double bound = e * e / 0.18e-3 + 1e-15;
+    EXPECT_NEAR(contour_error_tangential(reference, p), exact, bound) << "t = " << t;
+    EXPECT_NEAR(contour_error_circular(reference, p), exact, bound) << "t = " << t;
+  }
+}
+
+TEST(ContourErrorApproximation, CircularBecomesTangentialOnStraightPieces) {
+  PathSample straight;
+  straight.position = Vector2d(0.1, 0.2);
+  straight.velocity = Vector2d(0.05, 0.0);
+  const Vector2d p(0.1003, 0.2 - 4e-6);
+  EXPECT_DOUBLE_EQ(contour_error_tangential(straight, p), -4e-6);
+  EXPECT_DOUBLE_EQ(contour_error_circular(straight, p), -4e-6);
+  // A barely curved piece (radius 1 km) stays continuous with the straight one.
+  straight.acceleration = Vector2d(0.0, 0.05 * 0.05 / 1000.0);
+  EXPECT_NEAR(contour_error_circular(straight, p), -4e-6, 1e-12);
+}
+
+TEST(ContourErrorApproximation, UseTheDirectionOfTravelWhereTheReferenceIsAtRest) {
+  PathSample rest;  // at the origin, about to move along +x through its acceleration
+  rest.acceleration = Vector2d(1.0, 0.0);
+  EXPECT_DOUBLE_EQ(contour_error_tangential(rest, Vector2d(0.0, 3e-6)), 3e-6);
+  EXPECT_DOUBLE_EQ(contour_error_circular(rest, Vector2d(0.0, -3e-6)), -3e-6);
+  rest.acceleration = Vector2d::Zero();
+  rest.jerk = Vector2d(0.0, 2.0);  // about to move along +y: +x is on its right
+  EXPECT_DOUBLE_EQ(contour_error_tangential(rest, Vector2d(3e-6, 0.0)), -3e-6);
+  rest.jerk = Vector2d::Zero();  // no direction at all: the distance to the point remains
+  EXPECT_DOUBLE_EQ(contour_error_tangential(rest, Vector2d(3e-6, 4e-6)), 5e-6);
+  // The butterfly at t = 0 is such a point (v = a = 0): the tangential value agrees with the
+  // exact one in sign and size.
+  const TrajectoryPtr butterfly = make_butterfly({});
+  const PathSample start = butterfly->evaluate(0.0);
+  EXPECT_DOUBLE_EQ(contour_error_tangential(start, Vector2d(0.0, 3e-6)), 3e-6);
+}
+
+}  // namespace
+}  // namespace feedtune
