@@ -30,7 +30,7 @@ endif()
 add_library(feedtune_options INTERFACE)
 target_compile_options(feedtune_options INTERFACE ${FEEDTUNE_WARNINGS})
 if(FEEDTUNE_SANITIZE)
-  target_compile_options(feedtune_options INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer)
+  target_compile_options(feedtune_options INTERFACE -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
   target_link_options(feedtune_options INTERFACE -fsanitize=address,undefined)
 endif()
 

@@ -10,3 +10,7 @@ target_compile_definitions(feedtune_tests PRIVATE
   FEEDTUNE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_dependencies(feedtune_tests feedtune)
 gtest_discover_tests(feedtune_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+
+if(FEEDTUNE_BENCHMARKS)
+  add_subdirectory(bench)
+endif()

@@ -310,12 +310,15 @@ TEST(ContourErrorApproximation, CircularBecomesTangentialOnStraightPieces) {
   PathSample straight;
   straight.position = Vector2d(0.1, 0.2);
   straight.velocity = Vector2d(0.05, 0.0);
-  const Vector2d p(0.1003, 0.2 - 4e-6);
-  EXPECT_DOUBLE_EQ(contour_error_tangential(straight, p), -4e-6);
-  EXPECT_DOUBLE_EQ(contour_error_circular(straight, p), -4e-6);
-  // A barely curved piece (radius 1 km) stays continuous with the straight one.
-  straight.acceleration = Vector2d(0.0, 0.05 * 0.05 / 1000.0);
-  EXPECT_NEAR(contour_error_circular(straight, p), -4e-6, 1e-12);
+  const Vector2d p(0.1003, 0.2 - 4e-6);  // 0.3 mm along, 4 um to the right
+  constexpr double kRounding = 1e-16;     // [m] representing p and 0.2 - 4e-6
+  EXPECT_NEAR(contour_error_tangential(straight, p), -4e-6, kRounding);
+  EXPECT_NEAR(contour_error_circular(straight, p), -4e-6, kRounding);
+  // Bent to a radius of 1 km to the left, the circle's distance grows by the sagitta of the
+  // along-track offset, s^2 / 2R = 4.5e-11 m: computed without cancellation at that radius.
+  constexpr double kRadius = 1000.0;
+  straight.acceleration = Vector2d(0.0, 0.05 * 0.05 / kRadius);
+  EXPECT_NEAR(contour_error_circular(straight, p), -4e-6 - 0.5 * 3e-4 * 3e-4 / kRadius, kRounding);
 }
 
 TEST(ContourErrorApproximation, UseTheDirectionOfTravelWhereTheReferenceIsAtRest) {

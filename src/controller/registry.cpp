@@ -1,6 +1,7 @@
 #include "controller/registry.h"
 
 #include "controller/pid.h"
+#include "controller/recursive_terminal_smc.h"
 
 #include <fmt/format.h>
 
@@ -29,6 +30,18 @@ const std::vector<Registration>& registry() {
   static const std::vector<Registration> r = {
       registration<PdFeedforwardController>("pd"),
       registration<PidController>("pid"),
+      Registration{"so_rtsm",
+                   [] { return RecursiveTerminalSmc::gain_specs(RecursiveTerminalSmc::Variant::kSoRtsm); },
+                   [](const GainVector& g, const FeedDrive& n, double ts) -> ControllerPtr {
+                     return std::make_shared<const RecursiveTerminalSmc>(
+                         RecursiveTerminalSmc::Variant::kSoRtsm, g, n, ts);
+                   }},
+      Registration{"artsm",
+                   [] { return RecursiveTerminalSmc::gain_specs(RecursiveTerminalSmc::Variant::kProposed); },
+                   [](const GainVector& g, const FeedDrive& n, double ts) -> ControllerPtr {
+                     return std::make_shared<const RecursiveTerminalSmc>(
+                         RecursiveTerminalSmc::Variant::kProposed, g, n, ts);
+                   }},
   };
   return r;
 }

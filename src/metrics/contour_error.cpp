@@ -50,24 +50,38 @@ DistanceProbe probe(const Trajectory& path, const Vector2d& p, double t) {
   return result;
 }
 
-/// How much a computed phi may exceed the true one from rounding alone: p - r carries an
-/// absolute error of a few eps * scale, so phi one of a few eps * scale * |p - r|.
-double rounding_slack(const DistanceProbe& at) {
-  return 8.0 * kEpsilon * at.scale * (std::sqrt(2.0 * at.phi) + kEpsilon * at.scale);
+/// The rounding noise of a computed phi. Evaluating r(t) takes a few dozen roundings of
+/// terms about as large as the coordinates (|p| + |r| stands for them), so p - r is uncertain
+/// by dr ~ kNoiseRoundings eps scale and phi by |p - r| dr. Near the origin the terms of r
+/// (A cos u r(u) and A (e - 2) for the butterfly) are far larger than r itself, so dr has an
+/// absolute floor as well, kDistanceResolution: 1e-15 m, a millionth of a nanometre, the
+/// rounding of coordinates of a few metres. Below this noise phi cannot tell two path times
+/// apart; the distance is then known to ~dr, which is all that matters, not t*.
+constexpr double kNoiseRoundings = 64.0;
+constexpr double kDistanceResolution = 1e-15;  // [m]
+double phi_noise(const DistanceProbe& at) {
+  const double position_noise = kNoiseRoundings * kEpsilon * at.scale + kDistanceResolution;
+  return position_noise * (std::sqrt(2.0 * at.phi) + position_noise);
 }
 
-/// Plain (undamped) Newton on phi from `start`, each iterate clamped to [lo, hi]. Returns true
-/// when the step fell below the tolerance at positive curvature (a local minimum, or a
-/// window end the minimum lies beyond); false when the curvature is not positive, a step
-/// did not decrease phi, or the iterations ran out. `best` is the last accepted iterate.
+/// Plain (undamped) Newton on phi from `best`, each iterate clamped to [lo, hi]. Returns true
+/// on convergence at positive curvature: the step fell below the tolerance, or the decrease
+/// the quadratic model predicts for it fell below the rounding noise of phi (a local minimum,
+/// or a window end the minimum lies beyond). Returns false when the curvature is not
+/// positive, a step did not decrease phi, or the iterations ran out. `best` is then the last
+/// accepted iterate.
 bool newton_search(const Trajectory& path, const Vector2d& p, double lo, double hi,
                    const ContourErrorOptions& options, DistanceProbe& best) {
   for (int iteration = 0; iteration < options.max_iterations; ++iteration) {
     if (!(best.d2phi > 0.0)) return false;
     const double next = std::clamp(best.t - best.dphi / best.d2phi, lo, hi);
-    if (std::abs(next - best.t) <= options.tolerance_s) return true;
+    const double step = next - best.t;
+    if (std::abs(step) <= options.tolerance_s) return true;
+    const double noise = phi_noise(best);
+    const double predicted_decrease = -step * (best.dphi + 0.5 * best.d2phi * step);
+    if (predicted_decrease <= noise) return true;
     const DistanceProbe trial = probe(path, p, next);
-    if (!(trial.phi <= best.phi + rounding_slack(best))) return false;
+    if (!(trial.phi <= best.phi + noise)) return false;
     best = trial;
   }
   return false;
