@@ -53,8 +53,8 @@ struct CircleCase {
 TEST(ContourErrorCircle, ConstantRadialOffsetIsRecoveredWithItsSignEverywhere) {
   const CircleCase cases[] = {
       {"no ramp", CircleOptions{}},
-      {"ramp 0.2 s", CircleOptions{.radius_m = 0.02, .frequency_hz = 1.0, .duration_s = 1.2,
-                                   .ramp_in_s = 0.2}},
+      {"ramp 0.2 s",
+       CircleOptions{.radius_m = 0.02, .frequency_hz = 1.0, .duration_s = 1.2, .ramp_in_s = 0.2}},
   };
   // The circle runs clockwise (x = R sin, y = R cos - R), so its left is the outside: an
   // outward offset is positive, an inward one negative.
@@ -77,8 +77,8 @@ TEST(ContourErrorCircle, ConstantRadialOffsetIsRecoveredWithItsSignEverywhere) {
           EXPECT_NEAR(found.signed_distance, offset, kDistanceTolerance)
               << c.label << ", t = " << t << ", guess " << guess;
           EXPECT_LE((path->evaluate(found.path_time).position - on_path).norm(), kFootTolerance)
-              << c.label << ", t = " << t << ", guess " << guess << ", found t* = "
-              << found.path_time;
+              << c.label << ", t = " << t << ", guess " << guess
+              << ", found t* = " << found.path_time;
         }
       }
     }
@@ -92,7 +92,7 @@ TEST(ContourErrorButterfly, TracksAConstantNormalOffsetAlongTheWholePath) {
   const TrajectoryPtr path = make_butterfly({});
   // 5 um is far below the tightest turn radius (0.18 mm, at the origin), so the foot of the
   // normal is the nearest point of the local branch.
-  constexpr double kOffset = 5e-6;        // [m]
+  constexpr double kOffset = 5e-6;         // [m]
   constexpr double kReferenceLead = 2e-3;  // [s] the reference runs a little ahead, as in tracking
   constexpr int kSamples = 4000;
   for (const double side : {1.0, -1.0}) {
@@ -114,8 +114,9 @@ TEST(ContourErrorButterfly, StartAndEndAtTheOriginAreNotConfused) {
   const TrajectoryPtr path = make_butterfly({});
   const double end = path->duration();
   constexpr double kNearOrigin = 3e-6;  // [m]
-  for (const Vector2d& p : {Vector2d(kNearOrigin, kNearOrigin), Vector2d(-kNearOrigin, -kNearOrigin),
-                            Vector2d(0.0, kNearOrigin), Vector2d(kNearOrigin, 0.0)}) {
+  for (const Vector2d& p :
+       {Vector2d(kNearOrigin, kNearOrigin), Vector2d(-kNearOrigin, -kNearOrigin),
+        Vector2d(0.0, kNearOrigin), Vector2d(kNearOrigin, 0.0)}) {
     for (const double guess : {0.0, 0.05, 0.2}) {
       const ContourPoint found = contour_error(*path, p, guess);
       EXPECT_LE(found.path_time, guess + ContourErrorOptions{}.window_s) << p.transpose();
@@ -235,7 +236,8 @@ TEST(ContourErrorWindow, PointsOnThePathAreAtZeroDistance) {
     for (int i = 0; i <= 400; ++i) {
       const double t = path->duration() * static_cast<double>(i) / 400.0;
       const ContourPoint found = contour_error(*path, path->evaluate(t).position, t);
-      EXPECT_LE(std::abs(found.signed_distance), kDistanceTolerance) << path->name() << " t = " << t;
+      EXPECT_LE(std::abs(found.signed_distance), kDistanceTolerance)
+          << path->name() << " t = " << t;
     }
   }
 }
@@ -311,7 +313,7 @@ TEST(ContourErrorApproximation, CircularBecomesTangentialOnStraightPieces) {
   straight.position = Vector2d(0.1, 0.2);
   straight.velocity = Vector2d(0.05, 0.0);
   const Vector2d p(0.1003, 0.2 - 4e-6);  // 0.3 mm along, 4 um to the right
-  constexpr double kRounding = 1e-16;     // [m] representing p and 0.2 - 4e-6
+  constexpr double kRounding = 1e-16;    // [m] representing p and 0.2 - 4e-6
   EXPECT_NEAR(contour_error_tangential(straight, p), -4e-6, kRounding);
   EXPECT_NEAR(contour_error_circular(straight, p), -4e-6, kRounding);
   // Bent to a radius of 1 km to the left, the circle's distance grows by the sagitta of the

@@ -123,19 +123,19 @@ INSTANTIATE_TEST_SUITE_P(
         DerivativeCase{"butterfly_4s_20mm",
                        [] { return make_butterfly({.period_s = 4.0, .amplitude_m = 0.02}); }},
         DerivativeCase{"circle", [] { return make_circle({}); }},
-        DerivativeCase{"circle_with_ramp",
-                       [] {
-                         return make_circle({.radius_m = 0.03,
-                                             .frequency_hz = 1.5,
-                                             .duration_s = 2.0,
-                                             .ramp_in_s = 0.3});
-                       }},
+        DerivativeCase{
+            "circle_with_ramp",
+            [] {
+              return make_circle(
+                  {.radius_m = 0.03, .frequency_hz = 1.5, .duration_s = 2.0, .ramp_in_s = 0.3});
+            }},
         DerivativeCase{"heart", [] { return make_heart({}); }},
-        DerivativeCase{"heart_half_size_two_turns",
-                       [] {
-                         return make_heart({.period_s = 2.0, .duration_s = 4.0, .scale = 0.5});
-                       }}),
-    [](const ::testing::TestParamInfo<DerivativeCase>& case_info) { return case_info.param.label; });
+        DerivativeCase{
+            "heart_half_size_two_turns",
+            [] { return make_heart({.period_s = 2.0, .duration_s = 4.0, .scale = 0.5}); }}),
+    [](const ::testing::TestParamInfo<DerivativeCase>& case_info) {
+      return case_info.param.label;
+    });
 
 // ---------------------------------------------------------------------------------------
 // Butterfly
@@ -183,8 +183,8 @@ TEST(TrajectoryButterfly, ExtentsAndPeaksMatchTheNotes) {
   EXPECT_NEAR(high.y(), 24.113e-3, kExtentTolerance);
   // The notes' "88 mm/s" is the peak of one axis, |y'| = 87.90 mm/s; the path speed |v|
   // peaks higher, at 95.30 mm/s (t = 4.66 s). The 0.47 m/s^2 is |a| = |y''| at t = T/2.
-  constexpr double kSpeedTolerance = 0.05e-3;         // [m/s]
-  constexpr double kAccelerationTolerance = 0.5e-3;   // [m/s^2]
+  constexpr double kSpeedTolerance = 0.05e-3;        // [m/s]
+  constexpr double kAccelerationTolerance = 0.5e-3;  // [m/s^2]
   EXPECT_NEAR(peak_axis_speed, 87.90e-3, kSpeedTolerance);
   EXPECT_NEAR(peak_speed, 95.30e-3, kSpeedTolerance);
   EXPECT_NEAR(peak_acceleration, 0.4719, kAccelerationTolerance);
@@ -243,8 +243,8 @@ TEST(TrajectoryCircle, IsTheCircleOfPaper001) {
 
 TEST(TrajectoryCircle, RampStartsAtRestAndJoinsContinuously) {
   constexpr double kRamp = 0.25;
-  const CircleOptions options{.radius_m = 0.02, .frequency_hz = 1.0, .duration_s = 2.0,
-                              .ramp_in_s = kRamp};
+  const CircleOptions options{
+      .radius_m = 0.02, .frequency_hz = 1.0, .duration_s = 2.0, .ramp_in_s = kRamp};
   const TrajectoryPtr ramped = make_circle(options);
   const PathSample start = ramped->evaluate(0.0);
   EXPECT_EQ(start.position, Vector2d::Zero());
@@ -431,8 +431,10 @@ TEST(UserPathSpline, IsTwiceContinuouslyDifferentiableAtTheKnots) {
     const PathSample left = path->evaluate(knot - kGap);
     const PathSample right = path->evaluate(knot + kGap);
     // Each level moves by at most (bound of its derivative) * 2 gap, plus rounding.
-    EXPECT_LE((right.velocity - left.velocity).norm(), 2.0 * kGap * acceleration_bound * 1.01 + 1e-15);
-    EXPECT_LE((right.acceleration - left.acceleration).norm(), 2.0 * kGap * jerk_bound * 1.01 + 1e-13);
+    EXPECT_LE((right.velocity - left.velocity).norm(),
+              2.0 * kGap * acceleration_bound * 1.01 + 1e-15);
+    EXPECT_LE((right.acceleration - left.acceleration).norm(),
+              2.0 * kGap * jerk_bound * 1.01 + 1e-13);
   }
 }
 
@@ -456,8 +458,9 @@ TEST(UserPathSpline, DerivativesMatchFiniteDifferencesInsideEachPiece) {
       const PathSample minus = path->evaluate(t - kStep);
       const PathSample here = path->evaluate(t);
       const Vector2d cubic_term = here.jerk * (kStep * kStep / 6.0);
-      EXPECT_LE(((plus.position - minus.position) / (2 * kStep) - here.velocity - cubic_term).norm(),
-                kTolerance);
+      EXPECT_LE(
+          ((plus.position - minus.position) / (2 * kStep) - here.velocity - cubic_term).norm(),
+          kTolerance);
       EXPECT_LE(((plus.velocity - minus.velocity) / (2 * kStep) - here.acceleration).norm(),
                 kTolerance);
       EXPECT_LE(((plus.acceleration - minus.acceleration) / (2 * kStep) - here.jerk).norm(),
@@ -492,7 +495,8 @@ TEST(UserPathSpline, PositionErrorFallsWithTheFourthPowerOfTheSpacing) {
 
 TEST(UserPathSpline, RejectsBadPoints) {
   const std::vector<Vector2d> four(4, Vector2d(0.0, 0.0));
-  EXPECT_THROW(make_user_path({0.0, 1.0, 2.0}, {four.begin(), four.end() - 1}, "three"), InputError);
+  EXPECT_THROW(make_user_path({0.0, 1.0, 2.0}, {four.begin(), four.end() - 1}, "three"),
+               InputError);
   EXPECT_THROW(make_user_path({0.0, 1.0, 1.0, 2.0}, four, "repeated time"), InputError);
   EXPECT_THROW(make_user_path({0.0, 1.0, 0.5, 2.0}, four, "decreasing time"), InputError);
   EXPECT_THROW(make_user_path({0.0, 1.0, std::nan(""), 2.0}, four, "nan time"), InputError);
@@ -584,7 +588,8 @@ TEST_F(UserPathLoader, ReportsEachBadCaseWithLineAndColumn) {
   expect_error("# only a comment\n\n", "", "no header");
   expect_error("# comment\nt,x,z\n0,0,0\n", "line 2", "column y is missing");
   expect_error("t,x,x,y\n", "line 1", "more than once");
-  expect_error(std::string("t,x,y\n") + kFourRows + "0.4,abc,0\n", "line 6, column x", "not a number");
+  expect_error(std::string("t,x,y\n") + kFourRows + "0.4,abc,0\n", "line 6, column x",
+               "not a number");
   expect_error("t,x,y\n0,0,\n", "line 2, column y", "not a number");
   expect_error("t,x,y\n0,0,0\n0.1,1e999,0\n", "line 3, column x", "out of the range");
   expect_error("t,x,y\n0,0,0\n0.1,0,nan\n", "line 3, column y", "finite");

@@ -31,13 +31,13 @@ void print_summary(const Scenario& scenario, const std::vector<ScenarioRun>& run
     const RunMetrics& m = run.summary.metrics;
     for (std::size_t i = 0; i < m.axes.size(); ++i) {
       const AxisMetrics& a = m.axes[i];
-      fmt::print("{:<14} {:<13} {:>4} {:>10.4f} {:>10.4f} {:>10.4f} {:>10.2f} {:>9.2f} {:>9.1f}\n",
+      fmt::print("{:<14} {:<13} {:>4} {:>10.4g} {:>10.4g} {:>10.4g} {:>10.2f} {:>9.3g} {:>9.1f}\n",
                  i == 0 ? run.controller_name : "", i == 0 ? to_string(run.summary.status) : "",
                  i == 0 ? "x" : "y", a.tracking.mean_abs * 1e6, a.tracking.max_abs * 1e6,
                  a.convergence_time_s, a.energy.net(), a.energy.excess(), a.peak_force_n);
     }
     if (m.has_contour) {
-      fmt::print("{:<14} {:<13} {:>4} rms contour {:.4f} um, max {:.4f} um\n", "", "", "",
+      fmt::print("{:<14} {:<13} {:>4} rms contour {:.4g} um, max {:.4g} um\n", "", "", "",
                  m.contour.exact.rms * 1e6, m.contour.exact.max_abs * 1e6);
     }
     if (!run.summary.reason.empty()) fmt::print("{:<14} reason: {}\n", "", run.summary.reason);

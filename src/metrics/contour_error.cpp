@@ -15,9 +15,10 @@ using Eigen::Vector2d;
 
 constexpr double kEpsilon = std::numeric_limits<double>::epsilon();
 
-/// Samples of the window scanned when Newton fails. 128 intervals of a 0.5 s window are
-/// 4 ms apart: 0.35 mm of the butterfly at its 88 mm/s peak, about the radius of its
-/// tightest turn, so every separate approach of the path to the point is seen.
+/// Samples of the window scanned when Newton fails. 128 intervals of the default 0.5 s
+/// window are 4 ms apart: 0.38 mm of the butterfly at its 95 mm/s peak speed, about the
+/// radius of its tightest turns away from the ends (0.3 mm), so separate approaches of the
+/// path to the point are seen as separate minima.
 constexpr int kScanIntervals = 128;
 
 /// Bound on the bracketed refinement after the scan. Bisection alone shrinks a 4 ms bracket
@@ -36,6 +37,10 @@ struct DistanceProbe {
   double d2phi = 0.0;
   /// |p| + |r(t)| [m]: the magnitude the rounding error of p - r is relative to.
   double scale = 0.0;
+  /// |v|, |a|, |j| at t: bound how far the path point moves over a step.
+  double speed = 0.0;
+  double acceleration = 0.0;
+  double jerk = 0.0;
 };
 
 DistanceProbe probe(const Trajectory& path, const Vector2d& p, double t) {
@@ -47,41 +52,49 @@ DistanceProbe probe(const Trajectory& path, const Vector2d& p, double t) {
   result.dphi = -offset.dot(sample.velocity);
   result.d2phi = sample.velocity.squaredNorm() - offset.dot(sample.acceleration);
   result.scale = p.norm() + sample.position.norm();
+  result.speed = sample.velocity.norm();
+  result.acceleration = sample.acceleration.norm();
+  result.jerk = sample.jerk.norm();
   return result;
 }
 
-/// The rounding noise of a computed phi. Evaluating r(t) takes a few dozen roundings of
-/// terms about as large as the coordinates (|p| + |r| stands for them), so p - r is uncertain
-/// by dr ~ kNoiseRoundings eps scale and phi by |p - r| dr. Near the origin the terms of r
-/// (A cos u r(u) and A (e - 2) for the butterfly) are far larger than r itself, so dr has an
-/// absolute floor as well, kDistanceResolution: 1e-15 m, a millionth of a nanometre, the
-/// rounding of coordinates of a few metres. Below this noise phi cannot tell two path times
-/// apart; the distance is then known to ~dr, which is all that matters, not t*.
+/// The rounding noise of a computed path point. Evaluating r(t) takes a few dozen roundings
+/// of terms about as large as the coordinates (|p| + |r| stands for them). Near the origin
+/// the terms (A cos u r(u) and A (e - 2) for the butterfly) are far larger than r itself, so
+/// the noise has an absolute floor too, kPositionResolution: 1e-15 m, a millionth of a
+/// nanometre, about the rounding of coordinates of a few metres.
 constexpr double kNoiseRoundings = 64.0;
-constexpr double kDistanceResolution = 1e-15;  // [m]
+constexpr double kPositionResolution = 1e-15;  // [m]
+double position_noise(const DistanceProbe& at) {
+  return kNoiseRoundings * kEpsilon * at.scale + kPositionResolution;
+}
+
+/// The rounding noise of a computed phi = |p - r|^2 / 2: |p - r| times the position noise.
+/// phi is large compared with its changes near the optimum (they are second order in the
+/// step), so comparing two values of phi is only meaningful above this.
 double phi_noise(const DistanceProbe& at) {
-  const double position_noise = kNoiseRoundings * kEpsilon * at.scale + kDistanceResolution;
-  return position_noise * (std::sqrt(2.0 * at.phi) + position_noise);
+  const double noise = position_noise(at);
+  return noise * (std::sqrt(2.0 * at.phi) + noise);
 }
 
 /// Plain (undamped) Newton on phi from `best`, each iterate clamped to [lo, hi]. Returns true
-/// on convergence at positive curvature: the step fell below the tolerance, or the decrease
-/// the quadratic model predicts for it fell below the rounding noise of phi (a local minimum,
-/// or a window end the minimum lies beyond). Returns false when the curvature is not
-/// positive, a step did not decrease phi, or the iterations ran out. `best` is then the last
-/// accepted iterate.
+/// on convergence at positive curvature (a local minimum, or a window end the minimum lies
+/// beyond): the step is below the time tolerance, or it would move the path point by less
+/// than the rounding noise of positions, so no later step can matter either. Returns false
+/// when the curvature is not positive, a step raised phi by more than its noise (the
+/// quadratic model overshot), or the iterations ran out; `best` is then the best iterate.
 bool newton_search(const Trajectory& path, const Vector2d& p, double lo, double hi,
                    const ContourErrorOptions& options, DistanceProbe& best) {
   for (int iteration = 0; iteration < options.max_iterations; ++iteration) {
     if (!(best.d2phi > 0.0)) return false;
     const double next = std::clamp(best.t - best.dphi / best.d2phi, lo, hi);
-    const double step = next - best.t;
-    if (std::abs(step) <= options.tolerance_s) return true;
-    const double noise = phi_noise(best);
-    const double predicted_decrease = -step * (best.dphi + 0.5 * best.d2phi * step);
-    if (predicted_decrease <= noise) return true;
+    const double step = std::abs(next - best.t);
+    // Taylor bound on |r(next) - r(t)|; the jerk term keeps it honest at standstills.
+    const double path_move =
+        step * (best.speed + step * (0.5 * best.acceleration + step * best.jerk / 6.0));
+    if (step <= options.tolerance_s || path_move <= position_noise(best)) return true;
     const DistanceProbe trial = probe(path, p, next);
-    if (!(trial.phi <= best.phi + noise)) return false;
+    if (!(trial.phi <= best.phi + phi_noise(best))) return false;
     best = trial;
   }
   return false;
@@ -126,9 +139,8 @@ DistanceProbe scan_window(const Trajectory& path, const Vector2d& p, double lo, 
   DistanceProbe previous = probe(path, p, lo);
   if (previous.phi < best.phi) best = previous;
   for (int i = 1; i <= kScanIntervals; ++i) {
-    const double t = i == kScanIntervals
-                         ? hi
-                         : lo + (hi - lo) * (static_cast<double>(i) / kScanIntervals);
+    const double t =
+        i == kScanIntervals ? hi : lo + (hi - lo) * (static_cast<double>(i) / kScanIntervals);
     const DistanceProbe current = probe(path, p, t);
     if (current.phi < best.phi) best = current;
     if (previous.dphi < 0.0 && current.dphi > 0.0) {
@@ -229,7 +241,8 @@ double contour_error_circular(const PathSample& reference, const Eigen::Vector2d
   if (!(speed > 0.0)) return contour_error_tangential(reference, p);
   const Vector2d tangent = reference.velocity / speed;
   const Vector2d normal(-tangent.y(), tangent.x());  // left of the direction of travel
-  const double curvature = cross(reference.velocity, reference.acceleration) / (speed * speed * speed);
+  const double curvature =
+      cross(reference.velocity, reference.acceleration) / (speed * speed * speed);
   const Vector2d offset = p - reference.position;
   // Signed distance to the osculating circle (centre r + normal / kappa, radius 1/|kappa|),
   //   sgn(kappa) (1/|kappa| - |p - centre|),

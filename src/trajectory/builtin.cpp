@@ -132,8 +132,7 @@ class Circle final : public Trajectory {
     const double clamped = std::clamp(t, 0.0, options_.duration_s);
     const double omega = kTwoPi * options_.frequency_hz;
     const TimeLawJet phase = phase_law(clamped);
-    const TimeLawJet law{omega * phase.u, omega * phase.du, omega * phase.d2u,
-                         omega * phase.d3u};
+    const TimeLawJet law{omega * phase.u, omega * phase.du, omega * phase.d2u, omega * phase.d3u};
 
     const double radius = options_.radius_m;
     const double s = std::sin(law.u);

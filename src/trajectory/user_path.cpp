@@ -176,7 +176,8 @@ bool field_at(std::string_view line, std::size_t index, std::string_view& field)
     start = comma + 1;
   }
   const std::size_t end = line.find(',', start);
-  field = trim(line.substr(start, end == std::string_view::npos ? std::string_view::npos : end - start));
+  field = trim(
+      line.substr(start, end == std::string_view::npos ? std::string_view::npos : end - start));
   return true;
 }
 
@@ -229,7 +230,9 @@ TrajectoryPtr make_user_path(const std::vector<double>& t, const std::vector<Eig
     return "point " + std::to_string(k + 1) + ", " + column;
   };
   for (std::size_t k = 0; k < t.size(); ++k) {
-    if (!std::isfinite(t[k])) throw InputError(source, point_field(k, "t"), format_number(t[k]), "must be finite");
+    if (!std::isfinite(t[k])) {
+      throw InputError(source, point_field(k, "t"), format_number(t[k]), "must be finite");
+    }
     if (!std::isfinite(p[k].x())) {
       throw InputError(source, point_field(k, "x"), format_number(p[k].x()), "must be finite");
     }
@@ -237,9 +240,9 @@ TrajectoryPtr make_user_path(const std::vector<double>& t, const std::vector<Eig
       throw InputError(source, point_field(k, "y"), format_number(p[k].y()), "must be finite");
     }
     if (k > 0 && !(t[k] > t[k - 1])) {
-      throw InputError(source, point_field(k, "t"), format_number(t[k]),
-                       "times must increase strictly (previous point has t = " +
-                           format_number(t[k - 1]) + ")");
+      throw InputError(
+          source, point_field(k, "t"), format_number(t[k]),
+          "times must increase strictly (previous point has t = " + format_number(t[k - 1]) + ")");
     }
   }
 
@@ -268,7 +271,8 @@ TrajectoryPtr load_user_path(const std::string& csv_file) {
   };
 
   if (!next_line()) {
-    throw InputError(csv_file, "", "", "no header row: the file has no lines other than blanks and comments");
+    throw InputError(csv_file, "", "",
+                     "no header row: the file has no lines other than blanks and comments");
   }
 
   // Column index of t, x and y in the header.
@@ -284,8 +288,9 @@ TrajectoryPtr load_user_path(const std::string& csv_file) {
     for (std::size_t c = 0; c < kColumns.size(); ++c) {
       if (key != kColumns[c]) continue;
       if (column_found[c]) {
-        throw InputError(csv_file, line_field(header_line, ""), std::string(name),
-                         "column " + std::string(kColumns[c]) + " appears more than once in the header");
+        throw InputError(
+            csv_file, line_field(header_line, ""), std::string(name),
+            "column " + std::string(kColumns[c]) + " appears more than once in the header");
       }
       column_found[c] = true;
       column_index[c] = i;
@@ -294,8 +299,8 @@ TrajectoryPtr load_user_path(const std::string& csv_file) {
   for (std::size_t c = 0; c < kColumns.size(); ++c) {
     if (!column_found[c]) {
       throw InputError(csv_file, line_field(header_line, ""), line,
-                       "the header must name columns t, x and y; column " + std::string(kColumns[c]) +
-                           " is missing");
+                       "the header must name columns t, x and y; column " +
+                           std::string(kColumns[c]) + " is missing");
     }
   }
 

@@ -1,0 +1,625 @@
+// Closed-loop cost benchmark: what one axis-step of feedtune::simulate() costs on the
+// butterfly, against a flat, hand-written loop of the same maths built with the same flags.
+//
+// Benchmarks (one iteration = one whole run; the counter time_per_axis_step is the CPU time
+// of a run divided by its control samples x axes):
+//   flat/pd                   the yardstick: flat_pd_closed_loop() below
+//   framework/<type>          simulate() with the contour metrics off
+//   framework_contour/<type>  simulate() with the exact contour error on, so the difference
+//                             to framework/<type> is what the contour search costs
+// Target (issue): framework/pd costs at most 1.3 x flat/pd.
+//
+// Checks, each failing its benchmark with SkipWithError:
+//   - allocations: operator new is counted; a 0.1 s and a 1 s simulate() run must allocate
+//     the same number of times (nothing per step), and the flat loop not at all;
+//   - same maths: before it is timed, the flat loop's tracking errors and energies must equal
+//     simulate()'s on the same case.
+//
+// After the benchmarks it prints the medians over the repetitions, framework / flat and the
+// allocation counts. Extra flag after Google Benchmark's own: --duration_s=<s>, the simulated
+// time per run (default 10 s, the whole butterfly).
+
+#include "controller/registry.h"
+#include "disturbance/disturbance.h"
+#include "plant/feed_drive.h"
+#include "sim/simulator.h"
+#include "trajectory/builtin.h"
+
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <array>
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <map>
+#include <memory>
+#include <new>
+#include <string>
+#include <string_view>
+#include <vector>
+
+// ---------------------------------------------------------------------------------------
+// Allocation counter: every global operator new of the program goes through here.
+
+namespace {
+
+std::atomic<long long> g_allocations{0};
+
+long long allocations_so_far() { return g_allocations.load(std::memory_order_relaxed); }
+
+void* counted_allocate(std::size_t size) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
+  throw std::bad_alloc();
+}
+
+void* counted_allocate(std::size_t size, std::align_val_t alignment) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  const auto align = static_cast<std::size_t>(alignment);
+  // aligned_alloc wants a size that is a non-zero multiple of the alignment.
+  const std::size_t rounded = std::max<std::size_t>(1, (size + align - 1) / align) * align;
+  if (void* p = std::aligned_alloc(align, rounded)) return p;
+  throw std::bad_alloc();
+}
+
+}  // namespace
+
+void* operator new(std::size_t size) { return counted_allocate(size); }
+void* operator new[](std::size_t size) { return counted_allocate(size); }
+void* operator new(std::size_t size, std::align_val_t a) { return counted_allocate(size, a); }
+void* operator new[](std::size_t size, std::align_val_t a) { return counted_allocate(size, a); }
+void* operator new(std::size_t size, const std::nothrow_t&) noexcept {
+  try {
+    return counted_allocate(size);
+  } catch (...) {
+    return nullptr;
+  }
+}
+void* operator new[](std::size_t size, const std::nothrow_t&) noexcept {
+  try {
+    return counted_allocate(size);
+  } catch (...) {
+    return nullptr;
+  }
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+void operator delete(void* p, const std::nothrow_t&) noexcept { std::free(p); }
+void operator delete[](void* p, const std::nothrow_t&) noexcept { std::free(p); }
+
+namespace {
+
+using namespace feedtune;
+
+// ---------------------------------------------------------------------------------------
+// The case every benchmark runs.
+
+// Controller types measured through the framework. A sliding-mode type is added here by
+// name, one line, once controller/registry.h registers it; a listed name that is not
+// registered is reported and skipped.
+const std::vector<std::string> kFrameworkControllers = {
+    "pd",
+};
+
+constexpr double kSampleTime = 1e-4;  // Ts [s]
+constexpr int kSubsteps = 4;          // RK4 steps per sample
+constexpr double kShortRunS = 0.1;    // the allocation check compares these two durations [s]
+constexpr double kLongRunS = 1.0;
+// The flat loop repeats simulate()'s operations in the same order, so with these flags the
+// two agree bit for bit; the margin only tolerates a compiler that contracts differently.
+constexpr double kSameMathsTolerance = 1e-9;
+
+double g_duration_s = 10.0;  // simulated time per benchmarked run [s]; --duration_s
+
+const Paper000Disturbance::Coefficients kDisturbance{};  // paper 000's c0, c_q, c_v, c_a
+
+/// Paper 000 drive (truth = nominal), butterfly, paper 000 disturbance on the reference,
+/// ideal sensors, no force limit, the type's default gains.
+struct ClosedLoopCase {
+  FeedDrive truth;
+  DisturbanceSet disturbances;
+  TrajectoryPtr path;
+  ControllerPtr controller;
+  SimulationOptions options;
+
+  /// Control samples n, counted as simulate() does.
+  int samples() const {
+    return static_cast<int>(std::llround(options.duration_s / options.sample_time_s));
+  }
+  double axis_steps() const { return static_cast<double>(samples()) * truth.axis_count(); }
+  SimulationSummary run() const {
+    return simulate(truth, disturbances, *path, *controller, options);
+  }
+};
+
+ClosedLoopCase make_case(const std::string& type, bool contour, double duration_s) {
+  ClosedLoopCase c;
+  c.truth = paper000_feed_drive();
+  c.disturbances.add(
+      std::make_shared<Paper000Disturbance>(Paper000Disturbance::Form::kReference, kDisturbance),
+      {});
+  c.path = make_butterfly(ButterflyOptions{});
+  c.controller =
+      make_controller(type, GainVector(controller_gain_specs(type)), c.truth, kSampleTime);
+  c.options.duration_s = duration_s;
+  c.options.sample_time_s = kSampleTime;
+  c.options.substeps = kSubsteps;
+  c.options.sensor.kind = SensorKind::kIdeal;
+  c.options.metrics.contour = contour;
+  return c;
+}
+
+// ---------------------------------------------------------------------------------------
+// The yardstick: one flat loop of the maths simulate() runs for this case, written by hand.
+//
+// Same as simulate(): the same Trajectory object's evaluate() (called, not inlined) at
+// t = 0, at every t_k including t_n and at every interval midpoint; the PD + model
+// feedforward law at t_k; the paper 000 reference-form disturbance evaluated at the midpoint
+// and held; the ideal-force and copper energies; per-axis RK4 with `substeps` steps of the
+// smooth-friction plant augmented by the same 5 energy quadratures; tracking-error sums.
+// Left out, as a hand-written loop for this case would: the zero disturbance-feedback terms,
+// the clamp to an infinite force limit, finiteness and abort checks, the sensor call, the
+// true acceleration after the step (ideal sensors only pass it on; PD ignores it), the
+// control-signal metrics, virtual dispatch to the controller and the disturbance set.
+
+struct FlatPdProblem {
+  const Trajectory* path = nullptr;
+  int axes = 0;
+  int samples = 0;              ///< n control samples; errors are also recorded at t_n
+  double sample_time = 0.0;     ///< Ts [s]
+  int substeps = 0;
+  double velocity_scale = 0.0;  ///< v_s of the tanh friction [m/s]
+  std::array<AxisParameters, kMaxAxes> truth{};
+  std::array<AxisParameters, kMaxAxes> nominal{};
+  std::array<MotorConstants, kMaxAxes> motors{};
+  double kp = 0.0;  ///< [N/m]
+  double kd = 0.0;  ///< [N s/m]
+  Paper000Disturbance::Coefficients disturbance;
+};
+
+struct FlatAxisResult {
+  double sum_abs_error = 0.0;  ///< [m]
+  double sum_sq_error = 0.0;   ///< [m^2]
+  double max_abs_error = 0.0;  ///< [m]
+  AxisEnergy energy;
+};
+
+struct FlatRunResult {
+  int samples = 0;  ///< sample instants recorded (n + 1)
+  std::array<FlatAxisResult, kMaxAxes> axes{};
+};
+
+FlatPdProblem flat_problem(const ClosedLoopCase& c) {
+  FlatPdProblem p;
+  p.path = c.path.get();
+  p.axes = c.truth.axis_count();
+  p.samples = c.samples();
+  p.sample_time = c.options.sample_time_s;
+  p.substeps = c.options.substeps;
+  p.velocity_scale = c.truth.friction.velocity_scale;
+  for (int i = 0; i < p.axes; ++i) {
+    const auto a = static_cast<std::size_t>(i);
+    p.truth[a] = c.truth.axes[a];
+    p.nominal[a] = c.controller->nominal().axes[a];
+    p.motors[a] = c.truth.motors[a];
+  }
+  p.kp = c.controller->gains()["kp"];
+  p.kd = c.controller->gains()["kd"];
+  p.disturbance = kDisturbance;
+  return p;
+}
+
+/// Time derivative of [q, q', W_mech, W_mech_no_regen, W_viscous, W_coulomb, W_disturbance].
+struct FlatRate {
+  double q, v, mechanical, no_regen, viscous, coulomb, disturbance;
+};
+
+inline FlatRate flat_rate(const AxisParameters& p, double vs, double d, double tau, double v) {
+  const double f = std::tanh(v / vs);
+  const double acc = (tau - (p.viscous * v + p.coulomb * f) - d) / p.mass;
+  const double power = tau * v;
+  return {v, acc, power, std::max(power, 0.0), p.viscous * v * v, p.coulomb * f * v, d * v};
+}
+
+// Kept out of line, like simulate() in the library, so the caller's context cannot be folded in.
+[[gnu::noinline]] FlatRunResult flat_pd_closed_loop(const FlatPdProblem& pb) {
+  const int axes = pb.axes;
+  const int n = pb.samples;
+  const double ts = pb.sample_time;
+  const double h = ts / pb.substeps;
+  const double vs = pb.velocity_scale;
+  const Paper000Disturbance::Coefficients& c = pb.disturbance;
+
+  FlatRunResult out;
+  std::array<double, kMaxAxes> q{}, v{}, force{};
+  const PathSample start = pb.path->evaluate(0.0);
+  for (int i = 0; i < axes; ++i) q[static_cast<std::size_t>(i)] = start.position[i];
+
+  for (int k = 0; k <= n; ++k) {
+    const double t = k * ts;
+    const PathSample ref = pb.path->evaluate(t);
+    for (int i = 0; i < axes; ++i) {
+      const auto a = static_cast<std::size_t>(i);
+      const double e = std::abs(ref.position[i] - q[a]);
+      out.axes[a].sum_abs_error += e;
+      out.axes[a].sum_sq_error += e * e;
+      out.axes[a].max_abs_error = std::max(out.axes[a].max_abs_error, e);
+    }
+    ++out.samples;
+    if (k == n) break;
+
+    for (int i = 0; i < axes; ++i) {
+      const auto a = static_cast<std::size_t>(i);
+      const AxisParameters& m0 = pb.nominal[a];
+      const double rv = ref.velocity[i];
+      const double feedforward =
+          m0.mass * ref.acceleration[i] + (m0.viscous * rv + m0.coulomb * std::tanh(rv / vs));
+      force[a] = feedforward + pb.kp * (ref.position[i] - q[a]) + pb.kd * (rv - v[a]);
+    }
+
+    const PathSample mid = pb.path->evaluate(t + 0.5 * ts);
+    for (int i = 0; i < axes; ++i) {
+      const auto a = static_cast<std::size_t>(i);
+      const AxisParameters& p = pb.truth[a];
+      const MotorConstants& motor = pb.motors[a];
+      AxisEnergy& energy = out.axes[a].energy;
+      const double rp = mid.position[i], rv = mid.velocity[i], ra = mid.acceleration[i];
+      const double d = c.constant_n + c.position_n_per_m * rp + c.velocity_n_s_per_m * rv +
+                       c.acceleration_kg * ra;
+      const double tau_ideal = p.mass * ra + (p.viscous * rv + p.coulomb * std::tanh(rv / vs)) + d;
+      const double i_ideal = tau_ideal / motor.force_constant;
+      energy.ideal += (motor.resistance * i_ideal * i_ideal + tau_ideal * rv) * ts;
+      const double tau = force[a];
+      const double current = tau / motor.force_constant;
+      energy.copper += motor.resistance * current * current * ts;
+
+      double qq = q[a], vv = v[a];
+      FlatRate w{0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0};  // quadratures over this sample
+      for (int s = 0; s < pb.substeps; ++s) {
+        const FlatRate k1 = flat_rate(p, vs, d, tau, vv);
+        const FlatRate k2 = flat_rate(p, vs, d, tau, vv + (0.5 * h) * k1.v);
+        const FlatRate k3 = flat_rate(p, vs, d, tau, vv + (0.5 * h) * k2.v);
+        const FlatRate k4 = flat_rate(p, vs, d, tau, vv + h * k3.v);
+        const double h6 = h / 6.0;
+        qq = qq + h6 * (k1.q + 2.0 * k2.q + 2.0 * k3.q + k4.q);
+        vv = vv + h6 * (k1.v + 2.0 * k2.v + 2.0 * k3.v + k4.v);
+        w.mechanical += h6 * (k1.mechanical + 2.0 * k2.mechanical + 2.0 * k3.mechanical + k4.mechanical);
+        w.no_regen += h6 * (k1.no_regen + 2.0 * k2.no_regen + 2.0 * k3.no_regen + k4.no_regen);
+        w.viscous += h6 * (k1.viscous + 2.0 * k2.viscous + 2.0 * k3.viscous + k4.viscous);
+        w.coulomb += h6 * (k1.coulomb + 2.0 * k2.coulomb + 2.0 * k3.coulomb + k4.coulomb);
+        w.disturbance +=
+            h6 * (k1.disturbance + 2.0 * k2.disturbance + 2.0 * k3.disturbance + k4.disturbance);
+      }
+      q[a] = qq;
+      v[a] = vv;
+      energy.mechanical += w.mechanical;
+      energy.no_regen_mechanical += w.no_regen;
+      energy.viscous += w.viscous;
+      energy.coulomb += w.coulomb;
+      energy.disturbance += w.disturbance;
+    }
+  }
+  return out;
+}
+
+/// Empty when the flat loop reproduces simulate()'s tracking errors and energies on `c`
+/// within kSameMathsTolerance (relative), else what differs.
+std::string compare_flat_with_framework(const ClosedLoopCase& c, double* worst_out) {
+  const SimulationSummary s = c.run();
+  if (s.status != RunStatus::kCompleted) return "simulate() stopped early: " + s.reason;
+  const FlatRunResult f = flat_pd_closed_loop(flat_problem(c));
+  if (f.samples != s.metrics.samples) {
+    return "flat loop recorded " + std::to_string(f.samples) + " samples, simulate() " +
+           std::to_string(s.metrics.samples);
+  }
+  double worst = 0.0;
+  std::string worst_name;
+  const auto check = [&](const std::string& name, double flat, double framework) {
+    const double scale = std::max({std::abs(flat), std::abs(framework), 1e-300});
+    const double rel = std::abs(flat - framework) / scale;
+    if (rel >= worst) {
+      worst = rel;
+      worst_name = name;
+    }
+  };
+  for (int i = 0; i < c.truth.axis_count(); ++i) {
+    const auto a = static_cast<std::size_t>(i);
+    const FlatAxisResult& fa = f.axes[a];
+    const AxisMetrics& ma = s.metrics.axes[a];
+    const std::string axis = "axis " + std::to_string(i) + " ";
+    const double samples = f.samples;
+    check(axis + "mean |e|", fa.sum_abs_error / samples, ma.tracking.mean_abs);
+    check(axis + "rms e", std::sqrt(fa.sum_sq_error / samples), ma.tracking.rms);
+    check(axis + "max |e|", fa.max_abs_error, ma.tracking.max_abs);
+    check(axis + "copper", fa.energy.copper, ma.energy.copper);
+    check(axis + "ideal", fa.energy.ideal, ma.energy.ideal);
+    check(axis + "mechanical", fa.energy.mechanical, ma.energy.mechanical);
+    check(axis + "no-regen mechanical", fa.energy.no_regen_mechanical,
+          ma.energy.no_regen_mechanical);
+    check(axis + "viscous", fa.energy.viscous, ma.energy.viscous);
+    check(axis + "coulomb", fa.energy.coulomb, ma.energy.coulomb);
+    check(axis + "disturbance", fa.energy.disturbance, ma.energy.disturbance);
+  }
+  if (worst_out) *worst_out = worst;
+  if (worst > kSameMathsTolerance) {
+    return "flat loop differs from simulate(): " + worst_name + " relative difference " +
+           std::to_string(worst);
+  }
+  return {};
+}
+
+// ---------------------------------------------------------------------------------------
+// Benchmarks
+
+struct AllocationCheck {
+  long long short_run = 0;  ///< allocations of one kShortRunS simulate() run
+  long long long_run = 0;   ///< allocations of one kLongRunS run
+  std::string failure;      ///< empty when both runs completed and allocated equally
+};
+
+std::map<std::string, AllocationCheck> g_allocation_checks;  // by benchmark name
+std::map<std::string, double> g_same_maths;                  // flat name -> worst relative diff
+
+long long allocations_of_one_run(const ClosedLoopCase& c, std::string* failure) {
+  const long long before = allocations_so_far();
+  {
+    const SimulationSummary s = c.run();
+    if (s.status != RunStatus::kCompleted) *failure = "simulate() stopped early: " + s.reason;
+  }
+  return allocations_so_far() - before;
+}
+
+/// Run once per benchmark name: the benchmark function itself is called once per
+/// repetition and per iteration-count trial.
+const AllocationCheck& allocation_check(const std::string& name, const std::string& type,
+                                        bool contour) {
+  const auto found = g_allocation_checks.find(name);
+  if (found != g_allocation_checks.end()) return found->second;
+  AllocationCheck check;
+  check.short_run = allocations_of_one_run(make_case(type, contour, kShortRunS), &check.failure);
+  check.long_run = allocations_of_one_run(make_case(type, contour, kLongRunS), &check.failure);
+  if (check.failure.empty() && check.short_run != check.long_run) {
+    check.failure = "simulate() allocates per step: " + std::to_string(check.short_run) +
+                    " allocations in a 0.1 s run, " + std::to_string(check.long_run) +
+                    " in a 1 s run";
+  }
+  return g_allocation_checks.emplace(name, check).first->second;
+}
+
+void set_counters(benchmark::State& state, double axis_steps, long long allocations) {
+  // Inverted iteration-invariant rate: CPU seconds per axis-step.
+  state.counters["time_per_axis_step"] = benchmark::Counter(
+      axis_steps, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+  state.counters["allocs_per_run"] =
+      benchmark::Counter(static_cast<double>(allocations), benchmark::Counter::kAvgIterations);
+}
+
+void framework_benchmark(benchmark::State& state, const std::string& name,
+                         const std::string& type, bool contour) {
+  const AllocationCheck& check = allocation_check(name, type, contour);
+  if (!check.failure.empty()) {
+    state.SkipWithError(check.failure.c_str());
+    return;
+  }
+  const ClosedLoopCase c = make_case(type, contour, g_duration_s);
+  long long allocations = 0;
+  RunStatus status = RunStatus::kCompleted;
+  for (auto _ : state) {
+    const long long before = allocations_so_far();
+    const SimulationSummary s = c.run();
+    allocations += allocations_so_far() - before;
+    status = s.status;
+    benchmark::DoNotOptimize(s);
+  }
+  if (status != RunStatus::kCompleted) {
+    state.SkipWithError("simulate() stopped early");
+    return;
+  }
+  set_counters(state, c.axis_steps(), allocations);
+}
+
+void flat_pd_benchmark(benchmark::State& state, const std::string& name) {
+  const ClosedLoopCase c = make_case("pd", false, g_duration_s);
+  if (!g_same_maths.contains(name)) {
+    double worst = 0.0;
+    const std::string failure = compare_flat_with_framework(c, &worst);
+    if (!failure.empty()) {
+      state.SkipWithError(failure.c_str());
+      return;
+    }
+    g_same_maths[name] = worst;
+  }
+  const FlatPdProblem problem = flat_problem(c);
+  long long allocations = 0;
+  for (auto _ : state) {
+    const long long before = allocations_so_far();
+    const FlatRunResult r = flat_pd_closed_loop(problem);
+    allocations += allocations_so_far() - before;
+    benchmark::DoNotOptimize(r);
+  }
+  if (allocations != 0) {
+    state.SkipWithError("the flat loop allocated");
+    return;
+  }
+  set_counters(state, c.axis_steps(), allocations);
+}
+
+// ---------------------------------------------------------------------------------------
+// Reporting: the console table as usual, and the per-axis-step times kept for the summary.
+
+struct Measured {
+  std::vector<double> repetitions;  ///< time per axis-step of each repetition [s]
+  double median = -1.0;             ///< the median aggregate, when reported [s]
+  std::string error;
+  double best() const {
+    if (median >= 0.0) return median;
+    if (repetitions.empty()) return -1.0;
+    std::vector<double> r = repetitions;
+    std::sort(r.begin(), r.end());
+    const std::size_t m = r.size() / 2;
+    return r.size() % 2 == 1 ? r[m] : 0.5 * (r[m - 1] + r[m]);
+  }
+  double minimum() const {
+    return repetitions.empty() ? -1.0 : *std::min_element(repetitions.begin(), repetitions.end());
+  }
+};
+
+class CollectingReporter final : public benchmark::ConsoleReporter {
+ public:
+  CollectingReporter() : ConsoleReporter(OO_Tabular) {}
+
+  void ReportRuns(const std::vector<Run>& runs) override {
+    ConsoleReporter::ReportRuns(runs);
+    for (const Run& run : runs) {
+      Measured& m = measured_[run.run_name.function_name];
+      if (run.error_occurred) {
+        m.error = run.error_message;
+        continue;
+      }
+      const auto counter = run.counters.find("time_per_axis_step");
+      if (counter == run.counters.end()) continue;
+      if (run.run_type == Run::RT_Iteration) {
+        m.repetitions.push_back(counter->second.value);
+      } else if (run.aggregate_name == "median") {
+        m.median = counter->second.value;
+      }
+    }
+  }
+
+  const std::map<std::string, Measured>& measured() const { return measured_; }
+
+ private:
+  std::map<std::string, Measured> measured_;
+};
+
+constexpr double kTargetRatio = 1.3;  // the issue's bound on framework / flat
+
+/// Prints medians, ratios and allocation counts; returns false if a benchmark failed.
+bool print_summary(const std::map<std::string, Measured>& measured) {
+  bool ok = true;
+  std::printf("\n== closed-loop cost per axis-step: butterfly %.3g s, Ts %.3g s, %d RK4 sub-steps, "
+              "CPU time\n   (median over the repetitions; min in brackets)\n",
+              g_duration_s, kSampleTime, kSubsteps);
+  const auto ns = [](double seconds) { return seconds * 1e9; };
+  for (const auto& [name, m] : measured) {
+    if (!m.error.empty()) {
+      std::printf("  %-26s FAILED: %s\n", name.c_str(), m.error.c_str());
+      ok = false;
+      continue;
+    }
+    std::printf("  %-26s %8.1f ns  (%.1f)  over %zu repetition(s)\n", name.c_str(), ns(m.best()),
+                ns(m.minimum()), m.repetitions.size());
+  }
+  const auto get = [&](const std::string& name) -> const Measured* {
+    const auto it = measured.find(name);
+    return it == measured.end() || !it->second.error.empty() || it->second.best() <= 0.0
+               ? nullptr
+               : &it->second;
+  };
+  for (const std::string& type : kFrameworkControllers) {
+    const Measured* framework = get("framework/" + type);
+    const Measured* flat = get("flat/" + type);
+    const Measured* contour = get("framework_contour/" + type);
+    if (framework && flat) {
+      const double ratio = framework->best() / flat->best();
+      std::printf("  framework/flat (%s): %.3f (min-based %.3f), target <= %.2f: %s\n",
+                  type.c_str(), ratio, framework->minimum() / flat->minimum(), kTargetRatio,
+                  ratio <= kTargetRatio ? "met" : "NOT met");
+    } else if (framework) {
+      std::printf("  framework/flat (%s): no flat yardstick for this type\n", type.c_str());
+    }
+    if (framework && contour) {
+      const double extra = contour->best() - framework->best();
+      std::printf("  exact contour error (%s): +%.1f ns per axis-step (+%.1f ns per sample), "
+                  "%.2fx the run without it\n",
+                  type.c_str(), ns(extra), ns(extra) * paper000_feed_drive().axis_count(),
+                  contour->best() / framework->best());
+    }
+  }
+  for (const auto& [name, worst] : g_same_maths) {
+    std::printf("  %s reproduces simulate(): largest relative difference %.3g\n", name.c_str(),
+                worst);
+  }
+  std::printf("== allocations of one simulate() run (%.3g s vs %.3g s of samples)\n", kShortRunS,
+              kLongRunS);
+  for (const auto& [name, check] : g_allocation_checks) {
+    std::printf("  %-26s %lld vs %lld: %s\n", name.c_str(), check.short_run, check.long_run,
+                check.failure.empty() ? "constant, nothing allocated per step"
+                                      : check.failure.c_str());
+  }
+  return ok;
+}
+
+/// Takes --duration_s=<s> out of argv; false on a bad value.
+bool parse_own_flags(int* argc, char** argv) {
+  constexpr std::string_view kDuration = "--duration_s=";
+  int kept = 1;
+  for (int i = 1; i < *argc; ++i) {
+    const std::string_view arg(argv[i]);
+    if (arg.starts_with(kDuration)) {
+      char* end = nullptr;
+      const std::string value(arg.substr(kDuration.size()));
+      g_duration_s = std::strtod(value.c_str(), &end);
+      if (value.empty() || *end != '\0' || !(g_duration_s > 0.0) || !std::isfinite(g_duration_s)) {
+        std::fprintf(stderr, "--duration_s must be a positive number of seconds, got '%s'\n",
+                     value.c_str());
+        return false;
+      }
+    } else {
+      argv[kept++] = argv[i];
+    }
+  }
+  *argc = kept;
+  return true;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  benchmark::Initialize(&argc, argv);
+  if (!parse_own_flags(&argc, argv)) return 2;
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 2;
+
+  benchmark::AddCustomContext("feedtune_git_revision", FEEDTUNE_GIT_REVISION);
+  benchmark::AddCustomContext("feedtune_build_type", FEEDTUNE_BUILD_TYPE);
+  benchmark::AddCustomContext("case", "butterfly, paper000 drive and disturbance (reference), "
+                                      "ideal sensors");
+  benchmark::AddCustomContext("duration_s", std::to_string(g_duration_s));
+  benchmark::AddCustomContext("sample_time_s", std::to_string(kSampleTime));
+  benchmark::AddCustomContext("substeps", std::to_string(kSubsteps));
+
+  const std::string flat_name = "flat/pd";
+  benchmark::RegisterBenchmark(flat_name.c_str(),
+                               [flat_name](benchmark::State& s) { flat_pd_benchmark(s, flat_name); })
+      ->Unit(benchmark::kMillisecond);
+  const std::vector<std::string> registered = controller_types();
+  for (const std::string& type : kFrameworkControllers) {
+    if (std::find(registered.begin(), registered.end(), type) == registered.end()) {
+      std::fprintf(stderr, "closed_loop_bench: controller type '%s' is not registered; skipped\n",
+                   type.c_str());
+      continue;
+    }
+    for (const bool contour : {false, true}) {
+      const std::string name = (contour ? "framework_contour/" : "framework/") + type;
+      benchmark::RegisterBenchmark(name.c_str(),
+                                   [name, type, contour](benchmark::State& s) {
+                                     framework_benchmark(s, name, type, contour);
+                                   })
+          ->Unit(benchmark::kMillisecond);
+    }
+  }
+
+  CollectingReporter reporter;
+  benchmark::RunSpecifiedBenchmarks(&reporter);
+  const bool ok = print_summary(reporter.measured());
+  benchmark::Shutdown();
+  return ok ? 0 : 1;
+}
