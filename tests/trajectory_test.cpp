@@ -44,6 +44,10 @@ double peak(const Trajectory& path, const std::function<Vector2d(const PathSampl
 struct DerivativeCase {
   std::string label;
   std::function<TrajectoryPtr()> make;
+  /// Times where the fourth derivative jumps (the end of a circle's ramp, where the snap
+  /// 60 / Tr^3 of the smoothstep stops). A stencil straddling one errs in the jerk check by
+  /// ~h |jump| / 4, so stencils are kept off them; the join itself is tested separately.
+  std::vector<double> snap_jumps = {};
 };
 
 std::ostream& operator<<(std::ostream& out, const DerivativeCase& c) { return out << c.label; }
@@ -51,9 +55,9 @@ std::ostream& operator<<(std::ostream& out, const DerivativeCase& c) { return ou
 // The central difference (f(t+h) - f(t-h)) / 2h of a smooth f errs by h^2/6 |f'''| (truncation)
 // plus about eps |f| / h (rounding). With h = 1e-5 of the duration, and the fastest harmonic
 // of these paths at most ~10 rad/s over a duration of a few seconds, truncation is ~1e-8 of the
-// derivative's peak and rounding ~1e-11. The tolerance is 1e-6 of the peak of the derivative
-// checked: two orders above the error model, and orders below the error a wrong factor or
-// sign in any chain-rule term would make.
+// derivative's peak (measured: at most 5e-8, the jerk of the ramped circle) and rounding
+// ~1e-11. The tolerance, 1e-6 of the peak of the derivative checked, sits twenty times above
+// that and orders below the error a wrong factor or sign in any chain-rule term would make.
 constexpr double kFiniteDifferenceStepFraction = 1e-5;
 constexpr double kFiniteDifferenceRelativeTolerance = 1e-6;
 constexpr int kDerivativeSampleTimes = 997;  // prime, so samples do not line up with the period
@@ -73,6 +77,10 @@ class TrajectoryDerivatives : public ::testing::TestWithParam<DerivativeCase> {
     for (int i = 0; i <= kDerivativeSampleTimes; ++i) {
       // Keep the stencil inside [0, duration]: evaluate() clamps outside it.
       const double t = h + (duration - 2.0 * h) * static_cast<double>(i) / kDerivativeSampleTimes;
+      const auto straddles = [&](double jump) { return std::abs(t - jump) < h; };
+      if (std::any_of(GetParam().snap_jumps.begin(), GetParam().snap_jumps.end(), straddles)) {
+        continue;
+      }
       const Vector2d central =
           (level(path->evaluate(t + h)) - level(path->evaluate(t - h))) / (2.0 * h);
       const double error = (central - derivative(path->evaluate(t))).norm();
@@ -128,7 +136,8 @@ INSTANTIATE_TEST_SUITE_P(
             [] {
               return make_circle(
                   {.radius_m = 0.03, .frequency_hz = 1.5, .duration_s = 2.0, .ramp_in_s = 0.3});
-            }},
+            },
+            {0.3}},
         DerivativeCase{"heart", [] { return make_heart({}); }},
         DerivativeCase{
             "heart_half_size_two_turns",
