@@ -112,7 +112,7 @@ TEST_P(ControllerContract, OutOfBoundsGainsAreRejectedByName) {
 }
 
 INSTANTIATE_TEST_SUITE_P(AllRegistered, ControllerContract, ::testing::ValuesIn(controller_types()),
-                         [](const auto& info) { return info.param; });
+                         [](const auto& param_info) { return param_info.param; });
 
 TEST(FeedDrivePlant, AutodiffJacobianMatchesFiniteDifferences) {
   // d q'' / d(m, c, L, q', tau) through ceres::Jet against central differences.

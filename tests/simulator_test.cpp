@@ -200,7 +200,7 @@ TEST(Simulator, RealisticSensorQuantisesPositions) {
   SensorModel m;
   m.kind = SensorKind::kRealistic;
   m.encoder_resolution_m = 0.5e-6;
-  SensorState sensor(m, kTs, 1);
+  SensorState sensor(m, kTs, 1, paper000_feed_drive());
   const double q0[2] = {0.0, 0.0};
   sensor.reset(2, q0);
   for (int k = 1; k < 100; ++k) {
@@ -217,7 +217,7 @@ TEST(Simulator, RealisticSensorEstimatesVelocityOfRamp) {
   // to within one count per sample (quantisation) and the acceleration estimate is near 0.
   SensorModel m;
   m.kind = SensorKind::kRealistic;
-  SensorState sensor(m, kTs, 1);
+  SensorState sensor(m, kTs, 1, paper000_feed_drive());
   const double q0[1] = {0.0};
   sensor.reset(1, q0);
   const double speed = 0.05;
@@ -247,6 +247,68 @@ TEST(Simulator, ValidationRejectsStiffFrictionForSubstep) {
   o.sample_time_s = kTs;
   EXPECT_NE(validate(o, drive, *c, *butterfly()).find("too stiff"), std::string::npos);
   EXPECT_THROW(simulate(drive, DisturbanceSet{}, *butterfly(), *c, o), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace feedtune
+
+namespace feedtune {
+namespace {
+
+TEST(Simulator, ObserverRecoversAccelerationAndDisturbance) {
+  // A single axis of the nominal plant pushed by a known force against a 300 N constant
+  // disturbance, integrated finely here; the observer sees only an exact (unquantised)
+  // position. Its model is exact and the disturbance constant, so after the 500 Hz observer
+  // settles (a few ms) its velocity and acceleration match the truth up to its forward-Euler
+  // discretisation, a fraction of a percent of the signals' amplitude. Near velocity
+  // reversals the smooth friction's slope L / v_s turns a 10 um/s velocity error into tens of
+  // newtons, so the acceleration is judged in RMS and away from reversals (|v| > 1 mm/s).
+  const FeedDrive drive = paper000_feed_drive();
+  const AxisParameters& p = drive.axes[0];
+  SensorModel m;
+  m.kind = SensorKind::kObserver;
+  m.encoder_resolution_m = 0.0;
+  m.observer_bandwidth_hz = 500.0;
+  constexpr double kObserverTs = 5e-5, kDisturbanceN = 300.0;
+  SensorState sensor(m, kObserverTs, 1, drive);
+  double q = 0.0, v = 0.0;
+  sensor.reset(1, &q);
+  const auto force_at = [](double t) { return 600.0 * std::sin(2.0 * 3.141592653589793 * 3.0 * t); };
+  const auto accel = [&](double vv, double tau) {
+    return (tau - friction_force(p, drive.friction, vv) - kDisturbanceN) / p.mass;
+  };
+  double worst_v = 0.0, worst_a = 0.0, max_a = 0.0, sum_sq_a = 0.0;
+  int count = 0;
+  double tau_prev = 0.0;
+  for (int k = 0; k < 20000; ++k) {
+    const double t = k * kObserverTs;
+    const AxisMeasurement y = sensor.measure(0, q, v, 0.0);
+    const double a_true = accel(v, tau_prev);  // acceleration at t_k- with the previous force
+    if (t > 0.05) {
+      worst_v = std::max(worst_v, std::abs(y.velocity - v));
+      if (std::abs(v) > 1e-3) worst_a = std::max(worst_a, std::abs(y.acceleration - a_true));
+      sum_sq_a += (y.acceleration - a_true) * (y.acceleration - a_true);
+      ++count;
+      max_a = std::max(max_a, std::abs(a_true));
+    }
+    const double tau = force_at(t);
+    sensor.apply(0, tau);
+    tau_prev = tau;
+    constexpr int kFine = 10;
+    for (int j = 0; j < kFine; ++j) {
+      const double h = kObserverTs / kFine;
+      const double k1v = accel(v, tau), k1q = v;
+      const double k2v = accel(v + 0.5 * h * k1v, tau), k2q = v + 0.5 * h * k1v;
+      const double k3v = accel(v + 0.5 * h * k2v, tau), k3q = v + 0.5 * h * k2v;
+      const double k4v = accel(v + h * k3v, tau), k4q = v + h * k3v;
+      q += h / 6.0 * (k1q + 2 * k2q + 2 * k3q + k4q);
+      v += h / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v);
+    }
+  }
+  constexpr double kRelativeTolerance = 0.01;
+  EXPECT_LT(worst_a, kRelativeTolerance * max_a) << "max |a| " << max_a;
+  EXPECT_LT(std::sqrt(sum_sq_a / count), kRelativeTolerance * max_a);
+  EXPECT_LT(worst_v, kRelativeTolerance * max_a / (2.0 * 3.141592653589793 * 3.0));
 }
 
 }  // namespace

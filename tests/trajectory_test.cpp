@@ -366,13 +366,18 @@ struct CubicAxes {
     s.jerk = Vector2d(0.024, -0.012);
     return s;
   }
+  std::vector<Vector2d> positions(const std::vector<double>& times) const {
+    std::vector<Vector2d> points;
+    points.reserve(times.size());
+    for (const double t : times) points.push_back(at(t).position);
+    return points;
+  }
 };
 
 TEST(UserPathSpline, ReproducesACubicExactlyOnUnevenKnots) {
   const CubicAxes cubic;
   const std::vector<double> times = {0.0, 0.3, 0.35, 1.1, 1.6, 2.9, 3.0};
-  std::vector<Vector2d> points;
-  for (const double t : times) points.push_back(cubic.at(t).position);
+  const std::vector<Vector2d> points = cubic.positions(times);
   const TrajectoryPtr path = make_user_path(times, points, "cubic");
   EXPECT_EQ(path->name(), "user_path");
   EXPECT_DOUBLE_EQ(path->duration(), 3.0);
@@ -392,8 +397,7 @@ TEST(UserPathSpline, ReproducesACubicExactlyOnUnevenKnots) {
 TEST(UserPathSpline, FourPointsGiveTheInterpolatingCubic) {
   const CubicAxes cubic;
   const std::vector<double> times = {0.0, 0.5, 1.7, 2.0};
-  std::vector<Vector2d> points;
-  for (const double t : times) points.push_back(cubic.at(t).position);
+  const std::vector<Vector2d> points = cubic.positions(times);
   const TrajectoryPtr path = make_user_path(times, points, "four points");
   for (const double t : {0.1, 0.9, 1.95}) {
     EXPECT_LE((path->evaluate(t).position - cubic.at(t).position).norm(), 1e-15);

@@ -147,9 +147,13 @@ void read_disturbances(const nlohmann::json& list, const std::string& pointer,
 
 SensorModel read_sensor(JsonReader r) {
   SensorModel m;
-  const std::string kind = r.string("kind", "ideal", {"ideal", "realistic"});
-  m.kind = kind == "realistic" ? SensorKind::kRealistic : SensorKind::kIdeal;
-  if (m.kind == SensorKind::kRealistic) {
+  const std::string kind = r.string("kind", "ideal", {"ideal", "realistic", "observer"});
+  m.kind = kind == "realistic" ? SensorKind::kRealistic
+                               : (kind == "observer" ? SensorKind::kObserver : SensorKind::kIdeal);
+  if (m.kind == SensorKind::kObserver) {
+    m.observer_bandwidth_hz = r.number("observer_bandwidth_hz", m.observer_bandwidth_hz, NumberRule::kPositive);
+  }
+  if (m.kind != SensorKind::kIdeal) {
     m.encoder_resolution_m = r.number("encoder_resolution_m", m.encoder_resolution_m, NumberRule::kNonNegative);
     m.noise_std_m = r.number("noise_std_m", m.noise_std_m, NumberRule::kNonNegative);
     m.velocity_filter_hz = r.number("velocity_filter_hz", m.velocity_filter_hz, NumberRule::kPositive);

@@ -172,8 +172,8 @@ Vector2d chord_direction(const Trajectory& path, double t, bool arriving, double
   const Vector2d here = path.evaluate(t).position;
   for (const double fraction : {1e-6, 1e-4, 1e-2, 1.0}) {
     const double h = fraction * window;
-    const Vector2d chord = arriving ? Vector2d(here - path.evaluate(t - h).position)
-                                    : Vector2d(path.evaluate(t + h).position - here);
+    Vector2d chord = arriving ? Vector2d(here - path.evaluate(t - h).position)
+                              : Vector2d(path.evaluate(t + h).position - here);
     if (chord.squaredNorm() > 0.0) return chord;
   }
   return Vector2d::Zero();

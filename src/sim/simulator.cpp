@@ -73,7 +73,12 @@ std::string validate(const SimulationOptions& o, const FeedDrive& truth,
   if (!(o.actuator.force_limit_n > 0.0)) {
     return fmt::format("force limit {} N must be > 0", o.actuator.force_limit_n);
   }
-  if (o.sensor.kind == SensorKind::kRealistic &&
+  if (o.sensor.kind == SensorKind::kObserver && !(o.sensor.observer_bandwidth_hz > 0.0 &&
+                                                   2.0 * 3.14159265358979 * o.sensor.observer_bandwidth_hz * o.sample_time_s < 0.5)) {
+    return fmt::format("sensor: observer bandwidth {} Hz must be > 0 and below 0.5 / (2 pi Ts) = {:.4g} Hz",
+                       o.sensor.observer_bandwidth_hz, 0.5 / (2.0 * 3.14159265358979 * o.sample_time_s));
+  }
+  if (o.sensor.kind != SensorKind::kIdeal &&
       (!(o.sensor.encoder_resolution_m >= 0.0) || !(o.sensor.noise_std_m >= 0.0) ||
        !(o.sensor.velocity_filter_hz > 0.0) || !(o.sensor.acceleration_filter_hz > 0.0))) {
     return "sensor: resolution and noise must be >= 0, filter cutoffs > 0";
@@ -112,7 +117,7 @@ SimulationSummary simulate(const FeedDrive& truth, const DisturbanceSet& disturb
   const std::vector<std::string> signal_names = controller.signal_names();
   const int n_signals = static_cast<int>(signal_names.size());
   MetricsRecorder recorder(o.metrics, trajectory, axes, n + 1, ts, signal_names);
-  SensorState sensor(o.sensor, ts, o.seed);
+  SensorState sensor(o.sensor, ts, o.seed, controller.nominal());
 
   SimulationSummary summary;
   TimeSeries& log = summary.log;
@@ -202,6 +207,7 @@ SimulationSummary simulate(const FeedDrive& truth, const DisturbanceSet& disturb
         delayed[a] = force[a];
         applied[a] = std::clamp(commanded[a], -limit, limit);
         feedback[a] = AxisActuatorFeedback{commanded[a], applied[a]};
+        sensor.apply(i, applied[a]);
       }
       if (!command_finite) {
         summary.status = RunStatus::kDiverged;
