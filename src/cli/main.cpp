@@ -5,12 +5,19 @@
 
 #include "controller/registry.h"
 #include "core/input_error.h"
+#include "io/batch_results.h"
 #include "io/results_json.h"
 #include "io/scenario_json.h"
+#include "io/study_json.h"
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <csignal>
 #include <filesystem>
 #include <iostream>
 #include <string>
@@ -21,6 +28,32 @@ using namespace feedtune;
 
 constexpr int kExitInputError = 2;
 constexpr int kExitFailure = 1;
+constexpr int kExitInterrupted = 130;  // 128 + SIGINT, the shell convention
+
+std::atomic<bool> g_interrupted{false};
+extern "C" void on_sigint(int) { g_interrupted = true; }
+
+/// Progress on stderr: jobs done / total, rate and time left, rewritten in place.
+class ProgressLine {
+ public:
+  ProgressLine(int total, bool enabled) : total_(total), enabled_(enabled), start_(std::chrono::steady_clock::now()) {}
+  void update(int done) {
+    if (!enabled_) return;
+    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    const double rate = elapsed > 0.0 ? done / elapsed : 0.0;
+    const double left = rate > 0.0 ? (total_ - done) / rate : 0.0;
+    fmt::print(stderr, "\r[{:>{}}/{}] {:.2f} jobs/s, {:.0f} s left   ", done, std::to_string(total_).size(), total_, rate, left);
+    std::fflush(stderr);
+  }
+  void finish() {
+    if (enabled_) fmt::print(stderr, "\n");
+  }
+
+ private:
+  int total_;
+  bool enabled_;
+  std::chrono::steady_clock::time_point start_;
+};
 
 void print_summary(const Scenario& scenario, const std::vector<ScenarioRun>& runs) {
   fmt::print("scenario {} ({}, {} s at Ts = {} s)\n", scenario.name, scenario.trajectory->name(),
@@ -72,6 +105,67 @@ int run_simulate(const std::string& scenario_path, std::string output, const std
   return 0;
 }
 
+struct BatchArguments {
+  std::string study, output, csv;
+  int jobs = 1;
+  bool resume = false, quiet = false, progress = false;
+};
+
+int run_batch_command(const BatchArguments& args) {
+  const Study study = load_study(args.study);
+  const std::string output = args.output.empty()
+                                 ? (std::filesystem::path("results") / (study.name + ".json")).string()
+                                 : args.output;
+  const std::string checkpoint_path = output + ".checkpoint.jsonl";
+  Checkpoint checkpoint(checkpoint_path, study, args.resume);
+  std::vector<nlohmann::ordered_json> records = checkpoint.resumed();
+  std::vector<bool> skip(study.jobs.size(), false);
+  int already = 0;
+  for (std::size_t i = 0; i < records.size(); ++i) {
+    if (!records[i].is_null()) {
+      skip[i] = true;
+      ++already;
+    }
+  }
+  const int total = static_cast<int>(study.jobs.size());
+  if (!args.quiet) {
+    fmt::print(stderr, "study {}: {} jobs{}, {} thread(s)\n", study.name, total,
+               already ? fmt::format(" ({} already finished, resumed)", already) : "", args.jobs);
+  }
+  ProgressLine progress(total, !args.quiet && (args.progress || isatty(STDERR_FILENO)));
+  int done = already;
+  progress.update(done);
+  BatchOptions options;
+  options.threads = args.jobs;
+  options.cancel = &g_interrupted;
+  options.on_finished = [&](const JobResult& r) {
+    nlohmann::ordered_json record = job_record(study.jobs[static_cast<std::size_t>(r.index)], r);
+    checkpoint.append(record);
+    records[static_cast<std::size_t>(r.index)] = std::move(record);
+    progress.update(++done);
+  };
+  std::signal(SIGINT, on_sigint);
+  const BatchSummary summary = run_batch(study.jobs, skip, options);
+  std::signal(SIGINT, SIG_DFL);
+  progress.finish();
+  if (!summary.callback_error.empty()) throw std::runtime_error(summary.callback_error);
+
+  const bool complete = done == total;
+  const nlohmann::ordered_json context = make_context({{"cli11", CLI11_VERSION}, {"threads", args.jobs}});
+  const nlohmann::ordered_json results = batch_results_json(study, records, context, complete);
+  write_file_atomically(output, results.dump(2) + "\n");
+  if (!args.csv.empty()) write_file_atomically(args.csv, batch_csv(study, records));
+  if (!args.quiet) fmt::print("{}", batch_table(results));
+  if (!complete) {
+    fmt::print(stderr, "interrupted: {} of {} jobs finished, partial results in {}; rerun with --resume to finish\n",
+               done, total, output);
+    return kExitInterrupted;
+  }
+  checkpoint.remove();
+  if (!args.quiet) fmt::print("results written to {}\n", output);
+  return 0;
+}
+
 int run_gains(const std::string& type) {
   const std::vector<GainSpec> specs = controller_gain_specs(type);
   fmt::print("{:<12} {:>12} {:>12} {:>12} {:>6}  {:<10} {}\n", "gain", "default", "lower", "upper",
@@ -100,6 +194,16 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   simulate->add_flag("-q,--quiet", quiet, "Print nothing on success");
 
+  BatchArguments batch_args;
+  CLI::App* batch = app.add_subcommand("batch", "Run every job of a study (scenario matrix) in parallel");
+  batch->add_option("study", batch_args.study, "Study JSON file")->required();
+  batch->add_option("-o,--output", batch_args.output, "Results JSON (default results/<study name>.json)");
+  batch->add_option("--jobs", batch_args.jobs, "Threads")->check(CLI::PositiveNumber);
+  batch->add_flag("--resume", batch_args.resume, "Continue an interrupted study from its checkpoint");
+  batch->add_option("--csv", batch_args.csv, "Also write a flat CSV, one row per job");
+  batch->add_flag("-q,--quiet", batch_args.quiet, "Print nothing on success");
+  batch->add_flag("--progress", batch_args.progress, "Show progress even when stderr is not a terminal");
+
   std::string gains_type;
   CLI::App* gains = app.add_subcommand("gains", "List a controller type's gains and bounds");
   gains->add_option("type", gains_type, "Controller type")->required();
@@ -114,6 +218,7 @@ int main(int argc, char** argv) {
   try {
     if (simulate->parsed()) return run_simulate(scenario_path, output, log_path, log_every, quiet);
     if (gains->parsed()) return run_gains(gains_type);
+    if (batch->parsed()) return run_batch_command(batch_args);
   } catch (const InputError& e) {
     std::cerr << "feedtune: error: " << e.what() << "\n";
     return kExitInputError;

@@ -218,6 +218,10 @@ Scenario parse_scenario(const nlohmann::json& document, const std::string& file,
     JsonReader a = r.object("abort");
     o.abort.max_tracking_error_m =
         a.number("max_tracking_error_m", o.abort.max_tracking_error_m, NumberRule::kPositive);
+    o.abort.max_contour_error_m =
+        a.number("max_contour_error_m", o.abort.max_contour_error_m, NumberRule::kPositive);
+    o.abort.max_saturation_time_s =
+        a.number("max_saturation_time_s", o.abort.max_saturation_time_s, NumberRule::kPositive);
     a.finish();
   }
   if (r.has("metrics")) {

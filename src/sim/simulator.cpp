@@ -1,8 +1,5 @@
 #include "sim/simulator.h"
 
-#include "sim/rk4.h"
-
-#include <Eigen/Core>
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -24,9 +21,18 @@ const char* to_string(RunStatus status) {
 
 namespace {
 
-// Axis state augmented with the energy quadratures integrated alongside it:
-// [q, q', W_mech, W_mech_no_regen, W_viscous, W_coulomb, W_disturbance].
-using AxisAugmentedState = Eigen::Matrix<double, 7, 1>;
+// Axis state augmented with the energy quadratures integrated alongside it. Plain scalars,
+// not an Eigen 7-vector: the vector's unaligned fill and aligned reads stalled store-to-load
+// forwarding on every RK4 stage (about 50 ns per axis-step, measured by the benchmark).
+struct AxisAugmentedState {
+  double q, v, mechanical, no_regen, viscous, coulomb, disturbance;
+};
+
+// x + h * k, field by field.
+AxisAugmentedState advance(const AxisAugmentedState& x, double h, const AxisAugmentedState& k) {
+  return {x.q + h * k.q, x.v + h * k.v, x.mechanical + h * k.mechanical, x.no_regen + h * k.no_regen,
+          x.viscous + h * k.viscous, x.coulomb + h * k.coulomb, x.disturbance + h * k.disturbance};
+}
 
 // RK4's stability interval on the negative real axis is about [-2.785, 0]; stay inside it
 // with margin for the smooth friction's stiff slope L / (m v_s) near zero speed.
@@ -142,6 +148,7 @@ SimulationSummary simulate(const FeedDrive& truth, const DisturbanceSet& disturb
   std::array<AxisDisturbance, kMaxAxes> dist{};
   std::array<AxisEnergy, kMaxAxes> energy{};
   std::array<double, kMaxAxes> v_initial{};
+  std::array<double, kMaxAxes> saturated_time{};
 
   const PathSample start = trajectory.evaluate(0.0);
   for (int i = 0; i < axes; ++i) {
@@ -181,6 +188,12 @@ SimulationSummary simulate(const FeedDrive& truth, const DisturbanceSet& disturb
       break;
     }
     const double contour = recorder.record_position(t, sample, q.data());
+    if (std::abs(contour) > o.abort.max_contour_error_m) {
+      summary.status = RunStatus::kOutOfBounds;
+      summary.reason = fmt::format("contour error {:.4g} m exceeds the bound {:.4g} m at t = {:.6g} s",
+                                   std::abs(contour), o.abort.max_contour_error_m, t);
+      break;
+    }
     if (worst_error > o.abort.max_tracking_error_m) {
       summary.status = RunStatus::kOutOfBounds;
       summary.reason = fmt::format("axis {} tracking error {:.4g} m exceeds the bound {:.4g} m at t = {:.6g} s",
@@ -215,6 +228,16 @@ SimulationSummary simulate(const FeedDrive& truth, const DisturbanceSet& disturb
         break;
       }
       recorder.record_control(applied.data(), commanded.data(), cstate.signals.data());
+      for (int i = 0; i < axes; ++i) {
+        const auto a = static_cast<std::size_t>(i);
+        if (applied[a] != commanded[a]) saturated_time[a] += ts;
+        if (saturated_time[a] > o.abort.max_saturation_time_s) {
+          summary.status = RunStatus::kOutOfBounds;
+          summary.reason = fmt::format("axis {} saturated for {:.4g} s, more than the bound {:.4g} s, at t = {:.6g} s",
+                                       axis_name(i), saturated_time[a], o.abort.max_saturation_time_s, t);
+        }
+      }
+      if (summary.status != RunStatus::kCompleted) break;
     }
 
     if (o.log_every > 0 && (k % o.log_every == 0 || k == n)) {
@@ -250,26 +273,39 @@ SimulationSummary simulate(const FeedDrive& truth, const DisturbanceSet& disturb
       energy[a].copper += motor.resistance * current * current * ts;
 
       const double tau = applied[a];
-      const auto derivative = [&](double, const AxisAugmentedState& x) {
-        const double qq = x[0], vv = x[1];
-        const double acc = axis_acceleration(p, friction, d, qq, vv, tau);
-        const double power = tau * vv;
-        AxisAugmentedState dx;
-        dx << vv, acc, power, std::max(power, 0.0), p.viscous * vv * vv,
-            p.coulomb * friction_shape(friction, vv) * vv,
-            (d.exogenous + d.k_q * qq + d.k_v * vv + d.k_a * acc) * vv;
-        return dx;
+      // Stage rate; the friction shape is evaluated once and shared by the acceleration and
+      // the Coulomb power (tanh is the costliest operation of the loop).
+      const auto rate = [&](const AxisAugmentedState& x) {
+        const double f = friction_shape(friction, x.v);
+        const double coulomb = p.coulomb * f;
+        const double acc = (tau - (p.viscous * x.v + coulomb) - d.exogenous - d.k_q * x.q - d.k_v * x.v) /
+                           (p.mass + d.k_a);
+        const double power = tau * x.v;
+        return AxisAugmentedState{x.v, acc, power, std::max(power, 0.0), p.viscous * x.v * x.v, coulomb * x.v,
+                                  (d.exogenous + d.k_q * x.q + d.k_v * x.v + d.k_a * acc) * x.v};
       };
-      AxisAugmentedState x;
-      x << q[a], v[a], 0.0, 0.0, 0.0, 0.0, 0.0;
-      for (int s = 0; s < o.substeps; ++s) x = rk4_step(derivative, t + s * h, x, h);
-      q[a] = x[0];
-      v[a] = x[1];
-      energy[a].mechanical += x[2];
-      energy[a].no_regen_mechanical += x[3];
-      energy[a].viscous += x[4];
-      energy[a].coulomb += x[5];
-      energy[a].disturbance += x[6];
+      AxisAugmentedState x{q[a], v[a], 0.0, 0.0, 0.0, 0.0, 0.0};
+      for (int s = 0; s < o.substeps; ++s) {
+        const AxisAugmentedState k1 = rate(x);
+        const AxisAugmentedState k2 = rate(advance(x, 0.5 * h, k1));
+        const AxisAugmentedState k3 = rate(advance(x, 0.5 * h, k2));
+        const AxisAugmentedState k4 = rate(advance(x, h, k3));
+        const AxisAugmentedState sum{k1.q + 2.0 * k2.q + 2.0 * k3.q + k4.q,
+                                     k1.v + 2.0 * k2.v + 2.0 * k3.v + k4.v,
+                                     k1.mechanical + 2.0 * k2.mechanical + 2.0 * k3.mechanical + k4.mechanical,
+                                     k1.no_regen + 2.0 * k2.no_regen + 2.0 * k3.no_regen + k4.no_regen,
+                                     k1.viscous + 2.0 * k2.viscous + 2.0 * k3.viscous + k4.viscous,
+                                     k1.coulomb + 2.0 * k2.coulomb + 2.0 * k3.coulomb + k4.coulomb,
+                                     k1.disturbance + 2.0 * k2.disturbance + 2.0 * k3.disturbance + k4.disturbance};
+        x = advance(x, h / 6.0, sum);
+      }
+      q[a] = x.q;
+      v[a] = x.v;
+      energy[a].mechanical += x.mechanical;
+      energy[a].no_regen_mechanical += x.no_regen;
+      energy[a].viscous += x.viscous;
+      energy[a].coulomb += x.coulomb;
+      energy[a].disturbance += x.disturbance;
       a_true[a] = axis_acceleration(p, friction, d, q[a], v[a], tau);
     }
   }

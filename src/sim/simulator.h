@@ -34,6 +34,8 @@ struct ActuatorModel {
 /// A run stops early, with a status, when one of these is crossed.
 struct AbortBounds {
   double max_tracking_error_m = 0.05;  ///< |q_ref - q| on any axis [m]
+  double max_contour_error_m = std::numeric_limits<double>::infinity();  ///< |contour error| [m]
+  double max_saturation_time_s = std::numeric_limits<double>::infinity();  ///< time clipped, any axis [s]
 };
 
 struct SimulationOptions {
@@ -49,6 +51,7 @@ struct SimulationOptions {
   int log_every = 0;             ///< keep every n-th sample in the time series; 0: no log
 };
 
+/// kOutOfBounds: an AbortBounds limit was crossed (early abort; the reason names which).
 enum class RunStatus { kCompleted, kDiverged, kOutOfBounds };
 const char* to_string(RunStatus status);
 

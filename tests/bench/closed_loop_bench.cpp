@@ -107,6 +107,8 @@ using namespace feedtune;
 // registered is reported and skipped.
 const std::vector<std::string> kFrameworkControllers = {
     "pd",
+    "so_rtsm",
+    "artsm",
 };
 
 constexpr double kSampleTime = 1e-4;  // Ts [s]
@@ -114,7 +116,9 @@ constexpr int kSubsteps = 4;          // RK4 steps per sample
 constexpr double kShortRunS = 0.1;    // the allocation check compares these two durations [s]
 constexpr double kLongRunS = 1.0;
 // The flat loop repeats simulate()'s operations in the same order, so with these flags the
-// two agree bit for bit; the margin only tolerates a compiler that contracts differently.
+// two agree bit for bit. The margin tolerates rounding-level drift (a reordered sum in
+// simulate() gives ~1e-16) but not a different model; keep flat_rate() in simulate()'s order
+// anyway, or the yardstick measures the ordering instead of the framework.
 constexpr double kSameMathsTolerance = 1e-9;
 
 double g_duration_s = 10.0;  // simulated time per benchmarked run [s]; --duration_s
@@ -551,9 +555,11 @@ bool print_summary(const std::map<std::string, Measured>& measured) {
   std::printf("== allocations of one simulate() run (%.3g s vs %.3g s of samples)\n", kShortRunS,
               kLongRunS);
   for (const auto& [name, check] : g_allocation_checks) {
+    const char* verdict = check.short_run != check.long_run ? "GROWS with the samples: allocates per step"
+                          : check.failure.empty()           ? "constant, nothing allocated per step"
+                                                            : check.failure.c_str();
     std::printf("  %-26s %lld vs %lld: %s\n", name.c_str(), check.short_run, check.long_run,
-                check.failure.empty() ? "constant, nothing allocated per step"
-                                      : check.failure.c_str());
+                verdict);
   }
   return ok;
 }

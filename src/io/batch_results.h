@@ -1,0 +1,64 @@
+#pragma once
+// Batch results: per-job records (also the checkpoint lines), group statistics, the results
+// document, the flat CSV, and the append-only checkpoint file.
+
+#include "batch/engine.h"
+#include "io/study_json.h"
+
+#include <nlohmann/json.hpp>
+
+#include <string>
+#include <vector>
+
+namespace feedtune {
+
+/// One job's record: index, labels, status, reason, end time, seed, metrics, and the job's
+/// scenario document (enough to rerun it alone with `feedtune simulate`). "wall_time_s" is the
+/// only field that depends on the machine's load.
+nlohmann::ordered_json job_record(const BatchJob& job, const JobResult& result);
+
+/// Headline numbers of a record used by groups, tables and CSV (NaN when absent).
+struct Headline {
+  double rms_contour_error_um, max_contour_error_um, mean_abs_error_um, max_abs_error_um,
+      energy_net_j, energy_excess_j, convergence_time_s, saturation_time_s;
+};
+Headline headline(const nlohmann::ordered_json& record);
+
+/// The results document: schema_version, kind "batch", context, study, complete flag,
+/// jobs (by index; missing ones are null while incomplete), and groups: per combination of the
+/// study's group factors, over plants and seeds, the count of feasible runs and the mean,
+/// worst and 90th percentile of each headline metric over the feasible ones.
+nlohmann::ordered_json batch_results_json(const Study& study, const std::vector<nlohmann::ordered_json>& records,
+                                          const nlohmann::ordered_json& context, bool complete);
+
+/// One row per finished job: index, labels, status, reason, headline metrics.
+std::string batch_csv(const Study& study, const std::vector<nlohmann::ordered_json>& records);
+
+/// The group rows of a results document as a text table.
+std::string batch_table(const nlohmann::ordered_json& results);
+
+/// Append-only checkpoint: a header line naming the study fingerprint, then one job record
+/// per line, each written with a single write(2) so a SIGKILL leaves at most a torn last line.
+class Checkpoint {
+ public:
+  /// Opens `path`. With `resume`, reads the finished records (dropping a torn last line and
+  /// refusing a checkpoint of another study); otherwise starts a new file.
+  /// Throws std::runtime_error on I/O failure, InputError for a foreign checkpoint.
+  Checkpoint(const std::string& path, const Study& study, bool resume);
+  ~Checkpoint();
+  Checkpoint(const Checkpoint&) = delete;
+  Checkpoint& operator=(const Checkpoint&) = delete;
+
+  /// Records read back on resume, by job index (null where not finished).
+  const std::vector<nlohmann::ordered_json>& resumed() const { return resumed_; }
+  void append(const nlohmann::ordered_json& record);
+  /// Deletes the file (after the final results are safely written).
+  void remove();
+
+ private:
+  std::string path_;
+  int fd_ = -1;
+  std::vector<nlohmann::ordered_json> resumed_;
+};
+
+}  // namespace feedtune

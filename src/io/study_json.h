@@ -1,0 +1,32 @@
+#pragma once
+// Study files (format: scenarios/README.md, "Studies"): a base scenario and factor lists
+// that expand to a matrix of jobs, each a complete scenario with one controller.
+
+#include "batch/engine.h"
+
+#include <nlohmann/json.hpp>
+
+#include <string>
+#include <vector>
+
+namespace feedtune {
+
+struct Study {
+  std::string name;
+  std::string source_file;
+  std::string fingerprint;                 ///< hash of the study file's content (checkpoints)
+  std::vector<std::string> factors;        ///< factor names in expansion order
+  std::vector<std::string> group_factors;  ///< factors that define a summary group
+  std::vector<BatchJob> jobs;
+};
+
+/// Reads a study and expands and validates every job before anything runs. Throws
+/// InputError: for the study's own keys with their JSON pointer; for a job that does not make
+/// a valid scenario, naming the job and its factor labels, then the field in the job's
+/// scenario document.
+Study load_study(const std::string& path);
+
+/// FNV-1a 64-bit hash, hex: stable across runs and machines.
+std::string fingerprint(const std::string& text);
+
+}  // namespace feedtune
