@@ -84,6 +84,22 @@ TEST_F(CliTest, EveryShippedScenarioRuns) {
   EXPECT_GE(count, 5);
 }
 
+TEST_F(CliTest, EveryShippedStudyRuns) {
+  int count = 0;
+  for (const auto& entry : fs::directory_iterator(fs::path(FEEDTUNE_SOURCE_DIR) / "scenarios" / "studies")) {
+    if (entry.path().extension() != ".json") continue;
+    ++count;
+    const std::string out = path(entry.path().stem().string() + ".json");
+    const CommandResult r = run_feedtune("batch " + entry.path().string() + " -q --jobs 2 -o " + out);
+    ASSERT_EQ(r.exit_code, 0) << entry.path() << "\n" << r.output;
+    std::ifstream in(out);
+    const nlohmann::json j = nlohmann::json::parse(in);
+    EXPECT_EQ(j.at("complete"), true);
+    for (const auto& job : j.at("jobs")) EXPECT_EQ(job.at("status"), "completed") << job.at("labels");
+  }
+  EXPECT_GE(count, 1);
+}
+
 TEST_F(CliTest, LogWritesCsvTimeSeries) {
   const std::string scenario = write("s.json", kMinimalScenario);
   const CommandResult r = run_feedtune("simulate " + scenario + " -q -o " + path("o.json") +
