@@ -3,17 +3,24 @@
 //
 // Benchmarks (one iteration = one whole run; the counter time_per_axis_step is the CPU time
 // of a run divided by its control samples x axes):
-//   flat/pd                   the yardstick: flat_pd_closed_loop() below
+//   flat/pd                   the PD yardstick: flat_pd_closed_loop() below
+//   flat/so_rtsm, flat/artsm  the sliding-mode yardsticks: flat_smc_closed_loop() below, the
+//                             recursive terminal SMC law without / with the proportional
+//                             adaptive terms
+//   flat_nopow/<smc type>     the same flat SMC loop with every std::pow(|x|, y) replaced by
+//                             the stand-in |x| * y (keeps the data dependence), so that
+//                             flat/<type> - flat_nopow/<type> is what the fractional powers cost
 //   framework/<type>          simulate() with the contour metrics off
 //   framework_contour/<type>  simulate() with the exact contour error on, so the difference
 //                             to framework/<type> is what the contour search costs
-// Target (issue): framework/pd costs at most 1.3 x flat/pd.
+// Target (issue): framework/<type> costs at most 1.3 x flat/<type>, for pd, so_rtsm, artsm.
 //
 // Checks, each failing its benchmark with SkipWithError:
 //   - allocations: operator new is counted; a 0.1 s and a 1 s simulate() run must allocate
 //     the same number of times (nothing per step), and the flat loop not at all;
-//   - same maths: before it is timed, the flat loop's tracking errors and energies must equal
-//     simulate()'s on the same case.
+//   - same maths: before it is timed, each flat loop's tracking errors and energies must equal
+//     simulate()'s on the same case (the stand-in flat_nopow loops are only checked to stay
+//     finite: they run a different law).
 //
 // After the benchmarks it prints the medians over the repetitions, framework / flat and the
 // allocation counts. Extra flag after Google Benchmark's own: --duration_s=<s>, the simulated
@@ -115,7 +122,10 @@ constexpr double kSampleTime = 1e-4;  // Ts [s]
 constexpr int kSubsteps = 4;          // RK4 steps per sample
 constexpr double kShortRunS = 0.1;    // the allocation check compares these two durations [s]
 constexpr double kLongRunS = 1.0;
-// The flat loop repeats simulate()'s operations in the same order, so with these flags the
+// All benchmarks, PD and sliding mode, run at this Ts. The default SMC gains chatter there
+// (paper 000's scenario uses 2.5e-5 s, 1 sub-step), but the runs stay within the abort
+// bounds and the cost of the maths per axis-step is what is measured.
+// The flat loops repeat simulate()'s operations in the same order, so with these flags the
 // two agree bit for bit. The margin tolerates rounding-level drift (a reordered sum in
 // simulate() gives ~1e-16) but not a different model; keep flat_rate() in simulate()'s order
 // anyway, or the yardstick measures the ordering instead of the framework.
@@ -174,7 +184,7 @@ ClosedLoopCase make_case(const std::string& type, bool contour, double duration_
 // true acceleration after the step (ideal sensors only pass it on; PD ignores it), the
 // control-signal metrics, virtual dispatch to the controller and the disturbance set.
 
-struct FlatPdProblem {
+struct FlatProblem {
   const Trajectory* path = nullptr;
   int axes = 0;
   int samples = 0;              ///< n control samples; errors are also recorded at t_n
@@ -184,8 +194,13 @@ struct FlatPdProblem {
   std::array<AxisParameters, kMaxAxes> truth{};
   std::array<AxisParameters, kMaxAxes> nominal{};
   std::array<MotorConstants, kMaxAxes> motors{};
-  double kp = 0.0;  ///< [N/m]
-  double kd = 0.0;  ///< [N s/m]
+  double kp = 0.0;  ///< [N/m]   (pd)
+  double kd = 0.0;  ///< [N s/m] (pd)
+  /// Recursive terminal SMC gains (so_rtsm, artsm), as RecursiveTerminalSmc reads them.
+  struct Smc {
+    double lam1 = 0.0, lam2 = 0.0, g1 = 0.0, g2 = 0.0, lam = 0.0, v_ratio = 0.0, beta = 1.0;
+    std::array<double, 4> eta_i_inv{}, eta_p_inv{}, a_initial{};
+  } smc;
   Paper000Disturbance::Coefficients disturbance;
 };
 
@@ -201,8 +216,8 @@ struct FlatRunResult {
   std::array<FlatAxisResult, kMaxAxes> axes{};
 };
 
-FlatPdProblem flat_problem(const ClosedLoopCase& c) {
-  FlatPdProblem p;
+FlatProblem flat_problem(const ClosedLoopCase& c) {
+  FlatProblem p;
   p.path = c.path.get();
   p.axes = c.truth.axis_count();
   p.samples = c.samples();
@@ -215,8 +230,26 @@ FlatPdProblem flat_problem(const ClosedLoopCase& c) {
     p.nominal[a] = c.controller->nominal().axes[a];
     p.motors[a] = c.truth.motors[a];
   }
-  p.kp = c.controller->gains()["kp"];
-  p.kd = c.controller->gains()["kd"];
+  const GainVector& g = c.controller->gains();
+  if (c.controller->type() == "pd") {
+    p.kp = g["kp"];
+    p.kd = g["kd"];
+  } else {  // so_rtsm, artsm
+    const bool proportional = c.controller->type() == "artsm";
+    p.smc.lam1 = g["lam1"];
+    p.smc.lam2 = g["lam2"];
+    p.smc.g1 = g["g1"];
+    p.smc.g2 = 2.0 * p.smc.g1 / (1.0 + p.smc.g1);
+    p.smc.lam = g["lam"];
+    p.smc.v_ratio = g["v1_over_v2"];
+    p.smc.beta = proportional ? g["beta"] : 1.0;
+    for (std::size_t j = 0; j < 4; ++j) {
+      const std::string n = std::to_string(j);
+      p.smc.eta_i_inv[j] = g["eta_i_inv_" + n];
+      p.smc.a_initial[j] = g["a_initial_" + n];
+      p.smc.eta_p_inv[j] = proportional ? g["eta_p_inv_" + n] : 0.0;
+    }
+  }
   p.disturbance = kDisturbance;
   return p;
 }
@@ -234,7 +267,7 @@ inline FlatRate flat_rate(const AxisParameters& p, double vs, double d, double t
 }
 
 // Kept out of line, like simulate() in the library, so the caller's context cannot be folded in.
-[[gnu::noinline]] FlatRunResult flat_pd_closed_loop(const FlatPdProblem& pb) {
+[[gnu::noinline]] FlatRunResult flat_pd_closed_loop(const FlatProblem& pb) {
   const int axes = pb.axes;
   const int n = pb.samples;
   const double ts = pb.sample_time;
@@ -441,7 +474,7 @@ void flat_pd_benchmark(benchmark::State& state, const std::string& name) {
     }
     g_same_maths[name] = worst;
   }
-  const FlatPdProblem problem = flat_problem(c);
+  const FlatProblem problem = flat_problem(c);
   long long allocations = 0;
   for (auto _ : state) {
     const long long before = allocations_so_far();
