@@ -90,14 +90,20 @@ int run_simulate(const std::string& scenario_path, std::string output, const std
   if (!log_path.empty()) scenario.options.log_every = log_every;
   const std::vector<ScenarioRun> runs = run_scenario(scenario);
   const nlohmann::ordered_json context = make_context({{"cli11", CLI11_VERSION}});
-  const nlohmann::ordered_json results = simulation_results_json(scenario, runs, context);
-  write_file_atomically(output, results.dump(2) + "\n");
+  nlohmann::ordered_json results = simulation_results_json(scenario, runs, context);
   if (!log_path.empty()) {
-    for (const ScenarioRun& run : runs) {
-      write_file_atomically(log_path_for(log_path, run.controller_name, runs.size() > 1),
-                            time_series_csv(run.summary.log));
+    // Logs first, so a results file never names a log that is not there yet. Each run's
+    // record names its log relative to the results file's folder (reports find it there).
+    const std::filesystem::path results_dir = std::filesystem::absolute(output).parent_path();
+    for (std::size_t i = 0; i < runs.size(); ++i) {
+      const std::string file = log_path_for(log_path, runs[i].controller_name, runs.size() > 1);
+      write_file_atomically(file, time_series_csv(runs[i].summary.log));
+      results["runs"][i]["log_file"] =
+          std::filesystem::absolute(file).lexically_relative(results_dir).string();
+      results["runs"][i]["log_every"] = log_every;
     }
   }
+  write_file_atomically(output, results.dump(2) + "\n");
   if (!quiet) {
     print_summary(scenario, runs);
     fmt::print("results written to {}\n", output);

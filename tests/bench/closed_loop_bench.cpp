@@ -117,6 +117,8 @@ const std::vector<std::string> kFrameworkControllers = {
     "so_rtsm",
     "artsm",
 };
+// Controller types with a flat yardstick (flat_loop_of()).
+const std::vector<std::string> kFlatControllers = {"pd", "so_rtsm", "artsm"};
 
 constexpr double kSampleTime = 1e-4;  // Ts [s]
 constexpr int kSubsteps = 4;          // RK4 steps per sample
@@ -347,12 +349,181 @@ inline FlatRate flat_rate(const AxisParameters& p, double vs, double d, double t
   return out;
 }
 
+// ---------------------------------------------------------------------------------------
+// The sliding-mode yardsticks: the same flat loop with RecursiveTerminalSmc's sampled law
+// (see its class comment) inline instead of PD. Per axis at t_k, from the true q, q' and the
+// true q'' after the previous interval (what ideal sensors pass on):
+//   e = r - q, e' = r' - q', e'' = r'' - q''
+//   surface = lam2 sig(e')^g2 + lam1 sig(e)^g1,  sigma = e'' + surface
+//   (k = 0: sigmaI = -((e'' + lam2 sig(e')^g2) + lam1 sig(e)^g1) / lam, as initialize() sums)
+//   s = sigma + lam sigmaI
+//   a_j = aI_j (+ etaP_inv_j |q^(j)| |s|^beta with the proportional terms)
+//   tau = m0 (r'' + surface + lam sigmaI) + c0 q' + L0 tanh(q' / v_s) + tau_sw
+//   then the forward-Euler integrator steps sigmaI += Ts sig(sigma)^(v1/v2),
+//   tau_sw += Ts m0 (sum_j a_j |q^(j)|) sgn(s), aI_j += Ts etaI_inv_j |q^(j)| |s|;
+// sig(x)^y = copysign(std::pow(|x|, y), x) as feedtune::signed_power computes it. Then the
+// plant interval exactly as flat_pd_closed_loop(), plus the true acceleration after it (the
+// next sample's measured q''). Left out, besides what the PD loop leaves out: the
+// anti-windup (with no force limit nothing saturates, and the skipped factors are exactly
+// 1), the control signals recorded for the metrics, and for so_rtsm (kProportional false)
+// the proportional terms whose gains are 0 (simulate() evaluates them: std::pow(|s|, 1) and
+// a zero product per gain; skipping them changes no bit).
+
+/// std::pow(|x|, y) of the law (ExactPower), or the stand-in of the flat_nopow benchmarks.
+struct ExactPower {
+  static double of(double magnitude, double y) { return std::pow(magnitude, y); }
+};
+struct StandInPower {
+  static double of(double magnitude, double y) { return magnitude * y; }
+};
+
+/// sig(x)^y, as feedtune::signed_power computes it.
+template <class Power>
+inline double flat_signed_power(double x, double y) {
+  return std::copysign(Power::of(std::abs(x), y), x);
+}
+
+template <bool kProportional, class Power>
+[[gnu::noinline]] FlatRunResult flat_smc_closed_loop(const FlatProblem& pb) {
+  const int axes = pb.axes;
+  const int n = pb.samples;
+  const double ts = pb.sample_time;
+  const double h = ts / pb.substeps;
+  const double vs = pb.velocity_scale;
+  const Paper000Disturbance::Coefficients& c = pb.disturbance;
+  const FlatProblem::Smc& g = pb.smc;
+
+  FlatRunResult out;
+  std::array<double, kMaxAxes> q{}, v{}, acc{}, force{};
+  std::array<double, kMaxAxes> sigma_integral{}, switching{};
+  std::array<std::array<double, 4>, kMaxAxes> a_integral{};
+  const PathSample start = pb.path->evaluate(0.0);
+  for (int i = 0; i < axes; ++i) {
+    const auto a = static_cast<std::size_t>(i);
+    const AxisParameters& p = pb.truth[a];
+    q[a] = start.position[i];
+    // The true acceleration at rest with no force, under the disturbance at t = 0.
+    const double d = c.constant_n + c.position_n_per_m * start.position[i] +
+                     c.velocity_n_s_per_m * start.velocity[i] + c.acceleration_kg * start.acceleration[i];
+    acc[a] = (0.0 - (p.viscous * 0.0 + p.coulomb * std::tanh(0.0 / vs)) - d) / p.mass;
+    a_integral[a] = g.a_initial;
+  }
+
+  for (int k = 0; k <= n; ++k) {
+    const double t = k * ts;
+    const PathSample ref = pb.path->evaluate(t);
+    for (int i = 0; i < axes; ++i) {
+      const auto a = static_cast<std::size_t>(i);
+      const double e = std::abs(ref.position[i] - q[a]);
+      out.axes[a].sum_abs_error += e;
+      out.axes[a].sum_sq_error += e * e;
+      out.axes[a].max_abs_error = std::max(out.axes[a].max_abs_error, e);
+    }
+    ++out.samples;
+    if (k == n) break;
+
+    for (int i = 0; i < axes; ++i) {
+      const auto a = static_cast<std::size_t>(i);
+      const AxisParameters& m0 = pb.nominal[a];
+      const double e = ref.position[i] - q[a];
+      const double de = ref.velocity[i] - v[a];
+      const double dde = ref.acceleration[i] - acc[a];
+      const double velocity_term = g.lam2 * flat_signed_power<Power>(de, g.g2);
+      const double position_term = g.lam1 * flat_signed_power<Power>(e, g.g1);
+      const double surface = velocity_term + position_term;
+      if (k == 0) sigma_integral[a] = -((dde + velocity_term) + position_term) / g.lam;
+      const double sigma = dde + surface;
+      const double s = sigma + g.lam * sigma_integral[a];
+      const double abs_s = std::abs(s);
+      const double magnitude[4] = {1.0, std::abs(q[a]), std::abs(v[a]), std::abs(acc[a])};
+      double gain_sum = 0.0;  // sum_j a_j |q^(j)|
+      if constexpr (kProportional) {
+        const double abs_s_beta = Power::of(abs_s, g.beta);
+        for (std::size_t j = 0; j < 4; ++j) {
+          gain_sum += (a_integral[a][j] + g.eta_p_inv[j] * magnitude[j] * abs_s_beta) * magnitude[j];
+        }
+      } else {
+        for (std::size_t j = 0; j < 4; ++j) gain_sum += a_integral[a][j] * magnitude[j];
+      }
+      force[a] = m0.mass * (ref.acceleration[i] + surface + g.lam * sigma_integral[a]) +
+                 (m0.viscous * v[a] + m0.coulomb * std::tanh(v[a] / vs)) + switching[a];
+      const double sigma_rate = flat_signed_power<Power>(sigma, g.v_ratio);
+      const double switching_rate = m0.mass * gain_sum * sign(s);
+      sigma_integral[a] += ts * sigma_rate;
+      switching[a] += ts * switching_rate;
+      for (std::size_t j = 0; j < 4; ++j) {
+        a_integral[a][j] += ts * g.eta_i_inv[j] * magnitude[j] * abs_s;
+      }
+    }
+
+    const PathSample mid = pb.path->evaluate(t + 0.5 * ts);
+    for (int i = 0; i < axes; ++i) {
+      const auto a = static_cast<std::size_t>(i);
+      const AxisParameters& p = pb.truth[a];
+      const MotorConstants& motor = pb.motors[a];
+      AxisEnergy& energy = out.axes[a].energy;
+      const double rp = mid.position[i], rv = mid.velocity[i], ra = mid.acceleration[i];
+      const double d = c.constant_n + c.position_n_per_m * rp + c.velocity_n_s_per_m * rv +
+                       c.acceleration_kg * ra;
+      const double tau_ideal = p.mass * ra + (p.viscous * rv + p.coulomb * std::tanh(rv / vs)) + d;
+      const double i_ideal = tau_ideal / motor.force_constant;
+      energy.ideal += (motor.resistance * i_ideal * i_ideal + tau_ideal * rv) * ts;
+      const double tau = force[a];
+      const double current = tau / motor.force_constant;
+      energy.copper += motor.resistance * current * current * ts;
+
+      double qq = q[a], vv = v[a];
+      FlatRate w{0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0};  // quadratures over this sample
+      for (int s = 0; s < pb.substeps; ++s) {
+        const FlatRate k1 = flat_rate(p, vs, d, tau, vv);
+        const FlatRate k2 = flat_rate(p, vs, d, tau, vv + (0.5 * h) * k1.v);
+        const FlatRate k3 = flat_rate(p, vs, d, tau, vv + (0.5 * h) * k2.v);
+        const FlatRate k4 = flat_rate(p, vs, d, tau, vv + h * k3.v);
+        const double h6 = h / 6.0;
+        qq = qq + h6 * (k1.q + 2.0 * k2.q + 2.0 * k3.q + k4.q);
+        vv = vv + h6 * (k1.v + 2.0 * k2.v + 2.0 * k3.v + k4.v);
+        w.mechanical += h6 * (k1.mechanical + 2.0 * k2.mechanical + 2.0 * k3.mechanical + k4.mechanical);
+        w.no_regen += h6 * (k1.no_regen + 2.0 * k2.no_regen + 2.0 * k3.no_regen + k4.no_regen);
+        w.viscous += h6 * (k1.viscous + 2.0 * k2.viscous + 2.0 * k3.viscous + k4.viscous);
+        w.coulomb += h6 * (k1.coulomb + 2.0 * k2.coulomb + 2.0 * k3.coulomb + k4.coulomb);
+        w.disturbance +=
+            h6 * (k1.disturbance + 2.0 * k2.disturbance + 2.0 * k3.disturbance + k4.disturbance);
+      }
+      q[a] = qq;
+      v[a] = vv;
+      energy.mechanical += w.mechanical;
+      energy.no_regen_mechanical += w.no_regen;
+      energy.viscous += w.viscous;
+      energy.coulomb += w.coulomb;
+      energy.disturbance += w.disturbance;
+      // The true acceleration at t_(k+1)-, with the force and disturbance of this interval.
+      acc[a] = (tau - (p.viscous * vv + p.coulomb * std::tanh(vv / vs)) - d) / p.mass;
+    }
+  }
+  return out;
+}
+
+using FlatLoop = FlatRunResult (*)(const FlatProblem&);
+
+/// The flat loop of a controller type; `exact_powers` false: the stand-in for std::pow.
+FlatLoop flat_loop_of(const std::string& type, bool exact_powers) {
+  if (type == "pd") return &flat_pd_closed_loop;
+  const bool proportional = type == "artsm";
+  if (exact_powers) {
+    return proportional ? &flat_smc_closed_loop<true, ExactPower>
+                        : &flat_smc_closed_loop<false, ExactPower>;
+  }
+  return proportional ? &flat_smc_closed_loop<true, StandInPower>
+                      : &flat_smc_closed_loop<false, StandInPower>;
+}
+
 /// Empty when the flat loop reproduces simulate()'s tracking errors and energies on `c`
 /// within kSameMathsTolerance (relative), else what differs.
-std::string compare_flat_with_framework(const ClosedLoopCase& c, double* worst_out) {
+std::string compare_flat_with_framework(const ClosedLoopCase& c, FlatLoop loop,
+                                        double* worst_out) {
   const SimulationSummary s = c.run();
   if (s.status != RunStatus::kCompleted) return "simulate() stopped early: " + s.reason;
-  const FlatRunResult f = flat_pd_closed_loop(flat_problem(c));
+  const FlatRunResult f = loop(flat_problem(c));
   if (f.samples != s.metrics.samples) {
     return "flat loop recorded " + std::to_string(f.samples) + " samples, simulate() " +
            std::to_string(s.metrics.samples);
@@ -463,22 +634,53 @@ void framework_benchmark(benchmark::State& state, const std::string& name,
   set_counters(state, c.axis_steps(), allocations);
 }
 
-void flat_pd_benchmark(benchmark::State& state, const std::string& name) {
-  const ClosedLoopCase c = make_case("pd", false, g_duration_s);
-  if (!g_same_maths.contains(name)) {
+/// Empty when every tracking error and energy of `r` is finite, else what is not.
+std::string check_finite(const FlatRunResult& r, int axes) {
+  for (int i = 0; i < axes; ++i) {
+    const FlatAxisResult& a = r.axes[static_cast<std::size_t>(i)];
+    for (const double x : {a.sum_abs_error, a.sum_sq_error, a.max_abs_error, a.energy.copper,
+                           a.energy.ideal, a.energy.mechanical, a.energy.no_regen_mechanical,
+                           a.energy.viscous, a.energy.coulomb, a.energy.disturbance}) {
+      if (!std::isfinite(x)) return "the stand-in loop became non-finite on axis " + std::to_string(i);
+    }
+  }
+  return {};
+}
+
+std::map<std::string, double> g_stand_in_max_error;  // flat_nopow name -> largest max |e| [m]
+
+/// flat/<type> (exact_powers) or flat_nopow/<type>.
+void flat_benchmark(benchmark::State& state, const std::string& name, const std::string& type,
+                    bool exact_powers) {
+  const ClosedLoopCase c = make_case(type, false, g_duration_s);
+  const FlatLoop loop = flat_loop_of(type, exact_powers);
+  if (exact_powers && !g_same_maths.contains(name)) {
     double worst = 0.0;
-    const std::string failure = compare_flat_with_framework(c, &worst);
+    const std::string failure = compare_flat_with_framework(c, loop, &worst);
     if (!failure.empty()) {
       state.SkipWithError(failure.c_str());
       return;
     }
     g_same_maths[name] = worst;
   }
+  if (!exact_powers && !g_stand_in_max_error.contains(name)) {
+    const FlatRunResult r = loop(flat_problem(c));
+    const std::string failure = check_finite(r, c.truth.axis_count());
+    if (!failure.empty()) {
+      state.SkipWithError(failure.c_str());
+      return;
+    }
+    double worst = 0.0;
+    for (int i = 0; i < c.truth.axis_count(); ++i) {
+      worst = std::max(worst, r.axes[static_cast<std::size_t>(i)].max_abs_error);
+    }
+    g_stand_in_max_error[name] = worst;
+  }
   const FlatProblem problem = flat_problem(c);
   long long allocations = 0;
   for (auto _ : state) {
     const long long before = allocations_so_far();
-    const FlatRunResult r = flat_pd_closed_loop(problem);
+    const FlatRunResult r = loop(problem);
     allocations += allocations_so_far() - before;
     benchmark::DoNotOptimize(r);
   }
@@ -573,6 +775,12 @@ bool print_summary(const std::map<std::string, Measured>& measured) {
     } else if (framework) {
       std::printf("  framework/flat (%s): no flat yardstick for this type\n", type.c_str());
     }
+    const Measured* stand_in = get("flat_nopow/" + type);
+    if (flat && stand_in) {
+      const double powers = flat->best() - stand_in->best();
+      std::printf("  fractional powers (%s): %.1f ns per axis-step (%.1f%% of the flat SMC loop)\n",
+                  type.c_str(), ns(powers), 100.0 * powers / flat->best());
+    }
     if (framework && contour) {
       const double extra = contour->best() - framework->best();
       std::printf("  exact contour error (%s): +%.1f ns per axis-step (+%.1f ns per sample), "
@@ -584,6 +792,10 @@ bool print_summary(const std::map<std::string, Measured>& measured) {
   for (const auto& [name, worst] : g_same_maths) {
     std::printf("  %s reproduces simulate(): largest relative difference %.3g\n", name.c_str(),
                 worst);
+  }
+  for (const auto& [name, worst] : g_stand_in_max_error) {
+    std::printf("  %s (stand-in law, not simulate()'s) stays finite: max |e| %.3g m\n",
+                name.c_str(), worst);
   }
   std::printf("== allocations of one simulate() run (%.3g s vs %.3g s of samples)\n", kShortRunS,
               kLongRunS);
@@ -635,11 +847,19 @@ int main(int argc, char** argv) {
   benchmark::AddCustomContext("sample_time_s", std::to_string(kSampleTime));
   benchmark::AddCustomContext("substeps", std::to_string(kSubsteps));
 
-  const std::string flat_name = "flat/pd";
-  benchmark::RegisterBenchmark(flat_name.c_str(),
-                               [flat_name](benchmark::State& s) { flat_pd_benchmark(s, flat_name); })
-      ->Unit(benchmark::kMillisecond);
   const std::vector<std::string> registered = controller_types();
+  for (const std::string& type : kFlatControllers) {
+    if (std::find(registered.begin(), registered.end(), type) == registered.end()) continue;
+    for (const bool exact_powers : {true, false}) {
+      if (!exact_powers && type == "pd") continue;  // PD has no fractional powers
+      const std::string name = (exact_powers ? "flat/" : "flat_nopow/") + type;
+      benchmark::RegisterBenchmark(name.c_str(),
+                                   [name, type, exact_powers](benchmark::State& s) {
+                                     flat_benchmark(s, name, type, exact_powers);
+                                   })
+          ->Unit(benchmark::kMillisecond);
+    }
+  }
   for (const std::string& type : kFrameworkControllers) {
     if (std::find(registered.begin(), registered.end(), type) == registered.end()) {
       std::fprintf(stderr, "closed_loop_bench: controller type '%s' is not registered; skipped\n",
