@@ -1,0 +1,191 @@
+#pragma once
+// Flexure-linked biaxial gantry (paper 001), generalised coordinates q = [X, Theta, Y]:
+// X the cross-arm position, Theta its yaw, Y the end-effector position along the cross-arm.
+//
+//     M(q) q'' + c(q, q') + D(q) q' + K q + f_c(q, q') = J(q)^T F
+//
+// M is paper 001's Appendix A inertia matrix. The Coriolis/centripetal vector c is derived
+// from M (c_i = sum_jk (dM_ij/dq_k - 1/2 dM_jk/dq_i) q'_j q'_k), not copied from Appendix A,
+// whose P is not consistent with M. Dissipation and actuation go through the carriage
+// kinematics x = [x1, x2, xy] with x1,2 = X +- (L_ca/2) sin Theta and xy = Y cos Theta
+// (Y = xy sec Theta, paper eq. (2)); J = dx/dq. So carriage viscous friction gives
+// D = J^T diag(mu_k) J + diag(0, mu_tau1 + mu_tau2, 0), carriage Coulomb friction
+// J^T [L_i tanh(x_i' / v_s)], and motor forces F = [F1, F2, Fy] the generalised forces J^T F
+// (virtual work; the paper's T_f in eq. (5) differs from J^T in its Theta-Y terms and is not
+// used). K = diag(0, k_tau1 + k_tau2, 0).
+//
+// Parameters: no public set exists; the defaults are the named assumptions of the design
+// notes (section 2). Templated on the scalar type like the feed drive.
+
+#include <Eigen/Core>
+#include <Eigen/Cholesky>
+
+#include <cmath>
+
+namespace feedtune {
+
+template <typename T>
+struct GantryParametersT {
+  T m1{4.0};            ///< carriage x1 mass [kg]
+  T m2{4.0};            ///< carriage x2 mass [kg]
+  T m_ca{6.0};          ///< cross-arm mass [kg]
+  T l_ca{0.60};         ///< cross-arm length L_ca [m]
+  T w_ca{0.08};         ///< cross-arm width W_ca [m]
+  T m_e{3.0};           ///< end-effector mass [kg]
+  T l_e{0.12};          ///< end-effector side L_e [m]
+  T k_tau1{1.5e4};      ///< flexure 1 stiffness [N m/rad]
+  T k_tau2{1.5e4};      ///< flexure 2 stiffness [N m/rad]
+  T mu_tau1{5.0};       ///< flexure 1 damping [N m s/rad]
+  T mu_tau2{5.0};       ///< flexure 2 damping [N m s/rad]
+  T mu_k1{10.0};        ///< carriage x1 viscous friction [N s/m]
+  T mu_k2{10.0};        ///< carriage x2 viscous friction [N s/m]
+  T mu_ky{10.0};        ///< carriage y viscous friction [N s/m]
+  T coulomb1{1.5};      ///< carriage x1 Coulomb friction [N]
+  T coulomb2{1.5};      ///< carriage x2 Coulomb friction [N]
+  T coulomb_y{1.5};     ///< carriage y Coulomb friction [N]
+  double friction_velocity_scale = 1e-5;  ///< v_s of tanh friction [m/s]
+};
+using GantryParameters = GantryParametersT<double>;
+
+/// Actuators: force = force_constant x command, command limited to +-command_limit, force to
+/// +-peak_force (notes section 2 assumptions).
+struct GantryActuators {
+  double force_constant_n_per_v = 30.0;
+  double command_limit_v = 10.0;
+  double peak_force_n = 300.0;
+};
+
+template <typename T>
+using Vector3T = Eigen::Matrix<T, 3, 1>;
+template <typename T>
+using Matrix3T = Eigen::Matrix<T, 3, 3>;
+
+/// Appendix A's inertia matrix M(q) and its partial derivatives dM/dq_k.
+template <typename T>
+struct GantryInertia {
+  Matrix3T<T> m;
+  Matrix3T<T> dm[3];
+};
+
+template <typename T>
+GantryInertia<T> gantry_inertia(const GantryParametersT<T>& p, const Vector3T<T>& q) {
+  using std::abs;
+  using std::cos;
+  using std::sin;
+  const T x = q[0], th = q[1], y = q[2];
+  const T c = cos(th), s = sin(th);
+  const T half = p.l_ca / T(2);
+  const T abs_x = abs(x);
+  const T sgn_x = T(x > T(0) ? 1.0 : (x < T(0) ? -1.0 : 0.0));
+  // J_e and J_ca as printed in Appendix A (J_e's |X| dependence included, literally).
+  const T je = p.m_e / T(12) * ((abs_x + p.l_e / T(2)) * (abs_x + p.l_e / T(2)) + p.l_e * p.l_e) + p.m_e * y * y;
+  const T jca = p.m_ca / T(12) * (p.l_ca * p.l_ca + p.w_ca * p.w_ca);
+  GantryInertia<T> g;
+  const T m11 = p.m_e + p.m_ca + p.m1 + p.m2;
+  const T m12 = half * (p.m1 - p.m2) * c - p.m_e * y * c;
+  const T m13 = -p.m_e * s;
+  const T m22 = je + jca + p.m_e * y * y + half * half * (p.m1 + p.m2) * c * c;
+  g.m << m11, m12, m13, m12, m22, T(0), m13, T(0), p.m_e;
+  // d/dX: only J_e.
+  g.dm[0].setZero();
+  g.dm[0](1, 1) = p.m_e / T(6) * (abs_x + p.l_e / T(2)) * sgn_x;
+  // d/dTheta.
+  g.dm[1].setZero();
+  const T dm12_dth = -half * (p.m1 - p.m2) * s + p.m_e * y * s;
+  g.dm[1](0, 1) = g.dm[1](1, 0) = dm12_dth;
+  g.dm[1](0, 2) = g.dm[1](2, 0) = -p.m_e * c;
+  g.dm[1](1, 1) = -T(2) * half * half * (p.m1 + p.m2) * c * s;
+  // d/dY.
+  g.dm[2].setZero();
+  g.dm[2](0, 1) = g.dm[2](1, 0) = -p.m_e * c;
+  g.dm[2](1, 1) = T(4) * p.m_e * y;
+  return g;
+}
+
+/// Carriage positions x = [x1, x2, xy] of q.
+template <typename T>
+Vector3T<T> gantry_carriages(const GantryParametersT<T>& p, const Vector3T<T>& q) {
+  using std::cos;
+  using std::sin;
+  const T half = p.l_ca / T(2);
+  return Vector3T<T>(q[0] + half * sin(q[1]), q[0] - half * sin(q[1]), q[2] * cos(q[1]));
+}
+
+/// q of carriage positions x (inverse of gantry_carriages, paper eq. (2) without the
+/// small-angle step: Theta = asin((x1 - x2) / L_ca)).
+template <typename T>
+Vector3T<T> gantry_coordinates(const GantryParametersT<T>& p, const Vector3T<T>& x) {
+  using std::asin;
+  using std::cos;
+  const T th = asin((x[0] - x[1]) / p.l_ca);
+  return Vector3T<T>((x[0] + x[1]) / T(2), th, x[2] / cos(th));
+}
+
+/// J = dx/dq.
+template <typename T>
+Matrix3T<T> gantry_jacobian(const GantryParametersT<T>& p, const Vector3T<T>& q) {
+  using std::cos;
+  using std::sin;
+  const T half = p.l_ca / T(2);
+  const T c = cos(q[1]), s = sin(q[1]);
+  Matrix3T<T> j;
+  j << T(1), half * c, T(0), T(1), -half * c, T(0), T(0), -q[2] * s, c;
+  return j;
+}
+
+/// Switches for the energy-conservation test: each term can be dropped.
+struct GantryTerms {
+  bool damping = true;
+  bool friction = true;
+  bool stiffness = true;
+};
+
+/// q'' of the gantry for carriage motor forces F = [F1, F2, Fy] [N] and generalised
+/// disturbance forces h [N, N m, N] (added on the left like the paper's h).
+template <typename T>
+Vector3T<T> gantry_acceleration(const GantryParametersT<T>& p, const Vector3T<T>& q, const Vector3T<T>& qd,
+                                const Vector3T<T>& force, const Vector3T<T>& h, const GantryTerms& terms = {}) {
+  using std::tanh;
+  const GantryInertia<T> g = gantry_inertia(p, q);
+  Vector3T<T> coriolis = Vector3T<T>::Zero();
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) {
+      for (int k = 0; k < 3; ++k) {
+        coriolis[i] += (g.dm[k](i, j) - T(0.5) * g.dm[i](j, k)) * qd[j] * qd[k];
+      }
+    }
+  }
+  const Matrix3T<T> jac = gantry_jacobian(p, q);
+  const Vector3T<T> xd = jac * qd;
+  Vector3T<T> rhs = jac.transpose() * force - coriolis - h;
+  if (terms.damping) {
+    const Vector3T<T> carriage_viscous(p.mu_k1 * xd[0], p.mu_k2 * xd[1], p.mu_ky * xd[2]);
+    rhs -= jac.transpose() * carriage_viscous;
+    rhs[1] -= (p.mu_tau1 + p.mu_tau2) * qd[1];
+  }
+  if (terms.friction) {
+    const T vs = T(p.friction_velocity_scale);
+    const Vector3T<T> coulomb(p.coulomb1 * tanh(xd[0] / vs), p.coulomb2 * tanh(xd[1] / vs),
+                              p.coulomb_y * tanh(xd[2] / vs));
+    rhs -= jac.transpose() * coulomb;
+  }
+  if (terms.stiffness) rhs[1] -= (p.k_tau1 + p.k_tau2) * q[1];
+  return g.m.ldlt().solve(rhs);
+}
+
+/// Kinetic plus flexure potential energy [J].
+template <typename T>
+T gantry_energy(const GantryParametersT<T>& p, const Vector3T<T>& q, const Vector3T<T>& qd) {
+  const GantryInertia<T> g = gantry_inertia(p, q);
+  return T(0.5) * qd.dot(g.m * qd) + T(0.5) * (p.k_tau1 + p.k_tau2) * q[1] * q[1];
+}
+
+/// End-effector position in the plane [m]: along the yawed cross-arm from its centre.
+template <typename T>
+Eigen::Matrix<T, 2, 1> gantry_end_effector(const Vector3T<T>& q) {
+  using std::cos;
+  using std::sin;
+  return Eigen::Matrix<T, 2, 1>(q[0] - q[2] * sin(q[1]), q[2] * cos(q[1]));
+}
+
+}  // namespace feedtune
