@@ -100,6 +100,25 @@ TEST_F(CliTest, EveryShippedStudyRuns) {
   EXPECT_GE(count, 1);
 }
 
+TEST_F(CliTest, EveryShippedGantryTrialRuns) {
+  int count = 0;
+  for (const auto& entry : fs::directory_iterator(fs::path(FEEDTUNE_SOURCE_DIR) / "scenarios" / "gantry")) {
+    if (entry.path().extension() != ".json") continue;
+    ++count;
+    const std::string out = path(entry.path().stem().string() + ".json");
+    const CommandResult r = run_feedtune("trials " + entry.path().string() + " -o " + out);
+    ASSERT_EQ(r.exit_code, 0) << entry.path() << "\n" << r.output;
+    std::ifstream in(out);
+    const nlohmann::json j = nlohmann::json::parse(in);
+    EXPECT_EQ(j.at("kind"), "trials");
+    for (const auto& run : j.at("runs")) {
+      EXPECT_EQ(run.at("trials").size(), 6u);
+      for (const auto& t : run.at("trials")) EXPECT_EQ(t.at("status"), "completed");
+    }
+  }
+  EXPECT_GE(count, 2);
+}
+
 TEST_F(CliTest, LogWritesCsvTimeSeries) {
   const std::string scenario = write("s.json", kMinimalScenario);
   const CommandResult r = run_feedtune("simulate " + scenario + " -q -o " + path("o.json") +

@@ -6,6 +6,7 @@
 #include "controller/registry.h"
 #include "core/input_error.h"
 #include "io/batch_results.h"
+#include "io/gantry_json.h"
 #include "io/results_json.h"
 #include "io/scenario_json.h"
 #include "io/study_json.h"
@@ -172,6 +173,35 @@ int run_batch_command(const BatchArguments& args) {
   return 0;
 }
 
+int run_trials_command(const std::string& path, std::string output, bool quiet) {
+  const GantryScenario s = load_gantry_scenario(path);
+  if (output.empty()) output = (std::filesystem::path("results") / (s.name + ".json")).string();
+  std::vector<GantryRun> runs(s.controllers.size());
+  // Controllers are independent: one per thread.
+#pragma omp parallel for schedule(dynamic, 1)
+  for (std::size_t i = 0; i < s.controllers.size(); ++i) {
+    runs[i] = run_gantry_trials(s.plant, *s.trajectory, s.controllers[i].name, s.controllers[i].type,
+                                s.controllers[i].gains, s.options);
+  }
+  const nlohmann::ordered_json results = gantry_results_json(s, runs, make_context({{"cli11", CLI11_VERSION}}));
+  write_file_atomically(output, results.dump(2) + "\n");
+  if (quiet) return 0;
+  fmt::print("gantry trials {} ({}, {} trials)\n", s.name, s.trajectory->name(), s.options.trials);
+  fmt::print("{:<8} {:>5} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10} {:>9}\n", "ctrl", "trial", "rms_x1_um",
+             "rms_x2_um", "rms_y_um", "max_x1_um", "rms_cont", "rms_s_x1", "sat_s");
+  for (const GantryRun& run : runs) {
+    for (std::size_t t = 0; t < run.trials.size(); ++t) {
+      const TrialMetrics& m = run.trials[t];
+      fmt::print("{:<8} {:>5} {:>10.4g} {:>10.4g} {:>10.4g} {:>10.4g} {:>10.4g} {:>10.4g} {:>9.3g}{}\n",
+                 t == 0 ? run.controller : "", t + 1, m.rms_error_m[0] * 1e6, m.rms_error_m[1] * 1e6,
+                 m.rms_error_m[2] * 1e6, m.max_error_m[0] * 1e6, m.rms_contour_error_m * 1e6, m.rms_sliding[0],
+                 m.saturation_time_s, m.finite ? "" : "  diverged");
+    }
+  }
+  fmt::print("results written to {}\n", output);
+  return 0;
+}
+
 int run_gains(const std::string& type) {
   const std::vector<GainSpec> specs = controller_gain_specs(type);
   fmt::print("{:<12} {:>12} {:>12} {:>12} {:>6}  {:<10} {}\n", "gain", "default", "lower", "upper",
@@ -210,6 +240,13 @@ int main(int argc, char** argv) {
   batch->add_flag("-q,--quiet", batch_args.quiet, "Print nothing on success");
   batch->add_flag("--progress", batch_args.progress, "Show progress even when stderr is not a terminal");
 
+  std::string trials_path, trials_output;
+  bool trials_quiet = false;
+  CLI::App* trials = app.add_subcommand("trials", "Run paper 001's gantry controllers over learning trials");
+  trials->add_option("scenario", trials_path, "Gantry trial JSON file")->required();
+  trials->add_option("-o,--output", trials_output, "Results JSON (default results/<name>.json)");
+  trials->add_flag("-q,--quiet", trials_quiet, "Print nothing on success");
+
   std::string gains_type;
   CLI::App* gains = app.add_subcommand("gains", "List a controller type's gains and bounds");
   gains->add_option("type", gains_type, "Controller type")->required();
@@ -225,6 +262,7 @@ int main(int argc, char** argv) {
     if (simulate->parsed()) return run_simulate(scenario_path, output, log_path, log_every, quiet);
     if (gains->parsed()) return run_gains(gains_type);
     if (batch->parsed()) return run_batch_command(batch_args);
+    if (trials->parsed()) return run_trials_command(trials_path, trials_output, trials_quiet);
   } catch (const InputError& e) {
     std::cerr << "feedtune: error: " << e.what() << "\n";
     return kExitInputError;

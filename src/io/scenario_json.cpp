@@ -65,6 +65,8 @@ FeedDrive read_plant(JsonReader r) {
   return drive;
 }
 
+}  // namespace
+
 TrajectoryPtr read_trajectory(JsonReader r, const std::string& base_dir) {
   const std::string kind = r.required_string("kind", {"butterfly", "circle", "heart", "csv"});
   TrajectoryPtr t;
@@ -94,6 +96,8 @@ TrajectoryPtr read_trajectory(JsonReader r, const std::string& base_dir) {
   r.finish();
   return t;
 }
+
+namespace {
 
 void read_disturbances(const nlohmann::json& list, const std::string& pointer,
                        const std::string& file, std::uint64_t seed, Scenario& s) {
@@ -164,10 +168,10 @@ SensorModel read_sensor(JsonReader r) {
   return m;
 }
 
-GainVector read_gains(const std::string& type, const nlohmann::json* gains,
-                      const std::string& pointer, const std::string& file) {
-  GainVector g(controller_gain_specs(type));
-  if (!gains) return g;
+}  // namespace
+
+void apply_gains(GainVector& g, const nlohmann::json* gains, const std::string& pointer, const std::string& file) {
+  if (!gains) return;
   if (!gains->is_object()) throw InputError(file, pointer, describe(*gains), "expected an object of gains");
   for (auto it = gains->begin(); it != gains->end(); ++it) {
     const std::string p = pointer + "/" + it.key();
@@ -178,6 +182,14 @@ GainVector read_gains(const std::string& type, const nlohmann::json* gains,
       throw InputError(file, p, describe(*it), e.what());
     }
   }
+}
+
+namespace {
+
+GainVector read_gains(const std::string& type, const nlohmann::json* gains,
+                      const std::string& pointer, const std::string& file) {
+  GainVector g(controller_gain_specs(type));
+  apply_gains(g, gains, pointer, file);
   return g;
 }
 

@@ -1,6 +1,7 @@
 #pragma once
 // Reading scenario files (format: scenarios/README.md).
 
+#include "io/json_reader.h"
 #include "sim/scenario.h"
 
 #include <nlohmann/json.hpp>
@@ -19,6 +20,16 @@ Scenario load_scenario(const std::string& path);
 /// relative paths.
 Scenario parse_scenario(const nlohmann::json& document, const std::string& file,
                         const std::string& base_dir);
+
+class JsonReader;
+
+/// A trajectory object of a scenario (`kind` and its keys; see scenarios/README.md).
+TrajectoryPtr read_trajectory(JsonReader reader, const std::string& base_dir);
+
+/// Sets gains from a JSON object {name: value}, throwing InputError at pointer/name for an
+/// unknown name, a non-number or a value out of bounds. Null `gains`: nothing to set.
+void apply_gains(GainVector& gains, const nlohmann::json* values, const std::string& pointer,
+                 const std::string& file);
 
 /// Reads a JSON file, throwing InputError for a missing file or malformed JSON (with the
 /// parser's line and column).

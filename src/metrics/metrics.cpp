@@ -51,12 +51,11 @@ double MetricsRecorder::record_position(double t, const PathSample& r, const dou
   double signed_contour = 0.0;
   if (options_.contour && axes_ >= 2) {
     const Eigen::Vector2d p(q[0], q[1]);
-    // Start the search where the previous sample's nearest point moved with the reference,
-    // which keeps it on the local branch even when the error is large.
-    const double guess = samples_ == 0 ? t : last_path_time_ + sample_time_;
-    const ContourPoint cp = contour_error(path_, p, std::clamp(guess, 0.0, path_.duration()),
+    // Start at the current reference point (notes section 4): each sample's search is
+    // independent, so a cusp (the heart curve has two, where the path stops and folds back)
+    // cannot carry a wrong branch into the following samples.
+    const ContourPoint cp = contour_error(path_, p, std::clamp(t, 0.0, path_.duration()),
                                           options_.contour_search);
-    last_path_time_ = cp.path_time;
     signed_contour = cp.signed_distance;
     const double values[3] = {std::abs(cp.signed_distance),
                               std::abs(contour_error_tangential(r, p)),

@@ -111,7 +111,6 @@ class MetricsRecorder {
   std::vector<double> times_;
   std::vector<double> sum_abs_, sum_sq_, max_abs_;
   double contour_sum_abs_[3] = {}, contour_sum_sq_[3] = {}, contour_max_[3] = {};
-  double last_path_time_ = 0.0;
   std::vector<double> last_applied_, lowpass_, tv_, hf_, peak_, saturated_time_;
   std::vector<double> signal_sum_sq_, signal_max_, signal_last_;
   double chatter_alpha_ = 1.0;

@@ -1,0 +1,403 @@
+"""Report of `feedtune simulate` results: metric tables for every run, and for each run that
+was logged (`--log`, the run record's "log_file" and "log_every") its time series, energy,
+controller signals and the path coloured by contour error."""
+
+import math
+import os
+import re
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .. import plots
+from ..page import Num, Page
+from ..plots import Line, Panel
+from ..timeseries import load_log
+from . import common
+
+KIND = "simulate"
+SCHEMA_VERSIONS = (1,)
+
+M_TO_MM = 1e3
+M_TO_UM = 1e6
+
+# Per-axis metrics shown, (key, column label); results/README.md defines them.
+TRACKING_COLUMNS = (
+    ("mean_abs_error_um", "mean |e| µm"), ("rms_error_um", "rms e µm"),
+    ("max_abs_error_um", "max |e| µm"), ("convergence_time_s", "conv. s"),
+    ("convergence_band_um", "band µm"), ("peak_force_n", "peak N"),
+    ("saturation_time_s", "saturated s"), ("control_total_variation_n", "TV(τ) N"),
+    ("control_hf_energy_n2s", "HF energy N²s"),
+)
+ENERGY_COLUMNS = (
+    ("energy_net_j", "net J"), ("energy_copper_j", "copper J"),
+    ("energy_mechanical_j", "mechanical J"), ("energy_no_regen_j", "no regen J"),
+    ("energy_ideal_j", "ideal J"), ("energy_excess_j", "excess J"),
+    ("work_viscous_j", "viscous J"), ("work_coulomb_j", "Coulomb J"),
+    ("work_disturbance_j", "disturbance J"), ("kinetic_energy_change_j", "ΔKE J"),
+)
+TOTAL_KEYS = ("energy_net_j", "energy_copper_j", "energy_no_regen_j", "energy_ideal_j", "energy_excess_j")
+CONTOUR_KEYS = ("mean_abs_contour_error_um", "rms_contour_error_um", "max_abs_contour_error_um")
+
+# Controller signals in the log and metrics: (description, unit), from the control laws in
+# src/controller/recursive_terminal_smc.h (sigma ~ e'', tau_sw' = m0 sum a_j |q^(j)| sgn(s))
+# and src/controller/pid.h. Signals not listed are plotted without a unit.
+SIGNAL_INFO = {
+    "s": ("sliding variable s = σ + λ σ_I", "m/s²"),
+    "sigma": ("recursive terminal surface σ", "m/s²"),
+    "switching_force": ("switching force τ_sw", "N"),
+    "integral_force": ("integral force ki z", "N"),
+    "a_0": ("adaptive gain a_0", "m/s³"),
+    "a_1": ("adaptive gain a_1", "1/s³"),
+    "a_2": ("adaptive gain a_2", "1/s²"),
+    "a_3": ("adaptive gain a_3", "1/s"),
+}
+ADAPTIVE_GAIN = re.compile(r"a_\d+$")
+AXIS_COLORS = {"x": plots.COLORS[0], "y": plots.COLORS[1]}
+
+
+@dataclass
+class Axis:
+    name: str
+    values: dict
+    signals: dict  # name -> {"rms", "max_abs", "final"}
+
+
+@dataclass
+class Run:
+    name: str
+    controller_type: str
+    status: str
+    reason: str
+    end_time_s: float
+    seed: object
+    gains: list
+    axes: list
+    contour: dict
+    total: dict
+    headline: dict
+    log: object = None
+    log_file: str = ""
+    log_every: object = None
+    stem: str = ""
+
+
+@dataclass
+class Model:
+    results_path: str
+    schema_version: int
+    context: list
+    scenario: dict
+    runs: list = field(default_factory=list)
+
+
+def _read_axis(node):
+    node.expect("object")
+    values = {k: node.opt_num(k) for k, _ in TRACKING_COLUMNS + ENERGY_COLUMNS}
+    signals = {}
+    sig = node.opt("controller_signals", "object")
+    if sig is not None:
+        for name, s in sig.members():
+            s.expect("object")
+            signals[name] = {k: s.opt_num(k) for k in ("rms", "max_abs", "final")}
+    return Axis(node.text("axis"), values, signals)
+
+
+def _read_run(node, results_dir, taken):
+    node.expect("object")
+    gains = []
+    g = node.opt("gains", "object")
+    if g is not None:
+        for k, v in g.members():
+            gains.append((k, float(v.expect("number").value)))
+    metrics = node.opt("metrics", "object")
+    axes, contour, total = [], None, None
+    if metrics is not None:
+        axes = [_read_axis(a) for a in metrics.get("axes", "array").items()]
+        c = metrics.opt("contour", "object")
+        if c is not None:
+            contour = {k: c.opt_num(k) for k in CONTOUR_KEYS + ("convergence_time_s",)}
+            for approx in ("tangential_approximation", "circular_approximation"):
+                a = c.opt(approx, "object")
+                contour[approx] = {k: a.opt_num(k) for k in CONTOUR_KEYS} if a is not None else None
+        t = metrics.opt("total", "object")
+        if t is not None:
+            total = {k: t.opt_num(k) for k in TOTAL_KEYS}
+    seed = node.value.get("seed")
+    run = Run(name=node.text("controller"), controller_type=node.text("controller_type"),
+              status=node.text("status"), reason=node.text("reason", ""),
+              end_time_s=node.num("end_time_s"), seed=seed, gains=gains, axes=axes,
+              contour=contour, total=total, headline=common.headline(metrics))
+    run.stem = common.file_stem(run.name, taken)
+    log_file = node.opt("log_file", "string")
+    if log_file is not None:
+        every = node.opt("log_every", "integer")
+        run.log_file = log_file.value
+        run.log_every = every.value if every is not None else None
+        path = os.path.join(results_dir, log_file.value)
+        run.log = load_log(path, run.log_every, log_file)
+        if axes and len(run.log.axes) != len(axes):
+            raise log_file.error(f"log '{path}' has {len(run.log.axes)} axis(es), the run's metrics "
+                                 f"{len(axes)}: the log belongs to another run")
+    return run
+
+
+def read(root, results_path, options):
+    scen = root.get("scenario", "object")
+    scenario = {
+        "name": scen.text("name"),
+        "description": scen.text("description", ""),
+        "file": scen.text("file", ""),
+        "trajectory": scen.text("trajectory", ""),
+        "sample_time_s": scen.opt_num("sample_time_s"),
+        "substeps": scen.value.get("substeps"),
+    }
+    results_dir = os.path.dirname(os.path.abspath(results_path))
+    taken = set()
+    runs = [_read_run(n, results_dir, taken) for n in root.get("runs", "array").items()]
+    return Model(results_path, root.value["schema_version"], common.context_pairs(root), scenario, runs)
+
+
+# ---------------------------------------------------------------------------------------
+# Figures
+
+
+def _axis_lines(run, values, label_fmt="{axis}"):
+    return [Line(run.log.t, values(a), label_fmt.format(axis=a), {"color": AXIS_COLORS.get(a)})
+            for a in run.log.axes]
+
+
+def _run_figures(run, out_dir, options, contour_colours, page):
+    ts, stem, mp = run.log, run.stem, options.max_points
+    axes = ts.axes
+    every = f"every {run.log_every} samples" if run.log_every else "at an unknown interval"
+    decimated = len(ts) > mp
+    tail = (f" {len(ts)} logged samples ({every}), drawn as a min/max envelope of about {mp} points."
+            if decimated else f" {len(ts)} logged samples ({every}).")
+
+    name = f"{stem}_position.png"
+    plots.time_series(os.path.join(out_dir, name), f"{run.name}: reference and actual position", [
+        Panel(f"{a} [mm]", [Line(ts.t, ts.axis("pos", a) * M_TO_MM, f"actual {a}",
+                                 {"color": AXIS_COLORS.get(a), "linewidth": 1.6}),
+                            Line(ts.t, ts.axis("ref", a) * M_TO_MM, f"reference {a}", plots.REFERENCE_STYLE)])
+        for a in axes], mp)
+    page.figure(name, f"Reference q_ref and actual position q per axis [mm]; at this scale they "
+                      f"usually coincide: the next figure shows the difference.{tail}")
+
+    name = f"{stem}_tracking_error.png"
+    panels = [Panel(f"e_{a} [µm]", [Line(ts.t, ts.error(a) * M_TO_UM, f"e_{a} = q_ref - q",
+                                         {"color": AXIS_COLORS.get(a)})]) for a in axes]
+    if ts.has_contour:
+        panels.append(Panel("contour [µm]", [Line(ts.t, ts.contour * M_TO_UM, "signed contour error",
+                                                  {"color": plots.COLORS[2]})]))
+    plots.time_series(os.path.join(out_dir, name), f"{run.name}: tracking error", panels, mp)
+    page.figure(name, "Tracking error e = q_ref - q per axis [µm] at the logged samples"
+                + ("; the exact contour error (distance to the path, positive to the left of the "
+                   "direction of travel) [µm]." if ts.has_contour else "."))
+
+    name = f"{stem}_force.png"
+    panels = []
+    for a in axes:
+        lines = [Line(ts.t, ts.axis("force", a), f"applied τ_{a}", {"color": AXIS_COLORS.get(a)})]
+        if ts.saturated(a).any():
+            lines.append(Line(ts.t, ts.axis("command", a), f"command {a} (before the limit)",
+                              {"color": "black", "linewidth": 0.7, "alpha": 0.6}))
+        panels.append(Panel(f"τ_{a} [N]", lines))
+    plots.time_series(os.path.join(out_dir, name), f"{run.name}: control force", panels, mp)
+    page.figure(name, "Applied control force per axis [N] (held over each sample interval); "
+                      "where the actuator limit clipped the command, the command is drawn too.")
+
+    name = f"{stem}_energy.png"
+    works = {a: ts.mechanical_work(a) for a in axes}
+    lines = [Line(ts.t, works[a], f"axis {a}", {"color": AXIS_COLORS.get(a)}) for a in axes]
+    if len(axes) > 1:
+        lines.append(Line(ts.t, sum(works.values()), "sum of axes", {"color": "black", "linewidth": 1.3}))
+    plots.time_series(os.path.join(out_dir, name), f"{run.name}: cumulative mechanical work", [
+        Panel("∫ τ q' dt [J]", lines,
+              note="mechanical work only: copper loss needs the motor constants, which the log does not carry")],
+        mp)
+    check = []
+    for i, a in enumerate(axes):
+        sim = run.axes[i].values["energy_mechanical_j"] if i < len(run.axes) else math.nan
+        check.append(f"axis {a}: {works[a][-1]:.4g} J from the log, {sim:.4g} J from the simulator")
+    copper = run.total["energy_copper_j"] if run.total else math.nan
+    net = run.total["energy_net_j"] if run.total else math.nan
+    page.figure(name, "Cumulative mechanical work ∫ τ q' dt per axis [J], integrated from the log "
+                      "(applied force times the true position increment). The energy model's copper "
+                      "loss ∫ Z (τ/Ku)² dt needs the motor constants Ku and Z, which the log does not "
+                      "carry, so it is not in this plot: over the whole run the simulator reports "
+                      f"copper loss {copper:.4g} J and net energy {net:.4g} J (sum of axes). "
+                      "Check: " + "; ".join(check) +
+                      ("." if run.log_every == 1 else
+                       " (the log keeps every n-th sample, so its integral is approximate)."))
+
+    signals = list(ts.signals)
+    groups = [("controller_signals", "sliding variables and controller signals",
+               [s for s in signals if not ADAPTIVE_GAIN.match(s)]),
+              ("adaptive_gains", "adaptive gains", [s for s in signals if ADAPTIVE_GAIN.match(s)])]
+    for suffix, what, names in groups:
+        if not names:
+            continue
+        panels = []
+        for s in names:
+            desc, unit = SIGNAL_INFO.get(s, (s, ""))
+            lines = [Line(ts.t, ts.signal(s, a), f"{s}_{a}", {"color": AXIS_COLORS.get(a)}) for a in axes]
+            panels.append(Panel(f"{s} [{unit}]" if unit else s, lines, title=desc))
+        name = f"{stem}_{suffix}.png"
+        plots.time_series(os.path.join(out_dir, name), f"{run.name}: {what}", panels, mp)
+        page.figure(name, f"The controller's {what} per axis, as logged ("
+                    + ", ".join(f"{s}: {SIGNAL_INFO.get(s, (s, ''))[0]}" for s in names) + ").")
+
+    if ts.has_contour and len(axes) == 2:
+        name = f"{stem}_path_contour.png"
+        x, y = axes
+        mag = np.abs(ts.contour) * M_TO_UM
+        plots.path_contour(os.path.join(out_dir, name),
+                           f"{run.name}: path coloured by |contour error|",
+                           (ts.axis("ref", x) * M_TO_MM, ts.axis("ref", y) * M_TO_MM),
+                           (ts.axis("pos", x) * M_TO_MM, ts.axis("pos", y) * M_TO_MM),
+                           mag, contour_colours, mp)
+        page.figure(name, "The actual path (x, y) [mm] coloured by the magnitude of the exact "
+                          "contour error [µm] over the reference path, as paper 000's Figure 3; the "
+                          "colour scale is the same for every controller of this report: "
+                          + contour_colours.describe() + ".")
+
+
+def _comparison_figures(runs, out_dir, options, page):
+    mp = options.max_points
+    logged = [r for r in runs if r.log is not None]
+    colours = {r.name: plots.COLORS[i % len(plots.COLORS)] for i, r in enumerate(logged)}
+    axes = logged[0].log.axes
+    panels = [Panel(f"|e_{a}| [µm]", [Line(r.log.t, r.log.error(a) * M_TO_UM, r.name, {"color": colours[r.name]})
+                                     for r in logged if a in r.log.axes], logy=True) for a in axes]
+    with_contour = [r for r in logged if r.log.has_contour]
+    if with_contour:
+        panels.append(Panel("|contour| [µm]", [Line(r.log.t, r.log.contour * M_TO_UM, r.name,
+                                                    {"color": colours[r.name]}) for r in with_contour],
+                            logy=True))
+    plots.time_series(os.path.join(out_dir, "compare_errors.png"), "tracking and contour error by controller",
+                      panels, mp)
+    page.figure("compare_errors.png", "Magnitude of the tracking error per axis and of the contour error "
+                                      "[µm], log scale, one line per controller.")
+    lines = [Line(r.log.t, sum(r.log.mechanical_work(a) for a in r.log.axes), r.name, {"color": colours[r.name]})
+             for r in logged]
+    plots.time_series(os.path.join(out_dir, "compare_energy.png"), "cumulative mechanical work by controller",
+                      [Panel("∫ τ q' dt [J]", lines, note="sum of axes; mechanical work only (no copper loss)")],
+                      mp)
+    page.figure("compare_energy.png", "Cumulative mechanical work ∫ τ q' dt summed over the axes [J], "
+                                      "one line per controller (copper loss not included: see the "
+                                      "energy figure of each controller).")
+
+
+# ---------------------------------------------------------------------------------------
+# Page
+
+
+def _tables(model, page):
+    runs = model.runs
+    rows, bad = [], []
+    for r in runs:
+        if r.status != "completed":
+            bad.append(len(rows))
+        rows.append([r.name, r.controller_type, r.status, Num(r.end_time_s),
+                     *[Num(r.headline[k]) for k, _, _ in common.HEADLINE], r.reason])
+    page.table(["controller", "type", "status", "end s",
+                *[f"{lbl} {unit}" for _, lbl, unit in common.HEADLINE], "reason"], rows, bad)
+
+    page.heading("Tracking, convergence and control effort per axis", 3)
+    rows = []
+    for r in runs:
+        for a in r.axes:
+            rows.append([r.name, a.name, *[Num(a.values[k]) for k, _ in TRACKING_COLUMNS]])
+    page.table(["controller", "axis", *[lbl for _, lbl in TRACKING_COLUMNS]], rows)
+
+    page.heading("Contour error", 3)
+    rows = []
+    for r in runs:
+        c = r.contour
+        if c is None:
+            rows.append([r.name, "not computed (metrics.contour off)", "", "", "", "", ""])
+            continue
+        tan, circ = c.get("tangential_approximation") or {}, c.get("circular_approximation") or {}
+        rows.append([r.name, Num(c["mean_abs_contour_error_um"]), Num(c["rms_contour_error_um"]),
+                     Num(c["max_abs_contour_error_um"]), Num(c["convergence_time_s"]),
+                     Num(tan.get("rms_contour_error_um", math.nan)),
+                     Num(circ.get("rms_contour_error_um", math.nan))])
+    page.table(["controller", "mean µm", "rms µm", "max µm", "conv. s", "tangential approx. rms µm",
+                "circular approx. rms µm"], rows)
+
+    page.heading("Energy per axis", 3)
+    rows = []
+    for r in runs:
+        for a in r.axes:
+            rows.append([r.name, a.name, *[Num(a.values[k]) for k, _ in ENERGY_COLUMNS]])
+        if r.total is not None:
+            rows.append([r.name, "total", *[Num(r.total.get(k, math.nan)) for k, _ in ENERGY_COLUMNS]])
+    page.table(["controller", "axis", *[lbl for _, lbl in ENERGY_COLUMNS]], rows)
+    page.paragraph("net = copper loss ∫ Z (τ/Ku)² dt + mechanical work ∫ τ q' dt (braking regenerated); "
+                   "no regen counts only positive mechanical power; ideal is the net energy of the force "
+                   "that makes the true plant follow the reference exactly; excess = net − ideal. "
+                   "Definitions: results/README.md.", "meta")
+
+    sig_rows = []
+    for r in runs:
+        for a in r.axes:
+            for s, v in a.signals.items():
+                unit = SIGNAL_INFO.get(s, (s, ""))[1]
+                sig_rows.append([r.name, a.name, s, unit, Num(v["rms"]), Num(v["max_abs"]), Num(v["final"])])
+    if sig_rows:
+        page.heading("Controller signals", 3)
+        page.table(["controller", "axis", "signal", "unit", "rms", "max |.|", "final"], sig_rows)
+
+
+def write(model, out_dir, options):
+    sc = model.scenario
+    page = Page(f"feedtune report: {sc['name']} (simulate)")
+    runs = model.runs
+    logged = [r for r in runs if r.log is not None]
+
+    page.heading("Scenario and context", 2, "context")
+    if sc["description"]:
+        page.paragraph(sc["description"])
+    page.keyvalues([("results file", model.results_path), ("kind", "simulate"),
+                    ("schema_version", model.schema_version), ("scenario file", sc["file"]),
+                    ("trajectory", sc["trajectory"]), ("sample time Ts [s]", sc["sample_time_s"]),
+                    ("RK4 substeps", sc["substeps"]), *model.context])
+
+    page.heading("Summary", 2, "summary")
+    if not runs:
+        page.note("The results file has no runs.")
+        return page
+    if not logged:
+        page.note("No run has a time-series log, so this report shows metric tables only. For plots "
+                  "over time and the path coloured by contour error, simulate with a log: "
+                  "feedtune simulate SCENARIO.json -o OUT.json --log run.csv --log-every 10")
+    plots.metric_panels(os.path.join(out_dir, "summary_metrics.png"), "headline metrics by controller",
+                        [r.name for r in runs],
+                        [(lbl, unit, [r.headline[k] for r in runs]) for k, lbl, unit in common.HEADLINE])
+    page.figure("summary_metrics.png", "Headline metrics per controller (as the batch engine defines "
+                                       "them: worst axis for errors and times, sum of axes for energies). "
+                                       "n/a: not available for that run.")
+    _tables(model, page)
+
+    if len(logged) > 1:
+        page.heading("Controllers compared over time", 2, "compare")
+        _comparison_figures(runs, out_dir, options, page)
+
+    contour_colours = plots.contour_scale([np.abs(r.log.contour) * M_TO_UM for r in logged if r.log.has_contour])
+    for r in runs:
+        page.heading(f"Controller {r.name} ({r.controller_type})", 2, f"run-{r.stem}")
+        if r.status != "completed":
+            page.note(f"The run stopped early: status {r.status} at t = {r.end_time_s:.6g} s"
+                      + (f": {r.reason}" if r.reason else "") + ". Its time series end there.")
+        if r.log is None:
+            page.note("No time series for this run: it was simulated without --log, so only its "
+                      "metrics are reported (tables above).")
+        else:
+            page.paragraph(f"Log: {r.log_file} ({len(r.log)} rows, every {r.log_every} samples).", "meta")
+            _run_figures(r, out_dir, options, contour_colours, page)
+        if r.gains:
+            page.open_details(f"gains of {r.name} ({len(r.gains)})")
+            page.table(["gain", "value"], [[k, Num(v)] for k, v in r.gains])
+            page.close_details()
+    return page

@@ -1,0 +1,140 @@
+"""The CSV log sidecar of `feedtune simulate --log` (results/README.md, "CSV time series").
+
+Header, then one row per logged sample:
+  t, ref_x, pos_x, vel_x, force_x, command_x, ref_y, ..., command_y, contour_error,
+  <signal>_x ..., <signal>_y ...
+in s, m, m/s, N. `force` is the applied force, held over [t_k, t_k + Ts) (zero-order hold),
+`command` what reached the actuator before its limit; `vel` is the true velocity.
+"""
+
+import numpy as np
+
+from .errors import ReportInputError
+
+AXIS_NAMES = ("x", "y")
+AXIS_FIELDS = ("ref", "pos", "vel", "force", "command")
+
+
+class TimeSeries:
+    """One run's log: time `t` [s], per-axis columns, signed contour error, controller signals."""
+
+    def __init__(self, file, header, data, axes, signals, log_every):
+        self.file = file
+        self.log_every = log_every
+        self._col = {name: data[:, i] for i, name in enumerate(header)}
+        self.t = self._col["t"]
+        self.axes = axes          # e.g. ["x", "y"]
+        self.signals = signals    # controller signal names without the axis suffix, in file order
+
+    def __len__(self):
+        return len(self.t)
+
+    def axis(self, field, axis):
+        """One of AXIS_FIELDS for an axis, as logged (SI units)."""
+        return self._col[f"{field}_{axis}"]
+
+    def error(self, axis):
+        """Tracking error e = q_ref - q [m] at the logged samples."""
+        return self.axis("ref", axis) - self.axis("pos", axis)
+
+    @property
+    def has_contour(self):
+        return "contour_error" in self._col
+
+    @property
+    def contour(self):
+        """Signed contour error [m], positive to the left of the direction of travel."""
+        return self._col["contour_error"]
+
+    def signal(self, name, axis):
+        return self._col.get(f"{name}_{axis}")
+
+    def saturated(self, axis):
+        """True where the actuator clipped the command."""
+        return self.axis("command", axis) != self.axis("force", axis)
+
+    def mechanical_work(self, axis):
+        """Cumulative mechanical work W(t_k) = integral_0^t_k tau q' dt [J].
+
+        The applied force is constant over each sample interval, so over a logged interval
+        the work is tau_k (q_k+1 - q_k): exact when every sample is logged (log_every 1), and
+        a first-order approximation when the force changed between logged rows.
+        """
+        f = self.axis("force", axis)
+        dq = np.diff(self.axis("pos", axis))
+        return np.concatenate(([0.0], np.cumsum(f[:-1] * dq)))
+
+
+def load_log(path, log_every, where):
+    """Reads a log CSV; `where` (a document Node) names the run record in errors."""
+    try:
+        with open(path, "r", encoding="utf-8") as f:
+            header_line = f.readline()
+    except OSError as e:
+        raise where.error(f"log file '{path}': cannot read: {e.strerror} "
+                          "(log files are looked up relative to the results file's folder)") from None
+    header = [h.strip() for h in header_line.strip().split(",")]
+    if not header or header[0] != "t":
+        raise ReportInputError(path, "line 1", f"the header must start with 't', got '{header_line.strip()[:60]}'")
+    if len(set(header)) != len(header):
+        raise ReportInputError(path, "line 1", "duplicate column names in the header")
+    axes = [a for a in AXIS_NAMES if f"ref_{a}" in header]
+    if not axes:
+        raise ReportInputError(path, "line 1", "no axis columns (ref_x, pos_x, ...) in the header")
+    for a in axes:
+        for field in AXIS_FIELDS:
+            if f"{field}_{a}" not in header:
+                raise ReportInputError(path, "line 1", f"missing column '{field}_{a}'")
+    base = {"t", "contour_error"} | {f"{fld}_{a}" for a in axes for fld in AXIS_FIELDS}
+    signals = []
+    for name in header:
+        if name in base:
+            continue
+        stem, _, suffix = name.rpartition("_")
+        if not stem or suffix not in axes:
+            raise ReportInputError(path, "line 1", f"column '{name}' is neither a known column nor "
+                                   f"a controller signal '<name>_<axis>'")
+        if stem not in signals:
+            signals.append(stem)
+    try:
+        data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2, dtype=float)
+    except ValueError as e:
+        raise ReportInputError(path, "", f"not a numeric CSV table: {e}") from None
+    if data.shape[0] < 2:
+        raise ReportInputError(path, "", f"{data.shape[0]} data row(s): a time series needs at least 2")
+    if data.shape[1] != len(header):
+        raise ReportInputError(path, "", f"{data.shape[1]} columns per row, the header names {len(header)}")
+    t = data[:, 0]
+    if not np.all(np.isfinite(t)) or np.any(np.diff(t) < 0):
+        raise ReportInputError(path, "column t", "time must be finite and non-decreasing")
+    return TimeSeries(path, header, data, axes, signals, log_every)
+
+
+def envelope_indices(y, max_points):
+    """Indices of at most ~max_points samples that keep y's envelope: the first and last sample
+    and the minimum and maximum of each of max_points/2 equal buckets (so chattering and
+    spikes survive decimation, unlike a plain stride)."""
+    n = len(y)
+    if n <= max_points:
+        return np.arange(n)
+    buckets = max(1, max_points // 2)
+    size = -(-n // buckets)  # ceil
+    finite = np.where(np.isfinite(y), y, 0.0)
+    m = (n // size) * size
+    blocks = finite[:m].reshape(-1, size)
+    offsets = np.arange(blocks.shape[0]) * size
+    idx = [offsets + blocks.argmin(axis=1), offsets + blocks.argmax(axis=1), [0, n - 1]]
+    if m < n:
+        tail = finite[m:]
+        idx.append([m + int(tail.argmin()), m + int(tail.argmax())])
+    return np.unique(np.concatenate([np.asarray(i, dtype=int) for i in idx]))
+
+
+def path_indices(magnitude, max_points):
+    """Indices for a path plot: an even stride over the path plus each bucket's largest
+    `magnitude` (the contour error), so the worst points keep their colour."""
+    n = len(magnitude)
+    if n <= max_points:
+        return np.arange(n)
+    stride = np.linspace(0, n - 1, max_points // 2).astype(int)
+    return np.unique(np.concatenate((stride, envelope_indices(magnitude, max_points // 2))))

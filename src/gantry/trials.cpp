@@ -1,0 +1,235 @@
+#include "gantry/trials.h"
+
+#include "metrics/contour_error.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <stdexcept>
+
+namespace feedtune {
+
+GantryControllerType gantry_controller_type(const std::string& name) {
+  if (name == "gismc") return GantryControllerType::kGlobalIterative;
+  if (name == "modified_adaptive_smc") return GantryControllerType::kModifiedAdaptive;
+  if (name == "smc_learning") return GantryControllerType::kTraditionalLearning;
+  throw std::invalid_argument(fmt::format(
+      "unknown gantry controller type '{}' (known: gismc, modified_adaptive_smc, smc_learning)", name));
+}
+
+const char* to_string(GantryControllerType type) {
+  switch (type) {
+    case GantryControllerType::kGlobalIterative: return "gismc";
+    case GantryControllerType::kModifiedAdaptive: return "modified_adaptive_smc";
+    case GantryControllerType::kTraditionalLearning: return "smc_learning";
+  }
+  return "unknown";
+}
+
+bool uses_learning(GantryControllerType type) { return type != GantryControllerType::kModifiedAdaptive; }
+
+std::vector<GainSpec> gantry_gain_specs(GantryControllerType type) {
+  std::vector<GainSpec> g = {
+      {"lambda", 6.0, 0.1, 1.0e4, GainScale::kLog, "1/s", "sliding surface s = lambda e + e'"},
+      {"a", 10.0, 0.01, 1.0e4, GainScale::kLog, "1/(unit/s)", "slope of the sigmoid sigm_a(s) = tanh(a s / 2)"},
+      {"gamma_initial", 1.0, 0.0, 10.0, GainScale::kLinear, "V", "Gamma(0), the fixed gain of C3"},
+      {"length_unit", 1.0, 1.0, 1.0e6, GainScale::kLog, "1/m", "s is formed in this unit: 1 = m, 1e3 = mm"},
+  };
+  if (type != GantryControllerType::kTraditionalLearning) {
+    g.push_back({"gamma_bar", 1000.0, 0.0, 1.0e7, GainScale::kLinear, "V/unit", "adaptation rate Gamma' = Gamma_bar |s|"});
+  }
+  if (type == GantryControllerType::kModifiedAdaptive) {
+    g.push_back({"epsilon", 0.01, 0.0, 1.0e3, GainScale::kLinear, "unit/s", "band inside which Gamma falls"});
+  }
+  return g;
+}
+
+void zero_phase_lowpass(std::vector<double>& x, double cutoff_hz, double ts) {
+  if (x.size() < 3) return;
+  const double k = std::tan(std::numbers::pi * cutoff_hz * ts);
+  const double norm = 1.0 / (1.0 + std::numbers::sqrt2 * k + k * k);
+  const double b0 = k * k * norm, b1 = 2.0 * b0, b2 = b0;
+  const double a1 = 2.0 * (k * k - 1.0) * norm, a2 = (1.0 - std::numbers::sqrt2 * k + k * k) * norm;
+  const auto pass = [&](auto begin, auto end) {
+    // Start as if the signal had been constant at its first value (no start-up step).
+    double x1 = *begin, x2 = *begin, y1 = *begin, y2 = *begin;
+    for (auto it = begin; it != end; ++it) {
+      const double in = *it;
+      const double out = b0 * in + b1 * x1 + b2 * x2 - a1 * y1 - a2 * y2;
+      x2 = x1;
+      x1 = in;
+      y2 = y1;
+      y1 = out;
+      *it = out;
+    }
+  };
+  pass(x.begin(), x.end());
+  pass(x.rbegin(), x.rend());
+}
+
+std::vector<double> learning_update(const std::vector<double>& learned, const std::vector<double>& reference,
+                                    const std::vector<double>& measured, const LearningOptions& options,
+                                    double sample_time_s) {
+  const std::size_t size = learned.size();
+  if (reference.size() != size || measured.size() != size || size == 0) {
+    throw std::invalid_argument("learning_update: signals must have the same, non-zero length");
+  }
+  const std::size_t n = size - 1;
+  std::vector<double> next(size);
+  if (options.law == LearningOptions::Law::kStandard) {
+    for (std::size_t k = 0; k <= n; ++k) {
+      const std::size_t lead = std::min(k + static_cast<std::size_t>(options.lead_samples), n);
+      next[k] = learned[k] + options.gain * (reference[lead] - measured[lead]);
+    }
+    zero_phase_lowpass(next, options.q_cutoff_hz, sample_time_s);
+  } else {
+    // As printed: the error against the modified reference r + w, no lead, no filter.
+    for (std::size_t k = 0; k <= n; ++k) {
+      next[k] = learned[k] + options.gain * (reference[k] + learned[k] - measured[k]);
+    }
+  }
+  return next;
+}
+
+namespace {
+
+struct Plant6 {
+  Eigen::Vector3d q, qd;
+};
+
+}  // namespace
+
+GantryRun run_gantry_trials(const GantryParameters& p, const Trajectory& path, const std::string& name,
+                            GantryControllerType type, const GainVector& gains, const TrialOptions& o) {
+  if (!(o.sample_time_s > 0.0) || o.substeps < 1 || o.trials < 1) {
+    throw std::invalid_argument("gantry trials: need sample time > 0, substeps >= 1, trials >= 1");
+  }
+  const double ts = o.sample_time_s;
+  const double duration = o.duration_s > 0.0 ? o.duration_s : path.duration();
+  const auto n = static_cast<std::size_t>(std::llround(duration / ts));
+  const double lambda = gains["lambda"], a = gains["a"], gamma0 = gains["gamma_initial"],
+               unit = gains["length_unit"];
+  const double gamma_bar = type == GantryControllerType::kTraditionalLearning ? 0.0 : gains["gamma_bar"];
+  const double epsilon = type == GantryControllerType::kModifiedAdaptive ? gains["epsilon"] : 0.0;
+  const double alpha_v = 1.0 - std::exp(-2.0 * std::numbers::pi * o.sensor.velocity_filter_hz * ts);
+  const double res = o.sensor.encoder_resolution_m;
+  const auto quantise = [&](double x) { return res > 0.0 ? res * std::round(x / res) : x; };
+
+  // Original references of the carriages at the samples: x1 = x2 = x_ref, y = y_ref.
+  std::vector<double> ref[3], ref_vel[3], learned[3], measured[3];
+  for (int c = 0; c < 3; ++c) {
+    ref[c].resize(n + 1);
+    ref_vel[c].resize(n + 1);
+    learned[c].assign(n + 1, 0.0);
+    measured[c].assign(n + 1, 0.0);
+  }
+  for (std::size_t k = 0; k <= n; ++k) {
+    const PathSample s = path.evaluate(static_cast<double>(k) * ts);
+    ref[0][k] = ref[1][k] = s.position[0];
+    ref_vel[0][k] = ref_vel[1][k] = s.velocity[0];
+    ref[2][k] = s.position[1];
+    ref_vel[2][k] = s.velocity[1];
+  }
+
+  GantryRun run;
+  run.controller = name;
+  run.type = type;
+  const double h = ts / o.substeps;
+  const GantryTerms all_terms;
+  for (int trial = 0; trial < o.trials; ++trial) {
+    TrialMetrics m;
+    Plant6 x{Eigen::Vector3d(ref[0][0], 0.0, ref[2][0]), Eigen::Vector3d::Zero()};
+    double gamma[3] = {gamma0, gamma0, gamma0};
+    double last_pos[3], vel_est[3] = {0.0, 0.0, 0.0};
+    const Eigen::Vector3d x0 = gantry_carriages<double>(p, x.q);
+    for (int c = 0; c < 3; ++c) last_pos[c] = quantise(x0[c]);
+    double sum_e2[3] = {}, sum_s2[3] = {}, sum_contour2 = 0.0;
+    std::size_t samples = 0;
+    for (std::size_t k = 0; k <= n; ++k) {
+      const double t = static_cast<double>(k) * ts;
+      if (!x.q.allFinite() || !x.qd.allFinite()) {
+        m.finite = false;
+        break;
+      }
+      const Eigen::Vector3d carriages = gantry_carriages<double>(p, x.q);
+      for (int c = 0; c < 3; ++c) {
+        const double e = carriages[c] - ref[c][k];
+        sum_e2[c] += e * e;
+        m.max_error_m[c] = std::max(m.max_error_m[c], std::abs(e));
+      }
+      const Eigen::Vector2d ee = gantry_end_effector<double>(x.q);
+      const ContourPoint cp = contour_error(path, ee, std::clamp(t, 0.0, path.duration()));
+      sum_contour2 += cp.signed_distance * cp.signed_distance;
+      m.max_contour_error_m = std::max(m.max_contour_error_m, std::abs(cp.signed_distance));
+      ++samples;
+      if (k == n) break;
+
+      // Sensors and control at t_k; the command is held over [t_k, t_k + Ts].
+      Eigen::Vector3d force;
+      bool saturated_any = false;
+      for (int c = 0; c < 3; ++c) {
+        const double y = quantise(carriages[c]);
+        measured[c][k] = y;
+        vel_est[c] += alpha_v * ((y - last_pos[c]) / ts - vel_est[c]);
+        last_pos[c] = y;
+        // The learned offset's rate by central differences (it is Q-filtered, so smooth).
+        const std::size_t kp = std::min(k + 1, n), km = k == 0 ? 0 : k - 1;
+        const double learned_rate = (learned[c][kp] - learned[c][km]) / (static_cast<double>(kp - km) * ts);
+        const double e = y - (ref[c][k] + learned[c][k]);
+        const double de = vel_est[c] - (ref_vel[c][k] + learned_rate);
+        const double s = unit * (lambda * e + de);
+        sum_s2[c] += s * s;
+        m.max_sliding[c] = std::max(m.max_sliding[c], std::abs(s));
+        const double u_raw = -gamma[c] * std::tanh(0.5 * a * s);
+        const double u = std::clamp(u_raw, -o.actuators.command_limit_v, o.actuators.command_limit_v);
+        const double f = std::clamp(o.actuators.force_constant_n_per_v * u, -o.actuators.peak_force_n,
+                                    o.actuators.peak_force_n);
+        const bool saturated = u != u_raw || f != o.actuators.force_constant_n_per_v * u;
+        saturated_any = saturated_any || saturated;
+        force[c] = f;
+        m.command_energy_v2s += u * u * ts;
+        // Adaptation, frozen while saturated (anti-windup); Gamma stays >= 0.
+        if (!saturated) {
+          const double rate = type == GantryControllerType::kModifiedAdaptive
+                                  ? gamma_bar * std::abs(s) * (std::abs(s) > epsilon ? 1.0 : -1.0)
+                                  : gamma_bar * std::abs(s);
+          gamma[c] = std::max(0.0, gamma[c] + ts * rate);
+        }
+      }
+      if (saturated_any) m.saturation_time_s += ts;
+      for (int sub = 0; sub < o.substeps; ++sub) {
+        const auto f = [&](const Plant6& s) {
+          return Plant6{s.qd, gantry_acceleration<double>(p, s.q, s.qd, force, Eigen::Vector3d::Zero(), all_terms)};
+        };
+        const auto add = [](const Plant6& u, double kk, const Plant6& v) { return Plant6{u.q + kk * v.q, u.qd + kk * v.qd}; };
+        const Eigen::Vector3d xd_before = gantry_jacobian<double>(p, x.q) * x.qd;
+        const Plant6 k1 = f(x), k2 = f(add(x, 0.5 * h, k1)), k3 = f(add(x, 0.5 * h, k2)), k4 = f(add(x, h, k3));
+        x = Plant6{x.q + h / 6.0 * (k1.q + 2 * k2.q + 2 * k3.q + k4.q), x.qd + h / 6.0 * (k1.qd + 2 * k2.qd + 2 * k3.qd + k4.qd)};
+        const Eigen::Vector3d xd_after = gantry_jacobian<double>(p, x.q) * x.qd;
+        m.energy_mechanical_j += 0.5 * h * force.dot(xd_before + xd_after);
+      }
+    }
+    for (int c = 0; c < 3; ++c) {
+      m.rms_error_m[c] = std::sqrt(sum_e2[c] / static_cast<double>(std::max<std::size_t>(samples, 1)));
+      m.rms_sliding[c] = std::sqrt(sum_s2[c] / static_cast<double>(std::max<std::size_t>(samples, 1)));
+      m.final_gamma[c] = gamma[c];
+    }
+    m.rms_contour_error_m = std::sqrt(sum_contour2 / static_cast<double>(std::max<std::size_t>(samples, 1)));
+    run.trials.push_back(m);
+    if (!m.finite) break;
+
+    // Learning update for the next trial.
+    if (uses_learning(type)) {
+      for (int c = 0; c < 3; ++c) {
+        measured[c][n] = measured[c][n - 1];
+        std::vector<double> next = learning_update(learned[c], ref[c], measured[c], o.learning, ts);
+        learned[c] = std::move(next);
+      }
+    }
+  }
+  return run;
+}
+
+}  // namespace feedtune

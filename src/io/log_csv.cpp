@@ -1,0 +1,317 @@
+#include "io/log_csv.h"
+
+#include "core/input_error.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cctype>
+#include <charconv>
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <system_error>
+
+namespace feedtune {
+
+const char* to_string(PositionUnit unit) {
+  switch (unit) {
+    case PositionUnit::kMeter: return "m";
+    case PositionUnit::kMillimeter: return "mm";
+    case PositionUnit::kMicrometer: return "um";
+    case PositionUnit::kCounts: return "counts";
+  }
+  return "unknown";
+}
+
+std::string validate(const LogFormat& format) {
+  if (format.time_column.empty()) return "the time column name is empty";
+  if (!(format.seconds_per_time_unit > 0.0) || !std::isfinite(format.seconds_per_time_unit)) {
+    return fmt::format("seconds per time unit {} must be > 0", format.seconds_per_time_unit);
+  }
+  if (format.position_unit == PositionUnit::kCounts &&
+      (!(format.encoder_resolution_m > 0.0) || !std::isfinite(format.encoder_resolution_m))) {
+    return fmt::format(
+        "positions in encoder counts need the encoder resolution in m per count (> 0), got {}",
+        format.encoder_resolution_m);
+  }
+  if (!(format.interval_tolerance > 0.0 && format.interval_tolerance < 0.5)) {
+    return fmt::format("interval tolerance {} must be in (0, 0.5)", format.interval_tolerance);
+  }
+  if (format.minimum_samples < 3) {
+    return fmt::format("minimum samples {} must be >= 3", format.minimum_samples);
+  }
+  for (const AxisColumns& a : format.axes) {
+    if (a.axis.empty()) return "an axis has an empty name";
+    if (!a.current.empty() && !a.force.empty()) {
+      return fmt::format("axis {}: give either a force column or a current column, not both", a.axis);
+    }
+    if (!a.current.empty() &&
+        (!(a.force_constant_n_per_a > 0.0) || !std::isfinite(a.force_constant_n_per_a))) {
+      return fmt::format(
+          "axis {}: a current column needs the force constant in N/A (> 0), got {}", a.axis,
+          a.force_constant_n_per_a);
+    }
+    if (std::count_if(format.axes.begin(), format.axes.end(),
+                      [&](const AxisColumns& b) { return b.axis == a.axis; }) > 1) {
+      return fmt::format("axis {} is listed twice", a.axis);
+    }
+  }
+  return {};
+}
+
+namespace {
+
+std::string_view trim(std::string_view text) {
+  const auto blank = [](char ch) { return std::isspace(static_cast<unsigned char>(ch)) != 0; };
+  while (!text.empty() && blank(text.front())) text.remove_prefix(1);
+  while (!text.empty() && blank(text.back())) text.remove_suffix(1);
+  return text;
+}
+
+bool skipped(std::string_view line) {
+  const std::string_view content = trim(line);
+  return content.empty() || content.front() == '#';
+}
+
+/// Splits a line at commas into trimmed fields (no quoting).
+void split(std::string_view line, std::vector<std::string_view>& fields) {
+  fields.clear();
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t comma = line.find(',', start);
+    if (comma == std::string_view::npos) {
+      fields.push_back(trim(line.substr(start)));
+      return;
+    }
+    fields.push_back(trim(line.substr(start, comma - start)));
+    start = comma + 1;
+  }
+}
+
+std::string location(std::size_t line, std::string_view column) {
+  std::string s = "line " + std::to_string(line);
+  if (!column.empty()) s += ", column " + std::string(column);
+  return s;
+}
+
+/// Reads the whole field as a number (locale independent; a leading '+' is accepted).
+double parse_field(std::string_view text, const std::string& file, std::size_t line,
+                   std::string_view column) {
+  if (text.empty()) {
+    throw InputError(file, location(line, column), "an empty field",
+                     "missing value: every mapped column needs a finite number in every row");
+  }
+  std::string_view digits = text;
+  if (digits.size() > 1 && digits.front() == '+' && digits[1] != '-' && digits[1] != '+') {
+    digits.remove_prefix(1);
+  }
+  double value = 0.0;
+  const char* end = digits.data() + digits.size();
+  const auto result = std::from_chars(digits.data(), end, value);
+  if (result.ptr != end || (result.ec != std::errc() && result.ec != std::errc::result_out_of_range)) {
+    throw InputError(file, location(line, column), "'" + std::string(text) + "'", "not a number");
+  }
+  if (result.ec == std::errc::result_out_of_range) {
+    throw InputError(file, location(line, column), std::string(text), "number out of the range of double");
+  }
+  if (!std::isfinite(value)) {
+    throw InputError(file, location(line, column), std::string(text), "must be finite (no NaN or infinity)");
+  }
+  return value;
+}
+
+double position_scale(const LogFormat& f) {
+  switch (f.position_unit) {
+    case PositionUnit::kMeter: return 1.0;
+    case PositionUnit::kMillimeter: return 1e-3;
+    case PositionUnit::kMicrometer: return 1e-6;
+    case PositionUnit::kCounts: return f.encoder_resolution_m;
+  }
+  return 1.0;
+}
+
+// One mapped column: its index in the header and where its values go.
+struct Mapped {
+  std::string column;  ///< header name
+  std::string name;    ///< what it holds, for errors
+  std::size_t index = 0;
+  std::vector<double>* target = nullptr;
+  double scale = 1.0;
+};
+
+}  // namespace
+
+MotionLog parse_motion_log(std::string_view text, const std::string& file, const LogFormat& format) {
+  if (const std::string err = validate(format); !err.empty()) {
+    throw InputError(file, "", "", "log format: " + err);
+  }
+  MotionLog log;
+  log.file = file;
+
+  // Lines, with their 1-based numbers; blank and comment lines dropped.
+  std::size_t pos = 0, line_number = 0;
+  const auto next_line = [&](std::string_view& line) {
+    while (pos < text.size()) {
+      const std::size_t end = text.find('\n', pos);
+      line = text.substr(pos, end == std::string_view::npos ? std::string_view::npos : end - pos);
+      pos = end == std::string_view::npos ? text.size() : end + 1;
+      ++line_number;
+      if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+      if (!skipped(line)) return true;
+    }
+    return false;
+  };
+
+  std::string_view line;
+  if (!next_line(line)) {
+    throw InputError(file, "", "", "no header row: the file has no lines other than blanks and comments");
+  }
+  const std::size_t header_line = line_number;
+  std::vector<std::string_view> fields;
+  split(line, fields);
+  std::map<std::string, std::size_t, std::less<>> header;
+  for (std::size_t i = 0; i < fields.size(); ++i) {
+    const std::string name(fields[i]);
+    if (name.empty()) {
+      throw InputError(file, location(header_line, ""), std::string(line),
+                       fmt::format("header field {} is empty: every column needs a name", i + 1));
+    }
+    if (!header.emplace(name, i).second) {
+      throw InputError(file, location(header_line, name), name, "column named twice in the header");
+    }
+  }
+  const std::size_t width = fields.size();
+  const auto column_list = [&] {
+    std::string s;
+    for (const std::string_view f : fields) s += (s.empty() ? "" : ", ") + std::string(f);
+    return s;
+  };
+
+  std::vector<AxisColumns> axes = format.axes;
+  if (axes.empty()) {
+    for (const char* name : {"x", "y"}) {
+      if (header.count(std::string("pos_") + name)) axes.push_back(AxisColumns{name, "", "", "", 0.0, ""});
+    }
+    if (axes.empty()) {
+      throw InputError(file, location(header_line, ""), column_list(),
+                       "no pos_x or pos_y column: name the axes' columns (--axes, --position-column)");
+    }
+  }
+
+  std::vector<Mapped> mapped;
+  std::vector<double> time;
+  const auto require = [&](const std::string& name, const std::string& what, std::vector<double>* target,
+                           double scale) {
+    const auto it = header.find(name);
+    if (it == header.end()) {
+      throw InputError(file, location(header_line, ""), column_list(),
+                       fmt::format("no column '{}' ({}) in the header", name, what));
+    }
+    for (const Mapped& m : mapped) {
+      if (m.index == it->second) {
+        throw InputError(file, location(header_line, name), name,
+                         fmt::format("column mapped twice (as {} and as {})", m.name, what));
+      }
+    }
+    mapped.push_back(Mapped{name, what, it->second, target, scale});
+  };
+  log.axes.resize(axes.size());
+  require(format.time_column, "time", &time, format.seconds_per_time_unit);
+  const double pscale = position_scale(format);
+  for (std::size_t a = 0; a < axes.size(); ++a) {
+    const AxisColumns& c = axes[a];
+    AxisRecord& r = log.axes[a];
+    r.axis = c.axis;
+    require(c.position.empty() ? "pos_" + c.axis : c.position, "position of axis " + c.axis, &r.position_m, pscale);
+    if (!c.current.empty()) {
+      require(c.current, "current of axis " + c.axis, &r.force_n, c.force_constant_n_per_a);
+      r.force_constant_n_per_a = c.force_constant_n_per_a;
+    } else {
+      require(c.force.empty() ? "force_" + c.axis : c.force, "force of axis " + c.axis, &r.force_n, 1.0);
+    }
+    if (!c.velocity.empty()) {
+      require(c.velocity, "velocity of axis " + c.axis, &r.velocity_m_per_s, pscale);
+    } else if (header.count("vel_" + c.axis)) {
+      log.notes.push_back(fmt::format(
+          "column vel_{0} not used: in `feedtune simulate` logs it is the true velocity, which a "
+          "real machine does not measure (map it with --velocity-column {0}=vel_{0} to use it)",
+          c.axis));
+    }
+  }
+
+  std::vector<std::size_t> lines;
+  for (Mapped& m : mapped) m.target->reserve(text.size() / (8 * width) + 16);
+  while (next_line(line)) {
+    split(line, fields);
+    if (fields.size() != width) {
+      throw InputError(file, location(line_number, ""), fmt::format("{} fields", fields.size()),
+                       fmt::format("every row needs as many fields as the header ({}, line {})",
+                                   width, header_line));
+    }
+    for (const Mapped& m : mapped) {
+      m.target->push_back(m.scale * parse_field(fields[m.index], file, line_number, m.column));
+    }
+    lines.push_back(line_number);
+  }
+
+  const std::size_t n = time.size();
+  const std::string tname = format.time_column;
+  for (std::size_t k = 1; k < n; ++k) {
+    if (!(time[k] > time[k - 1])) {
+      throw InputError(file, location(lines[k], tname), fmt::format("{}", time[k] / format.seconds_per_time_unit),
+                       fmt::format("time stamps must increase strictly (line {} has {})", lines[k - 1],
+                                   time[k - 1] / format.seconds_per_time_unit));
+    }
+  }
+  if (n >= 2) {
+    std::vector<double> intervals(n - 1);
+    for (std::size_t k = 1; k < n; ++k) intervals[k - 1] = time[k] - time[k - 1];
+    std::vector<double> sorted = intervals;
+    std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
+    const double ts = sorted[sorted.size() / 2];
+    log.sample_time_s = ts;
+    // The final row of a decimated simulator log comes less than one interval after the
+    // previous one: drop it rather than reject the log.
+    if (n >= 3 && intervals.back() < ts * (1.0 - format.interval_tolerance)) {
+      log.notes.push_back(fmt::format("last row (line {}) dropped: it comes {:.6g} s after the previous "
+                                      "one, less than the sample interval {:.6g} s",
+                                      lines.back(), intervals.back(), ts));
+      intervals.pop_back();
+      time.pop_back();
+      lines.pop_back();
+      for (AxisRecord& r : log.axes) {
+        r.position_m.pop_back();
+        r.force_n.pop_back();
+        if (!r.velocity_m_per_s.empty()) r.velocity_m_per_s.pop_back();
+      }
+    }
+    for (std::size_t k = 0; k < intervals.size(); ++k) {
+      if (std::abs(intervals[k] - ts) > format.interval_tolerance * ts) {
+        throw InputError(
+            file, location(lines[k + 1], tname), fmt::format("{}", time[k + 1] / format.seconds_per_time_unit),
+            fmt::format("irregular sampling: {:.6g} s after the previous row (line {}), but the log's "
+                        "sample interval is {:.6g} s (tolerance {:.3g}%): resample the log to a "
+                        "constant interval or split it at the gap",
+                        intervals[k], lines[k], ts, 100.0 * format.interval_tolerance));
+      }
+    }
+  }
+  if (static_cast<int>(time.size()) < format.minimum_samples) {
+    throw InputError(file, "", fmt::format("{} samples", time.size()),
+                     fmt::format("too short: identification needs at least {} samples", format.minimum_samples));
+  }
+  log.time_s = std::move(time);
+  return log;
+}
+
+MotionLog read_motion_log(const std::string& path, const LogFormat& format) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path, "", "", "cannot open the log (missing or unreadable)");
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  return parse_motion_log(buffer.str(), path, format);
+}
+
+}  // namespace feedtune

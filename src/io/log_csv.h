@@ -1,0 +1,87 @@
+#pragma once
+// Reading recorded motion logs for identification (format: README "System identification").
+//
+// A log is a CSV: a header of column names, then one row per sample. Two kinds are read:
+// the CSV that `feedtune simulate --log` writes (t, ref_x, pos_x, vel_x, force_x, command_x,
+// ...; results/README.md) and logs from real machines, whose columns are mapped by name and
+// whose units are converted here, at the edge: positions in m, mm, um or encoder counts (with
+// the encoder resolution), force given directly in N or as motor current in A with a force
+// constant in N/A, an optional velocity in the position unit per second.
+//
+// Every sample needs a finite value in every mapped column. Rejected, with an InputError
+// naming the file, "line L, column C", the value and the rule: a missing file, no header, a
+// mapped column absent from the header or named twice, a row whose field count differs from
+// the header's, an empty field (missing value), text that is not a number, NaN or infinity,
+// time stamps that do not increase strictly, an interval that is not the log's sample interval
+// (within a relative tolerance: gaps, irregular or jittery sampling), and a log shorter than
+// a minimum number of samples. Handled, and reported in MotionLog::notes: blank lines and
+// '#' comment lines are skipped anywhere; CRLF line ends; a last interval shorter than the
+// sample interval (the final row `feedtune simulate --log-every N` always writes) is dropped.
+//
+// The force of row k is taken as the force applied over [t_k, t_k+1) (zero-order hold), as
+// the simulator logs it; with --log-every N > 1 that no longer holds, so identify from logs
+// written with --log-every 1.
+
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace feedtune {
+
+enum class PositionUnit { kMeter, kMillimeter, kMicrometer, kCounts };
+
+/// Where one axis's signals are in a log. Empty names take the defaults of `feedtune simulate`
+/// logs: pos_<axis>, force_<axis>; velocity is read only when a column is named.
+struct AxisColumns {
+  std::string axis;      ///< axis name, for example "x"
+  std::string position;  ///< default "pos_<axis>"
+  std::string force;     ///< force column [N]; default "force_<axis>" unless `current` is set
+  std::string current;   ///< current column [A], converted with force_constant_n_per_a
+  double force_constant_n_per_a = 0.0;  ///< Ku [N/A], required (> 0) with `current`
+  std::string velocity;  ///< optional measured velocity [position unit / s]; "" = not read
+};
+
+/// How to read a log. With `axes` empty the reader takes every axis x, y whose pos_<axis>
+/// column exists (the simulator's layout).
+struct LogFormat {
+  std::string time_column = "t";
+  double seconds_per_time_unit = 1.0;   ///< 1 (s), 1e-3 (ms), 1e-6 (us)
+  PositionUnit position_unit = PositionUnit::kMeter;
+  double encoder_resolution_m = 0.0;    ///< [m per count], required (> 0) with kCounts
+  std::vector<AxisColumns> axes;
+  double interval_tolerance = 0.01;     ///< relative deviation of an interval from the median
+  int minimum_samples = 200;            ///< shorter logs are rejected
+};
+
+/// The signals of one axis, converted to SI.
+struct AxisRecord {
+  std::string axis;
+  std::vector<double> position_m;
+  std::vector<double> force_n;                ///< applied over [t_k, t_k+1)
+  std::vector<double> velocity_m_per_s;       ///< empty unless a velocity column was mapped
+  double force_constant_n_per_a = 0.0;        ///< > 0 when the force came from a current
+};
+
+struct MotionLog {
+  std::string file;
+  double sample_time_s = 0.0;        ///< median interval [s]
+  std::vector<double> time_s;
+  std::vector<AxisRecord> axes;
+  std::vector<std::string> notes;    ///< what was handled rather than rejected
+  int samples() const { return static_cast<int>(time_s.size()); }
+  double duration_s() const { return time_s.empty() ? 0.0 : time_s.back() - time_s.front(); }
+};
+
+/// Empty when the format is usable, else the first problem (units, force constants, ...).
+std::string validate(const LogFormat& format);
+
+/// Parses log text; `file` names it in errors. Throws InputError (see the file comment).
+MotionLog parse_motion_log(std::string_view text, const std::string& file, const LogFormat& format);
+
+/// Reads and parses a log file. Throws InputError for a missing or unreadable file too.
+MotionLog read_motion_log(const std::string& path, const LogFormat& format);
+
+/// "m", "mm", "um", "counts".
+const char* to_string(PositionUnit unit);
+
+}  // namespace feedtune

@@ -1,0 +1,149 @@
+// Paper 001 on the gantry: the learning update and its Q filter, and the paper's claims on the
+// shipped trial scenarios (results/paper001_reproduction.md).
+
+#include "gantry/trials.h"
+#include "io/gantry_json.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <string>
+
+namespace feedtune {
+namespace {
+
+constexpr double kTs = 5e-5;
+
+double rms(const std::vector<double>& x) {
+  double s = 0.0;
+  for (double v : x) s += v * v;
+  return std::sqrt(s / static_cast<double>(x.size()));
+}
+
+TEST(GantryLearning, ZeroPhaseLowPassPassesLowAndStopsHighFrequencies) {
+  const std::size_t n = 40000;
+  std::vector<double> low(n), high(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    const double t = static_cast<double>(k) * kTs;
+    low[k] = std::sin(2 * std::numbers::pi * 2.0 * t);
+    high[k] = std::sin(2 * std::numbers::pi * 2000.0 * t);
+  }
+  const std::vector<double> low_in = low;
+  zero_phase_lowpass(low, 40.0, kTs);
+  zero_phase_lowpass(high, 40.0, kTs);
+  // Away from the ends: no phase shift (so no delay), gain ~1 at 2 Hz, ~(40/2000)^4 at 2 kHz.
+  double worst = 0.0;
+  for (std::size_t k = n / 4; k < 3 * n / 4; ++k) worst = std::max(worst, std::abs(low[k] - low_in[k]));
+  EXPECT_LT(worst, 1e-3);
+  std::vector<double> mid(high.begin() + n / 4, high.begin() + 3 * n / 4);
+  EXPECT_LT(rms(mid), 1e-5);
+}
+
+// A carriage that follows its (modified) reference exactly but whose encoder adds a fixed
+// high-frequency error: y_k = r + w_k + noise. The ideal learning law should not feed the noise
+// back trial after trial.
+std::vector<double> learned_after(int trials, const LearningOptions& options, double* noise_rms) {
+  const std::size_t n = 20000;
+  std::vector<double> r(n + 1), noise(n + 1), w(n + 1, 0.0);
+  for (std::size_t k = 0; k <= n; ++k) {
+    const double t = static_cast<double>(k) * kTs;
+    r[k] = 0.02 * std::sin(2 * std::numbers::pi * t);
+    noise[k] = 1e-6 * std::sin(2 * std::numbers::pi * 3000.0 * t + 0.3);
+  }
+  *noise_rms = rms(noise);
+  for (int trial = 0; trial < trials; ++trial) {
+    std::vector<double> y(n + 1);
+    for (std::size_t k = 0; k <= n; ++k) y[k] = r[k] + w[k] + noise[k];
+    w = learning_update(w, r, y, options, kTs);
+  }
+  return w;
+}
+
+TEST(GantryLearning, QFilterDoesNotAmplifyInjectedHighFrequencyError) {
+  LearningOptions standard;
+  double noise_rms = 0.0;
+  const double after5 = rms(learned_after(5, standard, &noise_rms));
+  const double after30 = rms(learned_after(30, standard, &noise_rms));
+  // The 3 kHz error is filtered out, not learned: what remains (about 1%) is the filter's
+  // transient at the ends of the trial.
+  EXPECT_LT(after30, 0.03 * noise_rms);
+  EXPECT_LT(after30, 2.0 * after5 + 1e-12);  // and does not grow with trials
+}
+
+TEST(GantryLearning, AsPublishedLawAccumulatesTheNoiseEveryTrial) {
+  // The printed law w_{k+1} = w_k + l (r_k - y_k), with r_k = r + w_k the modified reference,
+  // adds -l * noise every trial: the learned offset grows linearly with the trial count.
+  LearningOptions printed;
+  printed.law = LearningOptions::Law::kAsPublished;
+  double noise_rms = 0.0;
+  const double after5 = rms(learned_after(5, printed, &noise_rms));
+  const double after30 = rms(learned_after(30, printed, &noise_rms));
+  EXPECT_NEAR(after5, 5.0 * noise_rms, 1e-3 * noise_rms);
+  EXPECT_NEAR(after30, 30.0 * noise_rms, 1e-3 * noise_rms);
+}
+
+double mean_rms_error(const TrialMetrics& m) { return (m.rms_error_m[0] + m.rms_error_m[1] + m.rms_error_m[2]) / 3.0; }
+
+struct PaperRuns {
+  std::vector<GantryRun> runs;  // C1, C2, C3
+};
+
+PaperRuns run_scenario(const std::string& file, int trials = 0, LearningOptions::Law law = LearningOptions::Law::kStandard) {
+  GantryScenario s = load_gantry_scenario(std::string(FEEDTUNE_SOURCE_DIR) + "/scenarios/gantry/" + file);
+  if (trials > 0) s.options.trials = trials;
+  s.options.learning.law = law;
+  PaperRuns out;
+  for (const GantryControllerSpec& c : s.controllers) {
+    out.runs.push_back(run_gantry_trials(s.plant, *s.trajectory, c.name, c.type, c.gains, s.options));
+  }
+  return out;
+}
+
+class Paper001Claims : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(Paper001Claims, WithoutLearningC2IsFarWorse) {
+  // Holds: after 6 trials the learning controllers track more than 5x better than C2.
+  const PaperRuns r = run_scenario(GetParam());
+  const double c1 = mean_rms_error(r.runs[0].trials.back());
+  const double c2 = mean_rms_error(r.runs[1].trials.back());
+  const double c3 = mean_rms_error(r.runs[2].trials.back());
+  EXPECT_GT(c2, 5.0 * c1);
+  EXPECT_GT(c2, 5.0 * c3);
+  // C2 does not learn: every trial is the same.
+  EXPECT_EQ(mean_rms_error(r.runs[1].trials.front()), c2);
+}
+
+TEST_P(Paper001Claims, C1ErrorFallsOverTheTrials) {
+  // Holds: most of the fall comes in the second trial.
+  const PaperRuns r = run_scenario(GetParam());
+  const std::vector<TrialMetrics>& t = r.runs[0].trials;
+  ASSERT_EQ(t.size(), 6u);
+  EXPECT_LT(mean_rms_error(t.back()), 0.2 * mean_rms_error(t.front()));
+  EXPECT_LT(mean_rms_error(t[1]), mean_rms_error(t[0]));
+}
+
+TEST_P(Paper001Claims, C1VersusC3IsDecidedByTheFirstTrialOnly) {
+  // Partly holds: C1's adaptive gain makes its first trial better than C3's; once both have
+  // learned, C3 (smaller fixed gain, less encoder noise through the loop) is as good or
+  // slightly better. The paper's "C1 best on every trial" is not reproduced.
+  const PaperRuns r = run_scenario(GetParam());
+  EXPECT_LT(mean_rms_error(r.runs[0].trials.front()), mean_rms_error(r.runs[2].trials.front()));
+  EXPECT_LE(mean_rms_error(r.runs[2].trials.back()), 1.1 * mean_rms_error(r.runs[0].trials.back()));
+}
+
+INSTANTIATE_TEST_SUITE_P(Shipped, Paper001Claims, ::testing::Values("paper001_circle.json", "paper001_heart.json"),
+                         [](const auto& param_info) { return param_info.param.substr(0, param_info.param.size() - 5); });
+
+TEST(Paper001Learning, StableOverThirtyTrialsWithQAndDivergentAsPublished) {
+  const PaperRuns q = run_scenario("paper001_circle.json", 30);
+  const std::vector<TrialMetrics>& t = q.runs[0].trials;
+  ASSERT_EQ(t.size(), 30u);
+  EXPECT_LT(mean_rms_error(t.back()), 1.5 * mean_rms_error(t[5]));
+  const PaperRuns printed = run_scenario("paper001_circle.json", 30, LearningOptions::Law::kAsPublished);
+  const std::vector<TrialMetrics>& p = printed.runs[0].trials;
+  EXPECT_GT(mean_rms_error(p.back()), 100.0 * mean_rms_error(t.back()));
+}
+
+}  // namespace
+}  // namespace feedtune
