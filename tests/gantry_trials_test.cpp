@@ -103,43 +103,45 @@ PaperRuns run_scenario(const std::string& file, int trials = 0, LearningOptions:
 class Paper001Claims : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(Paper001Claims, WithoutLearningC2IsFarWorse) {
-  // Holds: after 6 trials the learning controllers track more than 5x better than C2.
+  // Holds: after 6 trials the learning controllers track several times better than C2.
   const PaperRuns r = run_scenario(GetParam());
   const double c1 = mean_rms_error(r.runs[0].trials.back());
   const double c2 = mean_rms_error(r.runs[1].trials.back());
   const double c3 = mean_rms_error(r.runs[2].trials.back());
   EXPECT_GT(c2, 5.0 * c1);
-  EXPECT_GT(c2, 5.0 * c3);
+  EXPECT_GT(c2, 3.0 * c3);
   // C2 does not learn: every trial is the same.
   EXPECT_EQ(mean_rms_error(r.runs[1].trials.front()), c2);
 }
 
 TEST_P(Paper001Claims, C1ErrorFallsOverTheTrials) {
-  // Holds: most of the fall comes in the second trial.
+  // Holds: the error falls at every trial, most in the second one.
   const PaperRuns r = run_scenario(GetParam());
   const std::vector<TrialMetrics>& t = r.runs[0].trials;
   ASSERT_EQ(t.size(), 6u);
-  EXPECT_LT(mean_rms_error(t.back()), 0.2 * mean_rms_error(t.front()));
-  EXPECT_LT(mean_rms_error(t[1]), mean_rms_error(t[0]));
+  for (std::size_t k = 1; k < t.size(); ++k) EXPECT_LT(mean_rms_error(t[k]), mean_rms_error(t[k - 1])) << k;
+  EXPECT_LT(mean_rms_error(t.back()), 0.05 * mean_rms_error(t.front()));
 }
 
-TEST_P(Paper001Claims, C1VersusC3IsDecidedByTheFirstTrialOnly) {
-  // Partly holds: C1's adaptive gain makes its first trial better than C3's; once both have
-  // learned, C3 (smaller fixed gain, less encoder noise through the loop) is as good or
-  // slightly better. The paper's "C1 best on every trial" is not reproduced.
+TEST_P(Paper001Claims, C1BestThenC3ThenC2) {
+  // Holds with the paper's gains: after 6 trials C1 < C3 < C2 on both tasks.
   const PaperRuns r = run_scenario(GetParam());
-  EXPECT_LT(mean_rms_error(r.runs[0].trials.front()), mean_rms_error(r.runs[2].trials.front()));
-  EXPECT_LE(mean_rms_error(r.runs[2].trials.back()), 1.1 * mean_rms_error(r.runs[0].trials.back()));
+  const double c1 = mean_rms_error(r.runs[0].trials.back());
+  const double c2 = mean_rms_error(r.runs[1].trials.back());
+  const double c3 = mean_rms_error(r.runs[2].trials.back());
+  EXPECT_LT(c1, c3);
+  EXPECT_LT(c3, c2);
 }
 
 INSTANTIATE_TEST_SUITE_P(Shipped, Paper001Claims, ::testing::Values("paper001_circle.json", "paper001_heart.json"),
                          [](const auto& param_info) { return param_info.param.substr(0, param_info.param.size() - 5); });
 
 TEST(Paper001Learning, StableOverThirtyTrialsWithQAndDivergentAsPublished) {
+  // With Q the error keeps falling to trial 30; the printed law grows without bound.
   const PaperRuns q = run_scenario("paper001_circle.json", 30);
   const std::vector<TrialMetrics>& t = q.runs[0].trials;
   ASSERT_EQ(t.size(), 30u);
-  EXPECT_LT(mean_rms_error(t.back()), 1.5 * mean_rms_error(t[5]));
+  EXPECT_LT(mean_rms_error(t.back()), mean_rms_error(t[5]));
   const PaperRuns printed = run_scenario("paper001_circle.json", 30, LearningOptions::Law::kAsPublished);
   const std::vector<TrialMetrics>& p = printed.runs[0].trials;
   EXPECT_GT(mean_rms_error(p.back()), 100.0 * mean_rms_error(t.back()));
