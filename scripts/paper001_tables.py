@@ -2,8 +2,8 @@
 """Prints our gantry Tables II-V (trial 6) beside paper 001's, and the per-trial RMS errors.
 
 usage: scripts/paper001_tables.py [--binary build/feedtune]
-Runs scenarios/gantry/paper001_circle.json (task 1) and paper001_heart.json (task 2), and the
-circle with the paper's own gains (lambda = 6, a = 10) for comparison.
+Runs scenarios/gantry/paper001_circle.json (task 1) and paper001_heart.json (task 2), with the
+paper's gains, and the circle with stiffer gains (lambda = 100, a = 1000) for comparison.
 """
 import argparse
 import copy
@@ -47,8 +47,10 @@ def main():
                  "T2": run(args.binary, os.path.join(ROOT, "scenarios/gantry/paper001_heart.json"), tmp)}
         s = json.load(open(os.path.join(ROOT, "scenarios/gantry/paper001_circle.json")))
         for c in s["controllers"]:
-            c["gains"] = {k: v for k, v in c["gains"].items() if k not in ("lambda", "a")}
-        paper_gains = os.path.join(tmp, "paper_gains.json")
+            c["gains"].update({"lambda": 100.0, "a": 1000.0})
+            if c["type"] == "modified_adaptive_smc":
+                c["gains"]["epsilon"] = 1e-4
+        paper_gains = os.path.join(tmp, "stiff_gains.json")
         json.dump(s, open(paper_gains, "w"))
         own = run(args.binary, paper_gains, tmp)
     for table, (field, scale) in FIELDS.items():
@@ -71,7 +73,7 @@ def main():
             print(f"| {label} | {ctrl} | " + " | ".join(f"{v:.3g}" for v in vals) + f" | {trials[-1]['rms_contour_error_um']:.3g} |")
     for ctrl, trials in own.items():
         vals = [sum(t["carriages"][c]["rms_error_um"] for c in CARRIAGES) / 3 for t in trials]
-        print(f"| circle, paper's lambda = 6, a = 10 | {ctrl} | " + " | ".join(f"{v:.3g}" for v in vals) +
+        print(f"| circle, stiffer lambda = 100, a = 1000 | {ctrl} | " + " | ".join(f"{v:.3g}" for v in vals) +
               f" | {trials[-1]['rms_contour_error_um']:.3g} |")
 
 
