@@ -47,7 +47,11 @@ class CliTest : public ::testing::Test {
     std::ofstream(p) << text;
     return p.string();
   }
+
+ public:
   std::string path(const std::string& name) const { return (dir_ / name).string(); }
+
+ protected:
   fs::path dir_;
 };
 
@@ -62,60 +66,55 @@ const char* kMinimalScenario = R"({
 
 nlohmann::json minimal() { return nlohmann::json::parse(kMinimalScenario); }
 
-TEST_F(CliTest, EveryShippedScenarioRuns) {
+// Runs `command` on every shipped .json in scenarios/<folder>, checks the exit code and the
+// results' schema, hands each parsed results document to `check`, returns how many ran.
+template <typename Check>
+int run_every_shipped(CliTest& t, const std::string& folder, const std::string& command, Check check) {
   int count = 0;
-  for (const auto& entry : fs::directory_iterator(fs::path(FEEDTUNE_SOURCE_DIR) / "scenarios")) {
+  for (const auto& entry : fs::directory_iterator(fs::path(FEEDTUNE_SOURCE_DIR) / "scenarios" / folder)) {
     if (entry.path().extension() != ".json") continue;
     ++count;
-    const std::string out = path(entry.path().stem().string() + ".json");
-    const CommandResult r = run_feedtune("simulate " + entry.path().string() + " -o " + out);
-    ASSERT_EQ(r.exit_code, 0) << entry.path() << "\n" << r.output;
+    const std::string out = t.path(entry.path().stem().string() + ".json");
+    const CommandResult r = run_feedtune(command + " " + entry.path().string() + " -q -o " + out);
+    EXPECT_EQ(r.exit_code, 0) << entry.path() << "\n" << r.output;
+    if (r.exit_code != 0) continue;
     std::ifstream in(out);
     const nlohmann::json j = nlohmann::json::parse(in);
-    EXPECT_EQ(j.at("schema_version"), 1);
-    EXPECT_TRUE(j.at("context").contains("git_revision"));
+    EXPECT_EQ(j.at("schema_version"), 1) << entry.path();
+    EXPECT_TRUE(j.at("context").contains("git_revision")) << entry.path();
+    check(entry.path().string(), j);
+  }
+  return count;
+}
+
+TEST_F(CliTest, EveryShippedScenarioRuns) {
+  const int count = run_every_shipped(*this, "", "simulate", [](const std::string& file, const nlohmann::json& j) {
     for (const auto& run : j.at("runs")) {
-      EXPECT_EQ(run.at("status"), "completed") << entry.path() << " " << run.at("controller");
+      EXPECT_EQ(run.at("status"), "completed") << file << " " << run.at("controller");
       EXPECT_TRUE(run.at("metrics").at("axes").at(0).contains("rms_error_um"));
       EXPECT_TRUE(run.at("metrics").at("contour").contains("rms_contour_error_um"));
       EXPECT_TRUE(run.at("metrics").at("axes").at(0).contains("energy_net_j"));
     }
-  }
+  });
   EXPECT_GE(count, 5);
 }
 
 TEST_F(CliTest, EveryShippedStudyRuns) {
-  int count = 0;
-  for (const auto& entry : fs::directory_iterator(fs::path(FEEDTUNE_SOURCE_DIR) / "scenarios" / "studies")) {
-    if (entry.path().extension() != ".json") continue;
-    ++count;
-    const std::string out = path(entry.path().stem().string() + ".json");
-    const CommandResult r = run_feedtune("batch " + entry.path().string() + " -q --jobs 2 -o " + out);
-    ASSERT_EQ(r.exit_code, 0) << entry.path() << "\n" << r.output;
-    std::ifstream in(out);
-    const nlohmann::json j = nlohmann::json::parse(in);
+  const int count = run_every_shipped(*this, "studies", "batch --jobs 2", [](const std::string&, const nlohmann::json& j) {
     EXPECT_EQ(j.at("complete"), true);
     for (const auto& job : j.at("jobs")) EXPECT_EQ(job.at("status"), "completed") << job.at("labels");
-  }
+  });
   EXPECT_GE(count, 1);
 }
 
 TEST_F(CliTest, EveryShippedGantryTrialRuns) {
-  int count = 0;
-  for (const auto& entry : fs::directory_iterator(fs::path(FEEDTUNE_SOURCE_DIR) / "scenarios" / "gantry")) {
-    if (entry.path().extension() != ".json") continue;
-    ++count;
-    const std::string out = path(entry.path().stem().string() + ".json");
-    const CommandResult r = run_feedtune("trials " + entry.path().string() + " -o " + out);
-    ASSERT_EQ(r.exit_code, 0) << entry.path() << "\n" << r.output;
-    std::ifstream in(out);
-    const nlohmann::json j = nlohmann::json::parse(in);
+  const int count = run_every_shipped(*this, "gantry", "trials", [](const std::string&, const nlohmann::json& j) {
     EXPECT_EQ(j.at("kind"), "trials");
     for (const auto& run : j.at("runs")) {
       EXPECT_EQ(run.at("trials").size(), 6u);
       for (const auto& t : run.at("trials")) EXPECT_EQ(t.at("status"), "completed");
     }
-  }
+  });
   EXPECT_GE(count, 2);
 }
 
