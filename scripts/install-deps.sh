@@ -14,6 +14,7 @@ PACKAGES=(
   libgtest-dev libgmock-dev  # unit and system tests
   libbenchmark-dev       # closed-loop cost benchmark
   python3 python3-matplotlib python3-numpy  # reports and plots
+  chromium fonts-dejavu-core  # the report test renders the HTML page headless
 )
 
 missing=()

@@ -14,3 +14,17 @@ gtest_discover_tests(feedtune_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 if(FEEDTUNE_BENCHMARKS)
   add_subdirectory(bench)
 endif()
+
+# Report tests (scripts/report, tests/report/): Python's unittest on results that the feedtune
+# binary writes for short shipped scenarios, and headless Chromium rendering the page. Debian's
+# python3 carries python3-numpy and python3-matplotlib (scripts/install-deps.sh); another
+# python3 earlier on PATH (pyenv, a venv) may not, so /usr/bin/python3 is preferred.
+find_program(FEEDTUNE_PYTHON3 NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(NOT FEEDTUNE_PYTHON3)
+  find_program(FEEDTUNE_PYTHON3 NAMES python3 REQUIRED)
+endif()
+add_test(NAME report_tests
+  COMMAND ${FEEDTUNE_PYTHON3} -m unittest discover -s ${CMAKE_SOURCE_DIR}/tests/report -v)
+set_tests_properties(report_tests PROPERTIES
+  ENVIRONMENT "FEEDTUNE_BINARY=$<TARGET_FILE:feedtune>"
+  TIMEOUT 900)

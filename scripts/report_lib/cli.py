@@ -95,7 +95,7 @@ def main(argv=None):
         description="Writes a folder of PNG plots and one HTML page (index.html, opens from disk "
                     "without a server) from a feedtune results file. Kinds: "
                     + ", ".join(sorted(REPORTERS)) + ".")
-    parser.add_argument("results", help="results JSON written by feedtune (simulate, batch)")
+    parser.add_argument("results", help="results JSON written by feedtune (" + ", ".join(sorted(REPORTERS)) + ")")
     parser.add_argument("-o", "--output", help="output folder (default: RESULTS_report/ beside the "
                                                "results file); an earlier report there is replaced")
     parser.add_argument("--max-points", type=int, default=DEFAULT_MAX_POINTS,
@@ -111,7 +111,7 @@ def main(argv=None):
         version = check_schema_version(root)
         reporter = reporter_for(root, version)
         model = reporter.read(root, args.results, options)
-        check_output(out_dir, [args.results, *getattr(model, 'input_files', [])])
+        check_output(out_dir, [args.results, *getattr(model, "input_files", [])])
     except ReportInputError as e:
         print(f"report: error: {e}", file=sys.stderr)
         return 2

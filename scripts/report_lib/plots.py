@@ -16,6 +16,7 @@ import matplotlib.pyplot as plt  # noqa: E402  (after the backend is chosen)
 import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.colors import LogNorm, Normalize  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 from .timeseries import envelope_indices, path_indices  # noqa: E402
 
@@ -72,8 +73,9 @@ def _save(fig, path):
     plt.close(fig)
 
 
-def time_series(path, title, panels, max_points, xlabel="time [s]"):
-    """Stacked panels sharing the time axis; each line decimated to about max_points."""
+def time_series(path, title, panels, max_points, xlabel="time [s]", integer_x=False):
+    """Stacked panels sharing the time axis (or trial number: integer_x); each line decimated
+    to about max_points."""
     fig, axs = plt.subplots(len(panels), 1, sharex=True, squeeze=False,
                             figsize=(WIDTH_IN, 0.9 + PANEL_HEIGHT_IN * len(panels)))
     for ax, panel in zip(axs[:, 0], panels):
@@ -94,6 +96,8 @@ def time_series(path, title, panels, max_points, xlabel="time [s]"):
         if panel.note:
             ax.set_title(panel.note, loc="right", fontsize=7.5, color="#444")
     axs[-1, 0].set_xlabel(xlabel)
+    if integer_x:
+        axs[-1, 0].xaxis.set_major_locator(MaxNLocator(integer=True))
     fig.suptitle(title, x=0.01, ha="left", fontsize=11)
     fig.tight_layout()
     _save(fig, path)

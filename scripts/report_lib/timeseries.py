@@ -7,9 +7,9 @@ in s, m, m/s, N. `force` is the applied force, held over [t_k, t_k + Ts) (zero-o
 `command` what reached the actuator before its limit; `vel` is the true velocity.
 """
 
-import numpy as np
+import warnings
 
-from .errors import ReportInputError
+import numpy as np
 
 AXIS_NAMES = ("x", "y")
 AXIS_FIELDS = ("ref", "pos", "vel", "force", "command")
@@ -38,8 +38,14 @@ class TimeSeries:
         return self.axis("ref", axis) - self.axis("pos", axis)
 
     @property
+    def plottable(self):
+        """At least two samples (a run stopped at its first sample logs one row)."""
+        return len(self.t) >= 2
+
+    @property
     def has_contour(self):
-        return "contour_error" in self._col
+        """The contour error is logged and means something (a path needs two axes)."""
+        return "contour_error" in self._col and len(self.axes) == 2
 
     @property
     def contour(self):
@@ -66,25 +72,32 @@ class TimeSeries:
 
 
 def load_log(path, log_every, where):
-    """Reads a log CSV; `where` (a document Node) names the run record in errors."""
+    """Reads a log CSV. Errors name the results file and the run's "log_file" pointer (from
+    the document Node `where`), then the log and what is wrong with it."""
+
+    def bad(problem):
+        return where.error(f"log {path}: {problem}")
+
     try:
         with open(path, "r", encoding="utf-8") as f:
             header_line = f.readline()
     except OSError as e:
-        raise where.error(f"log file '{path}': cannot read: {e.strerror} "
-                          "(log files are looked up relative to the results file's folder)") from None
+        raise where.error(f"log {path}: cannot read: {e.strerror} (a run's log_file is relative to "
+                          "the results file's folder)") from None
+    except UnicodeDecodeError:
+        raise bad("not UTF-8 text") from None
     header = [h.strip() for h in header_line.strip().split(",")]
     if not header or header[0] != "t":
-        raise ReportInputError(path, "line 1", f"the header must start with 't', got '{header_line.strip()[:60]}'")
+        raise bad(f"line 1: the header must start with 't', got '{header_line.strip()[:60]}'")
     if len(set(header)) != len(header):
-        raise ReportInputError(path, "line 1", "duplicate column names in the header")
+        raise bad("line 1: duplicate column names")
     axes = [a for a in AXIS_NAMES if f"ref_{a}" in header]
     if not axes:
-        raise ReportInputError(path, "line 1", "no axis columns (ref_x, pos_x, ...) in the header")
+        raise bad("line 1: no axis columns (ref_x, pos_x, ...)")
     for a in axes:
-        for field in AXIS_FIELDS:
-            if f"{field}_{a}" not in header:
-                raise ReportInputError(path, "line 1", f"missing column '{field}_{a}'")
+        for fld in AXIS_FIELDS:
+            if f"{fld}_{a}" not in header:
+                raise bad(f"line 1: missing column '{fld}_{a}'")
     base = {"t", "contour_error"} | {f"{fld}_{a}" for a in axes for fld in AXIS_FIELDS}
     signals = []
     for name in header:
@@ -92,21 +105,23 @@ def load_log(path, log_every, where):
             continue
         stem, _, suffix = name.rpartition("_")
         if not stem or suffix not in axes:
-            raise ReportInputError(path, "line 1", f"column '{name}' is neither a known column nor "
-                                   f"a controller signal '<name>_<axis>'")
+            raise bad(f"line 1: column '{name}' is neither a known column nor a controller signal "
+                      "'<name>_<axis>'")
         if stem not in signals:
             signals.append(stem)
     try:
-        data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2, dtype=float)
-    except ValueError as e:
-        raise ReportInputError(path, "", f"not a numeric CSV table: {e}") from None
-    if data.shape[0] < 2:
-        raise ReportInputError(path, "", f"{data.shape[0]} data row(s): a time series needs at least 2")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # "input contained no data": a run stopped at t = 0
+            data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2, dtype=float)
+    except (ValueError, UnicodeDecodeError) as e:
+        raise bad(f"not a numeric CSV table: {e}") from None
+    if data.size == 0:
+        data = np.empty((0, len(header)))
     if data.shape[1] != len(header):
-        raise ReportInputError(path, "", f"{data.shape[1]} columns per row, the header names {len(header)}")
+        raise bad(f"{data.shape[1]} columns per row, the header names {len(header)}")
     t = data[:, 0]
     if not np.all(np.isfinite(t)) or np.any(np.diff(t) < 0):
-        raise ReportInputError(path, "column t", "time must be finite and non-decreasing")
+        raise bad("column t: time must be finite and non-decreasing")
     return TimeSeries(path, header, data, axes, signals, log_every)
 
 

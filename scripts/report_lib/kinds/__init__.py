@@ -9,13 +9,13 @@ A reporter is a module with
   write(model, out_dir, options) -> page.Page
                    draws the figures into out_dir and returns the page that shows them
 
-To report a new kind (the toolkit's planned `tune` and `identify` results), add
+To report a new kind (such as the toolkit's planned `tune` and `identify` results), add
 kinds/<kind>.py with those four names and list it in REPORTERS.
 """
 
-from . import batch, simulate
+from . import batch, simulate, trials
 
-REPORTERS = {m.KIND: m for m in (simulate, batch)}
+REPORTERS = {m.KIND: m for m in (simulate, batch, trials)}
 
 # Kinds the toolkit plans to write (README: "identification ... the tuner ... are the next
 # issues") that have no reporter yet: refused with a message that says so.

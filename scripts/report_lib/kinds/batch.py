@@ -6,7 +6,6 @@ import math
 import os
 from dataclasses import dataclass
 
-from .. import plots
 from ..page import Num, Page
 from . import common
 
@@ -118,6 +117,7 @@ def _layout(model):
 
 
 def write(model, out_dir, options):
+    from .. import plots  # matplotlib, imported only to draw (bad input is refused faster)
     study = model.study
     page = Page(f"feedtune report: {study['name']} (batch)")
 

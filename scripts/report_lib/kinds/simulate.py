@@ -9,11 +9,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .. import plots
 from ..page import Num, Page
-from ..plots import Line, Panel
 from ..timeseries import load_log
 from . import common
+
+# The figure functions import ..plots (matplotlib) when they run, not at module load:
+# matplotlib takes about a second to import, and bad input is refused before any drawing.
 
 KIND = "simulate"
 SCHEMA_VERSIONS = (1,)
@@ -53,7 +54,7 @@ SIGNAL_INFO = {
     "a_3": ("adaptive gain a_3", "1/s"),
 }
 ADAPTIVE_GAIN = re.compile(r"a_\d+$")
-AXIS_COLORS = {"x": plots.COLORS[0], "y": plots.COLORS[1]}
+AXIS_COLORS = {"x": "#1f77b4", "y": "#ff7f0e"}  # matplotlib's first two default colours
 
 
 @dataclass
@@ -70,7 +71,6 @@ class Run:
     status: str
     reason: str
     end_time_s: float
-    seed: object
     gains: list
     axes: list
     contour: dict
@@ -89,6 +89,11 @@ class Model:
     context: list
     scenario: dict
     runs: list = field(default_factory=list)
+
+    @property
+    def input_files(self):
+        """The logs the report reads (the output folder must not hold them)."""
+        return [r.log.file for r in self.runs if r.log is not None]
 
 
 def _read_axis(node):
@@ -123,10 +128,9 @@ def _read_run(node, results_dir, taken):
         t = metrics.opt("total", "object")
         if t is not None:
             total = {k: t.opt_num(k) for k in TOTAL_KEYS}
-    seed = node.value.get("seed")
     run = Run(name=node.text("controller"), controller_type=node.text("controller_type"),
               status=node.text("status"), reason=node.text("reason", ""),
-              end_time_s=node.num("end_time_s"), seed=seed, gains=gains, axes=axes,
+              end_time_s=node.num("end_time_s"), gains=gains, axes=axes,
               contour=contour, total=total, headline=common.headline(metrics))
     run.stem = common.file_stem(run.name, taken)
     log_file = node.opt("log_file", "string")
@@ -162,12 +166,9 @@ def read(root, results_path, options):
 # Figures
 
 
-def _axis_lines(run, values, label_fmt="{axis}"):
-    return [Line(run.log.t, values(a), label_fmt.format(axis=a), {"color": AXIS_COLORS.get(a)})
-            for a in run.log.axes]
-
-
 def _run_figures(run, out_dir, options, contour_colours, page):
+    from .. import plots
+    from ..plots import Line, Panel
     ts, stem, mp = run.log, run.stem, options.max_points
     axes = ts.axes
     every = f"every {run.log_every} samples" if run.log_every else "at an unknown interval"
@@ -229,11 +230,13 @@ def _run_figures(run, out_dir, options, contour_colours, page):
                       f"copper loss {copper:.4g} J and net energy {net:.4g} J (sum of axes). "
                       "Check: " + "; ".join(check) +
                       ("." if run.log_every == 1 else
-                       " (the log keeps every n-th sample, so its integral is approximate)."))
+                       f" (the log keeps {every} only, so its integral is approximate; "
+                       "--log-every 1 makes it exact)."))
 
     signals = list(ts.signals)
-    groups = [("controller_signals", "sliding variables and controller signals",
-               [s for s in signals if not ADAPTIVE_GAIN.match(s)]),
+    others = [s for s in signals if not ADAPTIVE_GAIN.match(s)]
+    groups = [("controller_signals", "sliding variables and controller signals"
+               if {"s", "sigma"} & set(others) else "controller signals", others),
               ("adaptive_gains", "adaptive gains", [s for s in signals if ADAPTIVE_GAIN.match(s)])]
     for suffix, what, names in groups:
         if not names:
@@ -248,7 +251,7 @@ def _run_figures(run, out_dir, options, contour_colours, page):
         page.figure(name, f"The controller's {what} per axis, as logged ("
                     + ", ".join(f"{s}: {SIGNAL_INFO.get(s, (s, ''))[0]}" for s in names) + ").")
 
-    if ts.has_contour and len(axes) == 2:
+    if ts.has_contour:
         name = f"{stem}_path_contour.png"
         x, y = axes
         mag = np.abs(ts.contour) * M_TO_UM
@@ -264,8 +267,10 @@ def _run_figures(run, out_dir, options, contour_colours, page):
 
 
 def _comparison_figures(runs, out_dir, options, page):
+    from .. import plots
+    from ..plots import Line, Panel
     mp = options.max_points
-    logged = [r for r in runs if r.log is not None]
+    logged = [r for r in runs if r.log is not None and r.log.plottable]
     colours = {r.name: plots.COLORS[i % len(plots.COLORS)] for i, r in enumerate(logged)}
     axes = logged[0].log.axes
     panels = [Panel(f"|e_{a}| [µm]", [Line(r.log.t, r.log.error(a) * M_TO_UM, r.name, {"color": colours[r.name]})
@@ -351,10 +356,11 @@ def _tables(model, page):
 
 
 def write(model, out_dir, options):
+    from .. import plots
     sc = model.scenario
     page = Page(f"feedtune report: {sc['name']} (simulate)")
     runs = model.runs
-    logged = [r for r in runs if r.log is not None]
+    logged = [r for r in runs if r.log is not None and r.log.plottable]
 
     page.heading("Scenario and context", 2, "context")
     if sc["description"]:
@@ -368,7 +374,7 @@ def write(model, out_dir, options):
     if not runs:
         page.note("The results file has no runs.")
         return page
-    if not logged:
+    if not any(r.log is not None for r in runs):
         page.note("No run has a time-series log, so this report shows metric tables only. For plots "
                   "over time and the path coloured by contour error, simulate with a log: "
                   "feedtune simulate SCENARIO.json -o OUT.json --log run.csv --log-every 10")
@@ -393,8 +399,12 @@ def write(model, out_dir, options):
         if r.log is None:
             page.note("No time series for this run: it was simulated without --log, so only its "
                       "metrics are reported (tables above).")
+        elif not r.log.plottable:
+            page.note(f"The log {r.log_file} has {len(r.log)} row(s), too few to plot: the run stopped "
+                      "at its first samples.")
         else:
-            page.paragraph(f"Log: {r.log_file} ({len(r.log)} rows, every {r.log_every} samples).", "meta")
+            every = f"every {r.log_every} samples" if r.log_every else "logging interval not recorded"
+            page.paragraph(f"Log: {r.log_file} ({len(r.log)} rows, {every}).", "meta")
             _run_figures(r, out_dir, options, contour_colours, page)
         if r.gains:
             page.open_details(f"gains of {r.name} ({len(r.gains)})")

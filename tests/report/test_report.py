@@ -1,0 +1,638 @@
+"""System tests of scripts/report, end to end through the feedtune binary and headless Chromium.
+
+The results are made here, by running the feedtune binary on shipped scenarios cut short
+(scenarios/paper000_butterfly.json and default.json at 0.5 s), on a study trimmed to 8
+short jobs (scenarios/studies/baseline_matrix.json) and on 3 short gantry learning trials
+(scenarios/gantry/paper001_circle.json). Environment:
+  FEEDTUNE_BINARY        the feedtune program (CTest passes it; default build/feedtune)
+  FEEDTUNE_CHROMIUM      the browser (default /usr/bin/chromium, else chromium on PATH)
+  FEEDTUNE_REPORT_KEEP   a folder to copy the reports and screenshots to, for a person to look at
+
+Run: python3 -m unittest discover -s tests/report -v   (or ctest -R report)
+"""
+
+import html.parser
+import importlib.util
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import unittest
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+import pngcheck  # noqa: E402
+
+SOURCE_DIR = os.path.dirname(os.path.dirname(HERE))
+REPORT = os.path.join(SOURCE_DIR, "scripts", "report")
+SCENARIOS = os.path.join(SOURCE_DIR, "scenarios")
+
+SCENARIO_DURATION_S = 0.5   # short runs: the report's code paths, not the physics, are tested
+LOG_EVERY = 10
+STUDY_DURATION_S = 0.3
+TRIALS = 3
+# A blank or single-colour image has 1 or 2 colours; a plot with anti-aliased text, lines and
+# a colour bar has hundreds. Anything below this is a figure that failed to draw.
+MIN_DISTINCT_COLOURS = 16
+SCREENSHOT_SIZE = (1200, 2000)
+REPORT_TIMEOUT_S = 300
+CHROMIUM_TIMEOUT_S = 120
+# Headless Chromium as the brief for this test prescribes: no sandbox (root in CI), no GPU,
+# no network side traffic, a fresh profile per run.
+CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                  "--disable-background-networking", "--disable-component-update", "--disable-sync",
+                  "--hide-scrollbars", "--enable-logging=stderr", "--v=0"]
+INSTALL_CHROMIUM = ("install it with `bash scripts/install-deps.sh` (it lists Debian's `chromium` "
+                    "package) or `sudo apt-get install chromium`, or set FEEDTUNE_CHROMIUM to a Chromium binary")
+
+# Injected into a copy of a report page: after every image has loaded or failed, writes what
+# it found into the DOM (read back with --dump-dom) and logs broken images as console errors.
+PROBE = """<script>
+window.addEventListener("load", function () {
+  var images = Array.prototype.slice.call(document.images);
+  var broken = images.filter(function (i) { return !(i.complete && i.naturalWidth > 0); })
+                     .map(function (i) { return i.getAttribute("src"); });
+  var out = document.createElement("pre");
+  out.id = "probe";
+  out.textContent = JSON.stringify({images: images.length, broken: broken});
+  document.body.appendChild(out);
+  if (broken.length) console.error("broken images: " + broken.join(", "));
+});
+</script>"""
+
+WORK = None       # temporary folder of this test run
+RESULTS = {}      # name -> results JSON path made in setUpModule
+
+
+def feedtune_binary():
+    path = os.environ.get("FEEDTUNE_BINARY") or os.path.join(SOURCE_DIR, "build", "feedtune")
+    if not os.access(path, os.X_OK):
+        raise AssertionError(f"feedtune binary not found at {path}: build it (bash scripts/build.sh) "
+                             "or set FEEDTUNE_BINARY (CTest does)")
+    return path
+
+
+def chromium_binary():
+    path = os.environ.get("FEEDTUNE_CHROMIUM")
+    if not path:
+        path = "/usr/bin/chromium" if os.access("/usr/bin/chromium", os.X_OK) else shutil.which("chromium")
+    if not path or not os.access(path, os.X_OK):
+        raise AssertionError(f"headless Chromium not found (looked for /usr/bin/chromium and chromium on "
+                             f"PATH): the page rendering test needs it; {INSTALL_CHROMIUM}")
+    return path
+
+
+def run(cmd, timeout=REPORT_TIMEOUT_S):
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, stdin=subprocess.DEVNULL)
+
+
+def feedtune(*args):
+    r = run([feedtune_binary(), *args])
+    if r.returncode != 0:
+        raise AssertionError(f"feedtune {' '.join(args)} exited {r.returncode}:\n{r.stderr}")
+
+
+def write_json(path, doc):
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    with open(path, "w", encoding="utf-8") as f:
+        json.dump(doc, f, indent=1)
+    return path
+
+
+def short_scenario(name, folder):
+    with open(os.path.join(SCENARIOS, name), encoding="utf-8") as f:
+        doc = json.load(f)
+    doc["duration_s"] = SCENARIO_DURATION_S
+    return write_json(os.path.join(WORK, folder, "scenario.json"), doc)
+
+
+def setUpModule():
+    global WORK
+    WORK = tempfile.mkdtemp(prefix="feedtune-report-test-")
+    # SO-RTSM and the proposed controller (sliding variables, adaptive gains), logged.
+    sc = short_scenario("paper000_butterfly.json", "paper000")
+    RESULTS["paper000"] = os.path.join(WORK, "paper000", "out", "results.json")
+    feedtune("simulate", sc, "-q", "-o", RESULTS["paper000"],
+             "--log", os.path.join(WORK, "paper000", "out", "logs", "run.csv"), "--log-every", str(LOG_EVERY))
+    # PD (no controller signals) and PID (integral force), logged.
+    sc = short_scenario("default.json", "default")
+    RESULTS["default"] = os.path.join(WORK, "default", "results.json")
+    feedtune("simulate", sc, "-q", "-o", RESULTS["default"], "--log", os.path.join(WORK, "default", "run.csv"),
+             "--log-every", str(LOG_EVERY))
+    # The same without a log: metric tables only.
+    RESULTS["nolog"] = os.path.join(WORK, "nolog", "results.json")
+    feedtune("simulate", sc, "-q", "-o", RESULTS["nolog"])
+    # Paper 001's gantry over 3 short learning trials.
+    with open(os.path.join(SCENARIOS, "gantry", "paper001_circle.json"), encoding="utf-8") as f:
+        gantry = json.load(f)
+    gantry["trials"] = TRIALS
+    gantry["duration_s"] = SCENARIO_DURATION_S
+    gt = write_json(os.path.join(WORK, "trials", "gantry.json"), gantry)
+    RESULTS["trials"] = os.path.join(WORK, "trials", "results.json")
+    feedtune("trials", gt, "-q", "-o", RESULTS["trials"])
+    # A study trimmed to 2 plants x 1 disturbance set x 2 trajectories x 2 controllers = 8 jobs.
+    with open(os.path.join(SCENARIOS, "studies", "baseline_matrix.json"), encoding="utf-8") as f:
+        study = json.load(f)
+    study["plants"] = study["plants"][:2]
+    study["disturbances"] = study["disturbances"][:1]
+    for t in study["trajectories"]:
+        t["trajectory"]["duration_s"] = STUDY_DURATION_S
+    st = write_json(os.path.join(WORK, "batch", "study.json"), study)
+    RESULTS["batch"] = os.path.join(WORK, "batch", "results.json")
+    feedtune("batch", st, "-q", "--jobs", "2", "-o", RESULTS["batch"])
+
+
+def tearDownModule():
+    keep = os.environ.get("FEEDTUNE_REPORT_KEEP")
+    if keep:
+        shutil.copytree(WORK, keep, dirs_exist_ok=True)
+    shutil.rmtree(WORK, ignore_errors=True)
+
+
+def make_report(results, out_dir, *extra, as_program=False):
+    """Runs scripts/report with this interpreter (as CTest picks it), or as_program through its
+    own #! line, as a person runs it."""
+    cmd = [REPORT] if as_program else [sys.executable, REPORT]
+    return run([*cmd, results, "-o", out_dir, *extra])
+
+
+_REPORTS = {}
+
+
+def report_of(name):
+    """The report folder of RESULTS[name], made once per test run and shared by the tests
+    that only read it."""
+    if name not in _REPORTS:
+        out = os.path.join(WORK, "reports", name)
+        r = make_report(RESULTS[name], out)
+        if r.returncode != 0:
+            raise AssertionError(f"report on {name} exited {r.returncode}:\n{r.stderr}")
+        _REPORTS[name] = out
+    return _REPORTS[name]
+
+
+class _Links(html.parser.HTMLParser):
+    """Every URL-valued attribute of a page."""
+
+    def __init__(self):
+        super().__init__()
+        self.urls, self.images = [], []
+
+    def handle_starttag(self, tag, attrs):
+        for name, value in attrs:
+            if name in ("src", "href", "srcset", "poster", "data", "action") and value is not None:
+                self.urls.append(value)
+                if tag == "img" and name == "src":
+                    self.images.append(value)
+
+
+def page_links(folder):
+    with open(os.path.join(folder, "index.html"), encoding="utf-8") as f:
+        text = f.read()
+    parser = _Links()
+    parser.feed(text)
+    return text, parser
+
+
+def log_header(results, run_record):
+    path = os.path.join(os.path.dirname(results), run_record["log_file"])
+    with open(path, encoding="utf-8") as f:
+        return f.readline().strip().split(",")
+
+
+def log_rows(results, run_record):
+    path = os.path.join(os.path.dirname(results), run_record["log_file"])
+    with open(path, encoding="utf-8") as f:
+        return sum(1 for _ in f) - 1
+
+
+def expected_simulate_images(results):
+    """The figures a simulate report must have, worked out from the results and log headers."""
+    with open(results, encoding="utf-8") as f:
+        doc = json.load(f)
+    names = {"summary_metrics.png"}
+    logged = [r for r in doc["runs"] if r.get("log_file")]
+    if sum(log_rows(results, r) >= 2 for r in logged) > 1:
+        names |= {"compare_errors.png", "compare_energy.png"}
+    for r in logged:
+        header = log_header(results, r)
+        if log_rows(results, r) < 2:
+            continue  # a run stopped at its first sample: a note, no figures
+        stem = r["controller"]  # the shipped controllers' names are file-name safe
+        names |= {f"{stem}_{k}.png" for k in ("position", "tracking_error", "force", "energy")}
+        first_signal = header.index("contour_error") + 1
+        signals = {c.rsplit("_", 1)[0] for c in header[first_signal:]}
+        if any(re.fullmatch(r"a_\d+", s) for s in signals):
+            names.add(f"{stem}_adaptive_gains.png")
+        if any(not re.fullmatch(r"a_\d+", s) for s in signals):
+            names.add(f"{stem}_controller_signals.png")
+        if "contour_error" in header and "ref_y" in header:
+            names.add(f"{stem}_path_contour.png")
+    return names
+
+
+def expected_batch_images(results):
+    with open(results, encoding="utf-8") as f:
+        doc = json.load(f)
+    metrics = {m for g in doc["groups"] for m in g["stats"]}
+    return {f"batch_{m}.png" for m in metrics} | {"batch_status.png"}
+
+
+class ReportFolderChecks:
+    """Checks every report folder must pass (mixed into the test cases below)."""
+
+    def assert_on_page(self, needle, text):
+        self.assertTrue(needle in text, f"the page does not say {needle!r}")
+
+    def check_folder(self, folder, expected_images):
+        self.assertTrue(os.path.isfile(os.path.join(folder, "index.html")))
+        pngs = {f for f in os.listdir(folder) if f.endswith(".png")}
+        self.assertEqual(pngs, expected_images, "images in the report folder")
+        for name in sorted(expected_images):
+            with self.subTest(image=name):
+                width, height, colours = pngcheck.check_png(os.path.join(folder, name), MIN_DISTINCT_COLOURS)
+                self.assertGreater(width, 100)
+                self.assertGreater(height, 100)
+                self.assertGreaterEqual(colours, MIN_DISTINCT_COLOURS, f"{name} looks blank")
+        text, links = page_links(folder)
+        self.assertEqual(set(links.images), expected_images, "images the page shows")
+        for url in links.urls:
+            with self.subTest(url=url):
+                if url.startswith("#") or url.startswith("data:"):
+                    continue
+                self.assertNotRegex(url, r"^[a-zA-Z][a-zA-Z0-9+.-]*:|^//|^/",
+                                    "the page must reference only files beside it")
+                path = os.path.normpath(os.path.join(folder, url))
+                self.assertTrue(path.startswith(os.path.normpath(folder) + os.sep), url)
+                self.assertTrue(os.path.isfile(path), f"the page references {url}, which does not exist")
+        for anchor in re.findall(r'href="#([^"]+)"', text):
+            self.assertTrue(f'id="{anchor}"' in text, f"link to a missing section #{anchor}")
+
+
+class SimulateReportTest(ReportFolderChecks, unittest.TestCase):
+    def test_sliding_mode_controllers_report(self):
+        expected = expected_simulate_images(RESULTS["paper000"])
+        # The SMC family logs sliding variables and adaptive gains, so both figures must be there.
+        self.assertIn("proposed_adaptive_gains.png", expected)
+        self.assertIn("so_rtsm_controller_signals.png", expected)
+        self.check_folder(report_of("paper000"), expected)
+
+    def test_baseline_controllers_report(self):
+        expected = expected_simulate_images(RESULTS["default"])
+        self.assertNotIn("pd_controller_signals.png", expected)  # PD has no signals
+        self.assertIn("pid_controller_signals.png", expected)
+        self.check_folder(report_of("default"), expected)
+
+    def test_energy_is_mechanical_work_and_says_so(self):
+        text, _ = page_links(report_of("paper000"))
+        self.assert_on_page("mechanical work", text)
+        self.assert_on_page("motor constants", text)
+
+    def test_tables_carry_the_metrics(self):
+        with open(RESULTS["paper000"], encoding="utf-8") as f:
+            doc = json.load(f)
+        text, _ = page_links(report_of("paper000"))
+        for run_record in doc["runs"]:
+            self.assert_on_page(f"{run_record['metrics']['axes'][0]['mean_abs_error_um']:.4g}", text)
+            self.assert_on_page(f"{run_record['metrics']['contour']['rms_contour_error_um']:.4g}", text)
+
+    def test_rerun_replaces_the_earlier_report(self):
+        # An earlier report (of other results, with other images) in the output folder is
+        # replaced whole: no stale image stays behind.
+        out = os.path.join(WORK, "reports", "rerun")
+        shutil.copytree(report_of("paper000"), out)
+        r = make_report(RESULTS["default"], out, "-q", as_program=True)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertEqual(r.stdout, "")
+        self.assertEqual({f for f in os.listdir(out) if f.endswith(".png")},
+                         expected_simulate_images(RESULTS["default"]))
+
+
+class SimulateWithoutLogTest(ReportFolderChecks, unittest.TestCase):
+    def test_metric_tables_only_with_a_note(self):
+        out = os.path.join(WORK, "reports", "nolog")
+        r = make_report(RESULTS["nolog"], out)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.check_folder(out, {"summary_metrics.png"})
+        text, _ = page_links(out)
+        self.assert_on_page("--log", text)
+        self.assert_on_page("metric tables only", text)
+
+
+class SimulateEdgeCasesTest(ReportFolderChecks, unittest.TestCase):
+    def scenario(self, name, change, log_every=LOG_EVERY):
+        with open(os.path.join(SCENARIOS, "default.json"), encoding="utf-8") as f:
+            doc = json.load(f)
+        doc["duration_s"] = SCENARIO_DURATION_S
+        change(doc)
+        folder = os.path.join(WORK, name)
+        sc = write_json(os.path.join(folder, "scenario.json"), doc)
+        results = os.path.join(folder, "results.json")
+        feedtune("simulate", sc, "-q", "-o", results, "--log", os.path.join(folder, "run.csv"),
+                 "--log-every", str(log_every))
+        return results
+
+    def test_runs_stopped_at_the_start(self):
+        # An abort bound crossed (at 4.7 ms) within the first log interval (100 ms): each log
+        # holds only the row of t = 0.
+        def change(doc):
+            doc["abort"] = {"max_tracking_error_m": 2e-5}
+        results = self.scenario("stopped", change, log_every=1000)
+        with open(results, encoding="utf-8") as f:
+            self.assertEqual({r["status"] for r in json.load(f)["runs"]}, {"out_of_bounds"})
+        out = os.path.join(WORK, "reports", "stopped")
+        r = make_report(results, out)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.check_folder(out, expected_simulate_images(results))
+        text, _ = page_links(out)
+        self.assert_on_page("too few to plot", text)
+        self.assert_on_page("out_of_bounds", text)
+
+    def test_one_axis_plant(self):
+        def change(doc):
+            doc["plant"] = {"preset": "paper000", "axes": [{}]}
+        results = self.scenario("one_axis", change)
+        out = os.path.join(WORK, "reports", "one_axis")
+        r = make_report(results, out)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        expected = expected_simulate_images(results)
+        self.assertNotIn("pd_path_contour.png", expected)  # no path with one axis
+        self.check_folder(out, expected)
+
+
+class BatchReportTest(ReportFolderChecks, unittest.TestCase):
+    def test_groups_compared(self):
+        out = report_of("batch")
+        expected = expected_batch_images(RESULTS["batch"])
+        self.assertIn("batch_rms_contour_error_um.png", expected)
+        self.check_folder(out, expected)
+        text, _ = page_links(out)
+        for controller in ("pd", "pid"):
+            self.assert_on_page(f"<td>{controller}</td>", text)
+        for trajectory in ("circle", "heart"):
+            self.assert_on_page(f"<td>{trajectory}</td>", text)
+
+    def test_interrupted_study_with_an_infeasible_group(self):
+        with open(RESULTS["batch"], encoding="utf-8") as f:
+            doc = json.load(f)
+        doc["complete"] = False
+        doc["finished_jobs"] -= 1
+        doc["jobs"][-1] = None
+        doc["groups"][0]["statuses"] = {"diverged": doc["groups"][0]["jobs"]}
+        doc["groups"][0]["feasible"] = 0
+        doc["groups"][0]["stats"] = {}
+        results = write_json(os.path.join(WORK, "batch_interrupted", "results.json"), doc)
+        out = os.path.join(WORK, "reports", "batch_interrupted")
+        r = make_report(results, out)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.check_folder(out, expected_batch_images(results))
+        text, _ = page_links(out)
+        self.assert_on_page("interrupted", text)
+        self.assert_on_page("not run", text)
+
+
+class TrialsReportTest(ReportFolderChecks, unittest.TestCase):
+    def test_learning_curves(self):
+        out = report_of("trials")
+        self.check_folder(out, {f"trials_{k}.png" for k in
+                                ("contour", "tracking_error", "sliding", "gain", "energy")})
+        with open(RESULTS["trials"], encoding="utf-8") as f:
+            doc = json.load(f)
+        text, _ = page_links(out)
+        for run_record in doc["runs"]:
+            self.assert_on_page(f"<td>{run_record['controller']}</td>", text)
+            last = run_record["trials"][-1]
+            self.assert_on_page(f"{last['rms_contour_error_um']:.4g}", text)
+
+
+class BadInputTest(unittest.TestCase):
+    def variant(self, name, change, source="paper000"):
+        """A copy of a results file (beside the original, so its logs resolve) changed by `change`."""
+        with open(RESULTS[source], encoding="utf-8") as f:
+            doc = json.load(f)
+        change(doc)
+        return write_json(os.path.join(os.path.dirname(RESULTS[source]), f"{name}.json"), doc)
+
+    def assert_refused(self, results, *needles):
+        out = os.path.join(WORK, "reports", "refused-" + os.path.basename(results))
+        r = make_report(results, out)
+        self.assertEqual(r.returncode, 2, f"stdout: {r.stdout}\nstderr: {r.stderr}")
+        self.assertTrue(r.stderr.startswith("report: error: "), r.stderr)
+        self.assertIn(results, r.stderr)
+        self.assertNotIn("Traceback", r.stderr)
+        self.assertEqual(len(r.stderr.strip().splitlines()), 1, "one clear message")
+        for needle in needles:
+            self.assertIn(needle, r.stderr)
+        self.assertFalse(os.path.exists(out), "no output on bad input")
+        return r.stderr
+
+    def test_unknown_schema_version(self):
+        def change(d):
+            d["schema_version"] = 99
+        self.assert_refused(self.variant("v99", change), "/schema_version", "99", "unknown schema_version")
+
+    def test_schema_version_of_wrong_type(self):
+        def change(d):
+            d["schema_version"] = "1"
+        self.assert_refused(self.variant("vstr", change), "/schema_version", "must be an integer")
+
+    def test_not_json(self):
+        path = os.path.join(WORK, "truncated.json")
+        with open(RESULTS["paper000"], encoding="utf-8") as f:
+            text = f.read()
+        with open(path, "w", encoding="utf-8") as f:
+            f.write(text[: len(text) // 2])
+        self.assert_refused(path, "not valid JSON", "line")
+
+    def test_not_an_object(self):
+        path = write_json(os.path.join(WORK, "array.json"), [1, 2])
+        self.assert_refused(path, "JSON object")
+
+    def test_missing_schema_version(self):
+        def change(d):
+            del d["schema_version"]
+        self.assert_refused(self.variant("nov", change), "missing key 'schema_version'")
+
+    def test_missing_runs(self):
+        def change(d):
+            del d["runs"]
+        self.assert_refused(self.variant("noruns", change), "missing key 'runs'")
+
+    def test_wrong_type_deep_inside(self):
+        def change(d):
+            d["runs"][1]["metrics"]["axes"] = "x"
+        self.assert_refused(self.variant("axes", change), "/runs/1/metrics/axes", "must be an array")
+
+    def test_malformed_batch(self):
+        def change(d):
+            d["groups"][0]["stats"]["rms_contour_error_um"]["mean"] = "big"
+        self.assert_refused(self.variant("bstats", change, "batch"),
+                            "/groups/0/stats/rms_contour_error_um/mean", "must be a number")
+
+    def test_malformed_trials(self):
+        def change(d):
+            d["runs"][2]["trials"][0]["carriages"] = []
+        self.assert_refused(self.variant("btrials", change, "trials"), "/runs/2/trials/0/carriages",
+                            "must be an object")
+
+    def test_unknown_kind(self):
+        def change(d):
+            d["kind"] = "banana"
+        self.assert_refused(self.variant("banana", change), "/kind", "unknown results kind",
+                            "batch, simulate, trials")
+
+    def test_planned_kind_not_yet_reported(self):
+        def change(d):
+            d["kind"] = "tune"
+        self.assert_refused(self.variant("tune", change), "/kind", "\"tune\"", "cannot read")
+
+    def test_missing_log(self):
+        def change(d):
+            d["runs"][0]["log_file"] = "logs/nowhere.csv"
+        self.assert_refused(self.variant("nolog", change), "/runs/0/log_file", "nowhere.csv")
+
+    def test_malformed_log(self):
+        folder = os.path.dirname(RESULTS["paper000"])
+        with open(RESULTS["paper000"], encoding="utf-8") as f:
+            log = os.path.join(folder, json.load(f)["runs"][0]["log_file"])
+        bad = os.path.join(folder, "logs", "bad.csv")
+        with open(log, encoding="utf-8") as src, open(bad, "w", encoding="utf-8") as dst:
+            lines = src.readlines()
+            lines[3] = "1,2,oops\n"
+            dst.writelines(lines)
+
+        def change(d):
+            d["runs"][0]["log_file"] = "logs/bad.csv"
+        self.assert_refused(self.variant("badlog", change), "bad.csv", "numeric")
+
+    def test_output_folder_of_other_files_is_refused(self):
+        out = os.path.join(WORK, "reports", "occupied")
+        os.makedirs(out, exist_ok=True)
+        with open(os.path.join(out, "notes.txt"), "w", encoding="utf-8") as f:
+            f.write("mine")
+        r = make_report(RESULTS["default"], out)
+        self.assertEqual(r.returncode, 2, r.stderr)
+        self.assertIn("not empty", r.stderr)
+        self.assertEqual(os.listdir(out), ["notes.txt"])
+
+
+class BrowserTest(unittest.TestCase):
+    """The page renders in headless Chromium without console errors, every image decodes in the
+    browser, and a screenshot is not blank. Fails (does not skip) without Chromium."""
+
+    def chromium(self, page, *args):
+        profile = tempfile.mkdtemp(prefix="chromium-profile-", dir=WORK)
+        try:
+            r = run([chromium_binary(), *CHROMIUM_FLAGS, f"--user-data-dir={profile}", *args,
+                     "file://" + os.path.abspath(page)], timeout=CHROMIUM_TIMEOUT_S)
+        finally:
+            shutil.rmtree(profile, ignore_errors=True)
+        console = [line for line in r.stderr.splitlines() if ":CONSOLE" in line]
+        return r, console
+
+    def probe(self, folder, remove=None):
+        """Loads a copy of the page with PROBE injected; returns (probe result, console lines)."""
+        copy_dir = folder + "-probe" + ("-broken" if remove else "")
+        shutil.copytree(folder, copy_dir)
+        if remove:
+            os.remove(os.path.join(copy_dir, remove))
+        with open(os.path.join(copy_dir, "index.html"), encoding="utf-8") as f:
+            text = f.read()
+        page = os.path.join(copy_dir, "probe.html")
+        with open(page, "w", encoding="utf-8") as f:
+            f.write(text.replace("</body>", PROBE + "\n</body>"))
+        r, console = self.chromium(page, "--dump-dom", "--virtual-time-budget=10000")
+        self.assertEqual(r.returncode, 0, r.stderr[-2000:])
+        m = re.search(r'<pre id="probe">(.*?)</pre>', r.stdout, re.S)
+        self.assertIsNotNone(m, "the probe did not run (no load event?)\n" + r.stdout[-1000:])
+        return json.loads(html.unescape(m.group(1))), console
+
+    def check_page(self, name):
+        folder = report_of(name)
+        shot = os.path.join(WORK, "reports", f"{name}-screenshot.png")
+        r, console = self.chromium(os.path.join(folder, "index.html"), f"--screenshot={shot}",
+                                   "--window-size={},{}".format(*SCREENSHOT_SIZE))
+        self.assertEqual(r.returncode, 0, r.stderr[-2000:])
+        self.assertEqual(console, [], "console messages while rendering the page")
+        width, height, colours = pngcheck.check_png(shot, MIN_DISTINCT_COLOURS)
+        self.assertEqual((width, height), SCREENSHOT_SIZE)
+        self.assertGreaterEqual(colours, MIN_DISTINCT_COLOURS, "the screenshot looks blank")
+
+        result, console = self.probe(folder)
+        _, links = page_links(folder)
+        self.assertEqual(result["images"], len(links.images))
+        self.assertEqual(result["broken"], [], "images the browser could not show")
+        self.assertEqual(console, [])
+
+    def test_simulate_page(self):
+        self.check_page("paper000")
+
+    def test_batch_page(self):
+        self.check_page("batch")
+
+    def test_trials_page(self):
+        self.check_page("trials")
+
+    def test_the_probe_sees_a_broken_image(self):
+        # Negative control: without it, an empty probe result would pass the checks above.
+        folder = report_of("batch")
+        result, console = self.probe(folder, remove="batch_status.png")
+        self.assertEqual(result["broken"], ["batch_status.png"])
+        self.assertTrue(any("broken images" in line for line in console), console)
+
+
+class LibraryTest(unittest.TestCase):
+    """Units of scripts/report_lib that the end-to-end checks cannot see."""
+
+    @classmethod
+    def setUpClass(cls):
+        sys.path.insert(0, os.path.join(SOURCE_DIR, "scripts"))
+        for module in ("numpy", "matplotlib"):
+            if importlib.util.find_spec(module) is None:
+                raise AssertionError(f"no module {module} in {sys.executable}: run the tests with Debian's "
+                                     "python3 (python3-numpy, python3-matplotlib: bash scripts/install-deps.sh)")
+
+    def test_envelope_decimation_keeps_extremes(self):
+        import numpy as np
+        from report_lib.timeseries import envelope_indices
+        y = np.sin(np.linspace(0, 60, 200_001))
+        y[123_457] = 9.0    # a one-sample spike a stride would miss
+        y[7] = -5.0
+        idx = envelope_indices(y, 1000)
+        self.assertLessEqual(len(idx), 1010)
+        self.assertIn(123_457, idx)
+        self.assertIn(7, idx)
+        self.assertEqual((idx[0], idx[-1]), (0, len(y) - 1))
+        self.assertTrue(np.all(np.diff(idx) > 0))
+        np.testing.assert_array_equal(envelope_indices(y[:500], 1000), np.arange(500))
+
+    def test_mechanical_work_is_exact_for_held_force(self):
+        import numpy as np
+        from report_lib.timeseries import TimeSeries
+        # Force held over each interval, any positions: W = sum tau_k (q_k+1 - q_k).
+        t = np.array([0.0, 0.1, 0.2, 0.3])
+        pos = np.array([0.0, 0.01, 0.03, 0.02])
+        force = np.array([10.0, 20.0, -5.0, 7.0])
+        header = ["t", "ref_x", "pos_x", "vel_x", "force_x", "command_x"]
+        data = np.column_stack((t, pos, pos, np.zeros(4), force, force))
+        ts = TimeSeries("mem.csv", header, data, ["x"], [], 1)
+        np.testing.assert_allclose(ts.mechanical_work("x"), [0.0, 0.1, 0.5, 0.55])
+
+    def test_contour_colour_scale(self):
+        import numpy as np
+        from report_lib.plots import contour_scale
+        steady = np.full(1000, 75.0)   # PD's constant offset: linear, to its maximum
+        self.assertEqual(contour_scale([steady]).scale, "linear")
+        self.assertFalse(contour_scale([steady]).clipped)
+        transient = np.concatenate(([1e3], np.full(999, 1e-3)))   # SMC: log
+        s = contour_scale([transient])
+        self.assertEqual(s.scale, "log")
+        self.assertEqual(s.norm.vmax, 1e3)
+        self.assertEqual(contour_scale([np.zeros(10)]).scale, "linear")
+
+
+if __name__ == "__main__":
+    unittest.main()
