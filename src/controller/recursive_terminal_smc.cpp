@@ -105,7 +105,9 @@ void RecursiveTerminalSmc::compute(ControllerState& state, const ControllerInput
     const double sigma = dde + surface_terms;
     const double s = sigma + lam_ * x[kSigmaIntegral];
     const double abs_s = std::abs(s);
-    const double abs_s_beta = std::pow(abs_s, beta_);
+    // The baseline has no proportional gains: skip their power (a per-controller constant,
+    // not a data-dependent branch).
+    const double abs_s_beta = variant_ == Variant::kProposed ? std::pow(abs_s, beta_) : 0.0;
 
     // |q^(j)| for j = 0..3 with |q^(0)| := 1.
     const double magnitude[4] = {1.0, std::abs(y.position), std::abs(y.velocity), std::abs(y.acceleration)};
