@@ -47,7 +47,7 @@ file(GLOB FEEDTUNE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*/*.cpp)
 list(FILTER FEEDTUNE_SOURCES EXCLUDE REGEX ".*/src/cli/.*")
 add_library(feedtune_core STATIC ${FEEDTUNE_SOURCES})
 target_include_directories(feedtune_core PUBLIC ${CMAKE_SOURCE_DIR}/src)
-target_link_libraries(feedtune_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json fmt::fmt
+target_link_libraries(feedtune_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json fmt::fmt Ceres::ceres
   OpenMP::OpenMP_CXX PRIVATE feedtune_options)
 target_compile_definitions(feedtune_core PRIVATE
   FEEDTUNE_GIT_REVISION="${FEEDTUNE_GIT_REVISION}"

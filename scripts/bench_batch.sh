@@ -11,7 +11,8 @@
 # (batch wall time at --jobs 1 - sum of the jobs' wall_time_s in the results JSON) / jobs.
 # It also prints the sum of the jobs' wall_time_s at --jobs 2 relative to --jobs 1 (how much
 # each simulate() slows down when two run at once) and the speedup that the measured serial
-# overhead alone would allow.
+# overhead alone would allow. Each repetition also shows how much CPU other processes took
+# while it ran (from /proc/stat, in cores): a repetition that competed for the cores says so.
 #
 # Before measuring it waits until the 1-minute load average is at most FEEDTUNE_BENCH_MAX_LOAD
 # (default 0.5), checking every 15 s for up to FEEDTUNE_BENCH_LOAD_WAIT_S (default 1200) s;
@@ -37,6 +38,7 @@ trap 'rm -rf "$WORK"' EXIT
 python3 - "$ROOT" "$WORK" "$REPETITIONS" "$MAX_LOAD" "$LOAD_WAIT_S" "$STUDIES" <<'PY'
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -82,14 +84,31 @@ def wait_for_quiet_machine():
         time.sleep(15)
 
 
+def busy_cpu_s():
+    """CPU seconds all cores spent busy since boot (/proc/stat; idle and iowait excluded)."""
+    with open("/proc/stat") as f:
+        fields = [int(x) for x in f.readline().split()[1:]]
+    idle = fields[3] + fields[4]
+    return (sum(fields[:8]) - idle) / os.sysconf("SC_CLK_TCK")
+
+
+def children_cpu_s():
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
 def run_batch(study, threads, tag):
     out = os.path.join(work, f"{tag}_jobs{threads}.json")
     if os.path.exists(out):
         os.remove(out)
     command = [binary, "batch", study, "-q", "--jobs", str(threads), "-o", out]
+    busy0, own0 = busy_cpu_s(), children_cpu_s()
     start = time.perf_counter()
     subprocess.run(command, check=True)
     wall = time.perf_counter() - start
+    # CPU time other processes took while the batch ran, as a share of one core: near 0 on a
+    # quiet machine; much above 0.1 means the repetition competed for the 2 cores.
+    foreign = max(0.0, (busy_cpu_s() - busy0) - (children_cpu_s() - own0)) / wall
     with open(out) as f:
         results = json.load(f)
     jobs = results["jobs"]
@@ -102,6 +121,7 @@ def run_batch(study, threads, tag):
         "sim": sum(j["wall_time_s"] for j in jobs),
         "statuses": statuses,
         "simulated_s": sum(j["end_time_s"] for j in jobs),
+        "foreign": foreign,
     }
 
 
@@ -115,7 +135,8 @@ def measure(label, study):
             r = run_batch(study, threads, f"{label}_{rep}")
             runs[threads].append(r)
             print(f"  repetition {rep + 1} --jobs {threads}: {r['wall'] * 1e3:8.1f} ms wall, "
-                  f"sum of job wall_time_s {r['sim'] * 1e3:8.1f} ms, {r['jobs']} jobs {r['statuses']}",
+                  f"sum of job wall_time_s {r['sim'] * 1e3:8.1f} ms, {r['jobs']} jobs {r['statuses']}, "
+                  f"other processes {r['foreign']:.2f} core",
                   flush=True)
     one = runs[1]
     two = runs[2]
@@ -143,6 +164,10 @@ def measure(label, study):
     print(f"  sum of job wall_time_s at --jobs 2 / at --jobs 1: {sim2 / sim1:.3f} "
           "(> 1: each simulation runs slower when two run at once)")
     print(f"  speedup the serial overhead alone allows: {amdahl:.2f}x")
+    busiest = max(r["foreign"] for r in one + two)
+    if busiest > 0.1:
+        print(f"  WARNING: other processes took up to {busiest:.2f} of a core during a repetition: "
+              "the machine was not quiet")
     return {"label": label, "t1": t1, "t2": t2, "speedup": speedup, "overhead_ms": overhead1 * 1e3}
 
 

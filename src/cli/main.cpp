@@ -3,6 +3,7 @@
 // Exit codes: 0 success (a run that diverged is still a result), 2 bad input or usage,
 // 1 any other failure (I/O, internal error).
 
+#include "cli/identify_command.h"
 #include "controller/registry.h"
 #include "core/input_error.h"
 #include "io/batch_results.h"
@@ -247,6 +248,9 @@ int main(int argc, char** argv) {
   trials->add_option("-o,--output", trials_output, "Results JSON (default results/<name>.json)");
   trials->add_flag("-q,--quiet", trials_quiet, "Print nothing on success");
 
+  IdentifyArguments identify_args;
+  CLI::App* identify = register_identify(app, identify_args);
+
   std::string gains_type;
   CLI::App* gains = app.add_subcommand("gains", "List a controller type's gains and bounds");
   gains->add_option("type", gains_type, "Controller type")->required();
@@ -263,6 +267,7 @@ int main(int argc, char** argv) {
     if (gains->parsed()) return run_gains(gains_type);
     if (batch->parsed()) return run_batch_command(batch_args);
     if (trials->parsed()) return run_trials_command(trials_path, trials_output, trials_quiet);
+    if (identify->parsed()) return run_identify(identify_args);
   } catch (const InputError& e) {
     std::cerr << "feedtune: error: " << e.what() << "\n";
     return kExitInputError;

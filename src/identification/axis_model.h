@@ -21,16 +21,22 @@
 namespace feedtune {
 
 /// Index of each identified parameter in the parameter array.
-enum ModelParameter : int { kMassIndex = 0, kViscousIndex = 1, kCoulombIndex = 2, kBiasIndex = 3, kStribeckIndex = 4 };
+enum ModelParameter : int {
+  kMassIndex = 0,
+  kViscousIndex = 1,
+  kCoulombIndex = 2,
+  kBiasIndex = 3,
+  kStribeckIndex = 4
+};
 
 /// Largest number of parameters per axis (with the Stribeck term).
 inline constexpr int kMaxModelParameters = 5;
 
 struct AxisModelOptions {
-  FrictionModel friction;                    ///< shape and v_s of f(v); v_s is fixed, not fitted
-  bool stribeck = false;                     ///< fit S (v_st fixed)
-  double stribeck_velocity_m_per_s = 1e-3;   ///< v_st [m/s]
-  int substeps = 4;                          ///< RK4 steps per sample when simulating
+  FrictionModel friction;                   ///< shape and v_s of f(v); v_s is fixed, not fitted
+  bool stribeck = false;                    ///< fit S (v_st fixed)
+  double stribeck_velocity_m_per_s = 1e-3;  ///< v_st [m/s]
+  int substeps = 4;                         ///< RK4 steps per sample when simulating
   int parameter_count() const { return stribeck ? 5 : 4; }
 };
 

@@ -22,25 +22,33 @@
 //     position, plus continuity defects between consecutive segments (weighted penalties).
 //     Started from (a).
 //
-// Parameters stay physical through bounds: m > 0, c, L, S >= 0 (d is free). Robust losses
+// Parameters stay physical through a transform: Ceres fits phi with m, c, L, S = scale exp(phi)
+// (positive by construction; d = scale phi is free), so no bounds are needed. Robust losses
 // (Huber, Cauchy) are applied per sample inside the residual (Ceres' LossFunction would act
 // on a whole segment): r -> sign(r) sqrt(rho(r^2)) on the residual divided by a robust noise
 // scale (1.4826 x median |r|, re-estimated once after a first solve).
 //
 // Uncertainty: the covariance of the estimates is a sandwich built from Ceres' covariance
-// C = (J'J)^-1 and each residual's influence psi_k = C J_k' r_k on the parameters, summed over
+// C = (J'J)^-1 (computed on each residual block's square-root information R, R'R = J_b'J_b,
+// which is the same J'J in a few rows per block) and each residual's influence
+// psi_k = C J_k' r_k on the parameters, summed over
 // consecutive blocks of samples longer than the residual's correlation length (batch means):
 // Cov = sum_blocks (sum_k in block psi_k)(sum_k in block psi_k)'. With white residuals this is
 // the usual sigma^2 (J'J)^-1; with correlated ones (filtered equation-error residuals, model
 // error) it does not pretend the samples are independent. Intervals use the Student-t quantile
-// with (blocks - 1) degrees of freedom. What it assumes: the model structure is right and the
+// with (blocks - 1) degrees of freedom, on log m, log c, log L, log S (so intervals stay
+// positive) and on d. What it assumes: the model structure is right and the
 // residual is stationary with correlations shorter than a block; the covariance is the
 // linearisation at the estimate. The white-noise standard errors are reported alongside.
+// Continuity defects carry no noise: they shape C but add nothing to the sandwich. A
+// positive parameter that falls four orders of magnitude below its start (no curvature left
+// in its logarithm) is held there, flagged `fixed`, and named in the notes.
 //
 // Fit: the identified model simulated free-running from a fitted initial state (first
 // segment) with the recorded force over each whole log, fit_percent of the positions.
 
 #include "identification/axis_model.h"
+#include "identification/statistics.h"
 #include "io/log_csv.h"
 
 #include <string>
@@ -64,60 +72,60 @@ struct IdentificationOptions {
   /// (Cauchy), the 95%-efficiency constants.
   double loss_threshold = 0.0;
   // Equation error.
-  double filter_cutoff_hz = 50.0;        ///< zero-phase low-pass of the derivatives [Hz]
-  double min_speed_m_per_s = 2e-3;       ///< stretches slower than this are left out [m/s]
-  bool use_velocity = false;             ///< derive q', q'' from the logged velocity, if any
+  double filter_cutoff_hz = 50.0;   ///< zero-phase low-pass of the derivatives [Hz]
+  double min_speed_m_per_s = 2e-3;  ///< stretches slower than this are left out [m/s]
+  bool use_velocity = false;        ///< derive q', q'' from the logged velocity, if any
   int equation_error_iterations = 20;
   // Simulation error.
-  double segment_s = 0.05;               ///< multiple-shooting segment length [s]
-  double continuity_weight = 100.0;      ///< defect penalty relative to one noise scale
+  double segment_s = 0.05;           ///< multiple-shooting segment length [s]
+  double continuity_weight = 100.0;  ///< defect penalty relative to one noise scale
   int simulation_error_iterations = 30;
   // Uncertainty and fit.
   double confidence = 0.95;
   int whiteness_lags = 20;
-  int threads = 1;                       ///< Ceres' threads
+  int threads = 1;  ///< Ceres' threads
 };
 
 /// Empty when the options are usable, else the first problem.
 std::string validate(const IdentificationOptions& options);
 
 struct ParameterEstimate {
-  std::string name;                ///< "mass_kg", "viscous_n_s_per_m", "coulomb_n", "bias_n", "stribeck_n"
+  std::string name;  ///< "mass_kg", "viscous_n_s_per_m", "coulomb_n", "bias_n", "stribeck_n"
   std::string unit;
   double value = 0.0;
   double standard_error = 0.0;        ///< sandwich (reported; intervals use it)
   double standard_error_white = 0.0;  ///< sigma^2 (J'J)^-1, assuming white residuals
   double lower = 0.0, upper = 0.0;    ///< confidence interval
-  bool at_bound = false;              ///< the estimate sits on its bound (interval one-sided)
   bool fixed = false;                 ///< held constant by this estimator (not identifiable)
 };
 
 struct CovarianceReport {
   bool available = false;
-  std::string message;         ///< why not, when not available
-  int block_length = 0;        ///< samples per block of the sandwich
+  std::string message;   ///< why not, when not available
+  int block_length = 0;  ///< samples per block of the sandwich
   int blocks = 0;
-  double correlation_length = 0.0;  ///< lag where the residual autocorrelation drops below 0.1 [samples]
-  double quantile = 0.0;       ///< Student-t quantile used for the intervals
+  double correlation_length =
+      0.0;                ///< lag where the residual autocorrelation drops below 0.1 [samples]
+  double quantile = 0.0;  ///< Student-t quantile used for the intervals
   std::vector<std::vector<double>> correlation;  ///< parameter correlation matrix
 };
 
 struct SolverReport {
-  std::string brief_report;    ///< ceres::Solver::Summary::BriefReport() of the last solve
-  std::string termination;     ///< "CONVERGENCE", "NO_CONVERGENCE", ...
+  std::string brief_report;  ///< ceres::Solver::Summary::BriefReport() of the last solve
+  std::string termination;   ///< "CONVERGENCE", "NO_CONVERGENCE", ...
   std::string message;
   bool converged = false;
   bool usable = false;
-  int iterations = 0;          ///< over every solve (robust losses solve twice)
+  int iterations = 0;  ///< over every solve (robust losses solve twice)
   double initial_cost = 0.0, final_cost = 0.0;
 };
 
 /// Fit of the free-running model on one log.
 struct LogFit {
   std::string file;
-  bool held_out = false;       ///< a validation log (or held-out tail), not used to estimate
+  bool held_out = false;  ///< a validation log (or held-out tail), not used to estimate
   int samples = 0;
-  double fit_percent = 0.0;    ///< NaN when the simulation did not stay finite
+  double fit_percent = 0.0;  ///< NaN when the simulation did not stay finite
   double rms_error_m = 0.0;
 };
 
@@ -127,14 +135,16 @@ struct AxisIdentification {
   CovarianceReport covariance;
   SolverReport solver;
   WhitenessTest whiteness;
-  int samples_used = 0;        ///< residual samples (after the equation error's exclusions)
-  int segments = 0;            ///< multiple-shooting segments (simulation error)
-  double residual_rms = 0.0;   ///< of the raw residual, in residual_unit
-  double noise_scale = 0.0;    ///< robust scale the residual was divided by
-  std::string residual_unit;   ///< "N" (equation error) or "m" (simulation error)
+  int samples_used = 0;       ///< residual samples (after the equation error's exclusions)
+  int segments = 0;           ///< multiple-shooting segments (simulation error)
+  double residual_rms = 0.0;  ///< of the raw residual, in residual_unit
+  double noise_scale = 0.0;   ///< robust scale the residual was divided by
+  std::string residual_unit;  ///< "N" (equation error) or "m" (simulation error)
   std::vector<LogFit> fits;
   double wall_time_s = 0.0;
-  const ParameterEstimate& parameter(int index) const { return parameters[static_cast<std::size_t>(index)]; }
+  const ParameterEstimate& parameter(int index) const {
+    return parameters[static_cast<std::size_t>(index)];
+  }
 };
 
 struct EstimatorResult {
@@ -145,7 +155,7 @@ struct EstimatorResult {
 
 struct IdentificationSummary {
   std::vector<EstimatorResult> estimators;  ///< equation error first, then simulation error
-  int selected = 0;                          ///< index of the estimator of the plant block
+  int selected = 0;                         ///< index of the estimator of the plant block
   std::vector<std::string> notes;
   const EstimatorResult& result() const { return estimators[static_cast<std::size_t>(selected)]; }
 };
@@ -154,7 +164,8 @@ struct IdentificationSummary {
 /// same axes in the same order. Throws std::invalid_argument when the options are invalid or
 /// the logs do not match; a fit that does not converge or a covariance that cannot be computed
 /// is a result (SolverReport, CovarianceReport), not an exception.
-IdentificationSummary identify(const std::vector<MotionLog>& estimation, const std::vector<MotionLog>& validation,
+IdentificationSummary identify(const std::vector<MotionLog>& estimation,
+                               const std::vector<MotionLog>& validation,
                                const IdentificationOptions& options);
 
 /// Splits a log at `fraction` of its samples from the end: {head, tail}. Used to hold out the
@@ -163,7 +174,8 @@ std::pair<MotionLog, MotionLog> split_log(const MotionLog& log, double tail_frac
 
 /// Free-running simulation of the model from (q0, v0) with the recorded force: positions at
 /// every sample [m] (the first is q0).
-std::vector<double> simulate_model(const AxisModelOptions& model, const double* theta, double q0, double v0,
-                                   const std::vector<double>& force, double sample_time_s);
+std::vector<double> simulate_model(const AxisModelOptions& model, const double* theta, double q0,
+                                   double v0, const std::vector<double>& force,
+                                   double sample_time_s);
 
 }  // namespace feedtune

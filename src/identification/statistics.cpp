@@ -45,7 +45,8 @@ double autocorrelation(const std::vector<double>& r, const std::vector<char>& pr
   return c0 > 0.0 ? cl / c0 : 0.0;
 }
 
-WhitenessTest ljung_box(const std::vector<double>& r, const std::vector<char>& present, int lags, int stride) {
+WhitenessTest ljung_box(const std::vector<double>& r, const std::vector<char>& present, int lags,
+                        int stride) {
   WhitenessTest t;
   t.lags = lags;
   t.stride = std::max(stride, 1);
@@ -130,8 +131,8 @@ double beta_continued_fraction(double a, double b, double x) {
 double incomplete_beta(double a, double b, double x) {
   if (x <= 0.0) return 0.0;
   if (x >= 1.0) return 1.0;
-  const double front =
-      std::exp(std::lgamma(a + b) - std::lgamma(a) - std::lgamma(b) + a * std::log(x) + b * std::log1p(-x));
+  const double front = std::exp(std::lgamma(a + b) - std::lgamma(a) - std::lgamma(b) +
+                                a * std::log(x) + b * std::log1p(-x));
   if (x < (a + 1.0) / (a + b + 2.0)) return front * beta_continued_fraction(a, b, x) / a;
   return 1.0 - front * beta_continued_fraction(b, a, 1.0 - x) / b;
 }
@@ -149,12 +150,16 @@ double student_t_quantile(double confidence, double dof) {
   // P(|T| > t) = I_{dof / (dof + t^2)}(dof / 2, 1 / 2), decreasing in t: bisect.
   const double tail = 1.0 - confidence;
   double lo = 0.0, hi = 1.0;
-  const auto two_sided_tail = [&](double t) { return incomplete_beta(0.5 * dof, 0.5, dof / (dof + t * t)); };
+  const auto two_sided_tail = [&](double t) {
+    return incomplete_beta(0.5 * dof, 0.5, dof / (dof + t * t));
+  };
   while (two_sided_tail(hi) > tail && hi < 1e6) hi *= 2.0;
   for (int i = 0; i < 200; ++i) {
     const double mid = 0.5 * (lo + hi);
-    if (two_sided_tail(mid) > tail) lo = mid;
-    else hi = mid;
+    if (two_sided_tail(mid) > tail)
+      lo = mid;
+    else
+      hi = mid;
   }
   return 0.5 * (lo + hi);
 }
@@ -167,7 +172,8 @@ std::vector<double> zero_phase_lowpass(const std::vector<double>& x, double cuto
   const double b0 = k * k * norm, b1 = 2.0 * b0, b2 = b0;
   const double a1 = 2.0 * (k * k - 1.0) * norm, a2 = (1.0 - std::numbers::sqrt2 * k + k * k) * norm;
 
-  const auto pad = std::min<std::size_t>(n - 1, static_cast<std::size_t>(std::ceil(2.0 / (cutoff_hz * ts))));
+  const auto pad =
+      std::min<std::size_t>(n - 1, static_cast<std::size_t>(std::ceil(2.0 / (cutoff_hz * ts))));
   std::vector<double> ext(n + 2 * pad);
   for (std::size_t i = 0; i < pad; ++i) ext[i] = 2.0 * x[0] - x[pad - i];
   for (std::size_t i = 0; i < n; ++i) ext[pad + i] = x[i];

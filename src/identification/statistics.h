@@ -18,7 +18,7 @@ double fit_percent(const std::vector<double>& y, const std::vector<double>& yhat
 struct WhitenessTest {
   int lags = 0;
   int stride = 1;
-  int samples = 0;        ///< decimated length n
+  int samples = 0;  ///< decimated length n
   double q_statistic = 0.0;
   double p_value = 0.0;
   std::vector<double> autocorrelation;  ///< rho at the tested lags
@@ -27,11 +27,12 @@ struct WhitenessTest {
 
 /// `residual` holds the residuals in time order; `present[k]` false marks samples not used
 /// (lag products that touch one are skipped).
-WhitenessTest ljung_box(const std::vector<double>& residual, const std::vector<char>& present, int lags,
-                        int stride);
+WhitenessTest ljung_box(const std::vector<double>& residual, const std::vector<char>& present,
+                        int lags, int stride);
 
 /// Sample autocorrelation at one lag, over the pairs where both samples are present.
-double autocorrelation(const std::vector<double>& residual, const std::vector<char>& present, int lag);
+double autocorrelation(const std::vector<double>& residual, const std::vector<char>& present,
+                       int lag);
 
 /// Upper tail P(X > x) of the chi-square distribution with k degrees of freedom.
 double chi_square_upper_tail(double x, double k);
@@ -44,7 +45,8 @@ double student_t_quantile(double confidence, double dof);
 /// forward then backward (so |H|^2, fourth order, no phase). The ends are padded by odd
 /// reflection over two cutoff periods and the filter starts in steady state, which keeps the
 /// end transients short; callers still discard two cutoff periods at each end.
-std::vector<double> zero_phase_lowpass(const std::vector<double>& x, double cutoff_hz, double sample_time_s);
+std::vector<double> zero_phase_lowpass(const std::vector<double>& x, double cutoff_hz,
+                                       double sample_time_s);
 
 /// Median of the absolute values times 1.4826: a robust estimate of the standard deviation
 /// of a zero-mean Gaussian sample (ignores `present[k]` false).

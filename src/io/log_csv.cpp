@@ -17,10 +17,14 @@ namespace feedtune {
 
 const char* to_string(PositionUnit unit) {
   switch (unit) {
-    case PositionUnit::kMeter: return "m";
-    case PositionUnit::kMillimeter: return "mm";
-    case PositionUnit::kMicrometer: return "um";
-    case PositionUnit::kCounts: return "counts";
+    case PositionUnit::kMeter:
+      return "m";
+    case PositionUnit::kMillimeter:
+      return "mm";
+    case PositionUnit::kMicrometer:
+      return "um";
+    case PositionUnit::kCounts:
+      return "counts";
   }
   return "unknown";
 }
@@ -45,13 +49,13 @@ std::string validate(const LogFormat& format) {
   for (const AxisColumns& a : format.axes) {
     if (a.axis.empty()) return "an axis has an empty name";
     if (!a.current.empty() && !a.force.empty()) {
-      return fmt::format("axis {}: give either a force column or a current column, not both", a.axis);
+      return fmt::format("axis {}: give either a force column or a current column, not both",
+                         a.axis);
     }
     if (!a.current.empty() &&
         (!(a.force_constant_n_per_a > 0.0) || !std::isfinite(a.force_constant_n_per_a))) {
-      return fmt::format(
-          "axis {}: a current column needs the force constant in N/A (> 0), got {}", a.axis,
-          a.force_constant_n_per_a);
+      return fmt::format("axis {}: a current column needs the force constant in N/A (> 0), got {}",
+                         a.axis, a.force_constant_n_per_a);
     }
     if (std::count_if(format.axes.begin(), format.axes.end(),
                       [&](const AxisColumns& b) { return b.axis == a.axis; }) > 1) {
@@ -110,24 +114,31 @@ double parse_field(std::string_view text, const std::string& file, std::size_t l
   double value = 0.0;
   const char* end = digits.data() + digits.size();
   const auto result = std::from_chars(digits.data(), end, value);
-  if (result.ptr != end || (result.ec != std::errc() && result.ec != std::errc::result_out_of_range)) {
+  if (result.ptr != end ||
+      (result.ec != std::errc() && result.ec != std::errc::result_out_of_range)) {
     throw InputError(file, location(line, column), "'" + std::string(text) + "'", "not a number");
   }
   if (result.ec == std::errc::result_out_of_range) {
-    throw InputError(file, location(line, column), std::string(text), "number out of the range of double");
+    throw InputError(file, location(line, column), std::string(text),
+                     "number out of the range of double");
   }
   if (!std::isfinite(value)) {
-    throw InputError(file, location(line, column), std::string(text), "must be finite (no NaN or infinity)");
+    throw InputError(file, location(line, column), std::string(text),
+                     "must be finite (no NaN or infinity)");
   }
   return value;
 }
 
 double position_scale(const LogFormat& f) {
   switch (f.position_unit) {
-    case PositionUnit::kMeter: return 1.0;
-    case PositionUnit::kMillimeter: return 1e-3;
-    case PositionUnit::kMicrometer: return 1e-6;
-    case PositionUnit::kCounts: return f.encoder_resolution_m;
+    case PositionUnit::kMeter:
+      return 1.0;
+    case PositionUnit::kMillimeter:
+      return 1e-3;
+    case PositionUnit::kMicrometer:
+      return 1e-6;
+    case PositionUnit::kCounts:
+      return f.encoder_resolution_m;
   }
   return 1.0;
 }
@@ -143,7 +154,8 @@ struct Mapped {
 
 }  // namespace
 
-MotionLog parse_motion_log(std::string_view text, const std::string& file, const LogFormat& format) {
+MotionLog parse_motion_log(std::string_view text, const std::string& file,
+                           const LogFormat& format) {
   if (const std::string err = validate(format); !err.empty()) {
     throw InputError(file, "", "", "log format: " + err);
   }
@@ -166,7 +178,8 @@ MotionLog parse_motion_log(std::string_view text, const std::string& file, const
 
   std::string_view line;
   if (!next_line(line)) {
-    throw InputError(file, "", "", "no header row: the file has no lines other than blanks and comments");
+    throw InputError(file, "", "",
+                     "no header row: the file has no lines other than blanks and comments");
   }
   const std::size_t header_line = line_number;
   std::vector<std::string_view> fields;
@@ -192,18 +205,20 @@ MotionLog parse_motion_log(std::string_view text, const std::string& file, const
   std::vector<AxisColumns> axes = format.axes;
   if (axes.empty()) {
     for (const char* name : {"x", "y"}) {
-      if (header.count(std::string("pos_") + name)) axes.push_back(AxisColumns{name, "", "", "", 0.0, ""});
+      if (header.count(std::string("pos_") + name))
+        axes.push_back(AxisColumns{name, "", "", "", 0.0, ""});
     }
     if (axes.empty()) {
-      throw InputError(file, location(header_line, ""), column_list(),
-                       "no pos_x or pos_y column: name the axes' columns (--axes, --position-column)");
+      throw InputError(
+          file, location(header_line, ""), column_list(),
+          "no pos_x or pos_y column: name the axes' columns (--axes, --position-column)");
     }
   }
 
   std::vector<Mapped> mapped;
   std::vector<double> time;
-  const auto require = [&](const std::string& name, const std::string& what, std::vector<double>* target,
-                           double scale) {
+  const auto require = [&](const std::string& name, const std::string& what,
+                           std::vector<double>* target, double scale) {
     const auto it = header.find(name);
     if (it == header.end()) {
       throw InputError(file, location(header_line, ""), column_list(),
@@ -224,12 +239,14 @@ MotionLog parse_motion_log(std::string_view text, const std::string& file, const
     const AxisColumns& c = axes[a];
     AxisRecord& r = log.axes[a];
     r.axis = c.axis;
-    require(c.position.empty() ? "pos_" + c.axis : c.position, "position of axis " + c.axis, &r.position_m, pscale);
+    require(c.position.empty() ? "pos_" + c.axis : c.position, "position of axis " + c.axis,
+            &r.position_m, pscale);
     if (!c.current.empty()) {
       require(c.current, "current of axis " + c.axis, &r.force_n, c.force_constant_n_per_a);
       r.force_constant_n_per_a = c.force_constant_n_per_a;
     } else {
-      require(c.force.empty() ? "force_" + c.axis : c.force, "force of axis " + c.axis, &r.force_n, 1.0);
+      require(c.force.empty() ? "force_" + c.axis : c.force, "force of axis " + c.axis, &r.force_n,
+              1.0);
     }
     if (!c.velocity.empty()) {
       require(c.velocity, "velocity of axis " + c.axis, &r.velocity_m_per_s, pscale);
@@ -260,24 +277,27 @@ MotionLog parse_motion_log(std::string_view text, const std::string& file, const
   const std::string tname = format.time_column;
   for (std::size_t k = 1; k < n; ++k) {
     if (!(time[k] > time[k - 1])) {
-      throw InputError(file, location(lines[k], tname), fmt::format("{}", time[k] / format.seconds_per_time_unit),
-                       fmt::format("time stamps must increase strictly (line {} has {})", lines[k - 1],
-                                   time[k - 1] / format.seconds_per_time_unit));
+      throw InputError(file, location(lines[k], tname),
+                       fmt::format("{}", time[k] / format.seconds_per_time_unit),
+                       fmt::format("time stamps must increase strictly (line {} has {})",
+                                   lines[k - 1], time[k - 1] / format.seconds_per_time_unit));
     }
   }
   if (n >= 2) {
     std::vector<double> intervals(n - 1);
     for (std::size_t k = 1; k < n; ++k) intervals[k - 1] = time[k] - time[k - 1];
     std::vector<double> sorted = intervals;
-    std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
+    std::nth_element(sorted.begin(),
+                     sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
     const double ts = sorted[sorted.size() / 2];
     log.sample_time_s = ts;
     // The final row of a decimated simulator log comes less than one interval after the
     // previous one: drop it rather than reject the log.
     if (n >= 3 && intervals.back() < ts * (1.0 - format.interval_tolerance)) {
-      log.notes.push_back(fmt::format("last row (line {}) dropped: it comes {:.6g} s after the previous "
-                                      "one, less than the sample interval {:.6g} s",
-                                      lines.back(), intervals.back(), ts));
+      log.notes.push_back(
+          fmt::format("last row (line {}) dropped: it comes {:.6g} s after the previous "
+                      "one, less than the sample interval {:.6g} s",
+                      lines.back(), intervals.back(), ts));
       intervals.pop_back();
       time.pop_back();
       lines.pop_back();
@@ -290,17 +310,20 @@ MotionLog parse_motion_log(std::string_view text, const std::string& file, const
     for (std::size_t k = 0; k < intervals.size(); ++k) {
       if (std::abs(intervals[k] - ts) > format.interval_tolerance * ts) {
         throw InputError(
-            file, location(lines[k + 1], tname), fmt::format("{}", time[k + 1] / format.seconds_per_time_unit),
-            fmt::format("irregular sampling: {:.6g} s after the previous row (line {}), but the log's "
-                        "sample interval is {:.6g} s (tolerance {:.3g}%): resample the log to a "
-                        "constant interval or split it at the gap",
-                        intervals[k], lines[k], ts, 100.0 * format.interval_tolerance));
+            file, location(lines[k + 1], tname),
+            fmt::format("{}", time[k + 1] / format.seconds_per_time_unit),
+            fmt::format(
+                "irregular sampling: {:.6g} s after the previous row (line {}), but the log's "
+                "sample interval is {:.6g} s (tolerance {:.3g}%): resample the log to a "
+                "constant interval or split it at the gap",
+                intervals[k], lines[k], ts, 100.0 * format.interval_tolerance));
       }
     }
   }
   if (static_cast<int>(time.size()) < format.minimum_samples) {
-    throw InputError(file, "", fmt::format("{} samples", time.size()),
-                     fmt::format("too short: identification needs at least {} samples", format.minimum_samples));
+    throw InputError(
+        file, "", fmt::format("{} samples", time.size()),
+        fmt::format("too short: identification needs at least {} samples", format.minimum_samples));
   }
   log.time_s = std::move(time);
   return log;

@@ -45,29 +45,29 @@ struct AxisColumns {
 /// column exists (the simulator's layout).
 struct LogFormat {
   std::string time_column = "t";
-  double seconds_per_time_unit = 1.0;   ///< 1 (s), 1e-3 (ms), 1e-6 (us)
+  double seconds_per_time_unit = 1.0;  ///< 1 (s), 1e-3 (ms), 1e-6 (us)
   PositionUnit position_unit = PositionUnit::kMeter;
-  double encoder_resolution_m = 0.0;    ///< [m per count], required (> 0) with kCounts
+  double encoder_resolution_m = 0.0;  ///< [m per count], required (> 0) with kCounts
   std::vector<AxisColumns> axes;
-  double interval_tolerance = 0.01;     ///< relative deviation of an interval from the median
-  int minimum_samples = 200;            ///< shorter logs are rejected
+  double interval_tolerance = 0.01;  ///< relative deviation of an interval from the median
+  int minimum_samples = 200;         ///< shorter logs are rejected
 };
 
 /// The signals of one axis, converted to SI.
 struct AxisRecord {
   std::string axis;
   std::vector<double> position_m;
-  std::vector<double> force_n;                ///< applied over [t_k, t_k+1)
-  std::vector<double> velocity_m_per_s;       ///< empty unless a velocity column was mapped
-  double force_constant_n_per_a = 0.0;        ///< > 0 when the force came from a current
+  std::vector<double> force_n;           ///< applied over [t_k, t_k+1)
+  std::vector<double> velocity_m_per_s;  ///< empty unless a velocity column was mapped
+  double force_constant_n_per_a = 0.0;   ///< > 0 when the force came from a current
 };
 
 struct MotionLog {
   std::string file;
-  double sample_time_s = 0.0;        ///< median interval [s]
+  double sample_time_s = 0.0;  ///< median interval [s]
   std::vector<double> time_s;
   std::vector<AxisRecord> axes;
-  std::vector<std::string> notes;    ///< what was handled rather than rejected
+  std::vector<std::string> notes;  ///< what was handled rather than rejected
   int samples() const { return static_cast<int>(time_s.size()); }
   double duration_s() const { return time_s.empty() ? 0.0 : time_s.back() - time_s.front(); }
 };

@@ -33,13 +33,17 @@
 #include "trajectory/builtin.h"
 
 #include <benchmark/benchmark.h>
+#include <sys/resource.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <array>
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
 #include <map>
 #include <memory>
 #include <new>
@@ -778,8 +782,11 @@ bool print_summary(const std::map<std::string, Measured>& measured) {
     const Measured* stand_in = get("flat_nopow/" + type);
     if (flat && stand_in) {
       const double powers = flat->best() - stand_in->best();
-      std::printf("  fractional powers (%s): %.1f ns per axis-step (%.1f%% of the flat SMC loop)\n",
-                  type.c_str(), ns(powers), 100.0 * powers / flat->best());
+      const double powers_min = flat->minimum() - stand_in->minimum();
+      std::printf("  fractional powers (%s): %.1f ns per axis-step (%.1f%% of the flat SMC loop); "
+                  "min-based %.1f ns (%.1f%%)\n",
+                  type.c_str(), ns(powers), 100.0 * powers / flat->best(), ns(powers_min),
+                  100.0 * powers_min / flat->minimum());
     }
     if (framework && contour) {
       const double extra = contour->best() - framework->best();
@@ -807,6 +814,28 @@ bool print_summary(const std::map<std::string, Measured>& measured) {
                 verdict);
   }
   return ok;
+}
+
+/// CPU seconds all cores have been busy since boot (/proc/stat, idle and iowait excluded);
+/// negative when unreadable.
+double machine_busy_s() {
+  std::ifstream in("/proc/stat");
+  std::string cpu;
+  long long field = 0, busy = 0;
+  if (!(in >> cpu) || cpu != "cpu") return -1.0;
+  // user nice system idle iowait irq softirq steal
+  for (int i = 0; i < 8 && (in >> field); ++i) {
+    if (i != 3 && i != 4) busy += field;
+  }
+  return static_cast<double>(busy) / static_cast<double>(sysconf(_SC_CLK_TCK));
+}
+
+/// CPU seconds this process has used.
+double own_cpu_s() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+         1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
 }
 
 /// Takes --duration_s=<s> out of argv; false on a bad value.
@@ -877,8 +906,20 @@ int main(int argc, char** argv) {
   }
 
   CollectingReporter reporter;
+  const double busy_before = machine_busy_s(), own_before = own_cpu_s();
+  const auto wall_before = std::chrono::steady_clock::now();
   benchmark::RunSpecifiedBenchmarks(&reporter);
+  const double wall =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_before).count();
+  const double foreign =
+      std::max(0.0, (machine_busy_s() - busy_before) - (own_cpu_s() - own_before)) / wall;
   const bool ok = print_summary(reporter.measured());
+  if (busy_before >= 0.0) {
+    // Near 0 on a quiet machine; the benchmark itself is single-threaded.
+    std::printf("== other processes took %.2f of a core on average during the %.0f s of "
+                "benchmarks%s\n",
+                foreign, wall, foreign > 0.1 ? ": the machine was NOT quiet, numbers suspect" : "");
+  }
   benchmark::Shutdown();
   return ok ? 0 : 1;
 }

@@ -1,0 +1,1287 @@
+#include "identification/identify.h"
+
+#include "identification/statistics.h"
+
+#include <ceres/ceres.h>
+#include <fmt/format.h>
+#include <Eigen/Dense>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <stdexcept>
+
+namespace feedtune {
+
+const char* to_string(Estimator estimator) {
+  return estimator == Estimator::kEquationError ? "equation_error" : "simulation_error";
+}
+
+const char* to_string(RobustLoss loss) {
+  switch (loss) {
+    case RobustLoss::kNone:
+      return "none";
+    case RobustLoss::kHuber:
+      return "huber";
+    case RobustLoss::kCauchy:
+      return "cauchy";
+  }
+  return "unknown";
+}
+
+std::string parameter_name(int index) {
+  static const char* names[kMaxModelParameters] = {"mass_kg", "viscous_n_s_per_m", "coulomb_n",
+                                                   "bias_n", "stribeck_n"};
+  return names[index];
+}
+
+std::string parameter_unit(int index) {
+  static const char* units[kMaxModelParameters] = {"kg", "N s/m", "N", "N", "N"};
+  return units[index];
+}
+
+std::string validate(const IdentificationOptions& o) {
+  if (o.model.friction.shape == FrictionShape::kSmooth &&
+      !(o.model.friction.velocity_scale > 0.0)) {
+    return fmt::format("friction velocity scale {} m/s must be > 0",
+                       o.model.friction.velocity_scale);
+  }
+  if (o.model.stribeck && !(o.model.stribeck_velocity_m_per_s > 0.0)) {
+    return fmt::format("Stribeck velocity {} m/s must be > 0", o.model.stribeck_velocity_m_per_s);
+  }
+  if (o.model.substeps < 1) return fmt::format("substeps {} must be >= 1", o.model.substeps);
+  if (!(o.loss_threshold >= 0.0))
+    return fmt::format("loss threshold {} must be >= 0", o.loss_threshold);
+  if (!(o.filter_cutoff_hz > 0.0))
+    return fmt::format("filter cutoff {} Hz must be > 0", o.filter_cutoff_hz);
+  if (!(o.min_speed_m_per_s >= 0.0))
+    return fmt::format("minimum speed {} m/s must be >= 0", o.min_speed_m_per_s);
+  if (!(o.segment_s > 0.0)) return fmt::format("segment length {} s must be > 0", o.segment_s);
+  if (!(o.continuity_weight > 0.0))
+    return fmt::format("continuity weight {} must be > 0", o.continuity_weight);
+  if (o.equation_error_iterations < 1 || o.simulation_error_iterations < 1)
+    return "iteration limits must be >= 1";
+  if (!(o.confidence > 0.0 && o.confidence < 1.0))
+    return fmt::format("confidence {} must be in (0, 1)", o.confidence);
+  if (o.whiteness_lags < 1) return fmt::format("whiteness lags {} must be >= 1", o.whiteness_lags);
+  if (o.threads < 1) return fmt::format("threads {} must be >= 1", o.threads);
+  return {};
+}
+
+std::pair<MotionLog, MotionLog> split_log(const MotionLog& log, double tail_fraction) {
+  const auto n = static_cast<std::size_t>(log.samples());
+  const auto tail = static_cast<std::size_t>(std::llround(tail_fraction * static_cast<double>(n)));
+  const std::size_t head = n - std::min(tail, n);
+  MotionLog a = log, b = log;
+  const auto cut = [](std::vector<double>& v, std::size_t from, std::size_t to) {
+    if (v.empty()) return;
+    v = std::vector<double>(v.begin() + static_cast<std::ptrdiff_t>(from),
+                            v.begin() + static_cast<std::ptrdiff_t>(to));
+  };
+  cut(a.time_s, 0, head);
+  cut(b.time_s, head, n);
+  for (std::size_t i = 0; i < log.axes.size(); ++i) {
+    cut(a.axes[i].position_m, 0, head);
+    cut(a.axes[i].force_n, 0, head);
+    cut(a.axes[i].velocity_m_per_s, 0, head);
+    cut(b.axes[i].position_m, head, n);
+    cut(b.axes[i].force_n, head, n);
+    cut(b.axes[i].velocity_m_per_s, head, n);
+  }
+  b.file = log.file + fmt::format(" (last {:.3g}%)", 100.0 * tail_fraction);
+  a.notes.clear();
+  b.notes.clear();
+  return {a, b};
+}
+
+std::vector<double> simulate_model(const AxisModelOptions& model, const double* theta, double q0,
+                                   double v0, const std::vector<double>& force, double ts) {
+  std::vector<double> q(force.size());
+  double qk = q0, vk = v0;
+  for (std::size_t k = 0; k < force.size(); ++k) {
+    q[k] = qk;
+    if (!std::isfinite(qk)) {
+      std::fill(q.begin() + static_cast<std::ptrdiff_t>(k), q.end(),
+                std::numeric_limits<double>::quiet_NaN());
+      break;
+    }
+    model_step(model, theta, force[k], ts, qk, vk);
+  }
+  return q;
+}
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+// ---------------------------------------------------------------------------------------
+// Residual weighting: r = raw / scale, then the robust transform r -> sign(r) sqrt(rho(r^2)),
+// so that the plain sum of squares Ceres minimises is sum rho(r_k^2) sample by sample.
+
+struct ResidualTransform {
+  RobustLoss loss = RobustLoss::kNone;
+  double threshold = 1.345;  ///< in units of scale
+  double scale = 1.0;        ///< noise scale of the raw residual
+
+  template <typename T>
+  T operator()(const T& raw) const {
+    using std::abs;
+    using std::log1p;
+    using std::sqrt;
+    const T r = raw / scale;
+    const double d = threshold;
+    if (loss == RobustLoss::kHuber) {
+      const T a = abs(r);
+      if (!(a > T(d))) return r;
+      const T magnitude = sqrt(2.0 * d * a - d * d);
+      return r < T(0.0) ? T(-magnitude) : magnitude;
+    }
+    if (loss == RobustLoss::kCauchy) {
+      const T s = r * r;
+      if (s < T(1e-12 * d * d)) return T(r * (1.0 - s / (4.0 * d * d)));
+      return T(r * sqrt(d * d * log1p(s / (d * d)) / s));
+    }
+    return r;
+  }
+};
+
+double default_threshold(RobustLoss loss) { return loss == RobustLoss::kCauchy ? 2.3849 : 1.345; }
+
+// ---------------------------------------------------------------------------------------
+// Parameterisation. Ceres sees phi: the positive parameters (m, c, L, S) are
+// scale * exp(phi), the bias is scale * phi, so every phi is near 0 or 1 and the physical
+// parameters stay positive without bounds (Ceres' bounded trust region would spend one more
+// Jacobian per iteration on its projected line search). A scale of 0 pins a parameter at 0.
+
+inline bool is_positive_parameter(int i) { return i != kBiasIndex; }
+
+template <int P, typename T>
+void physical(const T* phi, const double* scale, T* out) {
+  using std::exp;
+  for (int i = 0; i < kMaxModelParameters; ++i) {
+    if (i >= P)
+      out[i] = T(0.0);
+    else if (is_positive_parameter(i))
+      out[i] = scale[i] * exp(phi[i]);
+    else
+      out[i] = scale[i] * phi[i];
+  }
+}
+
+/// Measured minus simulated positions over n samples from the state s = (q, q') with the
+/// recorded force held over each sample; (q, v) return the state after the last step
+/// (taken only when `step_last`).
+template <typename T>
+void shoot(const AxisModelOptions& model, const T* p, const ResidualTransform& transform,
+           const double* position, const double* force, int n, double ts, const T* s, T* residual,
+           T& q, T& v, bool step_last) {
+  q = s[0];
+  v = s[1];
+  for (int k = 0; k < n; ++k) {
+    residual[k] = transform(T(position[k] - q));
+    if (k + 1 < n || step_last) model_step(model, p, force[k], ts, q, v);
+  }
+}
+
+/// Equation error over n consecutive used samples: tau_k - model_force(v_k, a_k).
+template <int P>
+struct EquationErrorChunk {
+  const AxisModelOptions* model;
+  const double* scale;
+  const ResidualTransform* transform;
+  const double* velocity;
+  const double* acceleration;
+  const double* force;
+  int n;
+
+  template <typename T>
+  bool operator()(const T* phi, T* residual) const {
+    T p[kMaxModelParameters];
+    physical<P>(phi, scale, p);
+    for (int k = 0; k < n; ++k) {
+      residual[k] =
+          (*transform)(T(force[k] - model_force(*model, p, T(velocity[k]), T(acceleration[k]))));
+    }
+    return true;
+  }
+};
+
+/// One multiple-shooting segment as an autodiff functor of (s, phi): n position residuals,
+/// then (with_end) the weighted end state (w q_end, w t_v v_end); ShootingCost subtracts the
+/// next segment's weighted start from those two.
+template <int P>
+struct SegmentSimulation {
+  const AxisModelOptions* model;
+  const double* scale;
+  const ResidualTransform* transform;
+  const double* position;
+  const double* force;
+  int n;
+  double ts;
+  bool with_end;
+  double weight_q;  ///< continuity weight / noise scale [1/m]
+  double weight_v;  ///< weight_q x velocity time [s/m]
+
+  template <typename T>
+  bool operator()(const T* s, const T* phi, T* residual) const {
+    T p[kMaxModelParameters];
+    physical<P>(phi, scale, p);
+    T q, v;
+    shoot(*model, p, *transform, position, force, n, ts, s, residual, q, v, with_end);
+    if (with_end) {
+      residual[n] = weight_q * q;
+      residual[n + 1] = weight_v * v;
+    }
+    return true;
+  }
+};
+
+/// The same segment with the parameters fixed (physical, doubles): the state alone is fitted.
+struct SegmentState {
+  const AxisModelOptions* model;
+  std::array<double, kMaxModelParameters> p;
+  const ResidualTransform* transform;
+  const double* position;
+  const double* force;
+  int n;
+  double ts;
+
+  template <typename T>
+  bool operator()(const T* s, T* residual) const {
+    T pt[kMaxModelParameters];
+    for (int i = 0; i < kMaxModelParameters; ++i) pt[i] = T(p[static_cast<std::size_t>(i)]);
+    T q, v;
+    shoot(*model, pt, *transform, position, force, n, ts, s, residual, q, v, false);
+    return true;
+  }
+};
+
+/// Multiple-shooting residual block over (s_j, s_j+1, phi): the segment's position residuals
+/// and the continuity defects w (q_end - q_j+1), w t_v (v_end - v_j+1). The segment is
+/// differentiated by autodiff in (s_j, phi) only; the defects are linear in s_j+1, whose
+/// Jacobian is written here, so the Jets carry 2 + P rather than 4 + P derivatives.
+template <int P>
+class ShootingCost final : public ceres::CostFunction {
+ public:
+  ShootingCost(const SegmentSimulation<P>& segment)
+      : inner_(new SegmentSimulation<P>(segment), segment.n + 2),
+        n_(segment.n),
+        weight_q_(segment.weight_q),
+        weight_v_(segment.weight_v) {
+    set_num_residuals(n_ + 2);
+    *mutable_parameter_block_sizes() = {2, 2, P};
+  }
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override {
+    const double* inner_parameters[2] = {parameters[0], parameters[2]};
+    double* inner_jacobians[2] = {jacobians ? jacobians[0] : nullptr,
+                                  jacobians ? jacobians[2] : nullptr};
+    if (!inner_.Evaluate(inner_parameters, residuals, jacobians ? inner_jacobians : nullptr))
+      return false;
+    residuals[n_] -= weight_q_ * parameters[1][0];
+    residuals[n_ + 1] -= weight_v_ * parameters[1][1];
+    if (jacobians && jacobians[1]) {
+      std::fill(jacobians[1], jacobians[1] + 2 * (n_ + 2), 0.0);
+      jacobians[1][2 * n_] = -weight_q_;
+      jacobians[1][2 * (n_ + 1) + 1] = -weight_v_;
+    }
+    return true;
+  }
+
+ private:
+  ceres::AutoDiffCostFunction<SegmentSimulation<P>, ceres::DYNAMIC, 2, P> inner_;
+  int n_;
+  double weight_q_, weight_v_;
+};
+
+// ---------------------------------------------------------------------------------------
+// One axis of one log, with the equation error's filtered signals.
+
+struct LogAxis {
+  const MotionLog* log = nullptr;
+  const AxisRecord* record = nullptr;
+  double ts = 0.0;
+  std::vector<double> velocity, acceleration, force;  // filtered, aligned, full length
+  std::vector<char> used;                             // equation-error samples
+  int samples() const { return static_cast<int>(record->position_m.size()); }
+};
+
+LogAxis prepare(const MotionLog& log, std::size_t axis, const IdentificationOptions& o) {
+  LogAxis la;
+  la.log = &log;
+  la.record = &log.axes[axis];
+  la.ts = log.sample_time_s;
+  const std::size_t n = la.record->position_m.size();
+  const double ts = la.ts;
+  const double fc = o.filter_cutoff_hz;
+  const std::vector<double> tau = zero_phase_lowpass(la.record->force_n, fc, ts);
+  la.velocity.assign(n, 0.0);
+  la.acceleration.assign(n, 0.0);
+  la.force.assign(n, 0.0);
+  if (o.use_velocity && !la.record->velocity_m_per_s.empty()) {
+    const std::vector<double> v = zero_phase_lowpass(la.record->velocity_m_per_s, fc, ts);
+    for (std::size_t k = 1; k + 1 < n; ++k) {
+      la.velocity[k] = v[k];
+      la.acceleration[k] = (v[k + 1] - v[k - 1]) / (2.0 * ts);
+    }
+  } else {
+    const std::vector<double> q = zero_phase_lowpass(la.record->position_m, fc, ts);
+    for (std::size_t k = 1; k + 1 < n; ++k) {
+      la.velocity[k] = (q[k + 1] - q[k - 1]) / (2.0 * ts);
+      la.acceleration[k] = (q[k + 1] - 2.0 * q[k] + q[k - 1]) / (ts * ts);
+    }
+  }
+  if (n >= 2) {
+    la.velocity[0] = la.velocity[1];
+    la.velocity[n - 1] = la.velocity[n - 2];
+  }
+  for (std::size_t k = 1; k < n; ++k) la.force[k] = 0.5 * (tau[k - 1] + tau[k]);
+
+  // Leave out the ends and everything within the guard of a slow stretch.
+  const auto guard = static_cast<std::size_t>(std::ceil(2.0 / (fc * ts)));
+  la.used.assign(n, 1);
+  std::vector<char> slow(n, 0);
+  for (std::size_t k = 0; k < n; ++k)
+    slow[k] = std::abs(la.velocity[k]) < o.min_speed_m_per_s ? 1 : 0;
+  std::size_t last_slow = std::numeric_limits<std::size_t>::max();
+  for (std::size_t k = 0; k < n; ++k) {
+    if (slow[k]) last_slow = k;
+    if (last_slow != std::numeric_limits<std::size_t>::max() && k - last_slow <= guard)
+      la.used[k] = 0;
+  }
+  last_slow = std::numeric_limits<std::size_t>::max();
+  for (std::size_t k = n; k-- > 0;) {
+    if (slow[k]) last_slow = k;
+    if (last_slow != std::numeric_limits<std::size_t>::max() && last_slow - k <= guard)
+      la.used[k] = 0;
+  }
+  for (std::size_t k = 0; k < n; ++k) {
+    if (k <= guard || k + guard >= n) la.used[k] = 0;
+  }
+  return la;
+}
+
+// ---------------------------------------------------------------------------------------
+// The sandwich covariance, common to both estimators.
+
+/// A residual block of the problem and where its output rows sit in time.
+struct BlockRecord {
+  ceres::CostFunction* cost = nullptr;
+  std::vector<double*> parameters;  ///< as added to the problem
+  std::vector<int> state_index;     ///< per parameter block: state block index, -1 for theta
+  int outputs = 0;                  ///< first `outputs` residuals are data (the rest defects)
+  int log = 0;
+  const int* sample = nullptr;  ///< sample index of each output row (equation error), or
+  int first_sample = 0;         ///< consecutive from here (simulation error)
+  int sample_of(int row) const { return sample ? sample[row] : first_sample + row; }
+};
+
+struct SandwichInput {
+  ceres::Problem* problem = nullptr;
+  double* theta = nullptr;
+  int p = 0;
+  std::vector<double*> states;  ///< state blocks (size 2 each)
+  std::vector<BlockRecord> blocks;
+  std::vector<int> log_samples;          ///< samples per log
+  std::vector<std::vector<double>> raw;  ///< raw residual per log and sample (0 where unused)
+  std::vector<std::vector<char>> present;
+  const double* scale = nullptr;  ///< d theta / d phi per parameter (the covariance's units)
+  int free_parameters = 0;        ///< for the white-noise variance's dof
+  int minimum_block = 1;          ///< shortest block of the batch means [samples]
+  std::array<bool, kMaxModelParameters> fixed{};  ///< held parameters (pinned in the covariance)
+  double confidence = 0.95;
+  int threads = 1;
+};
+
+struct SandwichResult {
+  CovarianceReport report;
+  Eigen::MatrixXd covariance;        ///< physical units (P x P)
+  Eigen::MatrixXd covariance_white;  ///< physical units
+};
+
+/// Concatenates per-log sequences with `gap` absent samples between logs.
+void concatenate(const std::vector<std::vector<double>>& raw,
+                 const std::vector<std::vector<char>>& present, std::size_t gap,
+                 std::vector<double>& r, std::vector<char>& p) {
+  r.clear();
+  p.clear();
+  for (std::size_t i = 0; i < raw.size(); ++i) {
+    if (i > 0) {
+      r.insert(r.end(), gap, 0.0);
+      p.insert(p.end(), gap, 0);
+    }
+    r.insert(r.end(), raw[i].begin(), raw[i].end());
+    p.insert(p.end(), present[i].begin(), present[i].end());
+  }
+}
+
+/// First lag at which the residual autocorrelation falls below 0.1 (searched on a growing grid).
+double correlation_length(const std::vector<double>& r, const std::vector<char>& p, int max_lag) {
+  int lag = 1;
+  while (lag < max_lag) {
+    if (std::abs(autocorrelation(r, p, lag)) < 0.1) return lag;
+    lag = std::max(lag + 1, static_cast<int>(std::ceil(lag * 1.25)));
+  }
+  return max_lag;
+}
+
+/// A residual block reduced to its square-root information: k residuals (zero) whose Jacobian
+/// R satisfies R'R = J'J of the original block. Ceres' covariance depends on J'J only, so a
+/// problem of these gives the same covariance as the original with a few rows per block.
+class SquareRootInformation final : public ceres::CostFunction {
+ public:
+  SquareRootInformation(std::vector<int32_t> sizes, Eigen::MatrixXd r) : r_(std::move(r)) {
+    set_num_residuals(static_cast<int>(r_.rows()));
+    *mutable_parameter_block_sizes() = std::move(sizes);
+  }
+  bool Evaluate(double const* const*, double* residuals, double** jacobians) const override {
+    const Eigen::Index rows = r_.rows();
+    std::fill(residuals, residuals + rows, 0.0);
+    if (!jacobians) return true;
+    Eigen::Index column = 0;
+    for (std::size_t i = 0; i < parameter_block_sizes().size(); ++i) {
+      const int size = parameter_block_sizes()[i];
+      if (jacobians[i]) {
+        Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+            jacobians[i], rows, size) = r_.middleCols(column, size);
+      }
+      column += size;
+    }
+    return true;
+  }
+
+ private:
+  Eigen::MatrixXd r_;
+};
+
+SandwichResult sandwich(SandwichInput& in) {
+  SandwichResult out;
+  const int p = in.p;
+  out.covariance = Eigen::MatrixXd::Zero(p, p);
+  out.covariance_white = Eigen::MatrixXd::Zero(p, p);
+
+  // Every block's residuals and Jacobians, once (one OpenMP task per block; Evaluate is const
+  // and does not throw), and its square-root information.
+  struct Evaluated {
+    std::vector<double> residual;
+    std::vector<std::vector<double>> jacobian;  // per parameter block, row-major
+    Eigen::MatrixXd r;
+  };
+  std::vector<Evaluated> evaluated(in.blocks.size());
+  const auto block_count = static_cast<std::ptrdiff_t>(in.blocks.size());
+#pragma omp parallel for schedule(dynamic) num_threads(in.threads)
+  for (std::ptrdiff_t bi = 0; bi < block_count; ++bi) {
+    const BlockRecord& b = in.blocks[static_cast<std::size_t>(bi)];
+    Evaluated& e = evaluated[static_cast<std::size_t>(bi)];
+    const int m = b.cost->num_residuals();
+    const std::vector<int32_t>& sizes = b.cost->parameter_block_sizes();
+    e.residual.assign(static_cast<std::size_t>(m), 0.0);
+    e.jacobian.resize(sizes.size());
+    std::vector<double*> pointers(sizes.size());
+    int width = 0;
+    for (std::size_t i = 0; i < sizes.size(); ++i) {
+      e.jacobian[i].assign(static_cast<std::size_t>(m * sizes[i]), 0.0);
+      pointers[i] = e.jacobian[i].data();
+      width += sizes[i];
+    }
+    b.cost->Evaluate(b.parameters.data(), e.residual.data(), pointers.data());
+    Eigen::MatrixXd stacked(m, width);
+    int column = 0;
+    for (std::size_t i = 0; i < sizes.size(); ++i) {
+      stacked.middleCols(column, sizes[i]) =
+          Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+              e.jacobian[i].data(), m, sizes[i]);
+      column += sizes[i];
+    }
+    if (m > width) {
+      const Eigen::HouseholderQR<Eigen::MatrixXd> qr(stacked);
+      e.r = qr.matrixQR().topRows(width).triangularView<Eigen::Upper>();
+    } else {
+      e.r = stacked;
+    }
+  }
+
+  ceres::Problem compressed;
+  for (std::size_t bi = 0; bi < in.blocks.size(); ++bi) {
+    const BlockRecord& b = in.blocks[bi];
+    compressed.AddResidualBlock(
+        new SquareRootInformation(b.cost->parameter_block_sizes(), evaluated[bi].r), nullptr,
+        b.parameters);
+  }
+  // Held parameters get a stiff prior row instead of a manifold, which gives their partners
+  // the covariance conditional on them. (A Ceres manifold here would also do, but the
+  // manifold path of Ceres' covariance breaks under AddressSanitizer builds: Eigen aligns
+  // its allocations differently there than in the uninstrumented libceres.)
+  double largest = 1.0;
+  for (const Evaluated& e : evaluated) largest = std::max(largest, e.r.cwiseAbs().maxCoeff());
+  const int held = static_cast<int>(std::count(in.fixed.begin(), in.fixed.begin() + p, true));
+  if (held > 0) {
+    Eigen::MatrixXd pin = Eigen::MatrixXd::Zero(held, p);
+    int row = 0;
+    for (int i = 0; i < p; ++i) {
+      if (in.fixed[static_cast<std::size_t>(i)]) pin(row++, i) = 1e4 * largest;
+    }
+    compressed.AddResidualBlock(new SquareRootInformation({p}, pin), nullptr, in.theta);
+  }
+
+  ceres::Covariance::Options co;
+  co.algorithm_type = ceres::SPARSE_QR;
+  co.num_threads = in.threads;
+  co.apply_loss_function = false;
+  ceres::Covariance covariance(co);
+  std::vector<std::pair<const double*, const double*>> pairs;
+  pairs.emplace_back(in.theta, in.theta);
+  for (double* s : in.states) pairs.emplace_back(in.theta, s);
+  if (!covariance.Compute(pairs, &compressed)) {
+    out.report.message =
+        "Ceres could not compute the covariance: the problem is rank deficient (the log "
+        "does not excite every parameter, for example Coulomb friction and bias when the axis "
+        "only moves one way)";
+    return out;
+  }
+  using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  RowMatrix c_tt(p, p);
+  covariance.GetCovarianceBlock(in.theta, in.theta, c_tt.data());
+  std::vector<RowMatrix> c_ts(in.states.size(), RowMatrix(p, 2));
+  for (std::size_t j = 0; j < in.states.size(); ++j) {
+    covariance.GetCovarianceBlock(in.theta, in.states[j], c_ts[j].data());
+  }
+
+  // Influence of each output residual on theta, in time order per log. Fixed-size algebra
+  // (parameters padded with zeros to kMaxModelParameters); blocks own distinct samples.
+  using Vector = Eigen::Matrix<double, kMaxModelParameters, 1>;
+  using Matrix = Eigen::Matrix<double, kMaxModelParameters, kMaxModelParameters>;
+  Matrix c_theta = Matrix::Zero();
+  c_theta.topLeftCorner(p, p) = c_tt;
+  std::vector<Eigen::Matrix<double, kMaxModelParameters, 2>> c_state(in.states.size());
+  for (std::size_t j = 0; j < in.states.size(); ++j) {
+    c_state[j].setZero();
+    c_state[j].topRows(p) = c_ts[j];
+  }
+  std::vector<Eigen::MatrixXd> psi(in.log_samples.size());
+  for (std::size_t l = 0; l < psi.size(); ++l)
+    psi[l] = Eigen::MatrixXd::Zero(kMaxModelParameters, in.log_samples[l]);
+  std::vector<Matrix> block_influence(in.blocks.size(), Matrix::Zero());
+  std::vector<double> block_squares(in.blocks.size(), 0.0);
+#pragma omp parallel for schedule(dynamic) num_threads(in.threads)
+  for (std::ptrdiff_t bi = 0; bi < block_count; ++bi) {
+    const auto ub = static_cast<std::size_t>(bi);
+    const BlockRecord& b = in.blocks[ub];
+    const Evaluated& e = evaluated[ub];
+    const std::vector<int32_t>& sizes = b.cost->parameter_block_sizes();
+    Eigen::MatrixXd& target = psi[static_cast<std::size_t>(b.log)];
+    Matrix influence = Matrix::Zero();
+    double squares = 0.0;
+    for (int row = 0; row < b.outputs; ++row) {
+      const double r = e.residual[static_cast<std::size_t>(row)];
+      squares += r * r;
+      // h = C J_k': the influence of a unit residual k on theta.
+      Vector h = Vector::Zero();
+      for (std::size_t i = 0; i < sizes.size(); ++i) {
+        const int size = sizes[i];
+        const double* j_row = e.jacobian[i].data() + static_cast<std::ptrdiff_t>(row) * size;
+        if (b.state_index[i] < 0) {
+          for (int c = 0; c < size; ++c) h += c_theta.col(c) * j_row[c];
+        } else {
+          const auto& cs = c_state[static_cast<std::size_t>(b.state_index[i])];
+          for (int c = 0; c < size; ++c) h += cs.col(c) * j_row[c];
+        }
+      }
+      target.col(b.sample_of(row)) += h * r;
+      influence += h * h.transpose();
+    }
+    block_influence[ub] = influence;
+    block_squares[ub] = squares;
+  }
+  double weighted_sum_squares = 0.0;
+  int outputs = 0;
+  Matrix unit_sum = Matrix::Zero();
+  for (std::size_t bi = 0; bi < in.blocks.size(); ++bi) {
+    weighted_sum_squares += block_squares[bi];
+    unit_sum += block_influence[bi];
+    outputs += in.blocks[bi].outputs;
+  }
+  const Eigen::MatrixXd unit_influence = unit_sum.topLeftCorner(p, p);
+
+  std::vector<double> r_all;
+  std::vector<char> p_all;
+  concatenate(in.raw, in.present, 1, r_all, p_all);
+  const int n_total = outputs;
+  const double lc = correlation_length(r_all, p_all, std::max(1, n_total / 50));
+  // Twice the correlation length (at most a twentieth of the data), never below the minimum.
+  const int block = std::max(
+      in.minimum_block, std::min(static_cast<int>(std::ceil(2.0 * lc)), std::max(1, n_total / 20)));
+  int blocks = 0;
+  Eigen::MatrixXd meat = Eigen::MatrixXd::Zero(p, p);
+  for (std::size_t l = 0; l < psi.size(); ++l) {
+    const int n = in.log_samples[l];
+    // Blocks of `block` samples that hold data; a block counts when it has any output row.
+    for (int start = 0; start < n; start += block) {
+      const int len = std::min(block, n - start);
+      const Eigen::VectorXd s = psi[l].middleCols(start, len).rowwise().sum().head(p);
+      bool any = false;
+      for (int k = start; k < start + len; ++k)
+        any = any || in.present[l][static_cast<std::size_t>(k)];
+      if (!any) continue;
+      meat += s * s.transpose();
+      ++blocks;
+    }
+  }
+  out.report.correlation_length = lc;
+  out.report.block_length = block;
+  out.report.blocks = blocks;
+  if (blocks < 2) {
+    out.report.message = "too few samples for the covariance";
+    return out;
+  }
+  const Eigen::VectorXd scale = Eigen::Map<const Eigen::VectorXd>(in.scale, p);
+  const Eigen::MatrixXd d = scale.asDiagonal();
+  out.covariance = d * meat * d;
+  // White residuals of variance sigma^2: Cov = sigma^2 sum_k h_k h_k' (= sigma^2 C without
+  // continuity defects, which carry no noise).
+  const double dof = std::max(1, outputs - in.free_parameters);
+  out.covariance_white = d * (unit_influence * (weighted_sum_squares / dof)) * d;
+  out.report.available = true;
+  out.report.quantile = student_t_quantile(in.confidence, blocks - 1);
+  out.report.correlation.assign(static_cast<std::size_t>(p),
+                                std::vector<double>(static_cast<std::size_t>(p), 0.0));
+  for (int i = 0; i < p; ++i) {
+    for (int j = 0; j < p; ++j) {
+      const double denom = std::sqrt(out.covariance(i, i) * out.covariance(j, j));
+      out.report.correlation[static_cast<std::size_t>(i)][static_cast<std::size_t>(j)] =
+          denom > 0.0 ? out.covariance(i, j) / denom : (i == j ? 1.0 : 0.0);
+    }
+  }
+  return out;
+}
+
+// ---------------------------------------------------------------------------------------
+
+/// Residuals are in units of one noise scale, so the cost is about half the sample count
+/// at the optimum and a change of 1e-7 of it moves the estimates by a few percent of one
+/// standard error at most: that is where the solvers stop.
+ceres::Solver::Options solver_options(int iterations, int threads, bool sparse) {
+  ceres::Solver::Options s;
+  s.minimizer_type = ceres::TRUST_REGION;
+  s.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+  s.linear_solver_type = sparse ? ceres::SPARSE_NORMAL_CHOLESKY : ceres::DENSE_QR;
+  s.max_num_iterations = iterations;
+  s.num_threads = threads;
+  s.function_tolerance = 1e-7;
+  s.parameter_tolerance = 1e-10;
+  s.gradient_tolerance = 1e-14;
+  s.logging_type = ceres::SILENT;
+  s.minimizer_progress_to_stdout = false;
+  return s;
+}
+
+void record_solve(const ceres::Solver::Summary& s, SolverReport& r, bool first) {
+  r.brief_report = s.BriefReport();
+  r.termination = ceres::TerminationTypeToString(s.termination_type);
+  r.message = s.message;
+  r.converged = s.termination_type == ceres::CONVERGENCE;
+  r.usable = s.IsSolutionUsable();
+  r.iterations += static_cast<int>(s.iterations.size()) - 1;
+  if (first) r.initial_cost = s.initial_cost;
+  r.final_cost = s.final_cost;
+}
+
+/// What an estimator hands on: the estimate and the per-log state at each log's start.
+struct AxisEstimate {
+  std::array<double, kMaxModelParameters> theta{};   ///< physical
+  std::vector<std::array<double, 2>> initial_state;  ///< per estimation log, when known
+};
+
+/// Estimates and intervals from the covariance. Positive parameters get the interval of the
+/// log parameter phi, theta exp(+-t se_phi) (se_phi = se_theta / theta: positive, and the
+/// same as theta +- t se_theta to first order); the bias gets theta +- t se_theta.
+void fill_parameters(AxisIdentification& out, const AxisEstimate& e, const SandwichResult& cov,
+                     int p, const std::array<bool, kMaxModelParameters>& fixed) {
+  out.parameters.clear();
+  for (int i = 0; i < p; ++i) {
+    ParameterEstimate pe;
+    pe.name = parameter_name(i);
+    pe.unit = parameter_unit(i);
+    pe.value = e.theta[static_cast<std::size_t>(i)];
+    pe.fixed = fixed[static_cast<std::size_t>(i)];
+    if (cov.report.available) {
+      pe.standard_error = std::sqrt(std::max(0.0, cov.covariance(i, i)));
+      pe.standard_error_white = std::sqrt(std::max(0.0, cov.covariance_white(i, i)));
+    } else {
+      pe.standard_error = pe.standard_error_white = std::numeric_limits<double>::quiet_NaN();
+    }
+    const double t = cov.report.quantile;
+    if (is_positive_parameter(i) && pe.value > 0.0) {
+      const double factor = std::exp(t * pe.standard_error / pe.value);
+      pe.lower = pe.value / factor;
+      pe.upper = pe.value * factor;
+    } else {
+      pe.lower = pe.value - t * pe.standard_error;
+      pe.upper = pe.value + t * pe.standard_error;
+    }
+    out.parameters.push_back(pe);
+  }
+}
+
+/// Scales and start values of phi for a physical start: positive parameters start at
+/// phi = 0 with scale = their value (at least `floor` x 1e-3, so that the logarithm exists);
+/// the bias at phi = d / scale with scale max(|d|, 1).
+void parameterise(const std::array<double, kMaxModelParameters>& theta, int p,
+                  std::array<double, kMaxModelParameters>& scale,
+                  std::array<double, kMaxModelParameters>& phi) {
+  for (int i = 0; i < p; ++i) {
+    const auto u = static_cast<std::size_t>(i);
+    if (is_positive_parameter(i)) {
+      scale[u] = std::max(theta[u], 1e-3);
+      phi[u] = 0.0;
+    } else {
+      scale[u] = std::max(std::abs(theta[u]), 1.0);
+      phi[u] = theta[u] / scale[u];
+    }
+  }
+}
+
+/// d theta / d phi at phi (diagonal), for the covariance.
+std::array<double, kMaxModelParameters> theta_derivative(
+    const std::array<double, kMaxModelParameters>& theta,
+    const std::array<double, kMaxModelParameters>& scale) {
+  std::array<double, kMaxModelParameters> d{};
+  for (int i = 0; i < kMaxModelParameters; ++i) {
+    const auto u = static_cast<std::size_t>(i);
+    d[u] = is_positive_parameter(i) ? theta[u] : scale[u];
+  }
+  return d;
+}
+
+/// A positive parameter that fell by four orders of magnitude from its start is zero for any
+/// practical purpose, and its log has no curvature left: hold it there (for the covariance)
+/// and say so, rather than lose the covariance of the others.
+void hold_collapsed(const double* phi, int p, const std::string& axis,
+                    std::array<bool, kMaxModelParameters>& fixed, std::vector<std::string>& notes) {
+  constexpr double kCollapsedLog = -9.21;  // log(1e-4)
+  for (int i = 0; i < p; ++i) {
+    const auto u = static_cast<std::size_t>(i);
+    if (is_positive_parameter(i) && !fixed[u] && phi[i] < kCollapsedLog) {
+      fixed[u] = true;
+      notes.push_back(fmt::format(
+          "axis {}: {} fell to {:.3g} of its start, negligible: held there (no interval)", axis,
+          parameter_name(i), std::exp(phi[i])));
+    }
+  }
+}
+
+ResidualTransform make_transform(const IdentificationOptions& o) {
+  ResidualTransform t;
+  t.loss = o.loss;
+  t.threshold = o.loss_threshold > 0.0 ? o.loss_threshold : default_threshold(o.loss);
+  return t;
+}
+
+double rms_present(const std::vector<double>& r, const std::vector<char>& p, int& n) {
+  double ss = 0.0;
+  n = 0;
+  for (std::size_t k = 0; k < r.size(); ++k) {
+    if (!p[k]) continue;
+    ss += r[k] * r[k];
+    ++n;
+  }
+  return std::sqrt(ss / std::max(1, n));
+}
+
+// ---------------------------------------------------------------------------------------
+// (a) Equation error.
+
+template <int P>
+AxisEstimate equation_error(const std::vector<LogAxis>& logs, const IdentificationOptions& o,
+                            AxisIdentification& out, std::vector<std::string>& notes) {
+  const auto start = Clock::now();
+  const AxisModelOptions& model = o.model;
+  out.residual_unit = "N";
+
+  // Used samples, contiguous per log.
+  struct Used {
+    std::vector<int> sample;
+    std::vector<double> v, a, tau;
+  };
+  std::vector<Used> used(logs.size());
+  int total = 0, stribeck_samples = 0;
+  for (std::size_t l = 0; l < logs.size(); ++l) {
+    const LogAxis& la = logs[l];
+    for (int k = 0; k < la.samples(); ++k) {
+      const auto uk = static_cast<std::size_t>(k);
+      if (!la.used[uk]) continue;
+      used[l].sample.push_back(k);
+      used[l].v.push_back(la.velocity[uk]);
+      used[l].a.push_back(la.acceleration[uk]);
+      used[l].tau.push_back(la.force[uk]);
+      if (model.stribeck && std::abs(la.velocity[uk]) < 2.0 * model.stribeck_velocity_m_per_s)
+        ++stribeck_samples;
+      ++total;
+    }
+  }
+  if (total < 10 * P) {
+    throw std::invalid_argument(
+        fmt::format("axis {}: only {} samples are usable for the equation error (the axis barely "
+                    "moves faster than "
+                    "{} m/s away from the ends): the log does not excite the axis (log a faster "
+                    "motion, or lower "
+                    "--min-speed)",
+                    out.axis, total, o.min_speed_m_per_s));
+  }
+  std::array<bool, kMaxModelParameters> fixed{};
+  if (P > kStribeckIndex && stribeck_samples < std::max(10, total / 100)) {
+    fixed[kStribeckIndex] = true;
+    notes.push_back(
+        fmt::format("axis {}: equation error holds the Stribeck term at 0 ({} used samples slower "
+                    "than 2 v_st; lower "
+                    "--min-speed to let it see the Stribeck region); simulation error estimates it",
+                    out.axis, stribeck_samples));
+  }
+
+  // Closed-form least squares for the start: regressors a, v, f(v), 1 [, Stribeck shape].
+  Eigen::Matrix<double, P, P> normal = Eigen::Matrix<double, P, P>::Zero();
+  Eigen::Matrix<double, P, 1> rhs = Eigen::Matrix<double, P, 1>::Zero();
+  for (const Used& u : used) {
+    for (std::size_t k = 0; k < u.v.size(); ++k) {
+      Eigen::Matrix<double, P, 1> x;
+      x(kMassIndex) = u.a[k];
+      x(kViscousIndex) = u.v[k];
+      x(kCoulombIndex) = friction_shape(model.friction, u.v[k]);
+      x(kBiasIndex) = 1.0;
+      if constexpr (P > kStribeckIndex) {
+        std::array<double, kMaxModelParameters> unit{};
+        unit[kStribeckIndex] = 1.0;
+        x(kStribeckIndex) =
+            fixed[kStribeckIndex] ? 0.0 : stribeck_force(model, unit.data(), u.v[k]);
+      }
+      normal += x * x.transpose();
+      rhs += x * u.tau[k];
+    }
+  }
+  if constexpr (P > kStribeckIndex) {
+    if (fixed[kStribeckIndex]) normal(kStribeckIndex, kStribeckIndex) = 1.0;
+  }
+  const Eigen::Matrix<double, P, 1> least_squares = normal.ldlt().solve(rhs);
+  std::array<double, kMaxModelParameters> start_theta{};
+  for (int i = 0; i < P; ++i) {
+    const double v = least_squares(i);
+    start_theta[static_cast<std::size_t>(i)] = std::isfinite(v) ? v : 0.0;
+    if (is_positive_parameter(i) && !(v > 0.0) && !fixed[static_cast<std::size_t>(i)]) {
+      notes.push_back(fmt::format(
+          "axis {}: the least-squares start of {} was {:.4g}; started from 1e-3 instead", out.axis,
+          parameter_name(i), v));
+    }
+  }
+  std::array<double, kMaxModelParameters> scale{}, phi{};
+  parameterise(start_theta, P, scale, phi);
+  if (fixed[kStribeckIndex]) scale[kStribeckIndex] = 0.0;
+
+  ResidualTransform transform = make_transform(o);
+  std::vector<std::vector<double>> raw;
+  std::vector<std::vector<char>> present;
+  const auto raw_residuals = [&] {
+    std::array<double, kMaxModelParameters> p{};
+    physical<P>(phi.data(), scale.data(), p.data());
+    raw.assign(logs.size(), {});
+    present.assign(logs.size(), {});
+    for (std::size_t l = 0; l < logs.size(); ++l) {
+      raw[l].assign(static_cast<std::size_t>(logs[l].samples()), 0.0);
+      present[l].assign(static_cast<std::size_t>(logs[l].samples()), 0);
+      for (std::size_t k = 0; k < used[l].v.size(); ++k) {
+        const auto s = static_cast<std::size_t>(used[l].sample[k]);
+        raw[l][s] = used[l].tau[k] - model_force(model, p.data(), used[l].v[k], used[l].a[k]);
+        present[l][s] = 1;
+      }
+    }
+  };
+  const auto update_scale = [&] {
+    raw_residuals();
+    std::vector<double> r;
+    std::vector<char> p;
+    concatenate(raw, present, 0, r, p);
+    transform.scale = std::max(robust_sigma(r, p), 1e-9);
+  };
+  update_scale();
+
+  ceres::Problem problem;
+  std::vector<BlockRecord> blocks;
+  constexpr int kChunk = 1000;
+  for (std::size_t l = 0; l < used.size(); ++l) {
+    const Used& u = used[l];
+    const int n = static_cast<int>(u.v.size());
+    for (int first = 0; first < n; first += kChunk) {
+      const int len = std::min(kChunk, n - first);
+      const auto f = static_cast<std::size_t>(first);
+      auto* functor = new EquationErrorChunk<P>{
+          &model, scale.data(), &transform, u.v.data() + f, u.a.data() + f, u.tau.data() + f, len};
+      auto* cost =
+          new ceres::AutoDiffCostFunction<EquationErrorChunk<P>, ceres::DYNAMIC, P>(functor, len);
+      problem.AddResidualBlock(cost, nullptr, phi.data());
+      BlockRecord b;
+      b.cost = cost;
+      b.parameters = {phi.data()};
+      b.state_index = {-1};
+      b.outputs = len;
+      b.log = static_cast<int>(l);
+      b.sample = u.sample.data() + f;
+      blocks.push_back(b);
+    }
+  }
+  // A held Stribeck term has scale 0: its column is zero and Levenberg-Marquardt leaves it.
+
+  const ceres::Solver::Options so = solver_options(o.equation_error_iterations, o.threads, false);
+  ceres::Solver::Summary summary;
+  ceres::Solve(so, &problem, &summary);
+  record_solve(summary, out.solver, true);
+  if (o.loss != RobustLoss::kNone) {
+    update_scale();
+    ceres::Solve(so, &problem, &summary);
+    record_solve(summary, out.solver, false);
+  }
+  raw_residuals();
+  hold_collapsed(phi.data(), P, out.axis, fixed, notes);
+
+  AxisEstimate estimate;
+  physical<P>(phi.data(), scale.data(), estimate.theta.data());
+  const std::array<double, kMaxModelParameters> derivative =
+      theta_derivative(estimate.theta, scale);
+  SandwichInput si;
+  si.problem = &problem;
+  si.theta = phi.data();
+  si.p = P;
+  si.blocks = blocks;
+  for (const LogAxis& la : logs) si.log_samples.push_back(la.samples());
+  si.raw = raw;
+  si.present = present;
+  si.scale = derivative.data();
+  si.free_parameters = P - static_cast<int>(std::count(fixed.begin(), fixed.end(), true));
+  si.fixed = fixed;
+  // The filtered residual's autocorrelation rings (negative lobes) over a few cutoff periods:
+  // blocks must span them or the batch means overstate the variance.
+  si.minimum_block = static_cast<int>(std::ceil(4.0 / (o.filter_cutoff_hz * logs[0].ts)));
+  si.confidence = o.confidence;
+  si.threads = o.threads;
+  const SandwichResult cov = sandwich(si);
+  out.covariance = cov.report;
+  fill_parameters(out, estimate, cov, P, fixed);
+
+  // Whiteness at the filter's bandwidth: the residual decimated to 2 fc.
+  std::vector<double> r;
+  std::vector<char> p;
+  const int stride =
+      std::max(1, static_cast<int>(std::floor(1.0 / (2.0 * o.filter_cutoff_hz * logs[0].ts))));
+  concatenate(raw, present, static_cast<std::size_t>(stride * (o.whiteness_lags + 1)), r, p);
+  out.whiteness = ljung_box(r, p, o.whiteness_lags, stride);
+  out.residual_rms = rms_present(r, p, out.samples_used);
+  out.noise_scale = transform.scale;
+  out.wall_time_s = seconds_since(start);
+  return estimate;
+}
+
+// ---------------------------------------------------------------------------------------
+// (b) Simulation error by multiple shooting.
+
+/// Segment boundaries of a log of n samples: starts, with a last segment of at least half length.
+std::vector<int> segment_starts(int n, int length) {
+  std::vector<int> starts;
+  for (int s = 0; s < n; s += length) starts.push_back(s);
+  if (starts.size() > 1 && n - starts.back() < length / 2) starts.pop_back();
+  return starts;
+}
+
+int segment_length(const IdentificationOptions& o, double ts) {
+  return std::max(10, static_cast<int>(std::lround(o.segment_s / ts)));
+}
+
+template <int P>
+AxisEstimate simulation_error(const std::vector<LogAxis>& logs, const AxisEstimate& start_estimate,
+                              const IdentificationOptions& o, AxisIdentification& out,
+                              std::vector<std::string>& notes) {
+  const auto start = Clock::now();
+  const AxisModelOptions& model = o.model;
+  out.residual_unit = "m";
+
+  std::array<double, kMaxModelParameters> start_theta = start_estimate.theta;
+  if (P > kStribeckIndex && !(start_theta[kStribeckIndex] > 0.0)) {
+    start_theta[kStribeckIndex] =
+        0.01 * std::max(start_theta[kCoulombIndex], 1.0);  // log needs > 0
+  }
+  std::array<double, kMaxModelParameters> scale{}, phi{};
+  parameterise(start_theta, P, scale, phi);
+
+  // Segments and their states, started from the position and the filtered velocity.
+  struct Segment {
+    int log, first, length;
+    std::size_t state;
+  };
+  std::vector<Segment> segments;
+  std::vector<std::array<double, 2>> states;
+  std::vector<std::size_t> first_state(logs.size());
+  for (std::size_t l = 0; l < logs.size(); ++l) {
+    const LogAxis& la = logs[l];
+    const std::vector<int> starts = segment_starts(la.samples(), segment_length(o, la.ts));
+    first_state[l] = states.size();
+    for (std::size_t j = 0; j < starts.size(); ++j) {
+      const int end = j + 1 < starts.size() ? starts[j + 1] : la.samples();
+      segments.push_back(Segment{static_cast<int>(l), starts[j], end - starts[j], states.size()});
+      const auto k = static_cast<std::size_t>(starts[j]);
+      states.push_back({la.record->position_m[k], la.velocity[k]});
+    }
+  }
+  out.segments = static_cast<int>(segments.size());
+  const auto has_next = [&](std::size_t j) {
+    return j + 1 < segments.size() && segments[j + 1].log == segments[j].log;
+  };
+  const auto segment_functor = [&](std::size_t j, const ResidualTransform* transform) {
+    const Segment& s = segments[j];
+    const LogAxis& la = logs[static_cast<std::size_t>(s.log)];
+    const auto f = static_cast<std::size_t>(s.first);
+    const double weight_q = o.continuity_weight / transform->scale;
+    return SegmentSimulation<P>{&model,
+                                scale.data(),
+                                transform,
+                                la.record->position_m.data() + f,
+                                la.record->force_n.data() + f,
+                                s.length,
+                                la.ts,
+                                has_next(j),
+                                weight_q,
+                                weight_q * s.length * la.ts};
+  };
+
+  ResidualTransform transform = make_transform(o);
+  const ResidualTransform identity;
+  std::vector<std::vector<double>> raw;
+  std::vector<std::vector<char>> present;
+  const auto raw_residuals = [&] {
+    std::array<double, kMaxModelParameters> p{};
+    physical<P>(phi.data(), scale.data(), p.data());
+    raw.assign(logs.size(), {});
+    present.assign(logs.size(), {});
+    for (std::size_t l = 0; l < logs.size(); ++l) {
+      raw[l].assign(static_cast<std::size_t>(logs[l].samples()), 0.0);
+      present[l].assign(static_cast<std::size_t>(logs[l].samples()), 0);
+    }
+    for (const Segment& s : segments) {
+      const LogAxis& la = logs[static_cast<std::size_t>(s.log)];
+      const auto f = static_cast<std::size_t>(s.first);
+      double q, v;
+      shoot(model, p.data(), identity, la.record->position_m.data() + f,
+            la.record->force_n.data() + f, s.length, la.ts, states[s.state].data(),
+            raw[static_cast<std::size_t>(s.log)].data() + f, q, v, false);
+      std::fill_n(present[static_cast<std::size_t>(s.log)].begin() + s.first, s.length, 1);
+    }
+  };
+  const auto update_scale = [&] {
+    raw_residuals();
+    std::vector<double> r;
+    std::vector<char> p;
+    concatenate(raw, present, 0, r, p);
+    transform.scale = std::max(robust_sigma(r, p), 1e-12);
+  };
+
+  update_scale();
+
+  // States and parameters together, with continuity.
+  ceres::Problem problem;
+  std::vector<BlockRecord> blocks;
+  std::vector<double*> state_blocks;
+  for (auto& s : states) state_blocks.push_back(s.data());
+  for (std::size_t j = 0; j < segments.size(); ++j) {
+    const Segment& s = segments[j];
+    BlockRecord b;
+    b.outputs = s.length;
+    b.log = s.log;
+    b.first_sample = s.first;
+    if (has_next(j)) {
+      b.cost = new ShootingCost<P>(segment_functor(j, &transform));
+      b.parameters = {states[s.state].data(), states[s.state + 1].data(), phi.data()};
+      b.state_index = {static_cast<int>(s.state), static_cast<int>(s.state + 1), -1};
+    } else {
+      b.cost = new ceres::AutoDiffCostFunction<SegmentSimulation<P>, ceres::DYNAMIC, 2, P>(
+          new SegmentSimulation<P>(segment_functor(j, &transform)), s.length);
+      b.parameters = {states[s.state].data(), phi.data()};
+      b.state_index = {static_cast<int>(s.state), -1};
+    }
+    problem.AddResidualBlock(b.cost, nullptr, b.parameters);
+    blocks.push_back(b);
+  }
+
+  const ceres::Solver::Options so = solver_options(o.simulation_error_iterations, o.threads, true);
+  ceres::Solver::Summary summary;
+  ceres::Solve(so, &problem, &summary);
+  record_solve(summary, out.solver, true);
+  if (o.loss != RobustLoss::kNone) {
+    // The continuity weights stay those of the first scale (they only need to be large).
+    update_scale();
+    ceres::Solve(so, &problem, &summary);
+    record_solve(summary, out.solver, false);
+  }
+  raw_residuals();
+  out.noise_scale = transform.scale;
+  std::array<bool, kMaxModelParameters> fixed{};
+  hold_collapsed(phi.data(), P, out.axis, fixed, notes);
+
+  AxisEstimate estimate;
+  physical<P>(phi.data(), scale.data(), estimate.theta.data());
+  for (std::size_t l = 0; l < logs.size(); ++l)
+    estimate.initial_state.push_back(states[first_state[l]]);
+  const std::array<double, kMaxModelParameters> derivative =
+      theta_derivative(estimate.theta, scale);
+  SandwichInput si;
+  si.problem = &problem;
+  si.theta = phi.data();
+  si.p = P;
+  si.states = state_blocks;
+  si.blocks = blocks;
+  for (const LogAxis& la : logs) si.log_samples.push_back(la.samples());
+  si.raw = raw;
+  si.present = present;
+  si.scale = derivative.data();
+  si.fixed = fixed;
+  si.free_parameters = P - static_cast<int>(std::count(fixed.begin(), fixed.end(), true)) +
+                       2 * static_cast<int>(states.size());
+  si.confidence = o.confidence;
+  si.threads = o.threads;
+  const SandwichResult cov = sandwich(si);
+  out.covariance = cov.report;
+  fill_parameters(out, estimate, cov, P, fixed);
+
+  std::vector<double> r;
+  std::vector<char> p;
+  concatenate(raw, present, static_cast<std::size_t>(o.whiteness_lags + 1), r, p);
+  out.whiteness = ljung_box(r, p, o.whiteness_lags, 1);
+  out.residual_rms = rms_present(r, p, out.samples_used);
+  out.wall_time_s = seconds_since(start);
+  return estimate;
+}
+
+// ---------------------------------------------------------------------------------------
+// Fit of the free-running model.
+
+/// Least-squares initial state over the first segment of a log, parameters fixed.
+std::array<double, 2> fit_initial_state(const LogAxis& la,
+                                        const std::array<double, kMaxModelParameters>& theta,
+                                        const IdentificationOptions& o) {
+  std::array<double, 2> state = {la.record->position_m[0], la.velocity[0]};
+  const int length = std::min(la.samples(), segment_length(o, la.ts));
+  ResidualTransform transform;
+  transform.scale = 1e-6;
+  ceres::Problem problem;
+  problem.AddResidualBlock(
+      new ceres::AutoDiffCostFunction<SegmentState, ceres::DYNAMIC, 2>(
+          new SegmentState{&o.model, theta, &transform, la.record->position_m.data(),
+                           la.record->force_n.data(), length, la.ts},
+          length),
+      nullptr, state.data());
+  ceres::Solver::Options so = solver_options(20, 1, false);
+  ceres::Solver::Summary summary;
+  ceres::Solve(so, &problem, &summary);
+  return state;
+}
+
+LogFit free_run_fit(const LogAxis& la, const AxisEstimate& e, const std::array<double, 2>* state,
+                    bool held_out, const IdentificationOptions& o) {
+  LogFit fit;
+  fit.file = la.log->file;
+  fit.held_out = held_out;
+  fit.samples = la.samples();
+  const std::array<double, 2> s = state ? *state : fit_initial_state(la, e.theta, o);
+  const std::vector<double> q =
+      simulate_model(o.model, e.theta.data(), s[0], s[1], la.record->force_n, la.ts);
+  fit.fit_percent = fit_percent(la.record->position_m, q);
+  double ss = 0.0;
+  for (std::size_t k = 0; k < q.size(); ++k)
+    ss += (q[k] - la.record->position_m[k]) * (q[k] - la.record->position_m[k]);
+  fit.rms_error_m = std::sqrt(ss / static_cast<double>(std::max<std::size_t>(1, q.size())));
+  return fit;
+}
+
+template <int P>
+void identify_axis(const std::vector<LogAxis>& estimation, const std::vector<LogAxis>& validation,
+                   const IdentificationOptions& o, IdentificationSummary& summary,
+                   std::size_t axis) {
+  AxisIdentification eq;
+  eq.axis = estimation[0].record->axis;
+  const AxisEstimate eq_estimate = equation_error<P>(estimation, o, eq, summary.notes);
+  for (const LogAxis& la : estimation)
+    eq.fits.push_back(free_run_fit(la, eq_estimate, nullptr, false, o));
+  for (const LogAxis& la : validation)
+    eq.fits.push_back(free_run_fit(la, eq_estimate, nullptr, true, o));
+  summary.estimators[0].axes[axis] = eq;
+  if (o.estimator == Estimator::kEquationError) return;
+
+  AxisIdentification sim;
+  sim.axis = eq.axis;
+  const AxisEstimate sim_estimate =
+      simulation_error<P>(estimation, eq_estimate, o, sim, summary.notes);
+  for (std::size_t l = 0; l < estimation.size(); ++l) {
+    sim.fits.push_back(
+        free_run_fit(estimation[l], sim_estimate, &sim_estimate.initial_state[l], false, o));
+  }
+  for (const LogAxis& la : validation)
+    sim.fits.push_back(free_run_fit(la, sim_estimate, nullptr, true, o));
+  summary.estimators[1].axes[axis] = sim;
+}
+
+}  // namespace
+
+IdentificationSummary identify(const std::vector<MotionLog>& estimation,
+                               const std::vector<MotionLog>& validation,
+                               const IdentificationOptions& o) {
+  if (const std::string err = validate(o); !err.empty()) throw std::invalid_argument(err);
+  if (estimation.empty())
+    throw std::invalid_argument("identification needs at least one estimation log");
+  const MotionLog& first = estimation.front();
+  const auto check = [&](const MotionLog& log) {
+    bool same = log.axes.size() == first.axes.size();
+    for (std::size_t i = 0; same && i < log.axes.size(); ++i)
+      same = log.axes[i].axis == first.axes[i].axis;
+    if (!same) {
+      throw std::invalid_argument(
+          fmt::format("{}: its axes differ from those of {}: every log must carry the same axes",
+                      log.file, first.file));
+    }
+    if (log.samples() < 3 || !(log.sample_time_s > 0.0)) {
+      throw std::invalid_argument(fmt::format("{}: too short to identify from", log.file));
+    }
+  };
+  for (const MotionLog& log : estimation) check(log);
+  for (const MotionLog& log : validation) check(log);
+
+  IdentificationSummary summary;
+  for (const auto& logs : {std::cref(estimation), std::cref(validation)}) {
+    for (const MotionLog& log : logs.get()) {
+      for (const std::string& note : log.notes) summary.notes.push_back(log.file + ": " + note);
+    }
+  }
+  summary.estimators.push_back(EstimatorResult{Estimator::kEquationError, {}, 0.0});
+  if (o.estimator == Estimator::kSimulationError) {
+    summary.estimators.push_back(EstimatorResult{Estimator::kSimulationError, {}, 0.0});
+  }
+  for (EstimatorResult& e : summary.estimators) e.axes.resize(first.axes.size());
+  for (std::size_t a = 0; a < first.axes.size(); ++a) {
+    std::vector<LogAxis> est, val;
+    for (const MotionLog& log : estimation) est.push_back(prepare(log, a, o));
+    for (const MotionLog& log : validation) val.push_back(prepare(log, a, o));
+    if (o.model.stribeck) {
+      identify_axis<5>(est, val, o, summary, a);
+    } else {
+      identify_axis<4>(est, val, o, summary, a);
+    }
+  }
+  for (EstimatorResult& e : summary.estimators) {
+    for (const AxisIdentification& a : e.axes) e.wall_time_s += a.wall_time_s;
+  }
+  summary.selected = static_cast<int>(summary.estimators.size()) - 1;
+  return summary;
+}
+
+}  // namespace feedtune
