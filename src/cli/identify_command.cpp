@@ -290,7 +290,7 @@ void print_summary(const IdentificationSummary& s, const std::vector<MotionLog>&
                    p.fixed ? "  (held at 0)" : "");
       }
       for (const LogFit& f : a.fits) {
-        fmt::print("{:<4} fit {:.4g}% ({} {}), rms error {:.4g} um\n", "", f.fit_percent,
+        fmt::print("{:<4} fit {:.6g}% ({} {}), rms error {:.4g} um\n", "", f.fit_percent,
                    f.held_out ? "held out:" : "estimation data:", f.file, f.rms_error_m * 1e6);
       }
       const double scale = a.residual_unit == "m" ? 1e6 : 1.0;
