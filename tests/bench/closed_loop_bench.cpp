@@ -370,8 +370,8 @@ inline FlatRate flat_rate(const AxisParameters& p, double vs, double d, double t
 // next sample's measured q''). Left out, besides what the PD loop leaves out: the
 // anti-windup (with no force limit nothing saturates, and the skipped factors are exactly
 // 1), the control signals recorded for the metrics, and for so_rtsm (kProportional false)
-// the proportional terms whose gains are 0 (simulate() evaluates them: std::pow(|s|, 1) and
-// a zero product per gain; skipping them changes no bit).
+// the proportional terms whose gains are 0 (RecursiveTerminalSmc skips their power but still
+// adds a zero product per gain; skipping them changes no bit).
 
 /// std::pow(|x|, y) of the law (ExactPower), or the stand-in of the flat_nopow benchmarks.
 struct ExactPower {
