@@ -49,10 +49,10 @@ add_library(feedtune_core STATIC ${FEEDTUNE_SOURCES})
 target_include_directories(feedtune_core PUBLIC ${CMAKE_SOURCE_DIR}/src)
 target_link_libraries(feedtune_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json fmt::fmt Ceres::ceres
   OpenMP::OpenMP_CXX PRIVATE feedtune_options)
-target_compile_definitions(feedtune_core PRIVATE
-  FEEDTUNE_GIT_REVISION="${FEEDTUNE_GIT_REVISION}"
-  FEEDTUNE_BUILD_TYPE="${CMAKE_BUILD_TYPE}"
-  FEEDTUNE_VERSION="${PROJECT_VERSION}")
+# Only the results' context block reads these: defined on that one file, so a new revision at
+# reconfigure time rebuilds one object, not the library.
+set_source_files_properties(${CMAKE_SOURCE_DIR}/src/io/results_json.cpp PROPERTIES COMPILE_DEFINITIONS
+  "FEEDTUNE_GIT_REVISION=\"${FEEDTUNE_GIT_REVISION}\";FEEDTUNE_BUILD_TYPE=\"${CMAKE_BUILD_TYPE}\";FEEDTUNE_VERSION=\"${PROJECT_VERSION}\"")
 
 file(GLOB FEEDTUNE_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/cli/*.cpp)
 add_executable(feedtune ${FEEDTUNE_CLI_SOURCES})

@@ -3,16 +3,11 @@
 #include "core/input_error.h"
 #include "io/results_json.h"
 
-#include <fcntl.h>
 #include <fmt/format.h>
-#include <unistd.h>
 
 #include <algorithm>
-#include <cerrno>
 #include <cmath>
-#include <cstring>
 #include <filesystem>
-#include <fstream>
 #include <limits>
 #include <map>
 #include <stdexcept>
@@ -240,76 +235,14 @@ std::string batch_table(const nlohmann::ordered_json& results) {
   return out;
 }
 
-Checkpoint::Checkpoint(const std::string& path, const Study& study, bool resume) : path_(path) {
+Checkpoint::Checkpoint(const std::string& path, const Study& study, bool resume)
+    : file_(path, "study_fingerprint", study.fingerprint, resume, {{"jobs", study.jobs.size()}}) {
   resumed_.assign(study.jobs.size(), nullptr);
-  namespace fs = std::filesystem;
-  if (fs::path(path).has_parent_path()) fs::create_directories(fs::path(path).parent_path());
-  std::size_t valid_bytes = 0;
-  bool have_header = false;
-  if (resume && fs::exists(path)) {
-    std::ifstream in(path, std::ios::binary);
-    std::string line;
-    std::size_t offset = 0;
-    while (std::getline(in, line)) {
-      const bool complete_line = !in.eof();
-      if (!complete_line) break;  // torn last line (no newline): drop it
-      nlohmann::ordered_json j;
-      try {
-        j = nlohmann::ordered_json::parse(line);
-      } catch (const nlohmann::json::parse_error&) {
-        break;
-      }
-      if (!have_header) {
-        if (!j.contains("study_fingerprint")) break;
-        if (j["study_fingerprint"] != study.fingerprint) {
-          throw InputError(path, "study_fingerprint", j["study_fingerprint"].dump(),
-                           "this checkpoint belongs to another version of the study (" + study.fingerprint +
-                               "): delete it or run without --resume");
-        }
-        have_header = true;
-      } else {
-        const int index = j.value("index", -1);
-        if (index < 0 || index >= static_cast<int>(study.jobs.size())) break;
-        resumed_[static_cast<std::size_t>(index)] = std::move(j);
-      }
-      offset += line.size() + 1;
-      valid_bytes = offset;
-    }
+  for (const nlohmann::ordered_json& record : file_.resumed()) {
+    const int index = record.value("index", -1);
+    if (index < 0 || index >= static_cast<int>(study.jobs.size())) continue;
+    resumed_[static_cast<std::size_t>(index)] = record;
   }
-  const int flags = O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC | (have_header ? 0 : O_TRUNC);
-  fd_ = ::open(path.c_str(), flags, 0644);
-  if (fd_ < 0) throw std::runtime_error(fmt::format("{}: cannot open checkpoint: {}", path, std::strerror(errno)));
-  if (have_header) {
-    if (::ftruncate(fd_, static_cast<off_t>(valid_bytes)) != 0) {
-      throw std::runtime_error(fmt::format("{}: cannot truncate torn checkpoint: {}", path, std::strerror(errno)));
-    }
-  } else {
-    append({{"feedtune_checkpoint", 1}, {"study_fingerprint", study.fingerprint}, {"jobs", study.jobs.size()}});
-  }
-}
-
-Checkpoint::~Checkpoint() {
-  if (fd_ >= 0) ::close(fd_);
-}
-
-void Checkpoint::append(const nlohmann::ordered_json& record) {
-  const std::string line = record.dump() + "\n";
-  std::size_t written = 0;
-  while (written < line.size()) {
-    const ssize_t n = ::write(fd_, line.data() + written, line.size() - written);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      throw std::runtime_error(fmt::format("{}: cannot append to checkpoint: {}", path_, std::strerror(errno)));
-    }
-    written += static_cast<std::size_t>(n);
-  }
-}
-
-void Checkpoint::remove() {
-  if (fd_ >= 0) ::close(fd_);
-  fd_ = -1;
-  std::error_code ec;
-  std::filesystem::remove(path_, ec);
 }
 
 }  // namespace feedtune

@@ -3,6 +3,7 @@
 // document, the flat CSV, and the append-only checkpoint file.
 
 #include "batch/engine.h"
+#include "io/checkpoint.h"
 #include "io/study_json.h"
 
 #include <nlohmann/json.hpp>
@@ -37,27 +38,23 @@ std::string batch_csv(const Study& study, const std::vector<nlohmann::ordered_js
 /// The group rows of a results document as a text table.
 std::string batch_table(const nlohmann::ordered_json& results);
 
-/// Append-only checkpoint: a header line naming the study fingerprint, then one job record
-/// per line, each written with a single write(2) so a SIGKILL leaves at most a torn last line.
+/// The study's checkpoint (io/checkpoint.h): header naming the study fingerprint, then one
+/// job record per line.
 class Checkpoint {
  public:
   /// Opens `path`. With `resume`, reads the finished records (dropping a torn last line and
   /// refusing a checkpoint of another study); otherwise starts a new file.
   /// Throws std::runtime_error on I/O failure, InputError for a foreign checkpoint.
   Checkpoint(const std::string& path, const Study& study, bool resume);
-  ~Checkpoint();
-  Checkpoint(const Checkpoint&) = delete;
-  Checkpoint& operator=(const Checkpoint&) = delete;
 
   /// Records read back on resume, by job index (null where not finished).
   const std::vector<nlohmann::ordered_json>& resumed() const { return resumed_; }
-  void append(const nlohmann::ordered_json& record);
+  void append(const nlohmann::ordered_json& record) { file_.append(record); }
   /// Deletes the file (after the final results are safely written).
-  void remove();
+  void remove() { file_.remove(); }
 
  private:
-  std::string path_;
-  int fd_ = -1;
+  JsonlCheckpoint file_;
   std::vector<nlohmann::ordered_json> resumed_;
 };
 
