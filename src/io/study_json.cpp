@@ -48,7 +48,7 @@ void merge(nlohmann::json& doc, const nlohmann::json& patch) {
 }
 
 std::vector<FactorEntry> read_factor(const nlohmann::json& root, const std::string& factor,
-                                     const std::string& file) {
+                                     const std::string& file, const std::string& prefix) {
   std::vector<FactorEntry> entries;
   if (!root.contains(factor)) {
     entries.push_back(FactorEntry{factor == "seeds" ? "1" : "base", nlohmann::json::object()});
@@ -56,7 +56,7 @@ std::vector<FactorEntry> read_factor(const nlohmann::json& root, const std::stri
     return entries;
   }
   const nlohmann::json& list = root.at(factor);
-  const std::string pointer = "/" + factor;
+  const std::string pointer = prefix + "/" + factor;
   if (!list.is_array() || list.empty()) throw InputError(file, pointer, describe(list), "expected a non-empty array");
   for (std::size_t i = 0; i < list.size(); ++i) {
     const std::string p = fmt::format("{}/{}", pointer, i);
@@ -99,11 +99,23 @@ Study load_study(const std::string& path) {
     b << in.rdbuf();
     text = b.str();
   }
-  JsonReader r(root, "", path);
+  const std::string base_dir = std::filesystem::path(path).parent_path().string();
+  StudySource source;
+  source.file = path;
+  source.base_dir = base_dir.empty() ? "." : base_dir;
+  source.fingerprint = fingerprint(text);
+  source.default_name = std::filesystem::path(path).stem().string();
+  return parse_study(root, source);
+}
+
+Study parse_study(const nlohmann::json& root, const StudySource& source) {
+  const std::string& path = source.file;
+  const std::string& prefix = source.pointer;
+  JsonReader r(root, prefix, path);
   Study study;
   study.source_file = path;
-  study.fingerprint = fingerprint(text);
-  study.name = r.string("name", std::filesystem::path(path).stem().string());
+  study.fingerprint = source.fingerprint;
+  study.name = r.string("name", source.default_name);
   r.string("description", "");
   nlohmann::json base = nlohmann::json::object();
   if (r.has("base")) base = r.object("base").value();
@@ -113,7 +125,7 @@ Study load_study(const std::string& path) {
   std::vector<std::vector<FactorEntry>> entries;
   for (const std::string& f : kFactors) {
     if (r.has(f)) r.array(f);
-    entries.push_back(read_factor(root, f, path));
+    entries.push_back(read_factor(root, f, path, prefix));
   }
   if (!root.contains("controllers")) r.fail("controllers", "a study needs at least one controller");
 
@@ -122,7 +134,7 @@ Study load_study(const std::string& path) {
   if (r.has("pair")) {
     const nlohmann::json& pair = r.array("pair");
     for (std::size_t i = 0; i < pair.size(); ++i) {
-      const std::string p = fmt::format("/pair/{}", i);
+      const std::string p = fmt::format("{}/pair/{}", prefix, i);
       if (!pair[i].is_string() || std::find(kFactors.begin(), kFactors.end(), pair[i].get<std::string>()) == kFactors.end()) {
         throw InputError(path, p, describe(pair[i]), fmt::format("expected one of: {}", fmt::join(kFactors, ", ")));
       }
@@ -140,10 +152,10 @@ Study load_study(const std::string& path) {
   if (r.has("exclude")) {
     const nlohmann::json& ex = r.array("exclude");
     for (std::size_t i = 0; i < ex.size(); ++i) {
-      if (!ex[i].is_object()) throw InputError(path, fmt::format("/exclude/{}", i), describe(ex[i]), "expected an object of factor: name");
+      if (!ex[i].is_object()) throw InputError(path, fmt::format("{}/exclude/{}", prefix, i), describe(ex[i]), "expected an object of factor: name");
       for (auto it = ex[i].begin(); it != ex[i].end(); ++it) {
         if (std::find(kFactors.begin(), kFactors.end(), it.key()) == kFactors.end() || !it->is_string()) {
-          throw InputError(path, fmt::format("/exclude/{}/{}", i, it.key()), describe(*it),
+          throw InputError(path, fmt::format("{}/exclude/{}/{}", prefix, i, it.key()), describe(*it),
                            fmt::format("expected a factor ({}) with an entry name", fmt::join(kFactors, ", ")));
         }
       }
@@ -171,7 +183,7 @@ Study load_study(const std::string& path) {
   }
   std::size_t total = 1;
   for (std::size_t n : digit_size) total *= n;
-  const std::string base_dir = std::filesystem::path(path).parent_path().string();
+  const std::string& base_dir = source.base_dir;
   std::vector<std::size_t> digits(digit_size.size(), 0);
   for (std::size_t cell = 0; cell < total; ++cell) {
     std::size_t rest = cell;
@@ -206,14 +218,14 @@ Study load_study(const std::string& path) {
         doc["trajectory"].contains("file") && doc["trajectory"]["file"].is_string()) {
       // Make the job document runnable from anywhere: user-path files relative to the study.
       std::filesystem::path file = doc["trajectory"]["file"].get<std::string>();
-      if (file.is_relative()) doc["trajectory"]["file"] = (std::filesystem::absolute(base_dir.empty() ? "." : base_dir) / file).lexically_normal().string();
+      if (file.is_relative()) doc["trajectory"]["file"] = (std::filesystem::absolute(base_dir) / file).lexically_normal().string();
     }
     const std::string where = fmt::format("{} (job {}: {})", path, job.index, label);
-    job.scenario = parse_scenario(doc, where, base_dir.empty() ? "." : base_dir);
+    job.scenario = parse_scenario(doc, where, base_dir);
     job.document = doc.dump();
     study.jobs.push_back(std::move(job));
   }
-  if (study.jobs.empty()) throw InputError(path, "/exclude", "", "every job of the study is excluded");
+  if (study.jobs.empty()) throw InputError(path, prefix + "/exclude", "", "every job of the study is excluded");
   study.factors = kFactors;
   for (const std::string& f : kFactors) {
     if (f != "plants" && f != "seeds") study.group_factors.push_back(f);

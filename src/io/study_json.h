@@ -26,6 +26,19 @@ struct Study {
 /// scenario document.
 Study load_study(const std::string& path);
 
+/// Where a study's JSON came from: a file of its own, or an object inside another file (a
+/// tuning job's scenario set) at a JSON pointer.
+struct StudySource {
+  std::string file;          ///< named in every error
+  std::string pointer;       ///< JSON pointer of the study object in `file` ("" for the root)
+  std::string base_dir = ".";  ///< relative user-path files are resolved here
+  std::string fingerprint;   ///< of the input text, for checkpoints
+  std::string default_name;  ///< when the study has no "name"
+};
+
+/// load_study on an already-read JSON object.
+Study parse_study(const nlohmann::json& root, const StudySource& source);
+
 /// FNV-1a 64-bit hash, hex: stable across runs and machines.
 std::string fingerprint(const std::string& text);
 
