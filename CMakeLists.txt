@@ -54,9 +54,16 @@ target_link_libraries(feedtune_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann
 set_source_files_properties(${CMAKE_SOURCE_DIR}/src/io/results_json.cpp PROPERTIES COMPILE_DEFINITIONS
   "FEEDTUNE_GIT_REVISION=\"${FEEDTUNE_GIT_REVISION}\";FEEDTUNE_BUILD_TYPE=\"${CMAKE_BUILD_TYPE}\";FEEDTUNE_VERSION=\"${PROJECT_VERSION}\"")
 
+# The tuner (tuner/): NLopt searches over the batch engine. It uses src/, never the reverse;
+# only the program (src/cli) sits above both.
+file(GLOB FEEDTUNE_TUNER_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tuner/*.cpp)
+add_library(feedtune_tuner STATIC ${FEEDTUNE_TUNER_SOURCES})
+target_include_directories(feedtune_tuner PUBLIC ${CMAKE_SOURCE_DIR}/tuner)
+target_link_libraries(feedtune_tuner PUBLIC feedtune_core NLopt::nlopt PRIVATE feedtune_options)
+
 file(GLOB FEEDTUNE_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/cli/*.cpp)
 add_executable(feedtune ${FEEDTUNE_CLI_SOURCES})
-target_link_libraries(feedtune PRIVATE feedtune_core CLI11::CLI11 feedtune_options)
+target_link_libraries(feedtune PRIVATE feedtune_tuner feedtune_core CLI11::CLI11 feedtune_options)
 
 enable_testing()
 add_subdirectory(tests)

@@ -4,7 +4,7 @@ include(GoogleTest)
 # Every tests/*_test.cpp goes into one test program; ctest lists each TEST separately.
 file(GLOB FEEDTUNE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 add_executable(feedtune_tests ${FEEDTUNE_TEST_SOURCES})
-target_link_libraries(feedtune_tests PRIVATE feedtune_core Ceres::ceres GTest::gtest GTest::gtest_main feedtune_options)
+target_link_libraries(feedtune_tests PRIVATE feedtune_tuner feedtune_core Ceres::ceres GTest::gtest GTest::gtest_main feedtune_options)
 target_compile_definitions(feedtune_tests PRIVATE
   FEEDTUNE_BINARY="$<TARGET_FILE:feedtune>"
   FEEDTUNE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -1,0 +1,302 @@
+// The tuner's mathematics: Pareto sets and hypervolume against hand-computed answers, the
+// NLopt adapter on problems with known minima, and the driver on a two-objective benchmark
+// with a known front (ZDT1), including determinism, failures and interrupt-and-resume.
+
+#include "pareto.h"
+#include "search.h"
+#include "tuner.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <random>
+#include <stdexcept>
+
+namespace feedtune {
+namespace {
+
+TEST(Pareto, NonDominatedSetOfAKnownCloud) {
+  const std::vector<ObjectivePair> p = {{1, 3}, {2, 2}, {3, 1}, {2, 3}, {3, 3}, {1, 3}, {0.5, NAN}, {4, 0.5}};
+  const std::vector<int> front = non_dominated(p);
+  // (2,3) and (3,3) are dominated, the second (1,3) duplicates the first, NaN is ignored.
+  EXPECT_EQ(front, (std::vector<int>{0, 1, 2, 7}));
+  EXPECT_TRUE(dominates({1, 1}, {1, 2}));
+  EXPECT_FALSE(dominates({1, 2}, {1, 2}));
+  EXPECT_FALSE(dominates({0, 3}, {1, 2}));
+}
+
+TEST(Pareto, HypervolumeOfAStaircase) {
+  // Strips: (2-1)(4-3) + (3-2)(4-2) + (4-3)(4-1) = 6; a point outside the box adds nothing.
+  EXPECT_DOUBLE_EQ(hypervolume({{1, 3}, {2, 2}, {3, 1}, {5, 0}}, {4, 4}), 6.0);
+  EXPECT_DOUBLE_EQ(hypervolume({}, {4, 4}), 0.0);
+  EXPECT_DOUBLE_EQ(hypervolume({{2, 2}, {2.5, 2.5}}, {4, 4}), 4.0);
+}
+
+TEST(Pareto, HypervolumeAgreesWithMonteCarlo) {
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::vector<ObjectivePair> points;
+  for (int i = 0; i < 40; ++i) points.push_back({u(rng), u(rng)});
+  const ObjectivePair ref{1.0, 1.0};
+  int inside = 0;
+  const int samples = 400000;
+  for (int s = 0; s < samples; ++s) {
+    const ObjectivePair q{u(rng), u(rng)};
+    for (const ObjectivePair& p : points) {
+      if (p[0] <= q[0] && p[1] <= q[1]) {
+        ++inside;
+        break;
+      }
+    }
+  }
+  const double mc = static_cast<double>(inside) / samples;
+  EXPECT_NEAR(hypervolume(points, ref), mc, 4.0 * std::sqrt(mc * (1 - mc) / samples));
+}
+
+TEST(Pareto, HistoryIsMonotoneAndEndsAtTheTotal) {
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::vector<ObjectivePair> points;
+  for (int i = 0; i < 200; ++i) points.push_back({u(rng), u(rng)});
+  const std::vector<double> h = hypervolume_history(points, {}, {1.0, 1.0});
+  ASSERT_EQ(h.size(), points.size());
+  for (std::size_t i = 1; i < h.size(); ++i) EXPECT_GE(h[i], h[i - 1]);
+  EXPECT_NEAR(h.back(), hypervolume(points, {1.0, 1.0}), 1e-12);
+}
+
+TEST(Pareto, KneeOfAnLShapedFront) {
+  // Extremes (0, 10) and (10, 0); (1, 1) bulges furthest towards the origin.
+  const std::vector<ObjectivePair> p = {{0, 10}, {1, 1}, {5, 0.5}, {10, 0}};
+  EXPECT_EQ(knee_point(p, non_dominated(p)), 1);
+  EXPECT_EQ(knee_point(p, {}), -1);
+}
+
+// A shifted sphere: minimum 0 at (0.3, 0.7, 0.2).
+std::optional<double> sphere(const std::vector<double>& x) {
+  const double c[3] = {0.3, 0.7, 0.2};
+  double f = 0.0;
+  for (std::size_t i = 0; i < 3; ++i) f += (x[i] - c[i]) * (x[i] - c[i]);
+  return f;
+}
+
+TEST(Search, EveryAlgorithmFindsTheMinimumOfASphere) {
+  for (const std::string& name : search_algorithm_names()) {
+    if (name == "random") continue;
+    SearchProblem p;
+    p.algorithm = search_algorithm_from_name(name);
+    p.start = {0.9, 0.1, 0.9};
+    p.max_evaluations = 3000;
+    p.seed = 11;
+    p.objective = sphere;
+    const SearchResult r = minimize(p);
+    // Local methods converge on a convex bowl; the evolutionary ones get close.
+    const double tolerance = is_global(p.algorithm) ? 1e-3 : 1e-8;
+    EXPECT_LT(r.best_value, tolerance) << name << ": " << r.message;
+    EXPECT_LE(r.evaluations, p.max_evaluations) << name;
+    EXPECT_GT(r.evaluations, 0) << name;
+  }
+}
+
+TEST(Search, ConstraintsAreHonouredNatively) {
+  // min x0 + x1 subject to x0 >= 0.6 and x1 >= 0.3, as g <= 0: optimum 0.9.
+  for (const char* name : {"cobyla", "isres"}) {
+    SearchProblem p;
+    p.algorithm = search_algorithm_from_name(name);
+    p.start = {0.9, 0.9};
+    p.max_evaluations = 4000;
+    p.objective = [](const std::vector<double>& x) -> std::optional<double> { return x[0] + x[1]; };
+    p.constraints = {[](const std::vector<double>& x) { return 0.6 - x[0]; },
+                     [](const std::vector<double>& x) { return 0.3 - x[1]; }};
+    const SearchResult r = minimize(p);
+    // COBYLA converges; ISRES (evolutionary) gets within a few hundredths at this budget.
+    EXPECT_NEAR(r.best_x[0] + r.best_x[1], 0.9, p.algorithm == SearchAlgorithm::kCobyla ? 1e-4 : 3e-2) << name << ": " << r.message;
+    EXPECT_GE(r.best_x[0], 0.6 - 1e-3) << name;
+    EXPECT_GE(r.best_x[1], 0.3 - 1e-3) << name;
+  }
+}
+
+TEST(Search, ObjectiveErrorsAndStopsNeverEscape) {
+  SearchProblem p;
+  p.algorithm = SearchAlgorithm::kBobyqa;
+  p.start = {0.5, 0.5, 0.5};
+  p.max_evaluations = 100;
+  int calls = 0;
+  p.objective = [&](const std::vector<double>& x) -> std::optional<double> {
+    if (++calls == 5) throw std::runtime_error("simulated failure");
+    return sphere(x);
+  };
+  SearchResult r;
+  EXPECT_NO_THROW(r = minimize(p));
+  EXPECT_NE(r.message.find("simulated failure"), std::string::npos) << r.message;
+  EXPECT_EQ(r.evaluations, 4);
+
+  calls = 0;
+  p.objective = [&](const std::vector<double>& x) -> std::optional<double> {
+    if (++calls > 7) return std::nullopt;
+    return sphere(x);
+  };
+  r = minimize(p);
+  EXPECT_TRUE(r.stopped);
+  EXPECT_EQ(r.evaluations, 7);
+}
+
+TEST(Search, RandomSearchIsSeeded) {
+  const auto a = random_unit_points(5, 3, 10), b = random_unit_points(5, 3, 10), c = random_unit_points(6, 3, 10);
+  EXPECT_EQ(a, b);
+  EXPECT_NE(a, c);
+  for (const auto& x : a) {
+    for (const double v : x) {
+      EXPECT_GE(v, 0.0);
+      EXPECT_LT(v, 1.0);
+    }
+  }
+}
+
+// ZDT1 with two variables: f0 = x0, g = 1 + 9 x1, f1 = g (1 - sqrt(f0 / g)). Pareto set
+// x1 = 0, front f1 = 1 - sqrt(f0) on [0, 1]. Against (1.1, 1.1) the true hypervolume is
+// int_0^1 (1.1 - 1 + sqrt(f)) df + 0.1 x 1.1 = 0.1 + 2/3 + 0.11.
+constexpr double kZdt1TrueHypervolume = 0.1 + 2.0 / 3.0 + 0.11;
+
+Evaluation zdt1(const std::vector<double>& x) {
+  Evaluation e;
+  e.x = x;
+  e.gains = x;
+  const double g = 1.0 + 9.0 * x[1];
+  e.objectives = {x[0], g * (1.0 - std::sqrt(x[0] / g))};
+  e.feasible = true;
+  e.status = "feasible";
+  e.completed_fraction = 1.0;
+  return e;
+}
+
+TuningJob zdt1_job(const std::string& algorithm, int evaluations, int front_points) {
+  TuningJob job;
+  job.name = "zdt1";
+  job.free_gains = GainVector({GainSpec{"x0", 0.5, 0.0, 1.0, GainScale::kLinear, "", ""},
+                               GainSpec{"x1", 0.5, 0.0, 1.0, GainScale::kLinear, "", ""}});
+  job.search.algorithm = search_algorithm_from_name(algorithm);
+  job.search.front_points = front_points;
+  job.budget.evaluations = evaluations;
+  job.reference_point = ObjectivePair{1.1, 1.1};
+  job.seed = 3;
+  return job;
+}
+
+const EvaluateFunction kZdt1 = [](const std::vector<double>& x, int, const std::atomic<bool>*) {
+  return std::optional<Evaluation>(zdt1(x));
+};
+
+TEST(Tuner, Zdt1FrontWithinOnePercentOfTheTrueHypervolume) {
+  // Stated budget: 40 subproblems x 30 evaluations with BOBYQA (1200 evaluations).
+  const TuningJob job = zdt1_job("bobyqa", 1200, 40);
+  TuningOptions options;
+  options.threads = 2;
+  const TuningResult r = run_tuning(job, kZdt1, options);
+  EXPECT_LE(r.archive.size(), 1201u);
+  EXPECT_GT(r.hypervolume, 0.99 * kZdt1TrueHypervolume) << r.hypervolume / kZdt1TrueHypervolume;
+  EXPECT_LE(r.hypervolume, kZdt1TrueHypervolume + 1e-12);
+  // Every front point is on the Pareto set (x1 = 0) to the search's tolerance.
+  for (const int i : r.front) EXPECT_LT(r.archive[static_cast<std::size_t>(i)].x[1], 1e-2);
+  EXPECT_GE(r.knee, 0);
+  EXPECT_LT(r.archive[static_cast<std::size_t>(r.most_accurate)].objectives[0], 1e-3);
+  EXPECT_LT(r.archive[static_cast<std::size_t>(r.most_frugal)].objectives[1], 1e-3);
+}
+
+TEST(Tuner, GlobalSearchesBeatRandomSearchAtEqualBudget) {
+  TuningOptions options;
+  options.threads = 2;
+  const double random_hv = run_tuning(zdt1_job("random", 400, 8), kZdt1, options).hypervolume;
+  // ISRES and ESCH are left out: 50 evaluations per subproblem is less than one of their
+  // default populations (20 (n + 1) = 60), so at this budget they are random search.
+  for (const char* algorithm : {"crs2", "mlsl", "direct_l", "bobyqa", "sbplx", "cobyla"}) {
+    const double hv = run_tuning(zdt1_job(algorithm, 400, 8), kZdt1, options).hypervolume;
+    EXPECT_GT(hv, random_hv) << algorithm << " " << hv << " vs random " << random_hv;
+    std::printf("zdt1, 400 evaluations: %-9s hypervolume %.5f (random %.5f, true %.5f)\n", algorithm, hv, random_hv,
+                kZdt1TrueHypervolume);
+  }
+}
+
+TEST(Tuner, SameSeedSameArchiveWhateverTheThreadCount) {
+  for (const char* algorithm : {"crs2", "random", "isres"}) {
+    TuningOptions one, two;
+    one.threads = 1;
+    two.threads = 2;
+    const TuningResult a = run_tuning(zdt1_job(algorithm, 160, 4), kZdt1, one);
+    const TuningResult b = run_tuning(zdt1_job(algorithm, 160, 4), kZdt1, two);
+    ASSERT_EQ(a.archive.size(), b.archive.size()) << algorithm;
+    for (std::size_t i = 0; i < a.archive.size(); ++i) {
+      EXPECT_EQ(a.archive[i].x, b.archive[i].x) << algorithm << " " << i;
+      EXPECT_EQ(a.archive[i].run, b.archive[i].run);
+      EXPECT_EQ(a.archive[i].index, b.archive[i].index);
+    }
+    EXPECT_EQ(a.front, b.front) << algorithm;
+    EXPECT_EQ(a.hypervolume, b.hypervolume) << algorithm;
+  }
+}
+
+TEST(Tuner, FailuresArePenalisedNotFatal) {
+  // Gains with x0 + x1 > 1.2 "diverge" half-way: recorded with a reason, a finite penalty,
+  // and the front still found in the feasible part.
+  const EvaluateFunction evaluate = [](const std::vector<double>& x, int, const std::atomic<bool>*) {
+    Evaluation e = zdt1(x);
+    if (x[0] + x[1] > 1.2) {
+      e.feasible = false;
+      e.status = "diverged";
+      e.reason = "state not finite";
+      e.completed_fraction = 0.5;
+      e.objectives = {NAN, NAN};
+    }
+    return std::optional<Evaluation>(e);
+  };
+  TuningJob job = zdt1_job("crs2", 300, 4);
+  job.free_gains.set("x0", 0.9);
+  job.free_gains.set("x1", 0.9);  // the reference itself diverges
+  TuningOptions options;
+  const TuningResult r = run_tuning(job, evaluate, options);
+  int failed = 0;
+  for (const Evaluation& e : r.archive) failed += e.status == "diverged";
+  EXPECT_GT(failed, 0);
+  EXPECT_FALSE(r.front.empty());
+  for (const TuningRun& run : r.runs) EXPECT_TRUE(std::isfinite(run.best_value)) << run.role;
+  EXPECT_GT(r.hypervolume, 0.9 * kZdt1TrueHypervolume);
+}
+
+TEST(Tuner, InterruptAndResumeEqualsAnUninterruptedRun) {
+  for (const char* algorithm : {"crs2", "bobyqa", "random"}) {
+    const TuningJob job = zdt1_job(algorithm, 200, 5);
+    TuningOptions plain;
+    plain.threads = 2;
+    const TuningResult uninterrupted = run_tuning(job, kZdt1, plain);
+
+    // Interrupt after 57 new evaluations; the checkpoint is what on_evaluation saw.
+    std::atomic<bool> cancel{false};
+    std::vector<Evaluation> checkpoint;
+    TuningOptions first;
+    first.threads = 2;
+    first.cancel = &cancel;
+    first.on_evaluation = [&](const Evaluation& e) {
+      checkpoint.push_back(e);
+      if (checkpoint.size() == 57) cancel = true;
+    };
+    const TuningResult partial = run_tuning(job, kZdt1, first);
+    EXPECT_FALSE(partial.complete) << algorithm;
+    EXPECT_LT(partial.archive.size(), uninterrupted.archive.size()) << algorithm;
+
+    TuningOptions second;
+    second.threads = 2;
+    second.resumed = checkpoint;
+    const TuningResult resumed = run_tuning(job, kZdt1, second);
+    EXPECT_TRUE(resumed.complete);
+    EXPECT_GE(resumed.replayed, 57) << algorithm;
+    ASSERT_EQ(resumed.archive.size(), uninterrupted.archive.size()) << algorithm;
+    for (std::size_t i = 0; i < resumed.archive.size(); ++i) {
+      EXPECT_EQ(resumed.archive[i].x, uninterrupted.archive[i].x) << algorithm << " " << i;
+    }
+    EXPECT_EQ(resumed.front, uninterrupted.front) << algorithm;
+    EXPECT_EQ(resumed.hypervolume, uninterrupted.hypervolume) << algorithm;
+  }
+}
+
+}  // namespace
+}  // namespace feedtune

@@ -1,0 +1,127 @@
+#include "evaluator.h"
+
+#include "batch/engine.h"
+#include "controller/registry.h"
+
+#include <fmt/format.h>
+
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+namespace feedtune {
+
+Evaluator::Evaluator(const TuningJob& job) : job_(job) {}
+
+std::vector<double> Evaluator::reference_x() const {
+  std::vector<double> x(static_cast<std::size_t>(job_.free_gains.size()));
+  for (int i = 0; i < job_.free_gains.size(); ++i) x[static_cast<std::size_t>(i)] = job_.free_gains.normalized(i);
+  return x;
+}
+
+std::vector<double> Evaluator::free_values_at(const std::vector<double>& x) const {
+  GainVector free = job_.free_gains;
+  for (int i = 0; i < free.size(); ++i) free.set_normalized(i, x[static_cast<std::size_t>(i)]);
+  return free.values();
+}
+
+GainVector Evaluator::gains_at(const std::vector<double>& x) const {
+  GainVector gains = job_.reference_gains;
+  const std::vector<double> values = free_values_at(x);
+  for (int i = 0; i < job_.free_gains.size(); ++i) {
+    gains.set(job_.free_gains.specs()[static_cast<std::size_t>(i)].name, values[static_cast<std::size_t>(i)]);
+  }
+  return gains;
+}
+
+std::optional<Evaluation> Evaluator::evaluate(const std::vector<double>& x, int threads,
+                                              const std::atomic<bool>* cancel) const {
+  const auto start = std::chrono::steady_clock::now();
+  constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  Evaluation e;
+  e.x = x;
+  e.gains = free_values_at(x);
+  const GainVector gains = gains_at(x);
+
+  // The set's jobs with the controller rebuilt at these gains (the plant, disturbances and
+  // trajectory objects are shared, immutable).
+  std::vector<BatchJob> jobs = job_.scenario_set.jobs;
+  std::string build_error;
+  for (BatchJob& job : jobs) {
+    try {
+      job.scenario.controllers.front().controller =
+          make_controller(job_.controller_type, gains, job.scenario.nominal, job.scenario.options.sample_time_s);
+    } catch (const std::exception& ex) {
+      build_error = ex.what();
+      break;
+    }
+  }
+  if (!build_error.empty()) {
+    e.status = "failed";
+    e.reason = fmt::format("the controller rejects these gains: {}", build_error);
+    e.objectives = {kNaN, kNaN};
+    e.constraints.assign(job_.constraints.size(), kNaN);
+    return e;
+  }
+
+  std::vector<JobResult> results(jobs.size());
+  BatchOptions options;
+  options.threads = threads;
+  options.cancel = cancel;
+  options.on_finished = [&](const JobResult& r) { results[static_cast<std::size_t>(r.index)] = r; };
+  const BatchSummary summary = run_batch(jobs, {}, options);
+  if (summary.cancelled || summary.finished != static_cast<int>(jobs.size())) return std::nullopt;
+
+  // Feasibility: every scenario must complete; the first failure (in set order) is the reason,
+  // so the record does not depend on the order in which threads finished.
+  double completed = 0.0;
+  for (std::size_t i = 0; i < jobs.size(); ++i) {
+    const JobResult& r = results[i];
+    const double duration = jobs[i].scenario.options.duration_s > 0.0 ? jobs[i].scenario.options.duration_s
+                                                                      : jobs[i].scenario.trajectory->duration();
+    completed += r.failed ? 0.0 : std::min(1.0, r.summary.end_time_s / duration);
+    if (!e.status.empty()) continue;
+    if (r.failed) {
+      e.status = "failed";
+    } else if (r.summary.status == RunStatus::kDiverged) {
+      e.status = "diverged";
+    } else if (r.summary.status == RunStatus::kOutOfBounds) {
+      e.status = "out_of_bounds";
+    } else {
+      continue;
+    }
+    e.reason = fmt::format("scenario {} ({}): {}", i, jobs[i].scenario.description, r.summary.reason);
+  }
+  e.completed_fraction = completed / static_cast<double>(jobs.size());
+  if (!e.status.empty()) {
+    e.objectives = {kNaN, kNaN};
+    e.constraints.assign(job_.constraints.size(), kNaN);
+  } else {
+    auto fold = [&](Metric metric, const Aggregate& how) {
+      std::vector<double> values;
+      values.reserve(results.size());
+      for (const JobResult& r : results) values.push_back(metric_value(metric, r.summary.metrics));
+      return aggregate(how, std::move(values));
+    };
+    for (std::size_t k = 0; k < 2; ++k) e.objectives[k] = fold(job_.objectives[k].metric, job_.objectives[k].how);
+    for (const ConstraintSpec& c : job_.constraints) e.constraints.push_back(fold(c.metric, c.how));
+    e.status = "feasible";
+    for (std::size_t j = 0; j < job_.constraints.size(); ++j) {
+      const ConstraintSpec& c = job_.constraints[j];
+      if (!(e.constraints[j] <= c.limit)) {
+        e.status = "constraint";
+        e.reason = fmt::format("{} {} = {:.6g} > {:.6g}", to_string(c.how), to_string(c.metric), e.constraints[j], c.limit);
+        break;
+      }
+    }
+    if (e.status == "feasible" && !(std::isfinite(e.objectives[0]) && std::isfinite(e.objectives[1]))) {
+      e.status = "failed";
+      e.reason = "an objective is not finite";
+    }
+    e.feasible = e.status == "feasible";
+  }
+  e.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return e;
+}
+
+}  // namespace feedtune

@@ -1,0 +1,75 @@
+#pragma once
+// One adapter in front of NLopt (and a seeded random search as the yardstick).
+//
+// Every problem is posed on the unit box [0, 1]^n (gains normalised with their linear or log
+// scale, core/gain_vector.h). The objective may report that the search must stop (budget,
+// interrupt) by returning std::nullopt. No exception from NLopt leaves minimize(): roundoff
+// and forced stops are normal endings, and any other NLopt failure becomes the result's
+// `message`.
+
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace feedtune {
+
+enum class SearchAlgorithm {
+  kCrs2,      ///< GN_CRS2_LM: controlled random search with local mutation (global)
+  kIsres,     ///< GN_ISRES: improved stochastic ranking evolution strategy (global, constraints)
+  kDirectL,   ///< GN_DIRECT_L: locally biased DIRECT (global, deterministic)
+  kEsch,      ///< GN_ESCH: evolutionary strategy (global)
+  kMlsl,      ///< G_MLSL_LDS: multi-level single linkage on a low-discrepancy sequence (global)
+  kBobyqa,    ///< LN_BOBYQA: quadratic trust-region model (local)
+  kSbplx,     ///< LN_SBPLX: subplex, a Nelder-Mead variant (local)
+  kCobyla,    ///< LN_COBYLA: linear approximations, handles constraints (local)
+  kRandom,    ///< uniform random samples (yardstick, not NLopt)
+};
+
+/// Names as written in job files: crs2, isres, direct_l, esch, mlsl, bobyqa, sbplx, cobyla,
+/// random. (Plain Nelder-Mead is left out: on the unit box it collapses onto the bounds;
+/// sbplx is its robust form.)
+const std::vector<std::string>& search_algorithm_names();
+/// Throws std::invalid_argument naming the known algorithms.
+SearchAlgorithm search_algorithm_from_name(const std::string& name);
+const std::string& to_string(SearchAlgorithm algorithm);
+bool is_global(SearchAlgorithm algorithm);
+/// Whether NLopt handles inequality constraints natively for this algorithm.
+bool supports_constraints(SearchAlgorithm algorithm);
+
+/// f(x) on the unit box; std::nullopt stops the search (the point is not counted).
+using SearchObjective = std::function<std::optional<double>(const std::vector<double>& x)>;
+/// g(x) <= 0 is feasible; evaluated right after the objective at the same x.
+using SearchConstraint = std::function<double(const std::vector<double>& x)>;
+
+struct SearchProblem {
+  SearchAlgorithm algorithm = SearchAlgorithm::kCrs2;
+  SearchAlgorithm local_algorithm = SearchAlgorithm::kBobyqa;  ///< MLSL's local search
+  std::vector<double> start;  ///< x0 in [0, 1]^n (local algorithms start here)
+  int max_evaluations = 100;  ///< budget of objective calls (>= 1)
+  double x_tolerance = 1e-6;  ///< relative x tolerance of local searches on the unit box
+  int population = 0;         ///< CRS2/ISRES/ESCH population; 0: NLopt's default
+  std::uint64_t seed = 1;     ///< NLopt's (thread-local) generator, and the random search
+  SearchObjective objective;
+  /// Used natively by supports_constraints() algorithms; others never call it (the objective
+  /// must penalise violations itself).
+  std::vector<SearchConstraint> constraints;
+};
+
+struct SearchResult {
+  std::vector<double> best_x;
+  double best_value = 0.0;  ///< +inf if nothing was evaluated
+  int evaluations = 0;
+  bool stopped = false;     ///< the objective asked to stop
+  std::string message;      ///< how NLopt ended, for example "MAXEVAL_REACHED"
+};
+
+SearchResult minimize(const SearchProblem& problem);
+
+/// `count` uniform points in [0, 1]^dimension from a seeded 64-bit Mersenne twister, 53 bits
+/// per coordinate: the same numbers on every platform (std::uniform_real_distribution's
+/// algorithm is implementation-defined). The random search draws exactly these.
+std::vector<std::vector<double>> random_unit_points(std::uint64_t seed, std::size_t dimension, int count);
+
+}  // namespace feedtune

@@ -1,0 +1,440 @@
+#include "tuner.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <exception>
+#include <limits>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <stdexcept>
+
+namespace feedtune {
+
+const std::vector<std::string>& scalarization_names() {
+  static const std::vector<std::string> names = {"achievement", "weighted_sum", "epsilon_constraint"};
+  return names;
+}
+
+namespace {
+
+constexpr double kAugmentation = 1e-3;  // rho: breaks ties towards properly non-dominated points
+constexpr double kEpsilonPenalty = 10.0;  // per unit of normalised epsilon violation (penalty form)
+constexpr double kTiny = 1e-300;
+
+/// U_k = (g(f_k) - lo_k) / span_k with g = log for log-scaled objectives.
+struct Normalisation {
+  std::array<double, 2> lo{0.0, 0.0}, span{1.0, 1.0};
+  std::array<bool, 2> log{false, false};
+  double g(std::size_t k, double f) const { return log[k] ? std::log(std::max(f, kTiny)) : f; }
+  double u(std::size_t k, double f) const { return (g(k, f) - lo[k]) / span[k]; }
+};
+
+struct Subproblem {
+  bool anchor = false;
+  std::size_t anchor_objective = 0;
+  Scalarization kind = Scalarization::kAchievement;
+  double t = 0.0;
+  bool native_epsilon = false;  // the epsilon bound goes to NLopt as a constraint
+  Normalisation norm;
+
+  double value(const ObjectivePair& f) const {
+    const double u0 = norm.u(0, f[0]), u1 = norm.u(1, f[1]);
+    if (anchor) return anchor_objective == 0 ? u0 + kAugmentation * u1 : u1 + kAugmentation * u0;
+    switch (kind) {
+      case Scalarization::kAchievement: return std::max(u0 - t, u1 - (1.0 - t)) + kAugmentation * (u0 + u1);
+      case Scalarization::kWeightedSum: return (1.0 - t) * u0 + t * u1;
+      case Scalarization::kEpsilonConstraint:
+        return u0 + kAugmentation * u1 + (native_epsilon ? 0.0 : kEpsilonPenalty * std::max(0.0, epsilon_gap(f)));
+    }
+    return u0;
+  }
+  /// U_1 - epsilon: <= 0 when the epsilon bound holds.
+  double epsilon_gap(const ObjectivePair& f) const { return norm.u(1, f[1]) - (1.0 - t); }
+};
+
+using EvaluationKey = std::pair<int, int>;
+
+/// What the runs share: the job, the archive (under a lock), the replay cache, the stop
+/// conditions.
+struct Shared {
+  const TuningJob* job = nullptr;
+  const TuningOptions* options = nullptr;
+  const EvaluateFunction* evaluate = nullptr;
+  std::mutex lock;
+  std::vector<Evaluation> archive;
+  std::map<EvaluationKey, Evaluation> replay;
+  int replayed = 0;
+  std::chrono::steady_clock::time_point deadline = std::chrono::steady_clock::time_point::max();
+  std::atomic<bool> out_of_time{false};
+  std::atomic<bool> callback_failed{false};
+  std::string callback_error;
+
+  bool must_stop() {
+    if (options->cancel && options->cancel->load()) return true;
+    if (callback_failed.load()) return true;
+    if (std::chrono::steady_clock::now() >= deadline) {
+      out_of_time = true;
+      return true;
+    }
+    return false;
+  }
+
+  /// The evaluation (run, index) at x: replayed if the checkpoint has it at the same x, else
+  /// simulated and recorded. std::nullopt when the job must stop.
+  std::optional<Evaluation> fetch(int run, int index, const std::vector<double>& x, int threads) {
+    {
+      std::lock_guard<std::mutex> guard(lock);
+      const auto it = replay.find({run, index});
+      if (it != replay.end() && it->second.x == x) {
+        Evaluation e = it->second;
+        archive.push_back(e);
+        ++replayed;
+        return e;
+      }
+    }
+    if (must_stop()) return std::nullopt;
+    std::optional<Evaluation> e = (*evaluate)(x, threads, options->cancel);
+    if (!e) return std::nullopt;
+    e->run = run;
+    e->index = index;
+    std::lock_guard<std::mutex> guard(lock);
+    archive.push_back(*e);
+    try {
+      if (options->on_evaluation) options->on_evaluation(*e);
+    } catch (const std::exception& ex) {
+      if (!callback_failed.exchange(true)) callback_error = ex.what();
+    }
+    return e;
+  }
+};
+
+/// One search run: its subproblem, its own penalty memory and evaluation counter.
+class RunDriver {
+ public:
+  RunDriver(Shared& shared, TuningRun& record, Subproblem subproblem, std::vector<double> start)
+      : shared_(shared), record_(record), sub_(std::move(subproblem)), start_(std::move(start)) {}
+
+  void execute(int inner_threads) {
+    inner_threads_ = inner_threads;
+    const TuningJob& job = *shared_.job;
+    SearchProblem p;
+    p.algorithm = job.search.algorithm;
+    p.local_algorithm = job.search.local_algorithm;
+    p.start = start_;
+    p.max_evaluations = record_.budget;
+    p.population = job.search.population;
+    p.seed = job.seed + static_cast<std::uint64_t>(record_.id);
+    p.objective = [this](const std::vector<double>& x) { return objective(x); };
+    if (supports_constraints(p.algorithm)) {
+      for (std::size_t j = 0; j < job.constraints.size(); ++j) {
+        p.constraints.push_back([this, j](const std::vector<double>& x) { return constraint(x, static_cast<int>(j)); });
+      }
+      if (sub_.native_epsilon) {
+        p.constraints.push_back([this](const std::vector<double>& x) { return constraint(x, -1); });
+      }
+    }
+    try {
+      const SearchResult r = minimize(p);
+      record_.message = r.message;
+    } catch (const std::exception& e) {
+      record_.message = fmt::format("not run: {}", e.what());
+    }
+    record_.evaluations = next_index_;
+    record_.best_value = best_value_;
+    record_.best_evaluation = best_index_;  // run-local until run_tuning maps it
+  }
+
+  double best_value() const { return best_value_; }
+
+ private:
+  std::optional<double> objective(const std::vector<double>& x) {
+    const std::optional<Evaluation> e = shared_.fetch(record_.id, next_index_, x, inner_threads_);
+    if (!e) return std::nullopt;
+    last_ = *e;
+    const double v = scalarised(*e);
+    // With native constraints an infeasible point can score lower than every feasible one:
+    // it is never the run's best.
+    const bool native = supports_constraints(shared_.job->search.algorithm);
+    const bool admissible = !native || ((e->feasible || e->status != "constraint") &&
+                                        (!sub_.native_epsilon || !e->feasible || sub_.epsilon_gap(e->objectives) <= 1e-9));
+    if (admissible && v < best_value_) {
+      best_value_ = v;
+      best_index_ = next_index_;
+    }
+    ++next_index_;
+    return v;
+  }
+
+  // Native constraints (ISRES, COBYLA) are evaluated right after the objective at the same
+  // x; the evaluation is looked up, not repeated.
+  double constraint(const std::vector<double>& x, int j) {
+    if (!last_ || last_->x != x) {
+      if (!objective(x)) return 0.0;  // stopping: the value no longer matters
+    }
+    const Evaluation& e = *last_;
+    const bool simulated = e.status == "feasible" || e.status == "constraint";
+    if (!simulated) return 1.0 + (1.0 - e.completed_fraction);
+    if (j < 0) return sub_.epsilon_gap(e.objectives);
+    const ConstraintSpec& c = shared_.job->constraints[static_cast<std::size_t>(j)];
+    const double scale = c.limit != 0.0 ? std::abs(c.limit) : 1.0;
+    return (e.constraints[static_cast<std::size_t>(j)] - c.limit) / scale;
+  }
+
+  double scalarised(const Evaluation& e) {
+    const bool native = supports_constraints(shared_.job->search.algorithm);
+    if (e.feasible || (native && e.status == "constraint")) {
+      const double v = sub_.value(e.objectives);
+      if (e.feasible) worst_feasible_ = std::max(worst_feasible_, v);
+      return v;
+    }
+    double penalty = std::max(1.0, worst_feasible_) + 1.0 + (1.0 - e.completed_fraction);
+    for (std::size_t j = 0; j < e.constraints.size(); ++j) {
+      const ConstraintSpec& c = shared_.job->constraints[j];
+      const double scale = c.limit != 0.0 ? std::abs(c.limit) : 1.0;
+      if (std::isfinite(e.constraints[j])) penalty += std::min(1.0, std::max(0.0, (e.constraints[j] - c.limit) / scale));
+    }
+    return penalty;
+  }
+
+  Shared& shared_;
+  TuningRun& record_;
+  Subproblem sub_;
+  std::vector<double> start_;
+  int inner_threads_ = 1;
+  int next_index_ = 0;
+  int best_index_ = -1;
+  double worst_feasible_ = -std::numeric_limits<double>::infinity();
+  double best_value_ = std::numeric_limits<double>::infinity();
+  std::optional<Evaluation> last_;
+};
+
+void sort_archive(std::vector<Evaluation>& archive) {
+  std::sort(archive.begin(), archive.end(),
+            [](const Evaluation& a, const Evaluation& b) { return a.run != b.run ? a.run < b.run : a.index < b.index; });
+}
+
+/// Phase-1 normalisation: relative to the reference gains' objectives (raw units if the
+/// reference is infeasible).
+Normalisation reference_normalisation(const TuningJob& job, const Evaluation& reference) {
+  Normalisation n;
+  for (std::size_t k = 0; k < 2; ++k) {
+    n.log[k] = job.objectives[k].log_scale;
+    if (reference.feasible && reference.objectives[k] > 0.0) {
+      n.lo[k] = n.g(k, reference.objectives[k]);
+      n.span[k] = n.log[k] ? 1.0 : reference.objectives[k];
+    } else {
+      n.lo[k] = 0.0;
+      n.span[k] = 1.0;
+    }
+  }
+  return n;
+}
+
+/// Phase-2 normalisation: the feasible archive's front spans [0, 1] in each objective.
+Normalisation front_normalisation(const TuningJob& job, const std::vector<Evaluation>& archive,
+                                  const Normalisation& fallback) {
+  std::vector<ObjectivePair> points;
+  for (const Evaluation& e : archive) {
+    points.push_back(e.feasible ? e.objectives : ObjectivePair{NAN, NAN});
+  }
+  const std::vector<int> front = non_dominated(points);
+  Normalisation n = fallback;
+  if (front.empty()) return n;
+  for (std::size_t k = 0; k < 2; ++k) {
+    n.log[k] = job.objectives[k].log_scale;
+    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+    for (const int i : front) {
+      const double g = n.g(k, points[static_cast<std::size_t>(i)][k]);
+      lo = std::min(lo, g);
+      hi = std::max(hi, g);
+    }
+    n.lo[k] = lo;
+    n.span[k] = hi > lo ? hi - lo : (n.log[k] ? 1.0 : std::max(std::abs(lo), 1e-12));
+  }
+  return n;
+}
+
+std::vector<int> split_budget(int total, int runs) {
+  std::vector<int> b(static_cast<std::size_t>(runs), total / runs);
+  for (int i = 0; i < total % runs; ++i) ++b[static_cast<std::size_t>(i)];
+  for (int& v : b) v = std::max(v, 1);
+  return b;
+}
+
+}  // namespace
+
+void summarise_front(const TuningJob& job, TuningResult& r) {
+  std::vector<ObjectivePair> points;
+  std::vector<bool> feasible;
+  r.reference = -1;
+  for (std::size_t i = 0; i < r.archive.size(); ++i) {
+    const Evaluation& e = r.archive[i];
+    points.push_back(e.feasible ? e.objectives : ObjectivePair{NAN, NAN});
+    feasible.push_back(e.feasible);
+    if (e.run == 0 && e.index == 0) r.reference = static_cast<int>(i);
+  }
+  r.front = non_dominated(points);
+  // Reference point: the job's, else factor x the reference gains' objectives, else factor x
+  // the worst feasible value of each objective.
+  if (job.reference_point) {
+    r.reference_point = *job.reference_point;
+  } else if (r.reference >= 0 && r.archive[static_cast<std::size_t>(r.reference)].feasible) {
+    const ObjectivePair& f = r.archive[static_cast<std::size_t>(r.reference)].objectives;
+    r.reference_point = {job.reference_point_factor * f[0], job.reference_point_factor * f[1]};
+  } else {
+    ObjectivePair worst{0.0, 0.0};
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      if (!feasible[i]) continue;
+      worst[0] = std::max(worst[0], points[i][0]);
+      worst[1] = std::max(worst[1], points[i][1]);
+    }
+    r.reference_point = {job.reference_point_factor * worst[0], job.reference_point_factor * worst[1]};
+  }
+  r.hypervolume = hypervolume(points, r.reference_point);
+  r.hypervolume_history = hypervolume_history(points, feasible, r.reference_point);
+  r.knee = knee_point(points, r.front);
+  r.most_accurate = r.front.empty() ? -1 : r.front.front();
+  r.most_frugal = r.front.empty() ? -1 : r.front.back();
+  if (!r.front.empty()) {
+    r.ideal = {points[static_cast<std::size_t>(r.front.front())][0], points[static_cast<std::size_t>(r.front.back())][1]};
+    r.nadir = {points[static_cast<std::size_t>(r.front.back())][0], points[static_cast<std::size_t>(r.front.front())][1]};
+  }
+}
+
+TuningResult run_tuning(const TuningJob& job, const TuningOptions& options) {
+  const Evaluator evaluator(job);
+  const EvaluateFunction evaluate = [&evaluator](const std::vector<double>& x, int threads,
+                                                 const std::atomic<bool>* cancel) {
+    return evaluator.evaluate(x, threads, cancel);
+  };
+  return run_tuning(job, evaluate, options);
+}
+
+TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate, const TuningOptions& options) {
+  const auto start_time = std::chrono::steady_clock::now();
+  if (job.free_gains.size() < 1) throw std::invalid_argument("tuning: no free gains");
+  Shared shared;
+  shared.job = &job;
+  shared.options = &options;
+  shared.evaluate = &evaluate;
+  std::vector<double> reference_x(static_cast<std::size_t>(job.free_gains.size()));
+  for (int i = 0; i < job.free_gains.size(); ++i) reference_x[static_cast<std::size_t>(i)] = job.free_gains.normalized(i);
+  for (const Evaluation& e : options.resumed) shared.replay[{e.run, e.index}] = e;
+  if (job.budget.wall_time_s > 0.0) {
+    shared.deadline = start_time + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                       std::chrono::duration<double>(job.budget.wall_time_s));
+  }
+  const int threads = std::max(1, options.threads);
+  TuningResult result;
+
+  // Run 0: the reference gains, the set's scenarios in parallel.
+  result.runs.push_back(TuningRun{0, "reference", 0.0, "none", 1, 0, 0.0, -1, ""});
+  const std::optional<Evaluation> reference = shared.fetch(0, 0, reference_x, threads);
+  result.runs[0].evaluations = reference ? 1 : 0;
+  result.runs[0].message = reference ? "evaluated" : "stopped";
+
+  auto run_phase = [&](std::vector<std::unique_ptr<RunDriver>>& drivers) {
+    const int n = static_cast<int>(drivers.size());
+    const int outer = std::min(threads, n);
+    const int inner = std::max(1, threads / n);
+#pragma omp parallel for schedule(dynamic, 1) num_threads(outer)
+    for (int i = 0; i < n; ++i) drivers[static_cast<std::size_t>(i)]->execute(inner);
+  };
+
+  if (reference && !shared.must_stop()) {
+    const Normalisation phase1 = reference_normalisation(job, *reference);
+    const int runs = job.search.algorithm == SearchAlgorithm::kRandom ? 1 : std::max(2, job.search.front_points);
+    const std::vector<int> budgets = split_budget(job.budget.evaluations, runs);
+    if (job.search.algorithm == SearchAlgorithm::kRandom) {
+      // Independent samples: evaluated in parallel, numbered in draw order.
+      TuningRun run{1, "random", 0.0, "random", job.budget.evaluations, 0, 0.0, -1, "MAXEVAL_REACHED"};
+      const auto points = random_unit_points(job.seed + 1, static_cast<std::size_t>(job.free_gains.size()),
+                                             job.budget.evaluations);
+      std::atomic<int> done{0};
+#pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
+      for (int k = 0; k < static_cast<int>(points.size()); ++k) {
+        if (shared.fetch(1, k, points[static_cast<std::size_t>(k)], 1)) ++done;
+      }
+      run.evaluations = done.load();
+      if (run.evaluations < job.budget.evaluations) run.message = "FORCED_STOP";
+      result.runs.push_back(run);
+    } else {
+      std::vector<std::unique_ptr<RunDriver>> drivers;
+      for (std::size_t a = 0; a < 2; ++a) {
+        const int id = static_cast<int>(a) + 1;
+        result.runs.push_back(TuningRun{id, fmt::format("anchor {}", a), a == 0 ? 0.0 : 1.0,
+                                        to_string(job.search.algorithm), budgets[a], 0, 0.0, -1, ""});
+      }
+      for (std::size_t a = 0; a < 2; ++a) {
+        Subproblem sub;
+        sub.anchor = true;
+        sub.anchor_objective = a;
+        sub.t = a == 0 ? 0.0 : 1.0;
+        sub.norm = phase1;
+        drivers.push_back(std::make_unique<RunDriver>(shared, result.runs[a + 1], sub, reference_x));
+      }
+      run_phase(drivers);
+
+      if (!shared.must_stop() && runs > 2) {
+        std::vector<Evaluation> so_far;
+        {
+          std::lock_guard<std::mutex> guard(shared.lock);
+          so_far = shared.archive;
+        }
+        sort_archive(so_far);
+        const Normalisation phase2 = front_normalisation(job, so_far, phase1);
+        std::vector<std::unique_ptr<RunDriver>> interior;
+        const std::size_t first = result.runs.size();
+        for (int k = 1; k < runs - 1; ++k) {
+          const double t = static_cast<double>(k) / static_cast<double>(runs - 1);
+          result.runs.push_back(TuningRun{k + 2, fmt::format("{} t={:.3g}", scalarization_names()[static_cast<std::size_t>(job.search.scalarization)], t), t,
+                                          to_string(job.search.algorithm), budgets[static_cast<std::size_t>(k + 1)], 0, 0.0, -1, ""});
+        }
+        for (int k = 1; k < runs - 1; ++k) {
+          Subproblem sub;
+          sub.kind = job.search.scalarization;
+          sub.t = static_cast<double>(k) / static_cast<double>(runs - 1);
+          sub.norm = phase2;
+          sub.native_epsilon = sub.kind == Scalarization::kEpsilonConstraint && supports_constraints(job.search.algorithm);
+          // Warm start: the archive point best for this subproblem.
+          std::vector<double> x0 = reference_x;
+          double best = std::numeric_limits<double>::infinity();
+          for (const Evaluation& e : so_far) {
+            if (!e.feasible) continue;
+            const double v = sub.value(e.objectives) + (sub.native_epsilon ? kEpsilonPenalty * std::max(0.0, sub.epsilon_gap(e.objectives)) : 0.0);
+            if (v < best) {
+              best = v;
+              x0 = e.x;
+            }
+          }
+          interior.push_back(std::make_unique<RunDriver>(shared, result.runs[first + static_cast<std::size_t>(k - 1)], sub, x0));
+        }
+        run_phase(interior);
+      }
+    }
+  }
+  if (shared.callback_failed.load()) throw std::runtime_error(shared.callback_error);
+
+  result.archive = std::move(shared.archive);
+  sort_archive(result.archive);
+  result.replayed = shared.replayed;
+  result.wall_time_exhausted = shared.out_of_time.load();
+  result.complete = !(options.cancel && options.cancel->load());
+  summarise_front(job, result);
+  // Each run's best point (run-local index) as an archive index.
+  for (TuningRun& run : result.runs) {
+    const int local = run.id == 0 ? 0 : run.best_evaluation;
+    run.best_evaluation = -1;
+    for (std::size_t i = 0; i < result.archive.size() && local >= 0; ++i) {
+      if (result.archive[i].run == run.id && result.archive[i].index == local) run.best_evaluation = static_cast<int>(i);
+    }
+  }
+  result.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
+  return result;
+}
+
+}  // namespace feedtune

@@ -1,0 +1,89 @@
+#pragma once
+// The tuning driver: a family of scalarised problems, one NLopt run each, over one archive.
+//
+//   run 0      the reference gains (the job's starting point), once
+//   phase 1    two anchor runs, in parallel: minimise objective 0 (resp. 1), normalised by the
+//              reference values, plus 1e-3 x the other (so a weakly dominated optimum loses)
+//   phase 2    front_points - 2 runs, in parallel: each minimises the job's scalarisation at a
+//              position t in (0, 1) along the front, in objectives normalised to [0, 1] by the
+//              phase-1 archive (ideal = best of each objective, nadir = the front's worst).
+//              Each starts from the archive point that is best for its own subproblem.
+//   random     (algorithm "random") all evaluations are independent uniform samples, in
+//              parallel; the yardstick the NLopt searches must beat.
+// The front is the non-dominated set of the whole feasible archive, not the runs' optima.
+//
+// Failures (divergence, early abort, broken constraint) get a finite penalty: worse than
+// every feasible value the run has seen (max(1, worst) + 1), plus the unfinished fraction of
+// the simulated time and the relative constraint violation (each capped at 1), so a search
+// is pulled back towards gains that survive longer and break constraints less.
+//
+// Reproducible: runs draw on their own seeds (job seed + run id), their evaluations are
+// numbered, and the archive is ordered by (run, index), whatever thread finishes first.
+// Resumable: evaluations handed in as `resumed` are replayed by (run, index) when the
+// search asks for the same x again (it does: the runs are deterministic), so a resumed job
+// gives the same archive as an uninterrupted one. A wall-time budget breaks both (it stops
+// runs at machine-dependent points).
+
+#include "evaluator.h"
+
+#include <atomic>
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace feedtune {
+
+struct TuningOptions {
+  int threads = 1;
+  const std::atomic<bool>* cancel = nullptr;
+  /// Called once per new evaluation (not for replayed ones), serialised.
+  std::function<void(const Evaluation&)> on_evaluation;
+  /// Evaluations from a checkpoint of the same job.
+  std::vector<Evaluation> resumed;
+};
+
+struct TuningRun {
+  int id = 0;
+  std::string role;        ///< "reference", "anchor 0", "anchor 1", "achievement t=0.25", ...
+  double t = 0.0;          ///< position along the front (0: objective 0's anchor)
+  std::string algorithm;
+  int budget = 0;
+  int evaluations = 0;
+  double best_value = 0.0; ///< of its own scalarised objective
+  int best_evaluation = -1;///< index into the archive
+  std::string message;     ///< how the search ended
+};
+
+struct TuningResult {
+  std::vector<Evaluation> archive;  ///< every evaluation, ordered by (run, index)
+  std::vector<TuningRun> runs;
+  std::vector<int> front;           ///< archive indices of the non-dominated feasible points, by objective 0
+  ObjectivePair reference_point{};
+  double hypervolume = 0.0;
+  std::vector<double> hypervolume_history;  ///< after each archive entry
+  int reference = -1;      ///< archive index of the reference gains' evaluation
+  int knee = -1;           ///< archive indices (-1 when the front is empty)
+  int most_accurate = -1;  ///< best objective 0 on the front
+  int most_frugal = -1;    ///< best objective 1 on the front
+  ObjectivePair ideal{}, nadir{};  ///< of the front (objective units)
+  int replayed = 0;        ///< evaluations served from `resumed`
+  bool complete = true;    ///< false when cancelled before the budget was spent
+  bool wall_time_exhausted = false;
+  double wall_time_s = 0.0;
+};
+
+/// Tunes the job's controller over its scenario set (Evaluator).
+TuningResult run_tuning(const TuningJob& job, const TuningOptions& options);
+
+/// The same search with another evaluation (test problems with known fronts): it must return
+/// an Evaluation with x, feasibility and objectives set (run and index are filled in here), or
+/// std::nullopt when cancelled. The job supplies everything but the scenario set.
+using EvaluateFunction =
+    std::function<std::optional<Evaluation>(const std::vector<double>& x, int threads, const std::atomic<bool>* cancel)>;
+TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate, const TuningOptions& options);
+
+/// The front, hypervolume, history and chosen points of an archive (run_tuning's last step;
+/// also used to report a partial archive).
+void summarise_front(const TuningJob& job, TuningResult& result);
+
+}  // namespace feedtune
