@@ -30,7 +30,10 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <span>
+#include <string>
+#include <vector>
 
 namespace feedtune {
 namespace {
@@ -514,6 +517,97 @@ TEST(IdentificationTest, ResultsDocumentBlocksDropIntoAScenario) {
   EXPECT_EQ(doc["uncertainty"]["plants"][1]["name"], "identified_lower");
 }
 
+/// The rows of the validation log's CSV text, split into fields (the header first).
+std::vector<std::vector<std::string>> csv_rows(const std::string& text) {
+  std::vector<std::vector<std::string>> rows;
+  std::size_t start = 0;
+  while (start < text.size()) {
+    const std::size_t end = text.find('\n', start);
+    const std::string line = text.substr(start, end - start);
+    std::vector<std::string> fields;
+    std::size_t from = 0;
+    while (true) {
+      const std::size_t comma = line.find(',', from);
+      fields.push_back(line.substr(from, comma - from));
+      if (comma == std::string::npos) break;
+      from = comma + 1;
+    }
+    rows.push_back(fields);
+    if (end == std::string::npos) break;
+    start = end + 1;
+  }
+  return rows;
+}
+
+// The validation log beside the results (what reports plot): the selected estimator's free run
+// on the held-out log, sample for sample, whose residual is exactly what the reported fit scores.
+TEST(IdentificationTest, ValidationLogCarriesTheHeldOutFreeRun) {
+  // The CSV keeps 12 significant digits of positions near 10 mm, 1e-14 m: the fit recomputed
+  // from it agrees with the reported one far below this.
+  constexpr double kFitPoints = 1e-6;
+  constexpr double kPositionTolerance = 1e-13;  // [m], the CSV's printing precision
+  const Truth truth = synthetic_truth();
+  const MotionLog est = make_log(truth, short_log(21, 1e-6));
+  const MotionLog held = make_log(truth, short_log(22, 1e-6));
+  const IdentificationSummary s = identify({est}, {held}, test_options());
+  const int n = held.samples();
+
+  // Every sample.
+  const ValidationLog full = validation_log(s, {est}, {held}, n);
+  const auto rows = csv_rows(full.csv);
+  ASSERT_EQ(rows.size(), 1u + 2u * static_cast<std::size_t>(n));
+  EXPECT_EQ(rows[0], (std::vector<std::string>{"log", "axis", "t", "measured_m", "simulated_m",
+                                               "residual_m"}));
+  EXPECT_EQ(full.description["estimator"], "simulation_error");
+  EXPECT_TRUE(full.description["held_out"].get<bool>());
+  ASSERT_EQ(full.description["logs"].size(), 1u);
+  EXPECT_EQ(full.description["logs"][0]["log"], 1);  // logs[1] of the results: the held-out one
+  EXPECT_EQ(full.description["logs"][0]["every"], 1);
+  EXPECT_EQ(full.description["logs"][0]["rows"], n);
+  for (std::size_t i = 0; i < 2; ++i) {
+    const std::string axis = i == 0 ? "x" : "y";
+    std::vector<double> measured, simulated;
+    double sum_squares = 0.0;
+    for (std::size_t k = 0; k < static_cast<std::size_t>(n); ++k) {
+      const std::vector<std::string>& r = rows[1 + i * static_cast<std::size_t>(n) + k];
+      ASSERT_EQ(r.size(), 6u);
+      ASSERT_EQ(r[0], "1");
+      ASSERT_EQ(r[1], axis);
+      ASSERT_NEAR(std::stod(r[2]), held.time_s[k], 1e-9);
+      measured.push_back(std::stod(r[3]));
+      simulated.push_back(std::stod(r[4]));
+      const double residual = std::stod(r[5]);
+      ASSERT_NEAR(measured.back(), held.axes[i].position_m[k], kPositionTolerance);
+      ASSERT_NEAR(residual, measured.back() - simulated.back(), 2 * kPositionTolerance);
+      sum_squares += residual * residual;
+    }
+    const LogFit& fit = s.result().axes[i].fits[1];
+    ASSERT_TRUE(fit.held_out);
+    EXPECT_GT(fit.fit_percent, 90.0) << axis;
+    EXPECT_NEAR(fit_percent(measured, simulated), fit.fit_percent, kFitPoints) << axis;
+    EXPECT_NEAR(std::sqrt(sum_squares / n), fit.rms_error_m, 1e-6 * fit.rms_error_m) << axis;
+  }
+
+  // Decimated: every k-th sample and the last, at most max_rows + 1 rows per axis.
+  constexpr int kMaxRows = 1000;
+  const ValidationLog small = validation_log(s, {est}, {held}, kMaxRows);
+  const auto every = static_cast<std::size_t>((n + kMaxRows - 1) / kMaxRows);
+  const auto kept = static_cast<std::size_t>(small.description["logs"][0]["rows"].get<int>());
+  EXPECT_EQ(small.description["logs"][0]["every"], every);
+  EXPECT_LE(kept, static_cast<std::size_t>(kMaxRows) + 1);
+  const auto small_rows = csv_rows(small.csv);
+  ASSERT_EQ(small_rows.size(), 1 + 2 * kept);
+  EXPECT_NEAR(std::stod(small_rows[2][2]), held.time_s[every], 1e-9);
+  EXPECT_NEAR(std::stod(small_rows[kept][2]), held.time_s.back(), 1e-9);
+  EXPECT_EQ(small_rows[kept + 1][1], "y");
+
+  // Nothing held out: the estimation logs, said so.
+  const ValidationLog own = validation_log(s, {est}, {}, kMaxRows);
+  EXPECT_FALSE(own.description["held_out"].get<bool>());
+  EXPECT_EQ(own.description["logs"][0]["log"], 0);
+  EXPECT_EQ(csv_rows(own.csv)[1][0], "0");
+}
+
 // ---------------------------------------------------------------------------------------
 // `feedtune identify` end to end. FEEDTUNE_IDENTIFY_BINARY may point at another build of the
 // program (the subcommand's development driver); by default it is the feedtune under test.
@@ -585,6 +679,17 @@ TEST_F(IdentifyCliTest, IdentifiesASimulatorLogAndWritesTheResults) {
   const double mass = doc["plant"]["axes"][0]["mass_kg"].get<double>();
   EXPECT_NEAR(mass, truth.value(0, kMassIndex), kMassTolerance * truth.value(0, kMassIndex));
   EXPECT_TRUE(doc["estimators"][1]["axes"][1]["fit"][1]["held_out"].get<bool>());
+  // The validation log beside the results, named relative to their folder.
+  ASSERT_EQ(doc["validation_log_file"], "id_validation.csv");
+  EXPECT_TRUE(doc["validation_log"]["held_out"].get<bool>());
+  EXPECT_EQ(doc["validation_log"]["logs"][0]["log"], 1);
+  std::ifstream csv(path("id_validation.csv"));
+  std::string line;
+  ASSERT_TRUE(std::getline(csv, line));
+  EXPECT_EQ(line, "log,axis,t,measured_m,simulated_m,residual_m");
+  int lines = 0;
+  while (std::getline(csv, line)) ++lines;
+  EXPECT_EQ(lines, doc["validation_log"]["logs"][0]["rows"].get<int>() * 2);
 }
 
 TEST_F(IdentifyCliTest, MapsARealMachineLayout) {
@@ -666,6 +771,14 @@ TEST_F(IdentifyCliTest, BadInputExitsTwoWithOneMessageAndWritesNothing) {
     EXPECT_NE(r.output.find(c.message), std::string::npos) << c.args << "\n" << r.output;
     EXPECT_FALSE(fs::exists(out)) << c.args;
   }
+  // The validation log (<stem>_validation.csv beside -o) would overwrite an input log.
+  const std::string clash = write("clash_validation.csv", irregular);
+  const CommandResult r = run_feedtune("identify " + clash + " -o " + path("clash.json"));
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("would overwrite the input log"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(path("clash.json")));
+  std::ifstream in(clash);
+  EXPECT_EQ(std::string(std::istreambuf_iterator<char>(in), {}), irregular);
 }
 
 }  // namespace

@@ -282,17 +282,22 @@ void summarise_front(const TuningJob& job, TuningResult& r) {
   // the worst feasible value of each objective.
   if (job.reference_point) {
     r.reference_point = *job.reference_point;
-  } else if (r.reference >= 0 && r.archive[static_cast<std::size_t>(r.reference)].feasible) {
-    const ObjectivePair& f = r.archive[static_cast<std::size_t>(r.reference)].objectives;
-    r.reference_point = {job.reference_point_factor * f[0], job.reference_point_factor * f[1]};
   } else {
-    ObjectivePair worst{0.0, 0.0};
-    for (std::size_t i = 0; i < points.size(); ++i) {
-      if (!feasible[i]) continue;
-      worst[0] = std::max(worst[0], points[i][0]);
-      worst[1] = std::max(worst[1], points[i][1]);
+    // f + (factor - 1) |f|: factor x f for positive objectives, still beyond f for negative
+    // ones (energy excess can be below zero).
+    auto beyond = [&](double f) { return f + (job.reference_point_factor - 1.0) * std::abs(f); };
+    if (r.reference >= 0 && r.archive[static_cast<std::size_t>(r.reference)].feasible) {
+      const ObjectivePair& f = r.archive[static_cast<std::size_t>(r.reference)].objectives;
+      r.reference_point = {beyond(f[0]), beyond(f[1])};
+    } else {
+      ObjectivePair worst{-std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity()};
+      for (std::size_t i = 0; i < points.size(); ++i) {
+        if (!feasible[i]) continue;
+        worst[0] = std::max(worst[0], points[i][0]);
+        worst[1] = std::max(worst[1], points[i][1]);
+      }
+      r.reference_point = std::isfinite(worst[0]) ? ObjectivePair{beyond(worst[0]), beyond(worst[1])} : ObjectivePair{0.0, 0.0};
     }
-    r.reference_point = {job.reference_point_factor * worst[0], job.reference_point_factor * worst[1]};
   }
   r.hypervolume = hypervolume(points, r.reference_point);
   r.hypervolume_history = hypervolume_history(points, feasible, r.reference_point);

@@ -57,8 +57,8 @@ struct TuningJob {
   TuningBudget budget;
   TuningSearch search;
   std::uint64_t seed = 1;
-  /// Hypervolume reference point in objective units; when absent, reference_point_factor
-  /// times the reference gains' objectives.
+  /// Hypervolume reference point in objective units; when absent, each reference-gain
+  /// objective f moved out to f + (reference_point_factor - 1) |f| (factor x f when f > 0).
   std::optional<ObjectivePair> reference_point;
   double reference_point_factor = 2.0;
 };

@@ -3,10 +3,12 @@
 Layout:
   errors.py      ReportInputError: bad input, reported as "FILE: /json/pointer: problem" (exit 2)
   document.py    strict, typed access to the results JSON with JSON pointers in every error
-  timeseries.py  the CSV log sidecar: parsing, per-sample energy, decimation for plotting
+  timeseries.py  the CSV sidecars (simulate's log, identify's validation log): parsing,
+                 per-sample energy, decimation for plotting
   plots.py       the figures (matplotlib, Agg backend)
   page.py        the HTML page (self-contained: inline CSS, no script, relative image paths)
-  kinds/         one module per results "kind" (simulate, batch); kinds/__init__.py dispatches
+  kinds/         one module per results "kind" (simulate, batch, trials, identify); kinds/__init__.py
+                 dispatches
   cli.py         argument parsing, schema check, writing the output folder
 """
 

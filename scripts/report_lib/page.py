@@ -28,6 +28,8 @@ nav ul { margin: 4px 0; padding-left: 20px; }
 details { margin: 8px 0; }
 summary { cursor: pointer; font-weight: bold; }
 code { background: #f4f4f4; padding: 0 3px; }
+pre { background: #f6f6f6; border: 1px solid #e0e0e0; padding: 6px 10px; font-size: 12px;
+      overflow-x: auto; white-space: pre-wrap; }
 """
 
 
@@ -50,10 +52,11 @@ def fmt(value, digits=4):
 
 
 class Num:
-    """A numeric table cell (right-aligned)."""
+    """A numeric table cell (right-aligned), to `digits` significant digits."""
 
-    def __init__(self, value):
+    def __init__(self, value, digits=4):
         self.value = value
+        self.digits = digits
 
 
 class Page:
@@ -89,8 +92,8 @@ class Page:
             cells = []
             for cell in row:
                 if isinstance(cell, Num) or (isinstance(cell, (int, float)) and not isinstance(cell, bool)):
-                    v = cell.value if isinstance(cell, Num) else cell
-                    cells.append(f'<td class="num">{html.escape(fmt(v))}</td>')
+                    v, digits = (cell.value, cell.digits) if isinstance(cell, Num) else (cell, 4)
+                    cells.append(f'<td class="num">{html.escape(fmt(v, digits))}</td>')
                 else:
                     cells.append(f"<td>{html.escape(fmt(cell))}</td>")
             cls = ' class="bad"' if i in bad_rows else ""
@@ -102,6 +105,13 @@ class Page:
         self.parts.append(
             f'<figure><img src="{html.escape(filename)}" alt="{html.escape(caption)}" loading="eager">'
             f"<figcaption>{html.escape(caption)}</figcaption></figure>")
+
+    def preformatted(self, text):
+        """Text shown as is, in a monospaced block (solver reports, JSON to copy)."""
+        self.parts.append(f"<pre>{html.escape(text)}</pre>")
+
+    def bullets(self, items):
+        self.parts.append("<ul>" + "".join(f"<li>{html.escape(str(i))}</li>" for i in items) + "</ul>")
 
     def open_details(self, summary):
         self.parts.append(f"<details><summary>{html.escape(summary)}</summary>")

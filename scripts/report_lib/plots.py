@@ -1,9 +1,10 @@
 """The report's figures. matplotlib with the Agg backend (no display, no GUI toolkit).
 
-Three builders cover every figure: stacked time-series panels sharing the time axis, a path
-coloured by contour-error magnitude, and grouped bar charts. Long series are decimated with
-an envelope (per-bucket min and max) before plotting, so a 400 000-sample log plots as fast
-as a short one and spikes and chattering stay visible.
+Builders: stacked time-series panels sharing the time axis, a path coloured by contour-error
+magnitude, grouped bar charts and metric panels; for identification, histograms, interval
+(forest) charts, correlation heat maps and autocorrelation stems. Long series are decimated
+with an envelope (per-bucket min and max) before plotting, so a 400 000-sample log plots as
+fast as a short one and spikes and chattering stay visible.
 """
 
 from dataclasses import dataclass, field
@@ -16,7 +17,7 @@ import matplotlib.pyplot as plt  # noqa: E402  (after the backend is chosen)
 import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.colors import LogNorm, Normalize  # noqa: E402
-from matplotlib.ticker import MaxNLocator  # noqa: E402
+from matplotlib.ticker import FuncFormatter, MaxNLocator  # noqa: E402
 
 from .timeseries import envelope_indices, path_indices  # noqa: E402
 
@@ -263,5 +264,177 @@ def status_bars(path, title, categories, statuses, counts):
     ax.grid(axis="x", visible=False)
     ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0))
     ax.set_title(title, loc="left")
+    fig.tight_layout()
+    _save(fig, path)
+
+
+# ---------------------------------------------------------------------------------------
+# Identification figures
+
+
+@dataclass
+class Histogram:
+    """One panel of histograms: several samples (label, values) over the same axis."""
+    xlabel: str
+    samples: list          # [(label, np.ndarray)]
+    title: str = ""
+
+
+HISTOGRAM_BINS = 60
+
+
+def histograms(path, title, panels, normal_overlay=True):
+    """One panel per Histogram, side by side; each sample as a step histogram (density), with
+    the normal density of its mean and standard deviation (normal_overlay) and those numbers in
+    the legend. Non-finite values are left out (and counted in the legend)."""
+    fig, axs = plt.subplots(1, len(panels), squeeze=False, figsize=(WIDTH_IN, 3.8))
+    for ax, panel in zip(axs[0], panels):
+        for i, (label, values) in enumerate(panel.samples):
+            v = np.asarray(values, dtype=float)
+            finite = v[np.isfinite(v)]
+            colour = COLORS[i % len(COLORS)]
+            dropped = len(v) - len(finite)
+            if finite.size == 0:
+                ax.text(0.5, 0.5 - 0.08 * i, f"{label}: no finite values", transform=ax.transAxes,
+                        ha="center", color=colour)
+                continue
+            mean, std = float(finite.mean()), float(finite.std())
+            extra = f", {dropped} non-finite left out" if dropped else ""
+            ax.hist(finite, bins=HISTOGRAM_BINS, density=True, histtype="stepfilled", alpha=0.35,
+                    color=colour, edgecolor=colour, linewidth=1.0,
+                    label=f"{label}: mean {mean:.3g}, sd {std:.3g} (n = {finite.size}{extra})")
+            if normal_overlay and std > 0:
+                x = np.linspace(finite.min(), finite.max(), 200)
+                ax.plot(x, np.exp(-0.5 * ((x - mean) / std) ** 2) / (std * np.sqrt(2 * np.pi)),
+                        color=colour, linestyle="--", linewidth=1.0)
+        ax.set_xlabel(panel.xlabel)
+        ax.set_ylabel("density")
+        if panel.title:
+            ax.set_title(panel.title, loc="left")
+        ax.legend(loc="upper left", fontsize=7)
+        ax.margins(y=0.25)
+    fig.suptitle(title, x=0.01, ha="left", fontsize=11)
+    fig.tight_layout()
+    _save(fig, path)
+
+
+@dataclass
+class Interval:
+    """An estimate and its interval on a common scale (NaN bounds: no interval), labelled."""
+    label: str
+    value: float
+    lower: float
+    upper: float
+    note: str = ""
+
+
+def interval_grid(path, title, row_labels, column_labels, cells, xlabel):
+    """A forest plot: cells[r][c] is a list of Interval drawn as error bars, one line each,
+    in the panel of row r and column c; each panel scales its own x axis (the parameters of a
+    row differ by orders of magnitude in precision), with the note written beside the bar."""
+    rows, cols = len(row_labels), len(column_labels)
+    fig, axs = plt.subplots(rows, cols, squeeze=False, figsize=(WIDTH_IN, 0.9 + 1.25 * rows))
+    for r in range(rows):
+        for c in range(cols):
+            ax = axs[r][c]
+            items = cells[r][c]
+            for i, it in enumerate(items):
+                y = len(items) - 1 - i
+                colour = COLORS[i % len(COLORS)]
+                has = np.isfinite(it.lower) and np.isfinite(it.upper)
+                xerr = [[max(0.0, it.value - it.lower)], [max(0.0, it.upper - it.value)]] if has else None
+                ax.errorbar([it.value], [y], xerr=xerr, fmt="o", color=colour, capsize=4,
+                            markersize=4, linewidth=1.4)
+                ax.annotate(it.note if has else f"{it.note} (no interval)".strip(), (1.0, y),
+                            xycoords=("axes fraction", "data"), xytext=(4, 0),
+                            textcoords="offset points", va="center", fontsize=7.5, color=colour)
+            ax.set_yticks(range(len(items)))
+            ax.set_yticklabels([it.label for it in reversed(items)] if c == 0 else [])
+            ax.set_ylim(-0.7, len(items) - 0.3)
+            ax.axvline(0.0, color="black", linewidth=0.6, zorder=0)
+            ax.grid(axis="y", visible=False)
+            # Tick labels in full (no offset text, which would sit on the axis label).
+            ax.xaxis.set_major_locator(MaxNLocator(5))
+            ax.xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x:.3g}"))
+            ax.tick_params(axis="x", labelsize=7.5)
+            ax.set_title(f"{column_labels[c]}: {row_labels[r]}", loc="left", fontsize=9)
+            if r == rows - 1:
+                ax.set_xlabel(xlabel)
+    fig.suptitle(title, x=0.01, ha="left", fontsize=11)
+    fig.tight_layout(w_pad=9.0)
+    _save(fig, path)
+
+
+def heat_maps(path, title, maps, vmin=-1.0, vmax=1.0, colour_label=""):
+    """Square matrices side by side: maps is [(title, labels, matrix or None)], values written
+    in the cells, one diverging colour scale from vmin to vmax; None: 'not available'."""
+    n = len(maps)
+    cols = min(n, 2)
+    rows = -(-n // cols)
+    fig, axs = plt.subplots(rows, cols, squeeze=False, figsize=(WIDTH_IN, 0.6 + 4.6 * rows),
+                            layout="constrained")
+    image = None
+    for k, ax in enumerate(axs.flat):
+        if k >= n:
+            ax.set_visible(False)
+            continue
+        name, labels, matrix = maps[k]
+        ax.set_title(name, loc="left", fontsize=9)
+        ax.grid(False)
+        if matrix is None:
+            ax.text(0.5, 0.5, "not available", ha="center", va="center", transform=ax.transAxes)
+            ax.set_xticks([])
+            ax.set_yticks([])
+            continue
+        m = np.asarray(matrix, dtype=float)
+        image = ax.imshow(np.ma.masked_invalid(m), cmap="RdBu_r", vmin=vmin, vmax=vmax)
+        ax.set_xticks(range(len(labels)))
+        ax.set_xticklabels(labels, rotation=30, ha="right")
+        ax.set_yticks(range(len(labels)))
+        ax.set_yticklabels(labels if k % cols == 0 else [])
+        for i in range(m.shape[0]):
+            for j in range(m.shape[1]):
+                text = "–" if not np.isfinite(m[i, j]) else f"{m[i, j]:.2f}"
+                strong = np.isfinite(m[i, j]) and abs(m[i, j]) > 0.6 * max(abs(vmin), abs(vmax))
+                ax.text(j, i, text, ha="center", va="center", fontsize=8,
+                        color="white" if strong else "black")
+    if image is not None:
+        bar = fig.colorbar(image, ax=axs, fraction=0.03, pad=0.02)
+        if colour_label:
+            bar.set_label(colour_label)
+    fig.suptitle(title, x=0.01, ha="left", fontsize=11)
+    _save(fig, path)
+
+
+@dataclass
+class Stems:
+    """One autocorrelation panel: lags, values, a symmetric band (NaN: none), a title."""
+    title: str
+    lags: np.ndarray
+    values: np.ndarray
+    band: float
+
+
+def stem_grid(path, title, panels, columns, xlabel, ylabel, band_label):
+    """Stem plots in a grid of `columns`, each with a dashed +-band (named in a note)."""
+    rows = -(-len(panels) // columns)
+    fig, axs = plt.subplots(rows, columns, squeeze=False, figsize=(WIDTH_IN, 1.1 + 2.9 * rows))
+    for k, ax in enumerate(axs.flat):
+        if k >= len(panels):
+            ax.set_visible(False)
+            continue
+        p = panels[k]
+        lags, vals = np.asarray(p.lags, dtype=float), np.asarray(p.values, dtype=float)
+        ok = np.isfinite(vals)
+        ax.vlines(lags[ok], 0.0, vals[ok], color=COLORS[0], linewidth=1.6)
+        ax.plot(lags[ok], vals[ok], "o", color=COLORS[0], markersize=3.5)
+        if np.isfinite(p.band) and p.band > 0:
+            for sign in (1, -1):
+                ax.axhline(sign * p.band, color=COLORS[3], linestyle="--", linewidth=0.9)
+        ax.axhline(0.0, color="black", linewidth=0.6)
+        ax.set_title(p.title, loc="left", fontsize=8.5)
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel(ylabel)
+    fig.suptitle(f"{title}   (dashed: {band_label})", x=0.01, ha="left", fontsize=11)
     fig.tight_layout()
     _save(fig, path)

@@ -1,4 +1,7 @@
-"""The CSV log sidecar of `feedtune simulate --log` (results/README.md, "CSV time series").
+"""The CSV sidecars: the log of `feedtune simulate --log` (results/README.md, "CSV time series")
+and the validation log of `feedtune identify` (load_validation_log, at the end).
+
+The simulate log:
 
 Header, then one row per logged sample:
   t, ref_x, pos_x, vel_x, force_x, command_x, ref_y, ..., command_y, contour_error,
@@ -7,6 +10,8 @@ in s, m, m/s, N. `force` is the applied force, held over [t_k, t_k + Ts) (zero-o
 `command` what reached the actuator before its limit; `vel` is the true velocity.
 """
 
+import csv
+import math
 import warnings
 
 import numpy as np
@@ -153,3 +158,75 @@ def path_indices(magnitude, max_points):
         return np.arange(n)
     stride = np.linspace(0, n - 1, max_points // 2).astype(int)
     return np.unique(np.concatenate((stride, envelope_indices(magnitude, max_points // 2))))
+
+
+# The validation log of `feedtune identify` (results/README.md, "Identification results"):
+# measured and simulated positions per held-out log and axis, long format.
+VALIDATION_COLUMNS = ("log", "axis", "t", "measured_m", "simulated_m", "residual_m")
+
+
+class ValidationSeries:
+    """One log's axis of the validation log: t [s], measured, simulated, residual [m]."""
+
+    def __init__(self, log, axis, rows):
+        self.log = log
+        self.axis = axis
+        data = np.asarray(rows, dtype=float).reshape(-1, 4)
+        self.t, self.measured, self.simulated, self.residual = (data[:, i] for i in range(4))
+
+    def __len__(self):
+        return len(self.t)
+
+
+def load_validation_log(path, where):
+    """Reads the validation log CSV: {(log index, axis name): ValidationSeries}, in file order.
+    Errors name the results file and the "validation_log_file" pointer (the document Node
+    `where`), then the CSV, its line and what is wrong."""
+
+    def bad(problem):
+        return where.error(f"validation log {path}: {problem}")
+
+    groups = {}
+    try:
+        with open(path, "r", encoding="utf-8", newline="") as f:
+            reader = csv.reader(f)
+            header = next(reader, None)
+            if header is None:
+                raise bad("empty file: no header")
+            header = [h.strip() for h in header]
+            if tuple(header) != VALIDATION_COLUMNS:
+                raise bad(f"line 1: the header must be {','.join(VALIDATION_COLUMNS)}, got "
+                          f"'{','.join(header)[:80]}'")
+            for line, row in enumerate(reader, start=2):
+                if not row:
+                    continue
+                if len(row) != len(VALIDATION_COLUMNS):
+                    raise bad(f"line {line}: {len(row)} fields, the header names {len(VALIDATION_COLUMNS)}")
+                try:
+                    log = int(row[0])
+                except ValueError:
+                    raise bad(f"line {line}, column log: '{row[0][:30]}' is not a log index") from None
+                axis = row[1].strip()
+                if log < 0 or not axis:
+                    raise bad(f"line {line}: log must be >= 0 and axis a name")
+                try:
+                    values = [float(v) for v in row[2:]]
+                except ValueError:
+                    raise bad(f"line {line}: '{','.join(row[2:])[:60]}' is not numbers") from None
+                if not math.isfinite(values[0]):
+                    raise bad(f"line {line}, column t: time must be finite")
+                groups.setdefault((log, axis), []).extend(values)
+    except OSError as e:
+        raise where.error(f"validation log {path}: cannot read: {e.strerror} (validation_log_file is "
+                          "relative to the results file's folder)") from None
+    except UnicodeDecodeError:
+        raise bad("not UTF-8 text") from None
+    except csv.Error as e:
+        raise bad(f"not a CSV table: {e}") from None
+    series = {}
+    for (log, axis), values in groups.items():
+        s = ValidationSeries(log, axis, values)
+        if np.any(np.diff(s.t) < 0):
+            raise bad(f"log {log}, axis {axis}: time must be non-decreasing")
+        series[(log, axis)] = s
+    return series

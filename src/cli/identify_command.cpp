@@ -22,7 +22,8 @@ CLI::App* register_identify(CLI::App& app, IdentifyArguments& a) {
                                    "bias) with 95% intervals from logs");
   c->add_option("logs", a.logs, "Estimation logs (CSV), fitted jointly")->required();
   c->add_option("-o,--output", a.output,
-                "Results JSON (default results/<first log stem>_identify.json)");
+                "Results JSON (default results/<first log stem>_identify.json); the validation "
+                "log, measured and simulated positions, goes beside it as <stem>_validation.csv");
   c->add_option("--validate", a.validate,
                 "Held-out logs: fit percentage only, not used to estimate");
   c->add_option("--holdout-fraction", a.holdout_fraction,
@@ -308,9 +309,33 @@ void print_summary(const IdentificationSummary& s, const std::vector<MotionLog>&
   for (const std::string& n : s.notes) fmt::print("note: {}\n", n);
 }
 
+/// The validation log must not overwrite a log being read.
+void check_not_an_input(const std::string& validation_log_path, const std::string& log_path) {
+  std::error_code ec;
+  if (std::filesystem::equivalent(validation_log_path, log_path, ec)) {
+    throw InputError("command line", "-o", validation_log_path,
+                     fmt::format("the validation log written beside the results would overwrite "
+                                 "the input log {}: choose another -o",
+                                 log_path));
+  }
+}
+
 }  // namespace
 
 int run_identify(const IdentifyArguments& a) {
+  const std::string output =
+      a.output.empty()
+          ? (std::filesystem::path("results") /
+             (std::filesystem::path(a.logs.front()).stem().string() + "_identify.json"))
+                .string()
+          : a.output;
+  // The validation log sits beside the results file: <output stem>_validation.csv.
+  const std::filesystem::path output_path(output);
+  const std::string validation_log_path =
+      (output_path.parent_path() / (output_path.stem().string() + "_validation.csv")).string();
+  for (const std::string& path : a.logs) check_not_an_input(validation_log_path, path);
+  for (const std::string& path : a.validate) check_not_an_input(validation_log_path, path);
+
   const LogFormat format = log_format(a);
   bool velocity = false;
   for (const AxisColumns& c : format.axes) velocity = velocity || !c.velocity.empty();
@@ -338,21 +363,23 @@ int run_identify(const IdentifyArguments& a) {
       throw InputError(log.file, "", "", "its axes differ from the estimation logs'");
     }
   }
-  const std::string output =
-      a.output.empty()
-          ? (std::filesystem::path("results") /
-             (std::filesystem::path(a.logs.front()).stem().string() + "_identify.json"))
-                .string()
-          : a.output;
 
   const IdentificationSummary summary = identify(estimation, validation, options);
   const nlohmann::ordered_json context =
       make_context({{"cli11", CLI11_VERSION}, {"threads", a.threads}});
-  const nlohmann::ordered_json results =
+  nlohmann::ordered_json results =
       identification_results_json(summary, estimation, validation, format, options, context);
+  // The validation log first, so the results never name a file that is not there yet; the
+  // results name it relative to their own folder (reports find it there).
+  const ValidationLog vlog = validation_log(summary, estimation, validation);
+  write_file_atomically(validation_log_path, vlog.csv);
+  results["validation_log_file"] = std::filesystem::path(validation_log_path).filename().string();
+  results["validation_log"] = vlog.description;
   write_file_atomically(output, results.dump(2) + "\n");
   if (!a.quiet) {
     print_summary(summary, estimation, options);
+    fmt::print("validation log (measured and simulated positions) written to {}\n",
+               validation_log_path);
     fmt::print("results written to {}\n", output);
   }
   return 0;

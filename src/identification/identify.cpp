@@ -14,6 +14,7 @@
 #include <limits>
 #include <memory>
 #include <stdexcept>
+#include <utility>
 
 namespace feedtune {
 
@@ -1194,13 +1195,14 @@ LogFit free_run_fit(const LogAxis& la, const AxisEstimate& e, const std::array<d
   fit.held_out = held_out;
   fit.samples = la.samples();
   const std::array<double, 2> s = state ? *state : fit_initial_state(la, e.theta, o);
-  const std::vector<double> q =
+  std::vector<double> q =
       simulate_model(o.model, e.theta.data(), s[0], s[1], la.record->force_n, la.ts);
   fit.fit_percent = fit_percent(la.record->position_m, q);
   double ss = 0.0;
   for (std::size_t k = 0; k < q.size(); ++k)
     ss += (q[k] - la.record->position_m[k]) * (q[k] - la.record->position_m[k]);
   fit.rms_error_m = std::sqrt(ss / static_cast<double>(std::max<std::size_t>(1, q.size())));
+  fit.simulated_position_m = std::move(q);
   return fit;
 }
 

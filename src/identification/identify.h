@@ -127,6 +127,9 @@ struct LogFit {
   int samples = 0;
   double fit_percent = 0.0;  ///< NaN when the simulation did not stay finite
   double rms_error_m = 0.0;
+  /// The free-running model's position at every sample of the log [m] (the first is the
+  /// fitted initial position): the `yhat` of fit_percent; measured minus this is the residual.
+  std::vector<double> simulated_position_m;
 };
 
 struct AxisIdentification {

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 namespace feedtune {
 
@@ -293,6 +294,59 @@ nlohmann::ordered_json identification_results_json(const IdentificationSummary& 
           {"plant", plant},
           {"disturbances", disturbances},
           {"uncertainty", uncertainty_json(selected, o, plant, disturbances)}};
+}
+
+ValidationLog validation_log(const IdentificationSummary& summary,
+                             const std::vector<MotionLog>& estimation,
+                             const std::vector<MotionLog>& validation, int max_rows) {
+  if (max_rows < 2) throw std::invalid_argument("validation_log: max_rows must be >= 2");
+  const EstimatorResult& selected = summary.result();
+  std::vector<const MotionLog*> logs;
+  for (const MotionLog& l : estimation) logs.push_back(&l);
+  for (const MotionLog& l : validation) logs.push_back(&l);
+  const bool held_out = !validation.empty();
+  const std::size_t first = held_out ? estimation.size() : 0;
+
+  ValidationLog out;
+  out.csv = "log,axis,t,measured_m,simulated_m,residual_m\n";
+  Json entries = Json::array();
+  for (std::size_t l = first; l < logs.size(); ++l) {
+    const MotionLog& log = *logs[l];
+    const auto n = static_cast<std::size_t>(log.samples());
+    const std::size_t every = std::max<std::size_t>(
+        1, (n + static_cast<std::size_t>(max_rows) - 1) / static_cast<std::size_t>(max_rows));
+    Json axes = Json::array();
+    std::size_t rows = 0;
+    for (std::size_t i = 0; i < selected.axes.size() && i < log.axes.size(); ++i) {
+      const AxisIdentification& a = selected.axes[i];
+      if (l >= a.fits.size() || a.fits[l].simulated_position_m.size() != n ||
+          log.axes[i].position_m.size() != n) {
+        throw std::logic_error("validation_log: the fits do not match the logs");
+      }
+      const std::vector<double>& measured = log.axes[i].position_m;
+      const std::vector<double>& simulated = a.fits[l].simulated_position_m;
+      axes.push_back(a.axis);
+      rows = 0;
+      const auto row = [&](std::size_t k) {
+        out.csv += fmt::format("{},{},{:.12g},{:.12g},{:.12g},{:.12g}\n", l, a.axis, log.time_s[k],
+                               measured[k], simulated[k], measured[k] - simulated[k]);
+        ++rows;
+      };
+      for (std::size_t k = 0; k < n; k += every) row(k);
+      if (n > 0 && (n - 1) % every != 0) row(n - 1);
+    }
+    entries.push_back({{"log", l},
+                       {"file", log.file},
+                       {"axes", axes},
+                       {"samples", n},
+                       {"every", every},
+                       {"rows", rows}});
+  }
+  out.description = {{"estimator", to_string(selected.estimator)},
+                     {"held_out", held_out},
+                     {"columns", {"log", "axis", "t", "measured_m", "simulated_m", "residual_m"}},
+                     {"logs", entries}};
+  return out;
 }
 
 }  // namespace feedtune

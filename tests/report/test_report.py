@@ -2,8 +2,9 @@
 
 The results are made here, by running the feedtune binary on shipped scenarios cut short
 (scenarios/paper000_butterfly.json and default.json at 0.5 s), on a study trimmed to 8
-short jobs (scenarios/studies/baseline_matrix.json) and on 3 short gantry learning trials
-(scenarios/gantry/paper001_circle.json). Environment:
+short jobs (scenarios/studies/baseline_matrix.json), on 3 short gantry learning trials
+(scenarios/gantry/paper001_circle.json), and by identifying the plant from two short logs of
+scenarios/identification/pd_butterfly_20khz.json (one estimation, one held out). Environment:
   FEEDTUNE_BINARY        the feedtune program (CTest passes it; default build/feedtune)
   FEEDTUNE_CHROMIUM      the browser (default /usr/bin/chromium, else chromium on PATH)
   FEEDTUNE_REPORT_KEEP   a folder to copy the reports and screenshots to, for a person to look at
@@ -34,6 +35,10 @@ SCENARIO_DURATION_S = 0.5   # short runs: the report's code paths, not the physi
 LOG_EVERY = 10
 STUDY_DURATION_S = 0.3
 TRIALS = 3
+# Identification logs: 0.4 s at 20 kHz (8000 samples, 8 shooting segments), the butterfly at
+# 1 s per period so the axes move and reverse; a different period for the held-out log.
+IDENTIFY_DURATION_S = 0.4
+IDENTIFY_PERIODS_S = {"estimation": 1.0, "validation": 0.8}
 # A blank or single-colour image has 1 or 2 colours; a plot with anti-aliased text, lines and
 # a colour bar has hundreds. Anything below this is a figure that failed to draw.
 MIN_DISTINCT_COLOURS = 16
@@ -143,6 +148,22 @@ def setUpModule():
     st = write_json(os.path.join(WORK, "batch", "study.json"), study)
     RESULTS["batch"] = os.path.join(WORK, "batch", "results.json")
     feedtune("batch", st, "-q", "--jobs", "2", "-o", RESULTS["batch"])
+    # Identification from a simulator log, validated on a held-out one; results in a subfolder,
+    # so the validation log's path is relative to them, not to the logs.
+    with open(os.path.join(SCENARIOS, "identification", "pd_butterfly_20khz.json"), encoding="utf-8") as f:
+        ident = json.load(f)
+    logs = {}
+    for role, period in IDENTIFY_PERIODS_S.items():
+        ident["duration_s"] = IDENTIFY_DURATION_S
+        ident["trajectory"] = {"kind": "butterfly", "period_s": period}
+        sc = write_json(os.path.join(WORK, "identify", f"{role}.json"), ident)
+        logs[role] = os.path.join(WORK, "identify", f"{role}.csv")
+        feedtune("simulate", sc, "-q", "-o", os.path.join(WORK, "identify", f"{role}_run.json"),
+                 "--log", logs[role])
+    RESULTS["identify_logs"] = logs
+    RESULTS["identify"] = os.path.join(WORK, "identify", "out", "ident.json")
+    feedtune("identify", logs["estimation"], "--validate", logs["validation"], "-q", "--threads", "2",
+             "-o", RESULTS["identify"])
 
 
 def tearDownModule():
@@ -231,6 +252,23 @@ def expected_simulate_images(results):
             names.add(f"{stem}_controller_signals.png")
         if "contour_error" in header and "ref_y" in header:
             names.add(f"{stem}_path_contour.png")
+    return names
+
+
+def expected_identify_images(results):
+    """The figures an identify report must have: per log of the validation log, measured and
+    simulated position and the residual; the residual histogram when it has logs; always the
+    autocorrelation, the parameter intervals and the correlation matrices."""
+    with open(results, encoding="utf-8") as f:
+        doc = json.load(f)
+    names = {"residual_autocorrelation.png", "parameters.png", "correlation.png"}
+    if doc.get("validation_log_file"):
+        entries = doc["validation_log"]["logs"]
+        if entries:
+            names.add("validation_residual_histogram.png")
+        for e in entries:
+            if e["rows"] >= 2:
+                names |= {f"validation_log{e['log']}_position.png", f"validation_log{e['log']}_residual.png"}
     return names
 
 
@@ -408,6 +446,74 @@ class TrialsReportTest(ReportFolderChecks, unittest.TestCase):
             self.assert_on_page(f"{last['rms_contour_error_um']:.4g}", text)
 
 
+class IdentifyReportTest(ReportFolderChecks, unittest.TestCase):
+    def test_validation_residuals_and_parameters(self):
+        results = RESULTS["identify"]
+        expected = expected_identify_images(results)
+        # The held-out log is logs[1] of the results.
+        self.assertIn("validation_log1_position.png", expected)
+        self.assertIn("validation_log1_residual.png", expected)
+        out = report_of("identify")
+        self.check_folder(out, expected)
+        with open(results, encoding="utf-8") as f:
+            doc = json.load(f)
+        text, _ = page_links(out)
+        cells = []
+        for cell in re.findall(r'<td class="num">([^<]+)</td>', text):
+            try:
+                cells.append(float(cell))
+            except ValueError:
+                pass
+        self.assert_on_page("Ceres Solver Report", text)
+        self.assert_on_page("Ljung-Box", text)
+        self.assert_on_page("N s/m", text)
+        for estimator in doc["estimators"]:
+            for axis in estimator["axes"]:
+                for fit in axis["fit"]:
+                    self.assert_on_page(f"{fit['fit_percent']:.6g}", text)
+                # Every bound is shown to a fraction of the interval's width.
+                for name, p in axis["parameters"].items():
+                    width = p["upper"] - p["lower"]
+                    for key in ("value", "lower", "upper"):
+                        self.assertTrue(any(abs(x - p[key]) <= 0.05 * width for x in cells),
+                                        f"{estimator['estimator']} {axis['axis']} {name} {key} {p[key]!r}")
+                    self.assert_on_page(f"{p['standard_error']:.4g}", text)
+        self.assert_on_page(json.dumps(doc["plant"]["axes"][0]["mass_kg"]), text)  # the plant block
+        self.assertNotIn("Nothing was held out", text)
+
+    def test_nothing_held_out_one_estimator(self):
+        # Equation error only, no held-out data: the validation log holds the estimation log,
+        # and the page says so.
+        folder = os.path.join(WORK, "identify_own")
+        results = os.path.join(folder, "ident.json")
+        feedtune("identify", RESULTS["identify_logs"]["estimation"], "--estimator", "equation", "-q",
+                 "-o", results)
+        expected = expected_identify_images(results)
+        self.assertIn("validation_log0_position.png", expected)
+        out = os.path.join(WORK, "reports", "identify_own")
+        r = make_report(results, out)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.check_folder(out, expected)
+        text, _ = page_links(out)
+        self.assert_on_page("Nothing was held out", text)
+        self.assertNotIn("<td>simulation error", text)
+        self.assertNotIn("simulation error segment", text)
+
+    def test_results_without_a_validation_log(self):
+        # Results of an identify that wrote no validation log: everything but those figures.
+        with open(RESULTS["identify"], encoding="utf-8") as f:
+            doc = json.load(f)
+        del doc["validation_log_file"]
+        del doc["validation_log"]
+        results = write_json(os.path.join(WORK, "identify_old", "ident.json"), doc)
+        out = os.path.join(WORK, "reports", "identify_old")
+        r = make_report(results, out)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.check_folder(out, {"residual_autocorrelation.png", "parameters.png", "correlation.png"})
+        text, _ = page_links(out)
+        self.assert_on_page("no validation log", text)
+
+
 class BadInputTest(unittest.TestCase):
     def variant(self, name, change, source="paper000"):
         """A copy of a results file (beside the original, so its logs resolve) changed by `change`."""
@@ -482,12 +588,57 @@ class BadInputTest(unittest.TestCase):
         def change(d):
             d["kind"] = "banana"
         self.assert_refused(self.variant("banana", change), "/kind", "unknown results kind",
-                            "batch, simulate, trials")
+                            "batch, identify, simulate, trials")
 
     def test_planned_kind_not_yet_reported(self):
         def change(d):
             d["kind"] = "tune"
         self.assert_refused(self.variant("tune", change), "/kind", "\"tune\"", "cannot read")
+
+    def test_identify_unknown_schema_version(self):
+        def change(d):
+            d["schema_version"] = 2
+        self.assert_refused(self.variant("ident_v2", change, "identify"), "/schema_version", "2",
+                            "unknown schema_version")
+
+    def test_malformed_identify_missing_field(self):
+        def change(d):
+            del d["estimators"][1]["axes"][0]["parameters"]["mass_kg"]["standard_error"]
+        self.assert_refused(self.variant("ident_nose", change, "identify"),
+                            "/estimators/1/axes/0/parameters/mass_kg", "missing key 'standard_error'")
+
+    def test_malformed_identify_wrong_type(self):
+        def change(d):
+            d["estimators"][0]["axes"][1]["fit"][0]["fit_percent"] = "high"
+        self.assert_refused(self.variant("ident_fit", change, "identify"),
+                            "/estimators/0/axes/1/fit/0/fit_percent", "must be a number")
+
+    def test_identify_missing_validation_log(self):
+        def change(d):
+            d["validation_log_file"] = "nowhere.csv"
+        self.assert_refused(self.variant("ident_nolog", change, "identify"), "/validation_log_file",
+                            "nowhere.csv")
+
+    def test_identify_validation_log_of_other_results(self):
+        def change(d):
+            d["validation_log"]["logs"][0]["rows"] += 1
+        self.assert_refused(self.variant("ident_rows", change, "identify"), "/validation_log_file",
+                            "belongs to other results")
+
+    def test_identify_malformed_validation_log(self):
+        folder = os.path.dirname(RESULTS["identify"])
+        with open(RESULTS["identify"], encoding="utf-8") as f:
+            log = os.path.join(folder, json.load(f)["validation_log_file"])
+        with open(log, encoding="utf-8") as src, open(os.path.join(folder, "bad_validation.csv"), "w",
+                                                      encoding="utf-8") as dst:
+            lines = src.readlines()
+            lines[5] = "1,x,0.1,oops,0,0\n"
+            dst.writelines(lines)
+
+        def change(d):
+            d["validation_log_file"] = "bad_validation.csv"
+        self.assert_refused(self.variant("ident_badlog", change, "identify"), "bad_validation.csv",
+                            "line 6", "not numbers")
 
     def test_missing_log(self):
         def change(d):
@@ -575,6 +726,9 @@ class BrowserTest(unittest.TestCase):
 
     def test_trials_page(self):
         self.check_page("trials")
+
+    def test_identify_page(self):
+        self.check_page("identify")
 
     def test_the_probe_sees_a_broken_image(self):
         # Negative control: without it, an empty probe result would pass the checks above.

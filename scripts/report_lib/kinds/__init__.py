@@ -9,17 +9,17 @@ A reporter is a module with
   write(model, out_dir, options) -> page.Page
                    draws the figures into out_dir and returns the page that shows them
 
-To report a new kind (such as the toolkit's planned `tune` and `identify` results), add
-kinds/<kind>.py with those four names and list it in REPORTERS.
+To report a new kind (such as the toolkit's planned `tune` results), add kinds/<kind>.py with
+those four names and list it in REPORTERS.
 """
 
-from . import batch, simulate, trials
+from . import batch, identify, simulate, trials
 
-REPORTERS = {m.KIND: m for m in (simulate, batch, trials)}
+REPORTERS = {m.KIND: m for m in (simulate, batch, trials, identify)}
 
-# Kinds the toolkit plans to write (README: "identification ... the tuner ... are the next
-# issues") that have no reporter yet: refused with a message that says so.
-PLANNED_KINDS = ("identify", "tune")
+# Kinds the toolkit plans to write (README: "the tuner is the next issue") that have no
+# reporter yet: refused with a message that says so.
+PLANNED_KINDS = ("tune",)
 
 
 def reporter_for(root, schema_version):

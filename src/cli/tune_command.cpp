@@ -1,0 +1,174 @@
+#include "cli/tune_command.h"
+
+#include "core/input_error.h"
+#include "io/checkpoint.h"
+#include "io/results_json.h"
+#include "tune_json.h"
+
+#include <fmt/format.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <filesystem>
+
+namespace feedtune {
+
+namespace {
+
+constexpr int kExitInterrupted = 130;
+std::atomic<bool> g_tune_interrupted{false};
+extern "C" void on_tune_sigint(int) { g_tune_interrupted = true; }
+
+/// One status line on stderr, rewritten in place: evaluations, feasible count, front size,
+/// hypervolume so far, rate and time left.
+class TuneProgress {
+ public:
+  TuneProgress(int total, int already, bool enabled)
+      : total_(total), done_(already), already_(already), enabled_(enabled), start_(std::chrono::steady_clock::now()) {}
+  void update(const Evaluation& e) {
+    ++done_;
+    feasible_ += e.feasible;
+    if (e.feasible) {
+      points_.push_back(e.objectives);
+    }
+    if (!enabled_) return;
+    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    const double rate = elapsed > 0.0 ? (done_ - already_) / elapsed : 0.0;
+    const double left = rate > 0.0 ? std::max(0, total_ - done_) / rate : 0.0;
+    fmt::print(stderr, "\r[{:>{}}/{}] feasible {} | front {} | {:.2f} eval/s | ~{:.0f} s left   ", done_,
+               std::to_string(total_).size(), total_, feasible_, non_dominated(points_).size(), rate, left);
+    std::fflush(stderr);
+  }
+  void finish() {
+    if (enabled_) fmt::print(stderr, "\n");
+  }
+
+ private:
+  int total_, done_, already_;
+  int feasible_ = 0;
+  bool enabled_;
+  std::vector<ObjectivePair> points_;
+  std::chrono::steady_clock::time_point start_;
+};
+
+void print_front(const TuningJob& job, const TuningResult& r) {
+  const std::string m0 = to_string(job.objectives[0].metric), m1 = to_string(job.objectives[1].metric);
+  fmt::print("tuning job {} ({}): {} evaluations ({} feasible), {} runs, {:.1f} s\n", job.name, job.controller_type,
+             r.archive.size(), [&] {
+               int n = 0;
+               for (const Evaluation& e : r.archive) n += e.feasible;
+               return n;
+             }(), r.runs.size(), r.wall_time_s);
+  fmt::print("front ({} points): {} {} vs {} {}\n", r.front.size(), to_string(job.objectives[0].how), m0,
+             to_string(job.objectives[1].how), m1);
+  std::string header = fmt::format("  {:>5} {:>14} {:>14}", "eval", m0.substr(0, 14), m1.substr(0, 14));
+  for (const GainSpec& s : job.free_gains.specs()) header += fmt::format(" {:>11}", s.name.substr(0, 11));
+  fmt::print("{}\n", header);
+  auto row = [&](const char* tag, int i) {
+    if (i < 0) return;
+    const Evaluation& e = r.archive[static_cast<std::size_t>(i)];
+    std::string line = fmt::format("{:<2}{:>5} {:>14.6g} {:>14.6g}", tag, i, e.objectives[0], e.objectives[1]);
+    for (const double g : e.gains) line += fmt::format(" {:>11.4g}", g);
+    fmt::print("{}\n", line);
+  };
+  for (const int i : r.front) row(i == r.knee ? "K" : "", i);
+  fmt::print("reference gains:\n");
+  row("R", r.reference);
+  if (r.reference >= 0 && !r.archive[static_cast<std::size_t>(r.reference)].feasible) {
+    fmt::print("  (the reference gains are infeasible: {})\n", r.archive[static_cast<std::size_t>(r.reference)].reason);
+  }
+  int dominating = 0;
+  if (r.reference >= 0 && r.archive[static_cast<std::size_t>(r.reference)].feasible) {
+    for (const int i : r.front) dominating += dominates(r.archive[static_cast<std::size_t>(i)].objectives,
+                                                        r.archive[static_cast<std::size_t>(r.reference)].objectives);
+  }
+  fmt::print("front points dominating the reference gains: {}\n", dominating);
+  fmt::print("hypervolume {:.6g} (reference point {:.6g}, {:.6g})\n", r.hypervolume, r.reference_point[0], r.reference_point[1]);
+}
+
+}  // namespace
+
+CLI::App* register_tune(CLI::App& app, TuneArguments& args) {
+  CLI::App* tune = app.add_subcommand("tune", "Tune a controller's gains: Pareto front of contour error vs energy");
+  tune->add_option("job", args.job, "Tuning job JSON file (tuner/README.md)")->required();
+  tune->add_option("-o,--output", args.output, "Results JSON (default results/<job name>.json)");
+  tune->add_option("--jobs", args.threads, "Threads")->check(CLI::PositiveNumber);
+  tune->add_option("--evaluations", args.evaluations, "Override the job's evaluation budget")->check(CLI::PositiveNumber);
+  tune->add_flag("--resume", args.resume, "Continue an interrupted tuning job from its checkpoint");
+  tune->add_flag("-q,--quiet", args.quiet, "Print nothing on success");
+  tune->add_flag("--progress", args.progress, "Show progress even when stderr is not a terminal");
+  return tune;
+}
+
+int run_tune(const TuneArguments& args) {
+  TuningJob job = load_tuning_job(args.job);
+  if (args.evaluations > 0) {
+    if (job.search.algorithm != SearchAlgorithm::kRandom && args.evaluations < job.search.front_points) {
+      throw InputError("command line", "--evaluations", std::to_string(args.evaluations),
+                       fmt::format("expected at least one evaluation per front point ({})", job.search.front_points));
+    }
+    job.budget.evaluations = args.evaluations;
+    job.fingerprint += fmt::format("-e{}", args.evaluations);
+  }
+  const std::string output =
+      args.output.empty() ? (std::filesystem::path("results") / (job.name + ".json")).string() : args.output;
+  const std::filesystem::path out_path(output);
+  const std::string points_file = (out_path.parent_path() / (out_path.stem().string() + "_points.json")).string();
+
+  JsonlCheckpoint checkpoint(output + ".checkpoint.jsonl", "job_fingerprint", job.fingerprint, args.resume,
+                             {{"job", job.name}});
+  TuningOptions options;
+  options.threads = args.threads;
+  options.cancel = &g_tune_interrupted;
+  for (const nlohmann::ordered_json& line : checkpoint.resumed()) {
+    try {
+      options.resumed.push_back(evaluation_from_json(line));
+    } catch (const std::invalid_argument&) {
+      break;  // a damaged record ends what can be trusted
+    }
+  }
+  const int total = job.budget.evaluations + 1;
+  if (!args.quiet) {
+    fmt::print(stderr, "tuning {} ({}, {} free gains) over {} scenario(s): {} evaluations with {}{}, {} thread(s)\n",
+               job.name, job.controller_type, job.free_gains.size(), job.scenario_set.jobs.size(), total,
+               to_string(job.search.algorithm),
+               options.resumed.empty() ? "" : fmt::format(" ({} from the checkpoint)", options.resumed.size()),
+               args.threads);
+  }
+  TuneProgress progress(total, static_cast<int>(options.resumed.size()),
+                        !args.quiet && (args.progress || isatty(STDERR_FILENO)));
+  options.on_evaluation = [&](const Evaluation& e) {
+    checkpoint.append(evaluation_to_json(job, e));
+    progress.update(e);
+  };
+  g_tune_interrupted = false;
+  std::signal(SIGINT, on_tune_sigint);
+  const TuningResult result = run_tuning(job, options);
+  std::signal(SIGINT, SIG_DFL);
+  progress.finish();
+
+  const nlohmann::ordered_json context = make_context({{"cli11", CLI11_VERSION}, {"threads", args.threads}});
+  std::string points_relative;
+  if (result.reference >= 0) {
+    write_file_atomically(points_file, chosen_points_scenario(job, result).dump(2) + "\n");
+    points_relative = std::filesystem::absolute(points_file)
+                          .lexically_relative(std::filesystem::absolute(output).parent_path())
+                          .string();
+  }
+  write_file_atomically(output, tuning_results_json(job, result, context, points_relative).dump(2) + "\n");
+  if (!args.quiet) print_front(job, result);
+  if (!result.complete) {
+    fmt::print(stderr, "interrupted after {} evaluations: partial results in {}; rerun with --resume to finish\n",
+               result.archive.size(), output);
+    return kExitInterrupted;
+  }
+  checkpoint.remove();
+  if (!args.quiet) {
+    fmt::print("results written to {}; chosen points as a scenario: {}\n", output, points_file);
+  }
+  return 0;
+}
+
+}  // namespace feedtune

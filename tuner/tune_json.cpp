@@ -1,0 +1,401 @@
+#include "tune_json.h"
+
+#include "controller/registry.h"
+#include "io/json_reader.h"
+#include "io/results_json.h"
+#include "io/scenario_json.h"
+#include "io/study_json.h"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <sstream>
+
+namespace feedtune {
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+std::string read_text(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream b;
+  b << in.rdbuf();
+  return b.str();
+}
+
+GainScale read_scale(JsonReader& r, GainScale fallback) {
+  const std::string s = r.string("scale", fallback == GainScale::kLog ? "log" : "linear", {"linear", "log"});
+  return s == "log" ? GainScale::kLog : GainScale::kLinear;
+}
+
+template <typename Spec>
+void read_metric(JsonReader& r, Spec& spec, const std::string& default_aggregate) {
+  const std::string metric = r.required_string("metric", metric_names());
+  spec.metric = metric_from_name(metric);
+  const std::string how = r.string("aggregate", default_aggregate);
+  try {
+    spec.how = aggregate_from_name(how);
+  } catch (const std::invalid_argument& e) {
+    r.fail("aggregate", e.what());
+  }
+}
+
+nlohmann::ordered_json number_or_null(double v) {
+  return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json(nullptr);
+}
+
+double number_from(const nlohmann::ordered_json& j) {
+  if (j.is_null()) return kNaN;
+  if (!j.is_number()) throw std::invalid_argument("expected a number or null");
+  return j.get<double>();
+}
+
+nlohmann::ordered_json all_gains_json(const GainVector& g) {
+  nlohmann::ordered_json out = nlohmann::ordered_json::object();
+  for (int i = 0; i < g.size(); ++i) out[g.specs()[static_cast<std::size_t>(i)].name] = g.value(i);
+  return out;
+}
+
+}  // namespace
+
+TuningJob load_tuning_job(const std::string& path) {
+  const nlohmann::json root = read_json_file(path);
+  const std::string text = read_text(path);
+  const std::string base_dir = [&] {
+    const std::string d = std::filesystem::path(path).parent_path().string();
+    return d.empty() ? std::string(".") : d;
+  }();
+  JsonReader r(root, "", path);
+  TuningJob job;
+  job.source_file = path;
+  job.fingerprint = fingerprint(text);
+  job.name = r.string("name", std::filesystem::path(path).stem().string());
+  job.description = r.string("description", "");
+
+  // Controller and its reference gains.
+  JsonReader controller = r.object("controller");
+  job.controller_type = controller.required_string("type", controller_types());
+  const nlohmann::json* fixed = nullptr;
+  if (controller.has("gains")) {
+    controller.object("gains");
+    fixed = &controller.value().at("gains");
+  }
+  job.reference_gains = GainVector(controller_gain_specs(job.controller_type));
+  apply_gains(job.reference_gains, fixed, controller.pointer("gains"), path);
+  controller.finish();
+
+  // Free gains: names, or objects narrowing bounds / changing the scale.
+  const nlohmann::json& free = r.array("free_gains");
+  if (free.empty()) r.fail("free_gains", "expected at least one gain to tune");
+  std::vector<GainSpec> specs;
+  for (std::size_t i = 0; i < free.size(); ++i) {
+    const std::string p = fmt::format("/free_gains/{}", i);
+    std::string name;
+    const nlohmann::json* entry = &free[i];
+    if (entry->is_string()) {
+      name = entry->get<std::string>();
+    } else if (!entry->is_object()) {
+      throw InputError(path, p, describe(*entry), "expected a gain name or {\"name\", \"lower\", \"upper\", \"scale\"}");
+    }
+    const int index = job.reference_gains.index(entry->is_string() ? name : entry->value("name", std::string()));
+    std::vector<std::string> names;
+    for (const GainSpec& s : job.reference_gains.specs()) names.push_back(s.name);
+    GainSpec spec;
+    if (entry->is_string()) {
+      if (index < 0) throw InputError(path, p, describe(*entry), fmt::format("expected a gain of {}: {}", job.controller_type, fmt::join(names, ", ")));
+      spec = job.reference_gains.specs()[static_cast<std::size_t>(index)];
+    } else {
+      JsonReader g(*entry, p, path);
+      name = g.required_string("name", names);
+      spec = job.reference_gains.specs()[static_cast<std::size_t>(index)];
+      spec.lower = g.number("lower", spec.lower);
+      spec.upper = g.number("upper", spec.upper);
+      spec.scale = read_scale(g, spec.scale);
+      const GainSpec& own = job.reference_gains.specs()[static_cast<std::size_t>(index)];
+      if (spec.lower < own.lower || spec.upper > own.upper || spec.lower >= spec.upper) {
+        g.fail("lower", fmt::format("expected {} <= lower < upper <= {} (the gain's admissible range)", own.lower, own.upper));
+      }
+      if (spec.scale == GainScale::kLog && spec.lower <= 0.0) g.fail("scale", "a log scale needs lower > 0");
+      g.finish();
+    }
+    for (const GainSpec& other : specs) {
+      if (other.name == spec.name) throw InputError(path, p, describe(*entry), "each gain may be listed once");
+    }
+    // The search starts at the reference value, clamped into the searched range.
+    spec.default_value = std::clamp(job.reference_gains.value(index), spec.lower, spec.upper);
+    specs.push_back(spec);
+  }
+  job.free_gains = GainVector(specs);
+
+  // Objectives (two), constraints.
+  const std::vector<std::pair<const char*, bool>> default_objectives = {{"rms_contour_error_um", true}, {"energy_net_j", false}};
+  if (r.has("objectives")) {
+    const nlohmann::json& list = r.array("objectives");
+    if (list.size() != 2) r.fail("objectives", "expected exactly two objectives (the front is two-dimensional)");
+    for (std::size_t k = 0; k < 2; ++k) {
+      JsonReader o(list[k], fmt::format("/objectives/{}", k), path);
+      read_metric(o, job.objectives[k], "mean");
+      job.objectives[k].log_scale = o.string("scale", "linear", {"linear", "log"}) == "log";
+      o.finish();
+    }
+  } else {
+    for (std::size_t k = 0; k < 2; ++k) {
+      job.objectives[k].metric = metric_from_name(default_objectives[k].first);
+      job.objectives[k].log_scale = default_objectives[k].second;
+    }
+  }
+  if (r.has("constraints")) {
+    const nlohmann::json& list = r.array("constraints");
+    for (std::size_t k = 0; k < list.size(); ++k) {
+      JsonReader o(list[k], fmt::format("/constraints/{}", k), path);
+      ConstraintSpec spec;
+      read_metric(o, spec, "worst");
+      spec.limit = o.required_number("max", NumberRule::kNonNegative);
+      o.finish();
+      job.constraints.push_back(spec);
+    }
+  }
+
+  if (r.has("budget")) {
+    JsonReader b = r.object("budget");
+    job.budget.evaluations = static_cast<int>(b.integer("evaluations", job.budget.evaluations, 1));
+    job.budget.wall_time_s = b.number("wall_time_s", 0.0, NumberRule::kNonNegative);
+    b.finish();
+  }
+  if (r.has("search")) {
+    JsonReader s = r.object("search");
+    job.search.algorithm = search_algorithm_from_name(s.string("algorithm", "bobyqa", search_algorithm_names()));
+    std::vector<std::string> local_names;
+    for (const char* n : {"bobyqa", "sbplx", "cobyla"}) local_names.emplace_back(n);
+    job.search.local_algorithm = search_algorithm_from_name(s.string("local_algorithm", "bobyqa", local_names));
+    const std::string kind = s.string("scalarization", "achievement", scalarization_names());
+    job.search.scalarization = static_cast<Scalarization>(
+        std::find(scalarization_names().begin(), scalarization_names().end(), kind) - scalarization_names().begin());
+    job.search.front_points = static_cast<int>(s.integer("front_points", job.search.front_points, 2));
+    job.search.population = static_cast<int>(s.integer("population", 0, 0));
+    s.finish();
+  } else {
+    job.search.algorithm = SearchAlgorithm::kBobyqa;
+  }
+  if (job.search.algorithm != SearchAlgorithm::kRandom && job.budget.evaluations < job.search.front_points) {
+    r.fail("budget", fmt::format("expected at least one evaluation per front point ({})", job.search.front_points));
+  }
+  if (r.has("hypervolume")) {
+    JsonReader h = r.object("hypervolume");
+    if (h.has("reference_point")) {
+      const std::vector<double> p = h.numbers("reference_point");
+      if (p.size() != 2 || !(p[0] > 0.0) || !(p[1] > 0.0)) h.fail("reference_point", "expected two positive numbers, one per objective");
+      job.reference_point = ObjectivePair{p[0], p[1]};
+    }
+    job.reference_point_factor = h.number("reference_factor", job.reference_point_factor, NumberRule::kPositive);
+    if (job.reference_point_factor <= 1.0) h.fail("reference_factor", "expected a factor > 1 (the reference gains must lie inside the box)");
+    h.finish();
+  }
+  job.seed = static_cast<std::uint64_t>(r.integer("seed", 1, 0));
+
+  // Scenario set: a study file or an inline study object, without controllers (the tuner
+  // supplies the tuned one).
+  nlohmann::json set;
+  StudySource source;
+  if (!r.has("scenario_set")) r.fail("scenario_set", "expected a study file name or an inline study object");
+  const nlohmann::json& node = root.at("scenario_set");
+  if (node.is_string()) {
+    r.string("scenario_set", "");
+    const std::filesystem::path file = std::filesystem::path(base_dir) / node.get<std::string>();
+    set = read_json_file(file.string());
+    source.file = file.string();
+    source.base_dir = file.parent_path().empty() ? "." : file.parent_path().string();
+    source.default_name = file.stem().string();
+  } else {
+    r.object("scenario_set");
+    set = node;
+    source.file = path;
+    source.pointer = "/scenario_set";
+    source.base_dir = base_dir;
+    source.default_name = job.name + "_set";
+  }
+  r.finish();
+  if (!set.is_object()) throw InputError(source.file, source.pointer, describe(set), "expected a study object");
+  if (set.contains("controllers")) {
+    throw InputError(source.file, source.pointer + "/controllers", "",
+                     "a tuning scenario set names no controllers: the job's \"controller\" is tuned on every scenario");
+  }
+  set["controllers"] = nlohmann::json::array({{{"name", "tuned"}, {"type", job.controller_type},
+                                                {"gains", nlohmann::json(all_gains_json(job.reference_gains))}}});
+  source.fingerprint = job.fingerprint;
+  job.scenario_set = parse_study(set, source);
+
+  for (const ObjectiveSpec& o : job.objectives) {
+    if (!needs_contour(o.metric)) continue;
+    for (const BatchJob& j : job.scenario_set.jobs) {
+      if (j.scenario.nominal.axis_count() < 2) {
+        throw InputError(path, "/objectives", to_string(o.metric),
+                         fmt::format("contour metrics need two axes; scenario {} has {}", j.index, j.scenario.nominal.axis_count()));
+      }
+    }
+  }
+  // A run past a worst-case bound is infeasible whatever follows: stop it there.
+  for (const ConstraintSpec& c : job.constraints) {
+    if (c.how.kind != Aggregate::Kind::kWorst) continue;
+    for (BatchJob& j : job.scenario_set.jobs) {
+      AbortBounds& a = j.scenario.options.abort;
+      if (c.metric == Metric::kMaxContourErrorUm) a.max_contour_error_m = std::min(a.max_contour_error_m, c.limit * 1e-6);
+      if (c.metric == Metric::kSaturationTimeS) a.max_saturation_time_s = std::min(a.max_saturation_time_s, c.limit);
+      if (c.metric == Metric::kMaxAbsErrorUm) a.max_tracking_error_m = std::min(a.max_tracking_error_m, c.limit * 1e-6);
+    }
+  }
+  return job;
+}
+
+nlohmann::ordered_json evaluation_to_json(const TuningJob& job, const Evaluation& e) {
+  nlohmann::ordered_json gains = nlohmann::ordered_json::object();
+  for (std::size_t i = 0; i < e.gains.size(); ++i) gains[job.free_gains.specs()[i].name] = e.gains[i];
+  nlohmann::ordered_json constraints = nlohmann::ordered_json::array();
+  for (const double v : e.constraints) constraints.push_back(number_or_null(v));
+  return {{"run", e.run},
+          {"index", e.index},
+          {"x", e.x},
+          {"gains", gains},
+          {"status", e.status},
+          {"reason", e.reason},
+          {"objectives", {number_or_null(e.objectives[0]), number_or_null(e.objectives[1])}},
+          {"constraints", constraints},
+          {"completed_fraction", e.completed_fraction},
+          {"wall_time_s", e.wall_time_s}};
+}
+
+Evaluation evaluation_from_json(const nlohmann::ordered_json& j) {
+  try {
+    Evaluation e;
+    e.run = j.at("run").get<int>();
+    e.index = j.at("index").get<int>();
+    e.x = j.at("x").get<std::vector<double>>();
+    for (auto it = j.at("gains").begin(); it != j.at("gains").end(); ++it) e.gains.push_back(it->get<double>());
+    e.status = j.at("status").get<std::string>();
+    e.reason = j.at("reason").get<std::string>();
+    e.feasible = e.status == "feasible";
+    const auto& o = j.at("objectives");
+    e.objectives = {number_from(o.at(0)), number_from(o.at(1))};
+    for (const auto& c : j.at("constraints")) e.constraints.push_back(number_from(c));
+    e.completed_fraction = j.at("completed_fraction").get<double>();
+    e.wall_time_s = j.at("wall_time_s").get<double>();
+    return e;
+  } catch (const nlohmann::json::exception& ex) {
+    throw std::invalid_argument(fmt::format("malformed evaluation record: {}", ex.what()));
+  }
+}
+
+namespace {
+
+nlohmann::ordered_json point_json(const TuningJob& job, const TuningResult& r, int index) {
+  if (index < 0) return nullptr;
+  const Evaluation& e = r.archive[static_cast<std::size_t>(index)];
+  const Evaluator evaluator(job);
+  return {{"evaluation", index},
+          {"objectives", {number_or_null(e.objectives[0]), number_or_null(e.objectives[1])}},
+          {"status", e.status},
+          {"gains", all_gains_json(evaluator.gains_at(e.x))}};
+}
+
+}  // namespace
+
+nlohmann::ordered_json tuning_results_json(const TuningJob& job, const TuningResult& r,
+                                           const nlohmann::ordered_json& context, const std::string& points_file) {
+  nlohmann::ordered_json free = nlohmann::ordered_json::array();
+  for (int i = 0; i < job.free_gains.size(); ++i) {
+    const GainSpec& s = job.free_gains.specs()[static_cast<std::size_t>(i)];
+    free.push_back({{"name", s.name}, {"lower", s.lower}, {"upper", s.upper},
+                    {"scale", s.scale == GainScale::kLog ? "log" : "linear"}, {"reference", s.default_value}, {"unit", s.unit}});
+  }
+  nlohmann::ordered_json objectives = nlohmann::ordered_json::array();
+  for (const ObjectiveSpec& o : job.objectives) {
+    objectives.push_back({{"metric", to_string(o.metric)}, {"aggregate", to_string(o.how)}, {"scale", o.log_scale ? "log" : "linear"}});
+  }
+  nlohmann::ordered_json constraints = nlohmann::ordered_json::array();
+  for (const ConstraintSpec& c : job.constraints) {
+    constraints.push_back({{"metric", to_string(c.metric)}, {"aggregate", to_string(c.how)}, {"max", c.limit}});
+  }
+  nlohmann::ordered_json scenarios = nlohmann::ordered_json::array();
+  for (const BatchJob& j : job.scenario_set.jobs) scenarios.push_back({{"index", j.index}, {"labels", j.scenario.description}});
+  nlohmann::ordered_json runs = nlohmann::ordered_json::array();
+  for (const TuningRun& run : r.runs) {
+    runs.push_back({{"id", run.id}, {"role", run.role}, {"t", run.t}, {"algorithm", run.algorithm}, {"budget", run.budget},
+                    {"evaluations", run.evaluations}, {"best_value", number_or_null(run.best_value)},
+                    {"best_evaluation", run.best_evaluation}, {"message", run.message}});
+  }
+  nlohmann::ordered_json evaluations = nlohmann::ordered_json::array();
+  int feasible = 0;
+  for (const Evaluation& e : r.archive) {
+    evaluations.push_back(evaluation_to_json(job, e));
+    feasible += e.feasible;
+  }
+  double evaluated_time = 0.0;
+  for (const Evaluation& e : r.archive) evaluated_time += e.wall_time_s;
+  const int fresh = static_cast<int>(r.archive.size()) - r.replayed;
+  return {{"schema_version", kResultsSchemaVersion},
+          {"kind", "tune"},
+          {"context", context},
+          {"job",
+           {{"name", job.name},
+            {"description", job.description},
+            {"file", job.source_file},
+            {"fingerprint", job.fingerprint},
+            {"controller", job.controller_type},
+            {"reference_gains", all_gains_json(job.reference_gains)},
+            {"free_gains", free},
+            {"objectives", objectives},
+            {"constraints", constraints},
+            {"budget", {{"evaluations", job.budget.evaluations}, {"wall_time_s", job.budget.wall_time_s}}},
+            {"search",
+             {{"algorithm", to_string(job.search.algorithm)},
+              {"local_algorithm", to_string(job.search.local_algorithm)},
+              {"scalarization", scalarization_names()[static_cast<std::size_t>(job.search.scalarization)]},
+              {"front_points", job.search.front_points},
+              {"population", job.search.population}}},
+            {"seed", job.seed},
+            {"scenario_set", {{"name", job.scenario_set.name}, {"file", job.scenario_set.source_file}, {"scenarios", scenarios}}}}},
+          {"complete", r.complete},
+          {"wall_time_exhausted", r.wall_time_exhausted},
+          {"wall_time_s", r.wall_time_s},
+          {"evaluations_count", r.archive.size()},
+          {"feasible_count", feasible},
+          {"replayed_count", r.replayed},
+          {"evaluations_per_s", r.wall_time_s > 0.0 && fresh > 0 ? fresh / r.wall_time_s : 0.0},
+          {"mean_evaluation_s", r.archive.empty() ? 0.0 : evaluated_time / static_cast<double>(r.archive.size())},
+          {"reference_point", {r.reference_point[0], r.reference_point[1]}},
+          {"hypervolume", r.hypervolume},
+          {"hypervolume_history", r.hypervolume_history},
+          {"front", r.front},
+          {"points",
+           {{"reference", point_json(job, r, r.reference)},
+            {"knee", point_json(job, r, r.knee)},
+            {"most_accurate", point_json(job, r, r.most_accurate)},
+            {"most_frugal", point_json(job, r, r.most_frugal)}}},
+          {"points_scenario_file", points_file},
+          {"runs", runs},
+          {"evaluations", evaluations}};
+}
+
+nlohmann::json chosen_points_scenario(const TuningJob& job, const TuningResult& r) {
+  nlohmann::json doc = nlohmann::json::parse(job.scenario_set.jobs.front().document);
+  doc["name"] = job.name + "_points";
+  doc["description"] = fmt::format("Chosen points of tuning job {} ({}) on scenario 0 of its set ({}).", job.name,
+                                   job.controller_type, job.scenario_set.jobs.front().scenario.description);
+  nlohmann::json controllers = nlohmann::json::array();
+  const Evaluator evaluator(job);
+  const std::vector<std::pair<const char*, int>> chosen = {
+      {"reference", r.reference}, {"knee", r.knee}, {"most_accurate", r.most_accurate}, {"most_frugal", r.most_frugal}};
+  for (const auto& [name, index] : chosen) {
+    if (index < 0) continue;
+    const GainVector g = evaluator.gains_at(r.archive[static_cast<std::size_t>(index)].x);
+    controllers.push_back({{"name", name}, {"type", job.controller_type}, {"gains", nlohmann::json(all_gains_json(g))}});
+  }
+  doc["controllers"] = controllers;
+  return doc;
+}
+
+}  // namespace feedtune
