@@ -1,6 +1,7 @@
 // Batch engine: study expansion, thread-count independence, early abort, resume after
 // SIGKILL and SIGINT, CSV, and rerunning one job alone.
 
+#include "cli_support.h"
 #include "core/input_error.h"
 #include "io/study_json.h"
 
@@ -50,35 +51,9 @@ int run(const std::vector<std::string>& args, const std::string& log = "/dev/nul
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
-// Starts feedtune in the background and returns its pid.
-pid_t start(const std::vector<std::string>& args) {
-  const pid_t pid = fork();
-  if (pid == 0) {
-    std::vector<char*> argv;
-    std::string binary = FEEDTUNE_BINARY;
-    argv.push_back(binary.data());
-    std::vector<std::string> copy = args;
-    for (std::string& a : copy) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    std::freopen("/dev/null", "w", stdout);
-    std::freopen("/dev/null", "w", stderr);
-    execv(binary.c_str(), argv.data());
-    _exit(127);
-  }
-  return pid;
-}
-
-int count_lines(const std::string& file) {
-  std::ifstream in(file);
-  int n = 0;
-  for (std::string line; std::getline(in, line);) ++n;
-  return n;
-}
-
-nlohmann::json read(const std::string& file) {
-  std::ifstream in(file);
-  return nlohmann::json::parse(in);
-}
+using feedtune::testing::count_lines;
+using feedtune::testing::start_feedtune;
+nlohmann::json read(const std::string& file) { return feedtune::testing::read_json(file); }
 
 // The results without the fields that depend on time or load.
 std::string comparable(nlohmann::json j) {
@@ -231,7 +206,7 @@ TEST_F(BatchTest, ResumeAfterSigkillEqualsUninterruptedRun) {
   const std::string study = write("slow.json", slow_study());
   ASSERT_EQ(run({"batch", study, "-q", "--jobs", "2", "-o", path("full.json")}), 0);
   const std::string out = path("killed.json");
-  const pid_t pid = start({"batch", study, "-q", "--jobs", "2", "-o", out});
+  const pid_t pid = start_feedtune({"batch", study, "-q", "--jobs", "2", "-o", out});
   const std::string checkpoint = out + ".checkpoint.jsonl";
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
   while (count_lines(checkpoint) < 4 && std::chrono::steady_clock::now() < deadline) {
@@ -256,7 +231,7 @@ TEST_F(BatchTest, ResumeAfterSigkillEqualsUninterruptedRun) {
 TEST_F(BatchTest, SigintWritesFinishedJobsAndResumes) {
   const std::string study = write("slow.json", slow_study());
   const std::string out = path("interrupted.json");
-  const pid_t pid = start({"batch", study, "-q", "--jobs", "1", "-o", out});
+  const pid_t pid = start_feedtune({"batch", study, "-q", "--jobs", "1", "-o", out});
   const std::string checkpoint = out + ".checkpoint.jsonl";
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
   while (count_lines(checkpoint) < 3 && std::chrono::steady_clock::now() < deadline) {

@@ -1,6 +1,8 @@
 // System tests through the feedtune binary: every shipped scenario runs, bad input gets one
 // clear error and exit code 2, and no output file is left behind or half-overwritten.
 
+#include "cli_support.h"
+
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
@@ -16,43 +18,12 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct CommandResult {
-  int exit_code = -1;
-  std::string output;  // stdout and stderr together
-};
+using feedtune::testing::CommandResult;
+using feedtune::testing::run_feedtune;
 
-CommandResult run_feedtune(const std::string& args) {
-  const std::string command = std::string(FEEDTUNE_BINARY) + " " + args + " 2>&1";
-  CommandResult r;
-  FILE* pipe = popen(command.c_str(), "r");
-  if (!pipe) return r;
-  char buffer[4096];
-  while (std::fgets(buffer, sizeof buffer, pipe)) r.output += buffer;
-  const int status = pclose(pipe);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
-
-class CliTest : public ::testing::Test {
+class CliTest : public feedtune::testing::ScratchDirTest {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("feedtune_cli_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string write(const std::string& name, const std::string& text) {
-    const fs::path p = dir_ / name;
-    std::ofstream(p) << text;
-    return p.string();
-  }
-
- public:
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
-
- protected:
-  fs::path dir_;
+  CliTest() : ScratchDirTest("feedtune_cli_") {}
 };
 
 // A valid minimal scenario to mutate; short so each bad-input case is cheap.

@@ -19,6 +19,8 @@
 #include "test_support.h"
 
 #include <fmt/format.h>
+#include "cli_support.h"
+
 #include <gtest/gtest.h>
 
 #include <sys/wait.h>
@@ -612,27 +614,14 @@ TEST(IdentificationTest, ValidationLogCarriesTheHeldOutFreeRun) {
 // `feedtune identify` end to end. FEEDTUNE_IDENTIFY_BINARY may point at another build of the
 // program (the subcommand's development driver); by default it is the feedtune under test.
 
-struct CommandResult {
-  int exit_code = -1;
-  std::string output;
-};
+using feedtune::testing::CommandResult;
 
 std::string binary() {
   const char* override_path = std::getenv("FEEDTUNE_IDENTIFY_BINARY");
   return override_path ? override_path : FEEDTUNE_BINARY;
 }
 
-CommandResult run_feedtune(const std::string& args, const std::string& program = binary()) {
-  const std::string command = program + " " + args + " 2>&1";
-  CommandResult r;
-  FILE* pipe = popen(command.c_str(), "r");
-  if (!pipe) return r;
-  char buffer[4096];
-  while (std::fgets(buffer, sizeof buffer, pipe)) r.output += buffer;
-  const int status = pclose(pipe);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+CommandResult run_feedtune(const std::string& args) { return feedtune::testing::run_feedtune(args, binary()); }
 
 class IdentifyCliTest : public ::testing::Test {
  protected:
@@ -725,9 +714,8 @@ TEST_F(IdentifyCliTest, MapsARealMachineLayout) {
 TEST_F(IdentifyCliTest, TheShippedScenarioLogIdentifies) {
   const std::string scenario =
       std::string(FEEDTUNE_SOURCE_DIR) + "/scenarios/identification/pd_butterfly_20khz.json";
-  const CommandResult sim = run_feedtune(
-      "simulate " + scenario + " -q -o " + path("run.json") + " --log " + path("run.csv"),
-      FEEDTUNE_BINARY);
+  const CommandResult sim = feedtune::testing::run_feedtune(
+      "simulate " + scenario + " -q -o " + path("run.json") + " --log " + path("run.csv"));
   ASSERT_EQ(sim.exit_code, 0) << sim.output;
   const CommandResult r = run_feedtune("identify " + path("run.csv") +
                                        " -q --estimator equation -o " + path("id.json"));

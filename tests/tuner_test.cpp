@@ -207,9 +207,7 @@ TEST(Tuner, GlobalSearchesBeatRandomSearchAtEqualBudget) {
   TuningOptions options;
   options.threads = 2;
   const double random_hv = run_tuning(zdt1_job("random", 400, 8), kZdt1, options).hypervolume;
-  // ISRES and ESCH are left out: 50 evaluations per subproblem is less than one of their
-  // default populations (20 (n + 1) = 60), so at this budget they are random search.
-  for (const char* algorithm : {"crs2", "mlsl", "direct_l", "bobyqa", "sbplx", "cobyla"}) {
+  for (const char* algorithm : {"crs2", "isres", "esch", "mlsl", "direct_l", "bobyqa", "sbplx", "cobyla"}) {
     const double hv = run_tuning(zdt1_job(algorithm, 400, 8), kZdt1, options).hypervolume;
     EXPECT_GT(hv, random_hv) << algorithm << " " << hv << " vs random " << random_hv;
     std::printf("zdt1, 400 evaluations: %-9s hypervolume %.5f (random %.5f, true %.5f)\n", algorithm, hv, random_hv,

@@ -20,6 +20,9 @@ std::vector<double> Evaluator::reference_x() const {
 }
 
 std::vector<double> Evaluator::free_values_at(const std::vector<double>& x) const {
+  // The reference point maps back to the job's exact values (a log-scale round trip is off
+  // in the last bits, and a user compares the reference gains by eye).
+  if (x == reference_x()) return job_.free_gains.values();
   GainVector free = job_.free_gains;
   for (int i = 0; i < free.size(); ++i) free.set_normalized(i, x[static_cast<std::size_t>(i)]);
   return free.values();

@@ -102,6 +102,19 @@ struct OptDeleter {
 };
 using OptHandle = std::unique_ptr<std::remove_pointer_t<nlopt_opt>, OptDeleter>;
 
+// NLopt's default populations (CRS2 10 (n + 1), ISRES 20 (n + 1), ESCH 40) assume budgets of
+// thousands; one subproblem of a front gets tens. Below four generations' worth the
+// population shrinks to a quarter of the budget, never under n + 2 (CRS2 needs n + 1 points
+// for its simplex reflections). 0: keep NLopt's default.
+int automatic_population(SearchAlgorithm a, unsigned n, int budget) {
+  int standard = 0;
+  if (a == SearchAlgorithm::kCrs2) standard = 10 * static_cast<int>(n + 1);
+  if (a == SearchAlgorithm::kIsres) standard = 20 * static_cast<int>(n + 1);
+  if (a == SearchAlgorithm::kEsch) standard = 40;
+  if (standard == 0 || budget >= 4 * standard) return 0;
+  return std::max(static_cast<int>(n) + 2, budget / 4);
+}
+
 SearchResult random_search(const SearchProblem& p) {
   SearchResult r;
   r.best_value = std::numeric_limits<double>::infinity();
@@ -173,7 +186,11 @@ SearchResult minimize(const SearchProblem& p) {
   nlopt_set_min_objective(opt.get(), objective_trampoline, &context);
   nlopt_set_maxeval(opt.get(), p.max_evaluations);
   if (!is_global(p.algorithm)) nlopt_set_xtol_rel(opt.get(), p.x_tolerance);
-  if (p.population > 0) nlopt_set_population(opt.get(), static_cast<unsigned>(p.population));
+  if (p.population > 0) {
+    nlopt_set_population(opt.get(), static_cast<unsigned>(p.population));
+  } else if (const int pop = automatic_population(p.algorithm, n, p.max_evaluations); pop > 0) {
+    nlopt_set_population(opt.get(), static_cast<unsigned>(pop));
+  }
   // Local searches start with steps of a tenth of the box (NLopt's default is a heuristic on
   // the bounds that can be half of it).
   if (!is_global(p.algorithm)) nlopt_set_initial_step1(opt.get(), 0.1);

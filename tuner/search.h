@@ -49,7 +49,9 @@ struct SearchProblem {
   std::vector<double> start;  ///< x0 in [0, 1]^n (local algorithms start here)
   int max_evaluations = 100;  ///< budget of objective calls (>= 1)
   double x_tolerance = 1e-6;  ///< relative x tolerance of local searches on the unit box
-  int population = 0;         ///< CRS2/ISRES/ESCH population; 0: NLopt's default
+  /// CRS2/ISRES/ESCH population; 0: automatic (NLopt's default when the budget is at least
+  /// four populations, else a quarter of the budget, at least n + 2).
+  int population = 0;
   std::uint64_t seed = 1;     ///< NLopt's (thread-local) generator, and the random search
   SearchObjective objective;
   /// Used natively by supports_constraints() algorithms; others never call it (the objective

@@ -30,7 +30,7 @@ struct TuningSearch {
   SearchAlgorithm local_algorithm = SearchAlgorithm::kBobyqa;  ///< MLSL's local search
   Scalarization scalarization = Scalarization::kAchievement;
   int front_points = 6;  ///< scalarised subproblems (the two anchors included), >= 2
-  int population = 0;    ///< 0: NLopt's default
+  int population = 0;    ///< 0: automatic (search.h)
 };
 
 struct TuningBudget {

@@ -68,9 +68,9 @@ def write_report(reporter, model, out_dir, options):
     tmp = tempfile.mkdtemp(prefix=".report-", dir=parent)
     try:
         page = reporter.write(model, tmp, options)
-        missing = [f for f in page.images if not os.path.isfile(os.path.join(tmp, f))]
+        missing = [f for f in page.images + page.files if not os.path.isfile(os.path.join(tmp, f))]
         if missing:
-            raise RuntimeError(f"internal error: the page references images not drawn: {missing}")
+            raise RuntimeError(f"internal error: the page references files not written: {missing}")
         with open(os.path.join(tmp, "index.html"), "w", encoding="utf-8") as f:
             f.write(page.render(f"written by scripts/report on {time.strftime('%Y-%m-%d %H:%M:%S')} "
                                 f"from {model.results_path}"))

@@ -64,6 +64,7 @@ class Page:
         self.title = title
         self.parts = []
         self.images = []   # file names the page references, in order
+        self.files = []    # other files of the folder the page links to
         self.sections = []  # (anchor, title) for the contents list
 
     def heading(self, text, level=2, anchor=None):
@@ -105,6 +106,12 @@ class Page:
         self.parts.append(
             f'<figure><img src="{html.escape(filename)}" alt="{html.escape(caption)}" loading="eager">'
             f"<figcaption>{html.escape(caption)}</figcaption></figure>")
+
+    def link_paragraph(self, before, filename, text, after=""):
+        """A paragraph with a link to a file of the report folder (relative path)."""
+        self.files.append(filename)
+        self.parts.append(f'<p>{html.escape(before)}<a href="{html.escape(filename)}">{html.escape(text)}</a>'
+                          f"{html.escape(after)}</p>")
 
     def preformatted(self, text):
         """Text shown as is, in a monospaced block (solver reports, JSON to copy)."""

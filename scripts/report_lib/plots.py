@@ -2,11 +2,13 @@
 
 Builders: stacked time-series panels sharing the time axis, a path coloured by contour-error
 magnitude, grouped bar charts and metric panels; for identification, histograms, interval
-(forest) charts, correlation heat maps and autocorrelation stems. Long series are decimated
+(forest) charts, correlation heat maps and autocorrelation stems; for tuning, the objective
+space with the Pareto front, a step history over run bands, and gains along the front. Long series are decimated
 with an envelope (per-bucket min and max) before plotting, so a 400 000-sample log plots as
 fast as a short one and spikes and chattering stay visible.
 """
 
+import math
 from dataclasses import dataclass, field
 
 import matplotlib
@@ -436,5 +438,286 @@ def stem_grid(path, title, panels, columns, xlabel, ylabel, band_label):
         ax.set_xlabel(xlabel)
         ax.set_ylabel(ylabel)
     fig.suptitle(f"{title}   (dashed: {band_label})", x=0.01, ha="left", fontsize=11)
+    fig.tight_layout()
+    _save(fig, path)
+
+
+# ---------------------------------------------------------------------------------------
+# Tuning figures
+
+
+@dataclass
+class PointGroup:
+    """Evaluations drawn alike in objective space (one run's feasible points, or the
+    infeasible ones with objectives)."""
+    label: str
+    colour: str
+    x: list
+    y: list
+    marker: str = "o"
+
+
+@dataclass
+class Mark:
+    """A labelled point of the front (kind: a key of MARK_STYLES)."""
+    label: str
+    x: float
+    y: float
+    kind: str
+
+
+MARK_STYLES = {
+    "reference": {"marker": "D", "color": "black", "markersize": 8},
+    "knee": {"marker": "*", "color": "#d62728", "markersize": 17},
+    "most_accurate": {"marker": "^", "color": "#2ca02c", "markersize": 10},
+    "most_frugal": {"marker": "v", "color": "#9467bd", "markersize": 10},
+}
+# Label offsets in points. Nothing lies below and left of a front (nothing dominates it), so
+# the knee's label goes there; the extreme points' labels go beside them, away from each other,
+# and the reference gains' (usually dominated, above the front) up and right.
+MARK_OFFSETS = {"reference": (12, 10), "knee": (-14, -18), "most_accurate": (12, 12), "most_frugal": (10, -18)}
+# Log axes spanning fewer decades than this get plain numbers at 1, 2, 3, 5 per decade; fewer
+# than LOG_LABEL_ALL_DECADES, at every tick.
+LOG_LABEL_MAX_DECADES = 2.5
+LOG_LABEL_ALL_DECADES = 0.6
+# Mark labels: font size [pt], and the estimate of their box that keeps them apart (average
+# character width and line height, in font sizes, with the label's padding).
+LABEL_FONT_PT = 8
+LABEL_CHAR_WIDTH = 0.6
+LABEL_LINE_HEIGHT = 1.6
+FRONT_STYLE = {"color": "black", "linewidth": 1.4}
+SCATTER_SIZE = 22
+
+
+def _readable_log_axis(axis):
+    """Numbers on a log axis that spans few decades (matplotlib would label one or two powers
+    of ten): plain numbers at 1, 2, 3 and 5 per decade, or at every tick within one decade."""
+    lo, hi = sorted(axis.get_view_interval())
+    if not (lo > 0 and hi > lo):
+        return
+    decades = math.log10(hi / lo)
+    if decades >= LOG_LABEL_MAX_DECADES:
+        return
+    keep = None if decades < LOG_LABEL_ALL_DECADES else (2, 3, 5)
+
+    def minor(v, _):
+        if v <= 0:
+            return ""
+        lead = round(v / 10 ** math.floor(math.log10(v) + 1e-9), 6)
+        return f"{v:.3g}" if keep is None or lead in keep else ""
+    axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:.3g}"))
+    axis.set_minor_formatter(FuncFormatter(minor))
+
+
+def _staircase(fx, fy):
+    """The attainment line of a minimised two-objective front sorted by the first objective:
+    from each point right to the next one's first objective, then down to it."""
+    xs, ys = [], []
+    for i, (x, y) in enumerate(zip(fx, fy)):
+        if i:
+            xs.append(x)
+            ys.append(fy[i - 1])
+        xs.append(x)
+        ys.append(y)
+    return xs, ys
+
+
+def objective_space(path, title, xlabel, ylabel, logx, logy, groups, front, marks, reference_point, notes,
+                    empty_note=""):
+    """Two minimised objectives: every PointGroup as a scatter, the front (list of (f0, f1)
+    sorted by f0) as a staircase with the area it dominates up to reference_point shaded, the
+    reference point as a +, the Marks labelled; `notes` are text-only legend entries (counts of
+    what is not drawn)."""
+    fig, ax = plt.subplots(figsize=(WIDTH_IN, 6.2))
+    for g in groups:
+        style = {"marker": g.marker, "s": SCATTER_SIZE, "zorder": 2}
+        if g.marker == "x":
+            style.update(linewidths=1.2, s=SCATTER_SIZE * 1.3)
+        else:
+            style.update(edgecolors="white", linewidths=0.4, alpha=0.85)
+        ax.scatter(g.x, g.y, color=g.colour, label=g.label, **style)
+    if front:
+        fx = [p[0] for p in front]
+        fy = [p[1] for p in front]
+        sx, sy = _staircase(fx, fy)
+        ax.plot(sx, sy, label=f"Pareto front ({len(front)} points)", zorder=3, **FRONT_STYLE)
+        if reference_point is not None:
+            r0, r1 = reference_point
+            inside = [(x, y) for x, y in front if x < r0 and y < r1]
+            if inside:
+                ix, iy = _staircase([p[0] for p in inside], [p[1] for p in inside])
+                poly_x = [ix[0], *ix, r0, r0]
+                poly_y = [r1, *iy, iy[-1], r1]
+                ax.fill(poly_x, poly_y, color="#1f77b4", alpha=0.10, zorder=1, label="dominated area (hypervolume)")
+                ax.plot([ix[0], ix[0]], [r1, iy[0]], linestyle=":", zorder=3, **FRONT_STYLE)
+                ax.plot([ix[-1], r0], [iy[-1], iy[-1]], linestyle=":", zorder=3, **FRONT_STYLE)
+    if reference_point is not None:
+        ax.plot([reference_point[0]], [reference_point[1]], linestyle="none", marker="+", color="black",
+                markersize=14, markeredgewidth=2, zorder=4, label="hypervolume reference point")
+    # Marks at the same point (the knee of a two-point front is an extreme point) share one
+    # label; each keeps its marker, later ones smaller on top.
+    placed = []
+    for m in marks:
+        same = next((p for p in placed if p[0] == (m.x, m.y)), None)
+        if same is None:
+            placed.append(((m.x, m.y), [m]))
+        else:
+            same[1].append(m)
+    for (x, y), group in placed:
+        for k, m in enumerate(group):
+            style = dict(MARK_STYLES.get(m.kind, {"marker": "o", "color": "black", "markersize": 8}))
+            style["markersize"] *= 0.7 ** k
+            ax.plot([x], [y], linestyle="none", markeredgecolor="black", markeredgewidth=0.8, zorder=5 + k,
+                    label=m.label, **style)
+    for note in notes:
+        ax.plot([], [], linestyle="none", label=note)
+    if empty_note:
+        ax.text(0.5, 0.92, empty_note, transform=ax.transAxes, ha="center", fontsize=10, color="#a00")
+    if logx:
+        ax.set_xscale("log")
+    if logy:
+        ax.set_yscale("log")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.margins(0.08)
+    for on, axis in ((logx, ax.xaxis), (logy, ax.yaxis)):
+        if on:
+            _readable_log_axis(axis)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7.5)
+    ax.set_title(title, loc="left")
+    fig.tight_layout()
+    # Labels last, on the final layout (they take no part in it): each at the first offset
+    # that keeps it inside the axes and off the labels already placed.
+    taken = []
+    for (x, y), group in placed:
+        first = group[0]
+        colour = MARK_STYLES.get(first.kind, {}).get("color", "black") if len(group) == 1 else "black"
+        text = " = ".join(m.label for m in group)
+        dx, dy = _label_offset(ax, (x, y), text, MARK_OFFSETS.get(first.kind, (10, 10)), taken)
+        label = ax.annotate(text, (x, y), xytext=(dx, dy), textcoords="offset points", fontsize=LABEL_FONT_PT,
+                            color=colour, zorder=8, ha="right" if dx < 0 else "left",
+                            va="top" if dy < 0 else "bottom",
+                            arrowprops={"arrowstyle": "-", "color": colour, "linewidth": 0.7},
+                            bbox={"boxstyle": "round,pad=0.2", "facecolor": "white", "edgecolor": "none",
+                                  "alpha": 0.8})
+        label.set_in_layout(False)
+    _save(fig, path)
+
+
+def _label_offset(ax, xy, text, preferred, taken):
+    """An offset [points] for a label of `text` at data point xy: the preferred one, else its
+    mirror images, else shifted by whole label heights, whichever first keeps the label's
+    (estimated) box inside the axes and clear of the boxes in `taken` (which gets this one)."""
+    scale = ax.figure.dpi / 72.0
+    width = len(text) * LABEL_FONT_PT * LABEL_CHAR_WIDTH * scale
+    height = LABEL_FONT_PT * LABEL_LINE_HEIGHT * scale
+    px, py = ax.transData.transform(xy)
+    frame = ax.bbox
+    dx, dy = preferred
+    step = LABEL_FONT_PT * LABEL_LINE_HEIGHT
+    candidates = [(sx * dx, sy * dy) for sy in (1, -1) for sx in (1, -1)]
+    candidates += [(sx * dx, sy * (abs(dy) + k * step)) for k in (1, 2, 3) for sy in (1, -1) for sx in (1, -1)]
+
+    def box(offset):
+        x = px + offset[0] * scale
+        y = py + offset[1] * scale
+        x0 = x - width if offset[0] < 0 else x
+        y0 = y - height if offset[1] < 0 else y
+        return x0, y0, x0 + width, y0 + height
+
+    def fits(b):
+        inside = b[0] >= frame.x0 and b[2] <= frame.x1 and b[1] >= frame.y0 and b[3] <= frame.y1
+        return inside and not any(b[0] < t[2] and t[0] < b[2] and b[1] < t[3] and t[1] < b[3] for t in taken)
+
+    chosen = next((c for c in candidates if fits(box(c))), candidates[0])
+    taken.append(box(chosen))
+    return chosen
+
+
+def step_history(path, title, x, y, xlabel, ylabel, spans, note=""):
+    """A value after each step (drawn as steps), over background bands (start, end, label,
+    colour) that say which run each step belongs to."""
+    fig, ax = plt.subplots(figsize=(WIDTH_IN, 4.2))
+    for start, end, label, colour in spans:
+        ax.axvspan(start - 0.5, end + 0.5, color=colour, alpha=0.13, linewidth=0, label=label, zorder=0)
+    ax.plot(x, y, drawstyle="steps-post", color="black", linewidth=1.4, zorder=2, label="hypervolume")
+    ax.plot(x, y, linestyle="none", marker="o", markersize=2.5, color="black", zorder=2)
+    ax.set_xlim(-0.5, max(0.5, len(x) - 0.5))
+    ax.set_ylim(bottom=0.0)
+    ax.margins(y=0.08)
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7.5)
+    ax.set_title(title, loc="left")
+    if note:
+        ax.set_title(note, loc="right", fontsize=8, color="#444")
+    fig.tight_layout()
+    _save(fig, path)
+
+
+@dataclass
+class GainPanel:
+    """One gain's values along the front, its reference value and bounds."""
+    ylabel: str
+    values: list
+    logy: bool
+    reference: float
+    bounds: tuple
+
+
+def gains_along_front(path, title, xlabel, logx, x, panels, normalised, marks):
+    """One panel per GainPanel (values against x, the front's first objective), then one with
+    every gain normalised to [0, 1] (normalised: [(name, values)]); marks: (kind, label,
+    position on the front) drawn in every panel."""
+    n = len(panels) + 1
+    cols = 1 if n <= 3 else (2 if n <= 12 else 3)
+    rows = -(-n // cols)
+    fig, axs = plt.subplots(rows, cols, squeeze=False, sharex=True,
+                            figsize=(WIDTH_IN, 0.9 + (PANEL_HEIGHT_IN + 0.2) * rows))
+    x = np.asarray(x, dtype=float)
+
+    def draw_marks(ax, values, legend):
+        for kind, label, i in marks:
+            style = MARK_STYLES.get(kind, {"marker": "o", "color": "black", "markersize": 8})
+            ax.plot([x[i]], [values[i]], linestyle="none", markeredgecolor="black", markeredgewidth=0.6,
+                    zorder=4, label=label if legend else None, **style)
+
+    flat = list(axs.flat)
+    for k, (ax, p) in enumerate(zip(flat, panels)):
+        v = np.asarray(p.values, dtype=float)
+        ax.plot(x, v, color=COLORS[0], marker="o", markersize=3.5, linewidth=1.1, zorder=3)
+        draw_marks(ax, v, legend=k == 0)
+        if np.isfinite(p.reference):
+            ax.axhline(p.reference, label="reference" if k == 0 else None, zorder=1, **REFERENCE_STYLE)
+        for b in p.bounds:
+            if np.isfinite(b):
+                ax.axhline(b, color="#777", linestyle=":", linewidth=0.9, zorder=1)
+        if p.logy:
+            ax.set_yscale("log")
+        ax.set_ylabel(p.ylabel)
+        if k == 0:
+            ax.legend(loc="best", fontsize=7)
+    ax = flat[len(panels)]
+    for i, (name, values) in enumerate(normalised):
+        ax.plot(x, values, color=COLORS[(i + 1) % len(COLORS)], marker="o", markersize=3, linewidth=1.0,
+                label=name)
+    ax.set_ylim(-0.05, 1.05)
+    ax.set_ylabel("normalised gain (0 lower, 1 upper)")
+    ax.legend(loc="best", fontsize=7, ncol=min(4, max(1, len(normalised) // 6 + 1)))
+    for ax in flat[n:]:
+        ax.set_visible(False)
+    for ax, p in zip(flat[:n], [*panels, None]):
+        if logx:
+            ax.set_xscale("log")
+        if p is not None and p.logy:
+            _readable_log_axis(ax.yaxis)
+    if logx:
+        _readable_log_axis(flat[0].xaxis)
+    for c in range(cols):
+        last = max(r for r in range(rows) if r * cols + c < n)
+        axs[last][c].set_xlabel(xlabel)
+        axs[last][c].tick_params(labelbottom=True)
+    fig.suptitle(title, x=0.01, ha="left", fontsize=11)
     fig.tight_layout()
     _save(fig, path)

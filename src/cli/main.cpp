@@ -4,6 +4,8 @@
 // 1 any other failure (I/O, internal error).
 
 #include "cli/identify_command.h"
+#include "cli/identify_gantry_command.h"
+#include "cli/tune_command.h"
 #include "controller/registry.h"
 #include "core/input_error.h"
 #include "io/batch_results.h"
@@ -174,9 +176,25 @@ int run_batch_command(const BatchArguments& args) {
   return 0;
 }
 
-int run_trials_command(const std::string& path, std::string output, bool quiet) {
-  const GantryScenario s = load_gantry_scenario(path);
-  if (output.empty()) output = (std::filesystem::path("results") / (s.name + ".json")).string();
+struct TrialsArguments {
+  std::string scenario, output, log;
+  int log_every = 1, log_trial = 0;
+  bool quiet = false;
+};
+
+int run_trials_command(const TrialsArguments& args) {
+  GantryScenario s = load_gantry_scenario(args.scenario);
+  const bool quiet = args.quiet;
+  const std::string output =
+      args.output.empty() ? (std::filesystem::path("results") / (s.name + ".json")).string() : args.output;
+  if (!args.log.empty()) {
+    s.options.log_every = args.log_every;
+    s.options.log_trial = args.log_trial;
+    if (args.log_trial > s.options.trials) {
+      throw InputError("command line", "--log-trial", std::to_string(args.log_trial),
+                       fmt::format("the scenario runs {} trials", s.options.trials));
+    }
+  }
   std::vector<GantryRun> runs(s.controllers.size());
   // Controllers are independent: one per thread.
 #pragma omp parallel for schedule(dynamic, 1)
@@ -184,7 +202,18 @@ int run_trials_command(const std::string& path, std::string output, bool quiet) 
     runs[i] = run_gantry_trials(s.plant, *s.trajectory, s.controllers[i].name, s.controllers[i].type,
                                 s.controllers[i].gains, s.options);
   }
-  const nlohmann::ordered_json results = gantry_results_json(s, runs, make_context({{"cli11", CLI11_VERSION}}));
+  nlohmann::ordered_json results = gantry_results_json(s, runs, make_context({{"cli11", CLI11_VERSION}}));
+  if (!args.log.empty()) {
+    // Logs first, named relative to the results file's folder, as for simulate --log.
+    const std::filesystem::path results_dir = std::filesystem::absolute(output).parent_path();
+    for (std::size_t i = 0; i < runs.size(); ++i) {
+      const std::string file = log_path_for(args.log, runs[i].controller, runs.size() > 1);
+      write_file_atomically(file, time_series_csv(runs[i].log));
+      results["runs"][i]["log_file"] = std::filesystem::absolute(file).lexically_relative(results_dir).string();
+      results["runs"][i]["log_every"] = args.log_every;
+      results["runs"][i]["logged_trial"] = runs[i].logged_trial;
+    }
+  }
   write_file_atomically(output, results.dump(2) + "\n");
   if (quiet) return 0;
   fmt::print("gantry trials {} ({}, {} trials)\n", s.name, s.trajectory->name(), s.options.trials);
@@ -241,15 +270,25 @@ int main(int argc, char** argv) {
   batch->add_flag("-q,--quiet", batch_args.quiet, "Print nothing on success");
   batch->add_flag("--progress", batch_args.progress, "Show progress even when stderr is not a terminal");
 
-  std::string trials_path, trials_output;
-  bool trials_quiet = false;
+  TrialsArguments trials_args;
   CLI::App* trials = app.add_subcommand("trials", "Run paper 001's gantry controllers over learning trials");
-  trials->add_option("scenario", trials_path, "Gantry trial JSON file")->required();
-  trials->add_option("-o,--output", trials_output, "Results JSON (default results/<name>.json)");
-  trials->add_flag("-q,--quiet", trials_quiet, "Print nothing on success");
+  trials->add_option("scenario", trials_args.scenario, "Gantry trial JSON file")->required();
+  trials->add_option("-o,--output", trials_args.output, "Results JSON (default results/<name>.json)");
+  trials->add_option("--log", trials_args.log,
+                     "Write one trial's CSV time series (encoders, motor forces, true state; one file per controller)");
+  trials->add_option("--log-every", trials_args.log_every, "Keep every n-th sample in the log")
+      ->check(CLI::PositiveNumber);
+  trials->add_option("--log-trial", trials_args.log_trial, "The trial to log, 1-based (default: the last)")
+      ->check(CLI::PositiveNumber);
+  trials->add_flag("-q,--quiet", trials_args.quiet, "Print nothing on success");
 
   IdentifyArguments identify_args;
   CLI::App* identify = register_identify(app, identify_args);
+  IdentifyGantryArguments identify_gantry_args;
+  CLI::App* identify_gantry = register_identify_gantry(app, identify_gantry_args);
+
+  TuneArguments tune_args;
+  CLI::App* tune = register_tune(app, tune_args);
 
   std::string gains_type;
   CLI::App* gains = app.add_subcommand("gains", "List a controller type's gains and bounds");
@@ -266,8 +305,10 @@ int main(int argc, char** argv) {
     if (simulate->parsed()) return run_simulate(scenario_path, output, log_path, log_every, quiet);
     if (gains->parsed()) return run_gains(gains_type);
     if (batch->parsed()) return run_batch_command(batch_args);
-    if (trials->parsed()) return run_trials_command(trials_path, trials_output, trials_quiet);
+    if (trials->parsed()) return run_trials_command(trials_args);
     if (identify->parsed()) return run_identify(identify_args);
+    if (identify_gantry->parsed()) return run_identify_gantry(identify_gantry_args);
+    if (tune->parsed()) return run_tune(tune_args);
   } catch (const InputError& e) {
     std::cerr << "feedtune: error: " << e.what() << "\n";
     return kExitInputError;

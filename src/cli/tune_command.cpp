@@ -96,6 +96,8 @@ CLI::App* register_tune(CLI::App& app, TuneArguments& args) {
   tune->add_option("-o,--output", args.output, "Results JSON (default results/<job name>.json)");
   tune->add_option("--jobs", args.threads, "Threads")->check(CLI::PositiveNumber);
   tune->add_option("--evaluations", args.evaluations, "Override the job's evaluation budget")->check(CLI::PositiveNumber);
+  tune->add_option("--algorithm", args.algorithm, "Override the job's search algorithm (e.g. random, for a yardstick)")
+      ->check(CLI::IsMember(search_algorithm_names()));
   tune->add_flag("--resume", args.resume, "Continue an interrupted tuning job from its checkpoint");
   tune->add_flag("-q,--quiet", args.quiet, "Print nothing on success");
   tune->add_flag("--progress", args.progress, "Show progress even when stderr is not a terminal");
@@ -104,6 +106,10 @@ CLI::App* register_tune(CLI::App& app, TuneArguments& args) {
 
 int run_tune(const TuneArguments& args) {
   TuningJob job = load_tuning_job(args.job);
+  if (!args.algorithm.empty()) {
+    job.search.algorithm = search_algorithm_from_name(args.algorithm);
+    job.fingerprint += "-a" + args.algorithm;
+  }
   if (args.evaluations > 0) {
     if (job.search.algorithm != SearchAlgorithm::kRandom && args.evaluations < job.search.front_points) {
       throw InputError("command line", "--evaluations", std::to_string(args.evaluations),

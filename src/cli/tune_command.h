@@ -22,6 +22,7 @@ struct TuneArguments {
   std::string output;    ///< default results/<job name>.json
   int threads = 1;
   int evaluations = 0;   ///< > 0: overrides the job's budget
+  std::string algorithm; ///< non-empty: overrides the job's search algorithm
   bool resume = false;
   bool quiet = false;
   bool progress = false;

@@ -140,13 +140,10 @@ struct GantryTerms {
   bool stiffness = true;
 };
 
-/// q'' of the gantry for carriage motor forces F = [F1, F2, Fy] [N] and generalised
-/// disturbance forces h [N, N m, N] (added on the left like the paper's h).
+/// Coriolis and centripetal vector c(q, q') of an inertia g = gantry_inertia(p, q):
+/// c_i = sum_jk (dM_ij/dq_k - 1/2 dM_jk/dq_i) q'_j q'_k.
 template <typename T>
-Vector3T<T> gantry_acceleration(const GantryParametersT<T>& p, const Vector3T<T>& q, const Vector3T<T>& qd,
-                                const Vector3T<T>& force, const Vector3T<T>& h, const GantryTerms& terms = {}) {
-  using std::tanh;
-  const GantryInertia<T> g = gantry_inertia(p, q);
+Vector3T<T> gantry_coriolis(const GantryInertia<T>& g, const Vector3T<T>& qd) {
   Vector3T<T> coriolis = Vector3T<T>::Zero();
   for (int i = 0; i < 3; ++i) {
     for (int j = 0; j < 3; ++j) {
@@ -155,22 +152,79 @@ Vector3T<T> gantry_acceleration(const GantryParametersT<T>& p, const Vector3T<T>
       }
     }
   }
-  const Matrix3T<T> jac = gantry_jacobian(p, q);
-  const Vector3T<T> xd = jac * qd;
-  Vector3T<T> rhs = jac.transpose() * force - coriolis - h;
-  if (terms.damping) {
-    const Vector3T<T> carriage_viscous(p.mu_k1 * xd[0], p.mu_k2 * xd[1], p.mu_ky * xd[2]);
-    rhs -= jac.transpose() * carriage_viscous;
-    rhs[1] -= (p.mu_tau1 + p.mu_tau2) * qd[1];
-  }
+  return coriolis;
+}
+
+/// Carriage friction forces [N] at carriage velocities xd: viscous mu_k xd and Coulomb
+/// L tanh(xd / v_s), each as `terms` selects.
+template <typename T>
+Vector3T<T> gantry_carriage_friction(const GantryParametersT<T>& p, const Vector3T<T>& xd,
+                                     const GantryTerms& terms = {}) {
+  using std::tanh;
+  Vector3T<T> f = Vector3T<T>::Zero();
+  if (terms.damping) f += Vector3T<T>(p.mu_k1 * xd[0], p.mu_k2 * xd[1], p.mu_ky * xd[2]);
   if (terms.friction) {
     const T vs = T(p.friction_velocity_scale);
-    const Vector3T<T> coulomb(p.coulomb1 * tanh(xd[0] / vs), p.coulomb2 * tanh(xd[1] / vs),
-                              p.coulomb_y * tanh(xd[2] / vs));
-    rhs -= jac.transpose() * coulomb;
+    f += Vector3T<T>(p.coulomb1 * tanh(xd[0] / vs), p.coulomb2 * tanh(xd[1] / vs), p.coulomb_y * tanh(xd[2] / vs));
   }
+  return f;
+}
+
+/// q'' of the gantry for carriage motor forces F = [F1, F2, Fy] [N] and generalised
+/// disturbance forces h [N, N m, N] (added on the left like the paper's h).
+template <typename T>
+Vector3T<T> gantry_acceleration(const GantryParametersT<T>& p, const Vector3T<T>& q, const Vector3T<T>& qd,
+                                const Vector3T<T>& force, const Vector3T<T>& h, const GantryTerms& terms = {}) {
+  const GantryInertia<T> g = gantry_inertia(p, q);
+  const Matrix3T<T> jac = gantry_jacobian(p, q);
+  const Vector3T<T> xd = jac * qd;
+  Vector3T<T> rhs = jac.transpose() * (force - gantry_carriage_friction(p, xd, terms)) - gantry_coriolis(g, qd) - h;
+  if (terms.damping) rhs[1] -= (p.mu_tau1 + p.mu_tau2) * qd[1];
   if (terms.stiffness) rhs[1] -= (p.k_tau1 + p.k_tau2) * q[1];
   return g.m.ldlt().solve(rhs);
+}
+
+/// Inverse dynamics: the motor forces F = [F1, F2, Fy] [N] that give the acceleration qdd at
+/// (q, qd) with generalised disturbance h, from J^T F = M q'' + c + D_tau q' + K q + h +
+/// J^T f(x'):  F = J^-T (M q'' + c + D_tau q' + K q + h) + f(x'), where D_tau q' and K q act on
+/// Theta only and f is the carriage friction. J^T is inverted in closed form (it is
+/// invertible while cos Theta != 0): a torque tau on Theta is +-tau / (L_ca cos Theta) on the
+/// two X carriages. Linear in every friction, flexure and mass parameter (identification's
+/// equation error).
+template <typename T>
+Vector3T<T> gantry_motor_forces(const GantryParametersT<T>& p, const Vector3T<T>& q, const Vector3T<T>& qd,
+                                const Vector3T<T>& qdd, const Vector3T<T>& h, const GantryTerms& terms = {}) {
+  using std::cos;
+  using std::sin;
+  const GantryInertia<T> g = gantry_inertia(p, q);
+  Vector3T<T> generalised = g.m * qdd + gantry_coriolis(g, qd) + h;
+  if (terms.damping) generalised[1] += (p.mu_tau1 + p.mu_tau2) * qd[1];
+  if (terms.stiffness) generalised[1] += (p.k_tau1 + p.k_tau2) * q[1];
+  // Solve J^T w = generalised: rows [1 1 0], [L/2 c, -L/2 c, -Y s], [0 0 c].
+  const T c = cos(q[1]), s = sin(q[1]);
+  const T wy = generalised[2] / c;
+  const T difference = (generalised[1] + q[2] * s * wy) / (p.l_ca / T(2) * c);
+  const Vector3T<T> w((generalised[0] + difference) / T(2), (generalised[0] - difference) / T(2), wy);
+  return w + gantry_carriage_friction(p, Vector3T<T>(gantry_jacobian(p, q) * qd), terms);
+}
+
+/// One classical RK4 step of length h of the state (q, q') with the motor force held and no
+/// disturbance: the step `run_gantry_trials` takes (`substeps` of them per sample), shared
+/// with identification so that both integrate the same dynamics, stage for stage.
+template <typename T>
+void gantry_rk4_step(const GantryParametersT<T>& p, Vector3T<T>& q, Vector3T<T>& qd, const Vector3T<T>& force,
+                     double h, const GantryTerms& terms = {}) {
+  const Vector3T<T> zero = Vector3T<T>::Zero();
+  const Vector3T<T> k1q = qd;
+  const Vector3T<T> k1v = gantry_acceleration<T>(p, q, qd, force, zero, terms);
+  const Vector3T<T> q2 = q + (0.5 * h) * k1q, k2q = qd + (0.5 * h) * k1v;
+  const Vector3T<T> k2v = gantry_acceleration<T>(p, q2, k2q, force, zero, terms);
+  const Vector3T<T> q3 = q + (0.5 * h) * k2q, k3q = qd + (0.5 * h) * k2v;
+  const Vector3T<T> k3v = gantry_acceleration<T>(p, q3, k3q, force, zero, terms);
+  const Vector3T<T> q4 = q + h * k3q, k4q = qd + h * k3v;
+  const Vector3T<T> k4v = gantry_acceleration<T>(p, q4, k4q, force, zero, terms);
+  q = q + (h / 6.0) * (k1q + 2.0 * k2q + 2.0 * k3q + k4q);
+  qd = qd + (h / 6.0) * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
 }
 
 /// Kinetic plus flexure potential energy [J].

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <random>
 #include <stdexcept>
 
 namespace feedtune {
@@ -93,6 +94,15 @@ std::vector<double> learning_update(const std::vector<double>& learned, const st
   return next;
 }
 
+std::vector<std::string> gantry_log_columns() {
+  std::vector<std::string> columns = {"t"};
+  for (const char* c : {"x1", "x2", "y"}) {
+    for (const char* signal : {"ref_", "pos_", "force_", "command_"}) columns.push_back(std::string(signal) + c);
+  }
+  for (const char* q : {"q_X", "q_Theta", "q_Y", "qd_X", "qd_Theta", "qd_Y"}) columns.emplace_back(q);
+  return columns;
+}
+
 namespace {
 
 struct Plant6 {
@@ -106,6 +116,11 @@ GantryRun run_gantry_trials(const GantryParameters& p, const Trajectory& path, c
   if (!(o.sample_time_s > 0.0) || o.substeps < 1 || o.trials < 1) {
     throw std::invalid_argument("gantry trials: need sample time > 0, substeps >= 1, trials >= 1");
   }
+  if (o.log_every < 0 || o.log_trial < 0 || o.log_trial > o.trials) {
+    throw std::invalid_argument(fmt::format("gantry trials: log_every {} must be >= 0 and log_trial {} in [0, trials = {}]",
+                                            o.log_every, o.log_trial, o.trials));
+  }
+  if (!(o.sensor.noise_std_m >= 0.0)) throw std::invalid_argument("gantry trials: encoder noise must be >= 0");
   const double ts = o.sample_time_s;
   const double duration = o.duration_s > 0.0 ? o.duration_s : path.duration();
   const auto n = static_cast<std::size_t>(std::llround(duration / ts));
@@ -116,6 +131,16 @@ GantryRun run_gantry_trials(const GantryParameters& p, const Trajectory& path, c
   const double alpha_v = 1.0 - std::exp(-2.0 * std::numbers::pi * o.sensor.velocity_filter_hz * ts);
   const double res = o.sensor.encoder_resolution_m;
   const auto quantise = [&](double x) { return res > 0.0 ? res * std::round(x / res) : x; };
+  std::mt19937_64 engine(o.seed);
+  std::normal_distribution<double> unit_noise(0.0, 1.0);
+  const auto measure = [&](double x) {
+    return quantise(o.sensor.noise_std_m > 0.0 ? x + o.sensor.noise_std_m * unit_noise(engine) : x);
+  };
+  const int log_trial = o.log_trial > 0 ? o.log_trial : o.trials;
+  GantryRun run;
+  run.controller = name;
+  run.type = type;
+  if (o.log_every > 0) run.log.columns = gantry_log_columns();
 
   // Original references of the carriages at the samples: x1 = x2 = x_ref, y = y_ref.
   std::vector<double> ref[3], ref_vel[3], learned[3], measured[3];
@@ -133,12 +158,24 @@ GantryRun run_gantry_trials(const GantryParameters& p, const Trajectory& path, c
     ref_vel[2][k] = s.velocity[1];
   }
 
-  GantryRun run;
-  run.controller = name;
-  run.type = type;
   const double h = ts / o.substeps;
-  const GantryTerms all_terms;
   for (int trial = 0; trial < o.trials; ++trial) {
+    const bool logging = o.log_every > 0 && trial < log_trial;
+    if (logging) {
+      run.log.values.clear();
+      run.logged_trial = trial + 1;
+    }
+    Eigen::Vector3d force = Eigen::Vector3d::Zero(), command = Eigen::Vector3d::Zero();
+    double y[3] = {};
+    const auto log_row = [&](double t, std::size_t k, const Plant6& state) {
+      std::vector<double>& v = run.log.values;
+      v.push_back(t);
+      for (int c = 0; c < 3; ++c) {
+        for (const double value : {ref[c][k], y[c], force[c], command[c]}) v.push_back(value);
+      }
+      for (int i = 0; i < 3; ++i) v.push_back(state.q[i]);
+      for (int i = 0; i < 3; ++i) v.push_back(state.qd[i]);
+    };
     TrialMetrics m;
     Plant6 x{Eigen::Vector3d(ref[0][0], 0.0, ref[2][0]), Eigen::Vector3d::Zero()};
     double gamma[3] = {gamma0, gamma0, gamma0};
@@ -164,20 +201,22 @@ GantryRun run_gantry_trials(const GantryParameters& p, const Trajectory& path, c
       sum_contour2 += cp.signed_distance * cp.signed_distance;
       m.max_contour_error_m = std::max(m.max_contour_error_m, std::abs(cp.signed_distance));
       ++samples;
-      if (k == n) break;
+      for (int c = 0; c < 3; ++c) y[c] = measure(carriages[c]);
+      if (k == n) {
+        if (logging) log_row(t, k, x);
+        break;
+      }
 
       // Sensors and control at t_k; the command is held over [t_k, t_k + Ts].
-      Eigen::Vector3d force;
       bool saturated_any = false;
       for (int c = 0; c < 3; ++c) {
-        const double y = quantise(carriages[c]);
-        measured[c][k] = y;
-        vel_est[c] += alpha_v * ((y - last_pos[c]) / ts - vel_est[c]);
-        last_pos[c] = y;
+        measured[c][k] = y[c];
+        vel_est[c] += alpha_v * ((y[c] - last_pos[c]) / ts - vel_est[c]);
+        last_pos[c] = y[c];
         // The learned offset's rate by central differences (it is Q-filtered, so smooth).
         const std::size_t kp = std::min(k + 1, n), km = k == 0 ? 0 : k - 1;
         const double learned_rate = (learned[c][kp] - learned[c][km]) / (static_cast<double>(kp - km) * ts);
-        const double e = y - (ref[c][k] + learned[c][k]);
+        const double e = y[c] - (ref[c][k] + learned[c][k]);
         const double de = vel_est[c] - (ref_vel[c][k] + learned_rate);
         const double s = unit * (lambda * e + de);
         sum_s2[c] += s * s;
@@ -189,6 +228,7 @@ GantryRun run_gantry_trials(const GantryParameters& p, const Trajectory& path, c
         const bool saturated = u != u_raw || f != o.actuators.force_constant_n_per_v * u;
         saturated_any = saturated_any || saturated;
         force[c] = f;
+        command[c] = u_raw;
         m.command_energy_v2s += u * u * ts;
         // Adaptation, frozen while saturated (anti-windup); Gamma stays >= 0.
         if (!saturated) {
@@ -199,14 +239,10 @@ GantryRun run_gantry_trials(const GantryParameters& p, const Trajectory& path, c
         }
       }
       if (saturated_any) m.saturation_time_s += ts;
+      if (logging && k % static_cast<std::size_t>(o.log_every) == 0) log_row(t, k, x);
       for (int sub = 0; sub < o.substeps; ++sub) {
-        const auto f = [&](const Plant6& s) {
-          return Plant6{s.qd, gantry_acceleration<double>(p, s.q, s.qd, force, Eigen::Vector3d::Zero(), all_terms)};
-        };
-        const auto add = [](const Plant6& u, double kk, const Plant6& v) { return Plant6{u.q + kk * v.q, u.qd + kk * v.qd}; };
         const Eigen::Vector3d xd_before = gantry_jacobian<double>(p, x.q) * x.qd;
-        const Plant6 k1 = f(x), k2 = f(add(x, 0.5 * h, k1)), k3 = f(add(x, 0.5 * h, k2)), k4 = f(add(x, h, k3));
-        x = Plant6{x.q + h / 6.0 * (k1.q + 2 * k2.q + 2 * k3.q + k4.q), x.qd + h / 6.0 * (k1.qd + 2 * k2.qd + 2 * k3.qd + k4.qd)};
+        gantry_rk4_step<double>(p, x.q, x.qd, force, h);
         const Eigen::Vector3d xd_after = gantry_jacobian<double>(p, x.q) * x.qd;
         m.energy_mechanical_j += 0.5 * h * force.dot(xd_before + xd_after);
       }

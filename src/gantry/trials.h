@@ -19,6 +19,7 @@
 
 #include "core/gain_vector.h"
 #include "gantry/gantry_plant.h"
+#include "sim/simulator.h"
 #include "trajectory/trajectory.h"
 
 #include <cstdint>
@@ -44,8 +45,11 @@ struct LearningOptions {
   double q_cutoff_hz = 40.0;     ///< Q filter cutoff [Hz]
 };
 
+/// Carriage encoders: y = quantise(x + noise), round to the nearest count; white Gaussian noise
+/// from an engine seeded with TrialOptions::seed (continuing from trial to trial).
 struct GantrySensor {
   double encoder_resolution_m = 0.5e-6;
+  double noise_std_m = 0.0;            ///< white position noise before quantisation [m]
   double velocity_filter_hz = 1000.0;  ///< first-order low-pass on the differenced position
 };
 
@@ -57,8 +61,21 @@ struct TrialOptions {
   GantrySensor sensor;
   GantryActuators actuators;
   LearningOptions learning;
-  std::uint64_t seed = 1;
+  std::uint64_t seed = 1;  ///< encoder noise engine
+  /// > 0: record one trial's time series (GantryRun::log), every n-th sample and the last.
+  int log_every = 0;
+  /// The trial to record, 1-based; 0: the last. If the run ends earlier (a trial diverged),
+  /// the last trial run is recorded.
+  int log_trial = 0;
 };
+
+/// Columns of GantryRun::log, one row per recorded sample t_k: t [s]; per carriage x1, x2, y:
+/// ref_* (the path's carriage reference, without the learned offset) [m], pos_* (the encoder
+/// reading the controller used) [m], force_* (the motor force applied over [t_k, t_k+1)) [N],
+/// command_* (the command before the actuator's limits) [V]; then the true state q_X [m],
+/// q_Theta [rad], q_Y [m] and qd_X [m/s], qd_Theta [rad/s], qd_Y [m/s]. The last row
+/// (t = duration) repeats the last force and command.
+std::vector<std::string> gantry_log_columns();
 
 /// Metrics of one trial (paper 001 Tables II-V, plus contour error and energy).
 struct TrialMetrics {
@@ -79,11 +96,13 @@ struct GantryRun {
   std::string controller;
   GantryControllerType type;
   std::vector<TrialMetrics> trials;
+  TimeSeries log;        ///< with TrialOptions::log_every > 0 (gantry_log_columns)
+  int logged_trial = 0;  ///< 1-based trial in `log`; 0 without a log
 };
 
 /// Runs `options.trials` trials of one controller on the path (the end effector follows
 /// trajectory; carriages x1 = x2 = x_ref, y = y_ref). Learning carries over between trials
-/// for C1 and C3.
+/// for C1 and C3. Throws std::invalid_argument for unusable options.
 GantryRun run_gantry_trials(const GantryParameters& plant, const Trajectory& path, const std::string& name,
                             GantryControllerType type, const GainVector& gains, const TrialOptions& options);
 

@@ -11,7 +11,46 @@
 namespace feedtune {
 
 namespace {
+
 constexpr double kUm = 1e6;
+
+/// The keys of a `gantry` block and the parameters they set, in the order they are written.
+std::vector<std::pair<const char*, double*>> gantry_fields(GantryParameters& p) {
+  return {{"m1_kg", &p.m1}, {"m2_kg", &p.m2}, {"m_ca_kg", &p.m_ca}, {"l_ca_m", &p.l_ca}, {"w_ca_m", &p.w_ca},
+          {"m_e_kg", &p.m_e}, {"l_e_m", &p.l_e}, {"k_tau1_n_m_per_rad", &p.k_tau1}, {"k_tau2_n_m_per_rad", &p.k_tau2},
+          {"mu_tau1_n_m_s_per_rad", &p.mu_tau1}, {"mu_tau2_n_m_s_per_rad", &p.mu_tau2},
+          {"mu_k1_n_s_per_m", &p.mu_k1}, {"mu_k2_n_s_per_m", &p.mu_k2}, {"mu_ky_n_s_per_m", &p.mu_ky},
+          {"coulomb1_n", &p.coulomb1}, {"coulomb2_n", &p.coulomb2}, {"coulomb_y_n", &p.coulomb_y},
+          {"friction_velocity_scale_m_per_s", &p.friction_velocity_scale}};
+}
+
+}  // namespace
+
+GantryParameters read_gantry_parameters(JsonReader& g) {
+  GantryParameters p;
+  for (const auto& [key, field] : gantry_fields(p)) {
+    const bool must_be_positive = std::string(key).find("_kg") != std::string::npos ||
+                                  std::string(key).find("_m") == std::string(key).size() - 2 ||
+                                  std::string(key) == "friction_velocity_scale_m_per_s";
+    *field = g.number(key, *field, must_be_positive ? NumberRule::kPositive : NumberRule::kNonNegative);
+  }
+  g.finish();
+  return p;
+}
+
+nlohmann::ordered_json gantry_parameters_json(const GantryParameters& parameters) {
+  GantryParameters p = parameters;
+  nlohmann::ordered_json j = nlohmann::ordered_json::object();
+  for (const auto& [key, field] : gantry_fields(p)) j[key] = *field;
+  return j;
+}
+
+GantryParameters load_gantry_parameters(const std::string& path) {
+  const nlohmann::json doc = read_json_file(path);
+  JsonReader r(doc, "", path);
+  if (!r.has("gantry")) r.fail("gantry", "expected a `gantry` block (a gantry trial file or an identify-gantry result)");
+  JsonReader g = r.object("gantry");
+  return read_gantry_parameters(g);
 }
 
 GantryScenario load_gantry_scenario(const std::string& path) {
@@ -31,21 +70,7 @@ GantryScenario load_gantry_scenario(const std::string& path) {
   s.trajectory = read_trajectory(r.object("trajectory"), base.empty() ? "." : base);
   if (r.has("gantry")) {
     JsonReader g = r.object("gantry");
-    GantryParameters& p = s.plant;
-    const std::pair<const char*, double*> fields[] = {
-        {"m1_kg", &p.m1}, {"m2_kg", &p.m2}, {"m_ca_kg", &p.m_ca}, {"l_ca_m", &p.l_ca}, {"w_ca_m", &p.w_ca},
-        {"m_e_kg", &p.m_e}, {"l_e_m", &p.l_e}, {"k_tau1_n_m_per_rad", &p.k_tau1}, {"k_tau2_n_m_per_rad", &p.k_tau2},
-        {"mu_tau1_n_m_s_per_rad", &p.mu_tau1}, {"mu_tau2_n_m_s_per_rad", &p.mu_tau2},
-        {"mu_k1_n_s_per_m", &p.mu_k1}, {"mu_k2_n_s_per_m", &p.mu_k2}, {"mu_ky_n_s_per_m", &p.mu_ky},
-        {"coulomb1_n", &p.coulomb1}, {"coulomb2_n", &p.coulomb2}, {"coulomb_y_n", &p.coulomb_y},
-        {"friction_velocity_scale_m_per_s", &p.friction_velocity_scale}};
-    for (const auto& [key, field] : fields) {
-      const bool must_be_positive = std::string(key).find("_kg") != std::string::npos ||
-                                    std::string(key).find("_m") == std::string(key).size() - 2 ||
-                                    std::string(key) == "friction_velocity_scale_m_per_s";
-      *field = g.number(key, *field, must_be_positive ? NumberRule::kPositive : NumberRule::kNonNegative);
-    }
-    g.finish();
+    s.plant = read_gantry_parameters(g);
   }
   if (r.has("actuators")) {
     JsonReader a = r.object("actuators");
@@ -57,6 +82,7 @@ GantryScenario load_gantry_scenario(const std::string& path) {
   if (r.has("sensor")) {
     JsonReader e = r.object("sensor");
     o.sensor.encoder_resolution_m = e.number("encoder_resolution_m", o.sensor.encoder_resolution_m, NumberRule::kNonNegative);
+    o.sensor.noise_std_m = e.number("noise_std_m", o.sensor.noise_std_m, NumberRule::kNonNegative);
     o.sensor.velocity_filter_hz = e.number("velocity_filter_hz", o.sensor.velocity_filter_hz, NumberRule::kPositive);
     e.finish();
   }

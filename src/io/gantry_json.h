@@ -2,6 +2,7 @@
 // Gantry trial files (format: scenarios/README.md, "Gantry trials") and their results.
 
 #include "gantry/trials.h"
+#include "io/json_reader.h"
 
 #include <nlohmann/json.hpp>
 
@@ -26,6 +27,16 @@ struct GantryScenario {
 
 /// Reads and validates a gantry trial file; throws InputError (file, pointer, value, rule).
 GantryScenario load_gantry_scenario(const std::string& path);
+
+/// A `gantry` block (every key optional, defaults of GantryParameters; unknown keys rejected).
+GantryParameters read_gantry_parameters(JsonReader& block);
+
+/// The `gantry` block of any JSON file that has one at its top level (a trial file, the results
+/// of `feedtune identify-gantry`). Throws InputError.
+GantryParameters load_gantry_parameters(const std::string& path);
+
+/// A complete `gantry` block, every key read_gantry_parameters reads.
+nlohmann::ordered_json gantry_parameters_json(const GantryParameters& parameters);
 
 /// The results document, kind "trials": per controller, per trial metrics.
 nlohmann::ordered_json gantry_results_json(const GantryScenario& scenario, const std::vector<GantryRun>& runs,

@@ -3,8 +3,10 @@
 The results are made here, by running the feedtune binary on shipped scenarios cut short
 (scenarios/paper000_butterfly.json and default.json at 0.5 s), on a study trimmed to 8
 short jobs (scenarios/studies/baseline_matrix.json), on 3 short gantry learning trials
-(scenarios/gantry/paper001_circle.json), and by identifying the plant from two short logs of
-scenarios/identification/pd_butterfly_20khz.json (one estimation, one held out). Environment:
+(scenarios/gantry/paper001_circle.json), by identifying the plant from two short logs of
+scenarios/identification/pd_butterfly_20khz.json (one estimation, one held out), and by tuning
+scenarios/tune/pd_quick.json on a smaller budget (and a variant of it whose evaluations mostly
+stop early or break a constraint). Environment:
   FEEDTUNE_BINARY        the feedtune program (CTest passes it; default build/feedtune)
   FEEDTUNE_CHROMIUM      the browser (default /usr/bin/chromium, else chromium on PATH)
   FEEDTUNE_REPORT_KEEP   a folder to copy the reports and screenshots to, for a person to look at
@@ -39,6 +41,19 @@ TRIALS = 3
 # 1 s per period so the axes move and reverse; a different period for the held-out log.
 IDENTIFY_DURATION_S = 0.4
 IDENTIFY_PERIODS_S = {"estimation": 1.0, "validation": 0.8}
+# Tuning: the shipped small job on 24 evaluations (a front of several points in under a second).
+TUNE_JOB = os.path.join(SCENARIOS, "tune", "pd_quick.json")
+TUNE_EVALUATIONS = 24
+# Its variant with failures: bounds down to where the loop cannot follow the circle, a tight
+# abort bound (out_of_bounds evaluations, without objectives) and a contour-error constraint
+# (constraint evaluations, with objectives), sampled at random. With seed 1 this gives 7
+# feasible, 2 constraint and 16 out_of_bounds evaluations; the test checks each kind is there.
+TUNE_FAILING_CHANGES = {
+    "free_gains": [{"name": "kp", "lower": 1e3, "upper": 1e8}, {"name": "kd", "lower": 1e1, "upper": 1e5}],
+    "search": {"algorithm": "random", "front_points": 4},
+}
+TUNE_FAILING_ABORT_M = 2e-4
+TUNE_FAILING_CONSTRAINT = {"metric": "max_contour_error_um", "aggregate": "mean", "max": 100.0}
 # A blank or single-colour image has 1 or 2 colours; a plot with anti-aliased text, lines and
 # a colour bar has hundreds. Anything below this is a figure that failed to draw.
 MIN_DISTINCT_COLOURS = 16
@@ -164,6 +179,19 @@ def setUpModule():
     RESULTS["identify"] = os.path.join(WORK, "identify", "out", "ident.json")
     feedtune("identify", logs["estimation"], "--validate", logs["validation"], "-q", "--threads", "2",
              "-o", RESULTS["identify"])
+    # Tuning: the small shipped job, and its variant with failing evaluations.
+    os.makedirs(os.path.join(WORK, "tune"), exist_ok=True)
+    RESULTS["tune"] = os.path.join(WORK, "tune", "pdq.json")
+    feedtune("tune", TUNE_JOB, "-q", "--jobs", "2", "--evaluations", str(TUNE_EVALUATIONS), "-o", RESULTS["tune"])
+    with open(TUNE_JOB, encoding="utf-8") as f:
+        job = json.load(f)
+    job.update(TUNE_FAILING_CHANGES)
+    job["scenario_set"]["base"]["abort"] = {"max_tracking_error_m": TUNE_FAILING_ABORT_M}
+    job["constraints"].append(TUNE_FAILING_CONSTRAINT)
+    failing = write_json(os.path.join(WORK, "tune_failing", "job.json"), job)
+    RESULTS["tune_failing"] = os.path.join(WORK, "tune_failing", "results.json")
+    feedtune("tune", failing, "-q", "--jobs", "2", "--evaluations", str(TUNE_EVALUATIONS),
+             "-o", RESULTS["tune_failing"])
 
 
 def tearDownModule():
@@ -269,6 +297,25 @@ def expected_identify_images(results):
         for e in entries:
             if e["rows"] >= 2:
                 names |= {f"validation_log{e['log']}_position.png", f"validation_log{e['log']}_residual.png"}
+    return names
+
+
+def expected_tune_images(results):
+    """The figures a tune report must have: the objective space when an evaluation has
+    objectives, the hypervolume history when it rose above 0, the gains along the front when the
+    front has points, and the runs' best values when an evaluation is feasible."""
+    with open(results, encoding="utf-8") as f:
+        doc = json.load(f)
+    evaluations = doc["evaluations"]
+    names = set()
+    if any(None not in e["objectives"] for e in evaluations):
+        names.add("tune_front.png")
+    if any(h > 0 for h in doc["hypervolume_history"]):
+        names.add("tune_hypervolume.png")
+    if doc["front"]:
+        names.add("tune_front_gains.png")
+    if any(e["status"] == "feasible" for e in evaluations):
+        names.add("tune_runs.png")
     return names
 
 
@@ -514,6 +561,102 @@ class IdentifyReportTest(ReportFolderChecks, unittest.TestCase):
         self.assert_on_page("no validation log", text)
 
 
+class TuneReportTest(ReportFolderChecks, unittest.TestCase):
+    def load(self, name="tune"):
+        with open(RESULTS[name], encoding="utf-8") as f:
+            return json.load(f)
+
+    def report_variant(self, name, change):
+        """A changed copy of the tune results, beside the original (so its points file resolves),
+        reported; returns (results path, report folder, page text)."""
+        doc = self.load()
+        change(doc)
+        results = write_json(os.path.join(os.path.dirname(RESULTS["tune"]), f"{name}.json"), doc)
+        out = os.path.join(WORK, "reports", name)
+        r = make_report(results, out)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.check_folder(out, expected_tune_images(results))
+        return results, out, page_links(out)[0]
+
+    def test_front_hypervolume_and_gains(self):
+        doc = self.load()
+        expected = expected_tune_images(RESULTS["tune"])
+        self.assertEqual(expected, {"tune_front.png", "tune_hypervolume.png", "tune_front_gains.png",
+                                    "tune_runs.png"})
+        self.assertGreaterEqual(len(doc["front"]), 2, "a front to draw")
+        out = report_of("tune")
+        self.check_folder(out, expected)
+        text, links = page_links(out)
+        # The chosen points' scenario is copied beside the page, linked, with the command.
+        points_file = os.path.basename(doc["points_scenario_file"])
+        self.assertIn(points_file, links.urls)
+        with open(os.path.join(os.path.dirname(RESULTS["tune"]), doc["points_scenario_file"]), "rb") as a, \
+                open(os.path.join(out, points_file), "rb") as b:
+            self.assertEqual(a.read(), b.read())
+        self.assert_on_page("feedtune simulate ", text)
+        # Every front point with its objectives and free gains; every chosen point's gains.
+        for i in doc["front"]:
+            e = doc["evaluations"][i]
+            for v in [*e["objectives"], *e["gains"].values()]:
+                self.assert_on_page(f"{v:.6g}", text)
+        for name in ("reference", "knee", "most_accurate", "most_frugal"):
+            p = doc["points"][name]
+            self.assertIsNotNone(p, name)
+            for v in p["gains"].values():
+                self.assert_on_page(f"{v:.6g}", text)
+        self.assert_on_page(f"{doc['hypervolume']:.6g}", text)
+        for r in doc["runs"]:
+            self.assert_on_page(f"<td>{r['role']}</td>", text)
+        for g in doc["job"]["free_gains"]:
+            self.assert_on_page(f"<td>{g['name']}</td>", text)
+        self.assert_on_page(doc["job"]["search"]["algorithm"], text)
+        if all(e["status"] == "feasible" for e in doc["evaluations"]):
+            self.assert_on_page(f"All {len(doc['evaluations'])} evaluations are feasible", text)
+
+    def test_failures_counted_and_drawn(self):
+        doc = self.load("tune_failing")
+        statuses = {e["status"] for e in doc["evaluations"]}
+        self.assertTrue({"feasible", "constraint", "out_of_bounds"} <= statuses, statuses)
+        out = os.path.join(WORK, "reports", "tune_failing")
+        r = make_report(RESULTS["tune_failing"], out)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.check_folder(out, expected_tune_images(RESULTS["tune_failing"]))
+        text, _ = page_links(out)
+        counts = {s: sum(e["status"] == s for e in doc["evaluations"]) for s in statuses}
+        for s in ("constraint", "out_of_bounds"):
+            self.assert_on_page(f"<td>{s}</td><td class=\"num\">{counts[s]}</td>", text)
+            reason = next(e["reason"] for e in doc["evaluations"] if e["status"] == s)
+            self.assert_on_page(html.escape(reason), text)
+
+    def test_interrupted_tuning_still_reports(self):
+        def change(doc):
+            doc["complete"] = False
+        _, _, text = self.report_variant("tune_partial", change)
+        self.assert_on_page("interrupted", text)
+        self.assert_on_page("--resume", text)
+
+    def test_empty_front_says_so(self):
+        # Every evaluation stopped early: no objectives, no front, no knee; the reference gains'
+        # point stays (the writer records it whatever its status), without objectives.
+        def change(doc):
+            for e in doc["evaluations"]:
+                e.update(status="diverged", reason="scenario 0: diverged at t = 0.01 s (test)",
+                         objectives=[None, None], completed_fraction=0.01)
+            doc["front"] = []
+            doc["points"] = {k: None for k in doc["points"]}
+            doc["points"]["reference"] = {"evaluation": 0, "objectives": [None, None], "status": "diverged",
+                                          "gains": doc["job"]["reference_gains"]}
+            doc["hypervolume"] = 0.0
+            doc["hypervolume_history"] = [0.0] * len(doc["evaluations"])
+            doc["reference_point"] = [0.0, 0.0]
+            doc["feasible_count"] = 0
+        results, _, text = self.report_variant("tune_empty", change)
+        self.assertEqual(expected_tune_images(results), set())
+        self.assert_on_page("The front is empty", text)
+        self.assert_on_page("no evaluation is feasible", text)
+        self.assert_on_page("<td>diverged</td>", text)
+
+
 class BadInputTest(unittest.TestCase):
     def variant(self, name, change, source="paper000"):
         """A copy of a results file (beside the original, so its logs resolve) changed by `change`."""
@@ -588,12 +731,48 @@ class BadInputTest(unittest.TestCase):
         def change(d):
             d["kind"] = "banana"
         self.assert_refused(self.variant("banana", change), "/kind", "unknown results kind",
-                            "batch, identify, simulate, trials")
+                            "batch, identify, simulate, trials, tune")
 
-    def test_planned_kind_not_yet_reported(self):
+    def test_simulate_results_labelled_tune(self):
+        # The kind decides the reader: simulate results that say "tune" miss the tune fields.
         def change(d):
             d["kind"] = "tune"
-        self.assert_refused(self.variant("tune", change), "/kind", "\"tune\"", "cannot read")
+        self.assert_refused(self.variant("tune_kind", change), "missing key 'job'")
+
+    def test_tune_unknown_schema_version(self):
+        def change(d):
+            d["schema_version"] = 2
+        self.assert_refused(self.variant("tune_v2", change, "tune"), "/schema_version", "2",
+                            "unknown schema_version")
+
+    def test_malformed_tune_missing_front(self):
+        def change(d):
+            del d["front"]
+        self.assert_refused(self.variant("tune_nofront", change, "tune"), "missing key 'front'")
+
+    def test_malformed_tune_history_not_an_array(self):
+        def change(d):
+            d["hypervolume_history"] = "rising"
+        self.assert_refused(self.variant("tune_hvstr", change, "tune"), "/hypervolume_history",
+                            "must be an array")
+
+    def test_malformed_tune_history_length(self):
+        def change(d):
+            d["hypervolume_history"].pop()
+        self.assert_refused(self.variant("tune_hvlen", change, "tune"), "/hypervolume_history",
+                            "one per evaluation")
+
+    def test_malformed_tune_front_index(self):
+        def change(d):
+            d["front"][0] = len(d["evaluations"])
+        self.assert_refused(self.variant("tune_frontidx", change, "tune"), "/front/0",
+                            "not an index of /evaluations")
+
+    def test_malformed_tune_objective(self):
+        def change(d):
+            d["evaluations"][3]["objectives"] = [1.0, "low"]
+        self.assert_refused(self.variant("tune_obj", change, "tune"), "/evaluations/3/objectives/1",
+                            "must be a number")
 
     def test_identify_unknown_schema_version(self):
         def change(d):
@@ -729,6 +908,9 @@ class BrowserTest(unittest.TestCase):
 
     def test_identify_page(self):
         self.check_page("identify")
+
+    def test_tune_page(self):
+        self.check_page("tune")
 
     def test_the_probe_sees_a_broken_image(self):
         # Negative control: without it, an empty probe result would pass the checks above.

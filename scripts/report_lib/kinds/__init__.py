@@ -9,29 +9,20 @@ A reporter is a module with
   write(model, out_dir, options) -> page.Page
                    draws the figures into out_dir and returns the page that shows them
 
-To report a new kind (such as the toolkit's planned `tune` results), add kinds/<kind>.py with
-those four names and list it in REPORTERS.
+To report a new kind, add kinds/<kind>.py with those four names and list it in REPORTERS.
 """
 
-from . import batch, identify, simulate, trials
+from . import batch, identify, simulate, trials, tune
 
-REPORTERS = {m.KIND: m for m in (simulate, batch, trials, identify)}
-
-# Kinds the toolkit plans to write (README: "the tuner is the next issue") that have no
-# reporter yet: refused with a message that says so.
-PLANNED_KINDS = ("tune",)
+REPORTERS = {m.KIND: m for m in (simulate, batch, trials, identify, tune)}
 
 
 def reporter_for(root, schema_version):
     """The reporter for the document's kind, or ReportInputError naming the known kinds."""
     node = root.get("kind", "string")
     kind = node.value
-    known = ", ".join(sorted(REPORTERS))
     if kind not in REPORTERS:
-        if kind in PLANNED_KINDS:
-            raise node.error(f"got \"{kind}\": this report cannot read \"{kind}\" results yet "
-                             f"(it reads: {known}); scripts/report_lib/kinds/__init__.py says how "
-                             "to add a kind")
+        known = ", ".join(sorted(REPORTERS))
         raise node.error(f"got \"{kind}\": unknown results kind (this report reads: {known})")
     reporter = REPORTERS[kind]
     if schema_version not in reporter.SCHEMA_VERSIONS:

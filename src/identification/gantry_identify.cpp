@@ -1,0 +1,1094 @@
+#include "identification/gantry_identify.h"
+
+#include <ceres/ceres.h>
+#include <fmt/format.h>
+#include <Eigen/Dense>
+#include <Eigen/SparseCholesky>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdlib>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+namespace feedtune {
+
+std::string gantry_parameter_name(int index) {
+  static const char* names[kGantryMaxParameters] = {
+      "mu_k1_n_s_per_m", "mu_k2_n_s_per_m", "mu_ky_n_s_per_m", "coulomb1_n",   "coulomb2_n", "coulomb_y_n",
+      "k_tau_sum_n_m_per_rad", "mu_tau_sum_n_m_s_per_rad", "m1_kg", "m2_kg", "m_ca_kg", "m_e_kg"};
+  return names[index];
+}
+
+std::string gantry_parameter_unit(int index) {
+  static const char* units[kGantryMaxParameters] = {"N s/m", "N s/m", "N s/m", "N",  "N",  "N",
+                                                    "N m/rad", "N m s/rad", "kg", "kg", "kg", "kg"};
+  return units[index];
+}
+
+std::array<double, kGantryMaxParameters> gantry_parameter_vector(const GantryParameters& p) {
+  return {p.mu_k1, p.mu_k2, p.mu_ky, p.coulomb1, p.coulomb2, p.coulomb_y, p.k_tau1 + p.k_tau2,
+          p.mu_tau1 + p.mu_tau2, p.m1, p.m2, p.m_ca, p.m_e};
+}
+
+LogFormat gantry_log_format() {
+  LogFormat f;
+  for (const char* carriage : kGantryCarriages) {
+    AxisColumns a;
+    a.axis = carriage;
+    f.axes.push_back(a);
+  }
+  return f;
+}
+
+std::string validate(const GantryIdentificationOptions& o) {
+  const GantryParameters& k = o.known;
+  for (const double v : {k.m1, k.m2, k.m_ca, k.m_e, k.l_ca, k.w_ca, k.l_e, k.friction_velocity_scale}) {
+    if (!(v > 0.0) || !std::isfinite(v)) return "the known masses, lengths and friction velocity scale must be > 0";
+  }
+  if (o.substeps < 1) return fmt::format("substeps {} must be >= 1", o.substeps);
+  if (!(o.filter_cutoff_hz > 0.0)) return fmt::format("filter cutoff {} Hz must be > 0", o.filter_cutoff_hz);
+  if (!(o.min_speed_m_per_s >= 0.0)) return fmt::format("minimum speed {} m/s must be >= 0", o.min_speed_m_per_s);
+  if (!(o.segment_s > 0.0)) return fmt::format("segment length {} s must be > 0", o.segment_s);
+  if (!(o.continuity_weight > 0.0)) return fmt::format("continuity weight {} must be > 0", o.continuity_weight);
+  if (o.equation_error_iterations < 1 || o.simulation_error_iterations < 1) return "iteration limits must be >= 1";
+  if (!(o.confidence > 0.0 && o.confidence < 1.0)) return fmt::format("confidence {} must be in (0, 1)", o.confidence);
+  if (o.whiteness_lags < 1) return fmt::format("whiteness lags {} must be >= 1", o.whiteness_lags);
+  if (o.threads < 1) return fmt::format("threads {} must be >= 1", o.threads);
+  return {};
+}
+
+std::array<std::vector<double>, 3> simulate_gantry_log(const GantryParameters& plant, const Eigen::Vector3d& q0,
+                                                       const Eigen::Vector3d& qd0, const MotionLog& log, int substeps) {
+  const auto n = static_cast<std::size_t>(log.samples());
+  std::array<std::vector<double>, 3> x;
+  for (auto& v : x) v.assign(n, std::numeric_limits<double>::quiet_NaN());
+  Eigen::Vector3d q = q0, qd = qd0;
+  const double h = log.sample_time_s / substeps;
+  for (std::size_t k = 0; k < n; ++k) {
+    if (!q.allFinite() || !qd.allFinite()) break;
+    const Eigen::Vector3d carriages = gantry_carriages<double>(plant, q);
+    for (int c = 0; c < 3; ++c) x[static_cast<std::size_t>(c)][k] = carriages[c];
+    const Eigen::Vector3d force(log.axes[0].force_n[k], log.axes[1].force_n[k], log.axes[2].force_n[k]);
+    for (int s = 0; s < substeps; ++s) gantry_rk4_step<double>(plant, q, qd, force, h);
+  }
+  return x;
+}
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
+
+using Parameters = std::array<double, kGantryMaxParameters>;
+using Channels = std::array<std::vector<double>, 3>;
+using ChannelMask = std::array<std::vector<char>, 3>;
+
+/// theta = scale exp(phi): every gantry parameter is positive.
+template <typename T>
+void physical(const T* phi, const double* scale, int p, T* theta) {
+  using std::exp;
+  for (int i = 0; i < p; ++i) theta[i] = scale[i] * exp(phi[i]);
+}
+
+// ---------------------------------------------------------------------------------------
+// One log with the equation error's filtered signals.
+
+struct PreparedLog {
+  const MotionLog* log = nullptr;
+  double ts = 0.0;
+  int samples = 0;
+  std::vector<Eigen::Vector3d> q, qd, qdd;  ///< of the filtered carriage positions
+  std::vector<Eigen::Vector3d> force;       ///< filtered, (F_{k-1} + F_k) / 2
+  ChannelMask used;                         ///< equation-error samples per carriage
+};
+
+/// Samples farther than `guard` from every `slow` sample and from both ends.
+std::vector<char> away_from(const std::vector<char>& slow, std::size_t guard) {
+  const std::size_t n = slow.size();
+  std::vector<char> used(n, 1);
+  constexpr std::size_t kNone = std::numeric_limits<std::size_t>::max();
+  std::size_t last = kNone;
+  for (std::size_t k = 0; k < n; ++k) {
+    if (slow[k]) last = k;
+    if (last != kNone && k - last <= guard) used[k] = 0;
+  }
+  last = kNone;
+  for (std::size_t k = n; k-- > 0;) {
+    if (slow[k]) last = k;
+    if (last != kNone && last - k <= guard) used[k] = 0;
+  }
+  for (std::size_t k = 0; k < n; ++k) {
+    if (k <= guard || k + guard >= n) used[k] = 0;
+  }
+  return used;
+}
+
+PreparedLog prepare(const MotionLog& log, const GantryIdentificationOptions& o) {
+  PreparedLog pl;
+  pl.log = &log;
+  pl.ts = log.sample_time_s;
+  pl.samples = log.samples();
+  const auto n = static_cast<std::size_t>(pl.samples);
+  const double ts = pl.ts, fc = o.filter_cutoff_hz;
+  Channels x, f;
+  for (std::size_t c = 0; c < 3; ++c) {
+    x[c] = zero_phase_lowpass(log.axes[c].position_m, fc, ts);
+    f[c] = zero_phase_lowpass(log.axes[c].force_n, fc, ts);
+  }
+  std::vector<Eigen::Vector3d> q(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    q[k] = gantry_coordinates<double>(o.known, Eigen::Vector3d(x[0][k], x[1][k], x[2][k]));
+  }
+  pl.q = q;
+  pl.qd.assign(n, Eigen::Vector3d::Zero());
+  pl.qdd.assign(n, Eigen::Vector3d::Zero());
+  pl.force.assign(n, Eigen::Vector3d::Zero());
+  for (std::size_t k = 1; k + 1 < n; ++k) {
+    pl.qd[k] = (q[k + 1] - q[k - 1]) / (2.0 * ts);
+    pl.qdd[k] = (q[k + 1] - 2.0 * q[k] + q[k - 1]) / (ts * ts);
+  }
+  if (n >= 2) {
+    pl.qd[0] = pl.qd[1];
+    pl.qd[n - 1] = pl.qd[n - 2];
+  }
+  for (std::size_t k = 1; k < n; ++k) {
+    for (std::size_t c = 0; c < 3; ++c) pl.force[k][static_cast<Eigen::Index>(c)] = 0.5 * (f[c][k - 1] + f[c][k]);
+  }
+  const auto guard = static_cast<std::size_t>(std::ceil(2.0 / (fc * ts)));
+  ChannelMask slow;
+  for (auto& s : slow) s.assign(n, 0);
+  for (std::size_t k = 0; k < n; ++k) {
+    const Eigen::Vector3d xd = gantry_jacobian<double>(o.known, q[k]) * pl.qd[k];
+    for (std::size_t c = 0; c < 3; ++c) slow[c][k] = std::abs(xd[static_cast<Eigen::Index>(c)]) < o.min_speed_m_per_s;
+  }
+  for (std::size_t c = 0; c < 3; ++c) pl.used[c] = away_from(slow[c], guard);
+  return pl;
+}
+
+// ---------------------------------------------------------------------------------------
+// Residual functors.
+
+/// Equation error over n consecutive samples from `first`: per sample and carriage c,
+/// (F_c - gantry_motor_forces_c) / sigma_c, zero where the carriage's sample is not used.
+template <int P>
+struct EquationErrorChunk {
+  const GantryParameters* known;
+  const double* scale;
+  const PreparedLog* log;
+  int first, n;
+  std::array<double, 3> inverse_sigma;
+
+  template <typename T>
+  bool operator()(const T* phi, T* residual) const {
+    T theta[kGantryMaxParameters];
+    physical(phi, scale, P, theta);
+    const GantryParametersT<T> p = gantry_parameters_with(*known, theta, P);
+    const Vector3T<T> zero = Vector3T<T>::Zero();
+    for (int k = 0; k < n; ++k) {
+      const auto s = static_cast<std::size_t>(first + k);
+      const bool any = log->used[0][s] || log->used[1][s] || log->used[2][s];
+      Vector3T<T> model = zero;
+      if (any) {
+        model = gantry_motor_forces<T>(p, log->q[s].cast<T>(), log->qd[s].cast<T>(), log->qdd[s].cast<T>(), zero);
+      }
+      for (std::size_t c = 0; c < 3; ++c) {
+        residual[3 * k + static_cast<int>(c)] =
+            log->used[c][s] ? T((log->force[s][static_cast<Eigen::Index>(c)] - model[static_cast<Eigen::Index>(c)]) *
+                                inverse_sigma[c])
+                            : T(0.0);
+      }
+    }
+    return true;
+  }
+};
+
+/// One multiple-shooting segment as an autodiff functor of (state s = [q, q'], phi): 3 n
+/// carriage position residuals (measured minus simulated, over sigma_c), then (with_end) the
+/// weighted end state; ShootingCost subtracts the next segment's weighted start from it.
+template <int P>
+struct SegmentSimulation {
+  const GantryParameters* known;
+  const double* scale;
+  const MotionLog* log;
+  int first, n;
+  int substeps;
+  std::array<double, 3> inverse_sigma;
+  bool with_end;
+  std::array<double, 6> end_weight;
+
+  template <typename T>
+  bool operator()(const T* s, const T* phi, T* residual) const {
+    T theta[kGantryMaxParameters];
+    physical(phi, scale, P, theta);
+    const GantryParametersT<T> p = gantry_parameters_with(*known, theta, P);
+    Vector3T<T> q(s[0], s[1], s[2]), qd(s[3], s[4], s[5]);
+    const double h = log->sample_time_s / substeps;
+    for (int k = 0; k < n; ++k) {
+      const auto j = static_cast<std::size_t>(first + k);
+      const Vector3T<T> x = gantry_carriages(p, q);
+      for (std::size_t c = 0; c < 3; ++c) {
+        residual[3 * k + static_cast<int>(c)] =
+            (log->axes[c].position_m[j] - x[static_cast<Eigen::Index>(c)]) * inverse_sigma[c];
+      }
+      if (k + 1 == n && !with_end) break;
+      const Vector3T<T> force(T(log->axes[0].force_n[j]), T(log->axes[1].force_n[j]), T(log->axes[2].force_n[j]));
+      for (int sub = 0; sub < substeps; ++sub) gantry_rk4_step<T>(p, q, qd, force, h);
+    }
+    if (with_end) {
+      for (int i = 0; i < 3; ++i) {
+        residual[3 * n + i] = end_weight[static_cast<std::size_t>(i)] * q[i];
+        residual[3 * n + 3 + i] = end_weight[static_cast<std::size_t>(3 + i)] * qd[i];
+      }
+    }
+    // A trial step that makes the segment diverge is a failed evaluation (Ceres rejects it).
+    using std::isfinite;
+    for (int i = 0; i < 3; ++i) {
+      if (!isfinite(q[i]) || !isfinite(qd[i])) return false;
+    }
+    return true;
+  }
+};
+
+/// Residual block over (s_j, s_j+1, phi): a segment's residuals and its continuity defects
+/// w (end_j - s_j+1). Autodiff covers (s_j, phi); the defects are linear in s_j+1, whose
+/// Jacobian (-w on the diagonal) is written here, so the Jets carry 6 + P derivatives, not 12 + P.
+template <int P>
+class ShootingCost final : public ceres::CostFunction {
+ public:
+  explicit ShootingCost(const SegmentSimulation<P>& segment)
+      : inner_(new SegmentSimulation<P>(segment), 3 * segment.n + 6), n_(segment.n), weight_(segment.end_weight) {
+    set_num_residuals(3 * n_ + 6);
+    *mutable_parameter_block_sizes() = {6, 6, P};
+  }
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
+    const double* inner_parameters[2] = {parameters[0], parameters[2]};
+    double* inner_jacobians[2] = {jacobians ? jacobians[0] : nullptr, jacobians ? jacobians[2] : nullptr};
+    if (!inner_.Evaluate(inner_parameters, residuals, jacobians ? inner_jacobians : nullptr)) return false;
+    for (int i = 0; i < 6; ++i) residuals[3 * n_ + i] -= weight_[static_cast<std::size_t>(i)] * parameters[1][i];
+    if (jacobians && jacobians[1]) {
+      std::fill(jacobians[1], jacobians[1] + 6 * (3 * n_ + 6), 0.0);
+      for (int i = 0; i < 6; ++i) jacobians[1][6 * (3 * n_ + i) + i] = -weight_[static_cast<std::size_t>(i)];
+    }
+    return true;
+  }
+
+ private:
+  ceres::AutoDiffCostFunction<SegmentSimulation<P>, ceres::DYNAMIC, 6, P> inner_;
+  int n_;
+  std::array<double, 6> weight_;
+};
+
+// ---------------------------------------------------------------------------------------
+// Covariance: C = (J'J)^-1 from the assembled normal matrix, and the batch-means sandwich.
+
+/// A residual block: its first 3 x `samples` rows are data (sample first + row / 3, carriage
+/// row % 3); rows after them (continuity defects) carry no noise.
+struct BlockRecord {
+  ceres::CostFunction* cost = nullptr;
+  std::vector<double*> parameters;
+  std::vector<int> column;  ///< first column of each parameter block in the normal matrix
+  int log = 0, first = 0, samples = 0;
+};
+
+struct CovarianceInput {
+  int p = 0;        ///< theta parameters, columns [0, p)
+  int columns = 0;  ///< p + 6 x segment states
+  std::vector<BlockRecord> blocks;
+  std::vector<Channels> raw;         ///< raw residual per log and carriage (0 where absent)
+  std::vector<ChannelMask> present;  ///< per log and carriage
+  const double* theta = nullptr;     ///< physical; d theta / d phi = theta
+  int free_parameters = 0;
+  int minimum_block = 1;
+  double confidence = 0.95;
+  int threads = 1;
+};
+
+struct CovarianceResult {
+  CovarianceReport report;
+  Eigen::MatrixXd covariance, covariance_white;  ///< physical units, p x p
+};
+
+/// Largest lag, over the carriages, at which the residual autocorrelation falls below 0.1.
+double correlation_length(const std::vector<Channels>& raw, const std::vector<ChannelMask>& present, int max_lag) {
+  double longest = 1.0;
+  for (std::size_t c = 0; c < 3; ++c) {
+    std::vector<double> r;
+    std::vector<char> p;
+    for (std::size_t l = 0; l < raw.size(); ++l) {
+      r.insert(r.end(), raw[l][c].begin(), raw[l][c].end());
+      p.insert(p.end(), present[l][c].begin(), present[l][c].end());
+      r.push_back(0.0);  // one absent sample between logs
+      p.push_back(0);
+    }
+    int lag = 1;
+    while (lag < max_lag && std::abs(autocorrelation(r, p, lag)) >= 0.1) {
+      lag = std::max(lag + 1, static_cast<int>(std::ceil(lag * 1.25)));
+    }
+    longest = std::max(longest, static_cast<double>(std::min(lag, max_lag)));
+  }
+  return longest;
+}
+
+CovarianceResult sandwich(const CovarianceInput& in) {
+  using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  CovarianceResult out;
+  const int p = in.p;
+
+  // Every block's residuals and stacked Jacobian, once (Evaluate is const and does not throw),
+  // its theta columns turned from phi into physical units (d r / d theta = (d r / d phi) / theta),
+  // so that a parameter at its lower bound keeps a usable column.
+  struct Evaluated {
+    Eigen::VectorXd residual;
+    Eigen::MatrixXd jacobian;  // rows x (sum of the block's parameter sizes)
+  };
+  std::vector<Evaluated> evaluated(in.blocks.size());
+  const auto block_count = static_cast<std::ptrdiff_t>(in.blocks.size());
+#pragma omp parallel for schedule(dynamic) num_threads(in.threads)
+  for (std::ptrdiff_t bi = 0; bi < block_count; ++bi) {
+    const BlockRecord& b = in.blocks[static_cast<std::size_t>(bi)];
+    Evaluated& e = evaluated[static_cast<std::size_t>(bi)];
+    const int m = b.cost->num_residuals();
+    const std::vector<int32_t>& sizes = b.cost->parameter_block_sizes();
+    std::vector<RowMatrix> parts;
+    std::vector<double*> pointers;
+    int width = 0;
+    for (const int32_t size : sizes) {
+      parts.emplace_back(m, size);
+      width += size;
+    }
+    for (RowMatrix& part : parts) pointers.push_back(part.data());
+    e.residual.resize(m);
+    b.cost->Evaluate(b.parameters.data(), e.residual.data(), pointers.data());
+    e.jacobian.resize(m, width);
+    int column = 0;
+    for (std::size_t i = 0; i < parts.size(); ++i) {
+      e.jacobian.middleCols(column, sizes[i]) = parts[i];
+      if (b.column[i] == 0) {
+        for (int k = 0; k < p; ++k) e.jacobian.col(column + k) /= in.theta[k];
+      }
+      column += sizes[i];
+    }
+  }
+
+  // Normal matrix J'J over theta and every segment state, Jacobi-scaled, and its factor.
+  std::vector<Eigen::Triplet<double>> triplets;
+  const auto global = [&](const BlockRecord& b, int local) {
+    const std::vector<int32_t>& sizes = b.cost->parameter_block_sizes();
+    for (std::size_t i = 0; i < sizes.size(); ++i) {
+      if (local < sizes[i]) return b.column[i] + local;
+      local -= sizes[i];
+    }
+    return -1;
+  };
+  for (std::size_t bi = 0; bi < in.blocks.size(); ++bi) {
+    const Eigen::MatrixXd& j = evaluated[bi].jacobian;
+    const Eigen::MatrixXd jtj = j.transpose() * j;
+    for (Eigen::Index r = 0; r < jtj.rows(); ++r) {
+      for (Eigen::Index c = 0; c < jtj.cols(); ++c) {
+        if (jtj(r, c) != 0.0) {
+          triplets.emplace_back(global(in.blocks[bi], static_cast<int>(r)), global(in.blocks[bi], static_cast<int>(c)),
+                                jtj(r, c));
+        }
+      }
+    }
+  }
+  Eigen::SparseMatrix<double> normal(in.columns, in.columns);
+  normal.setFromTriplets(triplets.begin(), triplets.end());
+  const Eigen::VectorXd diagonal = normal.diagonal();
+  if (!(diagonal.minCoeff() > 0.0)) {
+    out.report.message = "the normal matrix has a zero diagonal entry: a parameter does not enter the residuals at all";
+    return out;
+  }
+  const Eigen::VectorXd unscale = diagonal.cwiseSqrt().cwiseInverse();
+  const Eigen::SparseMatrix<double> scaled = unscale.asDiagonal() * normal * unscale.asDiagonal();
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(scaled);
+  constexpr double kRankTolerance = 1e-12;  // smallest pivot of the unit-diagonal matrix
+  if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().minCoeff() > kRankTolerance * ldlt.vectorD().maxCoeff())) {
+    out.report.message =
+        "the problem is rank deficient: the logs do not excite every parameter (for example a carriage that never "
+        "reverses, which cannot separate its Coulomb from its viscous friction)";
+    return out;
+  }
+  // Columns of C for theta: C e_i = S (S J'J S)^-1 S e_i.
+  Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(in.columns, p);
+  for (int i = 0; i < p; ++i) rhs(i, i) = unscale[i];
+  const Eigen::MatrixXd c_theta = unscale.asDiagonal() * ldlt.solve(rhs);  // columns x p
+
+  // Influence of every data residual on theta, summed per sample of each log.
+  std::vector<Eigen::MatrixXd> psi(in.raw.size());
+  for (std::size_t l = 0; l < psi.size(); ++l) {
+    psi[l] = Eigen::MatrixXd::Zero(p, static_cast<Eigen::Index>(in.raw[l][0].size()));
+  }
+  std::vector<Eigen::MatrixXd> unit(in.blocks.size());
+  std::vector<double> squares(in.blocks.size(), 0.0);
+#pragma omp parallel for schedule(dynamic) num_threads(in.threads)
+  for (std::ptrdiff_t bi = 0; bi < block_count; ++bi) {
+    const auto ub = static_cast<std::size_t>(bi);
+    const BlockRecord& b = in.blocks[ub];
+    const Evaluated& e = evaluated[ub];
+    const Eigen::Index width = e.jacobian.cols();
+    Eigen::MatrixXd c_block(width, p);
+    for (Eigen::Index local = 0; local < width; ++local) c_block.row(local) = c_theta.row(global(b, static_cast<int>(local)));
+    const Eigen::Index rows = 3 * b.samples;
+    const Eigen::MatrixXd influence = e.jacobian.topRows(rows) * c_block;  // rows x p: h_k'
+    unit[ub] = influence.transpose() * influence;
+    squares[ub] = e.residual.head(rows).squaredNorm();
+    Eigen::MatrixXd& target = psi[static_cast<std::size_t>(b.log)];
+    for (Eigen::Index row = 0; row < rows; ++row) {
+      target.col(b.first + row / 3) += influence.row(row).transpose() * e.residual[row];
+    }
+  }
+  Eigen::MatrixXd unit_sum = Eigen::MatrixXd::Zero(p, p);
+  double sum_squares = 0.0;
+  int outputs = 0;
+  for (std::size_t bi = 0; bi < in.blocks.size(); ++bi) {
+    unit_sum += unit[bi];
+    sum_squares += squares[bi];
+  }
+  for (const ChannelMask& m : in.present) {
+    for (const auto& channel : m) outputs += static_cast<int>(std::count(channel.begin(), channel.end(), 1));
+  }
+
+  int total_samples = 0;
+  for (const Channels& r : in.raw) total_samples += static_cast<int>(r[0].size());
+  const double lc = correlation_length(in.raw, in.present, std::max(1, total_samples / 50));
+  const int block = std::max(in.minimum_block,
+                             std::min(static_cast<int>(std::ceil(2.0 * lc)), std::max(1, total_samples / 20)));
+  Eigen::MatrixXd meat = Eigen::MatrixXd::Zero(p, p);
+  int blocks = 0;
+  for (std::size_t l = 0; l < psi.size(); ++l) {
+    const auto n = static_cast<int>(psi[l].cols());
+    for (int start = 0; start < n; start += block) {
+      const int len = std::min(block, n - start);
+      bool any = false;
+      for (std::size_t c = 0; c < 3 && !any; ++c) {
+        const auto& m = in.present[l][c];
+        any = std::any_of(m.begin() + start, m.begin() + start + len, [](char v) { return v != 0; });
+      }
+      if (!any) continue;
+      const Eigen::VectorXd s = psi[l].middleCols(start, len).rowwise().sum();
+      meat += s * s.transpose();
+      ++blocks;
+    }
+  }
+  out.report.correlation_length = lc;
+  out.report.block_length = block;
+  out.report.blocks = blocks;
+  if (blocks < 2) {
+    out.report.message = "too few samples for the covariance";
+    return out;
+  }
+  out.covariance = meat;
+  const double dof = std::max(1, outputs - in.free_parameters);
+  out.covariance_white = unit_sum * (sum_squares / dof);
+  out.report.available = true;
+  out.report.quantile = student_t_quantile(in.confidence, blocks - 1);
+  out.report.correlation.assign(static_cast<std::size_t>(p), std::vector<double>(static_cast<std::size_t>(p), 0.0));
+  for (int i = 0; i < p; ++i) {
+    for (int j = 0; j < p; ++j) {
+      const double denom = std::sqrt(out.covariance(i, i) * out.covariance(j, j));
+      out.report.correlation[static_cast<std::size_t>(i)][static_cast<std::size_t>(j)] =
+          denom > 0.0 ? out.covariance(i, j) / denom : (i == j ? 1.0 : 0.0);
+    }
+  }
+  return out;
+}
+
+// ---------------------------------------------------------------------------------------
+
+ceres::Solver::Options solver_options(int iterations, int threads, bool sparse) {
+  ceres::Solver::Options s;
+  s.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+  s.linear_solver_type = sparse ? ceres::SPARSE_NORMAL_CHOLESKY : ceres::DENSE_QR;
+  s.max_num_iterations = iterations;
+  s.num_threads = threads;
+  // Residuals are in noise scales: the cost is about half the residual count at the optimum,
+  // and a relative change of 1e-7 moves the estimates by a small fraction of a standard error.
+  s.function_tolerance = 1e-7;
+  s.parameter_tolerance = 1e-10;
+  s.gradient_tolerance = 1e-14;
+  s.logging_type = ceres::SILENT;
+  return s;
+}
+
+void record_solve(const ceres::Solver::Summary& s, SolverReport& r) {
+  r.brief_report = s.BriefReport();
+  r.termination = ceres::TerminationTypeToString(s.termination_type);
+  r.message = s.message;
+  r.converged = s.termination_type == ceres::CONVERGENCE;
+  r.usable = s.IsSolutionUsable();
+  r.iterations += static_cast<int>(s.iterations.size()) - 1;
+  r.initial_cost = s.initial_cost;
+  r.final_cost = s.final_cost;
+}
+
+/// What an estimator hands on: physical parameters and each estimation log's initial state.
+struct Estimate {
+  Parameters theta{};
+  std::vector<std::array<double, 6>> initial_state;
+};
+
+/// Lower bound of every phi: a parameter may fall to 1e-6 of its start, no further (without
+/// it, Levenberg-Marquardt crawls towards 0 for as many iterations as it is allowed).
+constexpr double kLowerLog = -13.8155;  // log(1e-6)
+
+void bound_below(ceres::Problem& problem, double* phi, int p) {
+  if (std::getenv("GX_NOBOUND") == nullptr) for (int i = 0; i < p; ++i) problem.SetParameterLowerBound(phi, i, kLowerLog);
+}
+
+/// Parameters that ended at their lower bound: the logs want them at 0 or below (not
+/// identifiable from these logs, or negligible), said so in the notes.
+std::array<bool, kGantryMaxParameters> at_bound(const double* phi, int p, std::vector<std::string>& notes,
+                                                Estimator estimator) {
+  std::array<bool, kGantryMaxParameters> bound{};
+  for (int i = 0; i < p; ++i) {
+    if (phi[i] < kLowerLog + 1e-3) {
+      bound[static_cast<std::size_t>(i)] = true;
+      notes.push_back(fmt::format("{}: {} went to its lower bound (1e-6 of its start): the logs do not identify it "
+                                  "(or it is negligible); its interval is [0, estimate + t se] in the parameter "
+                                  "itself",
+                                  to_string(estimator), gantry_parameter_name(i)));
+    }
+  }
+  return bound;
+}
+
+/// Estimates and intervals: theta exp(+-t se / theta), the interval of log theta (positive); at
+/// the lower bound, [0, theta + t se].
+void fill_parameters(GantryEstimatorResult& out, const Estimate& e, const CovarianceResult& cov, int p,
+                     const std::array<bool, kGantryMaxParameters>& bound, const GantryParameters& known) {
+  out.parameters.clear();
+  for (int i = 0; i < p; ++i) {
+    ParameterEstimate pe;
+    pe.name = gantry_parameter_name(i);
+    pe.unit = gantry_parameter_unit(i);
+    pe.value = e.theta[static_cast<std::size_t>(i)];
+    pe.fixed = bound[static_cast<std::size_t>(i)];
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    pe.standard_error = cov.report.available ? std::sqrt(std::max(0.0, cov.covariance(i, i))) : nan;
+    pe.standard_error_white = cov.report.available ? std::sqrt(std::max(0.0, cov.covariance_white(i, i))) : nan;
+    const double t = cov.report.quantile;
+    if (pe.fixed) {
+      pe.lower = 0.0;
+      pe.upper = pe.value + t * pe.standard_error;
+    } else {
+      const double factor = std::exp(t * pe.standard_error / pe.value);
+      pe.lower = pe.value / factor;
+      pe.upper = pe.value * factor;
+    }
+    out.parameters.push_back(pe);
+  }
+  out.plant = gantry_parameters_with(known, e.theta.data(), p);
+}
+
+/// Scales of phi (theta = scale exp(phi), phi = 0 at the start): the start, but at least 1e-3 of
+/// the given plant's value, so that a parameter the previous estimator held near 0 can move.
+/// The given plant's parameters, where > 0, else the notes' assumptions (GantryParameters{}):
+/// the fallback of a start that is not positive.
+Parameters reference_values(const GantryParameters& given) {
+  Parameters v = gantry_parameter_vector(given);
+  const Parameters assumed = gantry_parameter_vector(GantryParameters{});
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    if (!(v[i] > 0.0)) v[i] = assumed[i];
+  }
+  return v;
+}
+
+Parameters start_scale(const Parameters& theta, int p, const GantryParameters& given) {
+  const Parameters floor = reference_values(given);
+  Parameters scale{};
+  for (int i = 0; i < p; ++i) {
+    const auto u = static_cast<std::size_t>(i);
+    scale[u] = std::max(theta[u], 1e-3 * floor[u]);
+  }
+  return scale;
+}
+
+/// Per-carriage root mean square of the present residuals, and their count.
+std::array<double, 3> rms_present(const std::vector<Channels>& raw, const std::vector<ChannelMask>& present, int& count) {
+  std::array<double, 3> rms{};
+  count = 0;
+  for (std::size_t c = 0; c < 3; ++c) {
+    double ss = 0.0;
+    int n = 0;
+    for (std::size_t l = 0; l < raw.size(); ++l) {
+      for (std::size_t k = 0; k < raw[l][c].size(); ++k) {
+        if (!present[l][c][k]) continue;
+        ss += raw[l][c][k] * raw[l][c][k];
+        ++n;
+      }
+    }
+    rms[c] = std::sqrt(ss / std::max(1, n));
+    count += n;
+  }
+  return rms;
+}
+
+/// Ljung-Box per carriage over the logs (joined with absent gaps longer than the lags).
+std::array<WhitenessTest, 3> whiteness(const std::vector<Channels>& raw, const std::vector<ChannelMask>& present,
+                                       int lags, int stride) {
+  std::array<WhitenessTest, 3> tests;
+  for (std::size_t c = 0; c < 3; ++c) {
+    std::vector<double> r;
+    std::vector<char> p;
+    for (std::size_t l = 0; l < raw.size(); ++l) {
+      if (l > 0) {
+        r.insert(r.end(), static_cast<std::size_t>(stride * (lags + 1)), 0.0);
+        p.insert(p.end(), static_cast<std::size_t>(stride * (lags + 1)), 0);
+      }
+      r.insert(r.end(), raw[l][c].begin(), raw[l][c].end());
+      p.insert(p.end(), present[l][c].begin(), present[l][c].end());
+    }
+    tests[c] = ljung_box(r, p, lags, stride);
+  }
+  return tests;
+}
+
+std::array<double, 3> robust_scales(const std::vector<Channels>& raw, const std::vector<ChannelMask>& present,
+                                    double floor) {
+  std::array<double, 3> scale{};
+  for (std::size_t c = 0; c < 3; ++c) {
+    std::vector<double> r;
+    std::vector<char> p;
+    for (std::size_t l = 0; l < raw.size(); ++l) {
+      r.insert(r.end(), raw[l][c].begin(), raw[l][c].end());
+      p.insert(p.end(), present[l][c].begin(), present[l][c].end());
+    }
+    scale[c] = std::max(robust_sigma(r, p), floor);
+  }
+  return scale;
+}
+
+// ---------------------------------------------------------------------------------------
+// (a) Equation error.
+
+/// The model's motor forces at one sample for physical parameters theta (double).
+Eigen::Vector3d model_forces(const GantryParameters& known, const Parameters& theta, int p, const PreparedLog& log,
+                             std::size_t k) {
+  const GantryParameters g = gantry_parameters_with(known, theta.data(), p);
+  return gantry_motor_forces<double>(g, log.q[k], log.qd[k], log.qdd[k], Eigen::Vector3d::Zero());
+}
+
+/// Weighted closed-form least squares of the (linear) equation error: the regressor of
+/// parameter i is the force of theta = e_i minus the force of theta = 0.
+template <int P>
+Parameters least_squares(const std::vector<PreparedLog>& logs, const GantryIdentificationOptions& o,
+                         const std::array<double, 3>& weight) {
+  Eigen::Matrix<double, P, P> normal = Eigen::Matrix<double, P, P>::Zero();
+  Eigen::Matrix<double, P, 1> rhs = Eigen::Matrix<double, P, 1>::Zero();
+  for (const PreparedLog& log : logs) {
+    for (std::size_t k = 0; k < static_cast<std::size_t>(log.samples); ++k) {
+      if (!log.used[0][k] && !log.used[1][k] && !log.used[2][k]) continue;
+      Parameters theta{};
+      const Eigen::Vector3d base = model_forces(o.known, theta, P, log, k);
+      Eigen::Matrix<double, 3, P> regressor;
+      for (int i = 0; i < P; ++i) {
+        theta.fill(0.0);
+        theta[static_cast<std::size_t>(i)] = 1.0;
+        regressor.col(i) = model_forces(o.known, theta, P, log, k) - base;
+      }
+      for (std::size_t c = 0; c < 3; ++c) {
+        if (!log.used[c][k]) continue;
+        const auto ci = static_cast<Eigen::Index>(c);
+        const Eigen::Matrix<double, P, 1> x = regressor.row(ci).transpose();
+        normal += weight[c] * x * x.transpose();
+        rhs += weight[c] * x * (log.force[k][ci] - base[ci]);
+      }
+    }
+  }
+  const Eigen::Matrix<double, P, 1> solution = normal.ldlt().solve(rhs);
+  Parameters theta{};
+  for (int i = 0; i < P; ++i) theta[static_cast<std::size_t>(i)] = solution(i);
+  return theta;
+}
+
+/// Equation-error residuals (raw, N) of every log at theta, with their presence.
+void equation_residuals(const std::vector<PreparedLog>& logs, const GantryIdentificationOptions& o,
+                        const Parameters& theta, int p, std::vector<Channels>& raw, std::vector<ChannelMask>& present) {
+  raw.assign(logs.size(), {});
+  present.assign(logs.size(), {});
+  for (std::size_t l = 0; l < logs.size(); ++l) {
+    const PreparedLog& log = logs[l];
+    const auto n = static_cast<std::size_t>(log.samples);
+    for (std::size_t c = 0; c < 3; ++c) {
+      raw[l][c].assign(n, 0.0);
+      present[l][c] = log.used[c];
+    }
+    for (std::size_t k = 0; k < n; ++k) {
+      if (!log.used[0][k] && !log.used[1][k] && !log.used[2][k]) continue;
+      const Eigen::Vector3d f = model_forces(o.known, theta, p, log, k);
+      for (std::size_t c = 0; c < 3; ++c) {
+        if (log.used[c][k]) raw[l][c][k] = log.force[k][static_cast<Eigen::Index>(c)] - f[static_cast<Eigen::Index>(c)];
+      }
+    }
+  }
+}
+
+template <int P>
+Estimate equation_error(const std::vector<PreparedLog>& logs, const GantryIdentificationOptions& o,
+                        GantryEstimatorResult& out, std::vector<std::string>& notes) {
+  const auto start = Clock::now();
+  out.estimator = Estimator::kEquationError;
+  out.residual_unit = "N";
+  int used = 0;
+  std::array<int, 3> used_per_carriage{};
+  for (const PreparedLog& log : logs) {
+    for (std::size_t c = 0; c < 3; ++c) {
+      used_per_carriage[c] += static_cast<int>(std::count(log.used[c].begin(), log.used[c].end(), 1));
+    }
+  }
+  for (std::size_t c = 0; c < 3; ++c) {
+    used += used_per_carriage[c];
+    if (used_per_carriage[c] < 10 * P) {
+      throw std::invalid_argument(fmt::format(
+          "carriage {}: only {} samples are usable for the equation error (it barely moves faster than {} m/s away "
+          "from the ends): the logs do not excite the gantry (log a faster motion, or lower --min-speed)",
+          kGantryCarriages[c], used_per_carriage[c], o.min_speed_m_per_s));
+    }
+  }
+
+  // Start: least squares, its residual scales, then the weighted least squares.
+  std::vector<Channels> raw;
+  std::vector<ChannelMask> present;
+  Parameters theta = least_squares<P>(logs, o, {1.0, 1.0, 1.0});
+  const Parameters given = reference_values(o.known);
+  const auto clean = [&](Parameters& t, bool report) {
+    for (int i = 0; i < P; ++i) {
+      auto& v = t[static_cast<std::size_t>(i)];
+      if (!(v > 0.0) || !std::isfinite(v)) {
+        if (report) {
+          notes.push_back(fmt::format("equation error: the least-squares start of {} was {:.4g}; started from {:.4g} "
+                                      "(the given plant's) instead",
+                                      gantry_parameter_name(i), v, given[static_cast<std::size_t>(i)]));
+        }
+        v = given[static_cast<std::size_t>(i)];
+      }
+    }
+  };
+  clean(theta, false);
+  equation_residuals(logs, o, theta, P, raw, present);
+  std::array<double, 3> sigma = robust_scales(raw, present, 1e-9);
+  theta = least_squares<P>(logs, o, {1.0 / (sigma[0] * sigma[0]), 1.0 / (sigma[1] * sigma[1]), 1.0 / (sigma[2] * sigma[2])});
+  clean(theta, true);
+  equation_residuals(logs, o, theta, P, raw, present);
+  sigma = robust_scales(raw, present, 1e-9);
+  out.noise_scale = sigma;
+
+  const Parameters scale = start_scale(theta, P, o.known);
+  Parameters phi{};
+  ceres::Problem problem;
+  CovarianceInput ci;
+  constexpr int kChunk = 500;
+  for (std::size_t l = 0; l < logs.size(); ++l) {
+    for (int first = 0; first < logs[l].samples; first += kChunk) {
+      const int n = std::min(kChunk, logs[l].samples - first);
+      auto* cost = new ceres::AutoDiffCostFunction<EquationErrorChunk<P>, ceres::DYNAMIC, P>(
+          new EquationErrorChunk<P>{&o.known, scale.data(), &logs[l], first, n,
+                                    {1.0 / sigma[0], 1.0 / sigma[1], 1.0 / sigma[2]}},
+          3 * n);
+      problem.AddResidualBlock(cost, nullptr, phi.data());
+      ci.blocks.push_back(BlockRecord{cost, {phi.data()}, {0}, static_cast<int>(l), first, n});
+    }
+  }
+  bound_below(problem, phi.data(), P);
+  ceres::Solver::Summary summary;
+  ceres::Solve(solver_options(o.equation_error_iterations, o.threads, false), &problem, &summary);
+  record_solve(summary, out.solver);
+  const std::array<bool, kGantryMaxParameters> bound = at_bound(phi.data(), P, notes, out.estimator);
+
+  Estimate estimate;
+  physical(phi.data(), scale.data(), P, estimate.theta.data());
+  equation_residuals(logs, o, estimate.theta, P, raw, present);
+  ci.p = P;
+  ci.columns = P;
+  ci.raw = raw;
+  ci.present = present;
+  ci.theta = estimate.theta.data();
+  ci.free_parameters = P;
+  // The filtered residual rings (negative lobes) over a few cutoff periods: blocks span them.
+  ci.minimum_block = static_cast<int>(std::ceil(4.0 / (o.filter_cutoff_hz * logs[0].ts)));
+  ci.confidence = o.confidence;
+  ci.threads = o.threads;
+  const auto gx0 = Clock::now();
+  const CovarianceResult cov = sandwich(ci);
+  if (std::getenv("GX_TIME")) fmt::print(stderr, "sandwich {:.3f} s\n", seconds_since(gx0));
+  out.covariance = cov.report;
+  fill_parameters(out, estimate, cov, P, bound, o.known);
+
+  // Whiteness at the filter's bandwidth: the residual decimated to 2 fc.
+  const int stride = std::max(1, static_cast<int>(std::floor(1.0 / (2.0 * o.filter_cutoff_hz * logs[0].ts))));
+  out.whiteness = whiteness(raw, present, o.whiteness_lags, stride);
+  out.residual_rms = rms_present(raw, present, out.samples_used);
+  out.wall_time_s = seconds_since(start);
+  return estimate;
+}
+
+// ---------------------------------------------------------------------------------------
+// (b) Simulation error by multiple shooting.
+
+/// Segment starts of a log of n samples, the last segment at least half as long as the others.
+std::vector<int> segment_starts(int n, int length) {
+  std::vector<int> starts;
+  for (int s = 0; s < n; s += length) starts.push_back(s);
+  if (starts.size() > 1 && n - starts.back() < length / 2) starts.pop_back();
+  return starts;
+}
+
+int segment_length(const GantryIdentificationOptions& o, double ts) {
+  return std::max(10, static_cast<int>(std::lround(o.segment_s / ts)));
+}
+
+std::array<double, 6> state_at(const PreparedLog& log, std::size_t k) {
+  return {log.q[k][0], log.q[k][1], log.q[k][2], log.qd[k][0], log.qd[k][1], log.qd[k][2]};
+}
+
+/// Measured minus simulated carriage positions (raw, m) over one segment from `state`.
+void segment_residuals(const GantryParameters& plant, const MotionLog& log, int first, int n, int substeps,
+                       const std::array<double, 6>& state, Channels& raw) {
+  Eigen::Vector3d q(state[0], state[1], state[2]), qd(state[3], state[4], state[5]);
+  const double h = log.sample_time_s / substeps;
+  for (int k = 0; k < n; ++k) {
+    const auto j = static_cast<std::size_t>(first + k);
+    const Eigen::Vector3d x = gantry_carriages<double>(plant, q);
+    for (std::size_t c = 0; c < 3; ++c) raw[c][j] = log.axes[c].position_m[j] - x[static_cast<Eigen::Index>(c)];
+    const Eigen::Vector3d force(log.axes[0].force_n[j], log.axes[1].force_n[j], log.axes[2].force_n[j]);
+    for (int s = 0; s < substeps; ++s) gantry_rk4_step<double>(plant, q, qd, force, h);
+  }
+}
+
+template <int P>
+Estimate simulation_error(const std::vector<PreparedLog>& logs, const Estimate& start_estimate,
+                          const GantryIdentificationOptions& o, GantryEstimatorResult& out,
+                          std::vector<std::string>& notes) {
+  const auto start = Clock::now();
+  out.estimator = Estimator::kSimulationError;
+  out.residual_unit = "m";
+  const Parameters scale = start_scale(start_estimate.theta, P, o.known);
+  Parameters phi{};
+
+  struct Segment {
+    int log, first, length;
+    std::size_t state;
+  };
+  std::vector<Segment> segments;
+  std::vector<std::array<double, 6>> states;
+  std::vector<std::size_t> first_state(logs.size());
+  for (std::size_t l = 0; l < logs.size(); ++l) {
+    const std::vector<int> starts = segment_starts(logs[l].samples, segment_length(o, logs[l].ts));
+    first_state[l] = states.size();
+    for (std::size_t j = 0; j < starts.size(); ++j) {
+      const int end = j + 1 < starts.size() ? starts[j + 1] : logs[l].samples;
+      segments.push_back(Segment{static_cast<int>(l), starts[j], end - starts[j], states.size()});
+      states.push_back(state_at(logs[l], static_cast<std::size_t>(starts[j])));
+    }
+  }
+  out.segments = static_cast<int>(segments.size());
+  const auto has_next = [&](std::size_t j) { return j + 1 < segments.size() && segments[j + 1].log == segments[j].log; };
+
+  std::vector<Channels> raw;
+  std::vector<ChannelMask> present;
+  const auto raw_residuals = [&] {
+    Parameters theta{};
+    physical(phi.data(), scale.data(), P, theta.data());
+    const GantryParameters plant = gantry_parameters_with(o.known, theta.data(), P);
+    raw.assign(logs.size(), {});
+    present.assign(logs.size(), {});
+    for (std::size_t l = 0; l < logs.size(); ++l) {
+      for (std::size_t c = 0; c < 3; ++c) {
+        raw[l][c].assign(static_cast<std::size_t>(logs[l].samples), 0.0);
+        present[l][c].assign(static_cast<std::size_t>(logs[l].samples), 1);
+      }
+    }
+    for (const Segment& s : segments) {
+      segment_residuals(plant, *logs[static_cast<std::size_t>(s.log)].log, s.first, s.length, o.substeps,
+                        states[s.state], raw[static_cast<std::size_t>(s.log)]);
+    }
+  };
+  raw_residuals();
+  const std::array<double, 3> sigma = robust_scales(raw, present, 1e-12);
+  out.noise_scale = sigma;
+  const double finest = std::min({sigma[0], sigma[1], sigma[2]});
+
+  ceres::Problem problem;
+  CovarianceInput ci;
+  ci.p = P;
+  ci.columns = P + 6 * static_cast<int>(states.size());
+  for (std::size_t j = 0; j < segments.size(); ++j) {
+    const Segment& s = segments[j];
+    const PreparedLog& log = logs[static_cast<std::size_t>(s.log)];
+    // Defects in noise scales: positions at the carriages (Theta times L_ca / 2), velocities
+    // times the segment's duration.
+    const double w = o.continuity_weight / finest, duration = s.length * log.ts, arm = 0.5 * o.known.l_ca;
+    const std::array<double, 6> weight = {w, w * arm, w, w * duration, w * arm * duration, w * duration};
+    const SegmentSimulation<P> functor{&o.known, scale.data(), log.log, s.first, s.length, o.substeps,
+                                       {1.0 / sigma[0], 1.0 / sigma[1], 1.0 / sigma[2]}, has_next(j), weight};
+    BlockRecord b;
+    b.log = s.log;
+    b.first = s.first;
+    b.samples = s.length;
+    const int state_column = P + 6 * static_cast<int>(s.state);
+    if (has_next(j)) {
+      b.cost = new ShootingCost<P>(functor);
+      b.parameters = {states[s.state].data(), states[s.state + 1].data(), phi.data()};
+      b.column = {state_column, state_column + 6, 0};
+    } else {
+      b.cost = new ceres::AutoDiffCostFunction<SegmentSimulation<P>, ceres::DYNAMIC, 6, P>(
+          new SegmentSimulation<P>(functor), 3 * s.length);
+      b.parameters = {states[s.state].data(), phi.data()};
+      b.column = {state_column, 0};
+    }
+    problem.AddResidualBlock(b.cost, nullptr, b.parameters);
+    ci.blocks.push_back(b);
+  }
+  bound_below(problem, phi.data(), P);
+  ceres::Solver::Summary summary;
+  const auto gx1 = Clock::now();
+  ceres::Solve(solver_options(o.simulation_error_iterations, o.threads, true), &problem, &summary);
+  if (std::getenv("GX_TIME")) fmt::print(stderr, "solve {:.3f} s\n{}\n", seconds_since(gx1), summary.FullReport());
+  record_solve(summary, out.solver);
+  const std::array<bool, kGantryMaxParameters> bound = at_bound(phi.data(), P, notes, out.estimator);
+  raw_residuals();
+
+  Estimate estimate;
+  physical(phi.data(), scale.data(), P, estimate.theta.data());
+  for (std::size_t l = 0; l < logs.size(); ++l) estimate.initial_state.push_back(states[first_state[l]]);
+  ci.raw = raw;
+  ci.present = present;
+  ci.theta = estimate.theta.data();
+  ci.free_parameters = P + 6 * static_cast<int>(states.size());
+  ci.confidence = o.confidence;
+  ci.threads = o.threads;
+  const auto gx0 = Clock::now();
+  const CovarianceResult cov = sandwich(ci);
+  if (std::getenv("GX_TIME")) fmt::print(stderr, "sandwich {:.3f} s\n", seconds_since(gx0));
+  out.covariance = cov.report;
+  fill_parameters(out, estimate, cov, P, bound, o.known);
+  out.whiteness = whiteness(raw, present, o.whiteness_lags, 1);
+  out.residual_rms = rms_present(raw, present, out.samples_used);
+  out.wall_time_s = seconds_since(start);
+  return estimate;
+}
+
+// ---------------------------------------------------------------------------------------
+// Fit of the free-running model.
+
+/// Least-squares initial state over the first segment of a log, the parameters held.
+template <int P>
+std::array<double, 6> fit_initial_state(const PreparedLog& log, const Parameters& theta,
+                                        const GantryIdentificationOptions& o) {
+  std::array<double, 6> state = state_at(log, 0);
+  Parameters scale = theta, phi{};
+  const int n = std::min(log.samples, segment_length(o, log.ts));
+  ceres::Problem problem;
+  // One noise scale of 1 um: only the shape of the cost matters here.
+  problem.AddResidualBlock(new ceres::AutoDiffCostFunction<SegmentSimulation<P>, ceres::DYNAMIC, 6, P>(
+                               new SegmentSimulation<P>{&o.known, scale.data(), log.log, 0, n, o.substeps,
+                                                        {1e6, 1e6, 1e6}, false, {}},
+                               3 * n),
+                           nullptr, state.data(), phi.data());
+  problem.SetParameterBlockConstant(phi.data());
+  ceres::Solver::Summary summary;
+  ceres::Solve(solver_options(20, 1, false), &problem, &summary);
+  return state;
+}
+
+template <int P>
+GantryLogFit free_run_fit(const PreparedLog& log, const Estimate& e, const std::array<double, 6>* state, bool held_out,
+                          const GantryIdentificationOptions& o) {
+  GantryLogFit fit;
+  fit.file = log.log->file;
+  fit.held_out = held_out;
+  fit.samples = log.samples;
+  const std::array<double, 6> s = state ? *state : fit_initial_state<P>(log, e.theta, o);
+  const GantryParameters plant = gantry_parameters_with(o.known, e.theta.data(), P);
+  const std::array<std::vector<double>, 3> x =
+      simulate_gantry_log(plant, Eigen::Vector3d(s[0], s[1], s[2]), Eigen::Vector3d(s[3], s[4], s[5]), *log.log,
+                          o.substeps);
+  for (std::size_t c = 0; c < 4; ++c) {
+    std::vector<double> measured, simulated;
+    if (c < 3) {
+      measured = log.log->axes[c].position_m;
+      simulated = x[c];
+    } else {
+      for (std::size_t k = 0; k < x[0].size(); ++k) {
+        measured.push_back(log.log->axes[0].position_m[k] - log.log->axes[1].position_m[k]);
+        simulated.push_back(x[0][k] - x[1][k]);
+      }
+    }
+    fit.fit_percent[c] = fit_percent(measured, simulated);
+    double ss = 0.0;
+    for (std::size_t k = 0; k < measured.size(); ++k) ss += (measured[k] - simulated[k]) * (measured[k] - simulated[k]);
+    fit.rms_error_m[c] = std::sqrt(ss / static_cast<double>(std::max<std::size_t>(1, measured.size())));
+  }
+  return fit;
+}
+
+template <int P>
+void identify_with(const std::vector<PreparedLog>& estimation, const std::vector<PreparedLog>& validation,
+                   const GantryIdentificationOptions& o, GantryIdentificationSummary& summary) {
+  GantryEstimatorResult eq;
+  const Estimate eq_estimate = equation_error<P>(estimation, o, eq, summary.notes);
+  for (const PreparedLog& log : estimation) eq.fits.push_back(free_run_fit<P>(log, eq_estimate, nullptr, false, o));
+  for (const PreparedLog& log : validation) eq.fits.push_back(free_run_fit<P>(log, eq_estimate, nullptr, true, o));
+  summary.estimators.push_back(eq);
+  if (o.estimator == Estimator::kEquationError) return;
+
+  GantryEstimatorResult sim;
+  const Estimate sim_estimate = simulation_error<P>(estimation, eq_estimate, o, sim, summary.notes);
+  for (std::size_t l = 0; l < estimation.size(); ++l) {
+    sim.fits.push_back(free_run_fit<P>(estimation[l], sim_estimate, &sim_estimate.initial_state[l], false, o));
+  }
+  for (const PreparedLog& log : validation) sim.fits.push_back(free_run_fit<P>(log, sim_estimate, nullptr, true, o));
+  summary.estimators.push_back(sim);
+}
+
+}  // namespace
+
+GantryIdentificationSummary identify_gantry(const std::vector<MotionLog>& estimation,
+                                            const std::vector<MotionLog>& validation,
+                                            const GantryIdentificationOptions& o) {
+  if (const std::string err = validate(o); !err.empty()) throw std::invalid_argument(err);
+  if (estimation.empty()) throw std::invalid_argument("gantry identification needs at least one estimation log");
+  const auto check = [&](const MotionLog& log) {
+    bool carriages = log.axes.size() == 3;
+    for (std::size_t c = 0; carriages && c < 3; ++c) carriages = log.axes[c].axis == kGantryCarriages[c];
+    if (!carriages) {
+      throw std::invalid_argument(
+          fmt::format("{}: a gantry log carries the carriages x1, x2, y (pos_x1, force_x1, ...), in that order", log.file));
+    }
+    if (log.samples() < 3 || !(log.sample_time_s > 0.0)) {
+      throw std::invalid_argument(fmt::format("{}: too short to identify from", log.file));
+    }
+  };
+  for (const MotionLog& log : estimation) check(log);
+  for (const MotionLog& log : validation) check(log);
+
+  GantryIdentificationSummary summary;
+  for (const auto& logs : {std::cref(estimation), std::cref(validation)}) {
+    for (const MotionLog& log : logs.get()) {
+      for (const std::string& note : log.notes) summary.notes.push_back(log.file + ": " + note);
+    }
+  }
+  summary.notes.push_back(
+      "only the sums k_tau1 + k_tau2 and mu_tau1 + mu_tau2 enter the dynamics: the sums are fitted, the gantry block "
+      "carries each half as sum / 2");
+  if (o.estimate_masses) {
+    summary.notes.push_back(
+        "masses estimated: the total m1 + m2 + m_ca + m_e (X) and m_e (Y) are excited directly; m1 - m2 and m_ca "
+        "against m1 + m2 only through the small yaw Theta (see their intervals and correlations)");
+  }
+  std::vector<PreparedLog> est, val;
+  for (const MotionLog& log : estimation) est.push_back(prepare(log, o));
+  for (const MotionLog& log : validation) val.push_back(prepare(log, o));
+  if (o.estimate_masses) {
+    identify_with<kGantryMaxParameters>(est, val, o, summary);
+  } else {
+    identify_with<kGantryFrictionParameters>(est, val, o, summary);
+  }
+  summary.selected = static_cast<int>(summary.estimators.size()) - 1;
+  return summary;
+}
+
+}  // namespace feedtune

@@ -1,0 +1,162 @@
+#include "io/gantry_identification_json.h"
+
+#include "io/gantry_json.h"
+#include "io/results_json.h"
+
+#include <ceres/version.h>
+
+namespace feedtune {
+
+namespace {
+
+using Json = nlohmann::ordered_json;
+
+constexpr double kUm = 1e6;
+
+Json estimate_json(const ParameterEstimate& p) {
+  Json j = {{"value", p.value},
+            {"unit", p.unit},
+            {"standard_error", p.standard_error},
+            {"standard_error_white", p.standard_error_white},
+            {"lower", p.lower},
+            {"upper", p.upper},
+            {"relative_lower", p.lower / p.value - 1.0},
+            {"relative_upper", p.upper / p.value - 1.0}};
+  if (p.fixed) j["fixed"] = true;
+  return j;
+}
+
+Json fit_json(const GantryLogFit& f) {
+  static const char* signals[4] = {"x1", "x2", "y", "twist"};
+  Json j = {{"file", f.file}, {"held_out", f.held_out}, {"samples", f.samples}};
+  for (std::size_t c = 0; c < 4; ++c) {
+    j[signals[c]] = {{"fit_percent", f.fit_percent[c]}, {"rms_error_um", f.rms_error_m[c] * kUm}};
+  }
+  return j;
+}
+
+Json estimator_json(const GantryEstimatorResult& e) {
+  Json parameters = Json::object(), names = Json::array();
+  for (const ParameterEstimate& p : e.parameters) {
+    parameters[p.name] = estimate_json(p);
+    names.push_back(p.name);
+  }
+  const CovarianceReport& c = e.covariance;
+  Json covariance = {{"available", c.available},
+                     {"method", "batch-means sandwich on (J'J)^-1 of the normal matrix with the segment states"},
+                     {"block_length_samples", c.block_length},
+                     {"blocks", c.blocks},
+                     {"correlation_length_samples", c.correlation_length},
+                     {"t_quantile", c.quantile}};
+  if (!c.message.empty()) covariance["message"] = c.message;
+  Json fits = Json::array();
+  for (const GantryLogFit& f : e.fits) fits.push_back(fit_json(f));
+  Json residual = {{"unit", e.residual_unit}, {"samples", e.samples_used}, {"segments", e.segments}};
+  Json white = Json::object();
+  for (std::size_t i = 0; i < 3; ++i) {
+    residual[kGantryCarriages[i]] = {{"rms", e.residual_rms[i]}, {"noise_scale", e.noise_scale[i]}};
+    const WhitenessTest& w = e.whiteness[i];
+    white[kGantryCarriages[i]] = {{"test", "ljung_box"},
+                                  {"lags", w.lags},
+                                  {"lag_stride_samples", w.stride},
+                                  {"samples", w.samples},
+                                  {"q_statistic", w.q_statistic},
+                                  {"p_value", w.p_value},
+                                  {"white_at_5_percent", w.white()}};
+  }
+  const SolverReport& s = e.solver;
+  return {{"estimator", to_string(e.estimator)},
+          {"wall_time_s", e.wall_time_s},
+          {"parameters", parameters},
+          {"correlation", {{"parameters", names}, {"matrix", c.correlation}}},
+          {"covariance", covariance},
+          {"fit", fits},
+          {"residual", residual},
+          {"whiteness", white},
+          {"solver",
+           {{"brief_report", s.brief_report},
+            {"termination", s.termination},
+            {"message", s.message},
+            {"converged", s.converged},
+            {"usable", s.usable},
+            {"iterations", s.iterations},
+            {"initial_cost", s.initial_cost},
+            {"final_cost", s.final_cost}}},
+          {"gantry", gantry_parameters_json(e.plant)}};
+}
+
+Json log_json(const MotionLog& log, const char* role) {
+  return {{"file", log.file},
+          {"role", role},
+          {"samples", log.samples()},
+          {"sample_time_s", log.sample_time_s},
+          {"duration_s", log.duration_s()}};
+}
+
+}  // namespace
+
+nlohmann::ordered_json gantry_identification_results_json(const GantryIdentificationSummary& summary,
+                                                          const std::vector<MotionLog>& estimation,
+                                                          const std::vector<MotionLog>& validation,
+                                                          const LogFormat& format,
+                                                          const GantryIdentificationOptions& o,
+                                                          const nlohmann::ordered_json& context) {
+  Json ctx = context;
+  if (ctx.contains("libraries") && ctx["libraries"].is_object()) {
+    ctx["libraries"]["ceres"] = CERES_VERSION_STRING;
+  } else {
+    ctx["ceres"] = CERES_VERSION_STRING;
+  }
+  Json logs = Json::array();
+  for (const MotionLog& l : estimation) logs.push_back(log_json(l, "estimation"));
+  for (const MotionLog& l : validation) logs.push_back(log_json(l, "validation"));
+  Json columns = Json::object();
+  for (const char* c : kGantryCarriages) {
+    columns[c] = {{"position_column", std::string("pos_") + c}, {"force_column", std::string("force_") + c}};
+  }
+  Json identified = Json::array();
+  for (int i = 0; i < o.parameter_count(); ++i) identified.push_back(gantry_parameter_name(i));
+  const Json model = {
+      {"equation", "M(q) q'' + c(q, q') + D q' + K q + J^T f_c(x') = J^T F, q = [X, Theta, Y], x = [x1, x2, y]"},
+      {"identified", identified},
+      {"masses", o.estimate_masses ? "estimated" : "known"},
+      {"flexure_note", "only k_tau1 + k_tau2 and mu_tau1 + mu_tau2 are identifiable; the gantry block carries sum / 2 each"},
+      {"friction_velocity_scale_m_per_s", o.known.friction_velocity_scale},
+      {"friction_velocity_scale_fixed", true},
+      {"known", gantry_parameters_json(o.known)}};
+  const Json options = {
+      {"estimator", to_string(o.estimator)},
+      {"estimate_masses", o.estimate_masses},
+      {"substeps", o.substeps},
+      {"equation_error",
+       {{"filter_cutoff_hz", o.filter_cutoff_hz},
+        {"min_speed_m_per_s", o.min_speed_m_per_s},
+        {"max_iterations", o.equation_error_iterations}}},
+      {"simulation_error",
+       {{"segment_s", o.segment_s},
+        {"continuity_weight", o.continuity_weight},
+        {"max_iterations", o.simulation_error_iterations}}},
+      {"confidence", o.confidence},
+      {"whiteness_lags", o.whiteness_lags},
+      {"threads", o.threads}};
+  Json estimators = Json::array();
+  for (const GantryEstimatorResult& e : summary.estimators) estimators.push_back(estimator_json(e));
+  const GantryEstimatorResult& selected = summary.result();
+  return {{"schema_version", kResultsSchemaVersion},
+          {"kind", "identify_gantry"},
+          {"context", ctx},
+          {"logs", logs},
+          {"log_format",
+           {{"time_column", format.time_column},
+            {"interval_tolerance", format.interval_tolerance},
+            {"minimum_samples", format.minimum_samples},
+            {"carriages", columns}}},
+          {"options", options},
+          {"model", model},
+          {"notes", summary.notes},
+          {"selected_estimator", to_string(selected.estimator)},
+          {"estimators", estimators},
+          {"gantry", gantry_parameters_json(selected.plant)}};
+}
+
+}  // namespace feedtune

@@ -1,0 +1,27 @@
+#pragma once
+// Results JSON of `feedtune identify-gantry` (kind "identify_gantry", schema_version 1; format:
+// results/README.md, "Gantry identification").
+//
+// Besides every estimator's estimates, intervals, correlation, fit, whiteness and Ceres report,
+// the document carries a `gantry` block in the trial file's own format (scenarios/README.md,
+// "Gantry trials", the keys io/gantry_json.h reads): the identified plant, ready to be pasted
+// into a gantry trial file as its `gantry` block (the flexure halves are the fitted sums / 2).
+
+#include "identification/gantry_identify.h"
+#include "io/log_csv.h"
+
+#include <nlohmann/json.hpp>
+
+#include <vector>
+
+namespace feedtune {
+
+/// The whole results document. `context` comes from make_context (io/results_json.h).
+nlohmann::ordered_json gantry_identification_results_json(const GantryIdentificationSummary& summary,
+                                                          const std::vector<MotionLog>& estimation,
+                                                          const std::vector<MotionLog>& validation,
+                                                          const LogFormat& format,
+                                                          const GantryIdentificationOptions& options,
+                                                          const nlohmann::ordered_json& context);
+
+}  // namespace feedtune

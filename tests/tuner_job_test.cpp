@@ -1,0 +1,251 @@
+// The tuner on real simulations: job files (every bad field named), thread-count
+// independence on the scenario set, the paper 000 claims (beats random search at equal budget;
+// finds gains that dominate Table 3's), and `feedtune tune` interrupted by SIGINT or SIGKILL
+// then resumed equals an uninterrupted run.
+
+#include "cli_support.h"
+#include "core/input_error.h"
+#include "tune_json.h"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <chrono>
+#include <csignal>
+#include <filesystem>
+#include <thread>
+
+namespace feedtune {
+namespace {
+
+namespace fs = std::filesystem;
+using testing::CommandResult;
+using testing::count_lines;
+using testing::read_json;
+using testing::run_feedtune;
+using testing::start_feedtune;
+
+const std::string kSource = FEEDTUNE_SOURCE_DIR;
+
+class TunerJobTest : public testing::ScratchDirTest {
+ protected:
+  TunerJobTest() : ScratchDirTest("feedtune_tune_") {}
+  nlohmann::json quick() const { return read_json(kSource + "/scenarios/tune/pd_quick.json"); }
+  /// Loads a mutated job and returns the InputError's message ("" if it loaded).
+  std::string error_of(const nlohmann::json& job) const {
+    try {
+      load_tuning_job(write("job.json", job));
+    } catch (const InputError& e) {
+      return e.what();
+    }
+    return "";
+  }
+};
+
+TEST_F(TunerJobTest, EveryShippedJobLoads) {
+  int loaded = 0;
+  for (const auto& entry : fs::directory_iterator(kSource + "/scenarios/tune")) {
+    if (entry.path().extension() != ".json") continue;
+    const TuningJob job = load_tuning_job(entry.path().string());
+    EXPECT_GE(job.free_gains.size(), 1) << entry.path();
+    EXPECT_GE(job.scenario_set.jobs.size(), 1u) << entry.path();
+    ++loaded;
+  }
+  EXPECT_GE(loaded, 3);
+}
+
+TEST_F(TunerJobTest, BadFieldsAreNamed) {
+  struct Case {
+    std::function<void(nlohmann::json&)> mutate;
+    std::string pointer, words;
+  };
+  const std::vector<Case> cases = {
+      {[](nlohmann::json& j) { j["free_gains"][0]["name"] = "kq"; }, "/free_gains/0/name", "expected one of"},
+      {[](nlohmann::json& j) { j["free_gains"][0]["upper"] = 1e12; }, "/free_gains/0/lower", "admissible range"},
+      {[](nlohmann::json& j) { j["free_gains"] = nlohmann::json::array(); }, "/free_gains", "at least one"},
+      {[](nlohmann::json& j) { j["free_gains"][1] = "kp"; }, "/free_gains/1", "once"},
+      {[](nlohmann::json& j) { j["objectives"].erase(1); }, "/objectives", "exactly two"},
+      {[](nlohmann::json& j) { j["objectives"][0]["metric"] = "contour"; }, "/objectives/0/metric", "expected one of"},
+      {[](nlohmann::json& j) { j["objectives"][1]["aggregate"] = "median"; }, "/objectives/1/aggregate", "percentile"},
+      {[](nlohmann::json& j) { j["constraints"][0].erase("max"); }, "/constraints/0/max", ""},
+      {[](nlohmann::json& j) { j["search"]["algorithm"] = "pso"; }, "/search/algorithm", "crs2"},
+      {[](nlohmann::json& j) { j["budget"]["evaluations"] = 2; }, "/budget", "front point"},
+      {[](nlohmann::json& j) { j["scenario_set"]["controllers"] = {{{"type", "pd"}}}; }, "/scenario_set/controllers", "tuned"},
+      {[](nlohmann::json& j) { j["scenario_set"]["plants"][1]["disturbances"][0]["mass"] = "x"; }, "/disturbances", ""},
+      {[](nlohmann::json& j) { j["controller"]["type"] = "lqr"; }, "/controller/type", "expected one of"},
+      {[](nlohmann::json& j) { j["controller"]["gains"] = {{"kp", -1.0}}; }, "/controller/gains/kp", ""},
+      {[](nlohmann::json& j) { j["hypervolume"] = {{"reference_point", {1.0}}}; }, "/hypervolume/reference_point", "two"},
+      {[](nlohmann::json& j) { j["seeed"] = 3; }, "/seeed", ""},
+  };
+  for (const Case& c : cases) {
+    nlohmann::json job = quick();
+    c.mutate(job);
+    const std::string message = error_of(job);
+    EXPECT_NE(message.find("job.json"), std::string::npos) << message;
+    EXPECT_NE(message.find(c.pointer), std::string::npos) << c.pointer << ": " << message;
+    EXPECT_NE(message.find(c.words), std::string::npos) << c.words << ": " << message;
+  }
+  // Through the binary: exit 2, nothing written.
+  nlohmann::json bad = quick();
+  bad["objectives"][0]["metric"] = "contour";
+  const CommandResult r = run_feedtune("tune " + write("bad.json", bad) + " -q -o " + path("out.json"));
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_FALSE(fs::exists(path("out.json")));
+}
+
+TEST_F(TunerJobTest, ConstraintsTightenTheAbortBounds) {
+  nlohmann::json job = quick();
+  job["constraints"] = {{{"metric", "max_contour_error_um"}, {"aggregate", "worst"}, {"max", 40.0}},
+                        {{"metric", "saturation_time_s"}, {"max", 0.02}}};
+  const TuningJob j = load_tuning_job(write("job.json", job));
+  for (const BatchJob& b : j.scenario_set.jobs) {
+    EXPECT_DOUBLE_EQ(b.scenario.options.abort.max_contour_error_m, 40e-6);
+    EXPECT_DOUBLE_EQ(b.scenario.options.abort.max_saturation_time_s, 0.02);
+  }
+}
+
+TEST_F(TunerJobTest, ThreadCountDoesNotChangeTheResult) {
+  nlohmann::json job = quick();
+  job["budget"]["evaluations"] = 16;
+  const TuningJob j = load_tuning_job(write("job.json", job));
+  TuningOptions one, two;
+  one.threads = 1;
+  two.threads = 2;
+  const TuningResult a = run_tuning(j, one), b = run_tuning(j, two);
+  ASSERT_EQ(a.archive.size(), b.archive.size());
+  for (std::size_t i = 0; i < a.archive.size(); ++i) {
+    EXPECT_EQ(a.archive[i].x, b.archive[i].x) << i;
+    EXPECT_EQ(a.archive[i].objectives, b.archive[i].objectives) << i;
+  }
+  EXPECT_EQ(a.front, b.front);
+}
+
+TEST_F(TunerJobTest, FailedGainsAreRecordedWithTheirReason) {
+  // kp down to 1e3 N/m cannot hold the 300 N disturbance inside the 5 mm abort bound.
+  nlohmann::json job = quick();
+  job["free_gains"][0]["lower"] = 1e3;
+  job["controller"]["gains"] = {{"kp", 1e3}};
+  job["budget"]["evaluations"] = 40;
+  const TuningResult r = run_tuning(load_tuning_job(write("job.json", job)), TuningOptions{});
+  const Evaluation& reference = r.archive[static_cast<std::size_t>(r.reference)];
+  EXPECT_FALSE(reference.feasible);
+  EXPECT_EQ(reference.status, "out_of_bounds") << reference.reason;
+  EXPECT_NE(reference.reason.find("scenario 0"), std::string::npos) << reference.reason;
+  EXPECT_LT(reference.completed_fraction, 1.0);
+  EXPECT_FALSE(r.front.empty()) << "the search climbs out of the failing region";
+}
+
+// Paper 000 scenario, the proposed controller, Table 3 gains as the reference (issue 7's two
+// claims). 60 evaluations each: the tuner's default algorithm against random search.
+TEST_F(TunerJobTest, Paper000TunerBeatsRandomSearchAndDominatesTable3) {
+  TuningJob job = load_tuning_job(kSource + "/scenarios/tune/paper000_artsm.json");
+  job.budget.evaluations = 60;
+  TuningOptions options;
+  options.threads = 2;
+  const TuningResult tuned = run_tuning(job, options);
+  job.search.algorithm = SearchAlgorithm::kRandom;
+  const TuningResult random = run_tuning(job, options);
+  EXPECT_GT(tuned.hypervolume, random.hypervolume);
+  std::printf("paper 000, 60 evaluations: hypervolume %.6g (tuner) vs %.6g (random)\n", tuned.hypervolume,
+              random.hypervolume);
+
+  const Evaluation& table3 = tuned.archive[static_cast<std::size_t>(tuned.reference)];
+  ASSERT_TRUE(table3.feasible) << table3.reason;
+  int dominating = 0;
+  for (const int i : tuned.front) {
+    const Evaluation& e = tuned.archive[static_cast<std::size_t>(i)];
+    if (dominates(e.objectives, table3.objectives)) {
+      ++dominating;
+      std::printf("  dominates Table 3: %.4g um vs %.4g um, %.6g J vs %.6g J\n", e.objectives[0], table3.objectives[0],
+                  e.objectives[1], table3.objectives[1]);
+    }
+  }
+  EXPECT_GT(dominating, 0);
+}
+
+// Interrupting the binary at any point and resuming gives the uninterrupted front.
+class TunerResumeTest : public TunerJobTest {
+ protected:
+  std::string job_file() const {
+    nlohmann::json job = quick();
+    job["budget"]["evaluations"] = 60;
+    // Longer evaluations (about 0.1 s) so the process can be stopped part-way.
+    job["scenario_set"]["base"]["sample_time_s"] = 5e-5;
+    job["scenario_set"]["base"]["trajectory"]["duration_s"] = 1.5;
+    return write("slow.json", job);
+  }
+  static std::string comparable(nlohmann::json j) {
+    for (const char* key : {"context", "wall_time_s", "evaluations_per_s", "mean_evaluation_s", "replayed_count"}) j.erase(key);
+    for (auto& e : j["evaluations"]) e.erase("wall_time_s");
+    j.erase("points_scenario_file");
+    return j.dump();
+  }
+  void interrupt(int signal, const std::string& out, int after_lines) const {
+    const pid_t pid = start_feedtune({"tune", job_file(), "-q", "--jobs", "2", "-o", out});
+    const std::string checkpoint = out + ".checkpoint.jsonl";
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(300);
+    while (count_lines(checkpoint) < after_lines && std::chrono::steady_clock::now() < deadline) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    kill(pid, signal);
+    int status = 0;
+    waitpid(pid, &status, 0);
+    if (signal == SIGKILL) {
+      ASSERT_TRUE(WIFSIGNALED(status)) << "the job finished before it could be killed";
+      EXPECT_FALSE(fs::exists(out)) << "no results file before the job ends";
+    } else {
+      ASSERT_TRUE(WIFEXITED(status));
+      EXPECT_EQ(WEXITSTATUS(status), 130);
+      const nlohmann::json partial = read_json(out);
+      EXPECT_EQ(partial["complete"], false);
+      EXPECT_GE(partial["evaluations_count"].get<int>(), after_lines - 1);
+    }
+  }
+};
+
+TEST_F(TunerResumeTest, SigkillThenResumeEqualsUninterruptedRun) {
+  ASSERT_EQ(run_feedtune("tune " + job_file() + " -q --jobs 2 -o " + path("full.json")).exit_code, 0);
+  interrupt(SIGKILL, path("killed.json"), 15);
+  const CommandResult r = run_feedtune("tune " + job_file() + " --resume --jobs 2 -o " + path("killed.json"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("from the checkpoint"), std::string::npos) << r.output;
+  EXPECT_EQ(comparable(read_json(path("killed.json"))), comparable(read_json(path("full.json"))));
+  EXPECT_FALSE(fs::exists(path("killed.json") + ".checkpoint.jsonl")) << "removed once complete";
+}
+
+TEST_F(TunerResumeTest, SigintWritesPartialResultsAndResumes) {
+  interrupt(SIGINT, path("stopped.json"), 20);
+  ASSERT_EQ(run_feedtune("tune " + job_file() + " -q --resume --jobs 1 -o " + path("stopped.json")).exit_code, 0);
+  ASSERT_EQ(run_feedtune("tune " + job_file() + " -q --jobs 2 -o " + path("full.json")).exit_code, 0);
+  EXPECT_EQ(comparable(read_json(path("stopped.json"))), comparable(read_json(path("full.json"))));
+}
+
+TEST_F(TunerResumeTest, ForeignCheckpointIsRefused) {
+  const std::string out = path("r.json");
+  std::ofstream(out + ".checkpoint.jsonl") << nlohmann::json{{"feedtune_checkpoint", 1}, {"job_fingerprint", "0000"}}.dump() << "\n";
+  const CommandResult r = run_feedtune("tune " + job_file() + " -q --resume -o " + out);
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("another version"), std::string::npos) << r.output;
+}
+
+TEST_F(TunerJobTest, ChosenPointsScenarioRunsAsItIs) {
+  nlohmann::json job = quick();
+  job["budget"]["evaluations"] = 12;
+  const CommandResult r = run_feedtune("tune " + write("job.json", job) + " -q -o " + path("t.json"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const nlohmann::json results = read_json(path("t.json"));
+  EXPECT_EQ(results["kind"], "tune");
+  EXPECT_EQ(results["schema_version"], 1);
+  const std::string points = path(results["points_scenario_file"].get<std::string>());
+  const CommandResult sim = run_feedtune("simulate " + points + " -q -o " + path("sim.json"));
+  ASSERT_EQ(sim.exit_code, 0) << sim.output;
+  const nlohmann::json runs = read_json(path("sim.json"))["runs"];
+  ASSERT_GE(runs.size(), 2u);
+  EXPECT_EQ(runs[0]["controller"], "reference");
+  // The scenario is the set's first: its knee run reproduces the archive's per-scenario value
+  // only through the aggregate, but the reference's gains are the job's.
+  EXPECT_EQ(results["points"]["reference"]["gains"]["kp"], 4e6);
+}
+
+}  // namespace
+}  // namespace feedtune
