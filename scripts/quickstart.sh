@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
-# The README's first command: installs the dependencies, builds, and runs the default
-# scenario (paper 000 feed drive on the butterfly), printing a summary table and writing
-# results/default.json.
+# The README's first command: installs the dependencies, builds, and runs the default tuning
+# job (paper 000's proposed controller around Table 3, contour error vs energy over three
+# scenarios, about a minute on 2 cores), printing the front and writing
+# results/default_tune.json and results/default_tune_points.json.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 bash "$ROOT/scripts/install-deps.sh"
 bash "$ROOT/scripts/build.sh"
 cd "$ROOT"
-"${FEEDTUNE_BUILD_DIR:-$ROOT/build}/feedtune" simulate scenarios/default.json -o results/default.json
+"${FEEDTUNE_BUILD_DIR:-$ROOT/build}/feedtune" tune scenarios/tune/default.json -o results/default_tune.json --jobs 2

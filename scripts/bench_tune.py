@@ -1,0 +1,71 @@
+#!/usr/bin/env python3
+"""Tuner throughput: evaluations per second on the paper 000 scenario set, 1 vs 2 threads.
+
+Runs `feedtune tune scenarios/tune/paper000_artsm.json --evaluations N --algorithm A` at
+--jobs 1 and --jobs 2, repetitions interleaved (the order alternates, so a drifting machine
+load hits both alike), and prints every repetition, the medians of evaluations/s (from the
+results' "evaluations_per_s": new evaluations over the job's wall time) and the ratio.
+With --default-job it also times the README's default job (scenarios/tune/default.json)
+once at --jobs 2. Every evaluation of this set is one 10 s, 40 kHz simulation of ARTSM, so
+evaluations/s is also closed-loop seconds simulated per wall second / 10.
+
+Usage: python3 scripts/bench_tune.py [--binary build/feedtune] [--evaluations 36]
+           [--algorithm crs2] [--repetitions 3] [--default-job]
+"""
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def run(binary, job, jobs, evaluations, algorithm, out):
+    cmd = [binary, "tune", job, "-q", "--jobs", str(jobs), "-o", out]
+    if evaluations:
+        cmd += ["--evaluations", str(evaluations)]
+    if algorithm:
+        cmd += ["--algorithm", algorithm]
+    start = time.monotonic()
+    subprocess.run(cmd, check=True)
+    wall = time.monotonic() - start
+    with open(out) as f:
+        r = json.load(f)
+    return r["evaluations_per_s"], wall, r
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--binary", default=os.path.join(ROOT, "build", "feedtune"))
+    p.add_argument("--evaluations", type=int, default=36)
+    p.add_argument("--algorithm", default="crs2")
+    p.add_argument("--repetitions", type=int, default=3)
+    p.add_argument("--default-job", action="store_true")
+    args = p.parse_args()
+    job = os.path.join(ROOT, "scenarios", "tune", "paper000_artsm.json")
+    out_dir = tempfile.mkdtemp(prefix="feedtune_bench_tune_")
+    rates = {1: [], 2: []}
+    for rep in range(args.repetitions):
+        for jobs in ((1, 2) if rep % 2 == 0 else (2, 1)):
+            rate, wall, _ = run(args.binary, job, jobs, args.evaluations, args.algorithm,
+                                os.path.join(out_dir, f"r{rep}_j{jobs}.json"))
+            rates[jobs].append(rate)
+            print(f"repetition {rep + 1}, --jobs {jobs}: {rate:.3f} evaluations/s ({wall:.1f} s wall)")
+    m1, m2 = statistics.median(rates[1]), statistics.median(rates[2])
+    print(f"paper 000 set, {args.algorithm}, {args.evaluations + 1} evaluations: median {m1:.3f} evaluations/s "
+          f"at 1 thread, {m2:.3f} at 2 threads; ratio {m2 / m1:.2f}x")
+    if args.default_job:
+        _, wall, r = run(args.binary, os.path.join(ROOT, "scenarios", "tune", "default.json"), 2, 0, "",
+                         os.path.join(out_dir, "default.json"))
+        print(f"default job (scenarios/tune/default.json, --jobs 2): {wall:.1f} s wall, "
+              f"{r['evaluations_count']} evaluations, {r['feasible_count']} feasible, "
+              f"{r['evaluations_per_s']:.2f} evaluations/s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
