@@ -569,6 +569,33 @@ def objective_space(path, title, xlabel, ylabel, logx, logy, groups, front, mark
             style["markersize"] *= 0.7 ** k
             ax.plot([x], [y], linestyle="none", markeredgecolor="black", markeredgewidth=0.8, zorder=5 + k,
                     label=m.label, **style)
+    # The view frames the front, the marked points and the reference point: one wild
+    # evaluation (a chattering gain set with megajoules of excess) must not flatten the front
+    # into a line. What falls outside is counted in the legend.
+    framed = list(front) + [(m.x, m.y) for m in marks]
+    if reference_point is not None:
+        framed.append(tuple(reference_point))
+    limits = []
+    for k, log in ((0, logx), (1, logy)):
+        values = [p[k] for p in framed if p[k] is not None and math.isfinite(p[k]) and (p[k] > 0 or not log)]
+        if not values:
+            limits.append(None)
+            continue
+        lo, hi = min(values), max(values)
+        if log:
+            a, b = math.log10(lo), math.log10(hi)
+            pad = 0.08 * (b - a) if b > a else 0.5
+            limits.append((10 ** (a - pad), 10 ** (b + pad)))
+        else:
+            pad = 0.08 * (hi - lo) if hi > lo else max(abs(lo) * 0.05, 1e-12)
+            limits.append((lo - pad, hi + pad))
+    outside = 0
+    for g in groups if front else []:
+        for x, y in zip(g.x, g.y):
+            if any(lim is not None and not (lim[0] <= v <= lim[1]) for lim, v in zip(limits, (x, y))):
+                outside += 1
+    if outside:
+        notes = list(notes) + [f"outside this view: {outside} evaluation(s)"]
     for note in notes:
         ax.plot([], [], linestyle="none", label=note)
     if empty_note:
@@ -580,6 +607,11 @@ def objective_space(path, title, xlabel, ylabel, logx, logy, groups, front, mark
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.margins(0.08)
+    if front:
+        if limits[0] is not None:
+            ax.set_xlim(*limits[0])
+        if limits[1] is not None:
+            ax.set_ylim(*limits[1])
     for on, axis in ((logx, ax.xaxis), (logy, ax.yaxis)):
         if on:
             _readable_log_axis(axis)
