@@ -6,8 +6,9 @@ set -euo pipefail
 PACKAGES=(
   build-essential cmake ninja-build pkg-config git
   libeigen3-dev          # small fixed-size linear algebra in the hot loop
-  libceres-dev           # system identification (later issue), autodiff Jets
-  libnlopt-cxx-dev       # gain tuning (later issue)
+  libceres-dev           # system identification: least squares, autodiff Jets, covariance
+  libnlopt-cxx-dev       # gain tuning (tuner/search.cpp uses its C API, libnlopt-dev)
+  libnlopt-dev
   nlohmann-json3-dev     # scenario and results JSON (I/O layer only)
   libcli11-dev           # command-line parsing: header-only, subcommands, typed options
   libfmt-dev             # formatting of tables and messages
