@@ -8,8 +8,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <random>
 #include <stdexcept>
 
@@ -201,6 +203,44 @@ TEST(Tuner, Zdt1FrontWithinOnePercentOfTheTrueHypervolume) {
   EXPECT_GE(r.knee, 0);
   EXPECT_LT(r.archive[static_cast<std::size_t>(r.most_accurate)].objectives[0], 1e-3);
   EXPECT_LT(r.archive[static_cast<std::size_t>(r.most_frugal)].objectives[1], 1e-3);
+}
+
+TEST(Tuner, EveryScalarisationTracesTheFront) {
+  // ZDT1's front is convex, so the weighted sum reaches it too; epsilon-constraint runs both
+  // natively (COBYLA) and as a penalty (BOBYQA).
+  struct Case {
+    Scalarization kind;
+    const char* algorithm;
+  };
+  for (const Case c : {Case{Scalarization::kWeightedSum, "bobyqa"}, Case{Scalarization::kEpsilonConstraint, "bobyqa"},
+                       Case{Scalarization::kEpsilonConstraint, "cobyla"}, Case{Scalarization::kAchievement, "sbplx"}}) {
+    TuningJob job = zdt1_job(c.algorithm, 600, 12);
+    job.search.scalarization = c.kind;
+    TuningOptions options;
+    options.threads = 2;
+    const TuningResult r = run_tuning(job, kZdt1, options);
+    const std::string name = scalarization_names()[static_cast<std::size_t>(c.kind)] + "/" + c.algorithm;
+    // Weighted sums crowd where the front bends least (runs 10-12 all land on (1, 0)), so
+    // they get a looser bound; the others place the 12 points evenly along the front.
+    const double share = c.kind == Scalarization::kWeightedSum ? 0.95 : 0.97;
+    EXPECT_GT(r.hypervolume, share * kZdt1TrueHypervolume) << name << " " << r.hypervolume;
+    // Each interior run ends near its own part of the front: the runs' best points spread out.
+    std::vector<double> ends;
+    for (const TuningRun& run : r.runs) {
+      if (run.id >= 3 && run.best_evaluation >= 0) ends.push_back(r.archive[static_cast<std::size_t>(run.best_evaluation)].objectives[0]);
+    }
+    if (std::getenv("FEEDTUNE_DEBUG_TUNER")) {
+      for (const TuningRun& run : r.runs) {
+        if (run.best_evaluation < 0) continue;
+        const Evaluation& e = r.archive[static_cast<std::size_t>(run.best_evaluation)];
+        std::printf("%s run %d t=%.2f evals %d: x = (%.4f, %.4f) f = (%.4f, %.4f) %s\n", name.c_str(), run.id, run.t,
+                    run.evaluations, e.x[0], e.x[1], e.objectives[0], e.objectives[1], run.message.c_str());
+      }
+    }
+    ASSERT_EQ(ends.size(), 10u) << name;
+    std::sort(ends.begin(), ends.end());
+    EXPECT_GT(ends.back() - ends.front(), 0.3) << name;
+  }
 }
 
 TEST(Tuner, GlobalSearchesBeatRandomSearchAtEqualBudget) {

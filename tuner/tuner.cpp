@@ -234,26 +234,33 @@ Normalisation reference_normalisation(const TuningJob& job, const Evaluation& re
   return n;
 }
 
-/// Phase-2 normalisation: the feasible archive's front spans [0, 1] in each objective.
+/// Phase-2 normalisation: ideal = the archive's best of each objective (0), nadir = the other
+/// objective at each anchor's optimum (1). The anchors' optima, not the front's extremes: a
+/// point better by 1e-17 in one objective and far worse in the other is non-dominated, and
+/// would stretch the nadir; the anchors' augmented objectives rule it out.
 Normalisation front_normalisation(const TuningJob& job, const std::vector<Evaluation>& archive,
-                                  const Normalisation& fallback) {
-  std::vector<ObjectivePair> points;
+                                  const Normalisation& phase1) {
+  Normalisation n = phase1;
+  const Evaluation* anchor[2] = {nullptr, nullptr};
+  double best[2] = {std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity()};
+  std::array<double, 2> ideal{std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity()};
   for (const Evaluation& e : archive) {
-    points.push_back(e.feasible ? e.objectives : ObjectivePair{NAN, NAN});
+    if (!e.feasible) continue;
+    for (std::size_t a = 0; a < 2; ++a) {
+      const double u_a = phase1.u(a, e.objectives[a]), u_b = phase1.u(1 - a, e.objectives[1 - a]);
+      if (u_a + kAugmentation * u_b < best[a]) {
+        best[a] = u_a + kAugmentation * u_b;
+        anchor[a] = &e;
+      }
+      ideal[a] = std::min(ideal[a], phase1.g(a, e.objectives[a]));
+    }
   }
-  const std::vector<int> front = non_dominated(points);
-  Normalisation n = fallback;
-  if (front.empty()) return n;
+  if (!anchor[0] || !anchor[1]) return n;
   for (std::size_t k = 0; k < 2; ++k) {
     n.log[k] = job.objectives[k].log_scale;
-    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-    for (const int i : front) {
-      const double g = n.g(k, points[static_cast<std::size_t>(i)][k]);
-      lo = std::min(lo, g);
-      hi = std::max(hi, g);
-    }
-    n.lo[k] = lo;
-    n.span[k] = hi > lo ? hi - lo : (n.log[k] ? 1.0 : std::max(std::abs(lo), 1e-12));
+    const double nadir = n.g(k, anchor[1 - k]->objectives[k]);
+    n.lo[k] = ideal[k];
+    n.span[k] = nadir > ideal[k] ? nadir - ideal[k] : (n.log[k] ? 1.0 : std::max(std::abs(ideal[k]), 1e-12));
   }
   return n;
 }
