@@ -135,6 +135,24 @@ TEST_F(TunerJobTest, FailedGainsAreRecordedWithTheirReason) {
   EXPECT_FALSE(r.front.empty()) << "the search climbs out of the failing region";
 }
 
+TEST_F(TunerJobTest, AnIdentifiedPlantAndItsUncertaintySetAreAScenarioSet) {
+  // Log a PD run, identify the plant, and tune over the identified plant and the two ends of
+  // its 95% intervals: the study entries `feedtune identify` writes drop in as `plants`.
+  const std::string scenario = kSource + "/scenarios/identification/pd_butterfly_20khz.json";
+  ASSERT_EQ(run_feedtune("simulate " + scenario + " -q -o " + path("sim.json") + " --log " + path("log.csv")).exit_code, 0);
+  const CommandResult id = run_feedtune("identify " + path("log.csv") + " -q --estimator equation -o " + path("id.json"));
+  ASSERT_EQ(id.exit_code, 0) << id.output;
+  nlohmann::json job = quick();
+  job["scenario_set"]["plants"] = read_json(path("id.json"))["uncertainty"]["plants"];
+  job["budget"]["evaluations"] = 12;
+  const TuningJob j = load_tuning_job(write("job.json", job));
+  ASSERT_EQ(j.scenario_set.jobs.size(), 3u);
+  EXPECT_NE(j.scenario_set.jobs[1].scenario.description.find("identified_lower"), std::string::npos);
+  const TuningResult r = run_tuning(j, TuningOptions{});
+  EXPECT_TRUE(r.archive[static_cast<std::size_t>(r.reference)].feasible);
+  EXPECT_FALSE(r.front.empty());
+}
+
 // Paper 000 scenario, the proposed controller, Table 3 gains as the reference (issue 7's two
 // claims). 60 evaluations each: the tuner's default algorithm against random search.
 TEST_F(TunerJobTest, Paper000TunerBeatsRandomSearchAndDominatesTable3) {
