@@ -1,7 +1,10 @@
-// Gantry plant physics: energy conservation, inertia SPD, dM/dq, yaw mode, actuation symmetry.
+// Gantry plant physics: energy conservation, inertia SPD, dM/dq, yaw mode, actuation symmetry;
+// the written-out Coriolis vector and inertia solve, inverse dynamics, autodiff of the RK4 step.
 
 #include "gantry/gantry_plant.h"
 
+#include <ceres/jet.h>
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <gtest/gtest.h>
 
@@ -126,6 +129,85 @@ TEST(GantryPlant, CarriageCoordinatesRoundTrip) {
     dq[k] = 1e-7;
     const Vec3 fd = (gantry_carriages<double>(p, q + dq) - gantry_carriages<double>(p, q - dq)) / 2e-7;
     EXPECT_LT((fd - j.col(k)).norm(), 1e-8);
+  }
+}
+
+
+// The written-out Coriolis vector and the Schur-complement solve against their definitions (the
+// triple sum over dM/dq and a pivoting LDLT), over the workspace and fast motions.
+TEST(GantryPlant, CoriolisAndInertiaSolveMatchTheirDefinitions) {
+  GantryParameters p;
+  p.m2 = 4.5;  // m1 != m2: every entry of dM/dTheta in play
+  for (double x : {-0.1, 0.0, 0.07}) {
+    for (double th : {-0.01, 0.003}) {
+      for (double y : {-0.2, 0.15}) {
+        const Vec3 q(x, th, y), qd(0.3, -0.8, 0.25), r(3.0, -0.4, 1.5);
+        const GantryInertia<double> g = gantry_inertia<double>(p, q);
+        Vec3 sum = Vec3::Zero();
+        for (int i = 0; i < 3; ++i) {
+          for (int j = 0; j < 3; ++j) {
+            for (int k = 0; k < 3; ++k) sum[i] += (g.dm[k](i, j) - 0.5 * g.dm[i](j, k)) * qd[j] * qd[k];
+          }
+        }
+        EXPECT_LT((gantry_coriolis<double>(g, qd) - sum).norm(), 1e-14 * (1.0 + sum.norm()));
+        const Vec3 ldlt = g.m.ldlt().solve(r);
+        EXPECT_LT((gantry_inertia_solve<double>(g.m, r) - ldlt).norm(), 1e-13 * ldlt.norm());
+      }
+    }
+  }
+}
+
+// Inverse dynamics undoes the forward dynamics: F -> q'' -> F, with every term in.
+TEST(GantryPlant, MotorForcesInvertTheAcceleration) {
+  GantryParameters p;
+  p.mu_k2 = 14.0;
+  p.coulomb_y = 2.1;
+  const Vec3 q(0.02, 0.0015, -0.03), qd(0.11, 0.02, -0.07), force(12.0, -7.0, 3.5);
+  const Vec3 qdd = gantry_acceleration<double>(p, q, qd, force, Vec3::Zero());
+  EXPECT_LT((gantry_motor_forces<double>(p, q, qd, qdd, Vec3::Zero()) - force).norm(), 1e-12);
+}
+
+// Autodiff through gantry_rk4_step (what identification does) against central differences, in
+// the state and in a friction and a flexure parameter.
+TEST(GantryPlant, RungeKuttaStepAutodiffMatchesFiniteDifferences) {
+  using Jet = ceres::Jet<double, 8>;
+  const GantryParameters p;
+  const Vec3 q0(0.02, 2e-6, -0.03), qd0(0.11, 1e-4, -0.07), force(3.0, 2.5, -1.0);
+  constexpr double kH = 2.5e-5;
+  const auto advance = [&](const Vec3& q, const Vec3& qd, double mu_k1, double k_tau1) {
+    GantryParameters x = p;
+    x.mu_k1 = mu_k1;
+    x.k_tau1 = k_tau1;
+    Vec3 a = q, b = qd;
+    for (int s = 0; s < 4; ++s) gantry_rk4_step<double>(x, a, b, force, kH);
+    return Eigen::Matrix<double, 6, 1>((Eigen::Matrix<double, 6, 1>() << a, b).finished());
+  };
+  GantryParametersT<Jet> pj;
+  pj.friction_velocity_scale = p.friction_velocity_scale;
+  pj.mu_k1 = Jet(p.mu_k1, 6);
+  pj.k_tau1 = Jet(p.k_tau1, 7);
+  Vector3T<Jet> q, qd, f;
+  for (int i = 0; i < 3; ++i) {
+    q[i] = Jet(q0[i], i);
+    qd[i] = Jet(qd0[i], 3 + i);
+    f[i] = Jet(force[i]);
+  }
+  for (int s = 0; s < 4; ++s) gantry_rk4_step<Jet>(pj, q, qd, f, kH);
+  const Eigen::Matrix<double, 6, 1> base = advance(q0, qd0, p.mu_k1, p.k_tau1);
+  for (int i = 0; i < 6; ++i) EXPECT_NEAR(i < 3 ? q[i].a : qd[i - 3].a, base[i], 1e-15 * (1.0 + std::abs(base[i])));
+  for (int d = 0; d < 8; ++d) {
+    const double step = d < 3 ? 1e-9 : (d < 6 ? 1e-8 : (d == 6 ? 1e-5 : 1e-1));
+    Vec3 dq = Vec3::Zero(), dv = Vec3::Zero();
+    if (d < 3) dq[d] = step;
+    if (d >= 3 && d < 6) dv[d - 3] = step;
+    const double dmu = d == 6 ? step : 0.0, dk = d == 7 ? step : 0.0;
+    const Eigen::Matrix<double, 6, 1> fd =
+        (advance(q0 + dq, qd0 + dv, p.mu_k1 + dmu, p.k_tau1 + dk) - advance(q0 - dq, qd0 - dv, p.mu_k1 - dmu, p.k_tau1 - dk)) /
+        (2.0 * step);
+    for (int i = 0; i < 6; ++i) {
+      const Jet& out = i < 3 ? q[i] : qd[i - 3];
+      EXPECT_NEAR(out.v[d], fd[i], 1e-6 * (1.0 + std::abs(fd[i]))) << "output " << i << ", derivative " << d;
+    }
   }
 }
 

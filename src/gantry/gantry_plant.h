@@ -18,7 +18,6 @@
 // notes (section 2). Templated on the scalar type like the feed drive.
 
 #include <Eigen/Core>
-#include <Eigen/Cholesky>
 
 #include <cmath>
 
@@ -141,18 +140,36 @@ struct GantryTerms {
 };
 
 /// Coriolis and centripetal vector c(q, q') of an inertia g = gantry_inertia(p, q):
-/// c_i = sum_jk (dM_ij/dq_k - 1/2 dM_jk/dq_i) q'_j q'_k.
+/// c_i = sum_jk (dM_ij/dq_k - 1/2 dM_jk/dq_i) q'_j q'_k, written out over the entries of dM/dq
+/// that gantry_inertia sets (dM/dX: (1,1); dM/dTheta: (0,1), (0,2), (1,1); dM/dY: (0,1), (1,1);
+/// symmetric): c = Mdot q' - 1/2 [q'^T dM/dq_i q']_i with Mdot = sum_k dM/dq_k q'_k. A fifth of
+/// the operations of the triple sum, which matters for autodiff through the simulation
+/// (gantry_plant_test checks it against the sum).
 template <typename T>
 Vector3T<T> gantry_coriolis(const GantryInertia<T>& g, const Vector3T<T>& qd) {
-  Vector3T<T> coriolis = Vector3T<T>::Zero();
-  for (int i = 0; i < 3; ++i) {
-    for (int j = 0; j < 3; ++j) {
-      for (int k = 0; k < 3; ++k) {
-        coriolis[i] += (g.dm[k](i, j) - T(0.5) * g.dm[i](j, k)) * qd[j] * qd[k];
-      }
-    }
-  }
-  return coriolis;
+  const T& a = g.dm[0](1, 1);
+  const T& b1 = g.dm[1](0, 1);
+  const T& e1 = g.dm[1](0, 2);
+  const T& d1 = g.dm[1](1, 1);
+  const T& b2 = g.dm[2](0, 1);
+  const T& d2 = g.dm[2](1, 1);
+  const T mdot01 = b1 * qd[1] + b2 * qd[2];
+  const T mdot02 = e1 * qd[1];
+  const T mdot11 = a * qd[0] + d1 * qd[1] + d2 * qd[2];
+  const T half_qd1_squared = T(0.5) * qd[1] * qd[1];
+  return Vector3T<T>(mdot01 * qd[1] + mdot02 * qd[2] - a * half_qd1_squared,
+                     mdot01 * qd[0] + mdot11 * qd[1] - ((b1 * qd[1] + e1 * qd[2]) * qd[0] + d1 * half_qd1_squared),
+                     mdot02 * qd[0] - (b2 * qd[0] * qd[1] + d2 * half_qd1_squared));
+}
+
+/// Solves M(q) a = r for Appendix A's inertia, whose (1,2) entry is zero: the two lower rows give
+/// a_1, a_2 in terms of a_0, the first row then a_0 (a Schur complement; M is positive definite,
+/// so every pivot is > 0). Cheaper than a pivoting LDLT, and free of its comparisons for Jets.
+template <typename T>
+Vector3T<T> gantry_inertia_solve(const Matrix3T<T>& m, const Vector3T<T>& r) {
+  const T u = m(0, 1) / m(1, 1), v = m(0, 2) / m(2, 2);
+  const T a0 = (r[0] - u * r[1] - v * r[2]) / (m(0, 0) - u * m(0, 1) - v * m(0, 2));
+  return Vector3T<T>(a0, (r[1] - m(0, 1) * a0) / m(1, 1), (r[2] - m(0, 2) * a0) / m(2, 2));
 }
 
 /// Carriage friction forces [N] at carriage velocities xd: viscous mu_k xd and Coulomb
@@ -181,7 +198,7 @@ Vector3T<T> gantry_acceleration(const GantryParametersT<T>& p, const Vector3T<T>
   Vector3T<T> rhs = jac.transpose() * (force - gantry_carriage_friction(p, xd, terms)) - gantry_coriolis(g, qd) - h;
   if (terms.damping) rhs[1] -= (p.mu_tau1 + p.mu_tau2) * qd[1];
   if (terms.stiffness) rhs[1] -= (p.k_tau1 + p.k_tau2) * q[1];
-  return g.m.ldlt().solve(rhs);
+  return gantry_inertia_solve(g.m, rhs);
 }
 
 /// Inverse dynamics: the motor forces F = [F1, F2, Fy] [N] that give the acceleration qdd at

@@ -1,5 +1,7 @@
 #include "identification/gantry_identify.h"
 
+#include "identification/estimation_support.h"
+
 #include <ceres/ceres.h>
 #include <fmt/format.h>
 #include <Eigen/Dense>
@@ -7,7 +9,6 @@
 
 #include <algorithm>
 #include <chrono>
-#include <cstdlib>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -15,21 +16,40 @@
 namespace feedtune {
 
 std::string gantry_parameter_name(int index) {
-  static const char* names[kGantryMaxParameters] = {
-      "mu_k1_n_s_per_m", "mu_k2_n_s_per_m", "mu_ky_n_s_per_m", "coulomb1_n",   "coulomb2_n", "coulomb_y_n",
-      "k_tau_sum_n_m_per_rad", "mu_tau_sum_n_m_s_per_rad", "m1_kg", "m2_kg", "m_ca_kg", "m_e_kg"};
+  static const char* names[kGantryMaxParameters] = {"mu_k1_n_s_per_m",
+                                                    "mu_k2_n_s_per_m",
+                                                    "mu_ky_n_s_per_m",
+                                                    "coulomb1_n",
+                                                    "coulomb2_n",
+                                                    "coulomb_y_n",
+                                                    "k_tau_sum_n_m_per_rad",
+                                                    "mu_tau_sum_n_m_s_per_rad",
+                                                    "m1_kg",
+                                                    "m2_kg",
+                                                    "m_ca_kg",
+                                                    "m_e_kg"};
   return names[index];
 }
 
 std::string gantry_parameter_unit(int index) {
-  static const char* units[kGantryMaxParameters] = {"N s/m", "N s/m", "N s/m", "N",  "N",  "N",
-                                                    "N m/rad", "N m s/rad", "kg", "kg", "kg", "kg"};
+  static const char* units[kGantryMaxParameters] = {
+      "N s/m", "N s/m", "N s/m", "N", "N", "N", "N m/rad", "N m s/rad", "kg", "kg", "kg", "kg"};
   return units[index];
 }
 
 std::array<double, kGantryMaxParameters> gantry_parameter_vector(const GantryParameters& p) {
-  return {p.mu_k1, p.mu_k2, p.mu_ky, p.coulomb1, p.coulomb2, p.coulomb_y, p.k_tau1 + p.k_tau2,
-          p.mu_tau1 + p.mu_tau2, p.m1, p.m2, p.m_ca, p.m_e};
+  return {p.mu_k1,
+          p.mu_k2,
+          p.mu_ky,
+          p.coulomb1,
+          p.coulomb2,
+          p.coulomb_y,
+          p.k_tau1 + p.k_tau2,
+          p.mu_tau1 + p.mu_tau2,
+          p.m1,
+          p.m2,
+          p.m_ca,
+          p.m_e};
 }
 
 LogFormat gantry_log_format() {
@@ -44,23 +64,32 @@ LogFormat gantry_log_format() {
 
 std::string validate(const GantryIdentificationOptions& o) {
   const GantryParameters& k = o.known;
-  for (const double v : {k.m1, k.m2, k.m_ca, k.m_e, k.l_ca, k.w_ca, k.l_e, k.friction_velocity_scale}) {
-    if (!(v > 0.0) || !std::isfinite(v)) return "the known masses, lengths and friction velocity scale must be > 0";
+  for (const double v :
+       {k.m1, k.m2, k.m_ca, k.m_e, k.l_ca, k.w_ca, k.l_e, k.friction_velocity_scale}) {
+    if (!(v > 0.0) || !std::isfinite(v))
+      return "the known masses, lengths and friction velocity scale must be > 0";
   }
   if (o.substeps < 1) return fmt::format("substeps {} must be >= 1", o.substeps);
-  if (!(o.filter_cutoff_hz > 0.0)) return fmt::format("filter cutoff {} Hz must be > 0", o.filter_cutoff_hz);
-  if (!(o.min_speed_m_per_s >= 0.0)) return fmt::format("minimum speed {} m/s must be >= 0", o.min_speed_m_per_s);
+  if (!(o.filter_cutoff_hz > 0.0))
+    return fmt::format("filter cutoff {} Hz must be > 0", o.filter_cutoff_hz);
+  if (!(o.min_speed_m_per_s >= 0.0))
+    return fmt::format("minimum speed {} m/s must be >= 0", o.min_speed_m_per_s);
   if (!(o.segment_s > 0.0)) return fmt::format("segment length {} s must be > 0", o.segment_s);
-  if (!(o.continuity_weight > 0.0)) return fmt::format("continuity weight {} must be > 0", o.continuity_weight);
-  if (o.equation_error_iterations < 1 || o.simulation_error_iterations < 1) return "iteration limits must be >= 1";
-  if (!(o.confidence > 0.0 && o.confidence < 1.0)) return fmt::format("confidence {} must be in (0, 1)", o.confidence);
+  if (!(o.continuity_weight > 0.0))
+    return fmt::format("continuity weight {} must be > 0", o.continuity_weight);
+  if (o.equation_error_iterations < 1 || o.simulation_error_iterations < 1)
+    return "iteration limits must be >= 1";
+  if (!(o.confidence > 0.0 && o.confidence < 1.0))
+    return fmt::format("confidence {} must be in (0, 1)", o.confidence);
   if (o.whiteness_lags < 1) return fmt::format("whiteness lags {} must be >= 1", o.whiteness_lags);
   if (o.threads < 1) return fmt::format("threads {} must be >= 1", o.threads);
   return {};
 }
 
-std::array<std::vector<double>, 3> simulate_gantry_log(const GantryParameters& plant, const Eigen::Vector3d& q0,
-                                                       const Eigen::Vector3d& qd0, const MotionLog& log, int substeps) {
+std::array<std::vector<double>, 3> simulate_gantry_log(const GantryParameters& plant,
+                                                       const Eigen::Vector3d& q0,
+                                                       const Eigen::Vector3d& qd0,
+                                                       const MotionLog& log, int substeps) {
   const auto n = static_cast<std::size_t>(log.samples());
   std::array<std::vector<double>, 3> x;
   for (auto& v : x) v.assign(n, std::numeric_limits<double>::quiet_NaN());
@@ -70,7 +99,8 @@ std::array<std::vector<double>, 3> simulate_gantry_log(const GantryParameters& p
     if (!q.allFinite() || !qd.allFinite()) break;
     const Eigen::Vector3d carriages = gantry_carriages<double>(plant, q);
     for (int c = 0; c < 3; ++c) x[static_cast<std::size_t>(c)][k] = carriages[c];
-    const Eigen::Vector3d force(log.axes[0].force_n[k], log.axes[1].force_n[k], log.axes[2].force_n[k]);
+    const Eigen::Vector3d force(log.axes[0].force_n[k], log.axes[1].force_n[k],
+                                log.axes[2].force_n[k]);
     for (int s = 0; s < substeps; ++s) gantry_rk4_step<double>(plant, q, qd, force, h);
   }
   return x;
@@ -79,7 +109,9 @@ std::array<std::vector<double>, 3> simulate_gantry_log(const GantryParameters& p
 namespace {
 
 using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
+double seconds_since(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
 
 using Parameters = std::array<double, kGantryMaxParameters>;
 using Channels = std::array<std::vector<double>, 3>;
@@ -154,14 +186,16 @@ PreparedLog prepare(const MotionLog& log, const GantryIdentificationOptions& o) 
     pl.qd[n - 1] = pl.qd[n - 2];
   }
   for (std::size_t k = 1; k < n; ++k) {
-    for (std::size_t c = 0; c < 3; ++c) pl.force[k][static_cast<Eigen::Index>(c)] = 0.5 * (f[c][k - 1] + f[c][k]);
+    for (std::size_t c = 0; c < 3; ++c)
+      pl.force[k][static_cast<Eigen::Index>(c)] = 0.5 * (f[c][k - 1] + f[c][k]);
   }
   const auto guard = static_cast<std::size_t>(std::ceil(2.0 / (fc * ts)));
   ChannelMask slow;
   for (auto& s : slow) s.assign(n, 0);
   for (std::size_t k = 0; k < n; ++k) {
     const Eigen::Vector3d xd = gantry_jacobian<double>(o.known, q[k]) * pl.qd[k];
-    for (std::size_t c = 0; c < 3; ++c) slow[c][k] = std::abs(xd[static_cast<Eigen::Index>(c)]) < o.min_speed_m_per_s;
+    for (std::size_t c = 0; c < 3; ++c)
+      slow[c][k] = std::abs(xd[static_cast<Eigen::Index>(c)]) < o.min_speed_m_per_s;
   }
   for (std::size_t c = 0; c < 3; ++c) pl.used[c] = away_from(slow[c], guard);
   return pl;
@@ -191,11 +225,13 @@ struct EquationErrorChunk {
       const bool any = log->used[0][s] || log->used[1][s] || log->used[2][s];
       Vector3T<T> model = zero;
       if (any) {
-        model = gantry_motor_forces<T>(p, log->q[s].cast<T>(), log->qd[s].cast<T>(), log->qdd[s].cast<T>(), zero);
+        model = gantry_motor_forces<T>(p, log->q[s].cast<T>(), log->qd[s].cast<T>(),
+                                       log->qdd[s].cast<T>(), zero);
       }
       for (std::size_t c = 0; c < 3; ++c) {
         residual[3 * k + static_cast<int>(c)] =
-            log->used[c][s] ? T((log->force[s][static_cast<Eigen::Index>(c)] - model[static_cast<Eigen::Index>(c)]) *
+            log->used[c][s] ? T((log->force[s][static_cast<Eigen::Index>(c)] -
+                                 model[static_cast<Eigen::Index>(c)]) *
                                 inverse_sigma[c])
                             : T(0.0);
       }
@@ -206,7 +242,9 @@ struct EquationErrorChunk {
 
 /// One multiple-shooting segment as an autodiff functor of (state s = [q, q'], phi): 3 n
 /// carriage position residuals (measured minus simulated, over sigma_c), then (with_end) the
-/// weighted end state; ShootingCost subtracts the next segment's weighted start from it.
+/// weighted end state (ShootingCost, estimation_support.h, subtracts the next segment's weighted
+/// start from it). As a functor of s alone, the parameters are `held` (physical theta): the
+/// free run's initial-state fit.
 template <int P>
 struct SegmentSimulation {
   const GantryParameters* known;
@@ -217,12 +255,24 @@ struct SegmentSimulation {
   std::array<double, 3> inverse_sigma;
   bool with_end;
   std::array<double, 6> end_weight;
+  const double* held = nullptr;
 
   template <typename T>
   bool operator()(const T* s, const T* phi, T* residual) const {
     T theta[kGantryMaxParameters];
     physical(phi, scale, P, theta);
-    const GantryParametersT<T> p = gantry_parameters_with(*known, theta, P);
+    return simulate(gantry_parameters_with(*known, theta, P), s, residual);
+  }
+
+  template <typename T>
+  bool operator()(const T* s, T* residual) const {
+    T theta[kGantryMaxParameters];
+    for (int i = 0; i < P; ++i) theta[i] = T(held[i]);
+    return simulate(gantry_parameters_with(*known, theta, P), s, residual);
+  }
+
+  template <typename T>
+  bool simulate(const GantryParametersT<T>& p, const T* s, T* residual) const {
     Vector3T<T> q(s[0], s[1], s[2]), qd(s[3], s[4], s[5]);
     const double h = log->sample_time_s / substeps;
     for (int k = 0; k < n; ++k) {
@@ -233,7 +283,8 @@ struct SegmentSimulation {
             (log->axes[c].position_m[j] - x[static_cast<Eigen::Index>(c)]) * inverse_sigma[c];
       }
       if (k + 1 == n && !with_end) break;
-      const Vector3T<T> force(T(log->axes[0].force_n[j]), T(log->axes[1].force_n[j]), T(log->axes[2].force_n[j]));
+      const Vector3T<T> force(T(log->axes[0].force_n[j]), T(log->axes[1].force_n[j]),
+                              T(log->axes[2].force_n[j]));
       for (int sub = 0; sub < substeps; ++sub) gantry_rk4_step<T>(p, q, qd, force, h);
     }
     if (with_end) {
@@ -249,35 +300,6 @@ struct SegmentSimulation {
     }
     return true;
   }
-};
-
-/// Residual block over (s_j, s_j+1, phi): a segment's residuals and its continuity defects
-/// w (end_j - s_j+1). Autodiff covers (s_j, phi); the defects are linear in s_j+1, whose
-/// Jacobian (-w on the diagonal) is written here, so the Jets carry 6 + P derivatives, not 12 + P.
-template <int P>
-class ShootingCost final : public ceres::CostFunction {
- public:
-  explicit ShootingCost(const SegmentSimulation<P>& segment)
-      : inner_(new SegmentSimulation<P>(segment), 3 * segment.n + 6), n_(segment.n), weight_(segment.end_weight) {
-    set_num_residuals(3 * n_ + 6);
-    *mutable_parameter_block_sizes() = {6, 6, P};
-  }
-  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
-    const double* inner_parameters[2] = {parameters[0], parameters[2]};
-    double* inner_jacobians[2] = {jacobians ? jacobians[0] : nullptr, jacobians ? jacobians[2] : nullptr};
-    if (!inner_.Evaluate(inner_parameters, residuals, jacobians ? inner_jacobians : nullptr)) return false;
-    for (int i = 0; i < 6; ++i) residuals[3 * n_ + i] -= weight_[static_cast<std::size_t>(i)] * parameters[1][i];
-    if (jacobians && jacobians[1]) {
-      std::fill(jacobians[1], jacobians[1] + 6 * (3 * n_ + 6), 0.0);
-      for (int i = 0; i < 6; ++i) jacobians[1][6 * (3 * n_ + i) + i] = -weight_[static_cast<std::size_t>(i)];
-    }
-    return true;
-  }
-
- private:
-  ceres::AutoDiffCostFunction<SegmentSimulation<P>, ceres::DYNAMIC, 6, P> inner_;
-  int n_;
-  std::array<double, 6> weight_;
 };
 
 // ---------------------------------------------------------------------------------------
@@ -311,7 +333,8 @@ struct CovarianceResult {
 };
 
 /// Largest lag, over the carriages, at which the residual autocorrelation falls below 0.1.
-double correlation_length(const std::vector<Channels>& raw, const std::vector<ChannelMask>& present, int max_lag) {
+double correlation_length(const std::vector<Channels>& raw, const std::vector<ChannelMask>& present,
+                          int max_lag) {
   double longest = 1.0;
   for (std::size_t c = 0; c < 3; ++c) {
     std::vector<double> r;
@@ -384,12 +407,12 @@ CovarianceResult sandwich(const CovarianceInput& in) {
   };
   for (std::size_t bi = 0; bi < in.blocks.size(); ++bi) {
     const Eigen::MatrixXd& j = evaluated[bi].jacobian;
-    const Eigen::MatrixXd jtj = j.transpose() * j;
+    const Eigen::MatrixXd jtj = j.transpose().lazyProduct(j);
     for (Eigen::Index r = 0; r < jtj.rows(); ++r) {
       for (Eigen::Index c = 0; c < jtj.cols(); ++c) {
         if (jtj(r, c) != 0.0) {
-          triplets.emplace_back(global(in.blocks[bi], static_cast<int>(r)), global(in.blocks[bi], static_cast<int>(c)),
-                                jtj(r, c));
+          triplets.emplace_back(global(in.blocks[bi], static_cast<int>(r)),
+                                global(in.blocks[bi], static_cast<int>(c)), jtj(r, c));
         }
       }
     }
@@ -398,16 +421,20 @@ CovarianceResult sandwich(const CovarianceInput& in) {
   normal.setFromTriplets(triplets.begin(), triplets.end());
   const Eigen::VectorXd diagonal = normal.diagonal();
   if (!(diagonal.minCoeff() > 0.0)) {
-    out.report.message = "the normal matrix has a zero diagonal entry: a parameter does not enter the residuals at all";
+    out.report.message =
+        "the normal matrix has a zero diagonal entry: a parameter does not enter the residuals at "
+        "all";
     return out;
   }
   const Eigen::VectorXd unscale = diagonal.cwiseSqrt().cwiseInverse();
   const Eigen::SparseMatrix<double> scaled = unscale.asDiagonal() * normal * unscale.asDiagonal();
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(scaled);
   constexpr double kRankTolerance = 1e-12;  // smallest pivot of the unit-diagonal matrix
-  if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().minCoeff() > kRankTolerance * ldlt.vectorD().maxCoeff())) {
+  if (ldlt.info() != Eigen::Success ||
+      !(ldlt.vectorD().minCoeff() > kRankTolerance * ldlt.vectorD().maxCoeff())) {
     out.report.message =
-        "the problem is rank deficient: the logs do not excite every parameter (for example a carriage that never "
+        "the problem is rank deficient: the logs do not excite every parameter (for example a "
+        "carriage that never "
         "reverses, which cannot separate its Coulomb from its viscous friction)";
     return out;
   }
@@ -430,10 +457,12 @@ CovarianceResult sandwich(const CovarianceInput& in) {
     const Evaluated& e = evaluated[ub];
     const Eigen::Index width = e.jacobian.cols();
     Eigen::MatrixXd c_block(width, p);
-    for (Eigen::Index local = 0; local < width; ++local) c_block.row(local) = c_theta.row(global(b, static_cast<int>(local)));
+    for (Eigen::Index local = 0; local < width; ++local)
+      c_block.row(local) = c_theta.row(global(b, static_cast<int>(local)));
     const Eigen::Index rows = 3 * b.samples;
-    const Eigen::MatrixXd influence = e.jacobian.topRows(rows) * c_block;  // rows x p: h_k'
-    unit[ub] = influence.transpose() * influence;
+    const Eigen::MatrixXd influence =
+        e.jacobian.topRows(rows).lazyProduct(c_block);  // rows x p: h_k'
+    unit[ub] = influence.transpose().lazyProduct(influence);
     squares[ub] = e.residual.head(rows).squaredNorm();
     Eigen::MatrixXd& target = psi[static_cast<std::size_t>(b.log)];
     for (Eigen::Index row = 0; row < rows; ++row) {
@@ -448,14 +477,15 @@ CovarianceResult sandwich(const CovarianceInput& in) {
     sum_squares += squares[bi];
   }
   for (const ChannelMask& m : in.present) {
-    for (const auto& channel : m) outputs += static_cast<int>(std::count(channel.begin(), channel.end(), 1));
+    for (const auto& channel : m)
+      outputs += static_cast<int>(std::count(channel.begin(), channel.end(), 1));
   }
 
   int total_samples = 0;
   for (const Channels& r : in.raw) total_samples += static_cast<int>(r[0].size());
   const double lc = correlation_length(in.raw, in.present, std::max(1, total_samples / 50));
-  const int block = std::max(in.minimum_block,
-                             std::min(static_cast<int>(std::ceil(2.0 * lc)), std::max(1, total_samples / 20)));
+  const int block = std::max(in.minimum_block, std::min(static_cast<int>(std::ceil(2.0 * lc)),
+                                                        std::max(1, total_samples / 20)));
   Eigen::MatrixXd meat = Eigen::MatrixXd::Zero(p, p);
   int blocks = 0;
   for (std::size_t l = 0; l < psi.size(); ++l) {
@@ -465,7 +495,8 @@ CovarianceResult sandwich(const CovarianceInput& in) {
       bool any = false;
       for (std::size_t c = 0; c < 3 && !any; ++c) {
         const auto& m = in.present[l][c];
-        any = std::any_of(m.begin() + start, m.begin() + start + len, [](char v) { return v != 0; });
+        any =
+            std::any_of(m.begin() + start, m.begin() + start + len, [](char v) { return v != 0; });
       }
       if (!any) continue;
       const Eigen::VectorXd s = psi[l].middleCols(start, len).rowwise().sum();
@@ -485,7 +516,8 @@ CovarianceResult sandwich(const CovarianceInput& in) {
   out.covariance_white = unit_sum * (sum_squares / dof);
   out.report.available = true;
   out.report.quantile = student_t_quantile(in.confidence, blocks - 1);
-  out.report.correlation.assign(static_cast<std::size_t>(p), std::vector<double>(static_cast<std::size_t>(p), 0.0));
+  out.report.correlation.assign(static_cast<std::size_t>(p),
+                                std::vector<double>(static_cast<std::size_t>(p), 0.0));
   for (int i = 0; i < p; ++i) {
     for (int j = 0; j < p; ++j) {
       const double denom = std::sqrt(out.covariance(i, i) * out.covariance(j, j));
@@ -498,32 +530,6 @@ CovarianceResult sandwich(const CovarianceInput& in) {
 
 // ---------------------------------------------------------------------------------------
 
-ceres::Solver::Options solver_options(int iterations, int threads, bool sparse) {
-  ceres::Solver::Options s;
-  s.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
-  s.linear_solver_type = sparse ? ceres::SPARSE_NORMAL_CHOLESKY : ceres::DENSE_QR;
-  s.max_num_iterations = iterations;
-  s.num_threads = threads;
-  // Residuals are in noise scales: the cost is about half the residual count at the optimum,
-  // and a relative change of 1e-7 moves the estimates by a small fraction of a standard error.
-  s.function_tolerance = 1e-7;
-  s.parameter_tolerance = 1e-10;
-  s.gradient_tolerance = 1e-14;
-  s.logging_type = ceres::SILENT;
-  return s;
-}
-
-void record_solve(const ceres::Solver::Summary& s, SolverReport& r) {
-  r.brief_report = s.BriefReport();
-  r.termination = ceres::TerminationTypeToString(s.termination_type);
-  r.message = s.message;
-  r.converged = s.termination_type == ceres::CONVERGENCE;
-  r.usable = s.IsSolutionUsable();
-  r.iterations += static_cast<int>(s.iterations.size()) - 1;
-  r.initial_cost = s.initial_cost;
-  r.final_cost = s.final_cost;
-}
-
 /// What an estimator hands on: physical parameters and each estimation log's initial state.
 struct Estimate {
   Parameters theta{};
@@ -535,21 +541,23 @@ struct Estimate {
 constexpr double kLowerLog = -13.8155;  // log(1e-6)
 
 void bound_below(ceres::Problem& problem, double* phi, int p) {
-  if (std::getenv("GX_NOBOUND") == nullptr) for (int i = 0; i < p; ++i) problem.SetParameterLowerBound(phi, i, kLowerLog);
+  for (int i = 0; i < p; ++i) problem.SetParameterLowerBound(phi, i, kLowerLog);
 }
 
 /// Parameters that ended at their lower bound: the logs want them at 0 or below (not
 /// identifiable from these logs, or negligible), said so in the notes.
-std::array<bool, kGantryMaxParameters> at_bound(const double* phi, int p, std::vector<std::string>& notes,
+std::array<bool, kGantryMaxParameters> at_bound(const double* phi, int p,
+                                                std::vector<std::string>& notes,
                                                 Estimator estimator) {
   std::array<bool, kGantryMaxParameters> bound{};
   for (int i = 0; i < p; ++i) {
     if (phi[i] < kLowerLog + 1e-3) {
       bound[static_cast<std::size_t>(i)] = true;
-      notes.push_back(fmt::format("{}: {} went to its lower bound (1e-6 of its start): the logs do not identify it "
-                                  "(or it is negligible); its interval is [0, estimate + t se] in the parameter "
-                                  "itself",
-                                  to_string(estimator), gantry_parameter_name(i)));
+      notes.push_back(fmt::format(
+          "{}: {} went to its lower bound (1e-6 of its start): the logs do not identify it "
+          "(or it is negligible); its interval is [0, estimate + t se] in the parameter "
+          "itself",
+          to_string(estimator), gantry_parameter_name(i)));
     }
   }
   return bound;
@@ -557,8 +565,9 @@ std::array<bool, kGantryMaxParameters> at_bound(const double* phi, int p, std::v
 
 /// Estimates and intervals: theta exp(+-t se / theta), the interval of log theta (positive); at
 /// the lower bound, [0, theta + t se].
-void fill_parameters(GantryEstimatorResult& out, const Estimate& e, const CovarianceResult& cov, int p,
-                     const std::array<bool, kGantryMaxParameters>& bound, const GantryParameters& known) {
+void fill_parameters(GantryEstimatorResult& out, const Estimate& e, const CovarianceResult& cov,
+                     int p, const std::array<bool, kGantryMaxParameters>& bound,
+                     const GantryParameters& known) {
   out.parameters.clear();
   for (int i = 0; i < p; ++i) {
     ParameterEstimate pe;
@@ -568,7 +577,8 @@ void fill_parameters(GantryEstimatorResult& out, const Estimate& e, const Covari
     pe.fixed = bound[static_cast<std::size_t>(i)];
     const double nan = std::numeric_limits<double>::quiet_NaN();
     pe.standard_error = cov.report.available ? std::sqrt(std::max(0.0, cov.covariance(i, i))) : nan;
-    pe.standard_error_white = cov.report.available ? std::sqrt(std::max(0.0, cov.covariance_white(i, i))) : nan;
+    pe.standard_error_white =
+        cov.report.available ? std::sqrt(std::max(0.0, cov.covariance_white(i, i))) : nan;
     const double t = cov.report.quantile;
     if (pe.fixed) {
       pe.lower = 0.0;
@@ -583,8 +593,6 @@ void fill_parameters(GantryEstimatorResult& out, const Estimate& e, const Covari
   out.plant = gantry_parameters_with(known, e.theta.data(), p);
 }
 
-/// Scales of phi (theta = scale exp(phi), phi = 0 at the start): the start, but at least 1e-3 of
-/// the given plant's value, so that a parameter the previous estimator held near 0 can move.
 /// The given plant's parameters, where > 0, else the notes' assumptions (GantryParameters{}):
 /// the fallback of a start that is not positive.
 Parameters reference_values(const GantryParameters& given) {
@@ -596,18 +604,22 @@ Parameters reference_values(const GantryParameters& given) {
   return v;
 }
 
+/// Scales of phi (theta = scale exp(phi), phi = 0 at the start): the start, or the given plant's
+/// value where the start is below 1e-3 of it (a parameter the equation error put at its bound):
+/// near 0 the cost is flat in log theta and the solver would never leave.
 Parameters start_scale(const Parameters& theta, int p, const GantryParameters& given) {
-  const Parameters floor = reference_values(given);
+  const Parameters reference = reference_values(given);
   Parameters scale{};
   for (int i = 0; i < p; ++i) {
     const auto u = static_cast<std::size_t>(i);
-    scale[u] = std::max(theta[u], 1e-3 * floor[u]);
+    scale[u] = theta[u] >= 1e-3 * reference[u] ? theta[u] : reference[u];
   }
   return scale;
 }
 
 /// Per-carriage root mean square of the present residuals, and their count.
-std::array<double, 3> rms_present(const std::vector<Channels>& raw, const std::vector<ChannelMask>& present, int& count) {
+std::array<double, 3> rms_present(const std::vector<Channels>& raw,
+                                  const std::vector<ChannelMask>& present, int& count) {
   std::array<double, 3> rms{};
   count = 0;
   for (std::size_t c = 0; c < 3; ++c) {
@@ -627,8 +639,9 @@ std::array<double, 3> rms_present(const std::vector<Channels>& raw, const std::v
 }
 
 /// Ljung-Box per carriage over the logs (joined with absent gaps longer than the lags).
-std::array<WhitenessTest, 3> whiteness(const std::vector<Channels>& raw, const std::vector<ChannelMask>& present,
-                                       int lags, int stride) {
+std::array<WhitenessTest, 3> whiteness(const std::vector<Channels>& raw,
+                                       const std::vector<ChannelMask>& present, int lags,
+                                       int stride) {
   std::array<WhitenessTest, 3> tests;
   for (std::size_t c = 0; c < 3; ++c) {
     std::vector<double> r;
@@ -646,8 +659,8 @@ std::array<WhitenessTest, 3> whiteness(const std::vector<Channels>& raw, const s
   return tests;
 }
 
-std::array<double, 3> robust_scales(const std::vector<Channels>& raw, const std::vector<ChannelMask>& present,
-                                    double floor) {
+std::array<double, 3> robust_scales(const std::vector<Channels>& raw,
+                                    const std::vector<ChannelMask>& present, double floor) {
   std::array<double, 3> scale{};
   for (std::size_t c = 0; c < 3; ++c) {
     std::vector<double> r;
@@ -665,8 +678,8 @@ std::array<double, 3> robust_scales(const std::vector<Channels>& raw, const std:
 // (a) Equation error.
 
 /// The model's motor forces at one sample for physical parameters theta (double).
-Eigen::Vector3d model_forces(const GantryParameters& known, const Parameters& theta, int p, const PreparedLog& log,
-                             std::size_t k) {
+Eigen::Vector3d model_forces(const GantryParameters& known, const Parameters& theta, int p,
+                             const PreparedLog& log, std::size_t k) {
   const GantryParameters g = gantry_parameters_with(known, theta.data(), p);
   return gantry_motor_forces<double>(g, log.q[k], log.qd[k], log.qdd[k], Eigen::Vector3d::Zero());
 }
@@ -706,7 +719,8 @@ Parameters least_squares(const std::vector<PreparedLog>& logs, const GantryIdent
 
 /// Equation-error residuals (raw, N) of every log at theta, with their presence.
 void equation_residuals(const std::vector<PreparedLog>& logs, const GantryIdentificationOptions& o,
-                        const Parameters& theta, int p, std::vector<Channels>& raw, std::vector<ChannelMask>& present) {
+                        const Parameters& theta, int p, std::vector<Channels>& raw,
+                        std::vector<ChannelMask>& present) {
   raw.assign(logs.size(), {});
   present.assign(logs.size(), {});
   for (std::size_t l = 0; l < logs.size(); ++l) {
@@ -720,7 +734,9 @@ void equation_residuals(const std::vector<PreparedLog>& logs, const GantryIdenti
       if (!log.used[0][k] && !log.used[1][k] && !log.used[2][k]) continue;
       const Eigen::Vector3d f = model_forces(o.known, theta, p, log, k);
       for (std::size_t c = 0; c < 3; ++c) {
-        if (log.used[c][k]) raw[l][c][k] = log.force[k][static_cast<Eigen::Index>(c)] - f[static_cast<Eigen::Index>(c)];
+        if (log.used[c][k])
+          raw[l][c][k] =
+              log.force[k][static_cast<Eigen::Index>(c)] - f[static_cast<Eigen::Index>(c)];
       }
     }
   }
@@ -732,20 +748,21 @@ Estimate equation_error(const std::vector<PreparedLog>& logs, const GantryIdenti
   const auto start = Clock::now();
   out.estimator = Estimator::kEquationError;
   out.residual_unit = "N";
-  int used = 0;
   std::array<int, 3> used_per_carriage{};
   for (const PreparedLog& log : logs) {
     for (std::size_t c = 0; c < 3; ++c) {
-      used_per_carriage[c] += static_cast<int>(std::count(log.used[c].begin(), log.used[c].end(), 1));
+      used_per_carriage[c] +=
+          static_cast<int>(std::count(log.used[c].begin(), log.used[c].end(), 1));
     }
   }
   for (std::size_t c = 0; c < 3; ++c) {
-    used += used_per_carriage[c];
     if (used_per_carriage[c] < 10 * P) {
-      throw std::invalid_argument(fmt::format(
-          "carriage {}: only {} samples are usable for the equation error (it barely moves faster than {} m/s away "
-          "from the ends): the logs do not excite the gantry (log a faster motion, or lower --min-speed)",
-          kGantryCarriages[c], used_per_carriage[c], o.min_speed_m_per_s));
+      throw std::invalid_argument(
+          fmt::format("carriage {}: only {} samples are usable for the equation error (it barely "
+                      "moves faster than {} m/s away "
+                      "from the ends): the logs do not excite the gantry (log a faster motion, or "
+                      "lower --min-speed)",
+                      kGantryCarriages[c], used_per_carriage[c], o.min_speed_m_per_s));
     }
   }
 
@@ -759,9 +776,10 @@ Estimate equation_error(const std::vector<PreparedLog>& logs, const GantryIdenti
       auto& v = t[static_cast<std::size_t>(i)];
       if (!(v > 0.0) || !std::isfinite(v)) {
         if (report) {
-          notes.push_back(fmt::format("equation error: the least-squares start of {} was {:.4g}; started from {:.4g} "
-                                      "(the given plant's) instead",
-                                      gantry_parameter_name(i), v, given[static_cast<std::size_t>(i)]));
+          notes.push_back(fmt::format(
+              "equation error: the least-squares start of {} was {:.4g}; started from {:.4g} "
+              "(the given plant's) instead",
+              gantry_parameter_name(i), v, given[static_cast<std::size_t>(i)]));
         }
         v = given[static_cast<std::size_t>(i)];
       }
@@ -770,7 +788,9 @@ Estimate equation_error(const std::vector<PreparedLog>& logs, const GantryIdenti
   clean(theta, false);
   equation_residuals(logs, o, theta, P, raw, present);
   std::array<double, 3> sigma = robust_scales(raw, present, 1e-9);
-  theta = least_squares<P>(logs, o, {1.0 / (sigma[0] * sigma[0]), 1.0 / (sigma[1] * sigma[1]), 1.0 / (sigma[2] * sigma[2])});
+  theta = least_squares<P>(
+      logs, o,
+      {1.0 / (sigma[0] * sigma[0]), 1.0 / (sigma[1] * sigma[1]), 1.0 / (sigma[2] * sigma[2])});
   clean(theta, true);
   equation_residuals(logs, o, theta, P, raw, present);
   sigma = robust_scales(raw, present, 1e-9);
@@ -785,7 +805,11 @@ Estimate equation_error(const std::vector<PreparedLog>& logs, const GantryIdenti
     for (int first = 0; first < logs[l].samples; first += kChunk) {
       const int n = std::min(kChunk, logs[l].samples - first);
       auto* cost = new ceres::AutoDiffCostFunction<EquationErrorChunk<P>, ceres::DYNAMIC, P>(
-          new EquationErrorChunk<P>{&o.known, scale.data(), &logs[l], first, n,
+          new EquationErrorChunk<P>{&o.known,
+                                    scale.data(),
+                                    &logs[l],
+                                    first,
+                                    n,
                                     {1.0 / sigma[0], 1.0 / sigma[1], 1.0 / sigma[2]}},
           3 * n);
       problem.AddResidualBlock(cost, nullptr, phi.data());
@@ -794,9 +818,11 @@ Estimate equation_error(const std::vector<PreparedLog>& logs, const GantryIdenti
   }
   bound_below(problem, phi.data(), P);
   ceres::Solver::Summary summary;
-  ceres::Solve(solver_options(o.equation_error_iterations, o.threads, false), &problem, &summary);
-  record_solve(summary, out.solver);
-  const std::array<bool, kGantryMaxParameters> bound = at_bound(phi.data(), P, notes, out.estimator);
+  ceres::Solve(identification_solver_options(o.equation_error_iterations, o.threads, false),
+               &problem, &summary);
+  record_solve(summary, out.solver, true);
+  const std::array<bool, kGantryMaxParameters> bound =
+      at_bound(phi.data(), P, notes, out.estimator);
 
   Estimate estimate;
   physical(phi.data(), scale.data(), P, estimate.theta.data());
@@ -811,14 +837,13 @@ Estimate equation_error(const std::vector<PreparedLog>& logs, const GantryIdenti
   ci.minimum_block = static_cast<int>(std::ceil(4.0 / (o.filter_cutoff_hz * logs[0].ts)));
   ci.confidence = o.confidence;
   ci.threads = o.threads;
-  const auto gx0 = Clock::now();
   const CovarianceResult cov = sandwich(ci);
-  if (std::getenv("GX_TIME")) fmt::print(stderr, "sandwich {:.3f} s\n", seconds_since(gx0));
   out.covariance = cov.report;
   fill_parameters(out, estimate, cov, P, bound, o.known);
 
   // Whiteness at the filter's bandwidth: the residual decimated to 2 fc.
-  const int stride = std::max(1, static_cast<int>(std::floor(1.0 / (2.0 * o.filter_cutoff_hz * logs[0].ts))));
+  const int stride =
+      std::max(1, static_cast<int>(std::floor(1.0 / (2.0 * o.filter_cutoff_hz * logs[0].ts))));
   out.whiteness = whiteness(raw, present, o.whiteness_lags, stride);
   out.residual_rms = rms_present(raw, present, out.samples_used);
   out.wall_time_s = seconds_since(start);
@@ -828,32 +853,22 @@ Estimate equation_error(const std::vector<PreparedLog>& logs, const GantryIdenti
 // ---------------------------------------------------------------------------------------
 // (b) Simulation error by multiple shooting.
 
-/// Segment starts of a log of n samples, the last segment at least half as long as the others.
-std::vector<int> segment_starts(int n, int length) {
-  std::vector<int> starts;
-  for (int s = 0; s < n; s += length) starts.push_back(s);
-  if (starts.size() > 1 && n - starts.back() < length / 2) starts.pop_back();
-  return starts;
-}
-
-int segment_length(const GantryIdentificationOptions& o, double ts) {
-  return std::max(10, static_cast<int>(std::lround(o.segment_s / ts)));
-}
-
 std::array<double, 6> state_at(const PreparedLog& log, std::size_t k) {
   return {log.q[k][0], log.q[k][1], log.q[k][2], log.qd[k][0], log.qd[k][1], log.qd[k][2]};
 }
 
 /// Measured minus simulated carriage positions (raw, m) over one segment from `state`.
-void segment_residuals(const GantryParameters& plant, const MotionLog& log, int first, int n, int substeps,
-                       const std::array<double, 6>& state, Channels& raw) {
+void segment_residuals(const GantryParameters& plant, const MotionLog& log, int first, int n,
+                       int substeps, const std::array<double, 6>& state, Channels& raw) {
   Eigen::Vector3d q(state[0], state[1], state[2]), qd(state[3], state[4], state[5]);
   const double h = log.sample_time_s / substeps;
   for (int k = 0; k < n; ++k) {
     const auto j = static_cast<std::size_t>(first + k);
     const Eigen::Vector3d x = gantry_carriages<double>(plant, q);
-    for (std::size_t c = 0; c < 3; ++c) raw[c][j] = log.axes[c].position_m[j] - x[static_cast<Eigen::Index>(c)];
-    const Eigen::Vector3d force(log.axes[0].force_n[j], log.axes[1].force_n[j], log.axes[2].force_n[j]);
+    for (std::size_t c = 0; c < 3; ++c)
+      raw[c][j] = log.axes[c].position_m[j] - x[static_cast<Eigen::Index>(c)];
+    const Eigen::Vector3d force(log.axes[0].force_n[j], log.axes[1].force_n[j],
+                                log.axes[2].force_n[j]);
     for (int s = 0; s < substeps; ++s) gantry_rk4_step<double>(plant, q, qd, force, h);
   }
 }
@@ -876,7 +891,8 @@ Estimate simulation_error(const std::vector<PreparedLog>& logs, const Estimate& 
   std::vector<std::array<double, 6>> states;
   std::vector<std::size_t> first_state(logs.size());
   for (std::size_t l = 0; l < logs.size(); ++l) {
-    const std::vector<int> starts = segment_starts(logs[l].samples, segment_length(o, logs[l].ts));
+    const std::vector<int> starts =
+        segment_starts(logs[l].samples, segment_samples(o.segment_s, logs[l].ts));
     first_state[l] = states.size();
     for (std::size_t j = 0; j < starts.size(); ++j) {
       const int end = j + 1 < starts.size() ? starts[j + 1] : logs[l].samples;
@@ -885,7 +901,9 @@ Estimate simulation_error(const std::vector<PreparedLog>& logs, const Estimate& 
     }
   }
   out.segments = static_cast<int>(segments.size());
-  const auto has_next = [&](std::size_t j) { return j + 1 < segments.size() && segments[j + 1].log == segments[j].log; };
+  const auto has_next = [&](std::size_t j) {
+    return j + 1 < segments.size() && segments[j + 1].log == segments[j].log;
+  };
 
   std::vector<Channels> raw;
   std::vector<ChannelMask> present;
@@ -902,14 +920,38 @@ Estimate simulation_error(const std::vector<PreparedLog>& logs, const Estimate& 
       }
     }
     for (const Segment& s : segments) {
-      segment_residuals(plant, *logs[static_cast<std::size_t>(s.log)].log, s.first, s.length, o.substeps,
-                        states[s.state], raw[static_cast<std::size_t>(s.log)]);
+      segment_residuals(plant, *logs[static_cast<std::size_t>(s.log)].log, s.first, s.length,
+                        o.substeps, states[s.state], raw[static_cast<std::size_t>(s.log)]);
     }
+  };
+  // The segment functors for carriage noise scales sigma. Defects in noise scales: positions at
+  // the carriages (Theta times L_ca / 2), velocities times the segment's duration.
+  const auto functors = [&](const std::array<double, 3>& sigma) {
+    const double w = o.continuity_weight / std::min({sigma[0], sigma[1], sigma[2]}),
+                 arm = 0.5 * o.known.l_ca;
+    std::vector<SegmentSimulation<P>> list;
+    for (std::size_t j = 0; j < segments.size(); ++j) {
+      const Segment& s = segments[j];
+      const PreparedLog& log = logs[static_cast<std::size_t>(s.log)];
+      const double duration = s.length * log.ts;
+      const std::array<double, 6> weight = {
+          w, w * arm, w, w * duration, w * arm * duration, w * duration};
+      list.push_back(SegmentSimulation<P>{&o.known,
+                                          scale.data(),
+                                          log.log,
+                                          s.first,
+                                          s.length,
+                                          o.substeps,
+                                          {1.0 / sigma[0], 1.0 / sigma[1], 1.0 / sigma[2]},
+                                          has_next(j),
+                                          weight});
+    }
+    return list;
   };
   raw_residuals();
   const std::array<double, 3> sigma = robust_scales(raw, present, 1e-12);
   out.noise_scale = sigma;
-  const double finest = std::min({sigma[0], sigma[1], sigma[2]});
+  const std::vector<SegmentSimulation<P>> segment_functors = functors(sigma);
 
   ceres::Problem problem;
   CovarianceInput ci;
@@ -917,20 +959,15 @@ Estimate simulation_error(const std::vector<PreparedLog>& logs, const Estimate& 
   ci.columns = P + 6 * static_cast<int>(states.size());
   for (std::size_t j = 0; j < segments.size(); ++j) {
     const Segment& s = segments[j];
-    const PreparedLog& log = logs[static_cast<std::size_t>(s.log)];
-    // Defects in noise scales: positions at the carriages (Theta times L_ca / 2), velocities
-    // times the segment's duration.
-    const double w = o.continuity_weight / finest, duration = s.length * log.ts, arm = 0.5 * o.known.l_ca;
-    const std::array<double, 6> weight = {w, w * arm, w, w * duration, w * arm * duration, w * duration};
-    const SegmentSimulation<P> functor{&o.known, scale.data(), log.log, s.first, s.length, o.substeps,
-                                       {1.0 / sigma[0], 1.0 / sigma[1], 1.0 / sigma[2]}, has_next(j), weight};
+    const SegmentSimulation<P>& functor = segment_functors[j];
     BlockRecord b;
     b.log = s.log;
     b.first = s.first;
     b.samples = s.length;
     const int state_column = P + 6 * static_cast<int>(s.state);
-    if (has_next(j)) {
-      b.cost = new ShootingCost<P>(functor);
+    if (functor.with_end) {
+      b.cost = new ShootingCost<SegmentSimulation<P>, 6, P>(new SegmentSimulation<P>(functor),
+                                                            3 * s.length, functor.end_weight);
       b.parameters = {states[s.state].data(), states[s.state + 1].data(), phi.data()};
       b.column = {state_column, state_column + 6, 0};
     } else {
@@ -944,25 +981,24 @@ Estimate simulation_error(const std::vector<PreparedLog>& logs, const Estimate& 
   }
   bound_below(problem, phi.data(), P);
   ceres::Solver::Summary summary;
-  const auto gx1 = Clock::now();
-  ceres::Solve(solver_options(o.simulation_error_iterations, o.threads, true), &problem, &summary);
-  if (std::getenv("GX_TIME")) fmt::print(stderr, "solve {:.3f} s\n{}\n", seconds_since(gx1), summary.FullReport());
-  record_solve(summary, out.solver);
-  const std::array<bool, kGantryMaxParameters> bound = at_bound(phi.data(), P, notes, out.estimator);
+  ceres::Solve(identification_solver_options(o.simulation_error_iterations, o.threads, true),
+               &problem, &summary);
+  record_solve(summary, out.solver, true);
+  const std::array<bool, kGantryMaxParameters> bound =
+      at_bound(phi.data(), P, notes, out.estimator);
   raw_residuals();
 
   Estimate estimate;
   physical(phi.data(), scale.data(), P, estimate.theta.data());
-  for (std::size_t l = 0; l < logs.size(); ++l) estimate.initial_state.push_back(states[first_state[l]]);
+  for (std::size_t l = 0; l < logs.size(); ++l)
+    estimate.initial_state.push_back(states[first_state[l]]);
   ci.raw = raw;
   ci.present = present;
   ci.theta = estimate.theta.data();
   ci.free_parameters = P + 6 * static_cast<int>(states.size());
   ci.confidence = o.confidence;
   ci.threads = o.threads;
-  const auto gx0 = Clock::now();
   const CovarianceResult cov = sandwich(ci);
-  if (std::getenv("GX_TIME")) fmt::print(stderr, "sandwich {:.3f} s\n", seconds_since(gx0));
   out.covariance = cov.report;
   fill_parameters(out, estimate, cov, P, bound, o.known);
   out.whiteness = whiteness(raw, present, o.whiteness_lags, 1);
@@ -974,28 +1010,29 @@ Estimate simulation_error(const std::vector<PreparedLog>& logs, const Estimate& 
 // ---------------------------------------------------------------------------------------
 // Fit of the free-running model.
 
-/// Least-squares initial state over the first segment of a log, the parameters held.
+/// Least-squares initial state over the first segment of a log, the parameters held (the Jets
+/// carry the 6 state derivatives only).
 template <int P>
 std::array<double, 6> fit_initial_state(const PreparedLog& log, const Parameters& theta,
                                         const GantryIdentificationOptions& o) {
   std::array<double, 6> state = state_at(log, 0);
-  Parameters scale = theta, phi{};
-  const int n = std::min(log.samples, segment_length(o, log.ts));
-  ceres::Problem problem;
+  const int n = std::min(log.samples, segment_samples(o.segment_s, log.ts));
   // One noise scale of 1 um: only the shape of the cost matters here.
-  problem.AddResidualBlock(new ceres::AutoDiffCostFunction<SegmentSimulation<P>, ceres::DYNAMIC, 6, P>(
-                               new SegmentSimulation<P>{&o.known, scale.data(), log.log, 0, n, o.substeps,
-                                                        {1e6, 1e6, 1e6}, false, {}},
-                               3 * n),
-                           nullptr, state.data(), phi.data());
-  problem.SetParameterBlockConstant(phi.data());
+  SegmentSimulation<P> functor{&o.known,   nullptr,         log.log, 0, n,
+                               o.substeps, {1e6, 1e6, 1e6}, false,   {}};
+  functor.held = theta.data();
+  ceres::Problem problem;
+  problem.AddResidualBlock(new ceres::AutoDiffCostFunction<SegmentSimulation<P>, ceres::DYNAMIC, 6>(
+                               new SegmentSimulation<P>(functor), 3 * n),
+                           nullptr, state.data());
   ceres::Solver::Summary summary;
-  ceres::Solve(solver_options(20, 1, false), &problem, &summary);
+  ceres::Solve(identification_solver_options(20, 1, false), &problem, &summary);
   return state;
 }
 
 template <int P>
-GantryLogFit free_run_fit(const PreparedLog& log, const Estimate& e, const std::array<double, 6>* state, bool held_out,
+GantryLogFit free_run_fit(const PreparedLog& log, const Estimate& e,
+                          const std::array<double, 6>* state, bool held_out,
                           const GantryIdentificationOptions& o) {
   GantryLogFit fit;
   fit.file = log.log->file;
@@ -1004,8 +1041,8 @@ GantryLogFit free_run_fit(const PreparedLog& log, const Estimate& e, const std::
   const std::array<double, 6> s = state ? *state : fit_initial_state<P>(log, e.theta, o);
   const GantryParameters plant = gantry_parameters_with(o.known, e.theta.data(), P);
   const std::array<std::vector<double>, 3> x =
-      simulate_gantry_log(plant, Eigen::Vector3d(s[0], s[1], s[2]), Eigen::Vector3d(s[3], s[4], s[5]), *log.log,
-                          o.substeps);
+      simulate_gantry_log(plant, Eigen::Vector3d(s[0], s[1], s[2]),
+                          Eigen::Vector3d(s[3], s[4], s[5]), *log.log, o.substeps);
   for (std::size_t c = 0; c < 4; ++c) {
     std::vector<double> measured, simulated;
     if (c < 3) {
@@ -1019,28 +1056,35 @@ GantryLogFit free_run_fit(const PreparedLog& log, const Estimate& e, const std::
     }
     fit.fit_percent[c] = fit_percent(measured, simulated);
     double ss = 0.0;
-    for (std::size_t k = 0; k < measured.size(); ++k) ss += (measured[k] - simulated[k]) * (measured[k] - simulated[k]);
-    fit.rms_error_m[c] = std::sqrt(ss / static_cast<double>(std::max<std::size_t>(1, measured.size())));
+    for (std::size_t k = 0; k < measured.size(); ++k)
+      ss += (measured[k] - simulated[k]) * (measured[k] - simulated[k]);
+    fit.rms_error_m[c] =
+        std::sqrt(ss / static_cast<double>(std::max<std::size_t>(1, measured.size())));
   }
   return fit;
 }
 
 template <int P>
-void identify_with(const std::vector<PreparedLog>& estimation, const std::vector<PreparedLog>& validation,
-                   const GantryIdentificationOptions& o, GantryIdentificationSummary& summary) {
+void identify_with(const std::vector<PreparedLog>& estimation,
+                   const std::vector<PreparedLog>& validation, const GantryIdentificationOptions& o,
+                   GantryIdentificationSummary& summary) {
   GantryEstimatorResult eq;
   const Estimate eq_estimate = equation_error<P>(estimation, o, eq, summary.notes);
-  for (const PreparedLog& log : estimation) eq.fits.push_back(free_run_fit<P>(log, eq_estimate, nullptr, false, o));
-  for (const PreparedLog& log : validation) eq.fits.push_back(free_run_fit<P>(log, eq_estimate, nullptr, true, o));
+  for (const PreparedLog& log : estimation)
+    eq.fits.push_back(free_run_fit<P>(log, eq_estimate, nullptr, false, o));
+  for (const PreparedLog& log : validation)
+    eq.fits.push_back(free_run_fit<P>(log, eq_estimate, nullptr, true, o));
   summary.estimators.push_back(eq);
   if (o.estimator == Estimator::kEquationError) return;
 
   GantryEstimatorResult sim;
   const Estimate sim_estimate = simulation_error<P>(estimation, eq_estimate, o, sim, summary.notes);
   for (std::size_t l = 0; l < estimation.size(); ++l) {
-    sim.fits.push_back(free_run_fit<P>(estimation[l], sim_estimate, &sim_estimate.initial_state[l], false, o));
+    sim.fits.push_back(
+        free_run_fit<P>(estimation[l], sim_estimate, &sim_estimate.initial_state[l], false, o));
   }
-  for (const PreparedLog& log : validation) sim.fits.push_back(free_run_fit<P>(log, sim_estimate, nullptr, true, o));
+  for (const PreparedLog& log : validation)
+    sim.fits.push_back(free_run_fit<P>(log, sim_estimate, nullptr, true, o));
   summary.estimators.push_back(sim);
 }
 
@@ -1050,13 +1094,16 @@ GantryIdentificationSummary identify_gantry(const std::vector<MotionLog>& estima
                                             const std::vector<MotionLog>& validation,
                                             const GantryIdentificationOptions& o) {
   if (const std::string err = validate(o); !err.empty()) throw std::invalid_argument(err);
-  if (estimation.empty()) throw std::invalid_argument("gantry identification needs at least one estimation log");
+  if (estimation.empty())
+    throw std::invalid_argument("gantry identification needs at least one estimation log");
   const auto check = [&](const MotionLog& log) {
     bool carriages = log.axes.size() == 3;
-    for (std::size_t c = 0; carriages && c < 3; ++c) carriages = log.axes[c].axis == kGantryCarriages[c];
+    for (std::size_t c = 0; carriages && c < 3; ++c)
+      carriages = log.axes[c].axis == kGantryCarriages[c];
     if (!carriages) {
-      throw std::invalid_argument(
-          fmt::format("{}: a gantry log carries the carriages x1, x2, y (pos_x1, force_x1, ...), in that order", log.file));
+      throw std::invalid_argument(fmt::format(
+          "{}: a gantry log carries the carriages x1, x2, y (pos_x1, force_x1, ...), in that order",
+          log.file));
     }
     if (log.samples() < 3 || !(log.sample_time_s > 0.0)) {
       throw std::invalid_argument(fmt::format("{}: too short to identify from", log.file));
@@ -1072,11 +1119,13 @@ GantryIdentificationSummary identify_gantry(const std::vector<MotionLog>& estima
     }
   }
   summary.notes.push_back(
-      "only the sums k_tau1 + k_tau2 and mu_tau1 + mu_tau2 enter the dynamics: the sums are fitted, the gantry block "
+      "only the sums k_tau1 + k_tau2 and mu_tau1 + mu_tau2 enter the dynamics: the sums are "
+      "fitted, the gantry block "
       "carries each half as sum / 2");
   if (o.estimate_masses) {
     summary.notes.push_back(
-        "masses estimated: the total m1 + m2 + m_ca + m_e (X) and m_e (Y) are excited directly; m1 - m2 and m_ca "
+        "masses estimated: the total m1 + m2 + m_ca + m_e (X) and m_e (Y) are excited directly; m1 "
+        "- m2 and m_ca "
         "against m1 + m2 only through the small yaw Theta (see their intervals and correlations)");
   }
   std::vector<PreparedLog> est, val;

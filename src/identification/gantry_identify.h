@@ -81,7 +81,8 @@ std::array<double, kGantryMaxParameters> gantry_parameter_vector(const GantryPar
 
 /// `known` with the first `count` parameters of theta in (each flexure half = sum / 2).
 template <typename T>
-GantryParametersT<T> gantry_parameters_with(const GantryParameters& known, const T* theta, int count) {
+GantryParametersT<T> gantry_parameters_with(const GantryParameters& known, const T* theta,
+                                            int count) {
   GantryParametersT<T> p;
   p.m1 = T(known.m1);
   p.m2 = T(known.m2);
@@ -128,7 +129,9 @@ struct GantryIdentificationOptions {
   double confidence = 0.95;
   int whiteness_lags = 20;
   int threads = 1;  ///< Ceres' and the covariance's threads
-  int parameter_count() const { return estimate_masses ? kGantryMaxParameters : kGantryFrictionParameters; }
+  int parameter_count() const {
+    return estimate_masses ? kGantryMaxParameters : kGantryFrictionParameters;
+  }
 };
 
 /// Empty when the options are usable, else the first problem.
@@ -160,14 +163,18 @@ struct GantryEstimatorResult {
   std::vector<GantryLogFit> fits;          ///< estimation logs, then validation logs
   GantryParameters plant;                  ///< `known` with the estimates in
   double wall_time_s = 0.0;
-  const ParameterEstimate& parameter(int index) const { return parameters[static_cast<std::size_t>(index)]; }
+  const ParameterEstimate& parameter(int index) const {
+    return parameters[static_cast<std::size_t>(index)];
+  }
 };
 
 struct GantryIdentificationSummary {
   std::vector<GantryEstimatorResult> estimators;  ///< equation error, then simulation error
   int selected = 0;                               ///< the estimator of the plant block
   std::vector<std::string> notes;
-  const GantryEstimatorResult& result() const { return estimators[static_cast<std::size_t>(selected)]; }
+  const GantryEstimatorResult& result() const {
+    return estimators[static_cast<std::size_t>(selected)];
+  }
 };
 
 /// The log format of `feedtune trials --log`: time `t`, axes x1, x2, y with pos_* [m] and
@@ -185,7 +192,9 @@ GantryIdentificationSummary identify_gantry(const std::vector<MotionLog>& estima
 /// Free-running simulation of the plant from (q0, qd0) with the log's forces held over each
 /// sample (`substeps` gantry_rk4_step per sample): carriage positions x1, x2, y at every sample
 /// [m] (the first from q0; NaN from where the state stops being finite).
-std::array<std::vector<double>, 3> simulate_gantry_log(const GantryParameters& plant, const Eigen::Vector3d& q0,
-                                                       const Eigen::Vector3d& qd0, const MotionLog& log, int substeps);
+std::array<std::vector<double>, 3> simulate_gantry_log(const GantryParameters& plant,
+                                                       const Eigen::Vector3d& q0,
+                                                       const Eigen::Vector3d& qd0,
+                                                       const MotionLog& log, int substeps);
 
 }  // namespace feedtune

@@ -1,6 +1,7 @@
 #include "io/gantry_identification_json.h"
 
 #include "io/gantry_json.h"
+#include "io/identification_report_json.h"
 #include "io/results_json.h"
 
 #include <ceres/version.h>
@@ -42,29 +43,17 @@ Json estimator_json(const GantryEstimatorResult& e) {
     names.push_back(p.name);
   }
   const CovarianceReport& c = e.covariance;
-  Json covariance = {{"available", c.available},
-                     {"method", "batch-means sandwich on (J'J)^-1 of the normal matrix with the segment states"},
-                     {"block_length_samples", c.block_length},
-                     {"blocks", c.blocks},
-                     {"correlation_length_samples", c.correlation_length},
-                     {"t_quantile", c.quantile}};
-  if (!c.message.empty()) covariance["message"] = c.message;
+  const Json covariance = covariance_report_json(
+      c, "batch-means sandwich on (J'J)^-1 of the normal matrix with the segment states");
   Json fits = Json::array();
   for (const GantryLogFit& f : e.fits) fits.push_back(fit_json(f));
-  Json residual = {{"unit", e.residual_unit}, {"samples", e.samples_used}, {"segments", e.segments}};
+  Json residual = {
+      {"unit", e.residual_unit}, {"samples", e.samples_used}, {"segments", e.segments}};
   Json white = Json::object();
   for (std::size_t i = 0; i < 3; ++i) {
     residual[kGantryCarriages[i]] = {{"rms", e.residual_rms[i]}, {"noise_scale", e.noise_scale[i]}};
-    const WhitenessTest& w = e.whiteness[i];
-    white[kGantryCarriages[i]] = {{"test", "ljung_box"},
-                                  {"lags", w.lags},
-                                  {"lag_stride_samples", w.stride},
-                                  {"samples", w.samples},
-                                  {"q_statistic", w.q_statistic},
-                                  {"p_value", w.p_value},
-                                  {"white_at_5_percent", w.white()}};
+    white[kGantryCarriages[i]] = whiteness_json(e.whiteness[i]);
   }
-  const SolverReport& s = e.solver;
   return {{"estimator", to_string(e.estimator)},
           {"wall_time_s", e.wall_time_s},
           {"parameters", parameters},
@@ -73,15 +62,7 @@ Json estimator_json(const GantryEstimatorResult& e) {
           {"fit", fits},
           {"residual", residual},
           {"whiteness", white},
-          {"solver",
-           {{"brief_report", s.brief_report},
-            {"termination", s.termination},
-            {"message", s.message},
-            {"converged", s.converged},
-            {"usable", s.usable},
-            {"iterations", s.iterations},
-            {"initial_cost", s.initial_cost},
-            {"final_cost", s.final_cost}}},
+          {"solver", solver_report_json(e.solver)},
           {"gantry", gantry_parameters_json(e.plant)}};
 }
 
@@ -95,12 +76,10 @@ Json log_json(const MotionLog& log, const char* role) {
 
 }  // namespace
 
-nlohmann::ordered_json gantry_identification_results_json(const GantryIdentificationSummary& summary,
-                                                          const std::vector<MotionLog>& estimation,
-                                                          const std::vector<MotionLog>& validation,
-                                                          const LogFormat& format,
-                                                          const GantryIdentificationOptions& o,
-                                                          const nlohmann::ordered_json& context) {
+nlohmann::ordered_json gantry_identification_results_json(
+    const GantryIdentificationSummary& summary, const std::vector<MotionLog>& estimation,
+    const std::vector<MotionLog>& validation, const LogFormat& format,
+    const GantryIdentificationOptions& o, const nlohmann::ordered_json& context) {
   Json ctx = context;
   if (ctx.contains("libraries") && ctx["libraries"].is_object()) {
     ctx["libraries"]["ceres"] = CERES_VERSION_STRING;
@@ -112,33 +91,36 @@ nlohmann::ordered_json gantry_identification_results_json(const GantryIdentifica
   for (const MotionLog& l : validation) logs.push_back(log_json(l, "validation"));
   Json columns = Json::object();
   for (const char* c : kGantryCarriages) {
-    columns[c] = {{"position_column", std::string("pos_") + c}, {"force_column", std::string("force_") + c}};
+    columns[c] = {{"position_column", std::string("pos_") + c},
+                  {"force_column", std::string("force_") + c}};
   }
   Json identified = Json::array();
   for (int i = 0; i < o.parameter_count(); ++i) identified.push_back(gantry_parameter_name(i));
-  const Json model = {
-      {"equation", "M(q) q'' + c(q, q') + D q' + K q + J^T f_c(x') = J^T F, q = [X, Theta, Y], x = [x1, x2, y]"},
-      {"identified", identified},
-      {"masses", o.estimate_masses ? "estimated" : "known"},
-      {"flexure_note", "only k_tau1 + k_tau2 and mu_tau1 + mu_tau2 are identifiable; the gantry block carries sum / 2 each"},
-      {"friction_velocity_scale_m_per_s", o.known.friction_velocity_scale},
-      {"friction_velocity_scale_fixed", true},
-      {"known", gantry_parameters_json(o.known)}};
-  const Json options = {
-      {"estimator", to_string(o.estimator)},
-      {"estimate_masses", o.estimate_masses},
-      {"substeps", o.substeps},
-      {"equation_error",
-       {{"filter_cutoff_hz", o.filter_cutoff_hz},
-        {"min_speed_m_per_s", o.min_speed_m_per_s},
-        {"max_iterations", o.equation_error_iterations}}},
-      {"simulation_error",
-       {{"segment_s", o.segment_s},
-        {"continuity_weight", o.continuity_weight},
-        {"max_iterations", o.simulation_error_iterations}}},
-      {"confidence", o.confidence},
-      {"whiteness_lags", o.whiteness_lags},
-      {"threads", o.threads}};
+  const Json model = {{"equation",
+                       "M(q) q'' + c(q, q') + D q' + K q + J^T f_c(x') = J^T F, q = [X, Theta, Y], "
+                       "x = [x1, x2, y]"},
+                      {"identified", identified},
+                      {"masses", o.estimate_masses ? "estimated" : "known"},
+                      {"flexure_note",
+                       "only k_tau1 + k_tau2 and mu_tau1 + mu_tau2 are identifiable; the gantry "
+                       "block carries sum / 2 each"},
+                      {"friction_velocity_scale_m_per_s", o.known.friction_velocity_scale},
+                      {"friction_velocity_scale_fixed", true},
+                      {"known", gantry_parameters_json(o.known)}};
+  const Json options = {{"estimator", to_string(o.estimator)},
+                        {"estimate_masses", o.estimate_masses},
+                        {"substeps", o.substeps},
+                        {"equation_error",
+                         {{"filter_cutoff_hz", o.filter_cutoff_hz},
+                          {"min_speed_m_per_s", o.min_speed_m_per_s},
+                          {"max_iterations", o.equation_error_iterations}}},
+                        {"simulation_error",
+                         {{"segment_s", o.segment_s},
+                          {"continuity_weight", o.continuity_weight},
+                          {"max_iterations", o.simulation_error_iterations}}},
+                        {"confidence", o.confidence},
+                        {"whiteness_lags", o.whiteness_lags},
+                        {"threads", o.threads}};
   Json estimators = Json::array();
   for (const GantryEstimatorResult& e : summary.estimators) estimators.push_back(estimator_json(e));
   const GantryEstimatorResult& selected = summary.result();

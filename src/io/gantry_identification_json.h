@@ -17,11 +17,9 @@
 namespace feedtune {
 
 /// The whole results document. `context` comes from make_context (io/results_json.h).
-nlohmann::ordered_json gantry_identification_results_json(const GantryIdentificationSummary& summary,
-                                                          const std::vector<MotionLog>& estimation,
-                                                          const std::vector<MotionLog>& validation,
-                                                          const LogFormat& format,
-                                                          const GantryIdentificationOptions& options,
-                                                          const nlohmann::ordered_json& context);
+nlohmann::ordered_json gantry_identification_results_json(
+    const GantryIdentificationSummary& summary, const std::vector<MotionLog>& estimation,
+    const std::vector<MotionLog>& validation, const LogFormat& format,
+    const GantryIdentificationOptions& options, const nlohmann::ordered_json& context);
 
 }  // namespace feedtune

@@ -48,6 +48,8 @@ nlohmann::ordered_json gantry_parameters_json(const GantryParameters& parameters
 GantryParameters load_gantry_parameters(const std::string& path) {
   const nlohmann::json doc = read_json_file(path);
   JsonReader r(doc, "", path);
+  // A trial file without a gantry block runs the notes' assumptions: read (and check) it whole.
+  if (!r.has("gantry") && r.has("controllers")) return load_gantry_scenario(path).plant;
   if (!r.has("gantry")) r.fail("gantry", "expected a `gantry` block (a gantry trial file or an identify-gantry result)");
   JsonReader g = r.object("gantry");
   return read_gantry_parameters(g);

@@ -32,7 +32,8 @@ GantryScenario load_gantry_scenario(const std::string& path);
 GantryParameters read_gantry_parameters(JsonReader& block);
 
 /// The `gantry` block of any JSON file that has one at its top level (a trial file, the results
-/// of `feedtune identify-gantry`). Throws InputError.
+/// of `feedtune identify-gantry`); a trial file without one gives the defaults (after the whole
+/// file is checked). Throws InputError.
 GantryParameters load_gantry_parameters(const std::string& path);
 
 /// A complete `gantry` block, every key read_gantry_parameters reads.

@@ -1,0 +1,45 @@
+#include "identification/estimation_support.h"
+
+#include <cmath>
+
+namespace feedtune {
+
+ceres::Solver::Options identification_solver_options(int iterations, int threads, bool sparse) {
+  ceres::Solver::Options s;
+  s.minimizer_type = ceres::TRUST_REGION;
+  s.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+  s.linear_solver_type = sparse ? ceres::SPARSE_NORMAL_CHOLESKY : ceres::DENSE_QR;
+  s.max_num_iterations = iterations;
+  s.num_threads = threads;
+  s.function_tolerance = 1e-7;
+  s.parameter_tolerance = 1e-10;
+  s.gradient_tolerance = 1e-14;
+  s.max_num_line_search_step_size_iterations = 0;
+  s.logging_type = ceres::SILENT;
+  s.minimizer_progress_to_stdout = false;
+  return s;
+}
+
+void record_solve(const ceres::Solver::Summary& summary, SolverReport& report, bool first) {
+  report.brief_report = summary.BriefReport();
+  report.termination = ceres::TerminationTypeToString(summary.termination_type);
+  report.message = summary.message;
+  report.converged = summary.termination_type == ceres::CONVERGENCE;
+  report.usable = summary.IsSolutionUsable();
+  report.iterations += static_cast<int>(summary.iterations.size()) - 1;
+  if (first) report.initial_cost = summary.initial_cost;
+  report.final_cost = summary.final_cost;
+}
+
+int segment_samples(double segment_s, double sample_time_s) {
+  return std::max(10, static_cast<int>(std::lround(segment_s / sample_time_s)));
+}
+
+std::vector<int> segment_starts(int samples, int length) {
+  std::vector<int> starts;
+  for (int s = 0; s < samples; s += length) starts.push_back(s);
+  if (starts.size() > 1 && samples - starts.back() < length / 2) starts.pop_back();
+  return starts;
+}
+
+}  // namespace feedtune

@@ -1,0 +1,74 @@
+#pragma once
+// Pieces of the Ceres estimators that any identification here uses (the gantry's,
+// gantry_identify.cpp; identify.cpp has private copies of the same and can switch to these):
+// the solver options and their report, multiple-shooting segments and the residual block that
+// ties consecutive segments together.
+
+#include "identification/identify.h"
+
+#include <ceres/ceres.h>
+
+#include <algorithm>
+#include <array>
+#include <vector>
+
+namespace feedtune {
+
+/// Levenberg-Marquardt with `iterations` at most; sparse normal Cholesky (multiple shooting) or
+/// dense QR. Residuals are meant in noise scales, so the cost is about half the residual count at
+/// the optimum and a relative change of 1e-7 moves the estimates by a small fraction of one
+/// standard error: that is where it stops. Parameter bounds are enforced by projecting the step
+/// (no projected line search, which would cost Jacobians).
+ceres::Solver::Options identification_solver_options(int iterations, int threads, bool sparse);
+
+/// Records a solve: the brief report, termination and costs of this solve; iterations add up
+/// over solves, and the initial cost is the first solve's (`first`).
+void record_solve(const ceres::Solver::Summary& summary, SolverReport& report, bool first);
+
+/// Samples per multiple-shooting segment of `segment_s` seconds at `sample_time_s` (at least 10).
+int segment_samples(double segment_s, double sample_time_s);
+
+/// Starts of the segments of a log of `samples` samples, `length` each; a last segment shorter
+/// than half the length joins the one before.
+std::vector<int> segment_starts(int samples, int length);
+
+/// Multiple-shooting residual block over (s_j, s_j+1, theta). `Segment` is an autodiff functor
+/// of (s_j, theta) writing `data_residuals` residuals and then the weighted end state
+/// w * state(end of segment j) (kState values); this block subtracts w * s_j+1 from those, the
+/// continuity defects. Autodiff covers (s_j, theta) only: the defects are linear in s_j+1, whose
+/// Jacobian (-w on the diagonal) is written here, so the Jets carry kState + kParameters
+/// derivatives rather than 2 kState + kParameters.
+template <class Segment, int kState, int kParameters>
+class ShootingCost final : public ceres::CostFunction {
+ public:
+  /// Takes ownership of `segment`.
+  ShootingCost(Segment* segment, int data_residuals,
+               const std::array<double, static_cast<std::size_t>(kState)>& weight)
+      : inner_(segment, data_residuals + kState), data_(data_residuals), weight_(weight) {
+    set_num_residuals(data_ + kState);
+    *mutable_parameter_block_sizes() = {kState, kState, kParameters};
+  }
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override {
+    const double* inner_parameters[2] = {parameters[0], parameters[2]};
+    double* inner_jacobians[2] = {jacobians ? jacobians[0] : nullptr,
+                                  jacobians ? jacobians[2] : nullptr};
+    if (!inner_.Evaluate(inner_parameters, residuals, jacobians ? inner_jacobians : nullptr))
+      return false;
+    for (int i = 0; i < kState; ++i)
+      residuals[data_ + i] -= weight_[static_cast<std::size_t>(i)] * parameters[1][i];
+    if (jacobians && jacobians[1]) {
+      std::fill(jacobians[1], jacobians[1] + kState * (data_ + kState), 0.0);
+      for (int i = 0; i < kState; ++i)
+        jacobians[1][kState * (data_ + i) + i] = -weight_[static_cast<std::size_t>(i)];
+    }
+    return true;
+  }
+
+ private:
+  ceres::AutoDiffCostFunction<Segment, ceres::DYNAMIC, kState, kParameters> inner_;
+  int data_;
+  std::array<double, static_cast<std::size_t>(kState)> weight_;
+};
+
+}  // namespace feedtune

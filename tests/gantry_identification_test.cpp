@@ -1,0 +1,507 @@
+// Gantry identification (issue 6, item 5): the trial log (columns, length, decimation, CSV round
+// trip), recovery of the carriage friction and the flexure from synthetic logs, coverage of the
+// 95% intervals, bad logs, and `feedtune trials --log` + `feedtune identify-gantry` end to end
+// (the identified gantry block reproduces the log).
+//
+// Synthetic logs: scenarios/identification/gantry_circle_c1.json, paper 001's circle with C1 at
+// 20 kHz and 0.5 um encoders (optionally white position noise before quantisation, which the
+// controller sees too), on a gantry whose friction and flexure differ from the notes'
+// assumptions (the identification's fallback start). The logs carry what a machine records: the
+// encoder readings and the motor forces.
+
+#include "cli_support.h"
+#include "core/input_error.h"
+#include "gantry/trials.h"
+#include "identification/gantry_identify.h"
+#include "io/gantry_identification_json.h"
+#include "io/gantry_json.h"
+#include "io/log_csv.h"
+#include "io/results_json.h"
+
+#include <fmt/format.h>
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <set>
+
+namespace feedtune {
+namespace {
+
+namespace fs = std::filesystem;
+
+// Under AddressSanitizer and UBSan (CI runs the suite there too) Jet arithmetic is some 30x
+// slower: the tests then run 0.25 s logs, one seed, and the simulation error only through the
+// command (the feedtune under test is instrumented too), to check memory and undefined
+// behaviour; the statistical assertions run in the Release suite.
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kSanitized = true;
+#else
+constexpr bool kSanitized = false;
+#endif
+
+constexpr double kResolution = 0.5e-6;  // the scenario's encoder count [m]
+
+GantryScenario identification_scenario() {
+  return load_gantry_scenario(std::string(FEEDTUNE_SOURCE_DIR) +
+                              "/scenarios/identification/gantry_circle_c1.json");
+}
+
+struct LogSpec {
+  double duration_s = 1.25;  // the ramp-in and one whole circle
+  double noise_std_m = 0.0;
+  std::uint64_t seed = 1;
+  int log_every = 1;
+  int trials = 1;
+  int log_trial = 0;
+  int substeps = 2;  // the scenario's
+};
+
+GantryRun run_logged(const LogSpec& spec) {
+  GantryScenario s = identification_scenario();
+  s.options.duration_s = spec.duration_s;
+  s.options.sensor.noise_std_m = spec.noise_std_m;
+  s.options.seed = spec.seed;
+  s.options.trials = spec.trials;
+  s.options.log_every = spec.log_every;
+  s.options.log_trial = spec.log_trial;
+  s.options.substeps = spec.substeps;
+  const GantryControllerSpec& c = s.controllers.front();
+  return run_gantry_trials(s.plant, *s.trajectory, c.name, c.type, c.gains, s.options);
+}
+
+/// The log as identification reads it: through the CSV, with the gantry log format.
+MotionLog motion_log(const GantryRun& run, const std::string& name) {
+  return parse_motion_log(time_series_csv(run.log), name, gantry_log_format());
+}
+
+double truth(int parameter) {
+  return gantry_parameter_vector(
+      identification_scenario().plant)[static_cast<std::size_t>(parameter)];
+}
+
+double relative_error(const GantryEstimatorResult& e, int parameter) {
+  return e.parameter(parameter).value / truth(parameter) - 1.0;
+}
+
+GantryIdentificationOptions test_options() {
+  GantryIdentificationOptions o;
+  o.threads = 2;
+  return o;
+}
+
+std::size_t column(const TimeSeries& s, const std::string& name) {
+  const auto it = std::find(s.columns.begin(), s.columns.end(), name);
+  EXPECT_NE(it, s.columns.end()) << name;
+  return static_cast<std::size_t>(it - s.columns.begin());
+}
+
+double value(const TimeSeries& s, int row, const std::string& name) {
+  return s.values[static_cast<std::size_t>(row) * s.columns.size() + column(s, name)];
+}
+
+class IdentifyGantryCliTest : public testing::ScratchDirTest {
+ protected:
+  IdentifyGantryCliTest() : ScratchDirTest("feedtune_identify_gantry_") {}
+};
+
+// ---------------------------------------------------------------------------------------
+// The trial log.
+
+TEST(GantryLog, ColumnsLengthDecimationAndCsvRoundTrip) {
+  constexpr double kTs = 5e-5;
+  constexpr int kSamples = 2000;  // 0.1 s
+  const GantryRun every = run_logged({0.1, 0.0, 1, 1, 1, 0});
+  ASSERT_EQ(every.log.columns, gantry_log_columns());
+  const std::vector<std::string> head = {"t",        "ref_x1",     "pos_x1",
+                                         "force_x1", "command_x1", "ref_x2"};
+  EXPECT_TRUE(std::equal(head.begin(), head.end(), every.log.columns.begin()));
+  EXPECT_EQ(every.log.rows(), kSamples + 1);
+  EXPECT_EQ(every.logged_trial, 1);
+  for (int r = 0; r < every.log.rows(); r += 97) {
+    EXPECT_NEAR(value(every.log, r, "t"), r * kTs, 1e-12);
+    // Encoder readings: whole counts, within half a count of the true carriage positions.
+    const Eigen::Vector3d q(value(every.log, r, "q_X"), value(every.log, r, "q_Theta"),
+                            value(every.log, r, "q_Y"));
+    const Eigen::Vector3d x = gantry_carriages<double>(identification_scenario().plant, q);
+    for (int c = 0; c < 3; ++c) {
+      const double pos = value(every.log, r, std::string("pos_") + kGantryCarriages[c]);
+      EXPECT_NEAR(pos / kResolution, std::round(pos / kResolution), 1e-6);
+      EXPECT_LE(std::abs(pos - x[c]), 0.5 * kResolution + 1e-12);
+    }
+  }
+
+  // Through the CSV: the reader gets every sample, positions and forces as written.
+  const MotionLog log = motion_log(every, "every.csv");
+  ASSERT_EQ(log.samples(), kSamples + 1);
+  EXPECT_NEAR(log.sample_time_s, kTs, 1e-12);
+  ASSERT_EQ(log.axes.size(), 3u);
+  for (int r = 0; r < log.samples(); r += 101) {
+    for (std::size_t c = 0; c < 3; ++c) {
+      const std::string name = kGantryCarriages[c];
+      EXPECT_NEAR(log.axes[c].position_m[static_cast<std::size_t>(r)],
+                  value(every.log, r, "pos_" + name), 1e-15);
+      EXPECT_NEAR(log.axes[c].force_n[static_cast<std::size_t>(r)],
+                  value(every.log, r, "force_" + name),
+                  1e-11 * std::max(1.0, std::abs(value(every.log, r, "force_" + name))));
+    }
+  }
+
+  // Every 7th sample and the last: 286 rows, then t = 0.1 s; the reader drops that last, short
+  // interval and says so.
+  const GantryRun decimated = run_logged({0.1, 0.0, 1, 7, 1, 0});
+  ASSERT_EQ(decimated.log.rows(), kSamples / 7 + 2);
+  EXPECT_NEAR(value(decimated.log, 1, "t"), 7 * kTs, 1e-12);
+  EXPECT_NEAR(value(decimated.log, decimated.log.rows() - 1, "t"), kSamples * kTs, 1e-12);
+  EXPECT_EQ(value(decimated.log, 3, "pos_x1"), value(every.log, 21, "pos_x1"));
+  EXPECT_EQ(value(decimated.log, 3, "force_y"), value(every.log, 21, "force_y"));
+  const MotionLog thin = motion_log(decimated, "thin.csv");
+  EXPECT_EQ(thin.samples(), kSamples / 7 + 1);
+  ASSERT_FALSE(thin.notes.empty());
+
+  // Logging changes nothing in the run, and --log-trial picks the trial.
+  GantryScenario s = identification_scenario();
+  s.options.duration_s = 0.1;
+  s.options.trials = 2;
+  const GantryControllerSpec& c = s.controllers.front();
+  const GantryRun plain =
+      run_gantry_trials(s.plant, *s.trajectory, c.name, c.type, c.gains, s.options);
+  const GantryRun last = run_logged({0.1, 0.0, 1, 1, 2, 0});
+  const GantryRun first = run_logged({0.1, 0.0, 1, 1, 2, 1});
+  EXPECT_TRUE(plain.log.values.empty());
+  for (std::size_t t = 0; t < 2; ++t) {
+    for (int k = 0; k < 3; ++k)
+      EXPECT_EQ(plain.trials[t].rms_error_m[k], last.trials[t].rms_error_m[k]);
+  }
+  EXPECT_EQ(last.logged_trial, 2);
+  EXPECT_EQ(first.logged_trial, 1);
+  EXPECT_EQ(first.log.values, every.log.values);  // trial 1 of 2 is the only trial of 1
+  EXPECT_NE(last.log.values, first.log.values);   // learning moved the second trial
+}
+
+TEST_F(IdentifyGantryCliTest, ABadLogIsAnInputErrorNamingFileLineAndColumn) {
+  const std::string good = time_series_csv(run_logged({0.02, 0.0, 1, 1, 1, 0}).log);
+  // Line 5 (the 4th data row) with text in force_x2.
+  const std::vector<std::string> columns = gantry_log_columns();
+  const auto index = static_cast<std::size_t>(
+      std::find(columns.begin(), columns.end(), "force_x2") - columns.begin());
+  std::string bad;
+  std::size_t line = 1;
+  for (std::size_t start = 0, end; (end = good.find('\n', start)) != std::string::npos;
+       start = end + 1, ++line) {
+    std::string row = good.substr(start, end - start);
+    if (line == 5) {
+      std::size_t field = row.find(',');
+      for (std::size_t f = 1; f < index; ++f) field = row.find(',', field + 1);
+      row.replace(field + 1, row.find(',', field + 1) - field - 1, "abc");
+    }
+    bad += row + "\n";
+  }
+  LogFormat format = gantry_log_format();
+  format.minimum_samples = 10;
+  try {
+    parse_motion_log(bad, "bad.csv", format);
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), "bad.csv");
+    EXPECT_EQ(e.field(), "line 5, column force_x2");
+    EXPECT_EQ(e.value(), "'abc'");
+  }
+  std::string renamed = good;
+  renamed.replace(renamed.find("pos_y"), 5, "enc_y");
+  try {
+    parse_motion_log(renamed, "renamed.csv", format);
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), "renamed.csv");
+    EXPECT_NE(std::string(e.what()).find("pos_y"), std::string::npos) << e.what();
+  }
+
+  // And through the command: exit 2, one message with file, line and column, nothing written.
+  const std::string file = write("bad.csv", bad);
+  const testing::CommandResult r =
+      testing::run_feedtune("identify-gantry " + file + " --min-samples 10 -o " + path("out.json"));
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find(file), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("line 5, column force_x2"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(path("out.json")));
+}
+
+// ---------------------------------------------------------------------------------------
+// Recovery and coverage.
+
+// Measured on a 1 s log with 0.5 um quantisation only (printed below; README "Gantry"):
+// both estimators recover the viscous and Coulomb frictions within a few 0.01% and the flexure
+// stiffness within 0.5%; the simulation error also the flexure damping within a few percent.
+// The tolerances leave an order of magnitude of margin.
+constexpr double kViscousTolerance = 0.01;
+constexpr double kCoulombTolerance = 0.02;
+constexpr double kStiffnessTolerance = 0.02;
+constexpr double kDampingToleranceSimulation = 0.10;
+// The equation error cannot place the flexure damping: the twist is a few encoder counts, its
+// filtered second derivative is noise-dominated and the controller feeds the same quantisation
+// back into the forces, so its estimate is biased low (by about a third here). It must say so:
+// an interval at least this wide (relative half width), not a precise wrong number.
+constexpr double kDampingWideEquation = 0.25;
+
+TEST(GantryIdentification, BothEstimatorsRecoverTheFrictionAndTheFlexure) {
+  const MotionLog log = motion_log(run_logged({kSanitized ? 0.25 : 1.0}), "circle.csv");
+  GantryIdentificationOptions o = test_options();
+  if (kSanitized) o.estimator = Estimator::kEquationError;
+  const GantryIdentificationSummary s = identify_gantry({log}, {}, o);
+  ASSERT_EQ(s.estimators.size(), kSanitized ? 1u : 2u);
+  EXPECT_EQ(s.selected, kSanitized ? 0 : 1);
+  for (const GantryEstimatorResult& e : s.estimators) {
+    SCOPED_TRACE(to_string(e.estimator));
+    ASSERT_EQ(e.parameters.size(), static_cast<std::size_t>(kGantryFrictionParameters));
+    fmt::print("{} ({:.3g} s):", to_string(e.estimator), e.wall_time_s);
+    for (int i = 0; i < kGantryFrictionParameters; ++i) {
+      fmt::print(" {} {:+.3f}%", gantry_parameter_name(i), 100.0 * relative_error(e, i));
+    }
+    const ParameterEstimate& d = e.parameter(kGantryFlexureDamping);
+    fmt::print("; damping interval [{:.4g}, {:.4g}]{}; twist fit {:.2f}%\n", d.lower, d.upper,
+               d.fixed ? " (at its bound)" : "", e.fits[0].fit_percent[3]);
+    EXPECT_TRUE(e.solver.usable) << e.solver.brief_report;
+    EXPECT_TRUE(e.covariance.available) << e.covariance.message;
+    EXPECT_NE(e.solver.brief_report.find("Ceres Solver Report"), std::string::npos);
+    if (kSanitized) continue;
+    for (int i : {kGantryViscous1, kGantryViscous2, kGantryViscousY}) {
+      EXPECT_LT(std::abs(relative_error(e, i)), kViscousTolerance) << gantry_parameter_name(i);
+    }
+    for (int i : {kGantryCoulomb1, kGantryCoulomb2, kGantryCoulombY}) {
+      EXPECT_LT(std::abs(relative_error(e, i)), kCoulombTolerance) << gantry_parameter_name(i);
+    }
+    EXPECT_LT(std::abs(relative_error(e, kGantryFlexureStiffness)), kStiffnessTolerance);
+    const ParameterEstimate& damping = e.parameter(kGantryFlexureDamping);
+    if (e.estimator == Estimator::kSimulationError) {
+      EXPECT_LT(std::abs(relative_error(e, kGantryFlexureDamping)), kDampingToleranceSimulation);
+    } else {
+      EXPECT_GT(0.5 * (damping.upper - damping.lower) / damping.value, kDampingWideEquation);
+    }
+    for (int c = 0; c < 3; ++c) EXPECT_GT(e.fits[0].fit_percent[static_cast<std::size_t>(c)], 99.9);
+  }
+  // The plant block: the estimates in, each flexure half the fitted sum / 2, the masses given.
+  const GantryParameters& p = s.result().plant;
+  EXPECT_DOUBLE_EQ(p.k_tau1, 0.5 * s.result().parameter(kGantryFlexureStiffness).value);
+  EXPECT_DOUBLE_EQ(p.k_tau1, p.k_tau2);
+  EXPECT_DOUBLE_EQ(p.mu_tau1 + p.mu_tau2, s.result().parameter(kGantryFlexureDamping).value);
+  EXPECT_DOUBLE_EQ(p.m_e, GantryParameters{}.m_e);
+  EXPECT_DOUBLE_EQ(p.mu_ky, s.result().parameter(kGantryViscousY).value);
+}
+
+// Coverage on 10 seeded 1 um-noise logs, each 0.65 s (the ramp-in and the first reversal of
+// each axis), to keep the suite quick. Required: the truth inside the 95% interval for at least
+// 8 of 10 (a correct 95% interval does that with probability 0.99). Two known exceptions,
+// measured and printed, not hidden: the equation error's flexure intervals (its flexure
+// estimates are biased, see above), and the simulation error's per-carriage Coulomb frictions
+// L1, L2 of the X carriages: their sum is well covered, but their difference shows only through
+// the twist at the reversals, where the tanh friction (v_s = 1e-5 m/s) is far from linear, and
+// the linearised intervals are about 30% too narrow there (15/20 and 16/20 on 20 logs of
+// 1.25 s). For those two the test requires 6 of 10. To halve the cost, these logs are simulated
+// and identified with one RK4 step per sample instead of the scenario's two (consistent, and
+// stable: the stiffest mode, the end effector's tanh friction, has lambda h = 2.7 < 2.79).
+TEST(GantryIdentification, NinetyFivePercentIntervalsCoverTheTruth) {
+  constexpr int kLogs = kSanitized ? 1 : 10;
+  constexpr int kRequired = 8;
+  constexpr int kRequiredCarriageCoulomb = 6;
+  int inside[2][kGantryFrictionParameters] = {};
+  int damping_at_bound[2] = {};
+  for (int seed = 1; seed <= kLogs; ++seed) {
+    const MotionLog log = motion_log(
+        run_logged({kSanitized ? 0.25 : 0.65, 1e-6, static_cast<std::uint64_t>(seed), 1, 1, 0, 1}),
+        "noisy.csv");
+    GantryIdentificationOptions o = test_options();
+    o.substeps = 1;
+    if (kSanitized) o.estimator = Estimator::kEquationError;
+    const GantryIdentificationSummary s = identify_gantry({log}, {}, o);
+    for (std::size_t e = 0; e < s.estimators.size(); ++e) {
+      const GantryEstimatorResult& r = s.estimators[e];
+      ASSERT_TRUE(r.covariance.available) << r.covariance.message;
+      if (r.parameter(kGantryFlexureDamping).fixed) ++damping_at_bound[e];
+      for (int i = 0; i < kGantryFrictionParameters; ++i) {
+        const ParameterEstimate& p = r.parameter(i);
+        if (p.lower <= truth(i) && truth(i) <= p.upper) ++inside[e][i];
+      }
+    }
+  }
+  for (std::size_t e = 0; e < (kSanitized ? 1u : 2u); ++e) {
+    const bool simulation = e == 1;
+    fmt::print("{}: truth inside the 95% interval in",
+               simulation ? "simulation_error" : "equation_error");
+    for (int i = 0; i < kGantryFrictionParameters; ++i) {
+      fmt::print(" {}/{} ({})", inside[e][i], kLogs, gantry_parameter_name(i));
+    }
+    fmt::print("; flexure damping at its lower bound in {}/{}\n", damping_at_bound[e], kLogs);
+    if (kSanitized) continue;
+    for (int i = 0; i < kGantryFrictionParameters; ++i) {
+      const bool flexure = i == kGantryFlexureStiffness || i == kGantryFlexureDamping;
+      if (!simulation && flexure) continue;
+      const bool carriage_coulomb = i == kGantryCoulomb1 || i == kGantryCoulomb2;
+      EXPECT_GE(inside[e][i], simulation && carriage_coulomb ? kRequiredCarriageCoulomb : kRequired)
+          << (simulation ? "simulation error, " : "equation error, ") << gantry_parameter_name(i);
+    }
+  }
+}
+
+// A log on which the gantry stands still identifies nothing: an error that says why (the
+// command exits 2), not a fit.
+TEST(GantryIdentification, ALogWithoutMotionIsRejected) {
+  MotionLog log = motion_log(run_logged({0.1}), "still.csv");
+  for (AxisRecord& a : log.axes) {
+    std::fill(a.position_m.begin(), a.position_m.end(), a.position_m.front());
+    std::fill(a.force_n.begin(), a.force_n.end(), 0.0);
+  }
+  try {
+    identify_gantry({log}, {}, test_options());
+    ADD_FAILURE() << "no error";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("do not excite the gantry"), std::string::npos)
+        << e.what();
+  }
+}
+
+// The masses as parameters too (equation error, which is what --estimate-masses starts from):
+// the end effector's mass (Y) and the total (X) are excited directly and recovered; the split of
+// the rest between the carriages and the cross-arm shows only through the yaw, and its
+// intervals say so.
+TEST(GantryIdentification, EstimatedMassesTotalAndEndEffectorAreIdentified) {
+  constexpr double kMassTolerance = 0.01;
+  const MotionLog log = motion_log(run_logged({kSanitized ? 0.25 : 1.25}), "circle.csv");
+  GantryIdentificationOptions o = test_options();
+  o.estimate_masses = true;
+  o.estimator = Estimator::kEquationError;
+  const GantryIdentificationSummary s = identify_gantry({log}, {}, o);
+  const GantryEstimatorResult& e = s.result();
+  ASSERT_EQ(e.parameters.size(), static_cast<std::size_t>(kGantryMaxParameters));
+  ASSERT_TRUE(e.covariance.available) << e.covariance.message;
+  const GantryParameters given;
+  const double total = e.plant.m1 + e.plant.m2 + e.plant.m_ca + e.plant.m_e;
+  const double true_total = given.m1 + given.m2 + given.m_ca + given.m_e;
+  const auto half_width = [&](int i) {
+    const ParameterEstimate& p = e.parameter(i);
+    return 0.5 * (p.upper - p.lower) / p.value;
+  };
+  fmt::print(
+      "masses: m_e {:+.3f}% (+-{:.2f}%), total {:+.3f}%, m1 +-{:.2f}%, m2 +-{:.2f}%, m_ca "
+      "+-{:.2f}%\n",
+      100 * (e.plant.m_e / given.m_e - 1), 100 * half_width(kGantryMassEndEffector),
+      100 * (total / true_total - 1), 100 * half_width(kGantryMass1),
+      100 * half_width(kGantryMass2), 100 * half_width(kGantryMassCrossArm));
+  EXPECT_NE(std::find_if(s.notes.begin(), s.notes.end(),
+                         [](const std::string& n) {
+                           return n.find("masses estimated") != std::string::npos;
+                         }),
+            s.notes.end());
+  if (kSanitized) return;
+  EXPECT_LT(std::abs(e.plant.m_e / given.m_e - 1), kMassTolerance);
+  EXPECT_LT(std::abs(total / true_total - 1), kMassTolerance);
+  EXPECT_GT(half_width(kGantryMassCrossArm), 5.0 * half_width(kGantryMassEndEffector));
+  for (int i : {kGantryViscous1, kGantryViscousY, kGantryCoulomb1, kGantryCoulombY}) {
+    EXPECT_LT(std::abs(relative_error(e, i)), kCoulombTolerance) << gantry_parameter_name(i);
+  }
+}
+
+// ---------------------------------------------------------------------------------------
+// `feedtune trials --log` and `feedtune identify-gantry` end to end.
+/// The identification scenario, shortened; `gantry` replaces its gantry block when given.
+nlohmann::json scenario_json(double duration_s, const nlohmann::json* gantry = nullptr) {
+  nlohmann::json s = testing::read_json(std::string(FEEDTUNE_SOURCE_DIR) +
+                                        "/scenarios/identification/gantry_circle_c1.json");
+  s["duration_s"] = duration_s;
+  s["trials"] = 1;
+  if (gantry) s["gantry"] = *gantry;
+  return s;
+}
+
+TEST_F(IdentifyGantryCliTest, WritesTheGantryBlockWhichReproducesTheLogToTheReportedFit) {
+  // The replay starts from rest at the log's first reading (the trial starts from rest), the
+  // reported fit from a fitted state: a few hundredths of a percentage point apart at most.
+  constexpr double kFitAgreement = 0.05;
+  const double duration = kSanitized ? 0.25 : 0.5;
+  const std::string scenario = write("circle.json", scenario_json(duration));
+  const std::string log = path("circle.csv"), trials = path("trials.json"),
+                    out = path("identified.json");
+  testing::CommandResult r =
+      testing::run_feedtune("trials " + scenario + " -q -o " + trials + " --log " + log);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const nlohmann::json trial_results = testing::read_json(trials);
+  EXPECT_EQ(trial_results["runs"][0]["log_file"], "circle.csv");
+  EXPECT_EQ(trial_results["runs"][0]["log_every"], 1);
+  EXPECT_EQ(trial_results["runs"][0]["logged_trial"], 1);
+  EXPECT_EQ(testing::count_lines(log), static_cast<int>(std::llround(duration / 5e-5)) + 2);
+
+  // A trial the file does not run: exit 2, nothing written.
+  const testing::CommandResult no_trial =
+      testing::run_feedtune("trials " + scenario + " -q -o " + path("none.json") + " --log " +
+                            path("none.csv") + " --log-trial 2");
+  EXPECT_EQ(no_trial.exit_code, 2) << no_trial.output;
+  EXPECT_NE(no_trial.output.find("--log-trial"), std::string::npos) << no_trial.output;
+  EXPECT_FALSE(fs::exists(path("none.csv")));
+
+  r = testing::run_feedtune("identify-gantry " + log + " -o " + out + " --threads 2");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("95% interval"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("k_tau1 + k_tau2"), std::string::npos) << r.output;
+  const nlohmann::json doc = testing::read_json(out);
+  EXPECT_EQ(doc["schema_version"], 1);
+  EXPECT_EQ(doc["kind"], "identify_gantry");
+  EXPECT_TRUE(doc["context"].contains("git_revision"));
+  EXPECT_TRUE(doc["context"]["libraries"].contains("ceres"));
+  EXPECT_EQ(doc["selected_estimator"], "simulation_error");
+  ASSERT_EQ(doc["estimators"].size(), 2u);
+  const nlohmann::json& sim = doc["estimators"][1];
+  EXPECT_EQ(sim["parameters"].size(), static_cast<std::size_t>(kGantryFrictionParameters));
+  EXPECT_EQ(sim["correlation"]["matrix"].size(),
+            static_cast<std::size_t>(kGantryFrictionParameters));
+  EXPECT_DOUBLE_EQ(sim["correlation"]["matrix"][6][6].get<double>(), 1.0);
+  EXPECT_NE(sim["solver"]["brief_report"].get<std::string>().find("Ceres Solver Report"),
+            std::string::npos);
+  EXPECT_TRUE(sim["whiteness"]["x1"].contains("p_value"));
+  EXPECT_TRUE(sim["parameters"]["k_tau_sum_n_m_per_rad"].contains("lower"));
+
+  // The gantry block has every key a trial file's gantry block takes, and parses as one.
+  const nlohmann::json block = nlohmann::json::parse(doc["gantry"].dump());
+  std::set<std::string> keys, expected;
+  for (const auto& [key, unused] : block.items()) keys.insert(key);
+  const nlohmann::ordered_json every_key = gantry_parameters_json(GantryParameters{});
+  for (const auto& [key, unused] : every_key.items()) expected.insert(key);
+  EXPECT_EQ(keys, expected);
+  JsonReader reader(block, "/gantry", out);
+  const GantryParameters identified = read_gantry_parameters(reader);
+  EXPECT_DOUBLE_EQ(identified.k_tau1,
+                   0.5 * sim["parameters"]["k_tau_sum_n_m_per_rad"]["value"].get<double>());
+
+  // The results file, or a trial file, gives the known geometry and masses of a later run.
+  for (const std::string& given : {out, scenario}) {
+    const testing::CommandResult again =
+        testing::run_feedtune("identify-gantry " + log + " -o " + path("again.json") +
+                              " --estimator equation -q --gantry " + given);
+    EXPECT_EQ(again.exit_code, 0) << again.output;
+  }
+
+  // Open loop: the log's forces into the identified gantry, from rest at the first reading.
+  const MotionLog recorded = read_motion_log(log, gantry_log_format());
+  const Eigen::Vector3d x0(recorded.axes[0].position_m[0], recorded.axes[1].position_m[0],
+                           recorded.axes[2].position_m[0]);
+  const auto replay = simulate_gantry_log(identified, gantry_coordinates<double>(identified, x0),
+                                          Eigen::Vector3d::Zero(), recorded, 2);
+  // Closed loop: the same trial (controller, encoders, seed) on the identified gantry.
+  const std::string rerun = write("rerun.json", scenario_json(duration, &block));
+  r = testing::run_feedtune("trials " + rerun + " -q -o " + path("rerun_trials.json") + " --log " +
+                            path("rerun.csv"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const MotionLog closed = read_motion_log(path("rerun.csv"), gantry_log_format());
+  for (std::size_t c = 0; c < 3; ++c) {
+    const double reported = sim["fit"][0][kGantryCarriages[c]]["fit_percent"].get<double>();
+    const double open_fit = fit_percent(recorded.axes[c].position_m, replay[c]);
+    const double closed_fit = fit_percent(recorded.axes[c].position_m, closed.axes[c].position_m);
+    fmt::print(
+        "{}: reported fit {:.5f}%, replay through the gantry block {:.5f}%, closed loop {:.5f}%\n",
+        kGantryCarriages[c], reported, open_fit, closed_fit);
+    EXPECT_NEAR(open_fit, reported, kFitAgreement) << kGantryCarriages[c];
+    EXPECT_GE(closed_fit, reported - kFitAgreement) << kGantryCarriages[c];
+  }
+}
+
+}  // namespace
+}  // namespace feedtune
