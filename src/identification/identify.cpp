@@ -1,5 +1,6 @@
 #include "identification/identify.h"
 
+#include "identification/estimation_support.h"
 #include "identification/statistics.h"
 
 #include <ceres/ceres.h>
@@ -683,17 +684,6 @@ ceres::Solver::Options solver_options(int iterations, int threads, bool sparse) 
   return s;
 }
 
-void record_solve(const ceres::Solver::Summary& s, SolverReport& r, bool first) {
-  r.brief_report = s.BriefReport();
-  r.termination = ceres::TerminationTypeToString(s.termination_type);
-  r.message = s.message;
-  r.converged = s.termination_type == ceres::CONVERGENCE;
-  r.usable = s.IsSolutionUsable();
-  r.iterations += static_cast<int>(s.iterations.size()) - 1;
-  if (first) r.initial_cost = s.initial_cost;
-  r.final_cost = s.final_cost;
-}
-
 /// What an estimator hands on: the estimate and the per-log state at each log's start.
 struct AxisEstimate {
   std::array<double, kMaxModelParameters> theta{};   ///< physical
@@ -988,14 +978,6 @@ AxisEstimate equation_error(const std::vector<LogAxis>& logs, const Identificati
 
 // ---------------------------------------------------------------------------------------
 // (b) Simulation error by multiple shooting.
-
-/// Segment boundaries of a log of n samples: starts, with a last segment of at least half length.
-std::vector<int> segment_starts(int n, int length) {
-  std::vector<int> starts;
-  for (int s = 0; s < n; s += length) starts.push_back(s);
-  if (starts.size() > 1 && n - starts.back() < length / 2) starts.pop_back();
-  return starts;
-}
 
 int segment_length(const IdentificationOptions& o, double ts) {
   return std::max(10, static_cast<int>(std::lround(o.segment_s / ts)));
