@@ -2,7 +2,8 @@
 // `feedtune identify-gantry LOG.csv [LOG2.csv ...] [-o OUT.json] [--validate HELDOUT.csv]
 // [--estimator equation|simulation] [--masses-known | --estimate-masses] [--gantry FILE.json]`:
 // the gantry's carriage friction and flexure parameters with confidence intervals from logs of
-// `feedtune trials --log` (README, "System identification", "Gantry").
+// `feedtune trials --log`, or a machine's logs with their columns and units mapped (README,
+// "System identification", "Gantry").
 //
 // Wiring into main():
 //   IdentifyGantryArguments identify_gantry_args;
@@ -14,6 +15,8 @@
 // std::runtime_error for I/O failures; it returns 0 otherwise. Nothing is written unless
 // identification succeeds.
 
+#include "cli/identification_options.h"
+
 #include <CLI/CLI.hpp>
 
 #include <string>
@@ -22,25 +25,11 @@
 namespace feedtune {
 
 struct IdentifyGantryArguments {
-  std::vector<std::string> logs;         ///< estimation logs
-  std::vector<std::string> validate;     ///< held-out logs (fit only)
-  std::string output;                    ///< default results/<first log stem>_identify_gantry.json
-  std::string estimator = "simulation";  ///< simulation | equation
-  std::string gantry;                    ///< file with a `gantry` block: geometry, masses, v_s
-  bool masses_known = false;             ///< explicit form of the default
+  EstimationArguments estimation;  ///< logs, output and the shared estimator options
+  LogFormatArguments format;       ///< columns and units of the carriages x1, x2, y
+  std::string gantry;              ///< file with a `gantry` block: geometry, masses, v_s
+  bool masses_known = false;       ///< explicit form of the default
   bool estimate_masses = false;
-  double interval_tolerance = 0.01;
-  int minimum_samples = 200;
-  double filter_hz = 50.0;
-  double min_speed = 2e-3;
-  double segment_s = 0.05;
-  int substeps = 2;
-  double continuity_weight = 100.0;
-  int max_iterations = 30;
-  double holdout_fraction = 0.0;
-  double confidence = 0.95;
-  int threads = 1;
-  bool quiet = false;
 };
 
 /// Adds the `identify-gantry` subcommand with its options bound to `args`; returns it.

@@ -4,6 +4,13 @@
 
 namespace feedtune {
 
+ResidualTransform robust_transform(RobustLoss loss, double threshold) {
+  ResidualTransform t;
+  t.loss = loss;
+  t.threshold = threshold > 0.0 ? threshold : (loss == RobustLoss::kCauchy ? 2.3849 : 1.345);
+  return t;
+}
+
 ceres::Solver::Options identification_solver_options(int iterations, int threads, bool sparse) {
   ceres::Solver::Options s;
   s.minimizer_type = ceres::TRUST_REGION;

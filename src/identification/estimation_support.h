@@ -1,8 +1,8 @@
 #pragma once
-// Pieces of the Ceres estimators that any identification here uses (the gantry's,
-// gantry_identify.cpp; identify.cpp has private copies of the same and can switch to these):
-// the solver options and their report, multiple-shooting segments and the residual block that
-// ties consecutive segments together.
+// Pieces of the Ceres estimators that both identifications here use (the feed drive's,
+// identify.cpp, and the gantry's, gantry_identify.cpp): the residual weighting with its robust
+// loss, the solver options and their report, multiple-shooting segments and the residual block
+// that ties consecutive segments together.
 
 #include "identification/identify.h"
 
@@ -10,9 +10,45 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <vector>
 
 namespace feedtune {
+
+/// Residual weighting: r = raw / scale, then the robust transform r -> sign(r) sqrt(rho(r^2)),
+/// so that the plain sum of squares Ceres minimises is sum rho(r_k^2) sample by sample. Doing it
+/// inside the residual rather than with a Ceres LossFunction keeps the covariance's Jacobian
+/// and residuals those of the robustified problem (Ceres' covariance ignores loss functions).
+struct ResidualTransform {
+  RobustLoss loss = RobustLoss::kNone;
+  double threshold = 1.345;  ///< in units of scale
+  double scale = 1.0;        ///< noise scale of the raw residual
+
+  template <typename T>
+  T operator()(const T& raw) const {
+    using std::abs;
+    using std::log1p;
+    using std::sqrt;
+    const T r = raw / scale;
+    const double d = threshold;
+    if (loss == RobustLoss::kHuber) {
+      const T a = abs(r);
+      if (!(a > T(d))) return r;
+      const T magnitude = sqrt(2.0 * d * a - d * d);
+      return r < T(0.0) ? T(-magnitude) : magnitude;
+    }
+    if (loss == RobustLoss::kCauchy) {
+      const T s = r * r;
+      if (s < T(1e-12 * d * d)) return T(r * (1.0 - s / (4.0 * d * d)));
+      return T(r * sqrt(d * d * log1p(s / (d * d)) / s));
+    }
+    return r;
+  }
+};
+
+/// The transform of `loss` with `threshold` noise scales (0: 1.345 for Huber, 2.3849 for Cauchy,
+/// 95% efficiency on Gaussian noise), scale 1.
+ResidualTransform robust_transform(RobustLoss loss, double threshold);
 
 /// Levenberg-Marquardt with `iterations` at most; sparse normal Cholesky (multiple shooting) or
 /// dense QR. Residuals are meant in noise scales, so the cost is about half the residual count at

@@ -83,6 +83,8 @@ std::string validate(const GantryIdentificationOptions& o) {
     return fmt::format("confidence {} must be in (0, 1)", o.confidence);
   if (o.whiteness_lags < 1) return fmt::format("whiteness lags {} must be >= 1", o.whiteness_lags);
   if (o.threads < 1) return fmt::format("threads {} must be >= 1", o.threads);
+  if (!(o.loss_threshold >= 0.0))
+    return fmt::format("loss threshold {} must be >= 0", o.loss_threshold);
   return {};
 }
 
@@ -204,15 +206,29 @@ PreparedLog prepare(const MotionLog& log, const GantryIdentificationOptions& o) 
 // ---------------------------------------------------------------------------------------
 // Residual functors.
 
-/// Equation error over n consecutive samples from `first`: per sample and carriage c,
-/// (F_c - gantry_motor_forces_c) / sigma_c, zero where the carriage's sample is not used.
+/// Each carriage's residual weighting: its noise scale and the robust loss.
+using CarriageTransforms = std::array<ResidualTransform, 3>;
+
+CarriageTransforms carriage_transforms(const GantryIdentificationOptions& o,
+                                       const std::array<double, 3>& sigma) {
+  CarriageTransforms t;
+  for (std::size_t c = 0; c < 3; ++c) {
+    t[c] = robust_transform(o.loss, o.loss_threshold);
+    t[c].scale = sigma[c];
+  }
+  return t;
+}
+
+/// Equation error over n consecutive samples from `first`: per sample and carriage c, the
+/// transformed (F_c - gantry_motor_forces_c) (over sigma_c, then the robust loss), zero where
+/// the carriage's sample is not used.
 template <int P>
 struct EquationErrorChunk {
   const GantryParameters* known;
   const double* scale;
   const PreparedLog* log;
   int first, n;
-  std::array<double, 3> inverse_sigma;
+  const CarriageTransforms* transform;
 
   template <typename T>
   bool operator()(const T* phi, T* residual) const {
@@ -230,9 +246,8 @@ struct EquationErrorChunk {
       }
       for (std::size_t c = 0; c < 3; ++c) {
         residual[3 * k + static_cast<int>(c)] =
-            log->used[c][s] ? T((log->force[s][static_cast<Eigen::Index>(c)] -
-                                 model[static_cast<Eigen::Index>(c)]) *
-                                inverse_sigma[c])
+            log->used[c][s] ? (*transform)[c](T(log->force[s][static_cast<Eigen::Index>(c)] -
+                                                model[static_cast<Eigen::Index>(c)]))
                             : T(0.0);
       }
     }
@@ -241,7 +256,7 @@ struct EquationErrorChunk {
 };
 
 /// One multiple-shooting segment as an autodiff functor of (state s = [q, q'], phi): 3 n
-/// carriage position residuals (measured minus simulated, over sigma_c), then (with_end) the
+/// carriage position residuals (measured minus simulated, transformed), then (with_end) the
 /// weighted end state (ShootingCost, estimation_support.h, subtracts the next segment's weighted
 /// start from it). As a functor of s alone, the parameters are `held` (physical theta): the
 /// free run's initial-state fit.
@@ -252,7 +267,7 @@ struct SegmentSimulation {
   const MotionLog* log;
   int first, n;
   int substeps;
-  std::array<double, 3> inverse_sigma;
+  const CarriageTransforms* transform;
   bool with_end;
   std::array<double, 6> end_weight;
   const double* held = nullptr;
@@ -280,7 +295,7 @@ struct SegmentSimulation {
       const Vector3T<T> x = gantry_carriages(p, q);
       for (std::size_t c = 0; c < 3; ++c) {
         residual[3 * k + static_cast<int>(c)] =
-            (log->axes[c].position_m[j] - x[static_cast<Eigen::Index>(c)]) * inverse_sigma[c];
+            (*transform)[c](T(log->axes[c].position_m[j] - x[static_cast<Eigen::Index>(c)]));
       }
       if (k + 1 == n && !with_end) break;
       const Vector3T<T> force(T(log->axes[0].force_n[j]), T(log->axes[1].force_n[j]),
@@ -794,10 +809,10 @@ Estimate equation_error(const std::vector<PreparedLog>& logs, const GantryIdenti
   clean(theta, true);
   equation_residuals(logs, o, theta, P, raw, present);
   sigma = robust_scales(raw, present, 1e-9);
-  out.noise_scale = sigma;
 
   const Parameters scale = start_scale(theta, P, o.known);
   Parameters phi{};
+  CarriageTransforms transform = carriage_transforms(o, sigma);
   ceres::Problem problem;
   CovarianceInput ci;
   constexpr int kChunk = 500;
@@ -805,28 +820,34 @@ Estimate equation_error(const std::vector<PreparedLog>& logs, const GantryIdenti
     for (int first = 0; first < logs[l].samples; first += kChunk) {
       const int n = std::min(kChunk, logs[l].samples - first);
       auto* cost = new ceres::AutoDiffCostFunction<EquationErrorChunk<P>, ceres::DYNAMIC, P>(
-          new EquationErrorChunk<P>{&o.known,
-                                    scale.data(),
-                                    &logs[l],
-                                    first,
-                                    n,
-                                    {1.0 / sigma[0], 1.0 / sigma[1], 1.0 / sigma[2]}},
+          new EquationErrorChunk<P>{&o.known, scale.data(), &logs[l], first, n, &transform},
           3 * n);
       problem.AddResidualBlock(cost, nullptr, phi.data());
       ci.blocks.push_back(BlockRecord{cost, {phi.data()}, {0}, static_cast<int>(l), first, n});
     }
   }
   bound_below(problem, phi.data(), P);
+  const ceres::Solver::Options so =
+      identification_solver_options(o.equation_error_iterations, o.threads, false);
   ceres::Solver::Summary summary;
-  ceres::Solve(identification_solver_options(o.equation_error_iterations, o.threads, false),
-               &problem, &summary);
+  ceres::Solve(so, &problem, &summary);
   record_solve(summary, out.solver, true);
-  const std::array<bool, kGantryMaxParameters> bound =
-      at_bound(phi.data(), P, notes, out.estimator);
-
   Estimate estimate;
   physical(phi.data(), scale.data(), P, estimate.theta.data());
   equation_residuals(logs, o, estimate.theta, P, raw, present);
+  if (o.loss != RobustLoss::kNone) {
+    // The least-squares start's residual scales are inflated by what the loss discounts: the
+    // robust fit's residuals give the scales, and the fit is repeated on them.
+    transform = carriage_transforms(o, robust_scales(raw, present, 1e-9));
+    ceres::Solve(so, &problem, &summary);
+    record_solve(summary, out.solver, false);
+    physical(phi.data(), scale.data(), P, estimate.theta.data());
+    equation_residuals(logs, o, estimate.theta, P, raw, present);
+  }
+  for (std::size_t c = 0; c < 3; ++c) out.noise_scale[c] = transform[c].scale;
+  const std::array<bool, kGantryMaxParameters> bound =
+      at_bound(phi.data(), P, notes, out.estimator);
+
   ci.p = P;
   ci.columns = P;
   ci.raw = raw;
@@ -926,6 +947,7 @@ Estimate simulation_error(const std::vector<PreparedLog>& logs, const Estimate& 
   };
   // The segment functors for carriage noise scales sigma. Defects in noise scales: positions at
   // the carriages (Theta times L_ca / 2), velocities times the segment's duration.
+  CarriageTransforms transform;
   const auto functors = [&](const std::array<double, 3>& sigma) {
     const double w = o.continuity_weight / std::min({sigma[0], sigma[1], sigma[2]}),
                  arm = 0.5 * o.known.l_ca;
@@ -942,7 +964,7 @@ Estimate simulation_error(const std::vector<PreparedLog>& logs, const Estimate& 
                                           s.first,
                                           s.length,
                                           o.substeps,
-                                          {1.0 / sigma[0], 1.0 / sigma[1], 1.0 / sigma[2]},
+                                          &transform,
                                           has_next(j),
                                           weight});
     }
@@ -950,7 +972,7 @@ Estimate simulation_error(const std::vector<PreparedLog>& logs, const Estimate& 
   };
   raw_residuals();
   const std::array<double, 3> sigma = robust_scales(raw, present, 1e-12);
-  out.noise_scale = sigma;
+  transform = carriage_transforms(o, sigma);
   const std::vector<SegmentSimulation<P>> segment_functors = functors(sigma);
 
   ceres::Problem problem;
@@ -980,13 +1002,23 @@ Estimate simulation_error(const std::vector<PreparedLog>& logs, const Estimate& 
     ci.blocks.push_back(b);
   }
   bound_below(problem, phi.data(), P);
+  const ceres::Solver::Options so =
+      identification_solver_options(o.simulation_error_iterations, o.threads, true);
   ceres::Solver::Summary summary;
-  ceres::Solve(identification_solver_options(o.simulation_error_iterations, o.threads, true),
-               &problem, &summary);
+  ceres::Solve(so, &problem, &summary);
   record_solve(summary, out.solver, true);
+  raw_residuals();
+  if (o.loss != RobustLoss::kNone) {
+    // As in the equation error: the scales of the robust fit's residuals, and the fit again
+    // (the continuity weights stay those of the first scales: they only need to be large).
+    transform = carriage_transforms(o, robust_scales(raw, present, 1e-12));
+    ceres::Solve(so, &problem, &summary);
+    record_solve(summary, out.solver, false);
+    raw_residuals();
+  }
+  for (std::size_t c = 0; c < 3; ++c) out.noise_scale[c] = transform[c].scale;
   const std::array<bool, kGantryMaxParameters> bound =
       at_bound(phi.data(), P, notes, out.estimator);
-  raw_residuals();
 
   Estimate estimate;
   physical(phi.data(), scale.data(), P, estimate.theta.data());
@@ -1017,9 +1049,10 @@ std::array<double, 6> fit_initial_state(const PreparedLog& log, const Parameters
                                         const GantryIdentificationOptions& o) {
   std::array<double, 6> state = state_at(log, 0);
   const int n = std::min(log.samples, segment_samples(o.segment_s, log.ts));
-  // One noise scale of 1 um: only the shape of the cost matters here.
-  SegmentSimulation<P> functor{&o.known,   nullptr,         log.log, 0, n,
-                               o.substeps, {1e6, 1e6, 1e6}, false,   {}};
+  // One noise scale of 1 um, no loss: only the shape of the cost matters here.
+  CarriageTransforms micrometre;
+  for (ResidualTransform& t : micrometre) t.scale = 1e-6;
+  SegmentSimulation<P> functor{&o.known, nullptr, log.log, 0, n, o.substeps, &micrometre, false, {}};
   functor.held = theta.data();
   ceres::Problem problem;
   problem.AddResidualBlock(new ceres::AutoDiffCostFunction<SegmentSimulation<P>, ceres::DYNAMIC, 6>(
@@ -1040,9 +1073,10 @@ GantryLogFit free_run_fit(const PreparedLog& log, const Estimate& e,
   fit.samples = log.samples;
   const std::array<double, 6> s = state ? *state : fit_initial_state<P>(log, e.theta, o);
   const GantryParameters plant = gantry_parameters_with(o.known, e.theta.data(), P);
-  const std::array<std::vector<double>, 3> x =
+  fit.simulated_position_m =
       simulate_gantry_log(plant, Eigen::Vector3d(s[0], s[1], s[2]),
                           Eigen::Vector3d(s[3], s[4], s[5]), *log.log, o.substeps);
+  const std::array<std::vector<double>, 3>& x = fit.simulated_position_m;
   for (std::size_t c = 0; c < 4; ++c) {
     std::vector<double> measured, simulated;
     if (c < 3) {

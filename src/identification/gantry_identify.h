@@ -117,6 +117,10 @@ struct GantryIdentificationOptions {
   /// The estimator of the plant block; equation error always runs (the starting point).
   Estimator estimator = Estimator::kSimulationError;
   int substeps = 2;  ///< RK4 steps per sample (the trials' default)
+  /// Robust loss of both estimators (for logs with outliers) and its threshold in noise scales
+  /// (0: the loss's default), as for the feed drive (identify.h).
+  RobustLoss loss = RobustLoss::kNone;
+  double loss_threshold = 0.0;
   // Equation error.
   double filter_cutoff_hz = 50.0;   ///< zero-phase low-pass of the derivatives [Hz]
   double min_speed_m_per_s = 2e-3;  ///< per carriage, slower stretches are left out [m/s]
@@ -147,6 +151,8 @@ struct GantryLogFit {
   int samples = 0;
   std::array<double, 4> fit_percent{};  ///< NaN when the simulation did not stay finite
   std::array<double, 4> rms_error_m{};
+  /// The free run's carriage positions x1, x2, y at every sample [m] (what the fit scores).
+  std::array<std::vector<double>, 3> simulated_position_m;
 };
 
 struct GantryEstimatorResult {

@@ -124,39 +124,6 @@ double seconds_since(Clock::time_point start) {
 }
 
 // ---------------------------------------------------------------------------------------
-// Residual weighting: r = raw / scale, then the robust transform r -> sign(r) sqrt(rho(r^2)),
-// so that the plain sum of squares Ceres minimises is sum rho(r_k^2) sample by sample.
-
-struct ResidualTransform {
-  RobustLoss loss = RobustLoss::kNone;
-  double threshold = 1.345;  ///< in units of scale
-  double scale = 1.0;        ///< noise scale of the raw residual
-
-  template <typename T>
-  T operator()(const T& raw) const {
-    using std::abs;
-    using std::log1p;
-    using std::sqrt;
-    const T r = raw / scale;
-    const double d = threshold;
-    if (loss == RobustLoss::kHuber) {
-      const T a = abs(r);
-      if (!(a > T(d))) return r;
-      const T magnitude = sqrt(2.0 * d * a - d * d);
-      return r < T(0.0) ? T(-magnitude) : magnitude;
-    }
-    if (loss == RobustLoss::kCauchy) {
-      const T s = r * r;
-      if (s < T(1e-12 * d * d)) return T(r * (1.0 - s / (4.0 * d * d)));
-      return T(r * sqrt(d * d * log1p(s / (d * d)) / s));
-    }
-    return r;
-  }
-};
-
-double default_threshold(RobustLoss loss) { return loss == RobustLoss::kCauchy ? 2.3849 : 1.345; }
-
-// ---------------------------------------------------------------------------------------
 // Parameterisation. Ceres sees phi: the positive parameters (m, c, L, S) are
 // scale * exp(phi), the bias is scale * phi, so every phi is near 0 or 1 and the physical
 // parameters stay positive without bounds (Ceres' bounded trust region would spend one more
@@ -669,21 +636,6 @@ SandwichResult sandwich(SandwichInput& in) {
 /// Residuals are in units of one noise scale, so the cost is about half the sample count
 /// at the optimum and a change of 1e-7 of it moves the estimates by a few percent of one
 /// standard error at most: that is where the solvers stop.
-ceres::Solver::Options solver_options(int iterations, int threads, bool sparse) {
-  ceres::Solver::Options s;
-  s.minimizer_type = ceres::TRUST_REGION;
-  s.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
-  s.linear_solver_type = sparse ? ceres::SPARSE_NORMAL_CHOLESKY : ceres::DENSE_QR;
-  s.max_num_iterations = iterations;
-  s.num_threads = threads;
-  s.function_tolerance = 1e-7;
-  s.parameter_tolerance = 1e-10;
-  s.gradient_tolerance = 1e-14;
-  s.logging_type = ceres::SILENT;
-  s.minimizer_progress_to_stdout = false;
-  return s;
-}
-
 /// What an estimator hands on: the estimate and the per-log state at each log's start.
 struct AxisEstimate {
   std::array<double, kMaxModelParameters> theta{};   ///< physical
@@ -769,10 +721,7 @@ void hold_collapsed(const double* phi, int p, const std::string& axis,
 }
 
 ResidualTransform make_transform(const IdentificationOptions& o) {
-  ResidualTransform t;
-  t.loss = o.loss;
-  t.threshold = o.loss_threshold > 0.0 ? o.loss_threshold : default_threshold(o.loss);
-  return t;
+  return robust_transform(o.loss, o.loss_threshold);
 }
 
 double rms_present(const std::vector<double>& r, const std::vector<char>& p, int& n) {
@@ -927,7 +876,7 @@ AxisEstimate equation_error(const std::vector<LogAxis>& logs, const Identificati
   }
   // A held Stribeck term has scale 0: its column is zero and Levenberg-Marquardt leaves it.
 
-  const ceres::Solver::Options so = solver_options(o.equation_error_iterations, o.threads, false);
+  const ceres::Solver::Options so = identification_solver_options(o.equation_error_iterations, o.threads, false);
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);
   record_solve(summary, out.solver, true);
@@ -1097,7 +1046,7 @@ AxisEstimate simulation_error(const std::vector<LogAxis>& logs, const AxisEstima
     blocks.push_back(b);
   }
 
-  const ceres::Solver::Options so = solver_options(o.simulation_error_iterations, o.threads, true);
+  const ceres::Solver::Options so = identification_solver_options(o.simulation_error_iterations, o.threads, true);
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);
   record_solve(summary, out.solver, true);
@@ -1164,7 +1113,7 @@ std::array<double, 2> fit_initial_state(const LogAxis& la,
                            la.record->force_n.data(), length, la.ts},
           length),
       nullptr, state.data());
-  ceres::Solver::Options so = solver_options(20, 1, false);
+  ceres::Solver::Options so = identification_solver_options(20, 1, false);
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);
   return state;

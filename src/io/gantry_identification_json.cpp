@@ -4,7 +4,7 @@
 #include "io/identification_report_json.h"
 #include "io/results_json.h"
 
-#include <ceres/version.h>
+#include <stdexcept>
 
 namespace feedtune {
 
@@ -13,19 +13,6 @@ namespace {
 using Json = nlohmann::ordered_json;
 
 constexpr double kUm = 1e6;
-
-Json estimate_json(const ParameterEstimate& p) {
-  Json j = {{"value", p.value},
-            {"unit", p.unit},
-            {"standard_error", p.standard_error},
-            {"standard_error_white", p.standard_error_white},
-            {"lower", p.lower},
-            {"upper", p.upper},
-            {"relative_lower", p.lower / p.value - 1.0},
-            {"relative_upper", p.upper / p.value - 1.0}};
-  if (p.fixed) j["fixed"] = true;
-  return j;
-}
 
 Json fit_json(const GantryLogFit& f) {
   static const char* signals[4] = {"x1", "x2", "y", "twist"};
@@ -39,7 +26,7 @@ Json fit_json(const GantryLogFit& f) {
 Json estimator_json(const GantryEstimatorResult& e) {
   Json parameters = Json::object(), names = Json::array();
   for (const ParameterEstimate& p : e.parameters) {
-    parameters[p.name] = estimate_json(p);
+    parameters[p.name] = parameter_estimate_json(p, true);
     names.push_back(p.name);
   }
   const CovarianceReport& c = e.covariance;
@@ -66,34 +53,16 @@ Json estimator_json(const GantryEstimatorResult& e) {
           {"gantry", gantry_parameters_json(e.plant)}};
 }
 
-Json log_json(const MotionLog& log, const char* role) {
-  return {{"file", log.file},
-          {"role", role},
-          {"samples", log.samples()},
-          {"sample_time_s", log.sample_time_s},
-          {"duration_s", log.duration_s()}};
-}
-
 }  // namespace
 
 nlohmann::ordered_json gantry_identification_results_json(
     const GantryIdentificationSummary& summary, const std::vector<MotionLog>& estimation,
     const std::vector<MotionLog>& validation, const LogFormat& format,
     const GantryIdentificationOptions& o, const nlohmann::ordered_json& context) {
-  Json ctx = context;
-  if (ctx.contains("libraries") && ctx["libraries"].is_object()) {
-    ctx["libraries"]["ceres"] = CERES_VERSION_STRING;
-  } else {
-    ctx["ceres"] = CERES_VERSION_STRING;
-  }
+  const Json ctx = with_ceres_version(context);
   Json logs = Json::array();
   for (const MotionLog& l : estimation) logs.push_back(log_json(l, "estimation"));
   for (const MotionLog& l : validation) logs.push_back(log_json(l, "validation"));
-  Json columns = Json::object();
-  for (const char* c : kGantryCarriages) {
-    columns[c] = {{"position_column", std::string("pos_") + c},
-                  {"force_column", std::string("force_") + c}};
-  }
   Json identified = Json::array();
   for (int i = 0; i < o.parameter_count(); ++i) identified.push_back(gantry_parameter_name(i));
   const Json model = {{"equation",
@@ -128,17 +97,34 @@ nlohmann::ordered_json gantry_identification_results_json(
           {"kind", "identify_gantry"},
           {"context", ctx},
           {"logs", logs},
-          {"log_format",
-           {{"time_column", format.time_column},
-            {"interval_tolerance", format.interval_tolerance},
-            {"minimum_samples", format.minimum_samples},
-            {"carriages", columns}}},
+          {"log_format", log_format_json(format, estimation)},
           {"options", options},
           {"model", model},
           {"notes", summary.notes},
           {"selected_estimator", to_string(selected.estimator)},
           {"estimators", estimators},
           {"gantry", gantry_parameters_json(selected.plant)}};
+}
+
+ValidationLog gantry_validation_log(const GantryIdentificationSummary& summary,
+                                    const std::vector<MotionLog>& estimation,
+                                    const std::vector<MotionLog>& validation, int max_rows) {
+  const GantryEstimatorResult& selected = summary.result();
+  std::vector<const MotionLog*> logs;
+  for (const MotionLog& l : estimation) logs.push_back(&l);
+  for (const MotionLog& l : validation) logs.push_back(&l);
+  if (selected.fits.size() != logs.size())
+    throw std::logic_error("gantry_validation_log: the fits do not match the logs");
+  std::vector<ValidationSeries> series;
+  for (const std::size_t l : validation_log_indices(estimation.size(), validation.size())) {
+    ValidationSeries s{l, logs[l], {}};
+    for (std::size_t c = 0; c < 3; ++c) {
+      s.channels.push_back({kGantryCarriages[c], &logs[l]->axes[c].position_m,
+                            &selected.fits[l].simulated_position_m[c]});
+    }
+    series.push_back(std::move(s));
+  }
+  return make_validation_log(to_string(selected.estimator), !validation.empty(), series, max_rows);
 }
 
 }  // namespace feedtune

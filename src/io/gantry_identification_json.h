@@ -8,6 +8,7 @@
 // into a gantry trial file as its `gantry` block (the flexure halves are the fitted sums / 2).
 
 #include "identification/gantry_identify.h"
+#include "io/identification_report_json.h"
 #include "io/log_csv.h"
 
 #include <nlohmann/json.hpp>
@@ -21,5 +22,13 @@ nlohmann::ordered_json gantry_identification_results_json(
     const GantryIdentificationSummary& summary, const std::vector<MotionLog>& estimation,
     const std::vector<MotionLog>& validation, const LogFormat& format,
     const GantryIdentificationOptions& options, const nlohmann::ordered_json& context);
+
+/// The validation log (io/identification_report_json.h) of the selected estimator: axes x1, x2,
+/// y of the held-out logs (the estimation logs when nothing is held out; logs as passed to
+/// identify_gantry). `max_rows` >= 2.
+ValidationLog gantry_validation_log(const GantryIdentificationSummary& summary,
+                                    const std::vector<MotionLog>& estimation,
+                                    const std::vector<MotionLog>& validation,
+                                    int max_rows = kValidationLogMaxRows);
 
 }  // namespace feedtune

@@ -1,8 +1,8 @@
 #include "io/identification_json.h"
 
+#include "io/identification_report_json.h"
 #include "io/results_json.h"
 
-#include <ceres/version.h>
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -30,25 +30,12 @@ Json friction_json(const FrictionModel& f) {
 
 double relative(double bound, double value) { return value != 0.0 ? bound / value - 1.0 : 0.0; }
 
-Json parameter_json(const ParameterEstimate& p) {
-  Json j = {{"value", p.value},
-            {"standard_error", p.standard_error},
-            {"standard_error_white", p.standard_error_white},
-            {"lower", p.lower},
-            {"upper", p.upper}};
-  if (p.name != "bias_n") {
-    j["relative_lower"] = relative(p.lower, p.value);
-    j["relative_upper"] = relative(p.upper, p.value);
-  }
-  if (p.fixed) j["fixed"] = true;
-  return j;
-}
-
 Json axis_json(const AxisIdentification& a) {
   Json params = Json::object();
   Json names = Json::array();
   for (const ParameterEstimate& p : a.parameters) {
-    params[p.name] = parameter_json(p);
+    // The bias can be either sign: bounds relative to it mean nothing.
+    params[p.name] = parameter_estimate_json(p, p.name != "bias_n");
     names.push_back(p.name);
   }
   Json fits = Json::array();
@@ -60,19 +47,10 @@ Json axis_json(const AxisIdentification& a) {
                     {"rms_error_um", f.rms_error_m * 1e6}});
   }
   const CovarianceReport& c = a.covariance;
-  Json covariance = {{"available", c.available},
-                     {"method", "batch-means sandwich from Ceres' covariance"},
-                     {"block_length_samples", c.block_length},
-                     {"blocks", c.blocks},
-                     {"correlation_length_samples", c.correlation_length},
-                     {"t_quantile", c.quantile}};
-  if (!c.message.empty()) covariance["message"] = c.message;
-  const WhitenessTest& w = a.whiteness;
-  const SolverReport& s = a.solver;
   return {{"axis", a.axis},
           {"parameters", params},
           {"correlation", {{"parameters", names}, {"matrix", c.correlation}}},
-          {"covariance", covariance},
+          {"covariance", covariance_report_json(c, "batch-means sandwich from Ceres' covariance")},
           {"fit", fits},
           {"residual",
            {{"unit", a.residual_unit},
@@ -80,65 +58,9 @@ Json axis_json(const AxisIdentification& a) {
             {"noise_scale", a.noise_scale},
             {"samples", a.samples_used},
             {"segments", a.segments}}},
-          {"whiteness",
-           {{"test", "ljung_box"},
-            {"lags", w.lags},
-            {"lag_stride_samples", w.stride},
-            {"samples", w.samples},
-            {"q_statistic", w.q_statistic},
-            {"p_value", w.p_value},
-            {"white_at_5_percent", w.white()},
-            {"autocorrelation", w.autocorrelation}}},
-          {"solver",
-           {{"brief_report", s.brief_report},
-            {"termination", s.termination},
-            {"message", s.message},
-            {"converged", s.converged},
-            {"usable", s.usable},
-            {"iterations", s.iterations},
-            {"initial_cost", s.initial_cost},
-            {"final_cost", s.final_cost}}},
+          {"whiteness", whiteness_json(a.whiteness)},
+          {"solver", solver_report_json(a.solver)},
           {"wall_time_s", a.wall_time_s}};
-}
-
-Json log_json(const MotionLog& log, const char* role) {
-  Json axes = Json::array();
-  for (const AxisRecord& a : log.axes) axes.push_back(a.axis);
-  return {{"file", log.file},
-          {"role", role},
-          {"samples", log.samples()},
-          {"sample_time_s", log.sample_time_s},
-          {"duration_s", log.duration_s()},
-          {"axes", axes}};
-}
-
-Json format_json(const LogFormat& f, const std::vector<MotionLog>& logs) {
-  Json axes = Json::array();
-  if (!logs.empty()) {
-    for (const AxisRecord& r : logs.front().axes) {
-      Json a = {{"axis", r.axis}};
-      const auto it = std::find_if(f.axes.begin(), f.axes.end(),
-                                   [&](const AxisColumns& c) { return c.axis == r.axis; });
-      const AxisColumns c = it != f.axes.end() ? *it : AxisColumns{r.axis, "", "", "", 0.0, ""};
-      a["position_column"] = c.position.empty() ? "pos_" + r.axis : c.position;
-      if (!c.current.empty()) {
-        a["current_column"] = c.current;
-        a["force_constant_n_per_a"] = c.force_constant_n_per_a;
-      } else {
-        a["force_column"] = c.force.empty() ? "force_" + r.axis : c.force;
-      }
-      if (!c.velocity.empty()) a["velocity_column"] = c.velocity;
-      axes.push_back(a);
-    }
-  }
-  Json j = {{"time_column", f.time_column},
-            {"seconds_per_time_unit", f.seconds_per_time_unit},
-            {"position_unit", to_string(f.position_unit)}};
-  if (f.position_unit == PositionUnit::kCounts) j["encoder_resolution_m"] = f.encoder_resolution_m;
-  j["interval_tolerance"] = f.interval_tolerance;
-  j["minimum_samples"] = f.minimum_samples;
-  j["axes"] = axes;
-  return j;
 }
 
 Json options_json(const IdentificationOptions& o) {
@@ -246,11 +168,7 @@ nlohmann::ordered_json identification_results_json(const IdentificationSummary& 
                                                    const LogFormat& format,
                                                    const IdentificationOptions& o,
                                                    const nlohmann::ordered_json& context) {
-  Json ctx = context;
-  if (ctx.contains("libraries") && ctx["libraries"].is_object())
-    ctx["libraries"]["ceres"] = CERES_VERSION_STRING;
-  else
-    ctx["ceres"] = CERES_VERSION_STRING;
+  const Json ctx = with_ceres_version(context);
 
   Json logs = Json::array();
   for (const MotionLog& l : estimation) logs.push_back(log_json(l, "estimation"));
@@ -285,7 +203,7 @@ nlohmann::ordered_json identification_results_json(const IdentificationSummary& 
           {"kind", "identify"},
           {"context", ctx},
           {"logs", logs},
-          {"log_format", format_json(format, estimation)},
+          {"log_format", log_format_json(format, estimation)},
           {"options", options_json(o)},
           {"model", model},
           {"notes", summary.notes},
@@ -299,54 +217,22 @@ nlohmann::ordered_json identification_results_json(const IdentificationSummary& 
 ValidationLog validation_log(const IdentificationSummary& summary,
                              const std::vector<MotionLog>& estimation,
                              const std::vector<MotionLog>& validation, int max_rows) {
-  if (max_rows < 2) throw std::invalid_argument("validation_log: max_rows must be >= 2");
   const EstimatorResult& selected = summary.result();
   std::vector<const MotionLog*> logs;
   for (const MotionLog& l : estimation) logs.push_back(&l);
   for (const MotionLog& l : validation) logs.push_back(&l);
-  const bool held_out = !validation.empty();
-  const std::size_t first = held_out ? estimation.size() : 0;
-
-  ValidationLog out;
-  out.csv = "log,axis,t,measured_m,simulated_m,residual_m\n";
-  Json entries = Json::array();
-  for (std::size_t l = first; l < logs.size(); ++l) {
-    const MotionLog& log = *logs[l];
-    const auto n = static_cast<std::size_t>(log.samples());
-    const std::size_t every = std::max<std::size_t>(
-        1, (n + static_cast<std::size_t>(max_rows) - 1) / static_cast<std::size_t>(max_rows));
-    Json axes = Json::array();
-    std::size_t rows = 0;
-    for (std::size_t i = 0; i < selected.axes.size() && i < log.axes.size(); ++i) {
+  std::vector<ValidationSeries> series;
+  for (const std::size_t l : validation_log_indices(estimation.size(), validation.size())) {
+    ValidationSeries s{l, logs[l], {}};
+    for (std::size_t i = 0; i < selected.axes.size() && i < logs[l]->axes.size(); ++i) {
       const AxisIdentification& a = selected.axes[i];
-      if (l >= a.fits.size() || a.fits[l].simulated_position_m.size() != n ||
-          log.axes[i].position_m.size() != n) {
-        throw std::logic_error("validation_log: the fits do not match the logs");
-      }
-      const std::vector<double>& measured = log.axes[i].position_m;
-      const std::vector<double>& simulated = a.fits[l].simulated_position_m;
-      axes.push_back(a.axis);
-      rows = 0;
-      const auto row = [&](std::size_t k) {
-        out.csv += fmt::format("{},{},{:.12g},{:.12g},{:.12g},{:.12g}\n", l, a.axis, log.time_s[k],
-                               measured[k], simulated[k], measured[k] - simulated[k]);
-        ++rows;
-      };
-      for (std::size_t k = 0; k < n; k += every) row(k);
-      if (n > 0 && (n - 1) % every != 0) row(n - 1);
+      if (l >= a.fits.size()) throw std::logic_error("validation_log: the fits do not match the logs");
+      s.channels.push_back(
+          {a.axis, &logs[l]->axes[i].position_m, &a.fits[l].simulated_position_m});
     }
-    entries.push_back({{"log", l},
-                       {"file", log.file},
-                       {"axes", axes},
-                       {"samples", n},
-                       {"every", every},
-                       {"rows", rows}});
+    series.push_back(std::move(s));
   }
-  out.description = {{"estimator", to_string(selected.estimator)},
-                     {"held_out", held_out},
-                     {"columns", {"log", "axis", "t", "measured_m", "simulated_m", "residual_m"}},
-                     {"logs", entries}};
-  return out;
+  return make_validation_log(to_string(selected.estimator), !validation.empty(), series, max_rows);
 }
 
 }  // namespace feedtune

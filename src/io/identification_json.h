@@ -13,6 +13,7 @@
 // CSV of measured and simulated positions on the held-out data, for reports.
 
 #include "identification/identify.h"
+#include "io/identification_report_json.h"
 #include "io/log_csv.h"
 
 #include <nlohmann/json.hpp>
@@ -38,26 +39,8 @@ nlohmann::ordered_json identification_results_json(const IdentificationSummary& 
                                                    const IdentificationOptions& options,
                                                    const nlohmann::ordered_json& context);
 
-/// Rows per log and axis the validation log keeps at most (plus the last sample): enough for
-/// plots and residual statistics, a few MB at most for long logs.
-inline constexpr int kValidationLogMaxRows = 20000;
-
-/// The validation log: for the selected estimator (the plant block's), per held-out log (the
-/// `--validate` logs and held-out tails; the estimation logs when nothing is held out) and
-/// axis, the measured position, the free-running model's simulated position (the one its
-/// fit_percent and rms_error_um score) and the residual measured - simulated.
-struct ValidationLog {
-  /// CSV text: header `log,axis,t,measured_m,simulated_m,residual_m`, then one row per kept
-  /// sample, by log, axis and time. `log` indexes the results' "logs" array, `axis` is its
-  /// name, t [s] the log's time, positions and residual [m]. Every `every`-th sample is kept,
-  /// every = ceil(samples / max_rows), and the last one.
-  std::string csv;
-  /// The results' "validation_log" block: estimator, held_out, columns, and per log
-  /// {log, file, axes, samples, every, rows}.
-  nlohmann::ordered_json description;
-};
-
-/// Builds the validation log of `summary` (logs as passed to identify()). `max_rows` >= 2.
+/// The validation log (io/identification_report_json.h) of `summary` (logs as passed to
+/// identify()). `max_rows` >= 2.
 ValidationLog validation_log(const IdentificationSummary& summary,
                              const std::vector<MotionLog>& estimation,
                              const std::vector<MotionLog>& validation,

@@ -1,0 +1,99 @@
+#pragma once
+// What `feedtune identify` (the feed drive) and `feedtune identify-gantry` share on the command
+// line: how logs are read (columns, units, currents), which logs estimate and which validate,
+// the estimators' numerical options, and how the results and their validation log are written.
+// Each command adds its own model options on top (identify_command.h,
+// identify_gantry_command.h).
+
+#include "identification/identify.h"
+#include "io/identification_report_json.h"
+#include "io/log_csv.h"
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include <string>
+#include <vector>
+
+namespace feedtune {
+
+/// Log columns and units (README, "System identification", "Logs").
+struct LogFormatArguments {
+  std::vector<std::string> axes;  ///< axis names (identify only; the gantry's are x1, x2, y)
+  std::string time_column = "t";
+  std::string time_unit = "s";        ///< s | ms | us
+  std::string position_unit = "m";    ///< m | mm | um | counts
+  double encoder_resolution_m = 0.0;  ///< m per count (counts)
+  std::vector<std::string> position_columns, force_columns, current_columns,
+      velocity_columns;                      ///< AXIS=COLUMN
+  std::vector<std::string> force_constants;  ///< AXIS=N_PER_A or one value for every axis
+  double interval_tolerance = 0.01;
+  int minimum_samples = 200;
+};
+
+/// The logs, the estimators' shared options and the output.
+struct EstimationArguments {
+  std::vector<std::string> logs;         ///< estimation logs
+  std::vector<std::string> validate;     ///< held-out logs (fit only)
+  std::string output;                    ///< default results/<first log stem>_<suffix>.json
+  std::string estimator = "simulation";  ///< simulation | equation
+  double holdout_fraction = 0.0;
+  std::string loss = "none";  ///< none | huber | cauchy
+  double loss_threshold = 0.0;
+  double filter_hz = 50.0;
+  double min_speed = 2e-3;
+  double segment_s = 0.05;
+  int substeps = 4;
+  double continuity_weight = 100.0;
+  int max_iterations = 30;
+  double confidence = 0.95;
+  int threads = 1;
+  bool quiet = false;
+};
+
+/// What a command's help says where the two differ.
+struct IdentificationHelp {
+  std::string what;          ///< "plant" or "gantry": the block the estimator writes
+  std::string default_axes;  ///< how axes are chosen; empty: the command has fixed axes
+  std::string log_source;    ///< what writes the logs it reads by default
+  std::string output_suffix;  ///< "identify" or "identify_gantry"
+};
+
+/// Adds the positional logs, -o, --validate, --holdout-fraction, --estimator, the "Log format"
+/// group, and the shared estimator options (group "Estimators"), bound to `e` and `f`.
+void add_identification_options(CLI::App* command, EstimationArguments& e, LogFormatArguments& f,
+                                const IdentificationHelp& help);
+
+/// The log format of the arguments. With `fixed_axes` (the gantry's x1, x2, y) the axes are
+/// those, and --position-column etc. may name only them; else --axes, or the axes the column
+/// options name, or the reader's default (x and y where found). Throws InputError naming the
+/// option.
+LogFormat log_format(const LogFormatArguments& arguments,
+                     const std::vector<std::string>& fixed_axes = {});
+
+/// RobustLoss of --loss, with its threshold (0: the loss's default).
+RobustLoss robust_loss(const EstimationArguments& arguments);
+
+/// Estimation and validation logs: read, and with --holdout-fraction each estimation log's
+/// tail moved to validation. Throws InputError for a bad log or a split leaving too few samples.
+struct IdentificationLogs {
+  std::vector<MotionLog> estimation, validation;
+};
+IdentificationLogs read_identification_logs(const EstimationArguments& arguments,
+                                            const LogFormat& format);
+
+/// Where results and their validation log go, checked before anything is read: -o or
+/// results/<first log stem>_<suffix>.json, and <results stem>_validation.csv beside it, which
+/// must not be one of the input logs.
+struct IdentificationOutput {
+  std::string results, validation_log;
+};
+IdentificationOutput identification_output(const EstimationArguments& arguments,
+                                           const std::string& suffix);
+
+/// Writes the validation log, then the results naming it (relative to their folder): the
+/// results never name a file that is not there.
+void write_identification_results(const IdentificationOutput& output,
+                                  nlohmann::ordered_json results, const ValidationLog& log);
+
+}  // namespace feedtune
