@@ -23,7 +23,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
+#include <map>
 #include <set>
+#include <sstream>
 
 namespace feedtune {
 namespace {
@@ -343,6 +346,76 @@ TEST(GantryIdentification, NinetyFivePercentIntervalsCoverTheTruth) {
   }
 }
 
+// An outlier burst (a glitching encoder: +200 um on x1 for 200 samples, -100 um on y for 50,
+// added after the run, so the controller never saw them) biases the least-squares fits, and the
+// robust losses take it out, as far as the gantry allows. The burst on y is rejected by both
+// losses. The burst on x1 is a 200 um twist, where the flexure and the per-carriage X frictions
+// are seen through a twist of a few um: Huber's bounded influence still lets 200 samples move
+// them, the redescending Cauchy loss rejects them (in the simulation error; the equation error's
+// filter smears the burst over its band). Measured on this 0.65 s log (printed):
+//   least squares  worst friction error 67% (both estimators; mu_k2, mu_k1)
+//   Huber          20% (equation), 17% (simulation); y's within 0.02%
+//   Cauchy         8.4% (equation), 0.22% (simulation); flexure within 1%
+TEST(GantryIdentification, AnOutlierBurstBiasesLeastSquaresAndTheCauchyLossRejectsIt) {
+  constexpr double kLeastSquaresBias = 0.3;  // worst friction parameter, at least
+  constexpr double kHuberReduction = 0.5;    // Huber's worst at most this fraction of it
+  constexpr double kYTolerance = 1e-3;       // y's frictions with either loss
+  constexpr double kCauchyTolerance = 0.01;  // the Cauchy simulation error, every friction
+  constexpr double kCauchyFlexureTolerance = 0.05;
+  MotionLog log =
+      motion_log(run_logged({kSanitized ? 0.25 : 0.65, 0.0, 1, 1, 1, 0, 1}), "burst.csv");
+  const std::size_t n = log.axes[0].position_m.size();
+  for (std::size_t k = 3 * n / 8; k < 3 * n / 8 + 200; ++k) log.axes[0].position_m[k] += 2e-4;
+  for (std::size_t k = 3 * n / 4; k < 3 * n / 4 + 50; ++k) log.axes[2].position_m[k] -= 1e-4;
+  const int friction[] = {kGantryViscous1, kGantryViscous2, kGantryViscousY,
+                          kGantryCoulomb1, kGantryCoulomb2, kGantryCoulombY};
+  const auto worst = [&](const GantryEstimatorResult& e) {
+    double w = 0.0;
+    for (int i : friction) w = std::max(w, std::abs(relative_error(e, i)));
+    return w;
+  };
+  const auto print = [&](const char* loss, const GantryEstimatorResult& e) {
+    fmt::print("{}, {}: worst friction error {:.3g}%; every parameter:", loss,
+               to_string(e.estimator), 100.0 * worst(e));
+    for (int i = 0; i < kGantryFrictionParameters; ++i)
+      fmt::print(" {:+.3g}%", 100.0 * relative_error(e, i));
+    fmt::print("\n");
+  };
+  GantryIdentificationOptions o = test_options();
+  o.substeps = 1;
+  if (kSanitized) o.estimator = Estimator::kEquationError;
+  const GantryIdentificationSummary ls = identify_gantry({log}, {}, o);
+  for (const GantryEstimatorResult& e : ls.estimators) {
+    print("least squares", e);
+    if (!kSanitized) {
+      EXPECT_GT(worst(e), kLeastSquaresBias) << to_string(e.estimator);
+    }
+  }
+  for (RobustLoss loss : {RobustLoss::kHuber, RobustLoss::kCauchy}) {
+    if (kSanitized && loss == RobustLoss::kCauchy) continue;  // the same code path as Huber's
+    o.loss = loss;
+    const GantryIdentificationSummary robust = identify_gantry({log}, {}, o);
+    for (std::size_t k = 0; k < robust.estimators.size(); ++k) {
+      const GantryEstimatorResult& e = robust.estimators[k];
+      print(to_string(loss), e);
+      SCOPED_TRACE(fmt::format("{}, {}", to_string(loss), to_string(e.estimator)));
+      EXPECT_TRUE(e.covariance.available) << e.covariance.message;
+      if (kSanitized) continue;
+      for (int i : {kGantryViscousY, kGantryCoulombY})
+        EXPECT_LT(std::abs(relative_error(e, i)), kYTolerance) << gantry_parameter_name(i);
+      if (loss == RobustLoss::kHuber) {
+        EXPECT_LT(worst(e), kHuberReduction * worst(ls.estimators[k]));
+      } else if (e.estimator == Estimator::kSimulationError) {
+        EXPECT_LT(worst(e), kCauchyTolerance);
+        for (int i : {kGantryFlexureStiffness, kGantryFlexureDamping}) {
+          EXPECT_LT(std::abs(relative_error(e, i)), kCauchyFlexureTolerance)
+              << gantry_parameter_name(i);
+        }
+      }
+    }
+  }
+}
+
 // A log on which the gantry stands still identifies nothing: an error that says why (the
 // command exits 2), not a fit.
 TEST(GantryIdentification, ALogWithoutMotionIsRejected) {
@@ -459,6 +532,39 @@ TEST_F(IdentifyGantryCliTest, WritesTheGantryBlockWhichReproducesTheLogToTheRepo
   EXPECT_TRUE(sim["whiteness"]["x1"].contains("p_value"));
   EXPECT_TRUE(sim["parameters"]["k_tau_sum_n_m_per_rad"].contains("lower"));
 
+  // The validation log beside the results (nothing held out: the estimation log), whose
+  // measured and simulated positions give the reported fit.
+  ASSERT_EQ(doc["validation_log_file"], "identified_validation.csv");
+  EXPECT_FALSE(doc["validation_log"]["held_out"].get<bool>());
+  EXPECT_EQ(doc["validation_log"]["estimator"], "simulation_error");
+  EXPECT_EQ(doc["validation_log"]["logs"][0]["axes"], nlohmann::json({"x1", "x2", "y"}));
+  {
+    std::ifstream csv(path("identified_validation.csv"));
+    std::string line;
+    ASSERT_TRUE(std::getline(csv, line));
+    EXPECT_EQ(line, "log,axis,t,measured_m,simulated_m,residual_m");
+    std::map<std::string, std::pair<std::vector<double>, std::vector<double>>> channels;
+    while (std::getline(csv, line)) {
+      std::stringstream row(line);
+      std::string log_index, axis, t, measured, simulated;
+      std::getline(row, log_index, ',');
+      std::getline(row, axis, ',');
+      std::getline(row, t, ',');
+      std::getline(row, measured, ',');
+      std::getline(row, simulated, ',');
+      channels[axis].first.push_back(std::stod(measured));
+      channels[axis].second.push_back(std::stod(simulated));
+    }
+    ASSERT_EQ(channels.size(), 3u);
+    for (const char* c : kGantryCarriages) {
+      EXPECT_EQ(static_cast<int>(channels[c].first.size()),
+                doc["validation_log"]["logs"][0]["rows"].get<int>());
+      EXPECT_NEAR(fit_percent(channels[c].first, channels[c].second),
+                  sim["fit"][0][c]["fit_percent"].get<double>(), 1e-6)
+          << c;
+    }
+  }
+
   // The gantry block has every key a trial file's gantry block takes, and parses as one.
   const nlohmann::json block = nlohmann::json::parse(doc["gantry"].dump());
   std::set<std::string> keys, expected;
@@ -500,6 +606,72 @@ TEST_F(IdentifyGantryCliTest, WritesTheGantryBlockWhichReproducesTheLogToTheRepo
         kGantryCarriages[c], reported, open_fit, closed_fit);
     EXPECT_NEAR(open_fit, reported, kFitAgreement) << kGantryCarriages[c];
     EXPECT_GE(closed_fit, reported - kFitAgreement) << kGantryCarriages[c];
+  }
+}
+
+// A machine's log: time in ms, positions in 0.5 um encoder counts, motor currents with force
+// constants, its own column names. Mapped by the options, it identifies exactly as the trial log
+// it was made from; a mapping that names no carriage, or a current without its constant, is an
+// input error naming the option.
+TEST_F(IdentifyGantryCliTest, MapsAMachineLogLayout) {
+  const double duration = kSanitized ? 0.25 : 0.4;
+  const std::string scenario = write("circle.json", scenario_json(duration));
+  const std::string native = path("native.csv");
+  testing::CommandResult r = testing::run_feedtune("trials " + scenario + " -q -o " +
+                                                   path("trials.json") + " --log " + native);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const MotionLog m = read_motion_log(native, gantry_log_format());
+  const double kf[3] = {20.0, 20.0, 12.5};  // N/A
+  std::string text = "time_ms,enc1,enc2,enc_y,iq1,iq2,iq_y\n";
+  for (std::size_t k = 0; k < m.time_s.size(); ++k) {
+    text += fmt::format("{:.6f}", 1e3 * m.time_s[k]);
+    for (std::size_t c = 0; c < 3; ++c)
+      text += fmt::format(",{}", std::llround(m.axes[c].position_m[k] / kResolution));
+    for (std::size_t c = 0; c < 3; ++c) text += fmt::format(",{:.17g}", m.axes[c].force_n[k] / kf[c]);
+    text += "\n";
+  }
+  const std::string machine = write("machine.csv", text);
+  const std::string mapping =
+      " --time-column time_ms --time-unit ms --position-unit counts --encoder-resolution 5e-7"
+      " --position-column x1=enc1 --position-column x2=enc2 --position-column y=enc_y"
+      " --current-column x1=iq1 --current-column x2=iq2 --current-column y=iq_y"
+      " --force-constant 20 --force-constant y=12.5";
+  r = testing::run_feedtune("identify-gantry " + native + " --estimator equation -q -o " +
+                            path("native.json"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  r = testing::run_feedtune("identify-gantry " + machine + mapping + " --estimator equation -q -o " +
+                            path("machine.json"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const nlohmann::json a = testing::read_json(path("native.json"));
+  const nlohmann::json b = testing::read_json(path("machine.json"));
+  const nlohmann::json& format = b["log_format"];
+  EXPECT_EQ(format["position_unit"], "counts");
+  EXPECT_EQ(format["axes"][1]["current_column"], "iq2");
+  EXPECT_DOUBLE_EQ(format["axes"][1]["force_constant_n_per_a"].get<double>(), 20.0);
+  EXPECT_DOUBLE_EQ(format["axes"][2]["force_constant_n_per_a"].get<double>(), 12.5);
+  for (const auto& [name, estimate] : a["estimators"][0]["parameters"].items()) {
+    const double native_value = estimate["value"].get<double>();
+    EXPECT_NEAR(b["estimators"][0]["parameters"][name]["value"].get<double>(), native_value,
+                1e-6 * std::abs(native_value))
+        << name;
+  }
+
+  struct Bad {
+    std::string options, option, says;
+  };
+  const std::vector<Bad> bad = {
+      {" --position-column z=enc1", "--position-column", "x1, x2, y"},
+      {" --current-column x1=iq1", "--force-constant", "force constant"},
+      {" --force-constant x3=20 --current-column x1=iq1", "--force-constant", "x1, x2, y"},
+      {" --position-unit counts", "--encoder-resolution", "resolution"}};
+  for (const Bad& b_case : bad) {
+    const testing::CommandResult e = testing::run_feedtune(
+        "identify-gantry " + machine + b_case.options + " -q -o " + path("bad.json"));
+    EXPECT_EQ(e.exit_code, 2) << b_case.options << "\n" << e.output;
+    EXPECT_NE(e.output.find(b_case.option), std::string::npos) << e.output;
+    EXPECT_NE(e.output.find(b_case.says), std::string::npos) << e.output;
+    EXPECT_FALSE(fs::exists(path("bad.json")));
+    EXPECT_FALSE(fs::exists(path("bad_validation.csv")));
   }
 }
 

@@ -251,6 +251,12 @@ struct EquationErrorChunk {
                             : T(0.0);
       }
     }
+    // A trial step whose exp(phi) overflows is a failed evaluation (Ceres rejects the step)
+    // rather than infinite residuals (which Ceres reports at length).
+    using std::isfinite;
+    for (int i = 0; i < 3 * n; ++i) {
+      if (!isfinite(residual[i])) return false;
+    }
     return true;
   }
 };
