@@ -79,6 +79,8 @@ nlohmann::ordered_json gantry_identification_results_json(
   const Json options = {{"estimator", to_string(o.estimator)},
                         {"estimate_masses", o.estimate_masses},
                         {"substeps", o.substeps},
+                        {"loss", to_string(o.loss)},
+                        {"loss_threshold", o.loss_threshold},
                         {"equation_error",
                          {{"filter_cutoff_hz", o.filter_cutoff_hz},
                           {"min_speed_m_per_s", o.min_speed_m_per_s},
