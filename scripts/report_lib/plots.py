@@ -285,12 +285,17 @@ class Histogram:
 HISTOGRAM_BINS = 60
 
 
-def histograms(path, title, panels, normal_overlay=True):
-    """One panel per Histogram, side by side; each sample as a step histogram (density), with
-    the normal density of its mean and standard deviation (normal_overlay) and those numbers in
-    the legend. Non-finite values are left out (and counted in the legend)."""
-    fig, axs = plt.subplots(1, len(panels), squeeze=False, figsize=(WIDTH_IN, 3.8))
-    for ax, panel in zip(axs[0], panels):
+def histograms(path, title, panels, normal_overlay=True, columns=None):
+    """One panel per Histogram, side by side (in rows of `columns`, default all in one); each
+    sample as a step histogram (density), with the normal density of its mean and standard
+    deviation (normal_overlay) and those numbers in the legend. Non-finite values are left out
+    (and counted in the legend)."""
+    columns = columns or len(panels)
+    rows = -(-len(panels) // columns)
+    fig, axs = plt.subplots(rows, columns, squeeze=False, figsize=(WIDTH_IN, 3.8 * rows))
+    for ax in axs.flat[len(panels):]:
+        ax.set_visible(False)
+    for ax, panel in zip(axs.flat, panels):
         for i, (label, values) in enumerate(panel.samples):
             v = np.asarray(values, dtype=float)
             finite = v[np.isfinite(v)]

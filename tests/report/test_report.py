@@ -4,7 +4,8 @@ The results are made here, by running the feedtune binary on shipped scenarios c
 (scenarios/paper000_butterfly.json and default.json at 0.5 s), on a study trimmed to 8
 short jobs (scenarios/studies/baseline_matrix.json), on 3 short gantry learning trials
 (scenarios/gantry/paper001_circle.json), by identifying the plant from two short logs of
-scenarios/identification/pd_butterfly_20khz.json (one estimation, one held out), and by tuning
+scenarios/identification/pd_butterfly_20khz.json (one estimation, one held out), by identifying
+the gantry from two short trial logs of scenarios/identification/gantry_circle_c1.json, and by tuning
 scenarios/tune/pd_quick.json on a smaller budget (and a variant of it whose evaluations mostly
 stop early or break a constraint). Environment:
   FEEDTUNE_BINARY        the feedtune program (CTest passes it; default build/feedtune)
@@ -41,6 +42,13 @@ TRIALS = 3
 # 1 s per period so the axes move and reverse; a different period for the held-out log.
 IDENTIFY_DURATION_S = 0.4
 IDENTIFY_PERIODS_S = {"estimation": 1.0, "validation": 0.8}
+# Gantry identification logs: paper 001's circle (R = 20 mm, 1 Hz, ramp-in 0.25 s) cut short, one
+# trial each (the log is the last), every sample: the X carriages reverse near 0.4 s, so both logs
+# see a reversal (friction); another seed and length for the held-out log. identify-gantry with
+# both estimators takes 3 to 5 s on them (2 cores).
+GANTRY_IDENTIFY_SCENARIO = os.path.join(SCENARIOS, "identification", "gantry_circle_c1.json")
+GANTRY_IDENTIFY_LOGS = {"estimation": {"seed": 1, "duration_s": 0.5},
+                        "validation": {"seed": 2, "duration_s": 0.45}}
 # Tuning: the shipped small job on 24 evaluations (a front of several points in under a second).
 TUNE_JOB = os.path.join(SCENARIOS, "tune", "pd_quick.json")
 TUNE_EVALUATIONS = 24
@@ -179,6 +187,22 @@ def setUpModule():
     RESULTS["identify"] = os.path.join(WORK, "identify", "out", "ident.json")
     feedtune("identify", logs["estimation"], "--validate", logs["validation"], "-q", "--threads", "2",
              "-o", RESULTS["identify"])
+    # Gantry identification from a trial log, validated on a held-out one, results in a subfolder.
+    with open(GANTRY_IDENTIFY_SCENARIO, encoding="utf-8") as f:
+        gantry_ident = json.load(f)
+    gantry_ident["trials"] = 1
+    logs = {}
+    for role, change in GANTRY_IDENTIFY_LOGS.items():
+        gantry_ident["seed"] = change["seed"]
+        gantry_ident["trajectory"]["duration_s"] = change["duration_s"]
+        sc = write_json(os.path.join(WORK, "identify_gantry", f"{role}.json"), gantry_ident)
+        logs[role] = os.path.join(WORK, "identify_gantry", f"{role}.csv")
+        feedtune("trials", sc, "-q", "-o", os.path.join(WORK, "identify_gantry", f"{role}_run.json"),
+                 "--log", logs[role], "--log-every", "1")
+    RESULTS["identify_gantry_logs"] = logs
+    RESULTS["identify_gantry"] = os.path.join(WORK, "identify_gantry", "out", "ident_gantry.json")
+    feedtune("identify-gantry", logs["estimation"], "--validate", logs["validation"], "-q", "--threads", "2",
+             "-o", RESULTS["identify_gantry"])
     # Tuning: the small shipped job, and its variant with failing evaluations.
     os.makedirs(os.path.join(WORK, "tune"), exist_ok=True)
     RESULTS["tune"] = os.path.join(WORK, "tune", "pdq.json")
@@ -356,6 +380,44 @@ class ReportFolderChecks:
         for anchor in re.findall(r'href="#([^"]+)"', text):
             self.assertTrue(f'id="{anchor}"' in text, f"link to a missing section #{anchor}")
 
+    def report_changed_copy(self, source, name, change, expected_images):
+        """A copy of RESULTS[source] changed by change(doc), beside the original (so the files
+        it names resolve), reported and checked against expected_images(results path); returns
+        (results path, report folder, page text)."""
+        with open(RESULTS[source], encoding="utf-8") as f:
+            doc = json.load(f)
+        change(doc)
+        results = write_json(os.path.join(os.path.dirname(RESULTS[source]), f"{name}.json"), doc)
+        out = os.path.join(WORK, "reports", name)
+        r = make_report(results, out)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.check_folder(out, expected_images(results))
+        return results, out, page_links(out)[0]
+
+    def assert_parameters_on_page(self, parameters, text, what):
+        """Every estimate and bound of the results' parameters object is in a numeric cell of the
+        page to a fraction of its interval's width, and its standard error to 4 digits."""
+        cells = numeric_cells(text)
+        for name, p in parameters.items():
+            width = p["upper"] - p["lower"]
+            for key in ("value", "lower", "upper"):
+                self.assertTrue(any(abs(x - p[key]) <= 0.05 * width for x in cells), f"{what} {name} {key} {p[key]!r}")
+            self.assert_on_page(f"{p['standard_error']:.4g}", text)
+
+    def identify_estimation_log_and_report(self, name, command, logs, *args):
+        """Runs feedtune `command` (identify, identify-gantry) on the estimation log of
+        RESULTS[logs] alone, with args, then the report, and checks the folder: the validation
+        log holds the estimation log, logs[0]. Returns the page text."""
+        results = os.path.join(WORK, name, "ident.json")
+        feedtune(command, RESULTS[logs]["estimation"], *args, "-q", "-o", results)
+        expected = expected_identify_images(results)
+        self.assertIn("validation_log0_position.png", expected)
+        out = os.path.join(WORK, "reports", name)
+        r = make_report(results, out)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.check_folder(out, expected)
+        return page_links(out)[0]
+
 
 class SimulateReportTest(ReportFolderChecks, unittest.TestCase):
     def test_sliding_mode_controllers_report(self):
@@ -493,6 +555,17 @@ class TrialsReportTest(ReportFolderChecks, unittest.TestCase):
             self.assert_on_page(f"{last['rms_contour_error_um']:.4g}", text)
 
 
+def numeric_cells(text):
+    """The numbers of a page's numeric table cells."""
+    cells = []
+    for cell in re.findall(r'<td class="num">([^<]+)</td>', text):
+        try:
+            cells.append(float(cell))
+        except ValueError:
+            pass
+    return cells
+
+
 class IdentifyReportTest(ReportFolderChecks, unittest.TestCase):
     def test_validation_residuals_and_parameters(self):
         results = RESULTS["identify"]
@@ -505,12 +578,6 @@ class IdentifyReportTest(ReportFolderChecks, unittest.TestCase):
         with open(results, encoding="utf-8") as f:
             doc = json.load(f)
         text, _ = page_links(out)
-        cells = []
-        for cell in re.findall(r'<td class="num">([^<]+)</td>', text):
-            try:
-                cells.append(float(cell))
-            except ValueError:
-                pass
         self.assert_on_page("Ceres Solver Report", text)
         self.assert_on_page("Ljung-Box", text)
         self.assert_on_page("N s/m", text)
@@ -518,30 +585,16 @@ class IdentifyReportTest(ReportFolderChecks, unittest.TestCase):
             for axis in estimator["axes"]:
                 for fit in axis["fit"]:
                     self.assert_on_page(f"{fit['fit_percent']:.6g}", text)
-                # Every bound is shown to a fraction of the interval's width.
-                for name, p in axis["parameters"].items():
-                    width = p["upper"] - p["lower"]
-                    for key in ("value", "lower", "upper"):
-                        self.assertTrue(any(abs(x - p[key]) <= 0.05 * width for x in cells),
-                                        f"{estimator['estimator']} {axis['axis']} {name} {key} {p[key]!r}")
-                    self.assert_on_page(f"{p['standard_error']:.4g}", text)
+                self.assert_parameters_on_page(axis["parameters"], text,
+                                               f"{estimator['estimator']} {axis['axis']}")
         self.assert_on_page(json.dumps(doc["plant"]["axes"][0]["mass_kg"]), text)  # the plant block
         self.assertNotIn("Nothing was held out", text)
 
     def test_nothing_held_out_one_estimator(self):
         # Equation error only, no held-out data: the validation log holds the estimation log,
         # and the page says so.
-        folder = os.path.join(WORK, "identify_own")
-        results = os.path.join(folder, "ident.json")
-        feedtune("identify", RESULTS["identify_logs"]["estimation"], "--estimator", "equation", "-q",
-                 "-o", results)
-        expected = expected_identify_images(results)
-        self.assertIn("validation_log0_position.png", expected)
-        out = os.path.join(WORK, "reports", "identify_own")
-        r = make_report(results, out)
-        self.assertEqual(r.returncode, 0, r.stderr)
-        self.check_folder(out, expected)
-        text, _ = page_links(out)
+        text = self.identify_estimation_log_and_report("identify_own", "identify", "identify_logs",
+                                                       "--estimator", "equation")
         self.assert_on_page("Nothing was held out", text)
         self.assertNotIn("<td>simulation error", text)
         self.assertNotIn("simulation error segment", text)
@@ -561,22 +614,113 @@ class IdentifyReportTest(ReportFolderChecks, unittest.TestCase):
         self.assert_on_page("no validation log", text)
 
 
+GANTRY_FIT_CHANNELS = ("x1", "x2", "y", "twist")
+GANTRY_CARRIAGES = ("x1", "x2", "y")
+
+
+class IdentifyGantryReportTest(ReportFolderChecks, unittest.TestCase):
+    def load(self):
+        with open(RESULTS["identify_gantry"], encoding="utf-8") as f:
+            return json.load(f)
+
+    def report_variant(self, name, change, expected_images):
+        return self.report_changed_copy("identify_gantry", name, change, expected_images)[2]
+
+    def test_validation_twist_residuals_and_parameters(self):
+        doc = self.load()
+        self.assertTrue("validation_log_file" in doc, "identify-gantry wrote no validation log")
+        expected = expected_identify_images(RESULTS["identify_gantry"])
+        # The held-out log is logs[1] of the results.
+        self.assertIn("validation_log1_position.png", expected)
+        self.assertIn("validation_log1_residual.png", expected)
+        self.assertIn("validation_residual_histogram.png", expected)
+        out = report_of("identify_gantry")
+        self.check_folder(out, expected)
+        text, _ = page_links(out)
+        self.assertEqual({e["estimator"] for e in doc["estimators"]}, {"equation_error", "simulation_error"})
+        for needle in ("Ceres Solver Report", "Ljung-Box", "N m/rad", "N m s/rad", "twist x1 − x2",
+                       html.escape(doc["model"]["flexure_note"]), "<td>half of the identified sum",
+                       "batch-means sandwich"):
+            self.assert_on_page(needle, text)
+        for estimator in doc["estimators"]:
+            for fit in estimator["fit"]:
+                for channel in GANTRY_FIT_CHANNELS:
+                    self.assert_on_page(f"{fit[channel]['fit_percent']:.6g}", text)
+                    self.assert_on_page(f"{fit[channel]['rms_error_um']:.4g}", text)
+            self.assert_parameters_on_page(estimator["parameters"], text, estimator["estimator"])
+            for p in estimator["parameters"].values():
+                self.assert_on_page(f"{p['standard_error_white']:.4g}", text)
+                for key in ("relative_lower", "relative_upper"):  # in percent
+                    self.assert_on_page(f"{100 * p[key]:.4g}", text)
+            for carriage in GANTRY_CARRIAGES:
+                self.assert_on_page(f"{estimator['whiteness'][carriage]['q_statistic']:.4g}", text)
+        # The gantry block to copy, as pretty JSON.
+        self.assert_on_page(html.escape(json.dumps({"gantry": doc["gantry"]}, indent=2)), text)
+        self.assertNotIn("Nothing was held out", text)
+        self.assertNotIn("at its lower bound</td>", text)
+
+    def test_twist_is_x1_minus_x2_of_the_validation_log(self):
+        sys.path.insert(0, os.path.join(SOURCE_DIR, "scripts"))
+        from report_lib import document
+        from report_lib.kinds import identify_gantry
+        doc = self.load()
+        self.assertTrue("validation_log_file" in doc, "identify-gantry wrote no validation log")
+        root = document.load_document(RESULTS["identify_gantry"])
+        model = identify_gantry.read(root, RESULTS["identify_gantry"], None)
+        series = model.validation.series
+        for index, *_ in model.validation.logs:
+            x1, x2, twist = (series[(index, c)] for c in ("x1", "x2", "twist"))
+            for field in ("measured", "simulated", "residual"):
+                self.assertTrue((getattr(twist, field) == getattr(x1, field) - getattr(x2, field)).all(), field)
+            self.assertTrue((twist.t == x1.t).all())
+
+    def test_results_without_a_validation_log(self):
+        # Results of an identify-gantry that wrote no validation log: everything but those figures.
+        def change(doc):
+            doc.pop("validation_log_file", None)
+            doc.pop("validation_log", None)
+        text = self.report_variant("identify_gantry_old", change,
+                                   lambda _: {"residual_autocorrelation.png", "parameters.png", "correlation.png"})
+        self.assert_on_page("no validation log", text)
+        self.assert_on_page("Rerun feedtune identify-gantry", text)
+        self.assert_on_page("Ceres Solver Report", text)
+
+    def test_parameter_at_its_bound_and_no_covariance(self):
+        # The equation error's flexure damping at its lower bound (interval [0, value + t se]),
+        # its covariance not available (no correlation matrix) and its solver not converged.
+        def change(doc):
+            e = doc["estimators"][0]
+            p = e["parameters"]["mu_tau_sum_n_m_s_per_rad"]
+            p.update(fixed=True, value=1e-5, lower=0.0, upper=4.2, relative_lower=-1.0, relative_upper=4.2e5)
+            e["correlation"]["matrix"] = []
+            e["covariance"] = {"available": False, "method": e["covariance"]["method"],
+                               "message": "the normal matrix is singular (test)"}
+            e["solver"].update(converged=False, termination="NO_CONVERGENCE", message="iteration limit (test)")
+        text = self.report_variant("identify_gantry_bound", change, expected_identify_images)
+        self.assert_on_page("<td>at its lower bound</td>", text)
+        self.assert_on_page("the normal matrix is singular (test)", text)
+        self.assert_on_page('<tr class="bad"><td>equation error</td><td>NO_CONVERGENCE</td>', text)
+
+    def test_equation_error_only_with_masses_nothing_held_out(self):
+        # Equation error only, masses estimated, no held-out data: the validation log holds the
+        # estimation log, and the page says so.
+        text = self.identify_estimation_log_and_report("identify_gantry_own", "identify-gantry",
+                                                       "identify_gantry_logs", "--estimator", "equation",
+                                                       "--estimate-masses")
+        self.assert_on_page("Nothing was held out", text)
+        self.assert_on_page("end-effector mass m_e", text)
+        self.assert_on_page("masses: estimated", text)
+        self.assertNotIn("<td>simulation error", text)
+        self.assertNotIn("simulation error segment", text)
+
+
 class TuneReportTest(ReportFolderChecks, unittest.TestCase):
     def load(self, name="tune"):
         with open(RESULTS[name], encoding="utf-8") as f:
             return json.load(f)
 
     def report_variant(self, name, change):
-        """A changed copy of the tune results, beside the original (so its points file resolves),
-        reported; returns (results path, report folder, page text)."""
-        doc = self.load()
-        change(doc)
-        results = write_json(os.path.join(os.path.dirname(RESULTS["tune"]), f"{name}.json"), doc)
-        out = os.path.join(WORK, "reports", name)
-        r = make_report(results, out)
-        self.assertEqual(r.returncode, 0, r.stderr)
-        self.check_folder(out, expected_tune_images(results))
-        return results, out, page_links(out)[0]
+        return self.report_changed_copy("tune", name, change, expected_tune_images)
 
     def test_front_hypervolume_and_gains(self):
         doc = self.load()
@@ -731,7 +875,7 @@ class BadInputTest(unittest.TestCase):
         def change(d):
             d["kind"] = "banana"
         self.assert_refused(self.variant("banana", change), "/kind", "unknown results kind",
-                            "batch, identify, simulate, trials, tune")
+                            "batch, identify, identify_gantry, simulate, trials, tune")
 
     def test_simulate_results_labelled_tune(self):
         # The kind decides the reader: simulate results that say "tune" miss the tune fields.
@@ -805,19 +949,62 @@ class BadInputTest(unittest.TestCase):
                             "belongs to other results")
 
     def test_identify_malformed_validation_log(self):
-        folder = os.path.dirname(RESULTS["identify"])
-        with open(RESULTS["identify"], encoding="utf-8") as f:
-            log = os.path.join(folder, json.load(f)["validation_log_file"])
-        with open(log, encoding="utf-8") as src, open(os.path.join(folder, "bad_validation.csv"), "w",
-                                                      encoding="utf-8") as dst:
-            lines = src.readlines()
+        def edit(lines):
             lines[5] = "1,x,0.1,oops,0,0\n"
-            dst.writelines(lines)
+            return lines
+        self.assert_refused(self.sidecar_variant("identify", "bad_validation", edit), "bad_validation.csv",
+                            "line 6", "not numbers")
+
+    def test_malformed_identify_gantry(self):
+        # (variant name, change, what the message must name), on the gantry identification.
+        logs = ("validation_log", "logs", 0)
+        cases = [
+            ("gid_v2", ((), "schema_version", 2), ("/schema_version", "2", "unknown schema_version")),
+            ("gid_nose", (("estimators", 1, "parameters", "coulomb1_n"), "standard_error", None),
+             ("/estimators/1/parameters/coulomb1_n", "missing key 'standard_error'")),
+            ("gid_nox2", (("estimators", 0, "whiteness"), "x2", None), ("/estimators/0/whiteness", "missing key 'x2'")),
+            ("gid_fit", (("estimators", 0, "fit", 1, "twist"), "fit_percent", "high"),
+             ("/estimators/0/fit/1/twist/fit_percent", "must be a number")),
+            ("gid_block", (("gantry",), "k_tau1_n_m_per_rad", "stiff"), ("/gantry/k_tau1_n_m_per_rad", "must be a number")),
+            ("gid_sel", ((), "selected_estimator", "guess"), ("/selected_estimator", "not one of the estimators")),
+            ("gid_vest", (("validation_log",), "estimator", "guess"),
+             ("/validation_log/estimator", "not one of the estimators")),
+            ("gid_nolog", ((), "validation_log_file", "nowhere.csv"), ("/validation_log_file", "nowhere.csv")),
+            ("gid_rows", (logs, "rows", lambda rows: rows + 1), ("/validation_log_file", "belongs to other results")),
+        ]
+        for name, (where, key, value), needles in cases:
+            with self.subTest(name):
+                def change(d):
+                    for k in where:
+                        d = d[k]
+                    if value is None:
+                        del d[key]
+                    else:
+                        d[key] = value(d[key]) if callable(value) else value
+                self.assert_refused(self.variant(name, change, "identify_gantry"), *needles)
+
+    def sidecar_variant(self, source, name, edit):
+        """A copy of the results' validation log beside it, its lines changed by edit(lines),
+        and a variant of the results that names it."""
+        folder = os.path.dirname(RESULTS[source])
+        with open(RESULTS[source], encoding="utf-8") as f:
+            log = os.path.join(folder, json.load(f)["validation_log_file"])
+        with open(log, encoding="utf-8") as src, open(os.path.join(folder, f"{name}.csv"), "w",
+                                                      encoding="utf-8") as dst:
+            dst.writelines(edit(src.readlines()))
 
         def change(d):
-            d["validation_log_file"] = "bad_validation.csv"
-        self.assert_refused(self.variant("ident_badlog", change, "identify"), "bad_validation.csv",
-                            "line 6", "not numbers")
+            d["validation_log_file"] = f"{name}.csv"
+        return self.variant(name, change, source)
+
+    def test_identify_gantry_validation_log_twist_times_differ(self):
+        # x2's rows of a log shifted in time against x1's: no twist x1 - x2 to form.
+        def shift_x2(lines):
+            rows = [line.rstrip("\n").split(",") for line in lines]
+            return [",".join(r[:2] + [repr(float(r[2]) + 1e-3)] + r[3:] if r[1] == "x2" else r) + "\n"
+                    for r in rows]
+        self.assert_refused(self.sidecar_variant("identify_gantry", "shifted_validation", shift_x2),
+                            "/validation_log_file", "shifted_validation.csv", "not at the same times")
 
     def test_missing_log(self):
         def change(d):
@@ -908,6 +1095,9 @@ class BrowserTest(unittest.TestCase):
 
     def test_identify_page(self):
         self.check_page("identify")
+
+    def test_identify_gantry_page(self):
+        self.check_page("identify_gantry")
 
     def test_tune_page(self):
         self.check_page("tune")
