@@ -627,7 +627,8 @@ TEST_F(IdentifyGantryCliTest, MapsAMachineLogLayout) {
     text += fmt::format("{:.6f}", 1e3 * m.time_s[k]);
     for (std::size_t c = 0; c < 3; ++c)
       text += fmt::format(",{}", std::llround(m.axes[c].position_m[k] / kResolution));
-    for (std::size_t c = 0; c < 3; ++c) text += fmt::format(",{:.17g}", m.axes[c].force_n[k] / kf[c]);
+    for (std::size_t c = 0; c < 3; ++c)
+      text += fmt::format(",{:.17g}", m.axes[c].force_n[k] / kf[c]);
     text += "\n";
   }
   const std::string machine = write("machine.csv", text);
@@ -639,8 +640,8 @@ TEST_F(IdentifyGantryCliTest, MapsAMachineLogLayout) {
   r = testing::run_feedtune("identify-gantry " + native + " --estimator equation -q -o " +
                             path("native.json"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  r = testing::run_feedtune("identify-gantry " + machine + mapping + " --estimator equation -q -o " +
-                            path("machine.json"));
+  r = testing::run_feedtune("identify-gantry " + machine + mapping +
+                            " --estimator equation -q -o " + path("machine.json"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const nlohmann::json a = testing::read_json(path("native.json"));
   const nlohmann::json b = testing::read_json(path("machine.json"));

@@ -250,8 +250,7 @@ RobustLoss robust_loss(const EstimationArguments& a) {
                            : (a.loss == "cauchy" ? RobustLoss::kCauchy : RobustLoss::kNone);
 }
 
-IdentificationLogs read_identification_logs(const EstimationArguments& a,
-                                            const LogFormat& format) {
+IdentificationLogs read_identification_logs(const EstimationArguments& a, const LogFormat& format) {
   IdentificationLogs logs;
   for (const std::string& path : a.logs) logs.estimation.push_back(read_motion_log(path, format));
   for (const std::string& path : a.validate)
@@ -280,12 +279,12 @@ IdentificationLogs read_identification_logs(const EstimationArguments& a,
 IdentificationOutput identification_output(const EstimationArguments& a,
                                            const std::string& suffix) {
   IdentificationOutput out;
-  out.results = a.output.empty()
-                    ? (std::filesystem::path("results") /
-                       (std::filesystem::path(a.logs.front()).stem().string() + "_" + suffix +
-                        ".json"))
-                          .string()
-                    : a.output;
+  out.results =
+      a.output.empty()
+          ? (std::filesystem::path("results") /
+             (std::filesystem::path(a.logs.front()).stem().string() + "_" + suffix + ".json"))
+                .string()
+          : a.output;
   const std::filesystem::path results(out.results);
   out.validation_log =
       (results.parent_path() / (results.stem().string() + "_validation.csv")).string();
@@ -297,10 +296,15 @@ IdentificationOutput identification_output(const EstimationArguments& a,
 void write_identification_results(const IdentificationOutput& output,
                                   nlohmann::ordered_json results, const ValidationLog& log) {
   write_file_atomically(output.validation_log, log.csv);
-  results["validation_log_file"] =
-      std::filesystem::path(output.validation_log).filename().string();
+  results["validation_log_file"] = std::filesystem::path(output.validation_log).filename().string();
   results["validation_log"] = log.description;
   write_file_atomically(output.results, results.dump(2) + "\n");
+}
+
+void print_written(const IdentificationOutput& output) {
+  fmt::print("validation log (measured and simulated positions) written to {}\n",
+             output.validation_log);
+  fmt::print("results written to {}\n", output.results);
 }
 
 }  // namespace feedtune

@@ -53,9 +53,9 @@ struct EstimationArguments {
 
 /// What a command's help says where the two differ.
 struct IdentificationHelp {
-  std::string what;          ///< "plant" or "gantry": the block the estimator writes
-  std::string default_axes;  ///< how axes are chosen; empty: the command has fixed axes
-  std::string log_source;    ///< what writes the logs it reads by default
+  std::string what;           ///< "plant" or "gantry": the block the estimator writes
+  std::string default_axes;   ///< how axes are chosen; empty: the command has fixed axes
+  std::string log_source;     ///< what writes the logs it reads by default
   std::string output_suffix;  ///< "identify" or "identify_gantry"
 };
 
@@ -95,5 +95,8 @@ IdentificationOutput identification_output(const EstimationArguments& arguments,
 /// results never name a file that is not there.
 void write_identification_results(const IdentificationOutput& output,
                                   nlohmann::ordered_json results, const ValidationLog& log);
+
+/// Prints where the results and the validation log went.
+void print_written(const IdentificationOutput& output);
 
 }  // namespace feedtune

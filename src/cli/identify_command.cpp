@@ -130,9 +130,7 @@ int run_identify(const IdentifyArguments& a) {
       validation_log(summary, estimation, validation));
   if (!a.estimation.quiet) {
     print_summary(summary, estimation, options);
-    fmt::print("validation log (measured and simulated positions) written to {}\n",
-               output.validation_log);
-    fmt::print("results written to {}\n", output.results);
+    print_written(output);
   }
   return 0;
 }

@@ -19,9 +19,9 @@ CLI::App* register_identify_gantry(CLI::App& app, IdentifyGantryArguments& a) {
       "Identify the gantry's carriage friction and flexure (and optionally its masses) "
       "with 95% intervals from logs");
   a.estimation.substeps = 2;  // the trial files' default
-  add_identification_options(c, a.estimation, a.format,
-                             {"gantry", "", " of `feedtune trials --log`, or mapped columns",
-                              "identify_gantry"});
+  add_identification_options(
+      c, a.estimation, a.format,
+      {"gantry", "", " of `feedtune trials --log`, or mapped columns", "identify_gantry"});
   const std::string model_group = "Model";
   c->add_option("--gantry", a.gantry,
                 "JSON file with a `gantry` block (a trial file): the geometry, the masses and v_s "
@@ -115,9 +115,7 @@ int run_identify_gantry(const IdentifyGantryArguments& a) {
       gantry_validation_log(summary, estimation, validation));
   if (!e.quiet) {
     print_summary(summary, estimation, o);
-    fmt::print("validation log (measured and simulated positions) written to {}\n",
-               output.validation_log);
-    fmt::print("results written to {}\n", output.results);
+    print_written(output);
   }
   return 0;
 }

@@ -38,6 +38,17 @@ void record_solve(const ceres::Solver::Summary& summary, SolverReport& report, b
   report.final_cost = summary.final_cost;
 }
 
+void solve_with_loss(ceres::Problem& problem, const ceres::Solver::Options& options,
+                     RobustLoss loss, const std::function<void()>& rescale, SolverReport& report) {
+  ceres::Solver::Summary summary;
+  ceres::Solve(options, &problem, &summary);
+  record_solve(summary, report, true);
+  if (loss == RobustLoss::kNone) return;
+  rescale();
+  ceres::Solve(options, &problem, &summary);
+  record_solve(summary, report, false);
+}
+
 int segment_samples(double segment_s, double sample_time_s) {
   return std::max(10, static_cast<int>(std::lround(segment_s / sample_time_s)));
 }

@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <functional>
 #include <vector>
 
 namespace feedtune {
@@ -60,6 +61,12 @@ ceres::Solver::Options identification_solver_options(int iterations, int threads
 /// Records a solve: the brief report, termination and costs of this solve; iterations add up
 /// over solves, and the initial cost is the first solve's (`first`).
 void record_solve(const ceres::Solver::Summary& summary, SolverReport& report, bool first);
+
+/// Solves `problem` and records it in `report`. With a robust loss, `rescale` then re-estimates
+/// the noise scales from the robust fit's residuals and the problem is solved again from there:
+/// the first scales come from a least-squares start, inflated by what the loss discounts.
+void solve_with_loss(ceres::Problem& problem, const ceres::Solver::Options& options,
+                     RobustLoss loss, const std::function<void()>& rescale, SolverReport& report);
 
 /// Samples per multiple-shooting segment of `segment_s` seconds at `sample_time_s` (at least 10).
 int segment_samples(double segment_s, double sample_time_s);

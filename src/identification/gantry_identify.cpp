@@ -826,30 +826,25 @@ Estimate equation_error(const std::vector<PreparedLog>& logs, const GantryIdenti
     for (int first = 0; first < logs[l].samples; first += kChunk) {
       const int n = std::min(kChunk, logs[l].samples - first);
       auto* cost = new ceres::AutoDiffCostFunction<EquationErrorChunk<P>, ceres::DYNAMIC, P>(
-          new EquationErrorChunk<P>{&o.known, scale.data(), &logs[l], first, n, &transform},
-          3 * n);
+          new EquationErrorChunk<P>{&o.known, scale.data(), &logs[l], first, n, &transform}, 3 * n);
       problem.AddResidualBlock(cost, nullptr, phi.data());
       ci.blocks.push_back(BlockRecord{cost, {phi.data()}, {0}, static_cast<int>(l), first, n});
     }
   }
   bound_below(problem, phi.data(), P);
-  const ceres::Solver::Options so =
-      identification_solver_options(o.equation_error_iterations, o.threads, false);
-  ceres::Solver::Summary summary;
-  ceres::Solve(so, &problem, &summary);
-  record_solve(summary, out.solver, true);
   Estimate estimate;
-  physical(phi.data(), scale.data(), P, estimate.theta.data());
-  equation_residuals(logs, o, estimate.theta, P, raw, present);
-  if (o.loss != RobustLoss::kNone) {
-    // The least-squares start's residual scales are inflated by what the loss discounts: the
-    // robust fit's residuals give the scales, and the fit is repeated on them.
-    transform = carriage_transforms(o, robust_scales(raw, present, 1e-9));
-    ceres::Solve(so, &problem, &summary);
-    record_solve(summary, out.solver, false);
+  const auto residuals_now = [&] {
     physical(phi.data(), scale.data(), P, estimate.theta.data());
     equation_residuals(logs, o, estimate.theta, P, raw, present);
-  }
+  };
+  solve_with_loss(
+      problem, identification_solver_options(o.equation_error_iterations, o.threads, false), o.loss,
+      [&] {
+        residuals_now();
+        transform = carriage_transforms(o, robust_scales(raw, present, 1e-9));
+      },
+      out.solver);
+  residuals_now();
   for (std::size_t c = 0; c < 3; ++c) out.noise_scale[c] = transform[c].scale;
   const std::array<bool, kGantryMaxParameters> bound =
       at_bound(phi.data(), P, notes, out.estimator);
@@ -964,15 +959,8 @@ Estimate simulation_error(const std::vector<PreparedLog>& logs, const Estimate& 
       const double duration = s.length * log.ts;
       const std::array<double, 6> weight = {
           w, w * arm, w, w * duration, w * arm * duration, w * duration};
-      list.push_back(SegmentSimulation<P>{&o.known,
-                                          scale.data(),
-                                          log.log,
-                                          s.first,
-                                          s.length,
-                                          o.substeps,
-                                          &transform,
-                                          has_next(j),
-                                          weight});
+      list.push_back(SegmentSimulation<P>{&o.known, scale.data(), log.log, s.first, s.length,
+                                          o.substeps, &transform, has_next(j), weight});
     }
     return list;
   };
@@ -1008,20 +996,17 @@ Estimate simulation_error(const std::vector<PreparedLog>& logs, const Estimate& 
     ci.blocks.push_back(b);
   }
   bound_below(problem, phi.data(), P);
-  const ceres::Solver::Options so =
-      identification_solver_options(o.simulation_error_iterations, o.threads, true);
-  ceres::Solver::Summary summary;
-  ceres::Solve(so, &problem, &summary);
-  record_solve(summary, out.solver, true);
+  // With a loss, the continuity weights stay those of the first scales (they only need to be
+  // large).
+  solve_with_loss(
+      problem, identification_solver_options(o.simulation_error_iterations, o.threads, true),
+      o.loss,
+      [&] {
+        raw_residuals();
+        transform = carriage_transforms(o, robust_scales(raw, present, 1e-12));
+      },
+      out.solver);
   raw_residuals();
-  if (o.loss != RobustLoss::kNone) {
-    // As in the equation error: the scales of the robust fit's residuals, and the fit again
-    // (the continuity weights stay those of the first scales: they only need to be large).
-    transform = carriage_transforms(o, robust_scales(raw, present, 1e-12));
-    ceres::Solve(so, &problem, &summary);
-    record_solve(summary, out.solver, false);
-    raw_residuals();
-  }
   for (std::size_t c = 0; c < 3; ++c) out.noise_scale[c] = transform[c].scale;
   const std::array<bool, kGantryMaxParameters> bound =
       at_bound(phi.data(), P, notes, out.estimator);
@@ -1058,7 +1043,8 @@ std::array<double, 6> fit_initial_state(const PreparedLog& log, const Parameters
   // One noise scale of 1 um, no loss: only the shape of the cost matters here.
   CarriageTransforms micrometre;
   for (ResidualTransform& t : micrometre) t.scale = 1e-6;
-  SegmentSimulation<P> functor{&o.known, nullptr, log.log, 0, n, o.substeps, &micrometre, false, {}};
+  SegmentSimulation<P> functor{&o.known,   nullptr,     log.log, 0, n,
+                               o.substeps, &micrometre, false,   {}};
   functor.held = theta.data();
   ceres::Problem problem;
   problem.AddResidualBlock(new ceres::AutoDiffCostFunction<SegmentSimulation<P>, ceres::DYNAMIC, 6>(

@@ -876,15 +876,9 @@ AxisEstimate equation_error(const std::vector<LogAxis>& logs, const Identificati
   }
   // A held Stribeck term has scale 0: its column is zero and Levenberg-Marquardt leaves it.
 
-  const ceres::Solver::Options so = identification_solver_options(o.equation_error_iterations, o.threads, false);
-  ceres::Solver::Summary summary;
-  ceres::Solve(so, &problem, &summary);
-  record_solve(summary, out.solver, true);
-  if (o.loss != RobustLoss::kNone) {
-    update_scale();
-    ceres::Solve(so, &problem, &summary);
-    record_solve(summary, out.solver, false);
-  }
+  solve_with_loss(problem,
+                  identification_solver_options(o.equation_error_iterations, o.threads, false),
+                  o.loss, update_scale, out.solver);
   raw_residuals();
   hold_collapsed(phi.data(), P, out.axis, fixed, notes);
 
@@ -1046,16 +1040,11 @@ AxisEstimate simulation_error(const std::vector<LogAxis>& logs, const AxisEstima
     blocks.push_back(b);
   }
 
-  const ceres::Solver::Options so = identification_solver_options(o.simulation_error_iterations, o.threads, true);
-  ceres::Solver::Summary summary;
-  ceres::Solve(so, &problem, &summary);
-  record_solve(summary, out.solver, true);
-  if (o.loss != RobustLoss::kNone) {
-    // The continuity weights stay those of the first scale (they only need to be large).
-    update_scale();
-    ceres::Solve(so, &problem, &summary);
-    record_solve(summary, out.solver, false);
-  }
+  // With a loss, the continuity weights stay those of the first scale (they only need to be
+  // large).
+  solve_with_loss(problem,
+                  identification_solver_options(o.simulation_error_iterations, o.threads, true),
+                  o.loss, update_scale, out.solver);
   raw_residuals();
   out.noise_scale = transform.scale;
   std::array<bool, kMaxModelParameters> fixed{};

@@ -226,9 +226,9 @@ ValidationLog validation_log(const IdentificationSummary& summary,
     ValidationSeries s{l, logs[l], {}};
     for (std::size_t i = 0; i < selected.axes.size() && i < logs[l]->axes.size(); ++i) {
       const AxisIdentification& a = selected.axes[i];
-      if (l >= a.fits.size()) throw std::logic_error("validation_log: the fits do not match the logs");
-      s.channels.push_back(
-          {a.axis, &logs[l]->axes[i].position_m, &a.fits[l].simulated_position_m});
+      if (l >= a.fits.size())
+        throw std::logic_error("validation_log: the fits do not match the logs");
+      s.channels.push_back({a.axis, &logs[l]->axes[i].position_m, &a.fits[l].simulated_position_m});
     }
     series.push_back(std::move(s));
   }

@@ -131,9 +131,9 @@ ValidationLog make_validation_log(const std::string& estimator, bool held_out,
       axes.push_back(c.axis);
       rows = 0;  // per axis: every axis of a log has the same rows
       const auto row = [&](std::size_t k) {
-        out.csv += fmt::format("{},{},{:.12g},{:.12g},{:.12g},{:.12g}\n", s.log, c.axis,
-                               log.time_s[k], measured[k], simulated[k],
-                               measured[k] - simulated[k]);
+        out.csv +=
+            fmt::format("{},{},{:.12g},{:.12g},{:.12g},{:.12g}\n", s.log, c.axis, log.time_s[k],
+                        measured[k], simulated[k], measured[k] - simulated[k]);
         ++rows;
       };
       for (std::size_t k = 0; k < n; k += every) row(k);
