@@ -1,6 +1,7 @@
 #include "io/log_csv.h"
 
 #include "core/input_error.h"
+#include "io/text_file.h"
 
 #include <fmt/format.h>
 
@@ -330,11 +331,10 @@ MotionLog parse_motion_log(std::string_view text, const std::string& file,
 }
 
 MotionLog read_motion_log(const std::string& path, const LogFormat& format) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path, "", "", "cannot open the log (missing or unreadable)");
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  return parse_motion_log(buffer.str(), path, format);
+  std::string text;
+  if (!read_text_file(path, text))
+    throw InputError(path, "", "", "cannot open the log (missing or unreadable)");
+  return parse_motion_log(text, path, format);
 }
 
 }  // namespace feedtune

@@ -2,6 +2,7 @@
 
 #include "controller/registry.h"
 #include "io/json_reader.h"
+#include "io/text_file.h"
 #include "trajectory/builtin.h"
 #include "trajectory/user_path.h"
 
@@ -15,12 +16,11 @@
 namespace feedtune {
 
 nlohmann::json read_json_file(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError(path, "", "", "cannot open the file (missing or unreadable)");
-  std::stringstream buffer;
-  buffer << in.rdbuf();
+  std::string text;
+  if (!read_text_file(path, text))
+    throw InputError(path, "", "", "cannot open the file (missing or unreadable)");
   try {
-    return nlohmann::json::parse(buffer.str());
+    return nlohmann::json::parse(text);
   } catch (const nlohmann::json::parse_error& e) {
     throw InputError(path, "", "", fmt::format("malformed JSON: {}", e.what()));
   }

@@ -1,6 +1,7 @@
 #include "io/study_json.h"
 
 #include "io/json_reader.h"
+#include "io/text_file.h"
 #include "io/scenario_json.h"
 
 #include <fmt/format.h>
@@ -93,12 +94,7 @@ std::vector<FactorEntry> read_factor(const nlohmann::json& root, const std::stri
 Study load_study(const std::string& path) {
   const nlohmann::json root = read_json_file(path);
   std::string text;
-  {
-    std::ifstream in(path);
-    std::stringstream b;
-    b << in.rdbuf();
-    text = b.str();
-  }
+  read_text_file(path, text);  // read_json_file above has opened it
   const std::string base_dir = std::filesystem::path(path).parent_path().string();
   StudySource source;
   source.file = path;
