@@ -11,6 +11,7 @@
 
 #include "controller/controller.h"
 #include "core/input_error.h"
+#include "identification/axis_model.h"
 #include "identification/identify.h"
 #include "io/identification_json.h"
 #include "io/log_csv.h"
@@ -21,6 +22,7 @@
 #include <fmt/format.h>
 #include "cli_support.h"
 
+#include <ceres/jet.h>
 #include <gtest/gtest.h>
 
 #include <sys/wait.h>
@@ -171,6 +173,38 @@ double relative_error(const AxisIdentification& a, const Truth& t, std::size_t a
                       int parameter) {
   const double truth = t.value(axis, parameter);
   return (a.parameter(parameter).value - truth) / std::abs(truth);
+}
+
+// The identification model's acceleration is the plant's (axis_acceleration, feed_drive.h) with
+// the bias as its disturbance, bit for bit, on values and on Jet derivatives: its shorter form
+// (no state feedback) must not change a single RK4 step against the simulator.
+TEST(IdentificationTest, ModelAccelerationIsThePlantsBitForBit) {
+  using Jet = ceres::Jet<double, 4>;
+  AxisModelOptions o;
+  std::uint64_t state = 12345;
+  const auto uniform = [&](double lo, double hi) {
+    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+    return lo + (hi - lo) * static_cast<double>(state >> 11) / 9007199254740992.0;
+  };
+  for (int trial = 0; trial < 1000; ++trial) {
+    Jet theta[kMaxModelParameters];
+    const double values[4] = {uniform(1.0, 100.0), uniform(0.0, 50.0), uniform(0.0, 30.0),
+                              uniform(-20.0, 20.0)};
+    for (int i = 0; i < 4; ++i) theta[i] = Jet(values[i], i);
+    theta[kStribeckIndex] = Jet(0.0);
+    const Jet q(uniform(-0.1, 0.1)), v(uniform(-1e-4, 1e-4) * (trial % 2 ? 1.0 : 1e4));
+    const double force = uniform(-500.0, 500.0);
+    AxisParametersT<Jet> p;
+    p.mass = theta[kMassIndex];
+    p.viscous = theta[kViscousIndex];
+    p.coulomb = theta[kCoulombIndex];
+    AxisDisturbanceT<Jet> d;
+    d.exogenous = theta[kBiasIndex];
+    const Jet plant = axis_acceleration(p, o.friction, d, q, v, Jet(force));
+    const Jet model = model_acceleration(o, theta, q, v, Jet(force));
+    ASSERT_EQ(model.a, plant.a) << trial;
+    for (int i = 0; i < 4; ++i) ASSERT_EQ(model.v[i], plant.v[i]) << trial << " derivative " << i;
+  }
 }
 
 TEST(IdentificationTest, BothEstimatorsRecoverThePlantFromA10SecondLog) {

@@ -56,15 +56,14 @@ T stribeck_force(const AxisModelOptions& o, const T* theta, const T& velocity) {
 
 /// q'' [m/s^2] of the model for physical parameters theta.
 template <typename T>
-T model_acceleration(const AxisModelOptions& o, const T* theta, const T& position,
+T model_acceleration(const AxisModelOptions& o, const T* theta, const T& /*position*/,
                      const T& velocity, const T& force) {
   AxisParametersT<T> p;
   p.mass = theta[kMassIndex];
   p.viscous = theta[kViscousIndex];
   p.coulomb = theta[kCoulombIndex];
-  AxisDisturbanceT<T> d;
-  d.exogenous = theta[kBiasIndex];
-  return axis_acceleration(p, o.friction, d, position, velocity,
+  // The bias is the only disturbance: the exogenous-force form of the plant's acceleration.
+  return axis_acceleration(p, o.friction, theta[kBiasIndex], velocity,
                            T(force - stribeck_force(o, theta, velocity)));
 }
 

@@ -85,6 +85,15 @@ T axis_acceleration(const AxisParametersT<T>& p, const FrictionModel& friction,
   return rhs / (p.mass + d.k_a);
 }
 
+/// q'' of one axis with an exogenous force only (no state feedback, k_q = k_v = k_a = 0):
+/// bit for bit the value of axis_acceleration with those terms zero (x - 0 q = x, m + 0 = m),
+/// with less arithmetic on ceres::Jet (identification's inner loop, identification/axis_model.h).
+template <typename T>
+T axis_acceleration(const AxisParametersT<T>& p, const FrictionModel& friction, const T& exogenous,
+                    const T& velocity, const T& force) {
+  return (force - friction_force(p, friction, velocity) - exogenous) / p.mass;
+}
+
 /// A feed drive: one parameter set and motor per axis.
 struct FeedDrive {
   std::vector<AxisParameters> axes;
