@@ -227,7 +227,8 @@ TEST(Tuner, EveryScalarisationTracesTheFront) {
     // Each interior run ends near its own part of the front: the runs' best points spread out.
     std::vector<double> ends;
     for (const TuningRun& run : r.runs) {
-      if (run.id >= 3 && run.best_evaluation >= 0) ends.push_back(r.archive[static_cast<std::size_t>(run.best_evaluation)].objectives[0]);
+      const bool interior = run.id >= 3 && run.role.rfind("gap", 0) != 0;  // not the gap runs
+      if (interior && run.best_evaluation >= 0) ends.push_back(r.archive[static_cast<std::size_t>(run.best_evaluation)].objectives[0]);
     }
     if (std::getenv("FEEDTUNE_DEBUG_TUNER")) {
       for (const TuningRun& run : r.runs) {
@@ -252,6 +253,40 @@ TEST(Tuner, GlobalSearchesBeatRandomSearchAtEqualBudget) {
     EXPECT_GT(hv, random_hv) << algorithm << " " << hv << " vs random " << random_hv;
     std::printf("zdt1, 400 evaluations: %-9s hypervolume %.5f (random %.5f, true %.5f)\n", algorithm, hv, random_hv,
                 kZdt1TrueHypervolume);
+  }
+}
+
+// A local search stops when its steps fall below the tolerance, often far below its share of
+// the budget. What it leaves goes to gap runs aimed at the widest gaps of the front: the whole
+// budget is spent, and the front is no worse (ZDT1, 400 evaluations, 8 subproblems; numbers
+// printed).
+TEST(Tuner, UnusedBudgetGoesToGapRuns) {
+  TuningOptions options;
+  options.threads = 2;
+  for (const char* algorithm : {"bobyqa", "cobyla", "sbplx"}) {
+    TuningJob job = zdt1_job(algorithm, 400, 8);
+    job.search.reuse_budget = false;
+    const TuningResult without = run_tuning(job, kZdt1, options);
+    job.search.reuse_budget = true;
+    const TuningResult with = run_tuning(job, kZdt1, options);
+    int gap_runs = 0;
+    for (const TuningRun& run : with.runs) gap_runs += run.role.rfind("gap", 0) == 0;
+    std::printf("zdt1, %s, 400 evaluations: without reuse %zu evaluations, hypervolume %.5f; with reuse %zu "
+                "evaluations in %d gap runs, hypervolume %.5f\n",
+                algorithm, without.archive.size() - 1, without.hypervolume, with.archive.size() - 1, gap_runs,
+                with.hypervolume);
+    EXPECT_LE(with.archive.size(), 401u) << algorithm;
+    if (without.archive.size() - 1 < 400 - 2 * (2 * 2 + 2)) {
+      // Unused budget beyond two minimal runs: it was used.
+      EXPECT_GT(gap_runs, 0) << algorithm;
+      EXPECT_GT(with.archive.size(), without.archive.size()) << algorithm;
+    }
+    EXPECT_GE(with.hypervolume, without.hypervolume - 1e-9) << algorithm;
+    // The first 8 subproblems are the same runs either way.
+    for (std::size_t i = 0; i < without.archive.size(); ++i) {
+      if (i >= with.archive.size()) break;
+      EXPECT_EQ(with.archive[i].x, without.archive[i].x) << algorithm << " " << i;
+    }
   }
 }
 

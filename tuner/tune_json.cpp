@@ -177,6 +177,7 @@ TuningJob load_tuning_job(const std::string& path) {
         std::find(scalarization_names().begin(), scalarization_names().end(), kind) - scalarization_names().begin());
     job.search.front_points = static_cast<int>(s.integer("front_points", job.search.front_points, 2));
     job.search.population = static_cast<int>(s.integer("population", 0, 0));
+    job.search.reuse_budget = s.boolean("reuse_budget", true);
     s.finish();
   } else {
     job.search.algorithm = SearchAlgorithm::kBobyqa;
@@ -355,7 +356,8 @@ nlohmann::ordered_json tuning_results_json(const TuningJob& job, const TuningRes
               {"local_algorithm", to_string(job.search.local_algorithm)},
               {"scalarization", scalarization_names()[static_cast<std::size_t>(job.search.scalarization)]},
               {"front_points", job.search.front_points},
-              {"population", job.search.population}}},
+              {"population", job.search.population},
+              {"reuse_budget", job.search.reuse_budget}}},
             {"seed", job.seed},
             {"scenario_set", {{"name", job.scenario_set.name}, {"file", job.scenario_set.source_file}, {"scenarios", scenarios}}}}},
           {"complete", r.complete},

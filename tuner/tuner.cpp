@@ -24,6 +24,7 @@ namespace {
 constexpr double kAugmentation = 1e-3;  // rho: breaks ties towards properly non-dominated points
 constexpr double kEpsilonPenalty = 10.0;  // per unit of normalised epsilon violation (penalty form)
 constexpr double kTiny = 1e-300;
+constexpr int kGapRounds = 4;  // rounds of gap runs at most (each aims at the front so far)
 
 /// U_k = (g(f_k) - lo_k) / span_k with g = log for log-scaled objectives.
 struct Normalisation {
@@ -265,6 +266,50 @@ Normalisation front_normalisation(const TuningJob& job, const std::vector<Evalua
   return n;
 }
 
+/// The subproblem position t whose optimum lies towards the midpoint m of a gap of the front
+/// (normalised objectives u): achievement points at (t, 1 - t) from the ideal, so a front point
+/// u is reached at t = (u0 - u1 + 1) / 2; a weighted sum touches the front where its weights
+/// match the gap's slope; an epsilon bound 1 - t = m1 cuts the front at the midpoint's U_1.
+double gap_position(Scalarization kind, const std::array<double, 2>& a, const std::array<double, 2>& b) {
+  const std::array<double, 2> m{0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])};
+  double t = 0.5;
+  switch (kind) {
+    case Scalarization::kAchievement: t = 0.5 * (m[0] - m[1] + 1.0); break;
+    case Scalarization::kWeightedSum: {
+      const double d0 = std::abs(b[0] - a[0]), d1 = std::abs(b[1] - a[1]);
+      t = d0 + d1 > 0.0 ? d0 / (d0 + d1) : 0.5;
+      break;
+    }
+    case Scalarization::kEpsilonConstraint: t = 1.0 - m[1]; break;
+  }
+  return std::clamp(t, 0.0, 1.0);
+}
+
+/// The largest gaps between neighbours of the feasible front of `archive`, in the phase-2
+/// normalised objectives: at most `count`, each as the subproblem position aimed at it, largest
+/// first (ties in front order, so the choice is reproducible).
+std::vector<double> gap_positions(const std::vector<Evaluation>& archive, const Normalisation& norm,
+                                  Scalarization kind, int count) {
+  std::vector<ObjectivePair> points;
+  for (const Evaluation& e : archive) points.push_back(e.feasible ? e.objectives : ObjectivePair{NAN, NAN});
+  const std::vector<int> front = non_dominated(points);  // ascending in objective 0
+  struct Gap {
+    double length, t;
+  };
+  std::vector<Gap> gaps;
+  for (std::size_t i = 0; i + 1 < front.size(); ++i) {
+    const ObjectivePair& fa = points[static_cast<std::size_t>(front[i])];
+    const ObjectivePair& fb = points[static_cast<std::size_t>(front[i + 1])];
+    const std::array<double, 2> a{norm.u(0, fa[0]), norm.u(1, fa[1])}, b{norm.u(0, fb[0]), norm.u(1, fb[1])};
+    const double length = std::hypot(b[0] - a[0], b[1] - a[1]);
+    if (std::isfinite(length) && length > 0.0) gaps.push_back({length, gap_position(kind, a, b)});
+  }
+  std::stable_sort(gaps.begin(), gaps.end(), [](const Gap& x, const Gap& y) { return x.length > y.length; });
+  std::vector<double> t;
+  for (std::size_t i = 0; i < gaps.size() && static_cast<int>(i) < count; ++i) t.push_back(gaps[i].t);
+  return t;
+}
+
 std::vector<int> split_budget(int total, int runs) {
   std::vector<int> b(static_cast<std::size_t>(runs), total / runs);
   for (int i = 0; i < total % runs; ++i) ++b[static_cast<std::size_t>(i)];
@@ -391,25 +436,32 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate, 
       }
       run_phase(drivers);
 
-      if (!shared.must_stop() && runs > 2) {
-        std::vector<Evaluation> so_far;
-        {
-          std::lock_guard<std::mutex> guard(shared.lock);
-          so_far = shared.archive;
-        }
+      // Scalarised runs at positions t, warm-started from the archive point best for each,
+      // in parallel; `role` names them.
+      std::vector<Evaluation> so_far;
+      Normalisation phase2 = phase1;
+      const auto snapshot = [&] {
+        std::lock_guard<std::mutex> guard(shared.lock);
+        so_far = shared.archive;
         sort_archive(so_far);
-        const Normalisation phase2 = front_normalisation(job, so_far, phase1);
-        std::vector<std::unique_ptr<RunDriver>> interior;
+      };
+      const auto scalarised_runs = [&](const std::vector<double>& positions, const std::vector<int>& run_budgets,
+                                       const std::string& role) {
+        std::vector<std::unique_ptr<RunDriver>> drivers_here;
         const std::size_t first = result.runs.size();
-        for (int k = 1; k < runs - 1; ++k) {
-          const double t = static_cast<double>(k) / static_cast<double>(runs - 1);
-          result.runs.push_back(TuningRun{k + 2, fmt::format("{} t={:.3g}", scalarization_names()[static_cast<std::size_t>(job.search.scalarization)], t), t,
-                                          to_string(job.search.algorithm), budgets[static_cast<std::size_t>(k + 1)], 0, 0.0, -1, ""});
+        const auto& names = scalarization_names();
+        for (std::size_t k = 0; k < positions.size(); ++k) {
+          result.runs.push_back(TuningRun{static_cast<int>(first + k),
+                                          fmt::format("{}{} t={:.3g}", role,
+                                                      names[static_cast<std::size_t>(job.search.scalarization)],
+                                                      positions[k]),
+                                          positions[k], to_string(job.search.algorithm), run_budgets[k], 0, 0.0, -1,
+                                          ""});
         }
-        for (int k = 1; k < runs - 1; ++k) {
+        for (std::size_t k = 0; k < positions.size(); ++k) {
           Subproblem sub;
           sub.kind = job.search.scalarization;
-          sub.t = static_cast<double>(k) / static_cast<double>(runs - 1);
+          sub.t = positions[k];
           sub.norm = phase2;
           sub.native_epsilon = sub.kind == Scalarization::kEpsilonConstraint && supports_constraints(job.search.algorithm);
           // Warm start: the archive point best for this subproblem.
@@ -423,9 +475,39 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate, 
               x0 = e.x;
             }
           }
-          interior.push_back(std::make_unique<RunDriver>(shared, result.runs[first + static_cast<std::size_t>(k - 1)], sub, x0));
+          drivers_here.push_back(std::make_unique<RunDriver>(shared, result.runs[first + k], sub, x0));
         }
-        run_phase(interior);
+        run_phase(drivers_here);
+      };
+
+      if (!shared.must_stop() && runs > 2) {
+        snapshot();
+        phase2 = front_normalisation(job, so_far, phase1);
+        std::vector<double> positions;
+        for (int k = 1; k < runs - 1; ++k) positions.push_back(static_cast<double>(k) / static_cast<double>(runs - 1));
+        scalarised_runs(positions, std::vector<int>(budgets.begin() + 2, budgets.end()), "");
+      }
+
+      // Gap runs: what the runs left unused (local searches that converged early), in rounds
+      // aimed at the largest gaps of the front so far. Each round's positions and budgets follow
+      // from the archive of the rounds before, so a job stays reproducible and resumable.
+      const int dimension = static_cast<int>(job.free_gains.size());
+      const int minimum_run = 2 * dimension + 2;  // BOBYQA's interpolation set and a step
+      for (int round = 1; job.search.reuse_budget && round <= kGapRounds && !shared.must_stop(); ++round) {
+        int used = 0;
+        for (std::size_t i = 1; i < result.runs.size(); ++i) used += result.runs[i].evaluations;
+        const int left = job.budget.evaluations - used;
+        const int count = std::min(std::max(1, runs - 2), left / minimum_run);
+        if (count < 1) break;
+        snapshot();
+        if (runs <= 2) phase2 = front_normalisation(job, so_far, phase1);
+        const std::vector<double> positions = gap_positions(so_far, phase2, job.search.scalarization, count);
+        if (positions.empty()) break;
+        scalarised_runs(positions, split_budget(left, static_cast<int>(positions.size())),
+                        fmt::format("gap {}: ", round));
+        int after = 0;
+        for (std::size_t i = 1; i < result.runs.size(); ++i) after += result.runs[i].evaluations;
+        if (after == used) break;  // the round found nothing to do
       }
     }
   }

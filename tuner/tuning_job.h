@@ -31,6 +31,9 @@ struct TuningSearch {
   Scalarization scalarization = Scalarization::kAchievement;
   int front_points = 6;  ///< scalarised subproblems (the two anchors included), >= 2
   int population = 0;    ///< 0: automatic (search.h)
+  /// Evaluations the runs leave unused (a local search that converged early) go to further
+  /// runs aimed at the largest gaps of the front (tuner.h, "gap runs").
+  bool reuse_budget = true;
 };
 
 struct TuningBudget {
