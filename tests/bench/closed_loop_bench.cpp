@@ -272,14 +272,60 @@ inline FlatRate flat_rate(const AxisParameters& p, double vs, double d, double t
   return {v, acc, power, std::max(power, 0.0), p.viscous * v * v, p.coulomb * f * v, d * v};
 }
 
+/// One sample interval of axis a in the flat loops: the energy books (ideal and copper, at the
+/// interval's midpoint reference `mid`) and `substeps` RK4 steps of the true plant from (q, v)
+/// with the force tau held, with the quadratures of the mechanical energy terms. Returns the
+/// paper 000 disturbance d acting over the interval.
+inline double flat_plant_interval(const FlatProblem& pb, std::size_t a, const PathSample& mid, double tau,
+                                  double& q, double& v, AxisEnergy& energy) {
+  const int i = static_cast<int>(a);
+  const double h = pb.sample_time / pb.substeps;
+  const double ts = pb.sample_time;
+  const double vs = pb.velocity_scale;
+  const Paper000Disturbance::Coefficients& c = pb.disturbance;
+  const AxisParameters& p = pb.truth[a];
+  const MotorConstants& motor = pb.motors[a];
+  const double rp = mid.position[i], rv = mid.velocity[i], ra = mid.acceleration[i];
+  const double d = c.constant_n + c.position_n_per_m * rp + c.velocity_n_s_per_m * rv +
+                   c.acceleration_kg * ra;
+  const double tau_ideal = p.mass * ra + (p.viscous * rv + p.coulomb * std::tanh(rv / vs)) + d;
+  const double i_ideal = tau_ideal / motor.force_constant;
+  energy.ideal += (motor.resistance * i_ideal * i_ideal + tau_ideal * rv) * ts;
+  const double current = tau / motor.force_constant;
+  energy.copper += motor.resistance * current * current * ts;
+
+  double qq = q, vv = v;
+  FlatRate w{0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0};  // quadratures over this sample
+  for (int s = 0; s < pb.substeps; ++s) {
+    const FlatRate k1 = flat_rate(p, vs, d, tau, vv);
+    const FlatRate k2 = flat_rate(p, vs, d, tau, vv + (0.5 * h) * k1.v);
+    const FlatRate k3 = flat_rate(p, vs, d, tau, vv + (0.5 * h) * k2.v);
+    const FlatRate k4 = flat_rate(p, vs, d, tau, vv + h * k3.v);
+    const double h6 = h / 6.0;
+    qq = qq + h6 * (k1.q + 2.0 * k2.q + 2.0 * k3.q + k4.q);
+    vv = vv + h6 * (k1.v + 2.0 * k2.v + 2.0 * k3.v + k4.v);
+    w.mechanical += h6 * (k1.mechanical + 2.0 * k2.mechanical + 2.0 * k3.mechanical + k4.mechanical);
+    w.no_regen += h6 * (k1.no_regen + 2.0 * k2.no_regen + 2.0 * k3.no_regen + k4.no_regen);
+    w.viscous += h6 * (k1.viscous + 2.0 * k2.viscous + 2.0 * k3.viscous + k4.viscous);
+    w.coulomb += h6 * (k1.coulomb + 2.0 * k2.coulomb + 2.0 * k3.coulomb + k4.coulomb);
+    w.disturbance += h6 * (k1.disturbance + 2.0 * k2.disturbance + 2.0 * k3.disturbance + k4.disturbance);
+  }
+  q = qq;
+  v = vv;
+  energy.mechanical += w.mechanical;
+  energy.no_regen_mechanical += w.no_regen;
+  energy.viscous += w.viscous;
+  energy.coulomb += w.coulomb;
+  energy.disturbance += w.disturbance;
+  return d;
+}
+
 // Kept out of line, like simulate() in the library, so the caller's context cannot be folded in.
 [[gnu::noinline]] FlatRunResult flat_pd_closed_loop(const FlatProblem& pb) {
   const int axes = pb.axes;
   const int n = pb.samples;
   const double ts = pb.sample_time;
-  const double h = ts / pb.substeps;
   const double vs = pb.velocity_scale;
-  const Paper000Disturbance::Coefficients& c = pb.disturbance;
 
   FlatRunResult out;
   std::array<double, kMaxAxes> q{}, v{}, force{};
@@ -311,43 +357,7 @@ inline FlatRate flat_rate(const AxisParameters& p, double vs, double d, double t
     const PathSample mid = pb.path->evaluate(t + 0.5 * ts);
     for (int i = 0; i < axes; ++i) {
       const auto a = static_cast<std::size_t>(i);
-      const AxisParameters& p = pb.truth[a];
-      const MotorConstants& motor = pb.motors[a];
-      AxisEnergy& energy = out.axes[a].energy;
-      const double rp = mid.position[i], rv = mid.velocity[i], ra = mid.acceleration[i];
-      const double d = c.constant_n + c.position_n_per_m * rp + c.velocity_n_s_per_m * rv +
-                       c.acceleration_kg * ra;
-      const double tau_ideal = p.mass * ra + (p.viscous * rv + p.coulomb * std::tanh(rv / vs)) + d;
-      const double i_ideal = tau_ideal / motor.force_constant;
-      energy.ideal += (motor.resistance * i_ideal * i_ideal + tau_ideal * rv) * ts;
-      const double tau = force[a];
-      const double current = tau / motor.force_constant;
-      energy.copper += motor.resistance * current * current * ts;
-
-      double qq = q[a], vv = v[a];
-      FlatRate w{0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0};  // quadratures over this sample
-      for (int s = 0; s < pb.substeps; ++s) {
-        const FlatRate k1 = flat_rate(p, vs, d, tau, vv);
-        const FlatRate k2 = flat_rate(p, vs, d, tau, vv + (0.5 * h) * k1.v);
-        const FlatRate k3 = flat_rate(p, vs, d, tau, vv + (0.5 * h) * k2.v);
-        const FlatRate k4 = flat_rate(p, vs, d, tau, vv + h * k3.v);
-        const double h6 = h / 6.0;
-        qq = qq + h6 * (k1.q + 2.0 * k2.q + 2.0 * k3.q + k4.q);
-        vv = vv + h6 * (k1.v + 2.0 * k2.v + 2.0 * k3.v + k4.v);
-        w.mechanical += h6 * (k1.mechanical + 2.0 * k2.mechanical + 2.0 * k3.mechanical + k4.mechanical);
-        w.no_regen += h6 * (k1.no_regen + 2.0 * k2.no_regen + 2.0 * k3.no_regen + k4.no_regen);
-        w.viscous += h6 * (k1.viscous + 2.0 * k2.viscous + 2.0 * k3.viscous + k4.viscous);
-        w.coulomb += h6 * (k1.coulomb + 2.0 * k2.coulomb + 2.0 * k3.coulomb + k4.coulomb);
-        w.disturbance +=
-            h6 * (k1.disturbance + 2.0 * k2.disturbance + 2.0 * k3.disturbance + k4.disturbance);
-      }
-      q[a] = qq;
-      v[a] = vv;
-      energy.mechanical += w.mechanical;
-      energy.no_regen_mechanical += w.no_regen;
-      energy.viscous += w.viscous;
-      energy.coulomb += w.coulomb;
-      energy.disturbance += w.disturbance;
+      flat_plant_interval(pb, a, mid, force[a], q[a], v[a], out.axes[a].energy);
     }
   }
   return out;
@@ -392,7 +402,6 @@ template <bool kProportional, class Power>
   const int axes = pb.axes;
   const int n = pb.samples;
   const double ts = pb.sample_time;
-  const double h = ts / pb.substeps;
   const double vs = pb.velocity_scale;
   const Paper000Disturbance::Coefficients& c = pb.disturbance;
   const FlatProblem::Smc& g = pb.smc;
@@ -464,44 +473,10 @@ template <bool kProportional, class Power>
     for (int i = 0; i < axes; ++i) {
       const auto a = static_cast<std::size_t>(i);
       const AxisParameters& p = pb.truth[a];
-      const MotorConstants& motor = pb.motors[a];
-      AxisEnergy& energy = out.axes[a].energy;
-      const double rp = mid.position[i], rv = mid.velocity[i], ra = mid.acceleration[i];
-      const double d = c.constant_n + c.position_n_per_m * rp + c.velocity_n_s_per_m * rv +
-                       c.acceleration_kg * ra;
-      const double tau_ideal = p.mass * ra + (p.viscous * rv + p.coulomb * std::tanh(rv / vs)) + d;
-      const double i_ideal = tau_ideal / motor.force_constant;
-      energy.ideal += (motor.resistance * i_ideal * i_ideal + tau_ideal * rv) * ts;
       const double tau = force[a];
-      const double current = tau / motor.force_constant;
-      energy.copper += motor.resistance * current * current * ts;
-
-      double qq = q[a], vv = v[a];
-      FlatRate w{0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0};  // quadratures over this sample
-      for (int s = 0; s < pb.substeps; ++s) {
-        const FlatRate k1 = flat_rate(p, vs, d, tau, vv);
-        const FlatRate k2 = flat_rate(p, vs, d, tau, vv + (0.5 * h) * k1.v);
-        const FlatRate k3 = flat_rate(p, vs, d, tau, vv + (0.5 * h) * k2.v);
-        const FlatRate k4 = flat_rate(p, vs, d, tau, vv + h * k3.v);
-        const double h6 = h / 6.0;
-        qq = qq + h6 * (k1.q + 2.0 * k2.q + 2.0 * k3.q + k4.q);
-        vv = vv + h6 * (k1.v + 2.0 * k2.v + 2.0 * k3.v + k4.v);
-        w.mechanical += h6 * (k1.mechanical + 2.0 * k2.mechanical + 2.0 * k3.mechanical + k4.mechanical);
-        w.no_regen += h6 * (k1.no_regen + 2.0 * k2.no_regen + 2.0 * k3.no_regen + k4.no_regen);
-        w.viscous += h6 * (k1.viscous + 2.0 * k2.viscous + 2.0 * k3.viscous + k4.viscous);
-        w.coulomb += h6 * (k1.coulomb + 2.0 * k2.coulomb + 2.0 * k3.coulomb + k4.coulomb);
-        w.disturbance +=
-            h6 * (k1.disturbance + 2.0 * k2.disturbance + 2.0 * k3.disturbance + k4.disturbance);
-      }
-      q[a] = qq;
-      v[a] = vv;
-      energy.mechanical += w.mechanical;
-      energy.no_regen_mechanical += w.no_regen;
-      energy.viscous += w.viscous;
-      energy.coulomb += w.coulomb;
-      energy.disturbance += w.disturbance;
+      const double d = flat_plant_interval(pb, a, mid, tau, q[a], v[a], out.axes[a].energy);
       // The true acceleration at t_(k+1)-, with the force and disturbance of this interval.
-      acc[a] = (tau - (p.viscous * vv + p.coulomb * std::tanh(vv / vs)) - d) / p.mass;
+      acc[a] = (tau - (p.viscous * v[a] + p.coulomb * std::tanh(v[a] / vs)) - d) / p.mass;
     }
   }
   return out;
