@@ -7,8 +7,13 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include <sys/stat.h>
+
 #include <cmath>
+#include <cstdio>
+#include <fstream>
 #include <string>
+#include <thread>
 
 namespace feedtune {
 namespace {
@@ -60,6 +65,32 @@ TEST(LogCsvTest, ReadsTheSimulatorLayout) {
   EXPECT_TRUE(log.axes[0].velocity_m_per_s.empty());
   ASSERT_EQ(log.notes.size(), 2u);
   EXPECT_NE(log.notes[0].find("vel_x not used"), std::string::npos);
+}
+
+// A log read from a file, and from a pipe (no size to read it in one go: `<(zcat log.gz)`), is
+// the log parsed from its text.
+TEST(LogCsvTest, ReadsAFileAndAPipe) {
+  const std::string text = simulator_log(300);
+  const std::string dir = testing::TempDir();
+  const std::string file = dir + "/feedtune_log_csv_file.csv", fifo = dir + "/feedtune_log_csv_fifo.csv";
+  {
+    std::ofstream out(file, std::ios::binary);
+    out << text;
+  }
+  const MotionLog parsed = parse_motion_log(text, file, small_format());
+  EXPECT_EQ(read_motion_log(file, small_format()).axes[1].position_m, parsed.axes[1].position_m);
+  std::remove(fifo.c_str());
+  ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
+  std::thread writer([&] {
+    std::ofstream out(fifo, std::ios::binary);
+    out << text;
+  });
+  const MotionLog piped = read_motion_log(fifo, small_format());
+  writer.join();
+  EXPECT_EQ(piped.axes[1].position_m, parsed.axes[1].position_m);
+  EXPECT_EQ(piped.time_s, parsed.time_s);
+  std::remove(fifo.c_str());
+  std::remove(file.c_str());
 }
 
 TEST(LogCsvTest, MapsColumnsAndConvertsUnits) {

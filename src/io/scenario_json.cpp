@@ -44,7 +44,8 @@ FeedDrive read_plant(JsonReader r) {
       p.mass = a.number("mass_kg", p.mass, NumberRule::kPositive);
       p.viscous = a.number("viscous_n_s_per_m", p.viscous, NumberRule::kNonNegative);
       p.coulomb = a.number("coulomb_n", p.coulomb, NumberRule::kNonNegative);
-      m.force_constant = a.number("force_constant_n_per_a", m.force_constant, NumberRule::kPositive);
+      m.force_constant =
+          a.number("force_constant_n_per_a", m.force_constant, NumberRule::kPositive);
       m.resistance = a.number("resistance_ohm", m.resistance, NumberRule::kNonNegative);
       a.finish();
       custom.axes.push_back(p);
@@ -103,8 +104,8 @@ void read_disturbances(const nlohmann::json& list, const std::string& pointer,
                        const std::string& file, std::uint64_t seed, Scenario& s) {
   for (std::size_t i = 0; i < list.size(); ++i) {
     JsonReader r(list[i], fmt::format("{}/{}", pointer, i), file);
-    const std::string kind = r.required_string(
-        "kind", {"none", "constant", "paper000", "sinusoid", "step", "random", "parameter_mismatch"});
+    const std::string kind = r.required_string("kind", {"none", "constant", "paper000", "sinusoid",
+                                                        "step", "random", "parameter_mismatch"});
     const std::vector<int> axes = r.integers("axes", 0, s.nominal.axis_count() - 1);
     std::shared_ptr<const DisturbanceComponent> c;
     if (kind == "constant") {
@@ -116,12 +117,14 @@ void read_disturbances(const nlohmann::json& list, const std::string& pointer,
       k.position_n_per_m = r.number("position_n_per_m", k.position_n_per_m);
       k.velocity_n_s_per_m = r.number("velocity_n_s_per_m", k.velocity_n_s_per_m);
       k.acceleration_kg = r.number("acceleration_kg", k.acceleration_kg);
-      c = std::make_shared<Paper000Disturbance>(
-          form == "state" ? Paper000Disturbance::Form::kState : Paper000Disturbance::Form::kReference, k);
+      c = std::make_shared<Paper000Disturbance>(form == "state"
+                                                    ? Paper000Disturbance::Form::kState
+                                                    : Paper000Disturbance::Form::kReference,
+                                                k);
     } else if (kind == "sinusoid") {
-      c = std::make_shared<SinusoidalDisturbance>(r.required_number("amplitude_n"),
-                                                  r.required_number("frequency_hz", NumberRule::kPositive),
-                                                  r.number("phase_rad", 0.0));
+      c = std::make_shared<SinusoidalDisturbance>(
+          r.required_number("amplitude_n"),
+          r.required_number("frequency_hz", NumberRule::kPositive), r.number("phase_rad", 0.0));
     } else if (kind == "step") {
       c = std::make_shared<StepDisturbance>(r.required_number("force_n"),
                                             r.required_number("time_s", NumberRule::kNonNegative));
@@ -139,8 +142,10 @@ void read_disturbances(const nlohmann::json& list, const std::string& pointer,
       m.mass = r.number("mass", 0.0);
       m.viscous = r.number("viscous", 0.0);
       m.coulomb = r.number("coulomb", 0.0);
-      for (const auto& [key, value] : {std::pair{"mass", m.mass}, {"viscous", m.viscous}, {"coulomb", m.coulomb}}) {
-        if (!(value > -1.0)) r.fail(key, "relative mismatch must be > -1 (the parameter stays positive)");
+      for (const auto& [key, value] :
+           {std::pair{"mass", m.mass}, {"viscous", m.viscous}, {"coulomb", m.coulomb}}) {
+        if (!(value > -1.0))
+          r.fail(key, "relative mismatch must be > -1 (the parameter stays positive)");
       }
       s.truth = apply_mismatch(s.truth, m, axes);
     }
@@ -155,12 +160,15 @@ SensorModel read_sensor(JsonReader r) {
   m.kind = kind == "realistic" ? SensorKind::kRealistic
                                : (kind == "observer" ? SensorKind::kObserver : SensorKind::kIdeal);
   if (m.kind == SensorKind::kObserver) {
-    m.observer_bandwidth_hz = r.number("observer_bandwidth_hz", m.observer_bandwidth_hz, NumberRule::kPositive);
+    m.observer_bandwidth_hz =
+        r.number("observer_bandwidth_hz", m.observer_bandwidth_hz, NumberRule::kPositive);
   }
   if (m.kind != SensorKind::kIdeal) {
-    m.encoder_resolution_m = r.number("encoder_resolution_m", m.encoder_resolution_m, NumberRule::kNonNegative);
+    m.encoder_resolution_m =
+        r.number("encoder_resolution_m", m.encoder_resolution_m, NumberRule::kNonNegative);
     m.noise_std_m = r.number("noise_std_m", m.noise_std_m, NumberRule::kNonNegative);
-    m.velocity_filter_hz = r.number("velocity_filter_hz", m.velocity_filter_hz, NumberRule::kPositive);
+    m.velocity_filter_hz =
+        r.number("velocity_filter_hz", m.velocity_filter_hz, NumberRule::kPositive);
     m.acceleration_filter_hz =
         r.number("acceleration_filter_hz", m.acceleration_filter_hz, NumberRule::kPositive);
   }
@@ -170,9 +178,11 @@ SensorModel read_sensor(JsonReader r) {
 
 }  // namespace
 
-void apply_gains(GainVector& g, const nlohmann::json* gains, const std::string& pointer, const std::string& file) {
+void apply_gains(GainVector& g, const nlohmann::json* gains, const std::string& pointer,
+                 const std::string& file) {
   if (!gains) return;
-  if (!gains->is_object()) throw InputError(file, pointer, describe(*gains), "expected an object of gains");
+  if (!gains->is_object())
+    throw InputError(file, pointer, describe(*gains), "expected an object of gains");
   for (auto it = gains->begin(); it != gains->end(); ++it) {
     const std::string p = pointer + "/" + it.key();
     if (!it->is_number()) throw InputError(file, p, describe(*it), "expected a number");
@@ -212,8 +222,8 @@ Scenario parse_scenario(const nlohmann::json& document, const std::string& file,
   s.truth = s.nominal;
   s.trajectory = read_trajectory(r.object("trajectory"), base_dir);
   if (o.duration_s > s.trajectory->duration() + 1e-12) {
-    r.fail("duration_s", fmt::format("must not exceed the trajectory's duration {} s",
-                                     s.trajectory->duration()));
+    r.fail("duration_s",
+           fmt::format("must not exceed the trajectory's duration {} s", s.trajectory->duration()));
   }
   if (r.has("disturbances")) {
     read_disturbances(r.array("disturbances"), r.pointer("disturbances"), file, o.seed, s);
@@ -241,8 +251,8 @@ Scenario parse_scenario(const nlohmann::json& document, const std::string& file,
     o.metrics.contour = m.boolean("contour", true);
     o.metrics.contour_search.window_s =
         m.number("contour_window_s", o.metrics.contour_search.window_s, NumberRule::kPositive);
-    o.metrics.convergence_band_factor =
-        m.number("convergence_band_factor", o.metrics.convergence_band_factor, NumberRule::kPositive);
+    o.metrics.convergence_band_factor = m.number(
+        "convergence_band_factor", o.metrics.convergence_band_factor, NumberRule::kPositive);
     o.metrics.steady_state_fraction =
         m.number("steady_state_fraction", o.metrics.steady_state_fraction, NumberRule::kPositive);
     if (o.metrics.steady_state_fraction > 1.0) m.fail("steady_state_fraction", "must be in (0, 1]");
@@ -253,7 +263,8 @@ Scenario parse_scenario(const nlohmann::json& document, const std::string& file,
   o.initial_offset_m = r.numbers("initial_offset_m");
   if (!o.initial_offset_m.empty() &&
       static_cast<int>(o.initial_offset_m.size()) != s.nominal.axis_count()) {
-    r.fail("initial_offset_m", fmt::format("expected {} entries, one per axis", s.nominal.axis_count()));
+    r.fail("initial_offset_m",
+           fmt::format("expected {} entries, one per axis", s.nominal.axis_count()));
   }
 
   const nlohmann::json& controllers = r.array("controllers");
@@ -282,7 +293,8 @@ Scenario parse_scenario(const nlohmann::json& document, const std::string& file,
   }
   r.finish();
 
-  if (const std::string err = validate(o, s.truth, *s.controllers.front().controller, *s.trajectory);
+  if (const std::string err =
+          validate(o, s.truth, *s.controllers.front().controller, *s.trajectory);
       !err.empty()) {
     throw InputError(file, "", "", err);
   }

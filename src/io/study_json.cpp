@@ -1,8 +1,8 @@
 #include "io/study_json.h"
 
 #include "io/json_reader.h"
-#include "io/text_file.h"
 #include "io/scenario_json.h"
+#include "io/text_file.h"
 
 #include <fmt/format.h>
 
@@ -25,8 +25,8 @@ namespace {
 
 // Factors in expansion order (the last varies fastest). Controllers are their own kind of
 // entry; the others are partial scenarios merged into the base.
-const std::vector<std::string> kFactors = {"plants", "disturbances", "trajectories", "sensors",
-                                           "controllers", "seeds"};
+const std::vector<std::string> kFactors = {"plants",  "disturbances", "trajectories",
+                                           "sensors", "controllers",  "seeds"};
 
 struct FactorEntry {
   std::string name;
@@ -37,8 +37,8 @@ struct FactorEntry {
 // replaced.
 void merge(nlohmann::json& doc, const nlohmann::json& patch) {
   for (auto it = patch.begin(); it != patch.end(); ++it) {
-    if (it.key() == "disturbances" && doc.contains("disturbances") && doc["disturbances"].is_array() &&
-        it->is_array()) {
+    if (it.key() == "disturbances" && doc.contains("disturbances") &&
+        doc["disturbances"].is_array() && it->is_array()) {
       for (const auto& d : *it) doc["disturbances"].push_back(d);
     } else if (it->is_object() && doc.contains(it.key()) && doc[it.key()].is_object()) {
       merge(doc[it.key()], *it);
@@ -58,7 +58,8 @@ std::vector<FactorEntry> read_factor(const nlohmann::json& root, const std::stri
   }
   const nlohmann::json& list = root.at(factor);
   const std::string pointer = prefix + "/" + factor;
-  if (!list.is_array() || list.empty()) throw InputError(file, pointer, describe(list), "expected a non-empty array");
+  if (!list.is_array() || list.empty())
+    throw InputError(file, pointer, describe(list), "expected a non-empty array");
   for (std::size_t i = 0; i < list.size(); ++i) {
     const std::string p = fmt::format("{}/{}", pointer, i);
     if (factor == "seeds") {
@@ -74,14 +75,16 @@ std::vector<FactorEntry> read_factor(const nlohmann::json& root, const std::stri
     }
     FactorEntry e{list[i]["name"].get<std::string>(), list[i]};
     for (const FactorEntry& other : entries) {
-      if (other.name == e.name) throw InputError(file, p + "/name", describe(list[i]["name"]), "names must be unique");
+      if (other.name == e.name)
+        throw InputError(file, p + "/name", describe(list[i]["name"]), "names must be unique");
     }
     if (factor == "controllers") {
       e.patch = {{"controllers", nlohmann::json::array({list[i]})}};
     } else {
       e.patch.erase("name");
       if (e.patch.contains("controllers")) {
-        throw InputError(file, p + "/controllers", "", "controllers belong in the controllers factor");
+        throw InputError(file, p + "/controllers", "",
+                         "controllers belong in the controllers factor");
       }
     }
     entries.push_back(std::move(e));
@@ -94,7 +97,8 @@ std::vector<FactorEntry> read_factor(const nlohmann::json& root, const std::stri
 Study load_study(const std::string& path) {
   const nlohmann::json root = read_json_file(path);
   std::string text;
-  read_text_file(path, text);  // read_json_file above has opened it
+  if (!read_text_file(path, text))
+    throw InputError(path, "", "", "cannot read the file (missing or unreadable)");
   const std::string base_dir = std::filesystem::path(path).parent_path().string();
   StudySource source;
   source.file = path;
@@ -131,28 +135,40 @@ Study parse_study(const nlohmann::json& root, const StudySource& source) {
     const nlohmann::json& pair = r.array("pair");
     for (std::size_t i = 0; i < pair.size(); ++i) {
       const std::string p = fmt::format("{}/pair/{}", prefix, i);
-      if (!pair[i].is_string() || std::find(kFactors.begin(), kFactors.end(), pair[i].get<std::string>()) == kFactors.end()) {
-        throw InputError(path, p, describe(pair[i]), fmt::format("expected one of: {}", fmt::join(kFactors, ", ")));
+      if (!pair[i].is_string() || std::find(kFactors.begin(), kFactors.end(),
+                                            pair[i].get<std::string>()) == kFactors.end()) {
+        throw InputError(path, p, describe(pair[i]),
+                         fmt::format("expected one of: {}", fmt::join(kFactors, ", ")));
       }
       paired.push_back(pair[i].get<std::string>());
     }
     if (paired.size() < 2) r.fail("pair", "list at least two factors to pair");
     std::size_t length = 0;
     for (const std::string& f : paired) {
-      const std::size_t n = entries[static_cast<std::size_t>(std::find(kFactors.begin(), kFactors.end(), f) - kFactors.begin())].size();
+      const std::size_t n =
+          entries[static_cast<std::size_t>(std::find(kFactors.begin(), kFactors.end(), f) -
+                                           kFactors.begin())]
+              .size();
       if (length == 0) length = n;
-      if (n != length) r.fail("pair", fmt::format("paired factors must have equal lengths ({} has {}, expected {})", f, n, length));
+      if (n != length)
+        r.fail("pair",
+               fmt::format("paired factors must have equal lengths ({} has {}, expected {})", f, n,
+                           length));
     }
   }
   std::vector<nlohmann::json> excludes;
   if (r.has("exclude")) {
     const nlohmann::json& ex = r.array("exclude");
     for (std::size_t i = 0; i < ex.size(); ++i) {
-      if (!ex[i].is_object()) throw InputError(path, fmt::format("{}/exclude/{}", prefix, i), describe(ex[i]), "expected an object of factor: name");
+      if (!ex[i].is_object())
+        throw InputError(path, fmt::format("{}/exclude/{}", prefix, i), describe(ex[i]),
+                         "expected an object of factor: name");
       for (auto it = ex[i].begin(); it != ex[i].end(); ++it) {
-        if (std::find(kFactors.begin(), kFactors.end(), it.key()) == kFactors.end() || !it->is_string()) {
-          throw InputError(path, fmt::format("{}/exclude/{}/{}", prefix, i, it.key()), describe(*it),
-                           fmt::format("expected a factor ({}) with an entry name", fmt::join(kFactors, ", ")));
+        if (std::find(kFactors.begin(), kFactors.end(), it.key()) == kFactors.end() ||
+            !it->is_string()) {
+          throw InputError(
+              path, fmt::format("{}/exclude/{}/{}", prefix, i, it.key()), describe(*it),
+              fmt::format("expected a factor ({}) with an entry name", fmt::join(kFactors, ", ")));
         }
       }
       excludes.push_back(ex[i]);
@@ -207,21 +223,26 @@ Study parse_study(const nlohmann::json& root, const StudySource& source) {
     if (excluded) continue;
     job.index = static_cast<int>(study.jobs.size());
     std::string label;
-    for (const auto& [factor, name] : job.labels) label += (label.empty() ? "" : ", ") + factor + "=" + name;
+    for (const auto& [factor, name] : job.labels)
+      label += (label.empty() ? "" : ", ") + factor + "=" + name;
     doc["name"] = fmt::format("{}_job{}", study.name, job.index);
     doc["description"] = label;
-    if (doc.contains("trajectory") && doc["trajectory"].is_object() && doc["trajectory"].value("kind", "") == "csv" &&
-        doc["trajectory"].contains("file") && doc["trajectory"]["file"].is_string()) {
+    if (doc.contains("trajectory") && doc["trajectory"].is_object() &&
+        doc["trajectory"].value("kind", "") == "csv" && doc["trajectory"].contains("file") &&
+        doc["trajectory"]["file"].is_string()) {
       // Make the job document runnable from anywhere: user-path files relative to the study.
       std::filesystem::path file = doc["trajectory"]["file"].get<std::string>();
-      if (file.is_relative()) doc["trajectory"]["file"] = (std::filesystem::absolute(base_dir) / file).lexically_normal().string();
+      if (file.is_relative())
+        doc["trajectory"]["file"] =
+            (std::filesystem::absolute(base_dir) / file).lexically_normal().string();
     }
     const std::string where = fmt::format("{} (job {}: {})", path, job.index, label);
     job.scenario = parse_scenario(doc, where, base_dir);
     job.document = doc.dump();
     study.jobs.push_back(std::move(job));
   }
-  if (study.jobs.empty()) throw InputError(path, prefix + "/exclude", "", "every job of the study is excluded");
+  if (study.jobs.empty())
+    throw InputError(path, prefix + "/exclude", "", "every job of the study is excluded");
   study.factors = kFactors;
   for (const std::string& f : kFactors) {
     if (f != "plants" && f != "seeds") study.group_factors.push_back(f);

@@ -1,18 +1,30 @@
 #include "io/text_file.h"
 
 #include <fstream>
+#include <iterator>
 
 namespace feedtune {
 
 bool read_text_file(const std::string& path, std::string& text) {
-  std::ifstream in(path, std::ios::binary | std::ios::ate);
+  std::ifstream in(path, std::ios::binary);
   if (!in) return false;
-  const std::streamoff size = in.tellg();
-  if (size < 0) return false;
-  text.resize(static_cast<std::size_t>(size));
-  in.seekg(0);
-  in.read(text.data(), static_cast<std::streamsize>(size));
-  return static_cast<std::streamoff>(in.gcount()) == size;
+  text.clear();
+  // A regular file: its size, and one read. A pipe (or /dev/stdin) has no size: then, and for
+  // anything beyond the size (a file that grew), read to the end in chunks.
+  in.seekg(0, std::ios::end);
+  const std::streamoff size = in ? static_cast<std::streamoff>(in.tellg()) : -1;
+  if (size > 0) {
+    in.seekg(0);
+    text.resize(static_cast<std::size_t>(size));
+    in.read(text.data(), static_cast<std::streamsize>(size));
+    text.resize(static_cast<std::size_t>(in.gcount()));
+  } else {
+    in.clear();
+    in.seekg(0);  // a no-op failure on a pipe, which is at its start anyway
+  }
+  in.clear();
+  text.append(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  return !in.bad();
 }
 
 }  // namespace feedtune

@@ -7,6 +7,6 @@
 namespace feedtune {
 
 /// The whole file at `path` in `text`; false when it cannot be opened or read.
-bool read_text_file(const std::string& path, std::string& text);
+[[nodiscard]] bool read_text_file(const std::string& path, std::string& text);
 
 }  // namespace feedtune

@@ -685,6 +685,24 @@ class IdentifyGantryReportTest(ReportFolderChecks, unittest.TestCase):
         self.assert_on_page("Rerun feedtune identify-gantry", text)
         self.assert_on_page("Ceres Solver Report", text)
 
+    def test_machine_log_layout_with_currents_and_a_loss(self):
+        # Results of a machine log (identify-gantry's log format options): encoder counts, ms, motor
+        # currents with force constants, a Cauchy loss. The format block is the writer's
+        # (log_format_json) for such a log.
+        def change(doc):
+            doc["log_format"].update(time_column="time_ms", seconds_per_time_unit=1e-3, position_unit="counts",
+                                     encoder_resolution_m=5e-7)
+            for axis, name, constant in (("x1", "1", 20.0), ("x2", "2", 20.0), ("y", "_y", 12.5)):
+                entry = next(a for a in doc["log_format"]["axes"] if a["axis"] == axis)
+                entry.pop("force_column")
+                entry.update(position_column=f"enc{name}", current_column=f"iq{name}",
+                             force_constant_n_per_a=constant)
+            doc["options"].update(loss="cauchy", loss_threshold=0.0)
+        text = self.report_variant("identify_gantry_machine", change, expected_identify_images)
+        for needle in ("x1: enc1, iq1 x 20 N/A", "y: enc_y, iq_y x 12.5 N/A", "counts of 5e-07 m", "time_ms",
+                       "<td>cauchy</td>"):
+            self.assert_on_page(needle, text)
+
     def test_parameter_at_its_bound_and_no_covariance(self):
         # The equation error's flexure damping at its lower bound (interval [0, value + t se]),
         # its covariance not available (no correlation matrix) and its solver not converged.

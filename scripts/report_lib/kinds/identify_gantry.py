@@ -109,9 +109,20 @@ def _log_format(root):
         carriages = [(c.expect("object").text("axis"), c) for c in f.get("axes", "array").items()]
     else:
         carriages = f.get("carriages", "object").members() if f.has("carriages") else []
-    columns = "; ".join(f"{name}: {c.expect('object').text('position_column')}, {c.text('force_column')}"
+    def force(c):
+        # A force column, or a motor current times its force constant (--current-column).
+        if c.has("current_column"):
+            return f"{c.text('current_column')} x {c.num('force_constant_n_per_a'):g} N/A"
+        return c.text("force_column")
+
+    columns = "; ".join(f"{name}: {c.expect('object').text('position_column')}, {force(c)}"
                         for name, c in carriages)
-    return [("time column", f.text("time_column", "")), ("interval tolerance", f.opt_num("interval_tolerance")),
+    unit = f.text("position_unit", "m")
+    if unit == "counts":
+        unit = f"counts of {f.num('encoder_resolution_m'):g} m"
+    return [("time column", f.text("time_column", "")),
+            ("seconds per time unit", f.opt_num("seconds_per_time_unit")), ("position unit", unit),
+            ("interval tolerance", f.opt_num("interval_tolerance")),
             ("minimum samples", f.value.get("minimum_samples")), ("position, force columns", columns)]
 
 
@@ -121,6 +132,7 @@ def _options(root):
     sim = opts.opt("simulation_error", "object")
     masses = opts.opt("estimate_masses", "bool")
     return {"estimator option": ic.estimator_label(opts.text("estimator", "")),
+            "robust loss": opts.text("loss", "none"), "loss threshold (0: default)": opts.opt_num("loss_threshold"),
             "estimate masses": masses.value if masses else None,
             "RK4 substeps per sample": opts.value.get("substeps"), "confidence": opts.num("confidence"),
             "equation error filter [Hz]": eq.opt_num("filter_cutoff_hz") if eq else math.nan,
