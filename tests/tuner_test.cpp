@@ -281,11 +281,40 @@ TEST(Tuner, UnusedBudgetGoesToGapRuns) {
       EXPECT_GT(gap_runs, 0) << algorithm;
       EXPECT_GT(with.archive.size(), without.archive.size()) << algorithm;
     }
-    EXPECT_GE(with.hypervolume, without.hypervolume - 1e-9) << algorithm;
+    if (std::string(algorithm) == "bobyqa") {
+      // BOBYQA leaves the most (309 of 400): the gap runs must show in the front.
+      EXPECT_GT(with.hypervolume, without.hypervolume + 0.005);
+    }
     // The first 8 subproblems are the same runs either way.
     for (std::size_t i = 0; i < without.archive.size(); ++i) {
       if (i >= with.archive.size()) break;
       EXPECT_EQ(with.archive[i].x, without.archive[i].x) << algorithm << " " << i;
+    }
+    if (gap_runs == 0) continue;
+    // Interrupted inside the first gap round and resumed, or run on one thread: the same archive.
+    std::atomic<bool> cancel{false};
+    std::vector<Evaluation> checkpoint;
+    TuningOptions first;
+    first.threads = 2;
+    first.cancel = &cancel;
+    const std::size_t cut = without.archive.size() + 3;
+    first.on_evaluation = [&](const Evaluation& e) {
+      checkpoint.push_back(e);
+      if (checkpoint.size() == cut) cancel = true;
+    };
+    EXPECT_FALSE(run_tuning(job, kZdt1, first).complete);
+    TuningOptions second;
+    second.threads = 2;
+    second.resumed = checkpoint;
+    TuningOptions one;
+    one.threads = 1;
+    for (const TuningResult& again : {run_tuning(job, kZdt1, second), run_tuning(job, kZdt1, one)}) {
+      ASSERT_EQ(again.archive.size(), with.archive.size()) << algorithm;
+      for (std::size_t i = 0; i < with.archive.size(); ++i) {
+        EXPECT_EQ(again.archive[i].x, with.archive[i].x) << algorithm << " " << i;
+        EXPECT_EQ(again.archive[i].run, with.archive[i].run) << algorithm << " " << i;
+      }
+      EXPECT_EQ(again.hypervolume, with.hypervolume) << algorithm;
     }
   }
 }

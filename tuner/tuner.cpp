@@ -305,8 +305,14 @@ std::vector<double> gap_positions(const std::vector<Evaluation>& archive, const 
     if (std::isfinite(length) && length > 0.0) gaps.push_back({length, gap_position(kind, a, b)});
   }
   std::stable_sort(gaps.begin(), gaps.end(), [](const Gap& x, const Gap& y) { return x.length > y.length; });
+  // Two gaps can ask for the same t (weighted sums see only a gap's slope; epsilon bounds
+  // clamp): the run would be the same run twice.
   std::vector<double> t;
-  for (std::size_t i = 0; i < gaps.size() && static_cast<int>(i) < count; ++i) t.push_back(gaps[i].t);
+  for (const Gap& g : gaps) {
+    if (static_cast<int>(t.size()) >= count) break;
+    const bool repeated = std::any_of(t.begin(), t.end(), [&](double u) { return std::abs(u - g.t) < 1e-9; });
+    if (!repeated) t.push_back(g.t);
+  }
   return t;
 }
 
@@ -435,6 +441,7 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate, 
         drivers.push_back(std::make_unique<RunDriver>(shared, result.runs[a + 1], sub, reference_x));
       }
       run_phase(drivers);
+      drivers.clear();  // they refer into result.runs, which grows below
 
       // Scalarised runs at positions t, warm-started from the archive point best for each,
       // in parallel; `role` names them.

@@ -8,6 +8,10 @@
 //              position t in (0, 1) along the front, in objectives normalised to [0, 1] by the
 //              phase-1 archive (ideal = best of each objective, nadir = the front's worst).
 //              Each starts from the archive point that is best for its own subproblem.
+//   gap runs   (search.reuse_budget) what the runs left unused (a local search stops at its
+//              tolerance), in up to 4 rounds of at most max(1, front_points - 2) runs, each
+//              of at least 2n + 2 evaluations: scalarised runs aimed at the largest gaps
+//              between neighbours of the front so far, started like phase 2's.
 //   random     (algorithm "random") all evaluations are independent uniform samples, in
 //              parallel; the yardstick the NLopt searches must beat.
 // The front is the non-dominated set of the whole feasible archive, not the runs' optima.
