@@ -358,10 +358,10 @@ TEST(GantryIdentification, NinetyFivePercentIntervalsCoverTheTruth) {
 //   Cauchy         8.4% (equation), 0.22% (simulation); flexure within 1%
 TEST(GantryIdentification, AnOutlierBurstBiasesLeastSquaresAndTheCauchyLossRejectsIt) {
   constexpr double kLeastSquaresBias = 0.3;  // worst friction parameter, at least
-  constexpr double kHuberReduction = 0.5;    // Huber's worst at most this fraction of it
+  constexpr double kLossReduction = 0.5;    // either loss's worst at most this fraction of it
   constexpr double kYTolerance = 1e-3;       // y's frictions with either loss
   constexpr double kCauchyTolerance = 0.01;  // the Cauchy simulation error, every friction
-  constexpr double kCauchyFlexureTolerance = 0.05;
+  constexpr double kCauchyFlexureTolerance = 0.02;
   MotionLog log =
       motion_log(run_logged({kSanitized ? 0.25 : 0.65, 0.0, 1, 1, 1, 0, 1}), "burst.csv");
   const std::size_t n = log.axes[0].position_m.size();
@@ -403,9 +403,10 @@ TEST(GantryIdentification, AnOutlierBurstBiasesLeastSquaresAndTheCauchyLossRejec
       if (kSanitized) continue;
       for (int i : {kGantryViscousY, kGantryCoulombY})
         EXPECT_LT(std::abs(relative_error(e, i)), kYTolerance) << gantry_parameter_name(i);
-      if (loss == RobustLoss::kHuber) {
-        EXPECT_LT(worst(e), kHuberReduction * worst(ls.estimators[k]));
-      } else if (e.estimator == Estimator::kSimulationError) {
+      // Either loss at least halves least squares' worst error; Cauchy's simulation error
+      // removes it.
+      EXPECT_LT(worst(e), kLossReduction * worst(ls.estimators[k]));
+      if (loss == RobustLoss::kCauchy && e.estimator == Estimator::kSimulationError) {
         EXPECT_LT(worst(e), kCauchyTolerance);
         for (int i : {kGantryFlexureStiffness, kGantryFlexureDamping}) {
           EXPECT_LT(std::abs(relative_error(e, i)), kCauchyFlexureTolerance)
