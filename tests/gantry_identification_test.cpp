@@ -23,6 +23,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <random>
 #include <set>
 
 namespace feedtune {
@@ -289,23 +290,114 @@ TEST(GantryIdentification, BothEstimatorsRecoverTheFrictionAndTheFlexure) {
   EXPECT_DOUBLE_EQ(p.mu_ky, s.result().parameter(kGantryViscousY).value);
 }
 
+/// Errors of an estimator's coulomb1, coulomb2 and coulomb1 - coulomb2 over logs, beside their
+/// reported (sandwich) and white-noise standard errors: whether intervals miss from bias (the
+/// mean error against its standard error) or from width (the spread of the errors against the
+/// root-mean-square reported standard error; above 1 the intervals are too narrow).
+class CarriageCoulombErrors {
+ public:
+  static constexpr int kDifference = 2;
+  static constexpr const char* kNames[3] = {"coulomb1", "coulomb2", "coulomb1 - coulomb2"};
+
+  void add(const GantryEstimatorResult& r) {
+    const ParameterEstimate& a = r.parameter(kGantryCoulomb1);
+    const ParameterEstimate& b = r.parameter(kGantryCoulomb2);
+    const double rho = r.covariance.correlation[kGantryCoulomb1][kGantryCoulomb2];
+    const double t1 = truth(kGantryCoulomb1), t2 = truth(kGantryCoulomb2);
+    const auto difference_se = [&](double s1, double s2) {
+      return std::sqrt(std::max(0.0, s1 * s1 + s2 * s2 - 2.0 * rho * s1 * s2));
+    };
+    push(0, a.value - t1, a.standard_error, a.standard_error_white, a.lower <= t1 && t1 <= a.upper);
+    push(1, b.value - t2, b.standard_error, b.standard_error_white, b.lower <= t2 && t2 <= b.upper);
+    // The white correlation is not reported: the difference's white error uses the sandwich's.
+    const double e = a.value - b.value - (t1 - t2),
+                 se = difference_se(a.standard_error, b.standard_error);
+    push(kDifference, e, se, difference_se(a.standard_error_white, b.standard_error_white),
+         std::abs(e) <= r.covariance.quantile * se);
+  }
+  int logs() const { return static_cast<int>(error_[0].size()); }
+  double last_error(int i) const { return error_[static_cast<std::size_t>(i)].back(); }
+  double last_standard_error(int i) const { return se_[static_cast<std::size_t>(i)].back(); }
+  double mean_error(int i) const { return mean(error_[static_cast<std::size_t>(i)]); }
+  double standard_error_of_mean(int i) const { return spread(i) / std::sqrt(logs()); }
+  /// Sample standard deviation of the errors about their mean.
+  double spread(int i) const {
+    const std::vector<double>& e = error_[static_cast<std::size_t>(i)];
+    const double m = mean(e);
+    double ss = 0.0;
+    for (const double v : e) ss += (v - m) * (v - m);
+    return std::sqrt(ss / std::max(1, logs() - 1));
+  }
+  double rms_standard_error(int i) const { return rms(se_[static_cast<std::size_t>(i)]); }
+  double rms_standard_error_white(int i) const { return rms(white_[static_cast<std::size_t>(i)]); }
+  double width_ratio(int i) const { return spread(i) / rms_standard_error(i); }
+  int covered(int i) const { return covered_[static_cast<std::size_t>(i)]; }
+  std::string summary(int i) const {
+    return fmt::format(
+        "{}: mean error {:+.5f} N (standard error of the mean {:.5f}), spread {:.5f} N, reported "
+        "standard error {:.5f} N (spread / reported {:.2f}; white {:.5f}), covered {}/{}",
+        kNames[i], mean_error(i), standard_error_of_mean(i), spread(i), rms_standard_error(i),
+        width_ratio(i), rms_standard_error_white(i), covered(i), logs());
+  }
+
+ private:
+  void push(int i, double error, double se, double white, bool inside) {
+    const auto u = static_cast<std::size_t>(i);
+    error_[u].push_back(error);
+    se_[u].push_back(se);
+    white_[u].push_back(white);
+    covered_[u] += inside ? 1 : 0;
+  }
+  static double mean(const std::vector<double>& v) {
+    double sum = 0.0;
+    for (const double x : v) sum += x;
+    return v.empty() ? 0.0 : sum / static_cast<double>(v.size());
+  }
+  static double rms(const std::vector<double>& v) {
+    double sum = 0.0;
+    for (const double x : v) sum += x * x;
+    return v.empty() ? 0.0 : std::sqrt(sum / static_cast<double>(v.size()));
+  }
+  std::array<std::vector<double>, 3> error_, se_, white_;
+  std::array<int, 3> covered_{};
+};
+
 // Coverage on 10 seeded 1 um-noise logs, each 0.65 s (the ramp-in and the first reversal of
 // each axis), to keep the suite quick. Required: the truth inside the 95% interval for at least
 // 8 of 10 (a correct 95% interval does that with probability 0.99). Two known exceptions,
 // measured and printed, not hidden: the equation error's flexure intervals (its flexure
 // estimates are biased, see above), and the simulation error's per-carriage Coulomb frictions
-// L1, L2 of the X carriages: their sum is well covered, but their difference shows only through
-// the twist at the reversals, where the tanh friction (v_s = 1e-5 m/s) is far from linear, and
-// the linearised intervals are about 30% too narrow there (15/20 and 16/20 on 20 logs of
-// 1.25 s). For those two the test requires 6 of 10. To halve the cost, these logs are simulated
-// and identified with one RK4 step per sample instead of the scenario's two (consistent, and
-// stable: the stiffest mode, the end effector's tanh friction, has lambda h = 2.7 < 2.79).
+// L1, L2 of the X carriages, 7/10 each on these seeds; for those two the test requires 6 of 10.
+// What the 7/10 is (the disabled tests below print the numbers; README "Gantry"):
+// - One event, not two: L1 and L2 correlate -0.997 (X fixes their sum, covered 10/10), so both
+//   miss where L1 - L2 misses: seeds 1, 2 and 4, each at 2.2 standard errors.
+// - Not bias: over seeds 1-80 the mean error of L1 - L2 is +0.00007 N, standard error 0.00044 N.
+// - Not the blocks: the residuals are white (correlation length 1 sample, 6501 blocks of 2).
+//   Longer batch-means blocks (64 to 4000 samples) or Bartlett kernels (64 to 2000 lags) give
+//   equal or smaller standard errors, never larger; a leverage (HC3) correction changes them by
+//   0.05%, and the Satterthwaite degrees of freedom of L1 - L2's variance are over 2000. The
+//   difference is not seen only at the reversals either: 90% of its influence lies in half the
+//   log's samples.
+// - Not the linearised covariance (bread, profiled segment states, defect weights): with seed
+//   1's forces and true positions held and fresh noise, the spread of L1 - L2 is 0.83 of the
+//   reported standard error (the 33 of 40 draws whose fit converged in 30 iterations).
+// - Width, mildly: over seeds 1-80 the spread is 1.12 of the reported standard error (1.20,
+//   1.25, 1.09, 0.86 per 20 seeds; covered 75/80 and 73/80), on the 10 seeds here 1.36. Not
+//   peculiar to L1, L2: the root-mean-square error over the standard error is 1.16, 1.15, 1.07,
+//   1.12, 1.11, 1.08, 0.95, 1.02 for mu_k1, mu_k2, mu_ky, L1, L2, Ly, k_tau, mu_tau. The likely
+//   cause is the closed loop: each log's forces respond to its own encoder noise within the
+//   sample, which a covariance conditional on the logged forces does not see. No correction of
+//   the sandwich earns 8/10 without inflating it by a fitted factor, so the requirement stays.
+// To halve the cost, these logs are simulated and identified with one RK4 step per sample
+// instead of the scenario's two (consistent, and stable: the stiffest mode, the end effector's
+// tanh friction, has lambda h = 2.7 < 2.79).
 TEST(GantryIdentification, NinetyFivePercentIntervalsCoverTheTruth) {
   constexpr int kLogs = kSanitized ? 1 : 10;
   constexpr int kRequired = 8;
   constexpr int kRequiredCarriageCoulomb = 6;
   int inside[2][kGantryFrictionParameters] = {};
   int damping_at_bound[2] = {};
+  CarriageCoulombErrors coulomb_errors;
   for (int seed = 1; seed <= kLogs; ++seed) {
     const MotionLog log = motion_log(
         run_logged({kSanitized ? 0.25 : 0.65, 1e-6, static_cast<std::uint64_t>(seed), 1, 1, 0, 1}),
@@ -322,7 +414,11 @@ TEST(GantryIdentification, NinetyFivePercentIntervalsCoverTheTruth) {
         const ParameterEstimate& p = r.parameter(i);
         if (p.lower <= truth(i) && truth(i) <= p.upper) ++inside[e][i];
       }
+      if (r.estimator == Estimator::kSimulationError) coulomb_errors.add(r);
     }
+  }
+  if (coulomb_errors.logs() > 0) {
+    fmt::print("simulation_error {}\n", coulomb_errors.summary(CarriageCoulombErrors::kDifference));
   }
   for (std::size_t e = 0; e < (kSanitized ? 1u : 2u); ++e) {
     const bool simulation = e == 1;
@@ -341,6 +437,99 @@ TEST(GantryIdentification, NinetyFivePercentIntervalsCoverTheTruth) {
           << (simulation ? "simulation error, " : "equation error, ") << gantry_parameter_name(i);
     }
   }
+}
+
+// Measurements behind the comment above, too slow for the suite (2 and 1.7 minutes on the
+// 2-core machine, 2-5 minutes when it is busy); they print, and assert nothing. Run them with
+//   build/tests/feedtune_tests --gtest_also_run_disabled_tests
+//       --gtest_filter='GantryIdentification.DISABLED_CarriageCoulomb*'
+// (1) The coverage test's logs over 80 seeds: bias or width, per 20 seeds and over all.
+TEST(GantryIdentification, DISABLED_CarriageCoulombErrorsAgainstStandardErrorsOver80Seeds) {
+  constexpr int kSeeds = 80, kGroup = 20;
+  CarriageCoulombErrors all, group;
+  // Every parameter's root-mean-square error over its reported standard error (1 if right).
+  std::array<double, kGantryFrictionParameters> squared_z{};
+  for (int seed = 1; seed <= kSeeds; ++seed) {
+    const MotionLog log = motion_log(
+        run_logged({0.65, 1e-6, static_cast<std::uint64_t>(seed), 1, 1, 0, 1}), "noisy.csv");
+    GantryIdentificationOptions o = test_options();
+    o.substeps = 1;
+    const GantryIdentificationSummary s = identify_gantry({log}, {}, o);
+    const GantryEstimatorResult& r = s.result();
+    all.add(r);
+    group.add(r);
+    for (int i = 0; i < kGantryFrictionParameters; ++i) {
+      const ParameterEstimate& p = r.parameter(i);
+      squared_z[static_cast<std::size_t>(i)] +=
+          std::pow((p.value - truth(i)) / p.standard_error, 2) / kSeeds;
+    }
+    fmt::print(
+        "seed {}: coulomb1 - coulomb2 error {:+.5f} N, standard error {:.5f} N; blocks {} of "
+        "{} samples (correlation length {:.3g}), t {:.3f}\n",
+        seed, all.last_error(CarriageCoulombErrors::kDifference),
+        all.last_standard_error(CarriageCoulombErrors::kDifference), r.covariance.blocks,
+        r.covariance.block_length, r.covariance.correlation_length, r.covariance.quantile);
+    if (seed % kGroup == 0) {
+      fmt::print("seeds {}-{}: {}\n", seed - kGroup + 1, seed,
+                 group.summary(CarriageCoulombErrors::kDifference));
+      group = CarriageCoulombErrors{};
+    }
+  }
+  for (int i = 0; i < 3; ++i) fmt::print("seeds 1-{}: {}\n", kSeeds, all.summary(i));
+  fmt::print("seeds 1-{}: root-mean-square error / reported standard error:", kSeeds);
+  for (int i = 0; i < kGantryFrictionParameters; ++i) {
+    fmt::print(" {} {:.2f}", gantry_parameter_name(i),
+               std::sqrt(squared_z[static_cast<std::size_t>(i)]));
+  }
+  fmt::print("\n");
+}
+
+// (2) The design held: seed 1's forces and true carriage positions, 40 fresh draws of the
+// encoder noise (1 um, then the 0.5 um quantisation). The spread against the reported standard
+// error for a fixed design tests the linearised covariance itself (bread, segment states,
+// defects), apart from the closed loop that shapes each log's forces from its own noise.
+TEST(GantryIdentification, DISABLED_CarriageCoulombErrorsAgainstStandardErrorsFixedDesign) {
+  constexpr int kDraws = 40;
+  const GantryRun run = run_logged({0.65, 1e-6, 1, 1, 1, 0, 1});
+  const MotionLog recorded = motion_log(run, "noisy.csv");
+  const GantryParameters plant = identification_scenario().plant;
+  std::vector<Eigen::Vector3d> carriages;
+  for (int row = 0; row < run.log.rows(); ++row) {
+    const Eigen::Vector3d q(value(run.log, row, "q_X"), value(run.log, row, "q_Theta"),
+                            value(run.log, row, "q_Y"));
+    carriages.push_back(gantry_carriages<double>(plant, q));
+  }
+  std::mt19937_64 engine(12346);
+  std::normal_distribution<double> unit_noise(0.0, 1.0);
+  CarriageCoulombErrors all, flagged_left_out;
+  for (int draw = 0; draw < kDraws; ++draw) {
+    MotionLog log = recorded;
+    for (std::size_t c = 0; c < 3; ++c) {
+      for (std::size_t k = 0; k < log.axes[c].position_m.size(); ++k) {
+        const double x = carriages[k][static_cast<Eigen::Index>(c)] + 1e-6 * unit_noise(engine);
+        log.axes[c].position_m[k] = kResolution * std::round(x / kResolution);
+      }
+    }
+    GantryIdentificationOptions o = test_options();
+    o.substeps = 1;
+    const GantryIdentificationSummary s = identify_gantry({log}, {}, o);
+    const GantryEstimatorResult& r = s.result();
+    const bool flagged =
+        !r.solver.converged || std::any_of(r.parameters.begin(), r.parameters.end(),
+                                           [](const ParameterEstimate& p) { return p.fixed; });
+    all.add(r);
+    if (!flagged) flagged_left_out.add(r);
+    fmt::print("draw {}: coulomb1 - coulomb2 error {:+.5f} N, standard error {:.5f} N{}\n", draw,
+               all.last_error(CarriageCoulombErrors::kDifference),
+               all.last_standard_error(CarriageCoulombErrors::kDifference),
+               flagged ? fmt::format(" (flagged: {}, {} iterations)", r.solver.termination,
+                                     r.solver.iterations)
+                       : "");
+  }
+  fmt::print("fixed design, all {} draws: {}\n", all.logs(),
+             all.summary(CarriageCoulombErrors::kDifference));
+  fmt::print("fixed design, the {} unflagged draws: {}\n", flagged_left_out.logs(),
+             flagged_left_out.summary(CarriageCoulombErrors::kDifference));
 }
 
 // A log on which the gantry stands still identifies nothing: an error that says why (the
