@@ -1,6 +1,9 @@
 #include "identification/estimation_support.h"
 
+#include <algorithm>
 #include <cmath>
+
+#include "identification/statistics.h"
 
 namespace feedtune {
 
@@ -47,6 +50,46 @@ void solve_with_loss(ceres::Problem& problem, const ceres::Solver::Options& opti
   rescale();
   ceres::Solve(options, &problem, &summary);
   record_solve(summary, report, false);
+}
+
+int batch_block_length(double correlation_length, int total_samples, int minimum) {
+  return std::max(minimum, std::min(static_cast<int>(std::ceil(2.0 * correlation_length)),
+                                    std::max(1, total_samples / 20)));
+}
+
+BatchMeans batch_means(const std::vector<Eigen::MatrixXd>& psi,
+                       const std::vector<std::vector<char>>& has_data, int block, int p) {
+  BatchMeans out;
+  out.meat = Eigen::MatrixXd::Zero(p, p);
+  for (std::size_t l = 0; l < psi.size(); ++l) {
+    const auto n = static_cast<int>(psi[l].cols());
+    const std::vector<char>& data = has_data[l];
+    for (int start = 0; start < n; start += block) {
+      const int len = std::min(block, n - start);
+      if (std::none_of(data.begin() + start, data.begin() + start + len,
+                       [](char v) { return v != 0; }))
+        continue;
+      const Eigen::VectorXd s = psi[l].middleCols(start, len).topRows(p).rowwise().sum();
+      out.meat += s * s.transpose();
+      ++out.blocks;
+    }
+  }
+  return out;
+}
+
+void set_covariance(CovarianceReport& report, const Eigen::MatrixXd& covariance, int blocks,
+                    double confidence) {
+  const auto p = static_cast<std::size_t>(covariance.rows());
+  report.available = true;
+  report.quantile = student_t_quantile(confidence, blocks - 1);
+  report.correlation.assign(p, std::vector<double>(p, 0.0));
+  for (Eigen::Index i = 0; i < covariance.rows(); ++i) {
+    for (Eigen::Index j = 0; j < covariance.cols(); ++j) {
+      const double denom = std::sqrt(covariance(i, i) * covariance(j, j));
+      report.correlation[static_cast<std::size_t>(i)][static_cast<std::size_t>(j)] =
+          denom > 0.0 ? covariance(i, j) / denom : (i == j ? 1.0 : 0.0);
+    }
+  }
 }
 
 int segment_samples(double segment_s, double sample_time_s) {

@@ -7,6 +7,7 @@
 #include "identification/identify.h"
 
 #include <ceres/ceres.h>
+#include <Eigen/Dense>
 
 #include <algorithm>
 #include <array>
@@ -67,6 +68,31 @@ void record_solve(const ceres::Solver::Summary& summary, SolverReport& report, b
 /// the first scales come from a least-squares start, inflated by what the loss discounts.
 void solve_with_loss(ceres::Problem& problem, const ceres::Solver::Options& options,
                      RobustLoss loss, const std::function<void()>& rescale, SolverReport& report);
+
+// ---------------------------------------------------------------------------------------
+// The batch-means sandwich (README, "Uncertainty"): each residual's influence on theta summed
+// over blocks of samples longer than the residuals' correlation length.
+
+/// Block length of the batch means [samples]: twice the correlation length, at most a twentieth
+/// of the data, never below `minimum`.
+int batch_block_length(double correlation_length, int total_samples, int minimum);
+
+/// Sum over blocks of s s', s the influence summed over one block, and the number of blocks.
+struct BatchMeans {
+  Eigen::MatrixXd meat;
+  int blocks = 0;
+};
+
+/// Batch means of the influences `psi` (per log, at least p rows x samples; the first p rows
+/// are used): each log cut into consecutive blocks of `block` samples, a block counting when one
+/// of its samples holds data (`has_data` per log and sample).
+BatchMeans batch_means(const std::vector<Eigen::MatrixXd>& psi,
+                       const std::vector<std::vector<char>>& has_data, int block, int p);
+
+/// Marks `report` available with a covariance from `blocks` blocks: the Student-t quantile of
+/// `confidence` with blocks - 1 degrees of freedom and the correlation matrix.
+void set_covariance(CovarianceReport& report, const Eigen::MatrixXd& covariance, int blocks,
+                    double confidence);
 
 /// Samples per multiple-shooting segment of `segment_s` seconds at `sample_time_s` (at least 10).
 int segment_samples(double segment_s, double sample_time_s);

@@ -505,47 +505,28 @@ CovarianceResult sandwich(const CovarianceInput& in) {
   int total_samples = 0;
   for (const Channels& r : in.raw) total_samples += static_cast<int>(r[0].size());
   const double lc = correlation_length(in.raw, in.present, std::max(1, total_samples / 50));
-  const int block = std::max(in.minimum_block, std::min(static_cast<int>(std::ceil(2.0 * lc)),
-                                                        std::max(1, total_samples / 20)));
-  Eigen::MatrixXd meat = Eigen::MatrixXd::Zero(p, p);
-  int blocks = 0;
+  const int block = batch_block_length(lc, total_samples, in.minimum_block);
+  // A sample holds data when any carriage's residual is present there.
+  std::vector<std::vector<char>> has_data(psi.size());
   for (std::size_t l = 0; l < psi.size(); ++l) {
-    const auto n = static_cast<int>(psi[l].cols());
-    for (int start = 0; start < n; start += block) {
-      const int len = std::min(block, n - start);
-      bool any = false;
-      for (std::size_t c = 0; c < 3 && !any; ++c) {
-        const auto& m = in.present[l][c];
-        any =
-            std::any_of(m.begin() + start, m.begin() + start + len, [](char v) { return v != 0; });
-      }
-      if (!any) continue;
-      const Eigen::VectorXd s = psi[l].middleCols(start, len).rowwise().sum();
-      meat += s * s.transpose();
-      ++blocks;
+    has_data[l].assign(static_cast<std::size_t>(psi[l].cols()), 0);
+    for (const auto& channel : in.present[l]) {
+      for (std::size_t k = 0; k < channel.size() && k < has_data[l].size(); ++k)
+        has_data[l][k] = static_cast<char>(has_data[l][k] | channel[k]);
     }
   }
+  const BatchMeans means = batch_means(psi, has_data, block, p);
   out.report.correlation_length = lc;
   out.report.block_length = block;
-  out.report.blocks = blocks;
-  if (blocks < 2) {
+  out.report.blocks = means.blocks;
+  if (means.blocks < 2) {
     out.report.message = "too few samples for the covariance";
     return out;
   }
-  out.covariance = meat;
+  out.covariance = means.meat;
   const double dof = std::max(1, outputs - in.free_parameters);
   out.covariance_white = unit_sum * (sum_squares / dof);
-  out.report.available = true;
-  out.report.quantile = student_t_quantile(in.confidence, blocks - 1);
-  out.report.correlation.assign(static_cast<std::size_t>(p),
-                                std::vector<double>(static_cast<std::size_t>(p), 0.0));
-  for (int i = 0; i < p; ++i) {
-    for (int j = 0; j < p; ++j) {
-      const double denom = std::sqrt(out.covariance(i, i) * out.covariance(j, j));
-      out.report.correlation[static_cast<std::size_t>(i)][static_cast<std::size_t>(j)] =
-          denom > 0.0 ? out.covariance(i, j) / denom : (i == j ? 1.0 : 0.0);
-    }
-  }
+  set_covariance(out.report, out.covariance, means.blocks, in.confidence);
   return out;
 }
 

@@ -584,58 +584,28 @@ SandwichResult sandwich(SandwichInput& in) {
   concatenate(in.raw, in.present, 1, r_all, p_all);
   const int n_total = outputs;
   const double lc = correlation_length(r_all, p_all, std::max(1, n_total / 50));
-  // Twice the correlation length (at most a twentieth of the data), never below the minimum.
-  const int block = std::max(
-      in.minimum_block, std::min(static_cast<int>(std::ceil(2.0 * lc)), std::max(1, n_total / 20)));
-  int blocks = 0;
-  Eigen::MatrixXd meat = Eigen::MatrixXd::Zero(p, p);
-  for (std::size_t l = 0; l < psi.size(); ++l) {
-    const int n = in.log_samples[l];
-    // Blocks of `block` samples that hold data; a block counts when it has any output row.
-    for (int start = 0; start < n; start += block) {
-      const int len = std::min(block, n - start);
-      const Eigen::VectorXd s = psi[l].middleCols(start, len).rowwise().sum().head(p);
-      bool any = false;
-      for (int k = start; k < start + len; ++k)
-        any = any || in.present[l][static_cast<std::size_t>(k)];
-      if (!any) continue;
-      meat += s * s.transpose();
-      ++blocks;
-    }
-  }
+  const int block = batch_block_length(lc, n_total, in.minimum_block);
+  const BatchMeans means = batch_means(psi, in.present, block, p);
   out.report.correlation_length = lc;
   out.report.block_length = block;
-  out.report.blocks = blocks;
-  if (blocks < 2) {
+  out.report.blocks = means.blocks;
+  if (means.blocks < 2) {
     out.report.message = "too few samples for the covariance";
     return out;
   }
   const Eigen::VectorXd scale = Eigen::Map<const Eigen::VectorXd>(in.scale, p);
   const Eigen::MatrixXd d = scale.asDiagonal();
-  out.covariance = d * meat * d;
+  out.covariance = d * means.meat * d;
   // White residuals of variance sigma^2: Cov = sigma^2 sum_k h_k h_k' (= sigma^2 C without
   // continuity defects, which carry no noise).
   const double dof = std::max(1, outputs - in.free_parameters);
   out.covariance_white = d * (unit_influence * (weighted_sum_squares / dof)) * d;
-  out.report.available = true;
-  out.report.quantile = student_t_quantile(in.confidence, blocks - 1);
-  out.report.correlation.assign(static_cast<std::size_t>(p),
-                                std::vector<double>(static_cast<std::size_t>(p), 0.0));
-  for (int i = 0; i < p; ++i) {
-    for (int j = 0; j < p; ++j) {
-      const double denom = std::sqrt(out.covariance(i, i) * out.covariance(j, j));
-      out.report.correlation[static_cast<std::size_t>(i)][static_cast<std::size_t>(j)] =
-          denom > 0.0 ? out.covariance(i, j) / denom : (i == j ? 1.0 : 0.0);
-    }
-  }
+  set_covariance(out.report, out.covariance, means.blocks, in.confidence);
   return out;
 }
 
 // ---------------------------------------------------------------------------------------
 
-/// Residuals are in units of one noise scale, so the cost is about half the sample count
-/// at the optimum and a change of 1e-7 of it moves the estimates by a few percent of one
-/// standard error at most: that is where the solvers stop.
 /// What an estimator hands on: the estimate and the per-log state at each log's start.
 struct AxisEstimate {
   std::array<double, kMaxModelParameters> theta{};   ///< physical
