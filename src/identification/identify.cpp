@@ -232,44 +232,6 @@ struct SegmentState {
   }
 };
 
-/// Multiple-shooting residual block over (s_j, s_j+1, phi): the segment's position residuals
-/// and the continuity defects w (q_end - q_j+1), w t_v (v_end - v_j+1). The segment is
-/// differentiated by autodiff in (s_j, phi) only; the defects are linear in s_j+1, whose
-/// Jacobian is written here, so the Jets carry 2 + P rather than 4 + P derivatives.
-template <int P>
-class ShootingCost final : public ceres::CostFunction {
- public:
-  ShootingCost(const SegmentSimulation<P>& segment)
-      : inner_(new SegmentSimulation<P>(segment), segment.n + 2),
-        n_(segment.n),
-        weight_q_(segment.weight_q),
-        weight_v_(segment.weight_v) {
-    set_num_residuals(n_ + 2);
-    *mutable_parameter_block_sizes() = {2, 2, P};
-  }
-  bool Evaluate(double const* const* parameters, double* residuals,
-                double** jacobians) const override {
-    const double* inner_parameters[2] = {parameters[0], parameters[2]};
-    double* inner_jacobians[2] = {jacobians ? jacobians[0] : nullptr,
-                                  jacobians ? jacobians[2] : nullptr};
-    if (!inner_.Evaluate(inner_parameters, residuals, jacobians ? inner_jacobians : nullptr))
-      return false;
-    residuals[n_] -= weight_q_ * parameters[1][0];
-    residuals[n_ + 1] -= weight_v_ * parameters[1][1];
-    if (jacobians && jacobians[1]) {
-      std::fill(jacobians[1], jacobians[1] + 2 * (n_ + 2), 0.0);
-      jacobians[1][2 * n_] = -weight_q_;
-      jacobians[1][2 * (n_ + 1) + 1] = -weight_v_;
-    }
-    return true;
-  }
-
- private:
-  ceres::AutoDiffCostFunction<SegmentSimulation<P>, ceres::DYNAMIC, 2, P> inner_;
-  int n_;
-  double weight_q_, weight_v_;
-};
-
 // ---------------------------------------------------------------------------------------
 // One axis of one log, with the equation error's filtered signals.
 
@@ -997,7 +959,11 @@ AxisEstimate simulation_error(const std::vector<LogAxis>& logs, const AxisEstima
     b.log = s.log;
     b.first_sample = s.first;
     if (has_next(j)) {
-      b.cost = new ShootingCost<P>(segment_functor(j, &transform));
+      const SegmentSimulation<P> segment = segment_functor(j, &transform);
+      // The generic block (estimation_support.h): the defects w (q_end - q_j+1),
+      // w t_v (v_end - v_j+1), their s_j+1 Jacobian written, not autodiffed.
+      b.cost = new ShootingCost<SegmentSimulation<P>, 2, P>(
+          new SegmentSimulation<P>(segment), segment.n, {segment.weight_q, segment.weight_v});
       b.parameters = {states[s.state].data(), states[s.state + 1].data(), phi.data()};
       b.state_index = {static_cast<int>(s.state), static_cast<int>(s.state + 1), -1};
     } else {
