@@ -5,6 +5,7 @@
 // Each command adds its own model options on top (identify_command.h,
 // identify_gantry_command.h).
 
+#include "core/input_error.h"
 #include "identification/identify.h"
 #include "io/identification_report_json.h"
 #include "io/log_csv.h"
@@ -73,6 +74,25 @@ LogFormat log_format(const LogFormatArguments& arguments,
 
 /// RobustLoss of --loss, with its threshold (0: the loss's default).
 RobustLoss robust_loss(const EstimationArguments& arguments);
+
+/// The shared estimator options into either command's options (IdentificationOptions,
+/// GantryIdentificationOptions: the same field names), then checked with their validate();
+/// throws InputError on the first problem.
+template <class Options>
+void apply_estimation_arguments(const EstimationArguments& e, Options& o) {
+  o.estimator = e.estimator == "equation" ? Estimator::kEquationError : Estimator::kSimulationError;
+  o.loss = robust_loss(e);
+  o.loss_threshold = e.loss_threshold;
+  o.filter_cutoff_hz = e.filter_hz;
+  o.min_speed_m_per_s = e.min_speed;
+  o.segment_s = e.segment_s;
+  o.continuity_weight = e.continuity_weight;
+  o.simulation_error_iterations = e.max_iterations;
+  o.confidence = e.confidence;
+  o.threads = e.threads;
+  if (const std::string err = validate(o); !err.empty())
+    throw InputError("command line", "options", "", err);
+}
 
 /// Estimation and validation logs: read, and with --holdout-fraction each estimation log's
 /// tail moved to validation. Throws InputError for a bad log or a split leaving too few samples.

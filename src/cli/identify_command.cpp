@@ -46,19 +46,8 @@ IdentificationOptions identification_options(const IdentifyArguments& a, bool ve
   o.model.stribeck = a.stribeck;
   o.model.stribeck_velocity_m_per_s = a.stribeck_velocity;
   o.model.substeps = e.substeps;
-  o.estimator = e.estimator == "equation" ? Estimator::kEquationError : Estimator::kSimulationError;
-  o.loss = robust_loss(e);
-  o.loss_threshold = e.loss_threshold;
-  o.filter_cutoff_hz = e.filter_hz;
-  o.min_speed_m_per_s = e.min_speed;
   o.use_velocity = velocity;
-  o.segment_s = e.segment_s;
-  o.continuity_weight = e.continuity_weight;
-  o.simulation_error_iterations = e.max_iterations;
-  o.confidence = e.confidence;
-  o.threads = e.threads;
-  if (const std::string err = validate(o); !err.empty())
-    throw InputError("command line", "options", "", err);
+  apply_estimation_arguments(e, o);
   return o;
 }
 

@@ -91,19 +91,8 @@ int run_identify_gantry(const IdentifyGantryArguments& a) {
   GantryIdentificationOptions o;
   if (!a.gantry.empty()) o.known = load_gantry_parameters(a.gantry);
   o.estimate_masses = a.estimate_masses;
-  o.estimator = e.estimator == "equation" ? Estimator::kEquationError : Estimator::kSimulationError;
-  o.loss = robust_loss(e);
-  o.loss_threshold = e.loss_threshold;
   o.substeps = e.substeps;
-  o.filter_cutoff_hz = e.filter_hz;
-  o.min_speed_m_per_s = e.min_speed;
-  o.segment_s = e.segment_s;
-  o.continuity_weight = e.continuity_weight;
-  o.simulation_error_iterations = e.max_iterations;
-  o.confidence = e.confidence;
-  o.threads = e.threads;
-  if (const std::string err = validate(o); !err.empty())
-    throw InputError("command line", "options", "", err);
+  apply_estimation_arguments(e, o);
   const auto [estimation, validation] = read_identification_logs(e, format);
 
   const GantryIdentificationSummary summary = identify_gantry(estimation, validation, o);
