@@ -181,6 +181,41 @@ TEST_F(TunerJobTest, Paper000TunerBeatsRandomSearchAndDominatesTable3) {
   EXPECT_GT(dominating, 0);
 }
 
+// On realistic hardware (scenarios/tune/paper000_artsm_realistic.json: 20 kHz, 0.5 um encoder,
+// 200 Hz observer, a sample of delay, 2 kN) the gains the ideal-sensor job finds most accurate
+// saturate the force and break the job's constraint, while Table 3's hold; tuned on that
+// hardware, BOBYQA from Table 3 finds gains that dominate it (results/paper000_tuning.md).
+TEST_F(TunerJobTest, RealisticHardwareRejectsIdealSensorGainsAndTuningDominatesTable3) {
+  TuningJob job = load_tuning_job(kSource + "/scenarios/tune/paper000_artsm_realistic.json");
+  const Evaluator evaluator(job);
+  GainVector ideal_best = job.free_gains;  // the ideal-sensor job's most accurate point
+  ideal_best.set("lam1", 1e8);
+  ideal_best.set("lam2", 21932.0);
+  ideal_best.set("lam", 6678.0);
+  ideal_best.set("eta_p_inv_0", 6000.0);
+  ideal_best.set("eta_i_inv_0", 1e-3);
+  std::vector<double> x(static_cast<std::size_t>(ideal_best.size()));
+  for (int i = 0; i < ideal_best.size(); ++i) x[static_cast<std::size_t>(i)] = ideal_best.normalized(i);
+  const std::optional<Evaluation> rejected = evaluator.evaluate(x, 2, nullptr);
+  ASSERT_TRUE(rejected.has_value());
+  EXPECT_FALSE(rejected->feasible);
+  EXPECT_NE(rejected->reason.find("saturated"), std::string::npos) << rejected->status << ": " << rejected->reason;
+
+  job.budget.evaluations = 60;
+  TuningOptions options;
+  options.threads = 2;
+  const TuningResult tuned = run_tuning(job, options);
+  const Evaluation& table3 = tuned.archive[static_cast<std::size_t>(tuned.reference)];
+  ASSERT_TRUE(table3.feasible) << table3.reason;
+  int dominating = 0;
+  for (const int i : tuned.front) {
+    dominating += dominates(tuned.archive[static_cast<std::size_t>(i)].objectives, table3.objectives);
+  }
+  std::printf("realistic hardware, 60 evaluations: %d front points dominate Table 3 (%.4g um, %.4g J excess)\n",
+              dominating, table3.objectives[0], table3.objectives[1]);
+  EXPECT_GT(dominating, 0);
+}
+
 // Interrupting the binary at any point and resuming gives the uninterrupted front.
 class TunerResumeTest : public TunerJobTest {
  protected:
