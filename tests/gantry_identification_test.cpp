@@ -705,6 +705,8 @@ TEST_F(IdentifyGantryCliTest, WritesTheGantryBlockWhichReproducesTheLogToTheRepo
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("95% interval"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("k_tau1 + k_tau2"), std::string::npos) << r.output;
+  // Progress, one line per solver iteration (stderr).
+  EXPECT_NE(r.output.find("gantry, simulation error: iteration 1, cost"), std::string::npos) << r.output;
   const nlohmann::json doc = testing::read_json(out);
   EXPECT_EQ(doc["schema_version"], 1);
   EXPECT_EQ(doc["kind"], "identify_gantry");

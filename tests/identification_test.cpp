@@ -694,6 +694,7 @@ TEST_F(IdentifyCliTest, IdentifiesASimulatorLogAndWritesTheResults) {
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("95% interval"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("vel_x not used"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("axis y, simulation error: iteration 1, cost"), std::string::npos) << r.output;
   std::ifstream in(out);
   const nlohmann::json doc = nlohmann::json::parse(in);
   EXPECT_EQ(doc["kind"], "identify");

@@ -307,4 +307,6 @@ void print_written(const IdentificationOutput& output) {
   fmt::print("results written to {}\n", output.results);
 }
 
+void print_progress(const std::string& line) { fmt::print(stderr, "{}\n", line); }
+
 }  // namespace feedtune

@@ -75,6 +75,9 @@ LogFormat log_format(const LogFormatArguments& arguments,
 /// RobustLoss of --loss, with its threshold (0: the loss's default).
 RobustLoss robust_loss(const EstimationArguments& arguments);
 
+/// Prints one progress line to stderr (whole lines, so lines of parallel axes do not mix).
+void print_progress(const std::string& line);
+
 /// The shared estimator options into either command's options (IdentificationOptions,
 /// GantryIdentificationOptions: the same field names), then checked with their validate();
 /// throws InputError on the first problem.
@@ -90,6 +93,7 @@ void apply_estimation_arguments(const EstimationArguments& e, Options& o) {
   o.simulation_error_iterations = e.max_iterations;
   o.confidence = e.confidence;
   o.threads = e.threads;
+  if (!e.quiet) o.progress = print_progress;
   if (const std::string err = validate(o); !err.empty())
     throw InputError("command line", "options", "", err);
 }

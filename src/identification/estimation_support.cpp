@@ -1,7 +1,10 @@
 #include "identification/estimation_support.h"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
+#include <utility>
 
 #include "identification/statistics.h"
 
@@ -41,13 +44,40 @@ void record_solve(const ceres::Solver::Summary& summary, SolverReport& report, b
   report.final_cost = summary.final_cost;
 }
 
-void solve_with_loss(ceres::Problem& problem, const ceres::Solver::Options& options,
-                     RobustLoss loss, const std::function<void()>& rescale, SolverReport& report) {
+namespace {
+
+/// One progress line per Levenberg-Marquardt iteration.
+class ProgressLines final : public ceres::IterationCallback {
+ public:
+  ProgressLines(std::string label, const ProgressFunction& progress)
+      : label_(std::move(label)), progress_(progress) {}
+  void set_pass(int pass) { pass_ = pass; }
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& s) override {
+    progress_(fmt::format("{}{}: iteration {}, cost {:.7g}{}", label_,
+                          pass_ > 1 ? " (noise scales re-estimated)" : "", s.iteration, s.cost,
+                          s.step_is_successful || s.iteration == 0 ? "" : " (step rejected)"));
+    return ceres::SOLVER_CONTINUE;
+  }
+
+ private:
+  std::string label_;
+  const ProgressFunction& progress_;
+  int pass_ = 1;
+};
+
+}  // namespace
+
+void solve_with_loss(ceres::Problem& problem, ceres::Solver::Options options, RobustLoss loss,
+                     const std::function<void()>& rescale, SolverReport& report,
+                     const std::string& label, const ProgressFunction& progress) {
+  ProgressLines lines(label, progress);
+  if (progress) options.callbacks.push_back(&lines);
   ceres::Solver::Summary summary;
   ceres::Solve(options, &problem, &summary);
   record_solve(summary, report, true);
   if (loss == RobustLoss::kNone) return;
   rescale();
+  lines.set_pass(2);
   ceres::Solve(options, &problem, &summary);
   record_solve(summary, report, false);
 }

@@ -13,6 +13,7 @@
 #include <array>
 #include <cmath>
 #include <functional>
+#include <string>
 #include <vector>
 
 namespace feedtune {
@@ -66,8 +67,10 @@ void record_solve(const ceres::Solver::Summary& summary, SolverReport& report, b
 /// Solves `problem` and records it in `report`. With a robust loss, `rescale` then re-estimates
 /// the noise scales from the robust fit's residuals and the problem is solved again from there:
 /// the first scales come from a least-squares start, inflated by what the loss discounts.
-void solve_with_loss(ceres::Problem& problem, const ceres::Solver::Options& options,
-                     RobustLoss loss, const std::function<void()>& rescale, SolverReport& report);
+/// `progress` (when set) gets one line per iteration, headed by `label`.
+void solve_with_loss(ceres::Problem& problem, ceres::Solver::Options options, RobustLoss loss,
+                     const std::function<void()>& rescale, SolverReport& report,
+                     const std::string& label = {}, const ProgressFunction& progress = {});
 
 // ---------------------------------------------------------------------------------------
 // The batch-means sandwich (README, "Uncertainty"): each residual's influence on theta summed

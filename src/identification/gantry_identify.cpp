@@ -824,7 +824,7 @@ Estimate equation_error(const std::vector<PreparedLog>& logs, const GantryIdenti
         residuals_now();
         transform = carriage_transforms(o, robust_scales(raw, present, 1e-9));
       },
-      out.solver);
+      out.solver, "gantry, equation error", o.progress);
   residuals_now();
   for (std::size_t c = 0; c < 3; ++c) out.noise_scale[c] = transform[c].scale;
   const std::array<bool, kGantryMaxParameters> bound =
@@ -986,7 +986,7 @@ Estimate simulation_error(const std::vector<PreparedLog>& logs, const Estimate& 
         raw_residuals();
         transform = carriage_transforms(o, robust_scales(raw, present, 1e-12));
       },
-      out.solver);
+      out.solver, "gantry, simulation error", o.progress);
   raw_residuals();
   for (std::size_t c = 0; c < 3; ++c) out.noise_scale[c] = transform[c].scale;
   const std::array<bool, kGantryMaxParameters> bound =

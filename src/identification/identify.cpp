@@ -810,7 +810,8 @@ AxisEstimate equation_error(const std::vector<LogAxis>& logs, const Identificati
 
   solve_with_loss(problem,
                   identification_solver_options(o.equation_error_iterations, o.threads, false),
-                  o.loss, update_scale, out.solver);
+                  o.loss, update_scale, out.solver, "axis " + out.axis + ", equation error",
+                  o.progress);
   raw_residuals();
   hold_collapsed(phi.data(), P, out.axis, fixed, notes);
 
@@ -980,7 +981,8 @@ AxisEstimate simulation_error(const std::vector<LogAxis>& logs, const AxisEstima
   // large).
   solve_with_loss(problem,
                   identification_solver_options(o.simulation_error_iterations, o.threads, true),
-                  o.loss, update_scale, out.solver);
+                  o.loss, update_scale, out.solver, "axis " + out.axis + ", simulation error",
+                  o.progress);
   raw_residuals();
   out.noise_scale = transform.scale;
   std::array<bool, kMaxModelParameters> fixed{};

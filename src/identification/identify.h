@@ -51,6 +51,7 @@
 #include "identification/statistics.h"
 #include "io/log_csv.h"
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -61,6 +62,9 @@ const char* to_string(Estimator estimator);
 
 enum class RobustLoss { kNone, kHuber, kCauchy };
 const char* to_string(RobustLoss loss);
+
+/// Receives one line of progress (per solver iteration); the CLI prints it to stderr.
+using ProgressFunction = std::function<void(const std::string&)>;
 
 struct IdentificationOptions {
   AxisModelOptions model;
@@ -84,6 +88,7 @@ struct IdentificationOptions {
   double confidence = 0.95;
   int whiteness_lags = 20;
   int threads = 1;  ///< Ceres' threads
+  ProgressFunction progress;  ///< empty: silent (may be called from several threads at once)
 };
 
 /// Empty when the options are usable, else the first problem.
