@@ -454,7 +454,7 @@ TEST(GantryIdentification, NinetyFivePercentIntervalsCoverTheTruth) {
 //   Cauchy         8.4% (equation), 0.22% (simulation); flexure within 1%
 TEST(GantryIdentification, AnOutlierBurstBiasesLeastSquaresAndTheCauchyLossRejectsIt) {
   constexpr double kLeastSquaresBias = 0.3;  // worst friction parameter, at least
-  constexpr double kLossReduction = 0.5;    // either loss's worst at most this fraction of it
+  constexpr double kLossReduction = 0.5;     // either loss's worst at most this fraction of it
   constexpr double kYTolerance = 1e-3;       // y's frictions with either loss
   constexpr double kCauchyTolerance = 0.01;  // the Cauchy simulation error, every friction
   constexpr double kCauchyFlexureTolerance = 0.02;
@@ -706,7 +706,8 @@ TEST_F(IdentifyGantryCliTest, WritesTheGantryBlockWhichReproducesTheLogToTheRepo
   EXPECT_NE(r.output.find("95% interval"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("k_tau1 + k_tau2"), std::string::npos) << r.output;
   // Progress, one line per solver iteration (stderr).
-  EXPECT_NE(r.output.find("gantry, simulation error: iteration 1, cost"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("gantry, simulation error: iteration 1, cost"), std::string::npos)
+      << r.output;
   const nlohmann::json doc = testing::read_json(out);
   EXPECT_EQ(doc["schema_version"], 1);
   EXPECT_EQ(doc["kind"], "identify_gantry");

@@ -655,7 +655,9 @@ std::string binary() {
   return override_path ? override_path : FEEDTUNE_BINARY;
 }
 
-CommandResult run_feedtune(const std::string& args) { return feedtune::testing::run_feedtune(args, binary()); }
+CommandResult run_feedtune(const std::string& args) {
+  return feedtune::testing::run_feedtune(args, binary());
+}
 
 class IdentifyCliTest : public ::testing::Test {
  protected:
@@ -694,7 +696,8 @@ TEST_F(IdentifyCliTest, IdentifiesASimulatorLogAndWritesTheResults) {
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("95% interval"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("vel_x not used"), std::string::npos) << r.output;
-  EXPECT_NE(r.output.find("axis y, simulation error: iteration 1, cost"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("axis y, simulation error: iteration 1, cost"), std::string::npos)
+      << r.output;
   std::ifstream in(out);
   const nlohmann::json doc = nlohmann::json::parse(in);
   EXPECT_EQ(doc["kind"], "identify");

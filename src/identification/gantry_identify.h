@@ -132,7 +132,7 @@ struct GantryIdentificationOptions {
   // Uncertainty and fit.
   double confidence = 0.95;
   int whiteness_lags = 20;
-  int threads = 1;  ///< Ceres' and the covariance's threads
+  int threads = 1;            ///< Ceres' and the covariance's threads
   ProgressFunction progress;  ///< one line per solver iteration; empty: silent
   int parameter_count() const {
     return estimate_masses ? kGantryMaxParameters : kGantryFrictionParameters;

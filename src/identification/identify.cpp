@@ -808,10 +808,9 @@ AxisEstimate equation_error(const std::vector<LogAxis>& logs, const Identificati
   }
   // A held Stribeck term has scale 0: its column is zero and Levenberg-Marquardt leaves it.
 
-  solve_with_loss(problem,
-                  identification_solver_options(o.equation_error_iterations, o.threads, false),
-                  o.loss, update_scale, out.solver, "axis " + out.axis + ", equation error",
-                  o.progress);
+  solve_with_loss(
+      problem, identification_solver_options(o.equation_error_iterations, o.threads, false), o.loss,
+      update_scale, out.solver, "axis " + out.axis + ", equation error", o.progress);
   raw_residuals();
   hold_collapsed(phi.data(), P, out.axis, fixed, notes);
 
@@ -979,10 +978,9 @@ AxisEstimate simulation_error(const std::vector<LogAxis>& logs, const AxisEstima
 
   // With a loss, the continuity weights stay those of the first scale (they only need to be
   // large).
-  solve_with_loss(problem,
-                  identification_solver_options(o.simulation_error_iterations, o.threads, true),
-                  o.loss, update_scale, out.solver, "axis " + out.axis + ", simulation error",
-                  o.progress);
+  solve_with_loss(
+      problem, identification_solver_options(o.simulation_error_iterations, o.threads, true),
+      o.loss, update_scale, out.solver, "axis " + out.axis + ", simulation error", o.progress);
   raw_residuals();
   out.noise_scale = transform.scale;
   std::array<bool, kMaxModelParameters> fixed{};

@@ -87,7 +87,7 @@ struct IdentificationOptions {
   // Uncertainty and fit.
   double confidence = 0.95;
   int whiteness_lags = 20;
-  int threads = 1;  ///< Ceres' threads
+  int threads = 1;            ///< Ceres' threads
   ProgressFunction progress;  ///< empty: silent (may be called from several threads at once)
 };
 
