@@ -10,6 +10,7 @@
 // encoder readings and the motor forces.
 
 #include "cli_support.h"
+#include "sanitizer.h"
 #include "core/input_error.h"
 #include "gantry/trials.h"
 #include "identification/gantry_identify.h"
@@ -38,11 +39,7 @@ namespace fs = std::filesystem;
 // slower: the tests then run 0.25 s logs, one seed, and the simulation error only through the
 // command (the feedtune under test is instrumented too), to check memory and undefined
 // behaviour; the statistical assertions run in the Release suite.
-#if defined(__SANITIZE_ADDRESS__)
-constexpr bool kSanitized = true;
-#else
-constexpr bool kSanitized = false;
-#endif
+using testing::kSanitized;
 
 constexpr double kResolution = 0.5e-6;  // the scenario's encoder count [m]
 

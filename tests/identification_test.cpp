@@ -21,6 +21,7 @@
 
 #include <fmt/format.h>
 #include "cli_support.h"
+#include "sanitizer.h"
 
 #include <ceres/jet.h>
 #include <gtest/gtest.h>
@@ -48,11 +49,7 @@ namespace fs = std::filesystem;
 // slower: the tests then run shorter logs and fewer seeds, to check memory and undefined
 // behaviour; the statistical assertions (10 s recovery, 20-log coverage) run in the Release
 // suite.
-#if defined(__SANITIZE_ADDRESS__)
-constexpr bool kSanitized = true;
-#else
-constexpr bool kSanitized = false;
-#endif
+using testing::kSanitized;
 
 // Issue 6: on the 10 s log both estimators recover m and c within 1% and L within 3%.
 constexpr double kMassTolerance = 0.01;

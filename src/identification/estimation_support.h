@@ -7,6 +7,7 @@
 #include "identification/identify.h"
 
 #include <ceres/ceres.h>
+#include <fmt/format.h>
 #include <Eigen/Dense>
 
 #include <algorithm>
@@ -96,6 +97,30 @@ BatchMeans batch_means(const std::vector<Eigen::MatrixXd>& psi,
 /// `confidence` with blocks - 1 degrees of freedom and the correlation matrix.
 void set_covariance(CovarianceReport& report, const Eigen::MatrixXd& covariance, int blocks,
                     double confidence);
+
+/// Empty when the options both estimators take (loss threshold, filter, minimum speed, segment,
+/// continuity weight, iteration limits, confidence, whiteness lags, threads) are usable, else the
+/// first problem. `Options` is IdentificationOptions or GantryIdentificationOptions (the same
+/// field names); each validate() adds its model's own checks.
+template <class Options>
+std::string validate_estimation(const Options& o) {
+  if (!(o.loss_threshold >= 0.0))
+    return fmt::format("loss threshold {} must be >= 0", o.loss_threshold);
+  if (!(o.filter_cutoff_hz > 0.0))
+    return fmt::format("filter cutoff {} Hz must be > 0", o.filter_cutoff_hz);
+  if (!(o.min_speed_m_per_s >= 0.0))
+    return fmt::format("minimum speed {} m/s must be >= 0", o.min_speed_m_per_s);
+  if (!(o.segment_s > 0.0)) return fmt::format("segment length {} s must be > 0", o.segment_s);
+  if (!(o.continuity_weight > 0.0))
+    return fmt::format("continuity weight {} must be > 0", o.continuity_weight);
+  if (o.equation_error_iterations < 1 || o.simulation_error_iterations < 1)
+    return "iteration limits must be >= 1";
+  if (!(o.confidence > 0.0 && o.confidence < 1.0))
+    return fmt::format("confidence {} must be in (0, 1)", o.confidence);
+  if (o.whiteness_lags < 1) return fmt::format("whiteness lags {} must be >= 1", o.whiteness_lags);
+  if (o.threads < 1) return fmt::format("threads {} must be >= 1", o.threads);
+  return {};
+}
 
 /// Samples per multiple-shooting segment of `segment_s` seconds at `sample_time_s` (at least 10).
 int segment_samples(double segment_s, double sample_time_s);

@@ -56,22 +56,7 @@ std::string validate(const IdentificationOptions& o) {
     return fmt::format("Stribeck velocity {} m/s must be > 0", o.model.stribeck_velocity_m_per_s);
   }
   if (o.model.substeps < 1) return fmt::format("substeps {} must be >= 1", o.model.substeps);
-  if (!(o.loss_threshold >= 0.0))
-    return fmt::format("loss threshold {} must be >= 0", o.loss_threshold);
-  if (!(o.filter_cutoff_hz > 0.0))
-    return fmt::format("filter cutoff {} Hz must be > 0", o.filter_cutoff_hz);
-  if (!(o.min_speed_m_per_s >= 0.0))
-    return fmt::format("minimum speed {} m/s must be >= 0", o.min_speed_m_per_s);
-  if (!(o.segment_s > 0.0)) return fmt::format("segment length {} s must be > 0", o.segment_s);
-  if (!(o.continuity_weight > 0.0))
-    return fmt::format("continuity weight {} must be > 0", o.continuity_weight);
-  if (o.equation_error_iterations < 1 || o.simulation_error_iterations < 1)
-    return "iteration limits must be >= 1";
-  if (!(o.confidence > 0.0 && o.confidence < 1.0))
-    return fmt::format("confidence {} must be in (0, 1)", o.confidence);
-  if (o.whiteness_lags < 1) return fmt::format("whiteness lags {} must be >= 1", o.whiteness_lags);
-  if (o.threads < 1) return fmt::format("threads {} must be >= 1", o.threads);
-  return {};
+  return validate_estimation(o);
 }
 
 std::pair<MotionLog, MotionLog> split_log(const MotionLog& log, double tail_fraction) {
