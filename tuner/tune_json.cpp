@@ -28,7 +28,8 @@ std::string read_text(const std::string& path) {
 }
 
 GainScale read_scale(JsonReader& r, GainScale fallback) {
-  const std::string s = r.string("scale", fallback == GainScale::kLog ? "log" : "linear", {"linear", "log"});
+  const std::string s =
+      r.string("scale", fallback == GainScale::kLog ? "log" : "linear", {"linear", "log"});
   return s == "log" ? GainScale::kLog : GainScale::kLinear;
 }
 
@@ -73,7 +74,7 @@ TuningJob load_tuning_job(const std::string& path) {
   TuningJob job;
   job.source_file = path;
   job.fingerprint = fingerprint(text);
-  job.name = r.string("name", std::filesystem::path(path).stem().string());
+  job.name = r.file_name("name", std::filesystem::path(path).stem().string());
   job.description = r.string("description", "");
 
   // Controller and its reference gains.
@@ -99,14 +100,19 @@ TuningJob load_tuning_job(const std::string& path) {
     if (entry->is_string()) {
       name = entry->get<std::string>();
     } else if (!entry->is_object()) {
-      throw InputError(path, p, describe(*entry), "expected a gain name or {\"name\", \"lower\", \"upper\", \"scale\"}");
+      throw InputError(path, p, describe(*entry),
+                       "expected a gain name or {\"name\", \"lower\", \"upper\", \"scale\"}");
     }
-    const int index = job.reference_gains.index(entry->is_string() ? name : entry->value("name", std::string()));
+    const int index =
+        job.reference_gains.index(entry->is_string() ? name : entry->value("name", std::string()));
     std::vector<std::string> names;
     for (const GainSpec& s : job.reference_gains.specs()) names.push_back(s.name);
     GainSpec spec;
     if (entry->is_string()) {
-      if (index < 0) throw InputError(path, p, describe(*entry), fmt::format("expected a gain of {}: {}", job.controller_type, fmt::join(names, ", ")));
+      if (index < 0)
+        throw InputError(
+            path, p, describe(*entry),
+            fmt::format("expected a gain of {}: {}", job.controller_type, fmt::join(names, ", ")));
       spec = job.reference_gains.specs()[static_cast<std::size_t>(index)];
     } else {
       JsonReader g(*entry, p, path);
@@ -117,13 +123,17 @@ TuningJob load_tuning_job(const std::string& path) {
       spec.scale = read_scale(g, spec.scale);
       const GainSpec& own = job.reference_gains.specs()[static_cast<std::size_t>(index)];
       if (spec.lower < own.lower || spec.upper > own.upper || spec.lower >= spec.upper) {
-        g.fail("lower", fmt::format("expected {} <= lower < upper <= {} (the gain's admissible range)", own.lower, own.upper));
+        g.fail("lower",
+               fmt::format("expected {} <= lower < upper <= {} (the gain's admissible range)",
+                           own.lower, own.upper));
       }
-      if (spec.scale == GainScale::kLog && spec.lower <= 0.0) g.fail("scale", "a log scale needs lower > 0");
+      if (spec.scale == GainScale::kLog && spec.lower <= 0.0)
+        g.fail("scale", "a log scale needs lower > 0");
       g.finish();
     }
     for (const GainSpec& other : specs) {
-      if (other.name == spec.name) throw InputError(path, p, describe(*entry), "each gain may be listed once");
+      if (other.name == spec.name)
+        throw InputError(path, p, describe(*entry), "each gain may be listed once");
     }
     // The search starts at the reference value, clamped into the searched range.
     spec.default_value = std::clamp(job.reference_gains.value(index), spec.lower, spec.upper);
@@ -132,15 +142,24 @@ TuningJob load_tuning_job(const std::string& path) {
   job.free_gains = GainVector(specs);
 
   // Objectives (two), constraints.
-  const std::vector<std::pair<const char*, bool>> default_objectives = {{"rms_contour_error_um", true}, {"energy_net_j", false}};
+  const std::vector<std::pair<const char*, bool>> default_objectives = {
+      {"rms_contour_error_um", true}, {"energy_net_j", false}};
   if (r.has("objectives")) {
     const nlohmann::json& list = r.array("objectives");
-    if (list.size() != 2) r.fail("objectives", "expected exactly two objectives (the front is two-dimensional)");
+    if (list.size() != 2)
+      r.fail("objectives", "expected exactly two objectives (the front is two-dimensional)");
     for (std::size_t k = 0; k < 2; ++k) {
       JsonReader o(list[k], fmt::format("/objectives/{}", k), path);
       read_metric(o, job.objectives[k], "mean");
       job.objectives[k].log_scale = o.string("scale", "linear", {"linear", "log"}) == "log";
       o.finish();
+    }
+    // The same objective twice has no trade-off to show: its front is one point.
+    if (job.objectives[0].metric == job.objectives[1].metric &&
+        to_string(job.objectives[0].how) == to_string(job.objectives[1].how)) {
+      throw InputError(
+          path, "/objectives/1", to_string(job.objectives[1].metric),
+          "the same objective twice (metric and aggregation): the two objectives must differ");
     }
   } else {
     for (std::size_t k = 0; k < 2; ++k) {
@@ -168,41 +187,53 @@ TuningJob load_tuning_job(const std::string& path) {
   }
   if (r.has("search")) {
     JsonReader s = r.object("search");
-    job.search.algorithm = search_algorithm_from_name(s.string("algorithm", "bobyqa", search_algorithm_names()));
+    job.search.algorithm =
+        search_algorithm_from_name(s.string("algorithm", "bobyqa", search_algorithm_names()));
     std::vector<std::string> local_names;
     for (const char* n : {"bobyqa", "sbplx", "cobyla"}) local_names.emplace_back(n);
-    job.search.local_algorithm = search_algorithm_from_name(s.string("local_algorithm", "bobyqa", local_names));
+    job.search.local_algorithm =
+        search_algorithm_from_name(s.string("local_algorithm", "bobyqa", local_names));
     const std::string kind = s.string("scalarization", "achievement", scalarization_names());
     job.search.scalarization = static_cast<Scalarization>(
-        std::find(scalarization_names().begin(), scalarization_names().end(), kind) - scalarization_names().begin());
-    job.search.front_points = static_cast<int>(s.integer("front_points", job.search.front_points, 2));
+        std::find(scalarization_names().begin(), scalarization_names().end(), kind) -
+        scalarization_names().begin());
+    job.search.front_points =
+        static_cast<int>(s.integer("front_points", job.search.front_points, 2));
     job.search.population = static_cast<int>(s.integer("population", 0, 0));
     job.search.reuse_budget = s.boolean("reuse_budget", true);
     s.finish();
   } else {
     job.search.algorithm = SearchAlgorithm::kBobyqa;
   }
-  if (job.search.algorithm != SearchAlgorithm::kRandom && job.budget.evaluations < job.search.front_points) {
-    r.fail("budget", fmt::format("expected at least one evaluation per front point ({})", job.search.front_points));
+  if (job.search.algorithm != SearchAlgorithm::kRandom &&
+      job.budget.evaluations < job.search.front_points) {
+    r.fail("budget", fmt::format("expected at least one evaluation per front point ({})",
+                                 job.search.front_points));
   }
   if (r.has("hypervolume")) {
     JsonReader h = r.object("hypervolume");
     if (h.has("reference_point")) {
       const std::vector<double> p = h.numbers("reference_point");
-      if (p.size() != 2 || !(p[0] > 0.0) || !(p[1] > 0.0)) h.fail("reference_point", "expected two positive numbers, one per objective");
+      if (p.size() != 2 || !(p[0] > 0.0) || !(p[1] > 0.0))
+        h.fail("reference_point", "expected two positive numbers, one per objective");
       job.reference_point = ObjectivePair{p[0], p[1]};
     }
-    job.reference_point_factor = h.number("reference_factor", job.reference_point_factor, NumberRule::kPositive);
-    if (job.reference_point_factor <= 1.0) h.fail("reference_factor", "expected a factor > 1 (the reference gains must lie inside the box)");
+    job.reference_point_factor =
+        h.number("reference_factor", job.reference_point_factor, NumberRule::kPositive);
+    if (job.reference_point_factor <= 1.0)
+      h.fail("reference_factor",
+             "expected a factor > 1 (the reference gains must lie inside the box)");
     h.finish();
   }
-  job.seed = static_cast<std::uint64_t>(r.integer("seed", 1, 0));
+  job.seed =
+      static_cast<std::uint64_t>(r.integer("seed", 1, 0, std::numeric_limits<long long>::max()));
 
   // Scenario set: a study file or an inline study object, without controllers (the tuner
   // supplies the tuned one).
   nlohmann::json set;
   StudySource source;
-  if (!r.has("scenario_set")) r.fail("scenario_set", "expected a study file name or an inline study object");
+  if (!r.has("scenario_set"))
+    r.fail("scenario_set", "expected a study file name or an inline study object");
   const nlohmann::json& node = root.at("scenario_set");
   if (node.is_string()) {
     r.string("scenario_set", "");
@@ -220,13 +251,17 @@ TuningJob load_tuning_job(const std::string& path) {
     source.default_name = job.name + "_set";
   }
   r.finish();
-  if (!set.is_object()) throw InputError(source.file, source.pointer, describe(set), "expected a study object");
+  if (!set.is_object())
+    throw InputError(source.file, source.pointer, describe(set), "expected a study object");
   if (set.contains("controllers")) {
     throw InputError(source.file, source.pointer + "/controllers", "",
-                     "a tuning scenario set names no controllers: the job's \"controller\" is tuned on every scenario");
+                     "a tuning scenario set names no controllers: the job's \"controller\" is "
+                     "tuned on every scenario");
   }
-  set["controllers"] = nlohmann::json::array({{{"name", "tuned"}, {"type", job.controller_type},
-                                                {"gains", nlohmann::json(all_gains_json(job.reference_gains))}}});
+  set["controllers"] =
+      nlohmann::json::array({{{"name", "tuned"},
+                              {"type", job.controller_type},
+                              {"gains", nlohmann::json(all_gains_json(job.reference_gains))}}});
   source.fingerprint = job.fingerprint;
   job.scenario_set = parse_study(set, source);
 
@@ -235,7 +270,8 @@ TuningJob load_tuning_job(const std::string& path) {
     for (const BatchJob& j : job.scenario_set.jobs) {
       if (j.scenario.nominal.axis_count() < 2) {
         throw InputError(path, "/objectives", to_string(o.metric),
-                         fmt::format("contour metrics need two axes; scenario {} has {}", j.index, j.scenario.nominal.axis_count()));
+                         fmt::format("contour metrics need two axes; scenario {} has {}", j.index,
+                                     j.scenario.nominal.axis_count()));
       }
     }
   }
@@ -244,9 +280,12 @@ TuningJob load_tuning_job(const std::string& path) {
     if (c.how.kind != Aggregate::Kind::kWorst) continue;
     for (BatchJob& j : job.scenario_set.jobs) {
       AbortBounds& a = j.scenario.options.abort;
-      if (c.metric == Metric::kMaxContourErrorUm) a.max_contour_error_m = std::min(a.max_contour_error_m, c.limit * 1e-6);
-      if (c.metric == Metric::kSaturationTimeS) a.max_saturation_time_s = std::min(a.max_saturation_time_s, c.limit);
-      if (c.metric == Metric::kMaxAbsErrorUm) a.max_tracking_error_m = std::min(a.max_tracking_error_m, c.limit * 1e-6);
+      if (c.metric == Metric::kMaxContourErrorUm)
+        a.max_contour_error_m = std::min(a.max_contour_error_m, c.limit * 1e-6);
+      if (c.metric == Metric::kSaturationTimeS)
+        a.max_saturation_time_s = std::min(a.max_saturation_time_s, c.limit);
+      if (c.metric == Metric::kMaxAbsErrorUm)
+        a.max_tracking_error_m = std::min(a.max_tracking_error_m, c.limit * 1e-6);
     }
   }
   return job;
@@ -254,7 +293,8 @@ TuningJob load_tuning_job(const std::string& path) {
 
 nlohmann::ordered_json evaluation_to_json(const TuningJob& job, const Evaluation& e) {
   nlohmann::ordered_json gains = nlohmann::ordered_json::object();
-  for (std::size_t i = 0; i < e.gains.size(); ++i) gains[job.free_gains.specs()[i].name] = e.gains[i];
+  for (std::size_t i = 0; i < e.gains.size(); ++i)
+    gains[job.free_gains.specs()[i].name] = e.gains[i];
   nlohmann::ordered_json constraints = nlohmann::ordered_json::array();
   for (const double v : e.constraints) constraints.push_back(number_or_null(v));
   return {{"run", e.run},
@@ -275,7 +315,8 @@ Evaluation evaluation_from_json(const nlohmann::ordered_json& j) {
     e.run = j.at("run").get<int>();
     e.index = j.at("index").get<int>();
     e.x = j.at("x").get<std::vector<double>>();
-    for (auto it = j.at("gains").begin(); it != j.at("gains").end(); ++it) e.gains.push_back(it->get<double>());
+    for (auto it = j.at("gains").begin(); it != j.at("gains").end(); ++it)
+      e.gains.push_back(it->get<double>());
     e.status = j.at("status").get<std::string>();
     e.reason = j.at("reason").get<std::string>();
     e.feasible = e.status == "feasible";
@@ -305,28 +346,43 @@ nlohmann::ordered_json point_json(const TuningJob& job, const TuningResult& r, i
 }  // namespace
 
 nlohmann::ordered_json tuning_results_json(const TuningJob& job, const TuningResult& r,
-                                           const nlohmann::ordered_json& context, const std::string& points_file) {
+                                           const nlohmann::ordered_json& context,
+                                           const std::string& points_file) {
   nlohmann::ordered_json free = nlohmann::ordered_json::array();
   for (int i = 0; i < job.free_gains.size(); ++i) {
     const GainSpec& s = job.free_gains.specs()[static_cast<std::size_t>(i)];
-    free.push_back({{"name", s.name}, {"lower", s.lower}, {"upper", s.upper},
-                    {"scale", s.scale == GainScale::kLog ? "log" : "linear"}, {"reference", s.default_value}, {"unit", s.unit}});
+    free.push_back({{"name", s.name},
+                    {"lower", s.lower},
+                    {"upper", s.upper},
+                    {"scale", s.scale == GainScale::kLog ? "log" : "linear"},
+                    {"reference", s.default_value},
+                    {"unit", s.unit}});
   }
   nlohmann::ordered_json objectives = nlohmann::ordered_json::array();
   for (const ObjectiveSpec& o : job.objectives) {
-    objectives.push_back({{"metric", to_string(o.metric)}, {"aggregate", to_string(o.how)}, {"scale", o.log_scale ? "log" : "linear"}});
+    objectives.push_back({{"metric", to_string(o.metric)},
+                          {"aggregate", to_string(o.how)},
+                          {"scale", o.log_scale ? "log" : "linear"}});
   }
   nlohmann::ordered_json constraints = nlohmann::ordered_json::array();
   for (const ConstraintSpec& c : job.constraints) {
-    constraints.push_back({{"metric", to_string(c.metric)}, {"aggregate", to_string(c.how)}, {"max", c.limit}});
+    constraints.push_back(
+        {{"metric", to_string(c.metric)}, {"aggregate", to_string(c.how)}, {"max", c.limit}});
   }
   nlohmann::ordered_json scenarios = nlohmann::ordered_json::array();
-  for (const BatchJob& j : job.scenario_set.jobs) scenarios.push_back({{"index", j.index}, {"labels", j.scenario.description}});
+  for (const BatchJob& j : job.scenario_set.jobs)
+    scenarios.push_back({{"index", j.index}, {"labels", j.scenario.description}});
   nlohmann::ordered_json runs = nlohmann::ordered_json::array();
   for (const TuningRun& run : r.runs) {
-    runs.push_back({{"id", run.id}, {"role", run.role}, {"t", run.t}, {"algorithm", run.algorithm}, {"budget", run.budget},
-                    {"evaluations", run.evaluations}, {"best_value", number_or_null(run.best_value)},
-                    {"best_evaluation", run.best_evaluation}, {"message", run.message}});
+    runs.push_back({{"id", run.id},
+                    {"role", run.role},
+                    {"t", run.t},
+                    {"algorithm", run.algorithm},
+                    {"budget", run.budget},
+                    {"evaluations", run.evaluations},
+                    {"best_value", number_or_null(run.best_value)},
+                    {"best_evaluation", run.best_evaluation},
+                    {"message", run.message}});
   }
   nlohmann::ordered_json evaluations = nlohmann::ordered_json::array();
   int feasible = 0;
@@ -350,16 +406,21 @@ nlohmann::ordered_json tuning_results_json(const TuningJob& job, const TuningRes
             {"free_gains", free},
             {"objectives", objectives},
             {"constraints", constraints},
-            {"budget", {{"evaluations", job.budget.evaluations}, {"wall_time_s", job.budget.wall_time_s}}},
+            {"budget",
+             {{"evaluations", job.budget.evaluations}, {"wall_time_s", job.budget.wall_time_s}}},
             {"search",
              {{"algorithm", to_string(job.search.algorithm)},
               {"local_algorithm", to_string(job.search.local_algorithm)},
-              {"scalarization", scalarization_names()[static_cast<std::size_t>(job.search.scalarization)]},
+              {"scalarization",
+               scalarization_names()[static_cast<std::size_t>(job.search.scalarization)]},
               {"front_points", job.search.front_points},
               {"population", job.search.population},
               {"reuse_budget", job.search.reuse_budget}}},
             {"seed", job.seed},
-            {"scenario_set", {{"name", job.scenario_set.name}, {"file", job.scenario_set.source_file}, {"scenarios", scenarios}}}}},
+            {"scenario_set",
+             {{"name", job.scenario_set.name},
+              {"file", job.scenario_set.source_file},
+              {"scenarios", scenarios}}}}},
           {"complete", r.complete},
           {"wall_time_exhausted", r.wall_time_exhausted},
           {"wall_time_s", r.wall_time_s},
@@ -367,7 +428,8 @@ nlohmann::ordered_json tuning_results_json(const TuningJob& job, const TuningRes
           {"feasible_count", feasible},
           {"replayed_count", r.replayed},
           {"evaluations_per_s", r.wall_time_s > 0.0 && fresh > 0 ? fresh / r.wall_time_s : 0.0},
-          {"mean_evaluation_s", r.archive.empty() ? 0.0 : evaluated_time / static_cast<double>(r.archive.size())},
+          {"mean_evaluation_s",
+           r.archive.empty() ? 0.0 : evaluated_time / static_cast<double>(r.archive.size())},
           {"reference_point", {r.reference_point[0], r.reference_point[1]}},
           {"hypervolume", r.hypervolume},
           {"hypervolume_history", r.hypervolume_history},
@@ -385,16 +447,21 @@ nlohmann::ordered_json tuning_results_json(const TuningJob& job, const TuningRes
 nlohmann::json chosen_points_scenario(const TuningJob& job, const TuningResult& r) {
   nlohmann::json doc = nlohmann::json::parse(job.scenario_set.jobs.front().document);
   doc["name"] = job.name + "_points";
-  doc["description"] = fmt::format("Chosen points of tuning job {} ({}) on scenario 0 of its set ({}).", job.name,
-                                   job.controller_type, job.scenario_set.jobs.front().scenario.description);
+  doc["description"] =
+      fmt::format("Chosen points of tuning job {} ({}) on scenario 0 of its set ({}).", job.name,
+                  job.controller_type, job.scenario_set.jobs.front().scenario.description);
   nlohmann::json controllers = nlohmann::json::array();
   const Evaluator evaluator(job);
-  const std::vector<std::pair<const char*, int>> chosen = {
-      {"reference", r.reference}, {"knee", r.knee}, {"most_accurate", r.most_accurate}, {"most_frugal", r.most_frugal}};
+  const std::vector<std::pair<const char*, int>> chosen = {{"reference", r.reference},
+                                                           {"knee", r.knee},
+                                                           {"most_accurate", r.most_accurate},
+                                                           {"most_frugal", r.most_frugal}};
   for (const auto& [name, index] : chosen) {
     if (index < 0) continue;
     const GainVector g = evaluator.gains_at(r.archive[static_cast<std::size_t>(index)].x);
-    controllers.push_back({{"name", name}, {"type", job.controller_type}, {"gains", nlohmann::json(all_gains_json(g))}});
+    controllers.push_back({{"name", name},
+                           {"type", job.controller_type},
+                           {"gains", nlohmann::json(all_gains_json(g))}});
   }
   doc["controllers"] = controllers;
   return doc;

@@ -1,5 +1,6 @@
 #include "cli/identification_options.h"
 
+#include "cli/command_support.h"
 #include "core/input_error.h"
 #include "io/results_json.h"
 
@@ -19,9 +20,11 @@ void add_identification_options(CLI::App* c, EstimationArguments& e, LogFormatAr
   c->add_option("logs", e.logs, "Estimation logs (CSV" + help.log_source + "), fitted jointly")
       ->required();
   c->add_option("-o,--output", e.output,
-                "Results JSON (default results/<first log stem>_" + help.output_suffix +
+                "Results JSON, - for stdout (default results/<first log stem>_" +
+                    help.output_suffix +
                     ".json); the validation log, measured and simulated positions, goes beside "
                     "it as <stem>_validation.csv");
+  add_force_flag(c, e.force);
   c->add_option("--validate", e.validate,
                 "Held-out logs: fit percentage only, not used to estimate");
   c->add_option("--holdout-fraction", e.holdout_fraction,
@@ -149,17 +152,6 @@ std::string find_column(const Pairs& list, const std::string& axis) {
   return {};
 }
 
-/// The validation log must not overwrite a log being read.
-void check_not_an_input(const std::string& validation_log_path, const std::string& log_path) {
-  std::error_code ec;
-  if (std::filesystem::equivalent(validation_log_path, log_path, ec)) {
-    throw InputError("command line", "-o", validation_log_path,
-                     fmt::format("the validation log written beside the results would overwrite "
-                                 "the input log {}: choose another -o",
-                                 log_path));
-  }
-}
-
 }  // namespace
 
 LogFormat log_format(const LogFormatArguments& a, const std::vector<std::string>& fixed_axes) {
@@ -276,35 +268,46 @@ IdentificationLogs read_identification_logs(const EstimationArguments& a, const 
   return logs;
 }
 
-IdentificationOutput identification_output(const EstimationArguments& a,
-                                           const std::string& suffix) {
-  IdentificationOutput out;
-  out.results =
-      a.output.empty()
-          ? (std::filesystem::path("results") /
-             (std::filesystem::path(a.logs.front()).stem().string() + "_" + suffix + ".json"))
-                .string()
-          : a.output;
-  const std::filesystem::path results(out.results);
-  out.validation_log =
-      (results.parent_path() / (results.stem().string() + "_validation.csv")).string();
-  for (const std::string& path : a.logs) check_not_an_input(out.validation_log, path);
-  for (const std::string& path : a.validate) check_not_an_input(out.validation_log, path);
+IdentificationOutput identification_output(const EstimationArguments& a, const std::string& suffix,
+                                           const std::vector<std::string>& extra_inputs) {
+  std::vector<std::string> inputs = a.logs;
+  inputs.insert(inputs.end(), a.validate.begin(), a.validate.end());
+  inputs.insert(inputs.end(), extra_inputs.begin(), extra_inputs.end());
+  IdentificationOutput out{OutputFiles(suffix, inputs, a.force), ""};
+  out.files.claim_results(
+      a.output, (std::filesystem::path("results") /
+                 (std::filesystem::path(a.logs.front()).stem().string() + "_" + suffix + ".json"))
+                    .string());
+  if (!out.files.results_to_stdout()) {
+    const std::filesystem::path results(out.files.results_path());
+    out.validation_log =
+        (results.parent_path() / (results.stem().string() + "_validation.csv")).string();
+    out.files.claim(out.validation_log, "-o (the validation log beside the results)");
+  }
   return out;
 }
 
 void write_identification_results(const IdentificationOutput& output,
                                   nlohmann::ordered_json results, const ValidationLog& log) {
-  write_file_atomically(output.validation_log, log.csv);
-  results["validation_log_file"] = std::filesystem::path(output.validation_log).filename().string();
+  const nlohmann::ordered_json provenance = output.files.provenance();
+  for (auto it = provenance.begin(); it != provenance.end(); ++it)
+    results["context"][it.key()] = *it;
+  if (!output.validation_log.empty()) {
+    write_file_atomically(output.validation_log, log.csv);
+    results["validation_log_file"] =
+        std::filesystem::path(output.validation_log).filename().string();
+  } else {
+    results["validation_log_file"] = nullptr;
+  }
   results["validation_log"] = log.description;
-  write_file_atomically(output.results, results.dump(2) + "\n");
+  output.files.write_results(results.dump(2) + "\n");
 }
 
 void print_written(const IdentificationOutput& output) {
+  if (output.files.results_to_stdout()) return;
   fmt::print("validation log (measured and simulated positions) written to {}\n",
              output.validation_log);
-  fmt::print("results written to {}\n", output.results);
+  fmt::print("results written to {}\n", output.files.results_path());
 }
 
 void print_progress(const std::string& line) { fmt::print(stderr, "{}\n", line); }

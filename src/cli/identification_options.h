@@ -10,6 +10,8 @@
 #include "io/identification_report_json.h"
 #include "io/log_csv.h"
 
+#include "io/output_files.h"
+
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
@@ -34,9 +36,10 @@ struct LogFormatArguments {
 
 /// The logs, the estimators' shared options and the output.
 struct EstimationArguments {
-  std::vector<std::string> logs;         ///< estimation logs
-  std::vector<std::string> validate;     ///< held-out logs (fit only)
-  std::string output;                    ///< default results/<first log stem>_<suffix>.json
+  std::vector<std::string> logs;      ///< estimation logs
+  std::vector<std::string> validate;  ///< held-out logs (fit only)
+  std::string output;  ///< default results/<first log stem>_<suffix>.json; "-": stdout
+  bool force = false;  ///< replace outputs another command or input wrote
   std::string estimator = "simulation";  ///< simulation | equation
   double holdout_fraction = 0.0;
   std::string loss = "none";  ///< none | huber | cauchy
@@ -106,17 +109,20 @@ struct IdentificationLogs {
 IdentificationLogs read_identification_logs(const EstimationArguments& arguments,
                                             const LogFormat& format);
 
-/// Where results and their validation log go, checked before anything is read: -o or
-/// results/<first log stem>_<suffix>.json, and <results stem>_validation.csv beside it, which
-/// must not be one of the input logs.
+/// Where results and their validation log go, checked before anything is read (the rules of
+/// io/output_files.h): -o or results/<first log stem>_<suffix>.json, and
+/// <results stem>_validation.csv beside it (not written with -o -). `extra_inputs`: files the
+/// command reads besides the logs (identify-gantry's --gantry).
 struct IdentificationOutput {
-  std::string results, validation_log;
+  OutputFiles files;
+  std::string validation_log;  ///< empty with -o -
 };
 IdentificationOutput identification_output(const EstimationArguments& arguments,
-                                           const std::string& suffix);
+                                           const std::string& suffix,
+                                           const std::vector<std::string>& extra_inputs = {});
 
 /// Writes the validation log, then the results naming it (relative to their folder): the
-/// results never name a file that is not there.
+/// results never name a file that is not there. Adds the provenance to the results' context.
 void write_identification_results(const IdentificationOutput& output,
                                   nlohmann::ordered_json results, const ValidationLog& log);
 

@@ -3,6 +3,7 @@
 // Exit codes: 0 success (a run that diverged is still a result), 2 bad input or usage,
 // 1 any other failure (I/O, internal error).
 
+#include "cli/command_support.h"
 #include "cli/identify_command.h"
 #include "cli/identify_gantry_command.h"
 #include "cli/tune_command.h"
@@ -14,16 +15,18 @@
 #include "io/scenario_json.h"
 #include "io/study_json.h"
 
-#include <CLI/CLI.hpp>
 #include <fmt/format.h>
+#include <CLI/CLI.hpp>
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <csignal>
 #include <filesystem>
 #include <iostream>
+#include <limits>
 #include <string>
 
 namespace {
@@ -40,13 +43,16 @@ extern "C" void on_sigint(int) { g_interrupted = true; }
 /// Progress on stderr: jobs done / total, rate and time left, rewritten in place.
 class ProgressLine {
  public:
-  ProgressLine(int total, bool enabled) : total_(total), enabled_(enabled), start_(std::chrono::steady_clock::now()) {}
+  ProgressLine(int total, bool enabled)
+      : total_(total), enabled_(enabled), start_(std::chrono::steady_clock::now()) {}
   void update(int done) {
     if (!enabled_) return;
-    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    const double elapsed =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
     const double rate = elapsed > 0.0 ? done / elapsed : 0.0;
     const double left = rate > 0.0 ? (total_ - done) / rate : 0.0;
-    fmt::print(stderr, "\r[{:>{}}/{}] {:.2f} jobs/s, {:.0f} s left   ", done, std::to_string(total_).size(), total_, rate, left);
+    fmt::print(stderr, "\r[{:>{}}/{}] {:.2f} jobs/s, {:.0f} s left   ", done,
+               std::to_string(total_).size(), total_, rate, left);
     std::fflush(stderr);
   }
   void finish() {
@@ -62,8 +68,8 @@ class ProgressLine {
 void print_summary(const Scenario& scenario, const std::vector<ScenarioRun>& runs) {
   fmt::print("scenario {} ({}, {} s at Ts = {} s)\n", scenario.name, scenario.trajectory->name(),
              runs.empty() ? 0.0 : runs.front().summary.end_time_s, scenario.options.sample_time_s);
-  fmt::print("{:<14} {:<13} {:>4} {:>10} {:>10} {:>10} {:>10} {:>9} {:>9}\n", "controller", "status",
-             "axis", "mean|e|um", "max|e|um", "conv_s", "energy_J", "excess_J", "peak_N");
+  fmt::print("{:<14} {:<13} {:>4} {:>10} {:>10} {:>10} {:>10} {:>9} {:>9}\n", "controller",
+             "status", "axis", "mean|e|um", "max|e|um", "conv_s", "energy_J", "excess_J", "peak_N");
   for (const ScenarioRun& run : runs) {
     const RunMetrics& m = run.summary.metrics;
     for (std::size_t i = 0; i < m.axes.size(); ++i) {
@@ -84,33 +90,50 @@ void print_summary(const Scenario& scenario, const std::vector<ScenarioRun>& run
 std::string log_path_for(const std::string& base, const std::string& controller, bool several) {
   if (!several) return base;
   const std::filesystem::path p(base);
-  return (p.parent_path() / (p.stem().string() + "_" + controller + p.extension().string())).string();
+  return (p.parent_path() / (p.stem().string() + "_" + controller + p.extension().string()))
+      .string();
 }
 
-int run_simulate(const std::string& scenario_path, std::string output, const std::string& log_path,
-                 int log_every, bool quiet) {
-  Scenario scenario = load_scenario(scenario_path);
-  if (output.empty()) output = (std::filesystem::path("results") / (scenario.name + ".json")).string();
-  if (!log_path.empty()) scenario.options.log_every = log_every;
+/// The folder that the files a results document names are relative to.
+std::filesystem::path results_folder(const OutputFiles& out) {
+  return out.results_to_stdout() ? std::filesystem::current_path()
+                                 : std::filesystem::absolute(out.results_path()).parent_path();
+}
+
+struct SimulateArguments {
+  std::string scenario, output, log;
+  int log_every = 1;
+  bool quiet = false, force = false;
+};
+
+int run_simulate(const SimulateArguments& args) {
+  Scenario scenario = load_scenario(args.scenario);
+  OutputFiles out("simulate", {args.scenario}, args.force);
+  out.claim_results(args.output, default_results_path(scenario.name, "simulate"));
+  std::vector<std::string> log_files;
+  for (const ScenarioController& c : scenario.controllers) {
+    log_files.push_back(
+        args.log.empty() ? "" : log_path_for(args.log, c.name, scenario.controllers.size() > 1));
+    if (!args.log.empty()) out.claim(log_files.back(), "--log");
+  }
+  if (!args.log.empty()) scenario.options.log_every = args.log_every;
   const std::vector<ScenarioRun> runs = run_scenario(scenario);
-  const nlohmann::ordered_json context = make_context({{"cli11", CLI11_VERSION}});
-  nlohmann::ordered_json results = simulation_results_json(scenario, runs, context);
-  if (!log_path.empty()) {
+  nlohmann::ordered_json results = simulation_results_json(scenario, runs, command_context(out));
+  if (!args.log.empty()) {
     // Logs first, so a results file never names a log that is not there yet. Each run's
     // record names its log relative to the results file's folder (reports find it there).
-    const std::filesystem::path results_dir = std::filesystem::absolute(output).parent_path();
+    const std::filesystem::path folder = results_folder(out);
     for (std::size_t i = 0; i < runs.size(); ++i) {
-      const std::string file = log_path_for(log_path, runs[i].controller_name, runs.size() > 1);
-      write_file_atomically(file, time_series_csv(runs[i].summary.log));
+      write_file_atomically(log_files[i], time_series_csv(runs[i].summary.log));
       results["runs"][i]["log_file"] =
-          std::filesystem::absolute(file).lexically_relative(results_dir).string();
-      results["runs"][i]["log_every"] = log_every;
+          std::filesystem::absolute(log_files[i]).lexically_relative(folder).string();
+      results["runs"][i]["log_every"] = args.log_every;
     }
   }
-  write_file_atomically(output, results.dump(2) + "\n");
-  if (!quiet) {
+  out.write_results(results.dump(2) + "\n");
+  if (!args.quiet) {
     print_summary(scenario, runs);
-    fmt::print("results written to {}\n", output);
+    if (!out.results_to_stdout()) fmt::print("results written to {}\n", out.results_path());
   }
   return 0;
 }
@@ -118,15 +141,17 @@ int run_simulate(const std::string& scenario_path, std::string output, const std
 struct BatchArguments {
   std::string study, output, csv;
   int jobs = 1;
-  bool resume = false, quiet = false, progress = false;
+  bool resume = false, restart = false, quiet = false, progress = false, force = false;
 };
 
 int run_batch_command(const BatchArguments& args) {
   const Study study = load_study(args.study);
-  const std::string output = args.output.empty()
-                                 ? (std::filesystem::path("results") / (study.name + ".json")).string()
-                                 : args.output;
-  const std::string checkpoint_path = output + ".checkpoint.jsonl";
+  OutputFiles out("batch", {args.study}, args.force);
+  const std::string default_path = default_results_path(study.name, "batch");
+  out.claim_results(args.output, default_path);
+  if (!args.csv.empty()) out.claim(args.csv, "--csv");
+  const std::string checkpoint_path =
+      claim_checkpoint(out, default_path, args.resume, args.restart);
   Checkpoint checkpoint(checkpoint_path, study, args.resume);
   std::vector<nlohmann::ordered_json> records = checkpoint.resumed();
   std::vector<bool> skip(study.jobs.size(), false);
@@ -161,32 +186,45 @@ int run_batch_command(const BatchArguments& args) {
   if (!summary.callback_error.empty()) throw std::runtime_error(summary.callback_error);
 
   const bool complete = done == total;
-  const nlohmann::ordered_json context = make_context({{"cli11", CLI11_VERSION}, {"threads", args.jobs}});
-  const nlohmann::ordered_json results = batch_results_json(study, records, context, complete);
-  write_file_atomically(output, results.dump(2) + "\n");
-  if (!args.csv.empty()) write_file_atomically(args.csv, batch_csv(study, records));
+  nlohmann::ordered_json results =
+      batch_results_json(study, records, command_context(out, args.jobs), complete);
+  if (!args.csv.empty()) {
+    write_file_atomically(args.csv, batch_csv(study, records));
+    results["csv_file"] =
+        std::filesystem::absolute(args.csv).lexically_relative(results_folder(out)).string();
+  }
+  out.write_results(results.dump(2) + "\n");
   if (!args.quiet) fmt::print("{}", batch_table(results));
   if (!complete) {
-    fmt::print(stderr, "interrupted: {} of {} jobs finished, partial results in {}; rerun with --resume to finish\n",
-               done, total, output);
+    fmt::print(stderr,
+               "interrupted: {} of {} jobs finished, partial results in {}; rerun with --resume to "
+               "finish\n",
+               done, total, out.results_path());
     return kExitInterrupted;
   }
   checkpoint.remove();
-  if (!args.quiet) fmt::print("results written to {}\n", output);
+  if (!args.quiet && !out.results_to_stdout())
+    fmt::print("results written to {}\n", out.results_path());
   return 0;
 }
 
 struct TrialsArguments {
   std::string scenario, output, log;
   int log_every = 1, log_trial = 0;
-  bool quiet = false;
+  bool quiet = false, force = false;
 };
 
 int run_trials_command(const TrialsArguments& args) {
   GantryScenario s = load_gantry_scenario(args.scenario);
   const bool quiet = args.quiet;
-  const std::string output =
-      args.output.empty() ? (std::filesystem::path("results") / (s.name + ".json")).string() : args.output;
+  OutputFiles out("trials", {args.scenario}, args.force);
+  out.claim_results(args.output, default_results_path(s.name, "trials"));
+  std::vector<std::string> log_files;
+  for (const GantryControllerSpec& c : s.controllers) {
+    log_files.push_back(
+        args.log.empty() ? "" : log_path_for(args.log, c.name, s.controllers.size() > 1));
+    if (!args.log.empty()) out.claim(log_files.back(), "--log");
+  }
   if (!args.log.empty()) {
     s.options.log_every = args.log_every;
     s.options.log_trial = args.log_trial;
@@ -199,46 +237,58 @@ int run_trials_command(const TrialsArguments& args) {
   // Controllers are independent: one per thread.
 #pragma omp parallel for schedule(dynamic, 1)
   for (std::size_t i = 0; i < s.controllers.size(); ++i) {
-    runs[i] = run_gantry_trials(s.plant, *s.trajectory, s.controllers[i].name, s.controllers[i].type,
-                                s.controllers[i].gains, s.options);
+    runs[i] = run_gantry_trials(s.plant, *s.trajectory, s.controllers[i].name,
+                                s.controllers[i].type, s.controllers[i].gains, s.options);
   }
-  nlohmann::ordered_json results = gantry_results_json(s, runs, make_context({{"cli11", CLI11_VERSION}}));
+  nlohmann::ordered_json results = gantry_results_json(s, runs, command_context(out));
   if (!args.log.empty()) {
     // Logs first, named relative to the results file's folder, as for simulate --log.
-    const std::filesystem::path results_dir = std::filesystem::absolute(output).parent_path();
+    const std::filesystem::path folder = results_folder(out);
     for (std::size_t i = 0; i < runs.size(); ++i) {
-      const std::string file = log_path_for(args.log, runs[i].controller, runs.size() > 1);
-      write_file_atomically(file, time_series_csv(runs[i].log));
-      results["runs"][i]["log_file"] = std::filesystem::absolute(file).lexically_relative(results_dir).string();
+      write_file_atomically(log_files[i], time_series_csv(runs[i].log));
+      results["runs"][i]["log_file"] =
+          std::filesystem::absolute(log_files[i]).lexically_relative(folder).string();
       results["runs"][i]["log_every"] = args.log_every;
       results["runs"][i]["logged_trial"] = runs[i].logged_trial;
     }
   }
-  write_file_atomically(output, results.dump(2) + "\n");
+  out.write_results(results.dump(2) + "\n");
   if (quiet) return 0;
   fmt::print("gantry trials {} ({}, {} trials)\n", s.name, s.trajectory->name(), s.options.trials);
-  fmt::print("{:<8} {:>5} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10} {:>9}\n", "ctrl", "trial", "rms_x1_um",
-             "rms_x2_um", "rms_y_um", "max_x1_um", "rms_cont", "rms_s_x1", "sat_s");
+  fmt::print("{:<8} {:>5} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10} {:>9}\n", "ctrl", "trial",
+             "rms_x1_um", "rms_x2_um", "rms_y_um", "max_x1_um", "rms_cont", "rms_s_x1", "sat_s");
   for (const GantryRun& run : runs) {
     for (std::size_t t = 0; t < run.trials.size(); ++t) {
       const TrialMetrics& m = run.trials[t];
-      fmt::print("{:<8} {:>5} {:>10.4g} {:>10.4g} {:>10.4g} {:>10.4g} {:>10.4g} {:>10.4g} {:>9.3g}{}\n",
-                 t == 0 ? run.controller : "", t + 1, m.rms_error_m[0] * 1e6, m.rms_error_m[1] * 1e6,
-                 m.rms_error_m[2] * 1e6, m.max_error_m[0] * 1e6, m.rms_contour_error_m * 1e6, m.rms_sliding[0],
-                 m.saturation_time_s, m.finite ? "" : "  diverged");
+      fmt::print(
+          "{:<8} {:>5} {:>10.4g} {:>10.4g} {:>10.4g} {:>10.4g} {:>10.4g} {:>10.4g} {:>9.3g}{}\n",
+          t == 0 ? run.controller : "", t + 1, m.rms_error_m[0] * 1e6, m.rms_error_m[1] * 1e6,
+          m.rms_error_m[2] * 1e6, m.max_error_m[0] * 1e6, m.rms_contour_error_m * 1e6,
+          m.rms_sliding[0], m.saturation_time_s, m.finite ? "" : "  diverged");
     }
   }
-  fmt::print("results written to {}\n", output);
+  if (!out.results_to_stdout()) fmt::print("results written to {}\n", out.results_path());
   return 0;
 }
 
 int run_gains(const std::string& type) {
-  const std::vector<GainSpec> specs = controller_gain_specs(type);
+  const std::vector<std::string> feed_drive = controller_types();
+  const std::vector<std::string> gantry = gantry_controller_types();
+  std::vector<GainSpec> specs;
+  if (std::find(feed_drive.begin(), feed_drive.end(), type) != feed_drive.end()) {
+    specs = controller_gain_specs(type);
+  } else if (std::find(gantry.begin(), gantry.end(), type) != gantry.end()) {
+    specs = gantry_gain_specs(gantry_controller_type(type));
+  } else {
+    throw InputError("command line", "gains TYPE", type,
+                     fmt::format("expected a controller type: {} (feed drive), {} (gantry)",
+                                 fmt::join(feed_drive, ", "), fmt::join(gantry, ", ")));
+  }
   fmt::print("{:<12} {:>12} {:>12} {:>12} {:>6}  {:<10} {}\n", "gain", "default", "lower", "upper",
              "scale", "unit", "meaning");
-  for (const GainSpec& s : specs) {
-    fmt::print("{:<12} {:>12.6g} {:>12.6g} {:>12.6g} {:>6}  {:<10} {}\n", s.name, s.default_value,
-               s.lower, s.upper, s.scale == GainScale::kLog ? "log" : "lin", s.unit, s.doc);
+  for (const GainSpec& g : specs) {
+    fmt::print("{:<12} {:>12.6g} {:>12.6g} {:>12.6g} {:>6}  {:<10} {}\n", g.name, g.default_value,
+               g.lower, g.upper, g.scale == GainScale::kLog ? "log" : "lin", g.unit, g.doc);
   }
   return 0;
 }
@@ -249,37 +299,50 @@ int main(int argc, char** argv) {
   CLI::App app{"feedtune: simulate, benchmark and tune motion controllers for feed drives"};
   app.require_subcommand(1);
 
-  std::string scenario_path, output, log_path;
-  int log_every = 1;
-  bool quiet = false;
+  app.set_version_flag("--version", version_text(), "Print the version and git revision");
+  // Every option's help shows its default.
+  app.option_defaults()->always_capture_default();
+
+  SimulateArguments sim_args;
   CLI::App* simulate = app.add_subcommand("simulate", "Run every controller of a scenario file");
-  simulate->add_option("scenario", scenario_path, "Scenario JSON file")->required();
-  simulate->add_option("-o,--output", output, "Results JSON (default results/<scenario name>.json)");
-  simulate->add_option("--log", log_path, "Write a CSV time series (one file per controller)");
-  simulate->add_option("--log-every", log_every, "Keep every n-th sample in the log")
-      ->check(CLI::PositiveNumber);
-  simulate->add_flag("-q,--quiet", quiet, "Print nothing on success");
+  simulate->add_option("scenario", sim_args.scenario, "Scenario JSON file")->required();
+  add_output_option(simulate, sim_args.output, "results/<scenario name>_simulate.json");
+  simulate->add_option("--log", sim_args.log, "Write a CSV time series (one file per controller)");
+  simulate->add_option("--log-every", sim_args.log_every, "Keep every n-th sample in the log")
+      ->check(at_least_one());
+  add_force_flag(simulate, sim_args.force);
+  simulate->add_flag("-q,--quiet", sim_args.quiet, "Print nothing on success");
 
   BatchArguments batch_args;
-  CLI::App* batch = app.add_subcommand("batch", "Run every job of a study (scenario matrix) in parallel");
+  CLI::App* batch =
+      app.add_subcommand("batch", "Run every job of a study (scenario matrix) in parallel");
   batch->add_option("study", batch_args.study, "Study JSON file")->required();
-  batch->add_option("-o,--output", batch_args.output, "Results JSON (default results/<study name>.json)");
-  batch->add_option("--jobs", batch_args.jobs, "Threads")->check(CLI::PositiveNumber);
-  batch->add_flag("--resume", batch_args.resume, "Continue an interrupted study from its checkpoint");
+  add_output_option(batch, batch_args.output, "results/<study name>_batch.json");
+  batch->add_option("--jobs", batch_args.jobs, "Threads")->check(at_least_one());
+  batch->add_flag("--resume", batch_args.resume,
+                  "Continue an interrupted study from its checkpoint");
+  batch->add_flag("--restart", batch_args.restart,
+                  "Discard an earlier run's checkpoint and start over");
   batch->add_option("--csv", batch_args.csv, "Also write a flat CSV, one row per job");
+  add_force_flag(batch, batch_args.force);
   batch->add_flag("-q,--quiet", batch_args.quiet, "Print nothing on success");
-  batch->add_flag("--progress", batch_args.progress, "Show progress even when stderr is not a terminal");
+  batch->add_flag("--progress", batch_args.progress,
+                  "Show progress even when stderr is not a terminal");
 
   TrialsArguments trials_args;
-  CLI::App* trials = app.add_subcommand("trials", "Run paper 001's gantry controllers over learning trials");
+  CLI::App* trials =
+      app.add_subcommand("trials", "Run paper 001's gantry controllers over learning trials");
   trials->add_option("scenario", trials_args.scenario, "Gantry trial JSON file")->required();
-  trials->add_option("-o,--output", trials_args.output, "Results JSON (default results/<name>.json)");
+  add_output_option(trials, trials_args.output, "results/<name>_trials.json");
   trials->add_option("--log", trials_args.log,
-                     "Write one trial's CSV time series (encoders, motor forces, true state; one file per controller)");
+                     "Write one trial's CSV time series (encoders, motor forces, true state; one "
+                     "file per controller)");
   trials->add_option("--log-every", trials_args.log_every, "Keep every n-th sample in the log")
-      ->check(CLI::PositiveNumber);
-  trials->add_option("--log-trial", trials_args.log_trial, "The trial to log, 1-based (default: the last)")
-      ->check(CLI::PositiveNumber);
+      ->check(at_least_one());
+  trials
+      ->add_option("--log-trial", trials_args.log_trial, "The trial to log, 1-based (0: the last)")
+      ->check(CLI::Range(0, std::numeric_limits<int>::max()));
+  add_force_flag(trials, trials_args.force);
   trials->add_flag("-q,--quiet", trials_args.quiet, "Print nothing on success");
 
   IdentifyArguments identify_args;
@@ -302,7 +365,7 @@ int main(int argc, char** argv) {
   }
 
   try {
-    if (simulate->parsed()) return run_simulate(scenario_path, output, log_path, log_every, quiet);
+    if (simulate->parsed()) return run_simulate(sim_args);
     if (gains->parsed()) return run_gains(gains_type);
     if (batch->parsed()) return run_batch_command(batch_args);
     if (trials->parsed()) return run_trials_command(trials_args);

@@ -1,5 +1,6 @@
 #include "cli/tune_command.h"
 
+#include "cli/command_support.h"
 #include "core/input_error.h"
 #include "io/checkpoint.h"
 #include "io/results_json.h"
@@ -12,6 +13,7 @@
 #include <chrono>
 #include <csignal>
 #include <filesystem>
+#include <limits>
 
 namespace feedtune {
 
@@ -26,7 +28,11 @@ extern "C" void on_tune_sigint(int) { g_tune_interrupted = true; }
 class TuneProgress {
  public:
   TuneProgress(int total, int already, bool enabled)
-      : total_(total), done_(already), already_(already), enabled_(enabled), start_(std::chrono::steady_clock::now()) {}
+      : total_(total),
+        done_(already),
+        already_(already),
+        enabled_(enabled),
+        start_(std::chrono::steady_clock::now()) {}
   void update(const Evaluation& e) {
     ++done_;
     feasible_ += e.feasible;
@@ -34,11 +40,13 @@ class TuneProgress {
       points_.push_back(e.objectives);
     }
     if (!enabled_) return;
-    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    const double elapsed =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
     const double rate = elapsed > 0.0 ? (done_ - already_) / elapsed : 0.0;
     const double left = rate > 0.0 ? std::max(0, total_ - done_) / rate : 0.0;
-    fmt::print(stderr, "\r[{:>{}}/{}] feasible {} | front {} | {:.2f} eval/s | ~{:.0f} s left   ", done_,
-               std::to_string(total_).size(), total_, feasible_, non_dominated(points_).size(), rate, left);
+    fmt::print(stderr, "\r[{:>{}}/{}] feasible {} | front {} | {:.2f} eval/s | ~{:.0f} s left   ",
+               done_, std::to_string(total_).size(), total_, feasible_,
+               non_dominated(points_).size(), rate, left);
     std::fflush(stderr);
   }
   void finish() {
@@ -54,22 +62,29 @@ class TuneProgress {
 };
 
 void print_front(const TuningJob& job, const TuningResult& r) {
-  const std::string m0 = to_string(job.objectives[0].metric), m1 = to_string(job.objectives[1].metric);
-  fmt::print("tuning job {} ({}): {} evaluations ({} feasible), {} runs, {:.1f} s\n", job.name, job.controller_type,
-             r.archive.size(), [&] {
-               int n = 0;
-               for (const Evaluation& e : r.archive) n += e.feasible;
-               return n;
-             }(), r.runs.size(), r.wall_time_s);
-  fmt::print("front ({} points): {} {} vs {} {}\n", r.front.size(), to_string(job.objectives[0].how), m0,
-             to_string(job.objectives[1].how), m1);
-  std::string header = fmt::format("  {:>5} {:>14} {:>14}", "eval", m0.substr(0, 14), m1.substr(0, 14));
-  for (const GainSpec& s : job.free_gains.specs()) header += fmt::format(" {:>11}", s.name.substr(0, 11));
+  const std::string m0 = to_string(job.objectives[0].metric),
+                    m1 = to_string(job.objectives[1].metric);
+  fmt::print(
+      "tuning job {} ({}): {} evaluations ({} feasible), {} runs, {:.1f} s\n", job.name,
+      job.controller_type, r.archive.size(),
+      [&] {
+        int n = 0;
+        for (const Evaluation& e : r.archive) n += e.feasible;
+        return n;
+      }(),
+      r.runs.size(), r.wall_time_s);
+  fmt::print("front ({} points): {} {} vs {} {}\n", r.front.size(),
+             to_string(job.objectives[0].how), m0, to_string(job.objectives[1].how), m1);
+  std::string header =
+      fmt::format("  {:>5} {:>14} {:>14}", "eval", m0.substr(0, 14), m1.substr(0, 14));
+  for (const GainSpec& s : job.free_gains.specs())
+    header += fmt::format(" {:>11}", s.name.substr(0, 11));
   fmt::print("{}\n", header);
   auto row = [&](const char* tag, int i) {
     if (i < 0) return;
     const Evaluation& e = r.archive[static_cast<std::size_t>(i)];
-    std::string line = fmt::format("{:<2}{:>5} {:>14.6g} {:>14.6g}", tag, i, e.objectives[0], e.objectives[1]);
+    std::string line =
+        fmt::format("{:<2}{:>5} {:>14.6g} {:>14.6g}", tag, i, e.objectives[0], e.objectives[1]);
     for (const double g : e.gains) line += fmt::format(" {:>11.4g}", g);
     fmt::print("{}\n", line);
   };
@@ -77,28 +92,37 @@ void print_front(const TuningJob& job, const TuningResult& r) {
   fmt::print("reference gains:\n");
   row("R", r.reference);
   if (r.reference >= 0 && !r.archive[static_cast<std::size_t>(r.reference)].feasible) {
-    fmt::print("  (the reference gains are infeasible: {})\n", r.archive[static_cast<std::size_t>(r.reference)].reason);
+    fmt::print("  (the reference gains are infeasible: {})\n",
+               r.archive[static_cast<std::size_t>(r.reference)].reason);
   }
   int dominating = 0;
   if (r.reference >= 0 && r.archive[static_cast<std::size_t>(r.reference)].feasible) {
-    for (const int i : r.front) dominating += dominates(r.archive[static_cast<std::size_t>(i)].objectives,
-                                                        r.archive[static_cast<std::size_t>(r.reference)].objectives);
+    for (const int i : r.front)
+      dominating += dominates(r.archive[static_cast<std::size_t>(i)].objectives,
+                              r.archive[static_cast<std::size_t>(r.reference)].objectives);
   }
   fmt::print("front points dominating the reference gains: {}\n", dominating);
-  fmt::print("hypervolume {:.6g} (reference point {:.6g}, {:.6g})\n", r.hypervolume, r.reference_point[0], r.reference_point[1]);
+  fmt::print("hypervolume {:.6g} (reference point {:.6g}, {:.6g})\n", r.hypervolume,
+             r.reference_point[0], r.reference_point[1]);
 }
 
 }  // namespace
 
 CLI::App* register_tune(CLI::App& app, TuneArguments& args) {
-  CLI::App* tune = app.add_subcommand("tune", "Tune a controller's gains: Pareto front of contour error vs energy");
+  CLI::App* tune = app.add_subcommand(
+      "tune", "Tune a controller's gains: Pareto front of contour error vs energy");
   tune->add_option("job", args.job, "Tuning job JSON file (tuner/README.md)")->required();
-  tune->add_option("-o,--output", args.output, "Results JSON (default results/<job name>.json)");
-  tune->add_option("--jobs", args.threads, "Threads")->check(CLI::PositiveNumber);
-  tune->add_option("--evaluations", args.evaluations, "Override the job's evaluation budget")->check(CLI::PositiveNumber);
-  tune->add_option("--algorithm", args.algorithm, "Override the job's search algorithm (e.g. random, for a yardstick)")
+  add_output_option(tune, args.output, "results/<job name>_tune.json");
+  tune->add_option("--jobs", args.threads, "Threads")->check(at_least_one());
+  tune->add_option("--evaluations", args.evaluations,
+                   "Override the job's evaluation budget (0: the job's)")
+      ->check(CLI::Range(0, std::numeric_limits<int>::max()));
+  tune->add_option("--algorithm", args.algorithm,
+                   "Override the job's search algorithm (e.g. random, for a yardstick)")
       ->check(CLI::IsMember(search_algorithm_names()));
   tune->add_flag("--resume", args.resume, "Continue an interrupted tuning job from its checkpoint");
+  tune->add_flag("--restart", args.restart, "Discard an earlier run's checkpoint and start over");
+  add_force_flag(tune, args.force);
   tune->add_flag("-q,--quiet", args.quiet, "Print nothing on success");
   tune->add_flag("--progress", args.progress, "Show progress even when stderr is not a terminal");
   return tune;
@@ -111,20 +135,27 @@ int run_tune(const TuneArguments& args) {
     job.fingerprint += "-a" + args.algorithm;
   }
   if (args.evaluations > 0) {
-    if (job.search.algorithm != SearchAlgorithm::kRandom && args.evaluations < job.search.front_points) {
+    if (job.search.algorithm != SearchAlgorithm::kRandom &&
+        args.evaluations < job.search.front_points) {
       throw InputError("command line", "--evaluations", std::to_string(args.evaluations),
-                       fmt::format("expected at least one evaluation per front point ({})", job.search.front_points));
+                       fmt::format("expected at least one evaluation per front point ({})",
+                                   job.search.front_points));
     }
     job.budget.evaluations = args.evaluations;
     job.fingerprint += fmt::format("-e{}", args.evaluations);
   }
-  const std::string output =
-      args.output.empty() ? (std::filesystem::path("results") / (job.name + ".json")).string() : args.output;
-  const std::filesystem::path out_path(output);
-  const std::string points_file = (out_path.parent_path() / (out_path.stem().string() + "_points.json")).string();
-
-  JsonlCheckpoint checkpoint(output + ".checkpoint.jsonl", "job_fingerprint", job.fingerprint, args.resume,
-                             {{"job", job.name}});
+  OutputFiles out("tune", {args.job}, args.force);
+  const std::string default_path = default_results_path(job.name, "tune");
+  out.claim_results(args.output, default_path);
+  // The chosen points as a scenario, beside the results (not written with -o -).
+  std::string points_file;
+  if (!out.results_to_stdout()) {
+    const std::filesystem::path out_path(out.results_path());
+    points_file = (out_path.parent_path() / (out_path.stem().string() + "_points.json")).string();
+    out.claim(points_file, "-o (the points scenario beside the results)");
+  }
+  JsonlCheckpoint checkpoint(claim_checkpoint(out, default_path, args.resume, args.restart),
+                             "job_fingerprint", job.fingerprint, args.resume, {{"job", job.name}});
   TuningOptions options;
   options.threads = args.threads;
   options.cancel = &g_tune_interrupted;
@@ -137,10 +168,14 @@ int run_tune(const TuneArguments& args) {
   }
   const int total = job.budget.evaluations + 1;
   if (!args.quiet) {
-    fmt::print(stderr, "tuning {} ({}, {} free gains) over {} scenario(s): {} evaluations with {}{}, {} thread(s)\n",
-               job.name, job.controller_type, job.free_gains.size(), job.scenario_set.jobs.size(), total,
-               to_string(job.search.algorithm),
-               options.resumed.empty() ? "" : fmt::format(" ({} from the checkpoint)", options.resumed.size()),
+    fmt::print(stderr,
+               "tuning {} ({}, {} free gains) over {} scenario(s): {} evaluations with {}{}, {} "
+               "thread(s)\n",
+               job.name, job.controller_type, job.free_gains.size(), job.scenario_set.jobs.size(),
+               total, to_string(job.search.algorithm),
+               options.resumed.empty()
+                   ? ""
+                   : fmt::format(" ({} from the checkpoint)", options.resumed.size()),
                args.threads);
   }
   TuneProgress progress(total, static_cast<int>(options.resumed.size()),
@@ -155,24 +190,30 @@ int run_tune(const TuneArguments& args) {
   std::signal(SIGINT, SIG_DFL);
   progress.finish();
 
-  const nlohmann::ordered_json context = make_context({{"cli11", CLI11_VERSION}, {"threads", args.threads}});
   std::string points_relative;
-  if (result.reference >= 0) {
+  if (result.reference >= 0 && !points_file.empty()) {
     write_file_atomically(points_file, chosen_points_scenario(job, result).dump(2) + "\n");
-    points_relative = std::filesystem::absolute(points_file)
-                          .lexically_relative(std::filesystem::absolute(output).parent_path())
-                          .string();
+    points_relative =
+        std::filesystem::absolute(points_file)
+            .lexically_relative(std::filesystem::absolute(out.results_path()).parent_path())
+            .string();
   }
-  write_file_atomically(output, tuning_results_json(job, result, context, points_relative).dump(2) + "\n");
+  out.write_results(
+      tuning_results_json(job, result, command_context(out, args.threads), points_relative)
+          .dump(2) +
+      "\n");
   if (!args.quiet) print_front(job, result);
   if (!result.complete) {
-    fmt::print(stderr, "interrupted after {} evaluations: partial results in {}; rerun with --resume to finish\n",
-               result.archive.size(), output);
+    fmt::print(
+        stderr,
+        "interrupted after {} evaluations: partial results in {}; rerun with --resume to finish\n",
+        result.archive.size(), out.results_path());
     return kExitInterrupted;
   }
   checkpoint.remove();
-  if (!args.quiet) {
-    fmt::print("results written to {}; chosen points as a scenario: {}\n", output, points_file);
+  if (!args.quiet && !out.results_to_stdout()) {
+    fmt::print("results written to {}; chosen points as a scenario: {}\n", out.results_path(),
+               points_file);
   }
   return 0;
 }

@@ -1,5 +1,5 @@
 #pragma once
-// `feedtune tune JOB.json [-o results/NAME.json] [--jobs N] [--resume] [--evaluations N]`:
+// `feedtune tune JOB.json [-o results/NAME.json] [--jobs N] [--resume|--restart] [--evaluations N]`:
 // the Pareto front of contour error against energy for a controller over a scenario set
 // (tuner/README.md).
 //
@@ -19,11 +19,13 @@ namespace feedtune {
 
 struct TuneArguments {
   std::string job;
-  std::string output;    ///< default results/<job name>.json
+  std::string output;    ///< default results/<job name>_tune.json; "-" for stdout
   int threads = 1;
   int evaluations = 0;   ///< > 0: overrides the job's budget
   std::string algorithm; ///< non-empty: overrides the job's search algorithm
   bool resume = false;
+  bool restart = false;  ///< discard an earlier run's checkpoint
+  bool force = false;    ///< replace output files another command or input wrote
   bool quiet = false;
   bool progress = false;
 };

@@ -12,6 +12,8 @@
 
 namespace feedtune {
 
+std::vector<std::string> gantry_controller_types() { return {"gismc", "modified_adaptive_smc", "smc_learning"}; }
+
 GantryControllerType gantry_controller_type(const std::string& name) {
   if (name == "gismc") return GantryControllerType::kGlobalIterative;
   if (name == "modified_adaptive_smc") return GantryControllerType::kModifiedAdaptive;

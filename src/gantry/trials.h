@@ -31,6 +31,7 @@ namespace feedtune {
 enum class GantryControllerType { kGlobalIterative, kModifiedAdaptive, kTraditionalLearning };
 
 /// "gismc" (C1), "modified_adaptive_smc" (C2), "smc_learning" (C3).
+std::vector<std::string> gantry_controller_types();
 GantryControllerType gantry_controller_type(const std::string& name);
 const char* to_string(GantryControllerType type);
 bool uses_learning(GantryControllerType type);

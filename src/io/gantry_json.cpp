@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 
 #include <filesystem>
+#include <limits>
 
 namespace feedtune {
 
@@ -60,14 +61,14 @@ GantryScenario load_gantry_scenario(const std::string& path) {
   JsonReader r(doc, "", path);
   GantryScenario s;
   s.source_file = path;
-  s.name = r.string("name", std::filesystem::path(path).stem().string());
+  s.name = r.file_name("name", std::filesystem::path(path).stem().string());
   s.description = r.string("description", "");
   TrialOptions& o = s.options;
   o.sample_time_s = r.number("sample_time_s", o.sample_time_s, NumberRule::kPositive);
   o.substeps = static_cast<int>(r.integer("substeps", o.substeps, 1));
   o.trials = static_cast<int>(r.integer("trials", o.trials, 1));
   o.duration_s = r.number("duration_s", 0.0, NumberRule::kPositive);
-  o.seed = static_cast<std::uint64_t>(r.integer("seed", 1, 0));
+  o.seed = static_cast<std::uint64_t>(r.integer("seed", 1, 0, std::numeric_limits<long long>::max()));
   const std::string base = std::filesystem::path(path).parent_path().string();
   s.trajectory = read_trajectory(r.object("trajectory"), base.empty() ? "." : base);
   if (r.has("gantry")) {
@@ -102,9 +103,9 @@ GantryScenario load_gantry_scenario(const std::string& path) {
   if (list.empty()) r.fail("controllers", "expected at least one controller");
   for (std::size_t i = 0; i < list.size(); ++i) {
     JsonReader c(list[i], fmt::format("/controllers/{}", i), path);
-    const std::string type_name = c.required_string("type", {"gismc", "modified_adaptive_smc", "smc_learning"});
+    const std::string type_name = c.required_string("type", gantry_controller_types());
     const GantryControllerType type = gantry_controller_type(type_name);
-    GantryControllerSpec spec{c.string("name", type_name), type, GainVector(gantry_gain_specs(type))};
+    GantryControllerSpec spec{c.file_name("name", type_name), type, GainVector(gantry_gain_specs(type))};
     const nlohmann::json* gains = nullptr;
     if (c.has("gains")) {
       c.object("gains");

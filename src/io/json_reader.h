@@ -8,6 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <limits>
 #include <set>
 #include <string>
 #include <vector>
@@ -26,13 +27,17 @@ class JsonReader {
   /// A finite number; `fallback` when absent.
   double number(const std::string& key, double fallback, NumberRule rule = NumberRule::kAny);
   double required_number(const std::string& key, NumberRule rule = NumberRule::kAny);
-  /// An integer >= minimum; `fallback` when absent.
-  long long integer(const std::string& key, long long fallback, long long minimum);
+  /// An integer in [minimum, maximum]; `fallback` when absent. The default maximum keeps a
+  /// value that the caller stores in an `int` from wrapping.
+  long long integer(const std::string& key, long long fallback, long long minimum,
+                    long long maximum = std::numeric_limits<int>::max());
   bool boolean(const std::string& key, bool fallback);
   /// A string; if `allowed` is non-empty the value must be one of them.
   std::string string(const std::string& key, const std::string& fallback,
                      const std::vector<std::string>& allowed = {});
   std::string required_string(const std::string& key, const std::vector<std::string>& allowed = {});
+  /// A name that becomes part of a file name (file_name_problem); `fallback` when absent.
+  std::string file_name(const std::string& key, const std::string& fallback);
   /// A nested object.
   JsonReader object(const std::string& key);
   /// A required array; returns its elements.
@@ -47,7 +52,8 @@ class JsonReader {
   const std::string& pointer() const { return pointer_; }
   const std::string& file() const { return file_; }
   const nlohmann::json& value() const { return value_; }
-  /// Throws InputError for the first key that was never read.
+  /// Throws InputError for the first key that was never read; its message lists every key
+  /// this reader was asked about (read or tested with has()).
   void finish() const;
   /// An InputError for a key of this object.
   [[noreturn]] void fail(const std::string& key, const std::string& rule) const;
@@ -58,9 +64,31 @@ class JsonReader {
   std::string pointer_;
   std::string file_;
   std::set<std::string> used_;
+  mutable std::set<std::string> known_;  ///< keys asked about with has(): the keys the format takes
 };
 
-/// Short printable form of a JSON value for error messages.
+/// Short printable form of a JSON value for error messages: at most about 60 characters,
+/// built without serialising the whole value (a value can be megabytes).
 std::string describe(const nlohmann::json& value);
+
+/// A name that becomes part of a file name (a scenario's, study's, job's or controller's): one
+/// path component, 1 to 100 bytes, no '/', '\\', control character or leading '.'. Empty when
+/// it is one, else the rule it breaks.
+std::string file_name_problem(const std::string& name);
+
+/// Deepest nesting of arrays and objects an input file may have. Scenario files need fewer
+/// than ten levels; the limit keeps every recursive walk of a parsed value (serialising,
+/// comparing, error messages) far from the stack's end.
+inline constexpr int kMaxJsonDepth = 64;
+
+/// Parses the JSON text of input file `file`. Throws InputError naming the file, the place
+/// (line and column for syntax, the JSON pointer for a duplicate key) and the rule for:
+/// malformed JSON, a number beyond the range of a double (1e400), nesting deeper than
+/// kMaxJsonDepth, and a key given twice in one object (JSON leaves open which one counts).
+nlohmann::json parse_json_text(const std::string& text, const std::string& file);
+
+/// Reads and parses input file `path` (parse_json_text); a missing, unreadable or non-regular
+/// file is an InputError too.
+nlohmann::json read_json_file(const std::string& path);
 
 }  // namespace feedtune

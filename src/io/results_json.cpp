@@ -5,13 +5,10 @@
 #include <omp.h>
 #include <unistd.h>
 
-#include <cerrno>
 #include <chrono>
 #include <cstdio>
-#include <cstring>
 #include <ctime>
 #include <filesystem>
-#include <fstream>
 #include <stdexcept>
 
 #ifndef FEEDTUNE_GIT_REVISION
@@ -57,6 +54,10 @@ const char* axis_name(std::size_t i) {
 }
 
 }  // namespace
+
+const char* feedtune_version() { return FEEDTUNE_VERSION; }
+const char* feedtune_git_revision() { return FEEDTUNE_GIT_REVISION; }
+const char* feedtune_build_type() { return FEEDTUNE_BUILD_TYPE; }
 
 nlohmann::ordered_json make_context(const nlohmann::ordered_json& extra) {
   nlohmann::ordered_json c = {
@@ -161,30 +162,6 @@ nlohmann::ordered_json simulation_results_json(const Scenario& scenario, const s
                         {"sample_time_s", scenario.options.sample_time_s},
                         {"substeps", scenario.options.substeps}}},
           {"runs", jruns}};
-}
-
-void write_file_atomically(const std::string& path, const std::string& text) {
-  namespace fs = std::filesystem;
-  const fs::path target(path);
-  if (target.has_parent_path()) fs::create_directories(target.parent_path());
-  const fs::path temp = target.string() + fmt::format(".tmp{}", static_cast<long>(getpid()));
-  {
-    std::ofstream out(temp, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error(fmt::format("{}: cannot write: {}", temp.string(), std::strerror(errno)));
-    out << text;
-    out.flush();
-    if (!out) {
-      std::error_code ec;
-      fs::remove(temp, ec);
-      throw std::runtime_error(fmt::format("{}: write failed", temp.string()));
-    }
-  }
-  std::error_code ec;
-  fs::rename(temp, target, ec);
-  if (ec) {
-    fs::remove(temp, ec);
-    throw std::runtime_error(fmt::format("{}: cannot rename into place: {}", path, ec.message()));
-  }
 }
 
 std::string time_series_csv(const TimeSeries& series) {

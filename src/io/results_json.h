@@ -1,6 +1,7 @@
 #pragma once
 // Results JSON (format: results/README.md) and the CSV time-series log.
 
+#include "io/output_files.h"
 #include "sim/scenario.h"
 
 #include <nlohmann/json.hpp>
@@ -13,6 +14,11 @@ namespace feedtune {
 /// Version of the results format; readers refuse versions they do not know.
 inline constexpr int kResultsSchemaVersion = 1;
 
+/// The program's version, git revision and build type, as compiled in.
+const char* feedtune_version();
+const char* feedtune_git_revision();
+const char* feedtune_build_type();
+
 /// The `context` block: date, host, git revision, build type, compiler, threads, library
 /// versions. `extra` entries (for example the CLI library's version) are merged in.
 nlohmann::ordered_json make_context(const nlohmann::ordered_json& extra = nlohmann::ordered_json::object());
@@ -24,10 +30,6 @@ nlohmann::ordered_json metrics_to_json(const RunMetrics& metrics);
 nlohmann::ordered_json simulation_results_json(const Scenario& scenario, const std::vector<ScenarioRun>& runs,
                                        const nlohmann::ordered_json& context);
 
-/// Writes text to `path` atomically: a temporary file in the same folder, then rename, so a
-/// reader never sees a half-written file and a failure leaves any old file untouched.
-/// Creates missing parent folders. Throws std::runtime_error on I/O failure.
-void write_file_atomically(const std::string& path, const std::string& text);
 
 /// The time series as CSV: a header of column names, then one row per logged sample.
 std::string time_series_csv(const TimeSeries& series);

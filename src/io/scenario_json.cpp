@@ -15,17 +15,6 @@
 
 namespace feedtune {
 
-nlohmann::json read_json_file(const std::string& path) {
-  std::string text;
-  if (!read_text_file(path, text))
-    throw InputError(path, "", "", "cannot open the file (missing or unreadable)");
-  try {
-    return nlohmann::json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
-    throw InputError(path, "", "", fmt::format("malformed JSON: {}", e.what()));
-  }
-}
-
 namespace {
 
 FeedDrive read_plant(JsonReader r) {
@@ -135,7 +124,7 @@ void read_disturbances(const nlohmann::json& list, const std::string& pointer,
       if (f_max < f_min) r.fail("f_max_hz", "must be >= f_min_hz");
       const auto tones = static_cast<int>(r.integer("tones", 64, 1));
       const auto component_seed = static_cast<std::uint64_t>(
-          r.integer("seed", static_cast<long long>(seed + 1000003ULL * (i + 1)), 0));
+          r.integer("seed", static_cast<long long>(seed + 1000003ULL * (i + 1)), 0, std::numeric_limits<long long>::max()));
       c = std::make_shared<RandomDisturbance>(rms, f_min, f_max, tones, component_seed);
     } else if (kind == "parameter_mismatch") {
       ParameterMismatch m;
@@ -210,10 +199,10 @@ Scenario parse_scenario(const nlohmann::json& document, const std::string& file,
   JsonReader r(document, "", file);
   Scenario s;
   s.source_file = file;
-  s.name = r.string("name", std::filesystem::path(file).stem().string());
+  s.name = r.file_name("name", std::filesystem::path(file).stem().string());
   s.description = r.string("description", "");
   SimulationOptions& o = s.options;
-  o.seed = static_cast<std::uint64_t>(r.integer("seed", 1, 0));
+  o.seed = static_cast<std::uint64_t>(r.integer("seed", 1, 0, std::numeric_limits<long long>::max()));
   o.sample_time_s = r.number("sample_time_s", o.sample_time_s, NumberRule::kPositive);
   o.substeps = static_cast<int>(r.integer("substeps", o.substeps, 1));
   o.duration_s = r.number("duration_s", 0.0, NumberRule::kPositive);
@@ -273,7 +262,7 @@ Scenario parse_scenario(const nlohmann::json& document, const std::string& file,
     const std::string p = fmt::format("{}/{}", r.pointer("controllers"), i);
     JsonReader c(controllers[i], p, file);
     const std::string type = c.required_string("type", controller_types());
-    const std::string name = c.string("name", type);
+    const std::string name = c.file_name("name", type);
     for (const ScenarioController& other : s.controllers) {
       if (other.name == name) c.fail("name", "controller names must be unique in a scenario");
     }

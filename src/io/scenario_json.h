@@ -31,8 +31,4 @@ TrajectoryPtr read_trajectory(JsonReader reader, const std::string& base_dir);
 void apply_gains(GainVector& gains, const nlohmann::json* values, const std::string& pointer,
                  const std::string& file);
 
-/// Reads a JSON file, throwing InputError for a missing file or malformed JSON (with the
-/// parser's line and column).
-nlohmann::json read_json_file(const std::string& path);
-
 }  // namespace feedtune

@@ -66,7 +66,12 @@ std::vector<FactorEntry> read_factor(const nlohmann::json& root, const std::stri
       if (!list[i].is_number_integer() || list[i].get<long long>() < 0) {
         throw InputError(file, p, describe(list[i]), "expected an integer >= 0");
       }
-      entries.push_back(FactorEntry{std::to_string(list[i].get<long long>()), {{"seed", list[i]}}});
+      const std::string seed = std::to_string(list[i].get<long long>());
+      for (const FactorEntry& other : entries) {
+        if (other.name == seed)
+          throw InputError(file, p, seed, "seeds must be unique (a repeated seed repeats a job)");
+      }
+      entries.push_back(FactorEntry{seed, {{"seed", list[i]}}});
       continue;
     }
     if (!list[i].is_object()) throw InputError(file, p, describe(list[i]), "expected an object");
@@ -115,7 +120,7 @@ Study parse_study(const nlohmann::json& root, const StudySource& source) {
   Study study;
   study.source_file = path;
   study.fingerprint = source.fingerprint;
-  study.name = r.string("name", source.default_name);
+  study.name = r.file_name("name", source.default_name);
   r.string("description", "");
   nlohmann::json base = nlohmann::json::object();
   if (r.has("base")) base = r.object("base").value();
@@ -163,12 +168,27 @@ Study parse_study(const nlohmann::json& root, const StudySource& source) {
       if (!ex[i].is_object())
         throw InputError(path, fmt::format("{}/exclude/{}", prefix, i), describe(ex[i]),
                          "expected an object of factor: name");
+      if (ex[i].empty()) {
+        throw InputError(path, fmt::format("{}/exclude/{}", prefix, i), "{}",
+                         "an empty exclusion would exclude every job: name factor entries");
+      }
       for (auto it = ex[i].begin(); it != ex[i].end(); ++it) {
-        if (std::find(kFactors.begin(), kFactors.end(), it.key()) == kFactors.end() ||
-            !it->is_string()) {
+        const auto factor = std::find(kFactors.begin(), kFactors.end(), it.key());
+        if (factor == kFactors.end() || !it->is_string()) {
           throw InputError(
               path, fmt::format("{}/exclude/{}/{}", prefix, i, it.key()), describe(*it),
               fmt::format("expected a factor ({}) with an entry name", fmt::join(kFactors, ", ")));
+        }
+        // An exclusion naming no entry excludes nothing: a typo, not a no-op.
+        const std::vector<FactorEntry>& list =
+            entries[static_cast<std::size_t>(factor - kFactors.begin())];
+        std::vector<std::string> names;
+        for (const FactorEntry& e : list) names.push_back(e.name);
+        if (std::find(names.begin(), names.end(), it->get<std::string>()) == names.end()) {
+          throw InputError(path, fmt::format("{}/exclude/{}/{}", prefix, i, it.key()),
+                           describe(*it),
+                           fmt::format("names no entry of {} (its entries: {})", it.key(),
+                                       fmt::join(names, ", ")));
         }
       }
       excludes.push_back(ex[i]);

@@ -2,10 +2,25 @@
 
 #include <fstream>
 #include <iterator>
+#include <mutex>
 
 namespace feedtune {
 
+namespace {
+std::mutex g_files_read_mutex;
+std::vector<std::string> g_files_read;
+}  // namespace
+
+std::vector<std::string> files_read() {
+  const std::lock_guard<std::mutex> lock(g_files_read_mutex);
+  return g_files_read;
+}
+
 bool read_text_file(const std::string& path, std::string& text) {
+  {
+    const std::lock_guard<std::mutex> lock(g_files_read_mutex);
+    g_files_read.push_back(path);
+  }
   std::ifstream in(path, std::ios::binary);
   if (!in) return false;
   text.clear();

@@ -1,0 +1,76 @@
+#include "cli/command_support.h"
+
+#include "core/input_error.h"
+#include "io/results_json.h"
+
+#include <fmt/format.h>
+
+#include <charconv>
+#include <filesystem>
+
+namespace feedtune {
+
+std::string default_results_path(const std::string& name, const std::string& command) {
+  return (std::filesystem::path("results") / (name + "_" + command + ".json")).string();
+}
+
+nlohmann::ordered_json command_context(const OutputFiles& out, int threads) {
+  nlohmann::ordered_json extra = {{"cli11", CLI11_VERSION}};
+  if (threads > 0) extra["threads"] = threads;
+  const nlohmann::ordered_json provenance = out.provenance();
+  for (auto it = provenance.begin(); it != provenance.end(); ++it) extra[it.key()] = *it;
+  return make_context(extra);
+}
+
+std::string claim_checkpoint(OutputFiles& out, const std::string& default_results, bool resume,
+                             bool restart) {
+  if (resume && restart)
+    throw InputError("command line", "--restart", "", "--resume and --restart exclude each other");
+  const std::string base = out.results_to_stdout() ? default_results : out.results_path();
+  const std::string path = base + ".checkpoint.jsonl";
+  out.claim(path, "--resume", /*existing_ok=*/true);
+  std::error_code ec;
+  if (std::filesystem::exists(path, ec) && !resume && !restart) {
+    throw InputError(
+        path, "--resume", "",
+        "an earlier run left this checkpoint of its finished work: --resume continues it, "
+        "--restart discards it and starts over");
+  }
+  return path;
+}
+
+CLI::Option* add_output_option(CLI::App* command, std::string& output,
+                               const std::string& default_name) {
+  return command->add_option(
+      "-o,--output", output,
+      fmt::format("Results JSON; - writes it to stdout (default {})", default_name));
+}
+
+CLI::Option* add_force_flag(CLI::App* command, bool& force) {
+  return command->add_flag(
+      "--force", force,
+      "Replace existing output files that another command or input wrote (never an input)");
+}
+
+const CLI::Validator& at_least_one() {
+  static const CLI::Validator validator(
+      [](std::string& text) -> std::string {
+        long long value = 0;
+        const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
+        if (ec != std::errc() || end != text.data() + text.size() || value < 1 ||
+            value > std::numeric_limits<int>::max()) {
+          return fmt::format("must be an integer from 1 to {} (got {})",
+                             std::numeric_limits<int>::max(), text);
+        }
+        return {};
+      },
+      "");
+  return validator;
+}
+
+std::string version_text() {
+  return fmt::format("feedtune {} (git {}, {} build)", feedtune_version(), feedtune_git_revision(),
+                     feedtune_build_type());
+}
+
+}  // namespace feedtune
