@@ -768,9 +768,10 @@ TEST_F(IdentifyGantryCliTest, WritesTheGantryBlockWhichReproducesTheLogToTheRepo
                    0.5 * sim["parameters"]["k_tau_sum_n_m_per_rad"]["value"].get<double>());
 
   // The results file, or a trial file, gives the known geometry and masses of a later run.
+  // Each with its own results: results from other inputs are never replaced without --force.
   for (const std::string& given : {out, scenario}) {
     const testing::CommandResult again =
-        testing::run_feedtune("identify-gantry " + log + " -o " + path("again.json") +
+        testing::run_feedtune("identify-gantry " + log + " -o " + path("again_" + fs::path(given).stem().string() + ".json") +
                               " --estimator equation -q --gantry " + given);
     EXPECT_EQ(again.exit_code, 0) << again.output;
   }

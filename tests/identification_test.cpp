@@ -798,7 +798,7 @@ TEST_F(IdentifyCliTest, BadInputExitsTwoWithOneMessageAndWritesNothing) {
   const std::string clash = write("clash_validation.csv", irregular);
   const CommandResult r = run_feedtune("identify " + clash + " -o " + path("clash.json"));
   EXPECT_EQ(r.exit_code, 2) << r.output;
-  EXPECT_NE(r.output.find("would overwrite the input log"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("is an input of this command"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(path("clash.json")));
   std::ifstream in(clash);
   EXPECT_EQ(std::string(std::istreambuf_iterator<char>(in), {}), irregular);
