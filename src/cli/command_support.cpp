@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 
 #include <charconv>
+#include <cmath>
 #include <filesystem>
 
 namespace feedtune {
@@ -65,6 +66,30 @@ const CLI::Validator& at_least_one() {
         return {};
       },
       "");
+  return validator;
+}
+
+namespace {
+CLI::Validator real_at_least(double minimum, bool strict) {
+  return CLI::Validator(
+      [minimum, strict](std::string& text) -> std::string {
+        double value = 0.0;
+        const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
+        const bool ok = ec == std::errc() && end == text.data() + text.size() && std::isfinite(value) &&
+                        (strict ? value > minimum : value >= minimum);
+        return ok ? std::string() : fmt::format("must be a finite number {} {} (got {})", strict ? ">" : ">=", minimum, text);
+      },
+      "");
+}
+}  // namespace
+
+const CLI::Validator& positive_number() {
+  static const CLI::Validator validator = real_at_least(0.0, true);
+  return validator;
+}
+
+const CLI::Validator& non_negative_number() {
+  static const CLI::Validator validator = real_at_least(0.0, false);
   return validator;
 }
 

@@ -36,6 +36,11 @@ CLI::Option* add_force_flag(CLI::App* command, bool& force);
 /// message: "must be an integer >= 1".
 const CLI::Validator& at_least_one();
 
+/// A real-valued option that must be finite and > 0 (or >= 0), with a readable message
+/// (CLI11's own prints the whole range of a double).
+const CLI::Validator& positive_number();
+const CLI::Validator& non_negative_number();
+
 /// `feedtune --version`: version and git revision.
 std::string version_text();
 

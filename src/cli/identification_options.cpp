@@ -52,7 +52,7 @@ void add_identification_options(CLI::App* c, EstimationArguments& e, LogFormatAr
       ->group(format_group);
   c->add_option("--encoder-resolution", f.encoder_resolution_m,
                 "Metres per encoder count (with --position-unit counts)")
-      ->check(CLI::PositiveNumber)
+      ->check(positive_number())
       ->group(format_group);
   c->add_option("--position-column", f.position_columns, "AXIS=COLUMN (default pos_AXIS)")
       ->group(format_group);
@@ -85,18 +85,18 @@ void add_identification_options(CLI::App* c, EstimationArguments& e, LogFormatAr
       ->group(group);
   c->add_option("--loss-threshold", e.loss_threshold,
                 "Robust loss threshold in robust noise scales (default 1.345 Huber, 2.385 Cauchy)")
-      ->check(CLI::PositiveNumber)
+      ->check(positive_number())
       ->group(group);
   c->add_option("--filter-hz", e.filter_hz,
                 "Zero-phase low-pass of the equation error's derivatives [Hz]")
-      ->check(CLI::PositiveNumber)
+      ->check(positive_number())
       ->group(group);
   c->add_option("--min-speed", e.min_speed,
                 "Equation error leaves out each axis's stretches slower than this [m/s]")
-      ->check(CLI::NonNegativeNumber)
+      ->check(non_negative_number())
       ->group(group);
   c->add_option("--segment", e.segment_s, "Multiple-shooting segment length [s]")
-      ->check(CLI::PositiveNumber)
+      ->check(positive_number())
       ->group(group);
   c->add_option("--substeps", e.substeps, "RK4 steps per sample in the simulation error")
       ->check(CLI::Range(1, 64))
@@ -104,7 +104,7 @@ void add_identification_options(CLI::App* c, EstimationArguments& e, LogFormatAr
       ->group(group);
   c->add_option("--continuity-weight", e.continuity_weight,
                 "Multiple-shooting defect weight (noise scales)")
-      ->check(CLI::PositiveNumber)
+      ->check(positive_number())
       ->group(group);
   c->add_option("--max-iterations", e.max_iterations,
                 "Ceres iteration limit of the simulation error")

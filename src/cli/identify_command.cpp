@@ -1,5 +1,6 @@
 #include "cli/identify_command.h"
 
+#include "cli/command_support.h"
 #include "core/input_error.h"
 #include "identification/identify.h"
 #include "io/identification_json.h"
@@ -23,7 +24,7 @@ CLI::App* register_identify(CLI::App& app, IdentifyArguments& a) {
   c->add_option(
        "--friction-velocity-scale", a.friction_velocity_scale,
        "v_s of the smooth Coulomb friction L tanh(v / v_s) [m/s], fixed (the simulator's default)")
-      ->check(CLI::PositiveNumber)
+      ->check(positive_number())
       ->group(model_group);
   c->add_flag("--sign-friction", a.sign_friction,
               "Fit with the literal sgn(v) Coulomb friction instead")
@@ -31,7 +32,7 @@ CLI::App* register_identify(CLI::App& app, IdentifyArguments& a) {
   c->add_flag("--stribeck", a.stribeck, "Also fit a Stribeck term S exp(-(v/v_st)^2) f(v)")
       ->group(model_group);
   c->add_option("--stribeck-velocity", a.stribeck_velocity, "v_st [m/s], fixed")
-      ->check(CLI::PositiveNumber)
+      ->check(positive_number())
       ->group(model_group);
   return c;
 }
