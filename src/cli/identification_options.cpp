@@ -1,6 +1,7 @@
 #include "cli/identification_options.h"
 
 #include "core/input_error.h"
+#include "io/csv_table.h"
 #include "io/results_json.h"
 
 #include <fmt/format.h>
@@ -10,6 +11,7 @@
 #include <cmath>
 #include <filesystem>
 #include <map>
+#include <optional>
 #include <utility>
 
 namespace feedtune {
@@ -74,6 +76,16 @@ void add_identification_options(CLI::App* c, EstimationArguments& e, LogFormatAr
       ->group(format_group);
   c->add_option("--min-samples", f.minimum_samples, "Shorter logs are rejected")
       ->check(CLI::Range(3, 1 << 30))
+      ->group(format_group);
+  c->add_option("--delimiter", f.delimiter,
+                "Field delimiter: auto (from the header line), ',', ';' or tab")
+      ->check(CLI::Validator(
+          [](std::string& value) {
+            return delimiter_from_name(value) ? std::string()
+                                              : std::string("expected auto, ',', ';' or tab");
+          },
+          "auto|,|;|tab"))
+      ->capture_default_str()
       ->group(format_group);
 
   const std::string group = "Estimators";
@@ -177,6 +189,12 @@ LogFormat log_format(const LogFormatArguments& a, const std::vector<std::string>
   }
   f.interval_tolerance = a.interval_tolerance;
   f.minimum_samples = a.minimum_samples;
+  const std::optional<char> delimiter = delimiter_from_name(a.delimiter);
+  if (!delimiter) {
+    throw InputError("command line", "--delimiter", quote_for_message(a.delimiter),
+                     "expected auto, ',', ';' or tab");
+  }
+  f.delimiter = *delimiter;
 
   const Pairs position = pairs(a.position_columns, "--position-column");
   const Pairs force = pairs(a.force_columns, "--force-column");

@@ -30,6 +30,7 @@ struct LogFormatArguments {
   std::vector<std::string> force_constants;  ///< AXIS=N_PER_A or one value for every axis
   double interval_tolerance = 0.01;
   int minimum_samples = 200;
+  std::string delimiter = "auto";  ///< auto | , | ; | tab
 };
 
 /// The logs, the estimators' shared options and the output.

@@ -1,18 +1,14 @@
 #include "io/log_csv.h"
 
 #include "core/input_error.h"
+#include "io/csv_table.h"
 #include "io/text_file.h"
 
 #include <fmt/format.h>
 
 #include <algorithm>
-#include <cctype>
-#include <charconv>
 #include <cmath>
-#include <fstream>
-#include <map>
-#include <sstream>
-#include <system_error>
+#include <optional>
 
 namespace feedtune {
 
@@ -44,6 +40,10 @@ std::string validate(const LogFormat& format) {
   if (!(format.interval_tolerance > 0.0 && format.interval_tolerance < 0.5)) {
     return fmt::format("interval tolerance {} must be in (0, 0.5)", format.interval_tolerance);
   }
+  if (format.delimiter != 0 && format.delimiter != ',' && format.delimiter != ';' &&
+      format.delimiter != '\t') {
+    return "the delimiter must be ',', ';' or tab (or detected)";
+  }
   if (format.minimum_samples < 3) {
     return fmt::format("minimum samples {} must be >= 3", format.minimum_samples);
   }
@@ -68,66 +68,10 @@ std::string validate(const LogFormat& format) {
 
 namespace {
 
-std::string_view trim(std::string_view text) {
-  const auto blank = [](char ch) { return std::isspace(static_cast<unsigned char>(ch)) != 0; };
-  while (!text.empty() && blank(text.front())) text.remove_prefix(1);
-  while (!text.empty() && blank(text.back())) text.remove_suffix(1);
-  return text;
-}
-
-bool skipped(std::string_view line) {
-  const std::string_view content = trim(line);
-  return content.empty() || content.front() == '#';
-}
-
-/// Splits a line at commas into trimmed fields (no quoting).
-void split(std::string_view line, std::vector<std::string_view>& fields) {
-  fields.clear();
-  std::size_t start = 0;
-  while (true) {
-    const std::size_t comma = line.find(',', start);
-    if (comma == std::string_view::npos) {
-      fields.push_back(trim(line.substr(start)));
-      return;
-    }
-    fields.push_back(trim(line.substr(start, comma - start)));
-    start = comma + 1;
-  }
-}
-
 std::string location(std::size_t line, std::string_view column) {
   std::string s = "line " + std::to_string(line);
   if (!column.empty()) s += ", column " + std::string(column);
   return s;
-}
-
-/// Reads the whole field as a number (locale independent; a leading '+' is accepted).
-double parse_field(std::string_view text, const std::string& file, std::size_t line,
-                   std::string_view column) {
-  if (text.empty()) {
-    throw InputError(file, location(line, column), "an empty field",
-                     "missing value: every mapped column needs a finite number in every row");
-  }
-  std::string_view digits = text;
-  if (digits.size() > 1 && digits.front() == '+' && digits[1] != '-' && digits[1] != '+') {
-    digits.remove_prefix(1);
-  }
-  double value = 0.0;
-  const char* end = digits.data() + digits.size();
-  const auto result = std::from_chars(digits.data(), end, value);
-  if (result.ptr != end ||
-      (result.ec != std::errc() && result.ec != std::errc::result_out_of_range)) {
-    throw InputError(file, location(line, column), "'" + std::string(text) + "'", "not a number");
-  }
-  if (result.ec == std::errc::result_out_of_range) {
-    throw InputError(file, location(line, column), std::string(text),
-                     "number out of the range of double");
-  }
-  if (!std::isfinite(value)) {
-    throw InputError(file, location(line, column), std::string(text),
-                     "must be finite (no NaN or infinity)");
-  }
-  return value;
 }
 
 double position_scale(const LogFormat& f) {
@@ -162,56 +106,18 @@ MotionLog parse_motion_log(std::string_view text, const std::string& file,
   }
   MotionLog log;
   log.file = file;
-
-  // Lines, with their 1-based numbers; blank and comment lines dropped.
-  std::size_t pos = 0, line_number = 0;
-  const auto next_line = [&](std::string_view& line) {
-    while (pos < text.size()) {
-      const std::size_t end = text.find('\n', pos);
-      line = text.substr(pos, end == std::string_view::npos ? std::string_view::npos : end - pos);
-      pos = end == std::string_view::npos ? text.size() : end + 1;
-      ++line_number;
-      if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
-      if (!skipped(line)) return true;
-    }
-    return false;
-  };
-
-  std::string_view line;
-  if (!next_line(line)) {
-    throw InputError(file, "", "",
-                     "no header row: the file has no lines other than blanks and comments");
-  }
-  const std::size_t header_line = line_number;
-  std::vector<std::string_view> fields;
-  split(line, fields);
-  std::map<std::string, std::size_t, std::less<>> header;
-  for (std::size_t i = 0; i < fields.size(); ++i) {
-    const std::string name(fields[i]);
-    if (name.empty()) {
-      throw InputError(file, location(header_line, ""), std::string(line),
-                       fmt::format("header field {} is empty: every column needs a name", i + 1));
-    }
-    if (!header.emplace(name, i).second) {
-      throw InputError(file, location(header_line, name), name, "column named twice in the header");
-    }
-  }
-  const std::size_t width = fields.size();
-  const auto column_list = [&] {
-    std::string s;
-    for (const std::string_view f : fields) s += (s.empty() ? "" : ", ") + std::string(f);
-    return s;
-  };
+  CsvReader csv(text, file, CsvDialect{format.delimiter, "--delimiter"});
+  const std::size_t header_line = csv.header_line();
+  const auto has = [&](const std::string& name) { return csv.find(name).has_value(); };
 
   std::vector<AxisColumns> axes = format.axes;
   if (axes.empty()) {
     for (const char* name : {"x", "y"}) {
-      if (header.count(std::string("pos_") + name))
-        axes.push_back(AxisColumns{name, "", "", "", 0.0, ""});
+      if (has(std::string("pos_") + name)) axes.push_back(AxisColumns{name, "", "", "", 0.0, ""});
     }
     if (axes.empty()) {
       throw InputError(
-          file, location(header_line, ""), column_list(),
+          file, location(header_line, ""), csv.header_list(),
           "no pos_x or pos_y column: name the axes' columns (--axes, --position-column)");
     }
   }
@@ -220,18 +126,19 @@ MotionLog parse_motion_log(std::string_view text, const std::string& file,
   std::vector<double> time;
   const auto require = [&](const std::string& name, const std::string& what,
                            std::vector<double>* target, double scale) {
-    const auto it = header.find(name);
-    if (it == header.end()) {
-      throw InputError(file, location(header_line, ""), column_list(),
-                       fmt::format("no column '{}' ({}) in the header", name, what));
+    const std::optional<std::size_t> index = csv.find(name);
+    if (!index) {
+      throw InputError(
+          file, location(header_line, ""), csv.header_list(),
+          fmt::format("no column {} ({}) in the header", quote_for_message(name), what));
     }
     for (const Mapped& m : mapped) {
-      if (m.index == it->second) {
-        throw InputError(file, location(header_line, name), name,
+      if (m.index == *index) {
+        throw InputError(file, location(header_line, name), quote_for_message(name),
                          fmt::format("column mapped twice (as {} and as {})", m.name, what));
       }
     }
-    mapped.push_back(Mapped{name, what, it->second, target, scale});
+    mapped.push_back(Mapped{name, what, *index, target, scale});
   };
   log.axes.resize(axes.size());
   require(format.time_column, "time", &time, format.seconds_per_time_unit);
@@ -251,7 +158,7 @@ MotionLog parse_motion_log(std::string_view text, const std::string& file,
     }
     if (!c.velocity.empty()) {
       require(c.velocity, "velocity of axis " + c.axis, &r.velocity_m_per_s, pscale);
-    } else if (header.count("vel_" + c.axis)) {
+    } else if (has("vel_" + c.axis)) {
       log.notes.push_back(fmt::format(
           "column vel_{0} not used: in `feedtune simulate` logs it is the true velocity, which a "
           "real machine does not measure (map it with --velocity-column {0}=vel_{0} to use it)",
@@ -260,19 +167,12 @@ MotionLog parse_motion_log(std::string_view text, const std::string& file,
   }
 
   std::vector<std::size_t> lines;
-  for (Mapped& m : mapped) m.target->reserve(text.size() / (8 * width) + 16);
-  while (next_line(line)) {
-    split(line, fields);
-    if (fields.size() != width) {
-      throw InputError(file, location(line_number, ""), fmt::format("{} fields", fields.size()),
-                       fmt::format("every row needs as many fields as the header ({}, line {})",
-                                   width, header_line));
-    }
-    for (const Mapped& m : mapped) {
-      m.target->push_back(m.scale * parse_field(fields[m.index], file, line_number, m.column));
-    }
-    lines.push_back(line_number);
+  for (Mapped& m : mapped) m.target->reserve(text.size() / (8 * csv.columns()) + 16);
+  while (csv.next_row()) {
+    for (const Mapped& m : mapped) m.target->push_back(m.scale * csv.number(m.index));
+    lines.push_back(csv.line());
   }
+  csv.require_rows();
 
   const std::size_t n = time.size();
   const std::string tname = format.time_column;
@@ -331,10 +231,7 @@ MotionLog parse_motion_log(std::string_view text, const std::string& file,
 }
 
 MotionLog read_motion_log(const std::string& path, const LogFormat& format) {
-  std::string text;
-  if (!read_text_file(path, text))
-    throw InputError(path, "", "", "cannot open the log (missing or unreadable)");
-  return parse_motion_log(text, path, format);
+  return parse_motion_log(read_text_file(path, "the log"), path, format);
 }
 
 }  // namespace feedtune

@@ -8,15 +8,18 @@
 // the encoder resolution), force given directly in N or as motor current in A with a force
 // constant in N/A, an optional velocity in the position unit per second.
 //
+// The text is read by the toolkit's one CSV reader (io/csv_table.h: delimiters ',' ';' or tab,
+// detected or given, a UTF-8 BOM, quoted fields, CRLF; the dialects it refuses by name).
 // Every sample needs a finite value in every mapped column. Rejected, with an InputError
-// naming the file, "line L, column C", the value and the rule: a missing file, no header, a
-// mapped column absent from the header or named twice, a row whose field count differs from
-// the header's, an empty field (missing value), text that is not a number, NaN or infinity,
-// time stamps that do not increase strictly, an interval that is not the log's sample interval
-// (within a relative tolerance: gaps, irregular or jittery sampling), and a log shorter than
-// a minimum number of samples. Handled, and reported in MotionLog::notes: blank lines and
-// '#' comment lines are skipped anywhere; CRLF line ends; a last interval shorter than the
-// sample interval (the final row `feedtune simulate --log-every N` always writes) is dropped.
+// naming the file, "line L, column C", the value and the rule: a missing file, a directory, no
+// header, a mapped column absent from the header or named twice, a row whose field count
+// differs from the header's, an empty field (missing value), text that is not a number, a
+// decimal comma, a number out of range, NaN or infinity, no data rows, time stamps that do not
+// increase strictly, an interval that is not the log's sample interval (within a relative
+// tolerance: gaps, irregular or jittery sampling), and a log shorter than a minimum number of
+// samples. Handled, and reported in MotionLog::notes: blank lines and '#' comment lines are
+// skipped anywhere; a last interval shorter than the sample interval (the final row
+// `feedtune simulate --log-every N` always writes) is dropped.
 //
 // The force of row k is taken as the force applied over [t_k, t_k+1) (zero-order hold), as
 // the simulator logs it; with --log-every N > 1 that no longer holds, so identify from logs
@@ -49,6 +52,7 @@ struct LogFormat {
   PositionUnit position_unit = PositionUnit::kMeter;
   double encoder_resolution_m = 0.0;  ///< [m per count], required (> 0) with kCounts
   std::vector<AxisColumns> axes;
+  char delimiter = 0;                ///< ',', ';' or '\t'; 0: detected from the header line
   double interval_tolerance = 0.01;  ///< relative deviation of an interval from the median
   int minimum_samples = 200;         ///< shorter logs are rejected
 };

@@ -3,8 +3,8 @@
 #include "controller/registry.h"
 #include "io/json_reader.h"
 #include "io/text_file.h"
+#include "io/user_path_csv.h"
 #include "trajectory/builtin.h"
-#include "trajectory/user_path.h"
 
 #include <fmt/format.h>
 
@@ -92,7 +92,11 @@ TrajectoryPtr read_trajectory(JsonReader r, const std::string& base_dir) {
   } else {
     std::filesystem::path file = r.required_string("file");
     if (file.is_relative()) file = std::filesystem::path(base_dir) / file;
-    t = load_user_path(file.string());
+    const std::string delimiter = r.string("delimiter", "auto", {"auto", ",", ";", "tab"});
+    t = load_user_path(file.string(),
+                       CsvDialect{*delimiter_from_name(delimiter),
+                                  "the trajectory's \"delimiter\" (" + r.pointer("delimiter") +
+                                      ")"});
   }
   r.finish();
   return t;

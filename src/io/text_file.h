@@ -3,10 +3,18 @@
 // stringstream cost a fifth of an identification's run time in reallocations and page faults.
 
 #include <string>
+#include <string_view>
 
 namespace feedtune {
 
-/// The whole file at `path` in `text`; false when it cannot be opened or read.
+/// The whole file at `path`: a regular file in one read, a pipe (`<(zcat log.gz)`) to its end.
+/// Throws InputError(path, "", "", "cannot open <what>: <reason>") when it cannot be read, the
+/// reason naming the class: no such file, it is a directory, permission denied, a path through a
+/// file, or the system's message for anything else.
+std::string read_text_file(const std::string& path, std::string_view what = "the file");
+
+/// The same into `text`; returns true. Failures throw the InputError above (a caller's
+/// `if (!read_text_file(...))` branch is kept only for callers written before that).
 [[nodiscard]] bool read_text_file(const std::string& path, std::string& text);
 
 }  // namespace feedtune

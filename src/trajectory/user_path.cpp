@@ -4,14 +4,10 @@
 
 #include <algorithm>
 #include <array>
-#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <cstddef>
-#include <fstream>
 #include <stdexcept>
-#include <string_view>
-#include <system_error>
 #include <utility>
 
 namespace feedtune {
@@ -150,70 +146,6 @@ std::string format_number(double value) {
   return std::string(buffer.data(), result.ptr);
 }
 
-// ---------------------------------------------------------------------------------------
-// CSV reading. Plain comma-separated text: no quoting, no escapes. Blank lines and lines whose
-// first non-blank character is '#' are skipped anywhere; the first other line is the header.
-
-std::string_view trim(std::string_view text) {
-  const auto is_blank = [](char ch) { return std::isspace(static_cast<unsigned char>(ch)) != 0; };
-  while (!text.empty() && is_blank(text.front())) text.remove_prefix(1);
-  while (!text.empty() && is_blank(text.back())) text.remove_suffix(1);
-  return text;
-}
-
-bool is_skipped_line(std::string_view line) {
-  const std::string_view content = trim(line);
-  return content.empty() || content.front() == '#';
-}
-
-/// The trimmed field number `index` (0-based) of a comma-separated line, or false when the
-/// line has fewer fields. Visits the line once per call; rows are short.
-bool field_at(std::string_view line, std::size_t index, std::string_view& field) {
-  std::size_t start = 0;
-  for (std::size_t i = 0; i < index; ++i) {
-    const std::size_t comma = line.find(',', start);
-    if (comma == std::string_view::npos) return false;
-    start = comma + 1;
-  }
-  const std::size_t end = line.find(',', start);
-  field = trim(
-      line.substr(start, end == std::string_view::npos ? std::string_view::npos : end - start));
-  return true;
-}
-
-std::size_t field_count(std::string_view line) {
-  return static_cast<std::size_t>(std::count(line.begin(), line.end(), ',')) + 1;
-}
-
-std::string lowercase(std::string_view text) {
-  std::string out(text);
-  for (char& ch : out) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
-  return out;
-}
-
-enum class NumberStatus { kParsed, kMalformed, kOutOfRange };
-
-/// Parses a whole field as a decimal or scientific number (locale independent). std::from_chars
-/// rejects a leading '+', which spreadsheets sometimes write, so one is skipped here. "nan" and
-/// "inf" parse; the caller rejects them as not finite.
-NumberStatus parse_number(std::string_view text, double& value) {
-  if (text.size() > 1 && text.front() == '+' && text[1] != '-' && text[1] != '+') {
-    text.remove_prefix(1);
-  }
-  if (text.empty()) return NumberStatus::kMalformed;
-  const char* const end = text.data() + text.size();
-  const auto result = std::from_chars(text.data(), end, value);
-  if (result.ptr != end) return NumberStatus::kMalformed;
-  if (result.ec == std::errc::result_out_of_range) return NumberStatus::kOutOfRange;
-  return result.ec == std::errc() ? NumberStatus::kParsed : NumberStatus::kMalformed;
-}
-
-std::string line_field(std::size_t line, std::string_view column) {
-  std::string field = "line " + std::to_string(line);
-  if (!column.empty()) field += ", column " + std::string(column);
-  return field;
-}
-
 }  // namespace
 
 TrajectoryPtr make_user_path(const std::vector<double>& t, const std::vector<Eigen::Vector2d>& p,
@@ -253,98 +185,6 @@ TrajectoryPtr make_user_path(const std::vector<double>& t, const std::vector<Eig
     y[k] = p[k].y();
   }
   return std::make_shared<const UserPath>(std::move(knots), x, y);
-}
-
-TrajectoryPtr load_user_path(const std::string& csv_file) {
-  std::ifstream in(csv_file);
-  if (!in) throw InputError(csv_file, "", "", "cannot open the file for reading");
-
-  std::string line;
-  std::size_t line_number = 0;
-  const auto next_line = [&]() {
-    while (std::getline(in, line)) {
-      ++line_number;
-      if (!line.empty() && line.back() == '\r') line.pop_back();  // CRLF files
-      if (!is_skipped_line(line)) return true;
-    }
-    return false;
-  };
-
-  if (!next_line()) {
-    throw InputError(csv_file, "", "",
-                     "no header row: the file has no lines other than blanks and comments");
-  }
-
-  // Column index of t, x and y in the header.
-  constexpr std::array<const char*, 3> kColumns = {"t", "x", "y"};
-  std::array<std::size_t, 3> column_index{};
-  std::array<bool, 3> column_found{};
-  const std::size_t header_line = line_number;
-  const std::size_t header_fields = field_count(line);
-  for (std::size_t i = 0; i < header_fields; ++i) {
-    std::string_view name;
-    field_at(line, i, name);
-    const std::string key = lowercase(name);
-    for (std::size_t c = 0; c < kColumns.size(); ++c) {
-      if (key != kColumns[c]) continue;
-      if (column_found[c]) {
-        throw InputError(
-            csv_file, line_field(header_line, ""), std::string(name),
-            "column " + std::string(kColumns[c]) + " appears more than once in the header");
-      }
-      column_found[c] = true;
-      column_index[c] = i;
-    }
-  }
-  for (std::size_t c = 0; c < kColumns.size(); ++c) {
-    if (!column_found[c]) {
-      throw InputError(csv_file, line_field(header_line, ""), line,
-                       "the header must name columns t, x and y; column " +
-                           std::string(kColumns[c]) + " is missing");
-    }
-  }
-
-  std::vector<double> times;
-  std::vector<Eigen::Vector2d> points;
-  std::size_t previous_line = 0;
-  while (next_line()) {
-    std::array<double, 3> values{};
-    for (std::size_t c = 0; c < kColumns.size(); ++c) {
-      std::string_view text;
-      if (!field_at(line, column_index[c], text)) {
-        throw InputError(csv_file, line_field(line_number, kColumns[c]), line,
-                         "short row: " + std::to_string(field_count(line)) +
-                             " fields, but column " + kColumns[c] + " is field " +
-                             std::to_string(column_index[c] + 1));
-      }
-      const NumberStatus status = parse_number(text, values[c]);
-      if (status != NumberStatus::kParsed) {
-        throw InputError(csv_file, line_field(line_number, kColumns[c]),
-                         "'" + std::string(text) + "'",
-                         status == NumberStatus::kOutOfRange ? "number out of the range of double"
-                                                             : "not a number");
-      }
-      if (!std::isfinite(values[c])) {
-        throw InputError(csv_file, line_field(line_number, kColumns[c]), std::string(text),
-                         "must be finite");
-      }
-    }
-    if (!times.empty() && !(values[0] > times.back())) {
-      throw InputError(csv_file, line_field(line_number, "t"), format_number(values[0]),
-                       "time must increase strictly (line " + std::to_string(previous_line) +
-                           " has t = " + format_number(times.back()) + ")");
-    }
-    times.push_back(values[0]);
-    points.emplace_back(values[1], values[2]);
-    previous_line = line_number;
-  }
-  if (in.bad()) throw InputError(csv_file, "", "", "read error");
-
-  if (times.size() < kMinimumPoints) {
-    throw InputError(csv_file, "", std::to_string(times.size()) + " data rows",
-                     "a user path needs at least 4 data rows");
-  }
-  return make_user_path(times, points, csv_file);
 }
 
 }  // namespace feedtune

@@ -1,5 +1,6 @@
 #pragma once
-// User paths: sampled (t, x, y) points made into a smooth trajectory.
+// User paths: sampled (t, x, y) points made into a smooth trajectory. Reading them from a CSV
+// file is io/user_path_csv.h: the trajectory holds no file format.
 
 #include "trajectory/trajectory.h"
 
@@ -22,16 +23,5 @@ namespace feedtune {
 /// and p differ in length (a programming error, not bad input).
 TrajectoryPtr make_user_path(const std::vector<double>& t, const std::vector<Eigen::Vector2d>& p,
                              const std::string& source);
-
-/// Reads a CSV with a header naming columns t, x, y (in that order or any order; extra
-/// columns are ignored), positions in metres, time in seconds. Throws InputError naming the
-/// file, line and column for a missing file, missing column, unparsable or non-finite value,
-/// short row, non-increasing time or fewer than 4 points.
-/// Format: plain comma-separated text without quoting; column names are matched ignoring
-/// case and surrounding blanks (a name given twice is an error); blank lines and lines
-/// starting with '#' are skipped anywhere; CRLF line ends are accepted. Numbers are parsed
-/// independently of the locale; a leading '+' is allowed. The InputError field reads
-/// "line 7, column x" (1-based line numbers of the file), or "line 1" for the header.
-TrajectoryPtr load_user_path(const std::string& csv_file);
 
 }  // namespace feedtune
