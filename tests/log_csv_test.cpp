@@ -3,17 +3,23 @@
 
 #include "io/log_csv.h"
 #include "core/input_error.h"
+#include "io/csv_table.h"
+#include "io/text_file.h"
+#include "io/user_path_csv.h"
 
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <string>
 #include <thread>
+#include <vector>
 
 namespace feedtune {
 namespace {
@@ -72,7 +78,8 @@ TEST(LogCsvTest, ReadsTheSimulatorLayout) {
 TEST(LogCsvTest, ReadsAFileAndAPipe) {
   const std::string text = simulator_log(300);
   const std::string dir = testing::TempDir();
-  const std::string file = dir + "/feedtune_log_csv_file.csv", fifo = dir + "/feedtune_log_csv_fifo.csv";
+  const std::string file = dir + "/feedtune_log_csv_file.csv",
+                    fifo = dir + "/feedtune_log_csv_fifo.csv";
   {
     std::ofstream out(file, std::ios::binary);
     out << text;
@@ -173,7 +180,9 @@ TEST(LogCsvTest, EveryClassOfBadLogHasItsError) {
   expect_error(replace_line(3, "5e-05,0,1e-6,0.5,1,1,0,2e-6,0.25,-inf,2,0"), f,
                "line 3, column force_y", "must be finite");
   expect_error(replace_line(3, "5e-05,0,1e400,0.5,1,1,0,2e-6,0.25,2,2,0"), f,
-               "line 3, column pos_x", "out of the range");
+               "line 3, column pos_x", "out of range");
+  expect_error(replace_line(3, "5e-05,0,1e-6,0.5,-1e999,1,0,2e-6,0.25,2,2,0"), f,
+               "line 3, column force_x", "out of range");
   // Time stamps: repeated, decreasing, a gap, jitter beyond the tolerance.
   expect_error(replace_line(4, "5e-05,0,2e-6,0.5,2,2,0,4e-6,0.25,4,4,0"), f, "line 4, column t",
                "increase strictly");
@@ -215,6 +224,260 @@ TEST(LogCsvTest, BadFormatsAreRejectedBeforeReading) {
     EXPECT_EQ(e.file(), "/nonexistent/run.csv");
     EXPECT_NE(std::string(e.what()).find("cannot open"), std::string::npos);
   }
+}
+
+// ---------------------------------------------------------------------------------------
+// Dialects: the one CSV reader (io/csv_table.h) that logs and user paths share.
+
+/// `text` rewritten: every ',' becomes `delimiter`, the header names are quoted, each line ends
+/// with `eol`, and `prefix` (a BOM, a "sep=" line) comes first.
+std::string redialect(const std::string& text, char delimiter, const std::string& eol,
+                      const std::string& prefix, bool quote_header) {
+  std::string out = prefix;
+  std::size_t start = 0;
+  bool header = true;
+  while (start < text.size()) {
+    const std::size_t end = text.find('\n', start);
+    std::string line = text.substr(start, end - start);
+    start = end + 1;
+    std::string converted;
+    if (header && quote_header) {
+      converted = "\"";
+      for (const char ch : line)
+        converted += ch == ',' ? std::string("\"") + delimiter + " \"" : std::string(1, ch);
+      converted += "\"";
+    } else {
+      for (const char ch : line) converted += ch == ',' ? delimiter : ch;
+    }
+    header = false;
+    out += converted + eol;
+  }
+  return out;
+}
+
+/// The log's columns, equal to the plain log's.
+void expect_same_log(const MotionLog& got, const MotionLog& plain) {
+  EXPECT_EQ(got.time_s, plain.time_s);
+  ASSERT_EQ(got.axes.size(), plain.axes.size());
+  for (std::size_t a = 0; a < got.axes.size(); ++a) {
+    EXPECT_EQ(got.axes[a].position_m, plain.axes[a].position_m);
+    EXPECT_EQ(got.axes[a].force_n, plain.axes[a].force_n);
+  }
+}
+
+TEST(CsvDialectTest, EveryAcceptedDialectReadsTheSameLog) {
+  const std::string text = simulator_log(12);
+  const MotionLog plain = parse_motion_log(text, "log.csv", small_format());
+  struct Dialect {
+    const char* what;
+    std::string text;
+    char delimiter;  // given; 0: detected
+  };
+  const std::string bom = "\xEF\xBB\xBF";
+  const std::vector<Dialect> dialects = {
+      {"UTF-8 BOM", bom + text, 0},
+      {"CRLF", redialect(text, ',', "\r\n", "", false), 0},
+      {"';'", redialect(text, ';', "\n", "", false), 0},
+      {"tab", redialect(text, '\t', "\n", "", false), 0},
+      {"quoted header", redialect(text, ',', "\n", "", true), 0},
+      {"';', BOM, quoted header, CRLF", redialect(text, ';', "\r\n", bom, true), 0},
+      {"Excel's sep= line", redialect(text, ';', "\n", "sep=;\n", false), 0},
+      {"given ';'", redialect(text, ';', "\n", "", false), ';'},
+      {"given tab, quoted header", redialect(text, '\t', "\n", "", true), '\t'},
+      {"BOM before comments", bom + "# drive export\n\n" + text, 0},
+  };
+  for (const Dialect& d : dialects) {
+    SCOPED_TRACE(d.what);
+    LogFormat f = small_format();
+    f.delimiter = d.delimiter;
+    expect_same_log(parse_motion_log(d.text, "log.csv", f), plain);
+  }
+  // RFC 4180 quoting in the rows: quoted numbers, a quoted text column holding the delimiter
+  // and "" escapes, blanks around quotes.
+  std::string quoted = "\"t\";\"pos_x\";\"note \"\"a;b\"\"\";force_x\n";
+  for (int k = 0; k < 4; ++k) {
+    quoted += fmt::format("\"{}\"; {} ;\"x;\"\"{}\"\"\" ; \"{}\"\n", k * 1e-3, k * 1e-6, k, k);
+  }
+  const MotionLog q = parse_motion_log(quoted, "q.csv", small_format());
+  ASSERT_EQ(q.samples(), 4);
+  EXPECT_DOUBLE_EQ(q.axes[0].position_m[3], 3e-6);
+  EXPECT_DOUBLE_EQ(q.axes[0].force_n[2], 2.0);
+  CsvReader reader(quoted, "q.csv");
+  EXPECT_EQ(reader.header()[2], "note \"a;b\"");
+  ASSERT_TRUE(reader.next_row());
+  EXPECT_EQ(reader.field(2), "x;\"0\"");
+}
+
+/// Expects `read` to throw an InputError naming file `file`, whose field contains `field` and
+/// whose message contains `rule`, at most kMessageBound characters long.
+template <class Read>
+void expect_refusal(Read read, const std::string& file, const std::string& field,
+                    const std::string& rule) {
+  // Messages quote values capped to a few dozen characters: a whole message stays within a
+  // terminal screen whatever the input holds.
+  constexpr std::size_t kMessageBound = 800;
+  try {
+    read();
+    ADD_FAILURE() << "no error; expected " << field << ": " << rule;
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), file);
+    EXPECT_NE(e.field().find(field), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find(rule), std::string::npos) << e.what();
+    EXPECT_LE(std::string(e.what()).size(), kMessageBound) << e.what();
+  }
+}
+
+struct Refusal {
+  std::string text;
+  std::string field, rule;
+};
+
+/// Every refused dialect and class of bad CSV with the words its message must hold. The texts
+/// have the columns t, x, y that user paths read; logs read them with path_format().
+std::vector<Refusal> refusals() {
+  using namespace std::string_literals;
+  const std::string huge(1 << 20, '7');  // a 1 MB field
+  return {
+      {"", "", "empty file"},
+      {"# only a comment\n\n", "", "no header row"},
+      {"t;x;y\n0;1,25;0\n", "line 2, column x", "decimal comma"},
+      {"t\tx\ty\n0\t0\t0,5\n", "line 2, column y", "decimal comma"},
+      {"0,0,0\n1,1,1\n", "line 1",
+       "no header line: the first line holds numbers; add a header naming the columns"},
+      {"# no header, decimal commas\n0;1,5;2,25\n", "line 2", "no header line"},
+      {"\xFF\xFEt\0,\0x\0"s, "", "UTF-16"},
+      {"t\0,\0x\0,\0y\0\n\0"s, "", "UTF-16"},
+      {"\xFF\xFE\0\0t\0\0\0"s, "", "UTF-32"},
+      {"\x1F\x8B\x08\0"s, "", "gzip"},
+      {"PK\x03\x04rest"s, "", "ZIP"},
+      {"t,x\0,y\n"s, "byte 4", "binary data"},
+      {"t,x,y\r0,0,0\r1,1,1\r", "", "bare CR"},
+      {"t x y\n0 0 0\n", "line 1", "space-separated or fixed-width"},
+      {"# fixed width\n     t     x     y\n", "line 2", "space-separated or fixed-width"},
+      {"t,x;y\n", "line 1", "ambiguous delimiter"},
+      {"\"t,x,y\n", "line 1", "unclosed quote"},
+      {"\"t\"x,x,y\n", "line 1", "text after the closing quote"},
+      {"t,x,y\n0,0,\"1\n", "line 2, column y", "unclosed quote"},
+      {"t,x,y,t\n", "line 1, column t", "column named twice"},
+      {"t,,x,y\n", "line 1", "header field 2 is empty"},
+      {"t,x,y\n", "line 1", "a header but no data rows"},
+      {"t,x,y\n0,0\n", "line 2", "as many fields as the header (3, line 1)"},
+      {"t,x,y\n0,0,0,5\n", "line 2", "decimal comma"},
+      {"t,x,y\n0,1e400,0\n", "line 2, column x", "out of range"},
+      {"t,x,y\n-1e999,0,0\n", "line 2, column t", "out of range"},
+      {"t,x,y\n0,nan,0\n", "line 2, column x", "must be finite"},
+      {"t,x,y\n0,0,-inf\n", "line 2, column y", "must be finite"},
+      {"t,x,y\n0,,0\n", "line 2, column x", "missing value"},
+      {"t,x,y\n0,0," + huge + "x\n", "line 2, column y", "not a number"},
+  };
+}
+
+/// Logs read like user paths: position x, force y.
+LogFormat path_format() {
+  LogFormat f = small_format();
+  f.axes = {AxisColumns{"x", "x", "y", "", 0.0, ""}};
+  return f;
+}
+
+TEST(CsvDialectTest, EveryRefusedDialectIsNamedForLogsAndUserPaths) {
+  for (const Refusal& r : refusals()) {
+    SCOPED_TRACE(quote_for_message(r.text));
+    expect_refusal([&] { parse_motion_log(r.text, "log.csv", path_format()); }, "log.csv", r.field,
+                   r.rule);
+    // The same reader under user paths: the same message.
+    expect_refusal([&] { parse_user_path(r.text, "path.csv"); }, "path.csv", r.field, r.rule);
+  }
+  // The same refusals from files.
+  const std::string file = testing::TempDir() + "/feedtune_csv_dialect_refusal.csv";
+  for (const Refusal& r : refusals()) {
+    if (r.rule != "decimal comma" && r.rule.find("no header line") == std::string::npos) continue;
+    std::ofstream(file, std::ios::binary) << r.text;
+    expect_refusal([&] { read_motion_log(file, path_format()); }, file, r.field, r.rule);
+    expect_refusal([&] { load_user_path(file); }, file, r.field, r.rule);
+  }
+  std::remove(file.c_str());
+}
+
+TEST(CsvDialectTest, AGivenDelimiterIsUsedAndAWrongOneNamed) {
+  const std::string semicolons = redialect(simulator_log(6), ';', "\n", "", false);
+  LogFormat f = small_format();
+  f.delimiter = ',';
+  expect_refusal([&] { parse_motion_log(semicolons, "log.csv", f); }, "log.csv", "line 1",
+                 "the header has no ',' (the delimiter --delimiter gives) but 11 ';'");
+  expect_refusal(
+      [&] {
+        parse_user_path("t;x;y\n", "p.csv", CsvDialect{'\t', "\"delimiter\""});
+      },
+      "p.csv", "line 1", "the header has no tab (the delimiter \"delimiter\" gives)");
+  // A given delimiter settles what detection would call ambiguous.
+  f.delimiter = ';';
+  EXPECT_EQ(
+      parse_motion_log("t;pos_x;force_x;a,b\n0;0;0;1\n1;1;1;2\n2;2;2;3\n", "log.csv", f).samples(),
+      3);
+  f.delimiter = '|';
+  EXPECT_NE(validate(f).find("delimiter"), std::string::npos);
+  EXPECT_EQ(delimiter_from_name("tab"), '\t');
+  EXPECT_EQ(delimiter_from_name("auto"), '\0');
+  EXPECT_EQ(delimiter_from_name(";"), ';');
+  EXPECT_FALSE(delimiter_from_name("|"));
+}
+
+TEST(CsvDialectTest, UserPathsReadEveryDialectLikeLogs) {
+  std::string plain = "# a square-ish path\nt,x,y,note\n";
+  for (int k = 0; k < 8; ++k)
+    plain += fmt::format("{},{},{},p{}\n", 0.1 * k, 1e-3 * k, 2e-3 * k * k, k);
+  const TrajectoryPtr reference = parse_user_path(plain, "p.csv");
+  const std::string bom = "\xEF\xBB\xBF";
+  for (const std::string& text :
+       {redialect(plain, ';', "\r\n", bom, false), redialect(plain, '\t', "\n", "", false),
+        bom + "\"t\",\"X\",\"y\",\"note\"\n" + plain.substr(plain.find('\n', 25) + 1)}) {
+    const TrajectoryPtr path = parse_user_path(text, "p.csv");
+    ASSERT_DOUBLE_EQ(path->duration(), reference->duration());
+    for (const double t : {0.0, 0.15, 0.33, 0.7}) {
+      EXPECT_EQ(path->evaluate(t).position, reference->evaluate(t).position) << t;
+    }
+  }
+}
+
+TEST(CsvDialectTest, ValuesInMessagesAreCapped) {
+  EXPECT_EQ(quote_for_message("1,25"), "'1,25'");
+  EXPECT_EQ(quote_for_message(std::string("a\0b", 3)), "'a\\x00b'");
+  const std::string capped = quote_for_message(std::string(100000, 'x'));
+  EXPECT_LT(capped.size(), 80u);
+  EXPECT_NE(capped.find("(100000 characters)"), std::string::npos);
+  // A 100 kB column name: the missing-column message lists the header capped.
+  const std::string wide = "t," + std::string(100000, 'p') + ",force_x\n0,0,0\n";
+  expect_refusal([&] { parse_motion_log(wide, "log.csv", small_format()); }, "log.csv", "line 1",
+                 "no pos_x or pos_y column");
+}
+
+// read_text_file, which every reader of input files uses: a clear reason for each file that
+// cannot be read, never an exception of another type (a directory gave std::bad_alloc).
+TEST(TextFileTest, NamesWhyAFileCannotBeRead) {
+  const std::filesystem::path dir =
+      std::filesystem::path(testing::TempDir()) / "feedtune_text_file_test";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir / "logs.csv");
+  const std::string file = (dir / "plain.csv").string();
+  std::ofstream(file) << "t\n";
+  const std::string directory = (dir / "logs.csv").string();
+  expect_refusal([&] { read_text_file(directory); }, directory, "", "is a directory");
+  expect_refusal([&] { read_motion_log(directory, small_format()); }, directory, "",
+                 "cannot open the log: it is a directory");
+  expect_refusal([&] { load_user_path(directory); }, directory, "",
+                 "cannot open the user path: it is a directory");
+  const std::string missing = (dir / "missing.csv").string();
+  expect_refusal([&] { read_text_file(missing); }, missing, "", "no such file");
+  const std::string through = file + "/x.csv";
+  expect_refusal([&] { read_text_file(through); }, through, "", "a part of the path is a file");
+  std::string text;
+  EXPECT_TRUE(read_text_file(file, text));
+  EXPECT_EQ(text, "t\n");
+  if (geteuid() != 0) {  // root reads any file: no permission problem to show
+    std::filesystem::permissions(file, std::filesystem::perms::none);
+    expect_refusal([&] { read_text_file(file); }, file, "", "permission denied");
+  }
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

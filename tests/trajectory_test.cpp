@@ -3,6 +3,7 @@
 #include "core/input_error.h"
 #include "trajectory/builtin.h"
 #include "trajectory/user_path.h"
+#include "io/user_path_csv.h"
 
 #include <gtest/gtest.h>
 
@@ -600,15 +601,17 @@ TEST_F(UserPathLoader, ReportsEachBadCaseWithLineAndColumn) {
   expect_error("", "", "no header");
   expect_error("# only a comment\n\n", "", "no header");
   expect_error("# comment\nt,x,z\n0,0,0\n", "line 2", "column y is missing");
-  expect_error("t,x,x,y\n", "line 1", "more than once");
+  expect_error("t,x,x,y\n", "line 1, column x", "column named twice");
+  expect_error("t,x,X,y\n", "line 1", "more than once");
   expect_error(std::string("t,x,y\n") + kFourRows + "0.4,abc,0\n", "line 6, column x",
                "not a number");
-  expect_error("t,x,y\n0,0,\n", "line 2, column y", "not a number");
-  expect_error("t,x,y\n0,0,0\n0.1,1e999,0\n", "line 3, column x", "out of the range");
+  expect_error("t,x,y\n0,0,\n", "line 2, column y", "missing value");
+  expect_error("t,x,y\n0,0,0\n0.1,1e999,0\n", "line 3, column x", "out of range");
   expect_error("t,x,y\n0,0,0\n0.1,0,nan\n", "line 3, column y", "finite");
   expect_error("t,x,y\n0,0,0\ninf,0,0\n", "line 3, column t", "finite");
-  expect_error("t,x,y\n0,0,0\n0.1,0\n", "line 3, column y", "short row");
-  expect_error("x,y,t\n0,0,0\n0,0\n", "line 3, column t", "short row");
+  expect_error("t,x,y\n0,0,0\n0.1,0\n", "line 3", "as many fields as the header (3, line 1)");
+  expect_error("x,y,t\n0,0,0\n0,0\n", "line 3", "as many fields as the header");
+  expect_error("t,x,y\n", "line 1", "a header but no data rows");
   expect_error("t,x,y\n# c\n0,0,0\n0.1,0,0\n0.1,0,0\n", "line 5, column t", "increase strictly");
   expect_error("t,x,y\n0,0,0\n0.2,0,0\n0.1,0,0\n", "line 4, column t", "increase strictly");
   expect_error("t,x,y\n0,0,0\n0.1,0,0\n0.2,0,0\n", "", "at least 4");

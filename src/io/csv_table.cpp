@@ -99,6 +99,25 @@ std::array<std::size_t, 3> delimiter_counts(std::string_view line) {
   return counts;
 }
 
+/// A line of numbers, whichever of the delimiters separates them (decimal commas included:
+/// "0;1,5" is two numbers, not a header naming "0;1" and "5").
+bool numbers_only(std::string_view line) {
+  if (line.find('"') != std::string_view::npos) return false;
+  for (const char d : kDelimiters) {
+    bool all = true;
+    std::size_t start = 0;
+    while (all) {
+      const std::size_t at = line.find(d, start);
+      all = looks_numeric(
+          trim(line.substr(start, at == std::string_view::npos ? at : at - start), d));
+      if (at == std::string_view::npos) break;
+      start = at + 1;
+    }
+    if (all) return true;
+  }
+  return false;
+}
+
 }  // namespace
 
 std::optional<char> delimiter_from_name(std::string_view name) {
@@ -146,6 +165,10 @@ CsvReader::CsvReader(std::string_view text, std::string file, const CsvDialect& 
   }
   header_line_ = line_number_;
   line_ = line_number_;
+  if (numbers_only(line)) {
+    fail(location(), quote_for_message(line),
+         "no header line: the first line holds numbers; add a header naming the columns");
+  }
   detect_delimiter(line, chosen);
   read_header(line);
 }
