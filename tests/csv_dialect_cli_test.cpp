@@ -55,6 +55,18 @@ std::string redialect(const std::string& text, char delimiter, const std::string
   return out;
 }
 
+/// `j` without the keys that name files or time the run.
+nlohmann::json without_names_and_times(nlohmann::json j) {
+  if (j.is_object()) {
+    j.erase("file");
+    j.erase("wall_time_s");
+  }
+  if (j.is_structured()) {
+    for (auto& child : j) child = without_names_and_times(child);
+  }
+  return j;
+}
+
 /// Every file under `dir` with its bytes.
 std::map<std::string, std::string> snapshot(const fs::path& dir) {
   std::map<std::string, std::string> files;
@@ -97,24 +109,25 @@ TEST_F(CsvDialectCliTest, IdentifyReadsASemicolonBomQuotedHeaderLogLikeThePlainO
   const std::string plain = simulator_log();
   const std::string semicolon =
       write("semicolon.csv", redialect(read_bytes(plain), ';', "\r\n", "\xEF\xBB\xBF"));
-  ASSERT_EQ(read_bytes(semicolon).substr(0, 12), "\xEF\xBB\xBF\"t\";\"ref_x\"");
+  ASSERT_EQ(read_bytes(semicolon).substr(0, 14), "\xEF\xBB\xBF\"t\";\"ref_x\"");
+  const CommandResult a =
+      run_feedtune("identify " + plain + " -q --estimator equation -o " + path("plain.json"));
+  ASSERT_EQ(a.exit_code, 0) << a.output;
+  const nlohmann::json x = feedtune::testing::read_json(path("plain.json"));
+  ASSERT_TRUE(x.contains("plant"));
   for (const std::string& options : {std::string(), std::string(" --delimiter ';'")}) {
-    const CommandResult a =
-        run_feedtune("identify " + plain + " -q --estimator equation -o " + path("plain.json"));
+    SCOPED_TRACE(options);
     const CommandResult b = run_feedtune("identify " + semicolon + options +
                                          " -q --estimator equation -o " + path("semicolon.json"));
-    ASSERT_EQ(a.exit_code, 0) << a.output;
     ASSERT_EQ(b.exit_code, 0) << b.output;
-    const nlohmann::json x = feedtune::testing::read_json(path("plain.json"));
     const nlohmann::json y = feedtune::testing::read_json(path("semicolon.json"));
-    // The same numbers parsed: the same estimates, intervals and fit, bit for bit.
+    // The same numbers parsed: the same estimates, intervals and fit, bit for bit (all but
+    // the log's name and the run times).
     for (const char* block : {"plant", "disturbances", "estimators", "uncertainty"}) {
-      EXPECT_EQ(x[block], y[block]) << block;
+      EXPECT_TRUE(without_names_and_times(x[block]) == without_names_and_times(y[block])) << block;
     }
-    ASSERT_TRUE(x.contains("plant"));
     EXPECT_EQ(read_bytes(path("plain_validation.csv")),
               read_bytes(path("semicolon_validation.csv")));
-    fs::remove(path("plain.json"));
     fs::remove(path("semicolon.json"));
   }
 }
@@ -147,8 +160,14 @@ TEST_F(CsvDialectCliTest, IdentifyRefusesADecimalCommaAHeaderlessLogAndADirector
                    {path("logs.csv"), "is a directory"});
     expect_refused(std::string(command) + " " + path("good.csv") + " --delimiter ';' -o " + out,
                    {path("good.csv"), "line 1", "no ';'", "--delimiter", "8 ','"});
-    expect_refused(std::string(command) + " " + path("good.csv") + " --delimiter '|' -o " + out,
-                   {"--delimiter", "auto"});
+    // CLI11 refuses a value that is not a delimiter (its own message format).
+    const auto before = snapshot(dir_);
+    const CommandResult r =
+        run_feedtune(std::string(command) + " " + path("good.csv") + " --delimiter '|' -o " + out);
+    EXPECT_EQ(r.exit_code, 2) << r.output;
+    EXPECT_NE(r.output.find("--delimiter: expected auto, ',', ';' or tab"), std::string::npos)
+        << r.output;
+    EXPECT_EQ(snapshot(dir_), before);
   }
   const CommandResult help = run_feedtune("identify-gantry --help");
   EXPECT_NE(help.output.find("--delimiter"), std::string::npos) << help.output;
