@@ -451,6 +451,19 @@ TEST(CsvDialectTest, ValuesInMessagesAreCapped) {
                  "no pos_x or pos_y column");
 }
 
+// A header of 10^5 columns (a fuzzer's input, a mis-exported wide table): the first repeated
+// name is reported, and a distinct one is read.
+TEST(CsvDialectTest, AWideHeaderIsReadAndItsRepeatedNameFound) {
+  constexpr int kColumns = 100000;
+  std::string header = "t,x,y";
+  for (int i = 0; i < kColumns; ++i) header += fmt::format(",c{}", i);
+  CsvReader wide(header + "\n", "wide.csv");
+  EXPECT_EQ(wide.columns(), static_cast<std::size_t>(kColumns + 3));
+  EXPECT_EQ(wide.find("c99999"), static_cast<std::size_t>(kColumns + 2));
+  expect_refusal([&] { CsvReader(header + ",c7,x,c5\n", "wide.csv"); }, "wide.csv",
+                 "line 1, column c7", "column named twice");
+}
+
 // read_text_file, which every reader of input files uses: a clear reason for each file that
 // cannot be read, never an exception of another type (a directory gave std::bad_alloc).
 TEST(TextFileTest, NamesWhyAFileCannotBeRead) {

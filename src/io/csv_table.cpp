@@ -291,19 +291,30 @@ void CsvReader::read_header(std::string_view line) {
     fail(location(), quote_for_message(line),
          "no header line: the first line holds numbers; add a header naming the columns");
   }
-  header_.reserve(fields_.size());
   for (std::size_t i = 0; i < fields_.size(); ++i) {
     if (fields_[i].empty()) {
       fail(location(), quote_for_message(line),
            fmt::format("header field {} is empty: every column needs a name", i + 1));
     }
-    for (const std::string& name : header_) {
-      if (name == fields_[i]) {
-        fail(fmt::format("line {}, column {}", line_, column_label(name)), quote_for_message(name),
-             "column named twice in the header");
-      }
+  }
+  header_.assign(fields_.begin(), fields_.end());
+  // Names given twice, found by sorting (a pairwise check is quadratic in a header of 10^5
+  // columns); the first column that repeats an earlier name is the one reported.
+  std::vector<std::size_t> order(header_.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return header_[a] < header_[b]; });
+  std::optional<std::size_t> repeat;
+  for (std::size_t k = 1; k < order.size(); ++k) {
+    if (header_[order[k]] == header_[order[k - 1]] &&
+        (k < 2 || header_[order[k - 2]] != header_[order[k]]) && (!repeat || order[k] < *repeat)) {
+      repeat = order[k];
     }
-    header_.emplace_back(fields_[i]);
+  }
+  if (repeat) {
+    const std::string& name = header_[*repeat];
+    fail(fmt::format("line {}, column {}", line_, column_label(name)), quote_for_message(name),
+         "column named twice in the header");
   }
 }
 
