@@ -195,10 +195,7 @@ nlohmann::json parse_json_text(const std::string& text, const std::string& file)
 }
 
 nlohmann::json read_json_file(const std::string& path) {
-  std::string text;
-  if (!read_text_file(path, text))
-    throw InputError(path, "", "", "cannot open the file (missing or unreadable)");
-  return parse_json_text(text, path);
+  return parse_json_text(read_text_file(path), path);
 }
 
 namespace {

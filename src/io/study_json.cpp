@@ -100,10 +100,8 @@ std::vector<FactorEntry> read_factor(const nlohmann::json& root, const std::stri
 }  // namespace
 
 Study load_study(const std::string& path) {
-  const nlohmann::json root = read_json_file(path);
-  std::string text;
-  if (!read_text_file(path, text))
-    throw InputError(path, "", "", "cannot read the file (missing or unreadable)");
+  const std::string text = read_text_file(path, "the study");
+  const nlohmann::json root = parse_json_text(text, path);
   const std::string base_dir = std::filesystem::path(path).parent_path().string();
   StudySource source;
   source.file = path;
