@@ -5,6 +5,7 @@
 #include "io/results_json.h"
 #include "io/scenario_json.h"
 #include "io/study_json.h"
+#include "io/text_file.h"
 
 #include <fmt/format.h>
 
@@ -19,13 +20,6 @@ namespace feedtune {
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-
-std::string read_text(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream b;
-  b << in.rdbuf();
-  return b.str();
-}
 
 GainScale read_scale(JsonReader& r, GainScale fallback) {
   const std::string s =
@@ -64,8 +58,8 @@ nlohmann::ordered_json all_gains_json(const GainVector& g) {
 }  // namespace
 
 TuningJob load_tuning_job(const std::string& path) {
-  const nlohmann::json root = read_json_file(path);
-  const std::string text = read_text(path);
+  const std::string text = read_text_file(path, "the tuning job");
+  const nlohmann::json root = parse_json_text(text, path);
   const std::string base_dir = [&] {
     const std::string d = std::filesystem::path(path).parent_path().string();
     return d.empty() ? std::string(".") : d;

@@ -360,8 +360,10 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    const int code = app.exit(e);
-    return code == 0 ? 0 : kExitInputError;
+    if (e.get_exit_code() == 0) return app.exit(e);  // --help, --version
+    // Usage errors in the house format, like every other bad input.
+    std::cerr << "feedtune: error: command line: " << e.what() << "\nRun with --help for more information.\n";
+    return kExitInputError;
   }
 
   try {
