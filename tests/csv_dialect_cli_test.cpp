@@ -173,6 +173,20 @@ TEST_F(CsvDialectCliTest, IdentifyRefusesADecimalCommaAHeaderlessLogAndADirector
   EXPECT_NE(help.output.find("--delimiter"), std::string::npos) << help.output;
 }
 
+// Every command reads its input through read_text_file: a directory (which gave std::bad_alloc,
+// exit 1) and a missing file are refused with the reason.
+TEST_F(CsvDialectCliTest, EveryCommandNamesADirectoryOrAMissingInput) {
+  fs::create_directories(path("input.json"));
+  for (const char* command :
+       {"simulate", "batch", "tune", "trials", "identify", "identify-gantry"}) {
+    SCOPED_TRACE(command);
+    expect_refused(std::string(command) + " " + path("input.json") + " -o " + path("out.json"),
+                   {path("input.json"), "cannot open", "it is a directory"});
+    expect_refused(std::string(command) + " " + path("missing.json") + " -o " + path("out.json"),
+                   {path("missing.json"), "cannot open", "no such file"});
+  }
+}
+
 TEST_F(CsvDialectCliTest, AUserPathInASemicolonCsvSimulatesLikeTheCommaOne) {
   fs::copy_file(kSource + "/scenarios/figure_eight.csv", path("figure_eight.csv"));
   const std::string semicolon =
