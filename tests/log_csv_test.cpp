@@ -363,6 +363,9 @@ std::vector<Refusal> refusals() {
       {"t,x,y\n", "line 1", "a header but no data rows"},
       {"t,x,y\n0,0\n", "line 2", "as many fields as the header (3, line 1)"},
       {"t,x,y\n0,0,0,5\n", "line 2", "decimal comma"},
+      {"t,x,y\n0,\"0,5\",0\n", "line 2, column x",
+       "decimal comma: feedtune reads numbers with a decimal point ('1.25'); export the file "
+       "with a decimal point"},
       {"t,x,y\n0,1e400,0\n", "line 2, column x", "out of range"},
       {"t,x,y\n-1e999,0,0\n", "line 2, column t", "out of range"},
       {"t,x,y\n0,nan,0\n", "line 2, column x", "must be finite"},

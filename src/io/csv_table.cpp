@@ -408,7 +408,7 @@ bool CsvReader::next_row() {
     if (fields_.size() > header_.size() && delimiter_ == ',') {
       rule +=
           "; if the numbers use a decimal comma ('1,25'), the commas split them: export the "
-          "log with a decimal point";
+          "file with a decimal point";
     }
     fail(location(), fmt::format("{} fields", fields_.size()), rule);
   }
@@ -426,11 +426,16 @@ double CsvReader::number(std::size_t column) const {
   const NumberStatus status = parse_number(text, value);
   if (status == NumberStatus::kMalformed) {
     if (is_decimal_comma(text)) {
+      // A ';' or tab file converts with one substitution; in a ',' file the commas also
+      // separate the fields, so only a new export helps.
       fail(location(column), quote_for_message(text),
-           fmt::format("decimal comma: feedtune reads numbers with a decimal point ('1.25'); "
-                       "export with a point, or convert the {}-separated file, for example "
-                       "`sed 's/,/./g' IN.csv > OUT.csv`",
-                       delimiter_label(delimiter_)));
+           delimiter_ == ','
+               ? std::string("decimal comma: feedtune reads numbers with a decimal point "
+                             "('1.25'); export the file with a decimal point")
+               : fmt::format("decimal comma: feedtune reads numbers with a decimal point "
+                             "('1.25'); export with a point, or convert the {}-separated file, "
+                             "for example `sed 's/,/./g' IN.csv > OUT.csv`",
+                             delimiter_label(delimiter_)));
     }
     fail(location(column), quote_for_message(text), "not a number");
   }
