@@ -1,9 +1,9 @@
 // Tests of the built-in reference trajectories (notes section 3) and of user paths.
 
 #include "core/input_error.h"
+#include "io/user_path_csv.h"
 #include "trajectory/builtin.h"
 #include "trajectory/user_path.h"
-#include "io/user_path_csv.h"
 
 #include <gtest/gtest.h>
 

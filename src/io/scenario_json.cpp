@@ -93,10 +93,9 @@ TrajectoryPtr read_trajectory(JsonReader r, const std::string& base_dir) {
     std::filesystem::path file = r.required_string("file");
     if (file.is_relative()) file = std::filesystem::path(base_dir) / file;
     const std::string delimiter = r.string("delimiter", "auto", {"auto", ",", ";", "tab"});
-    t = load_user_path(file.string(),
-                       CsvDialect{*delimiter_from_name(delimiter),
-                                  "the trajectory's \"delimiter\" (" + r.pointer("delimiter") +
-                                      ")"});
+    t = load_user_path(file.string(), CsvDialect{*delimiter_from_name(delimiter),
+                                                 "the trajectory's \"delimiter\" (" +
+                                                     r.pointer("delimiter") + ")"});
   }
   r.finish();
   return t;
