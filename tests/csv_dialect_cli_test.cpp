@@ -128,7 +128,10 @@ TEST_F(CsvDialectCliTest, IdentifyReadsASemicolonBomQuotedHeaderLogLikeThePlainO
     }
     EXPECT_EQ(read_bytes(path("plain_validation.csv")),
               read_bytes(path("semicolon_validation.csv")));
+    // Both go: a validation log whose results are gone is of unknown provenance, and the
+    // next run would (rightly) refuse to replace it.
     fs::remove(path("semicolon.json"));
+    fs::remove(path("semicolon_validation.csv"));
   }
 }
 
