@@ -49,6 +49,12 @@ add_library(feedtune_core STATIC ${FEEDTUNE_SOURCES})
 target_include_directories(feedtune_core PUBLIC ${CMAKE_SOURCE_DIR}/src)
 target_link_libraries(feedtune_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json fmt::fmt Ceres::ceres
   OpenMP::OpenMP_CXX PRIVATE feedtune_options)
+# CHOLMOD, under Ceres' sparse solvers, prints through SuiteSparse_config's printf hook, which
+# the identification routes (src/identification/solver_logging.cpp).
+find_path(SUITESPARSE_CONFIG_INCLUDE_DIR SuiteSparse_config.h PATH_SUFFIXES suitesparse REQUIRED)
+find_library(SUITESPARSE_CONFIG_LIBRARY suitesparseconfig REQUIRED)
+target_include_directories(feedtune_core PRIVATE ${SUITESPARSE_CONFIG_INCLUDE_DIR})
+target_link_libraries(feedtune_core PRIVATE ${SUITESPARSE_CONFIG_LIBRARY})
 # Only the results' context block reads these: defined on that one file, so a new revision at
 # reconfigure time rebuilds one object, not the library.
 set_source_files_properties(${CMAKE_SOURCE_DIR}/src/io/results_json.cpp PROPERTIES COMPILE_DEFINITIONS

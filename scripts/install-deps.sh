@@ -7,6 +7,7 @@ PACKAGES=(
   build-essential cmake ninja-build pkg-config git
   libeigen3-dev          # small fixed-size linear algebra in the hot loop
   libceres-dev           # system identification: least squares, autodiff Jets, covariance
+  libsuitesparse-dev libgoogle-glog-dev  # under Ceres: CHOLMOD and glog, whose messages identification routes
   libnlopt-cxx-dev       # gain tuning (tuner/search.cpp uses its C API, libnlopt-dev)
   libnlopt-dev
   nlohmann-json3-dev     # scenario and results JSON (I/O layer only)

@@ -1,6 +1,8 @@
 #include "cli/identification_options.h"
 
 #include "core/input_error.h"
+#include "identification/log_screening.h"
+#include "identification/solver_logging.h"
 #include "io/results_json.h"
 
 #include <fmt/format.h>
@@ -75,6 +77,10 @@ void add_identification_options(CLI::App* c, EstimationArguments& e, LogFormatAr
   c->add_option("--min-samples", f.minimum_samples, "Shorter logs are rejected")
       ->check(CLI::Range(3, 1 << 30))
       ->group(format_group);
+  c->add_flag("--drop-outliers", e.drop_outliers,
+              "Cut logs at position jumps no motion explains (refused by default) and fit the "
+              "pieces as separate logs; pieces shorter than --min-samples are dropped")
+      ->group(format_group);
 
   const std::string group = "Estimators";
   c->add_option("--loss", e.loss, "Robust loss for logs with outliers")
@@ -109,6 +115,11 @@ void add_identification_options(CLI::App* c, EstimationArguments& e, LogFormatAr
       ->group(group);
   c->add_option("--confidence", e.confidence, "Confidence level of the intervals")
       ->check(CLI::Range(0.5, 0.9999))
+      ->group(group);
+  c->add_flag("--accept-failed", e.accept_failed,
+              "Write the " + help.what +
+                  " block of a failed fit (not converged, at a bound, rank deficient, no "
+                  "intervals) and exit 0; the results still say it failed")
       ->group(group);
   c->add_option("--threads", e.threads, "Ceres threads")->check(CLI::Range(1, 256));
   c->add_flag("-q,--quiet", e.quiet, "Print nothing on success");
@@ -273,6 +284,14 @@ IdentificationLogs read_identification_logs(const EstimationArguments& a, const 
     if (log.axes.size() != logs.estimation.front().axes.size())
       throw InputError(log.file, "", "", "its axes differ from the estimation logs'");
   }
+  for (std::vector<MotionLog>* list : {&logs.estimation, &logs.validation}) {
+    std::vector<MotionLog> screened;
+    for (const MotionLog& log : *list) {
+      for (MotionLog& p : screen_log(log, a.drop_outliers, format.minimum_samples).pieces)
+        screened.push_back(std::move(p));
+    }
+    *list = std::move(screened);
+  }
   return logs;
 }
 
@@ -308,5 +327,22 @@ void print_written(const IdentificationOutput& output) {
 }
 
 void print_progress(const std::string& line) { fmt::print(stderr, "{}\n", line); }
+
+int fit_outcome(bool failed, const EstimationArguments& a, const std::string& what) {
+  if (!failed) return 0;
+  if (a.accept_failed) {
+    if (!a.quiet)
+      fmt::print(stderr, "the fit FAILED (see above); its {} block is written (--accept-failed)\n",
+                 what);
+    return 0;
+  }
+  if (!a.quiet) {
+    fmt::print(stderr,
+               "the fit FAILED (see above and the results' `reasons`): no {} block written; "
+               "--accept-failed writes it anyway (exit {})\n",
+               what, kExitFitFailed);
+  }
+  return kExitFitFailed;
+}
 
 }  // namespace feedtune

@@ -50,7 +50,13 @@ struct EstimationArguments {
   double confidence = 0.95;
   int threads = 1;
   bool quiet = false;
+  bool drop_outliers = false;  ///< cut logs at position jumps instead of refusing them
+  bool accept_failed = false;  ///< write the block of a failed fit anyway, and exit 0
 };
+
+/// Exit code of a fit that failed (did not converge, ended at a bound, is rank deficient or has
+/// no intervals) without --accept-failed: the results say why; no block is offered.
+inline constexpr int kExitFitFailed = 3;
 
 /// What a command's help says where the two differ.
 struct IdentificationHelp {
@@ -98,8 +104,10 @@ void apply_estimation_arguments(const EstimationArguments& e, Options& o) {
     throw InputError("command line", "options", "", err);
 }
 
-/// Estimation and validation logs: read, and with --holdout-fraction each estimation log's
-/// tail moved to validation. Throws InputError for a bad log or a split leaving too few samples.
+/// Estimation and validation logs: read, with --holdout-fraction each estimation log's tail
+/// moved to validation, then screened for position jumps (identification/log_screening.h):
+/// refused, or with --drop-outliers cut into pieces. Throws InputError for a bad log, a jump or
+/// a split leaving too few samples.
 struct IdentificationLogs {
   std::vector<MotionLog> estimation, validation;
 };
@@ -122,5 +130,10 @@ void write_identification_results(const IdentificationOutput& output,
 
 /// Prints where the results and the validation log went.
 void print_written(const IdentificationOutput& output);
+
+/// The exit code of a finished identification: 0, or kExitFitFailed when the fit `failed`
+/// without --accept-failed (then, unless quiet, one line on stderr saying so and that no `what`
+/// block was written).
+int fit_outcome(bool failed, const EstimationArguments& arguments, const std::string& what);
 
 }  // namespace feedtune

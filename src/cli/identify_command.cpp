@@ -2,6 +2,7 @@
 
 #include "core/input_error.h"
 #include "identification/identify.h"
+#include "identification/solver_logging.h"
 #include "io/identification_json.h"
 #include "io/log_csv.h"
 #include "io/results_json.h"
@@ -95,6 +96,7 @@ void print_summary(const IdentificationSummary& s, const std::vector<MotionLog>&
                                    a.covariance.block_length)
                      : "no intervals: " + a.covariance.message);
       fmt::print("{:<4} {}\n", "", a.solver.brief_report);
+      for (const FitProblem& p : a.problems) fmt::print("{:<4} FAILED ({}): {}\n", "", p.reason, p.message);
     }
   }
   for (const std::string& n : s.notes) fmt::print("note: {}\n", n);
@@ -103,6 +105,7 @@ void print_summary(const IdentificationSummary& s, const std::vector<MotionLog>&
 }  // namespace
 
 int run_identify(const IdentifyArguments& a) {
+  configure_solver_logging(a.estimation.quiet);
   const IdentificationOutput output = identification_output(a.estimation, "identify");
   const LogFormat format = log_format(a.format);
   bool velocity = false;
@@ -115,13 +118,14 @@ int run_identify(const IdentifyArguments& a) {
       make_context({{"cli11", CLI11_VERSION}, {"threads", options.threads}});
   write_identification_results(
       output,
-      identification_results_json(summary, estimation, validation, format, options, context),
+      identification_results_json(summary, estimation, validation, format, options, context,
+                                  a.estimation.accept_failed),
       validation_log(summary, estimation, validation));
   if (!a.estimation.quiet) {
     print_summary(summary, estimation, options);
     print_written(output);
   }
-  return 0;
+  return fit_outcome(summary.failed(), a.estimation, "plant");
 }
 
 }  // namespace feedtune

@@ -2,6 +2,7 @@
 
 #include "core/input_error.h"
 #include "identification/gantry_identify.h"
+#include "identification/solver_logging.h"
 #include "io/gantry_identification_json.h"
 #include "io/gantry_json.h"
 #include "io/log_csv.h"
@@ -77,6 +78,7 @@ void print_summary(const GantryIdentificationSummary& s, const std::vector<Motio
                                          e.covariance.blocks, e.covariance.block_length)
                            : "no intervals: " + e.covariance.message);
     fmt::print("{}\n", e.solver.brief_report);
+    for (const FitProblem& p : e.problems) fmt::print("FAILED ({}): {}\n", p.reason, p.message);
   }
   for (const std::string& n : s.notes) fmt::print("note: {}\n", n);
 }
@@ -85,6 +87,7 @@ void print_summary(const GantryIdentificationSummary& s, const std::vector<Motio
 
 int run_identify_gantry(const IdentifyGantryArguments& a) {
   const EstimationArguments& e = a.estimation;
+  configure_solver_logging(e.quiet);
   const IdentificationOutput output = identification_output(e, "identify_gantry");
   const LogFormat format =
       log_format(a.format, {kGantryCarriages[0], kGantryCarriages[1], kGantryCarriages[2]});
@@ -100,13 +103,13 @@ int run_identify_gantry(const IdentifyGantryArguments& a) {
       output,
       gantry_identification_results_json(
           summary, estimation, validation, format, o,
-          make_context({{"cli11", CLI11_VERSION}, {"threads", o.threads}})),
+          make_context({{"cli11", CLI11_VERSION}, {"threads", o.threads}}), e.accept_failed),
       gantry_validation_log(summary, estimation, validation));
   if (!e.quiet) {
     print_summary(summary, estimation, o);
     print_written(output);
   }
-  return 0;
+  return fit_outcome(summary.failed(), e, "gantry");
 }
 
 }  // namespace feedtune

@@ -1,6 +1,7 @@
 #include "identification/estimation_support.h"
 
 #include <fmt/format.h>
+#include <Eigen/SparseCholesky>
 
 #include <algorithm>
 #include <cmath>
@@ -119,6 +120,116 @@ void set_covariance(CovarianceReport& report, const Eigen::MatrixXd& covariance,
       report.correlation[static_cast<std::size_t>(i)][static_cast<std::size_t>(j)] =
           denom > 0.0 ? covariance(i, j) / denom : (i == j ? 1.0 : 0.0);
     }
+  }
+}
+
+InformationCheck check_information(const Eigen::SparseMatrix<double>& normal, int p,
+                                   const std::vector<char>& held,
+                                   const std::function<std::string(int)>& name) {
+  InformationCheck out;
+  const auto n = static_cast<int>(normal.rows());
+  const int ns = n - p;
+  Eigen::MatrixXd information = normal.topLeftCorner(p, p).toDense();
+  if (ns > 0) {
+    // Profile the states out: S = H_tt - H_ts H_ss^-1 H_st, with H_ss Jacobi-scaled (positions
+    // and velocities differ by orders of magnitude).
+    const Eigen::SparseMatrix<double> states = normal.bottomRightCorner(ns, ns);
+    Eigen::VectorXd d = states.diagonal();
+    for (Eigen::Index i = 0; i < d.size(); ++i) d[i] = d[i] > 0.0 ? 1.0 / std::sqrt(d[i]) : 1.0;
+    const Eigen::SparseMatrix<double> scaled = d.asDiagonal() * states * d.asDiagonal();
+    const Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(scaled);
+    if (ldlt.info() != Eigen::Success) {
+      out.identifiability = 0.0;
+      out.problems.push_back({"rank_deficient", {},
+                              "the segments' initial states are not determined by the logs"});
+      return out;
+    }
+    const Eigen::MatrixXd cross = d.asDiagonal() * normal.bottomLeftCorner(ns, p).toDense();
+    information -= cross.transpose() * ldlt.solve(cross);
+  }
+  std::vector<int> free;
+  for (int i = 0; i < p; ++i) {
+    if (!held[static_cast<std::size_t>(i)]) free.push_back(i);
+  }
+  const auto m = static_cast<Eigen::Index>(free.size());
+  const auto at = [&](Eigen::Index i) { return free[static_cast<std::size_t>(i)]; };
+  if (m == 0) return out;
+  Eigen::MatrixXd scaled(m, m);
+  Eigen::VectorXd diagonal(m);
+  for (Eigen::Index i = 0; i < m; ++i) diagonal[i] = information(at(i), at(i));
+  // A parameter whose column is zero, or that the states explain entirely, is not determined.
+  for (Eigen::Index i = 0; i < m; ++i) {
+    const double raw = normal.coeff(at(i), at(i));
+    if (!(diagonal[i] > kIdentifiabilityTolerance * raw) || !(raw > 0.0)) {
+      out.identifiability = 0.0;
+      out.problems.push_back({"rank_deficient",
+                              {name(at(i))},
+                              fmt::format("{} is not determined by the logs (it does not change "
+                                          "the residuals independently of the other unknowns)",
+                                          name(at(i)))});
+    }
+  }
+  if (!out.problems.empty()) return out;
+  for (Eigen::Index i = 0; i < m; ++i) {
+    for (Eigen::Index j = 0; j < m; ++j)
+      scaled(i, j) = information(at(i), at(j)) / std::sqrt(diagonal[i] * diagonal[j]);
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(scaled);
+  if (eigen.info() != Eigen::Success) return out;
+  out.identifiability = std::max(0.0, eigen.eigenvalues()[0]);
+  for (Eigen::Index k = 0; k < m && eigen.eigenvalues()[k] < kIdentifiabilityTolerance; ++k) {
+    const Eigen::VectorXd u = eigen.eigenvectors().col(k);
+    std::vector<Eigen::Index> order;
+    for (Eigen::Index i = 0; i < m; ++i) {
+      if (std::abs(u[i]) >= kDirectionComponent) order.push_back(i);
+    }
+    std::sort(order.begin(), order.end(),
+              [&](Eigen::Index a, Eigen::Index b) { return std::abs(u[a]) > std::abs(u[b]); });
+    FitProblem problem{"rank_deficient", {}, {}};
+    std::string combination;
+    for (const Eigen::Index i : order) {
+      const std::string pname = name(at(i));
+      problem.parameters.push_back(pname);
+      combination += fmt::format("{}{:+.3f} {}", combination.empty() ? "" : " ", u[i], pname);
+    }
+    std::string names;
+    for (std::size_t i = 0; i < problem.parameters.size(); ++i) {
+      names += (i == 0 ? "" : (i + 1 == problem.parameters.size() ? " and " : ", ")) +
+               problem.parameters[i];
+    }
+    problem.message = fmt::format(
+        "{} cannot be told apart from these logs: the combination {} (each in units of its own "
+        "standard error) carries {:.2g} of the information a parameter alone would, below {:g}; "
+        "their estimates and intervals mean nothing",
+        names, combination, std::max(0.0, eigen.eigenvalues()[k]), kIdentifiabilityTolerance);
+    out.problems.push_back(std::move(problem));
+  }
+  return out;
+}
+
+void add_solver_problem(const SolverReport& report, std::vector<FitProblem>& problems) {
+  if (report.converged) return;
+  problems.push_back(
+      {"no_convergence",
+       {},
+       fmt::format("Ceres stopped with {} after {} iterations ({}): the estimates are not an "
+                   "optimum (raise --max-iterations, or see the other reasons)",
+                   report.termination, report.iterations, report.message)});
+}
+
+void add_estimate_problems(const std::vector<ParameterEstimate>& parameters,
+                           const CovarianceReport& covariance, std::vector<FitProblem>& problems) {
+  FitProblem not_finite{"not_finite", {}, {}};
+  for (const ParameterEstimate& p : parameters) {
+    if (!std::isfinite(p.value)) not_finite.parameters.push_back(p.name);
+  }
+  if (!not_finite.parameters.empty()) {
+    not_finite.message = "estimates that are not finite: " + not_finite.parameters.front() +
+                         (not_finite.parameters.size() > 1 ? " and others" : "");
+    problems.push_back(not_finite);
+  }
+  if (!covariance.available) {
+    problems.push_back({"no_intervals", {}, "no intervals: " + covariance.message});
   }
 }
 

@@ -9,11 +9,13 @@
 #include <ceres/ceres.h>
 #include <fmt/format.h>
 #include <Eigen/Dense>
+#include <Eigen/SparseCore>
 
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <functional>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -97,6 +99,42 @@ BatchMeans batch_means(const std::vector<Eigen::MatrixXd>& psi,
 /// `confidence` with blocks - 1 degrees of freedom and the correlation matrix.
 void set_covariance(CovarianceReport& report, const Eigen::MatrixXd& covariance, int blocks,
                     double confidence);
+
+// ---------------------------------------------------------------------------------------
+// When a fit is not accepted (README, "Failed fits").
+
+/// An eigenvalue of the correlation-scaled information (CovarianceReport::identifiability) below
+/// this is a combination of parameters the logs do not determine: a correlation of their
+/// estimates beyond 1 - 1e-8 in magnitude, so that the combination is known 10^4 times less well
+/// than each parameter alone would be. Logs that identify their parameters sit far above it (the
+/// feed drive's shipped scenario about 1e-2, the gantry with estimated masses about 1e-5); one
+/// on which an axis never reverses, about 1e-12.
+inline constexpr double kIdentifiabilityTolerance = 1e-8;
+
+/// Components of a near-null direction (unit length) at least this large name its parameters.
+inline constexpr double kDirectionComponent = 0.3;
+
+/// The information about theta and what it says about identifiability.
+struct InformationCheck {
+  double identifiability = std::numeric_limits<double>::quiet_NaN();
+  std::vector<FitProblem> problems;  ///< "rank_deficient", one per undetermined direction
+};
+
+/// Checks the normal matrix J'J over theta (columns [0, p)) and nuisance parameters (the segment
+/// states, columns [p, n)): the states are profiled out (Schur complement), `held` parameters
+/// (p entries, true: pinned) left out, the rest scaled to a unit diagonal; each eigenvalue below
+/// kIdentifiabilityTolerance names the parameters of its eigenvector (`name` of an index).
+InformationCheck check_information(const Eigen::SparseMatrix<double>& normal, int p,
+                                   const std::vector<char>& held,
+                                   const std::function<std::string(int)>& name);
+
+/// Adds a "no_convergence" problem unless the solve converged.
+void add_solver_problem(const SolverReport& report, std::vector<FitProblem>& problems);
+
+/// Adds "no_intervals" (no covariance, with its reason) and "not_finite" (estimates that are not
+/// finite) problems.
+void add_estimate_problems(const std::vector<ParameterEstimate>& parameters,
+                           const CovarianceReport& covariance, std::vector<FitProblem>& problems);
 
 /// Empty when the options both estimators take (loss threshold, filter, minimum speed, segment,
 /// continuity weight, iteration limits, confidence, whiteness lags, threads) are usable, else the

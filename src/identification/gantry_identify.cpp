@@ -1,6 +1,7 @@
 #include "identification/gantry_identify.h"
 
 #include "identification/estimation_support.h"
+#include "identification/solver_logging.h"
 
 #include <ceres/ceres.h>
 #include <fmt/format.h>
@@ -335,6 +336,7 @@ struct CovarianceInput {
 
 struct CovarianceResult {
   CovarianceReport report;
+  InformationCheck information;  ///< identifiability, from the same J'J
   Eigen::MatrixXd covariance, covariance_white;  ///< physical units, p x p
 };
 
@@ -425,6 +427,9 @@ CovarianceResult sandwich(const CovarianceInput& in) {
   }
   Eigen::SparseMatrix<double> normal(in.columns, in.columns);
   normal.setFromTriplets(triplets.begin(), triplets.end());
+  out.information = check_information(normal, p, std::vector<char>(static_cast<std::size_t>(p), 0),
+                                      gantry_parameter_name);
+  out.report.identifiability = out.information.identifiability;
   const Eigen::VectorXd diagonal = normal.diagonal();
   if (!(diagonal.minCoeff() > 0.0)) {
     out.report.message =
@@ -548,6 +553,24 @@ std::array<bool, kGantryMaxParameters> at_bound(const double* phi, int p,
     }
   }
   return bound;
+}
+
+/// Every reason the fit is not accepted (FitProblem), after its covariance.
+void collect_problems(GantryEstimatorResult& out, int p,
+                      const std::array<bool, kGantryMaxParameters>& bound,
+                      const CovarianceResult& cov) {
+  add_solver_problem(out.solver, out.problems);
+  for (int i = 0; i < p; ++i) {
+    if (!bound[static_cast<std::size_t>(i)]) continue;
+    out.problems.push_back(
+        {"at_bound",
+         {gantry_parameter_name(i)},
+         fmt::format("{} ended at its lower bound (1e-6 of its start): the logs want it at 0 or "
+                     "below, or do not determine it",
+                     gantry_parameter_name(i))});
+  }
+  for (const FitProblem& problem : cov.information.problems) out.problems.push_back(problem);
+  add_estimate_problems(out.parameters, out.covariance, out.problems);
 }
 
 /// Estimates and intervals: theta exp(+-t se / theta), the interval of log theta (positive); at
@@ -828,6 +851,7 @@ Estimate equation_error(const std::vector<PreparedLog>& logs, const GantryIdenti
   const CovarianceResult cov = sandwich(ci);
   out.covariance = cov.report;
   fill_parameters(out, estimate, cov, P, bound, o.known);
+  collect_problems(out, P, bound, cov);
 
   // Whiteness at the filter's bandwidth: the residual decimated to 2 fc.
   const int stride =
@@ -990,6 +1014,7 @@ Estimate simulation_error(const std::vector<PreparedLog>& logs, const Estimate& 
   const CovarianceResult cov = sandwich(ci);
   out.covariance = cov.report;
   fill_parameters(out, estimate, cov, P, bound, o.known);
+  collect_problems(out, P, bound, cov);
   out.whiteness = whiteness(raw, present, o.whiteness_lags, 1);
   out.residual_rms = rms_present(raw, present, out.samples_used);
   out.wall_time_s = seconds_since(start);
@@ -1088,6 +1113,7 @@ GantryIdentificationSummary identify_gantry(const std::vector<MotionLog>& estima
   if (const std::string err = validate(o); !err.empty()) throw std::invalid_argument(err);
   if (estimation.empty())
     throw std::invalid_argument("gantry identification needs at least one estimation log");
+  ensure_solver_logging();
   const auto check = [&](const MotionLog& log) {
     bool carriages = log.axes.size() == 3;
     for (std::size_t c = 0; carriages && c < 3; ++c)

@@ -170,6 +170,8 @@ struct GantryEstimatorResult {
   std::vector<GantryLogFit> fits;          ///< estimation logs, then validation logs
   GantryParameters plant;                  ///< `known` with the estimates in
   double wall_time_s = 0.0;
+  std::vector<FitProblem> problems;  ///< empty: the fit is accepted (identify.h)
+  bool failed() const { return !problems.empty(); }
   const ParameterEstimate& parameter(int index) const {
     return parameters[static_cast<std::size_t>(index)];
   }
@@ -182,6 +184,8 @@ struct GantryIdentificationSummary {
   const GantryEstimatorResult& result() const {
     return estimators[static_cast<std::size_t>(selected)];
   }
+  /// The gantry block's estimator failed (GantryEstimatorResult::problems).
+  bool failed() const { return result().failed(); }
 };
 
 /// The log format of `feedtune trials --log`: time `t`, axes x1, x2, y with pos_* [m] and

@@ -1,11 +1,13 @@
 #include "identification/identify.h"
 
 #include "identification/estimation_support.h"
+#include "identification/solver_logging.h"
 #include "identification/statistics.h"
 
 #include <ceres/ceres.h>
 #include <fmt/format.h>
 #include <Eigen/Dense>
+#include <Eigen/SparseCore>
 
 #include <algorithm>
 #include <array>
@@ -15,6 +17,7 @@
 #include <limits>
 #include <memory>
 #include <stdexcept>
+#include <type_traits>
 #include <utility>
 
 namespace feedtune {
@@ -64,13 +67,15 @@ std::pair<MotionLog, MotionLog> split_log(const MotionLog& log, double tail_frac
   const auto tail = static_cast<std::size_t>(std::llround(tail_fraction * static_cast<double>(n)));
   const std::size_t head = n - std::min(tail, n);
   MotionLog a = log, b = log;
-  const auto cut = [](std::vector<double>& v, std::size_t from, std::size_t to) {
+  const auto cut = [](auto& v, std::size_t from, std::size_t to) {
     if (v.empty()) return;
-    v = std::vector<double>(v.begin() + static_cast<std::ptrdiff_t>(from),
-                            v.begin() + static_cast<std::ptrdiff_t>(to));
+    v = std::decay_t<decltype(v)>(v.begin() + static_cast<std::ptrdiff_t>(from),
+                                  v.begin() + static_cast<std::ptrdiff_t>(to));
   };
   cut(a.time_s, 0, head);
   cut(b.time_s, head, n);
+  cut(a.lines, 0, head);
+  cut(b.lines, head, n);
   for (std::size_t i = 0; i < log.axes.size(); ++i) {
     cut(a.axes[i].position_m, 0, head);
     cut(a.axes[i].force_n, 0, head);
@@ -318,6 +323,7 @@ struct SandwichInput {
 
 struct SandwichResult {
   CovarianceReport report;
+  InformationCheck information;  ///< identifiability, from the same J'J
   Eigen::MatrixXd covariance;        ///< physical units (P x P)
   Eigen::MatrixXd covariance_white;  ///< physical units
 };
@@ -422,6 +428,34 @@ SandwichResult sandwich(SandwichInput& in) {
     } else {
       e.r = stacked;
     }
+  }
+
+  // J'J = sum R'R over theta and the states, for the identifiability check.
+  {
+    std::vector<Eigen::Triplet<double>> triplets;
+    for (std::size_t bi = 0; bi < in.blocks.size(); ++bi) {
+      const BlockRecord& b = in.blocks[bi];
+      const std::vector<int32_t>& sizes = b.cost->parameter_block_sizes();
+      std::vector<int> column;  // global column of each local column
+      for (std::size_t i = 0; i < sizes.size(); ++i) {
+        const int first = b.state_index[i] < 0 ? 0 : p + 2 * b.state_index[i];
+        for (int c = 0; c < sizes[i]; ++c) column.push_back(first + c);
+      }
+      const Eigen::MatrixXd rtr = evaluated[bi].r.transpose() * evaluated[bi].r;
+      for (Eigen::Index r = 0; r < rtr.rows(); ++r) {
+        for (Eigen::Index c = 0; c < rtr.cols(); ++c) {
+          if (rtr(r, c) != 0.0)
+            triplets.emplace_back(column[static_cast<std::size_t>(r)],
+                                  column[static_cast<std::size_t>(c)], rtr(r, c));
+        }
+      }
+    }
+    const auto columns = static_cast<Eigen::Index>(p + 2 * static_cast<int>(in.states.size()));
+    Eigen::SparseMatrix<double> normal(columns, columns);
+    normal.setFromTriplets(triplets.begin(), triplets.end());
+    const std::vector<char> held(in.fixed.begin(), in.fixed.begin() + p);
+    out.information = check_information(normal, p, held, parameter_name);
+    out.report.identifiability = out.information.identifiability;
   }
 
   ceres::Problem compressed;
@@ -623,18 +657,50 @@ std::array<double, kMaxModelParameters> theta_derivative(
 /// A positive parameter that fell by four orders of magnitude from its start is zero for any
 /// practical purpose, and its log has no curvature left: hold it there (for the covariance)
 /// and say so, rather than lose the covariance of the others.
-void hold_collapsed(const double* phi, int p, const std::string& axis,
-                    std::array<bool, kMaxModelParameters>& fixed, std::vector<std::string>& notes) {
+/// Returns the collapsed parameters: at the lower end of their range, they fail the fit.
+std::vector<int> hold_collapsed(const double* phi, int p, const std::string& axis,
+                                std::array<bool, kMaxModelParameters>& fixed,
+                                std::vector<std::string>& notes) {
   constexpr double kCollapsedLog = -9.21;  // log(1e-4)
+  std::vector<int> collapsed;
   for (int i = 0; i < p; ++i) {
     const auto u = static_cast<std::size_t>(i);
     if (is_positive_parameter(i) && !fixed[u] && phi[i] < kCollapsedLog) {
       fixed[u] = true;
+      collapsed.push_back(i);
       notes.push_back(fmt::format(
           "axis {}: {} fell to {:.3g} of its start, negligible: held there (no interval)", axis,
           parameter_name(i), std::exp(phi[i])));
     }
   }
+  return collapsed;
+}
+
+/// Every reason the fit of one axis is not accepted (FitProblem), after its covariance.
+void collect_problems(AxisIdentification& out, const std::vector<int>& collapsed,
+                      const SandwichResult& cov) {
+  std::vector<FitProblem>& problems = out.problems;
+  add_solver_problem(out.solver, problems);
+  for (const int i : collapsed) {
+    problems.push_back(
+        {"at_bound",
+         {parameter_name(i)},
+         fmt::format("{} fell by four orders of magnitude from its start to {:.3g}: the logs want "
+                     "it at 0 or below, where the model has no room for it",
+                     parameter_name(i), out.parameter(i).value)});
+  }
+  for (FitProblem problem : cov.information.problems) {
+    const auto& names = problem.parameters;
+    if (std::find(names.begin(), names.end(), "coulomb_n") != names.end() &&
+        std::find(names.begin(), names.end(), "bias_n") != names.end()) {
+      problem.message +=
+          " (Coulomb friction and the bias are the same constant force on an axis that moves "
+          "only one way: log a motion that reverses)";
+    }
+    problems.push_back(std::move(problem));
+  }
+  add_estimate_problems(out.parameters, out.covariance, problems);
+  for (FitProblem& problem : problems) problem.message = "axis " + out.axis + ": " + problem.message;
 }
 
 ResidualTransform make_transform(const IdentificationOptions& o) {
@@ -797,7 +863,7 @@ AxisEstimate equation_error(const std::vector<LogAxis>& logs, const Identificati
       problem, identification_solver_options(o.equation_error_iterations, o.threads, false), o.loss,
       update_scale, out.solver, "axis " + out.axis + ", equation error", o.progress);
   raw_residuals();
-  hold_collapsed(phi.data(), P, out.axis, fixed, notes);
+  const std::vector<int> collapsed = hold_collapsed(phi.data(), P, out.axis, fixed, notes);
 
   AxisEstimate estimate;
   physical<P>(phi.data(), scale.data(), estimate.theta.data());
@@ -822,6 +888,7 @@ AxisEstimate equation_error(const std::vector<LogAxis>& logs, const Identificati
   const SandwichResult cov = sandwich(si);
   out.covariance = cov.report;
   fill_parameters(out, estimate, cov, P, fixed);
+  collect_problems(out, collapsed, cov);
 
   // Whiteness at the filter's bandwidth: the residual decimated to 2 fc.
   std::vector<double> r;
@@ -969,7 +1036,7 @@ AxisEstimate simulation_error(const std::vector<LogAxis>& logs, const AxisEstima
   raw_residuals();
   out.noise_scale = transform.scale;
   std::array<bool, kMaxModelParameters> fixed{};
-  hold_collapsed(phi.data(), P, out.axis, fixed, notes);
+  const std::vector<int> collapsed = hold_collapsed(phi.data(), P, out.axis, fixed, notes);
 
   AxisEstimate estimate;
   physical<P>(phi.data(), scale.data(), estimate.theta.data());
@@ -995,6 +1062,7 @@ AxisEstimate simulation_error(const std::vector<LogAxis>& logs, const AxisEstima
   const SandwichResult cov = sandwich(si);
   out.covariance = cov.report;
   fill_parameters(out, estimate, cov, P, fixed);
+  collect_problems(out, collapsed, cov);
 
   std::vector<double> r;
   std::vector<char> p;
@@ -1082,6 +1150,7 @@ IdentificationSummary identify(const std::vector<MotionLog>& estimation,
   if (const std::string err = validate(o); !err.empty()) throw std::invalid_argument(err);
   if (estimation.empty())
     throw std::invalid_argument("identification needs at least one estimation log");
+  ensure_solver_logging();
   const MotionLog& first = estimation.front();
   const auto check = [&](const MotionLog& log) {
     bool same = log.axes.size() == first.axes.size();

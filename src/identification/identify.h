@@ -52,6 +52,7 @@
 #include "io/log_csv.h"
 
 #include <functional>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -104,9 +105,25 @@ struct ParameterEstimate {
   bool fixed = false;                 ///< held constant by this estimator (not identifiable)
 };
 
+/// Why a fit is not accepted (README, "Failed fits"): the results say it, and the command offers
+/// no plant block for it unless told to.
+struct FitProblem {
+  /// "no_convergence" (Ceres stopped before its tolerances were met), "at_bound" (a parameter
+  /// ended at the lower end of its range), "rank_deficient" (parameters the logs do not tell
+  /// apart), "no_intervals" (no covariance), "not_finite" (an estimate is NaN or infinite).
+  std::string reason;
+  std::vector<std::string> parameters;  ///< the parameters concerned (may be empty)
+  std::string message;                  ///< one sentence for people
+};
+
 struct CovarianceReport {
   bool available = false;
   std::string message;   ///< why not, when not available
+  /// Smallest eigenvalue of the information J'J about the parameters (the segment states
+  /// profiled out, held parameters left out), scaled to a unit diagonal: 1 when every parameter
+  /// is determined independently of the others, 0 when a combination is not determined at all
+  /// (NaN: not computed). Below kIdentifiabilityTolerance the fit is rank deficient.
+  double identifiability = std::numeric_limits<double>::quiet_NaN();
   int block_length = 0;  ///< samples per block of the sandwich
   int blocks = 0;
   double correlation_length =
@@ -150,6 +167,8 @@ struct AxisIdentification {
   std::string residual_unit;  ///< "N" (equation error) or "m" (simulation error)
   std::vector<LogFit> fits;
   double wall_time_s = 0.0;
+  std::vector<FitProblem> problems;  ///< empty: the fit is accepted
+  bool failed() const { return !problems.empty(); }
   const ParameterEstimate& parameter(int index) const {
     return parameters[static_cast<std::size_t>(index)];
   }
@@ -159,6 +178,12 @@ struct EstimatorResult {
   Estimator estimator = Estimator::kEquationError;
   std::vector<AxisIdentification> axes;
   double wall_time_s = 0.0;
+  bool failed() const {
+    for (const AxisIdentification& a : axes) {
+      if (a.failed()) return true;
+    }
+    return false;
+  }
 };
 
 struct IdentificationSummary {
@@ -166,12 +191,14 @@ struct IdentificationSummary {
   int selected = 0;                         ///< index of the estimator of the plant block
   std::vector<std::string> notes;
   const EstimatorResult& result() const { return estimators[static_cast<std::size_t>(selected)]; }
+  /// The plant block's estimator failed on some axis (AxisIdentification::problems).
+  bool failed() const { return result().failed(); }
 };
 
 /// Identifies every axis of the logs. Every log (estimation and validation) must carry the
 /// same axes in the same order. Throws std::invalid_argument when the options are invalid or
-/// the logs do not match; a fit that does not converge or a covariance that cannot be computed
-/// is a result (SolverReport, CovarianceReport), not an exception.
+/// the logs do not match; a fit that does not converge, ends at a bound, is rank deficient or
+/// has no covariance is a result (AxisIdentification::problems), not an exception.
 IdentificationSummary identify(const std::vector<MotionLog>& estimation,
                                const std::vector<MotionLog>& validation,
                                const IdentificationOptions& options);

@@ -23,7 +23,7 @@ Json fit_json(const GantryLogFit& f) {
   return j;
 }
 
-Json estimator_json(const GantryEstimatorResult& e) {
+Json estimator_json(const GantryEstimatorResult& e, bool accept_failed) {
   Json parameters = Json::object(), names = Json::array();
   for (const ParameterEstimate& p : e.parameters) {
     parameters[p.name] = parameter_estimate_json(p, true);
@@ -41,16 +41,19 @@ Json estimator_json(const GantryEstimatorResult& e) {
     residual[kGantryCarriages[i]] = {{"rms", e.residual_rms[i]}, {"noise_scale", e.noise_scale[i]}};
     white[kGantryCarriages[i]] = whiteness_json(e.whiteness[i]);
   }
-  return {{"estimator", to_string(e.estimator)},
-          {"wall_time_s", e.wall_time_s},
+  Json j = {{"estimator", to_string(e.estimator)},
+            {"status", fit_status(e.failed())},
+            {"reasons", problems_json(e.problems)},
+            {"wall_time_s", e.wall_time_s},
           {"parameters", parameters},
           {"correlation", {{"parameters", names}, {"matrix", c.correlation}}},
           {"covariance", covariance},
           {"fit", fits},
           {"residual", residual},
           {"whiteness", white},
-          {"solver", solver_report_json(e.solver)},
-          {"gantry", gantry_parameters_json(e.plant)}};
+            {"solver", solver_report_json(e.solver)}};
+  if (!e.failed() || accept_failed) j["gantry"] = gantry_parameters_json(e.plant);
+  return j;
 }
 
 }  // namespace
@@ -58,7 +61,8 @@ Json estimator_json(const GantryEstimatorResult& e) {
 nlohmann::ordered_json gantry_identification_results_json(
     const GantryIdentificationSummary& summary, const std::vector<MotionLog>& estimation,
     const std::vector<MotionLog>& validation, const LogFormat& format,
-    const GantryIdentificationOptions& o, const nlohmann::ordered_json& context) {
+    const GantryIdentificationOptions& o, const nlohmann::ordered_json& context,
+    bool accept_failed) {
   const Json ctx = with_ceres_version(context);
   Json logs = Json::array();
   for (const MotionLog& l : estimation) logs.push_back(log_json(l, "estimation"));
@@ -93,10 +97,14 @@ nlohmann::ordered_json gantry_identification_results_json(
                         {"whiteness_lags", o.whiteness_lags},
                         {"threads", o.threads}};
   Json estimators = Json::array();
-  for (const GantryEstimatorResult& e : summary.estimators) estimators.push_back(estimator_json(e));
+  for (const GantryEstimatorResult& e : summary.estimators)
+    estimators.push_back(estimator_json(e, accept_failed));
   const GantryEstimatorResult& selected = summary.result();
-  return {{"schema_version", kResultsSchemaVersion},
+  Json doc = {{"schema_version", kIdentificationSchemaVersion},
           {"kind", "identify_gantry"},
+          {"status", fit_status(summary.failed())},
+          {"reasons", problems_json(selected.problems)},
+          {"accepted_failed", summary.failed() && accept_failed},
           {"context", ctx},
           {"logs", logs},
           {"log_format", log_format_json(format, estimation)},
@@ -104,8 +112,9 @@ nlohmann::ordered_json gantry_identification_results_json(
           {"model", model},
           {"notes", summary.notes},
           {"selected_estimator", to_string(selected.estimator)},
-          {"estimators", estimators},
-          {"gantry", gantry_parameters_json(selected.plant)}};
+          {"estimators", estimators}};
+  if (!summary.failed() || accept_failed) doc["gantry"] = gantry_parameters_json(selected.plant);
+  return doc;
 }
 
 ValidationLog gantry_validation_log(const GantryIdentificationSummary& summary,

@@ -17,11 +17,14 @@
 
 namespace feedtune {
 
-/// The whole results document. `context` comes from make_context (io/results_json.h).
+/// The whole results document. `context` comes from make_context (io/results_json.h). The
+/// gantry block (top level, and each estimator's) is written for an estimator that passed, or
+/// with `accept_failed`; `status` and `reasons` say which.
 nlohmann::ordered_json gantry_identification_results_json(
     const GantryIdentificationSummary& summary, const std::vector<MotionLog>& estimation,
     const std::vector<MotionLog>& validation, const LogFormat& format,
-    const GantryIdentificationOptions& options, const nlohmann::ordered_json& context);
+    const GantryIdentificationOptions& options, const nlohmann::ordered_json& context,
+    bool accept_failed = false);
 
 /// The validation log (io/identification_report_json.h) of the selected estimator: axes x1, x2,
 /// y of the held-out logs (the estimation logs when nothing is held out; logs as passed to

@@ -48,6 +48,8 @@ Json axis_json(const AxisIdentification& a) {
   }
   const CovarianceReport& c = a.covariance;
   return {{"axis", a.axis},
+          {"status", fit_status(a.failed())},
+          {"reasons", problems_json(a.problems)},
           {"parameters", params},
           {"correlation", {{"parameters", names}, {"matrix", c.correlation}}},
           {"covariance", covariance_report_json(c, "batch-means sandwich from Ceres' covariance")},
@@ -167,7 +169,8 @@ nlohmann::ordered_json identification_results_json(const IdentificationSummary& 
                                                    const std::vector<MotionLog>& validation,
                                                    const LogFormat& format,
                                                    const IdentificationOptions& o,
-                                                   const nlohmann::ordered_json& context) {
+                                                   const nlohmann::ordered_json& context,
+                                                   bool accept_failed) {
   const Json ctx = with_ceres_version(context);
 
   Json logs = Json::array();
@@ -192,26 +195,37 @@ nlohmann::ordered_json identification_results_json(const IdentificationSummary& 
   for (const EstimatorResult& e : summary.estimators) {
     Json axes = Json::array();
     for (const AxisIdentification& a : e.axes) axes.push_back(axis_json(a));
-    estimators.push_back(
-        {{"estimator", to_string(e.estimator)}, {"wall_time_s", e.wall_time_s}, {"axes", axes}});
+    estimators.push_back({{"estimator", to_string(e.estimator)},
+                          {"status", fit_status(e.failed())},
+                          {"wall_time_s", e.wall_time_s},
+                          {"axes", axes}});
   }
 
   const EstimatorResult& selected = summary.result();
-  const Json plant = identified_plant_json(selected, o, estimation);
-  const Json disturbances = identified_disturbances_json(selected);
-  return {{"schema_version", kResultsSchemaVersion},
-          {"kind", "identify"},
+  std::vector<FitProblem> reasons;
+  for (const AxisIdentification& a : selected.axes)
+    reasons.insert(reasons.end(), a.problems.begin(), a.problems.end());
+  Json doc = {{"schema_version", kIdentificationSchemaVersion},
+              {"kind", "identify"},
+              {"status", fit_status(summary.failed())},
+              {"reasons", problems_json(reasons)},
+              {"accepted_failed", summary.failed() && accept_failed},
           {"context", ctx},
           {"logs", logs},
           {"log_format", log_format_json(format, estimation)},
           {"options", options_json(o)},
           {"model", model},
           {"notes", summary.notes},
-          {"selected_estimator", to_string(selected.estimator)},
-          {"estimators", estimators},
-          {"plant", plant},
-          {"disturbances", disturbances},
-          {"uncertainty", uncertainty_json(selected, o, plant, disturbances)}};
+              {"selected_estimator", to_string(selected.estimator)},
+              {"estimators", estimators}};
+  if (!summary.failed() || accept_failed) {
+    const Json plant = identified_plant_json(selected, o, estimation);
+    const Json disturbances = identified_disturbances_json(selected);
+    doc["plant"] = plant;
+    doc["disturbances"] = disturbances;
+    doc["uncertainty"] = uncertainty_json(selected, o, plant, disturbances);
+  }
+  return doc;
 }
 
 ValidationLog validation_log(const IdentificationSummary& summary,

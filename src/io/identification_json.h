@@ -31,13 +31,16 @@ nlohmann::ordered_json identified_plant_json(const EstimatorResult& result,
 /// The constant-bias disturbances of one estimator's estimates, one per axis.
 nlohmann::ordered_json identified_disturbances_json(const EstimatorResult& result);
 
-/// The whole results document. `context` comes from make_context (io/results_json.h).
+/// The whole results document. `context` comes from make_context (io/results_json.h). The
+/// plant, disturbances and uncertainty blocks are written when the plant block's estimator
+/// passed (summary.failed() false) or with `accept_failed`; `status` and `reasons` say which.
 nlohmann::ordered_json identification_results_json(const IdentificationSummary& summary,
                                                    const std::vector<MotionLog>& estimation,
                                                    const std::vector<MotionLog>& validation,
                                                    const LogFormat& format,
                                                    const IdentificationOptions& options,
-                                                   const nlohmann::ordered_json& context);
+                                                   const nlohmann::ordered_json& context,
+                                                   bool accept_failed = false);
 
 /// The validation log (io/identification_report_json.h) of `summary` (logs as passed to
 /// identify()). `max_rows` >= 2.

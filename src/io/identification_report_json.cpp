@@ -106,9 +106,21 @@ nlohmann::ordered_json covariance_report_json(const CovarianceReport& c,
             {"blocks", c.blocks},
             {"correlation_length_samples", c.correlation_length},
             {"t_quantile", c.quantile}};
+  // NaN (not computed) is written as null.
+  j["identifiability"] = c.identifiability;
   if (!c.message.empty()) j["message"] = c.message;
   return j;
 }
+
+nlohmann::ordered_json problems_json(const std::vector<FitProblem>& problems) {
+  Json list = Json::array();
+  for (const FitProblem& p : problems) {
+    list.push_back({{"reason", p.reason}, {"parameters", p.parameters}, {"message", p.message}});
+  }
+  return list;
+}
+
+const char* fit_status(bool failed) { return failed ? "failed" : "ok"; }
 
 ValidationLog make_validation_log(const std::string& estimator, bool held_out,
                                   const std::vector<ValidationSeries>& series, int max_rows) {

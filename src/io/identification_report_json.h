@@ -40,9 +40,19 @@ nlohmann::ordered_json solver_report_json(const SolverReport& report);
 nlohmann::ordered_json whiteness_json(const WhitenessTest& test);
 
 /// {available, method, block_length_samples, blocks, correlation_length_samples, t_quantile,
-///  message (when not available)}
+///  identifiability (null when not computed), message (when not available)}
 nlohmann::ordered_json covariance_report_json(const CovarianceReport& report,
                                               const std::string& method);
+
+/// Schema version of both identification results (2: `status`, `reasons`, blocks only for
+/// accepted fits; results/README.md).
+inline constexpr int kIdentificationSchemaVersion = 2;
+
+/// [{reason, parameters, message}] (FitProblem).
+nlohmann::ordered_json problems_json(const std::vector<FitProblem>& problems);
+
+/// "failed" or "ok".
+const char* fit_status(bool failed);
 
 // ---------------------------------------------------------------------------------------
 // The validation log.

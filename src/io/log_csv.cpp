@@ -240,8 +240,8 @@ MotionLog parse_motion_log(std::string_view text, const std::string& file,
     const AxisColumns& c = axes[a];
     AxisRecord& r = log.axes[a];
     r.axis = c.axis;
-    require(c.position.empty() ? "pos_" + c.axis : c.position, "position of axis " + c.axis,
-            &r.position_m, pscale);
+    r.position_column = c.position.empty() ? "pos_" + c.axis : c.position;
+    require(r.position_column, "position of axis " + c.axis, &r.position_m, pscale);
     if (!c.current.empty()) {
       require(c.current, "current of axis " + c.axis, &r.force_n, c.force_constant_n_per_a);
       r.force_constant_n_per_a = c.force_constant_n_per_a;
@@ -327,6 +327,7 @@ MotionLog parse_motion_log(std::string_view text, const std::string& file,
         fmt::format("too short: identification needs at least {} samples", format.minimum_samples));
   }
   log.time_s = std::move(time);
+  log.lines = std::move(lines);
   return log;
 }
 

@@ -22,6 +22,7 @@
 // the simulator logs it; with --log-every N > 1 that no longer holds, so identify from logs
 // written with --log-every 1.
 
+#include <cstddef>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -60,12 +61,14 @@ struct AxisRecord {
   std::vector<double> force_n;           ///< applied over [t_k, t_k+1)
   std::vector<double> velocity_m_per_s;  ///< empty unless a velocity column was mapped
   double force_constant_n_per_a = 0.0;   ///< > 0 when the force came from a current
+  std::string position_column;           ///< header name of the position column (for errors)
 };
 
 struct MotionLog {
   std::string file;
   double sample_time_s = 0.0;  ///< median interval [s]
   std::vector<double> time_s;
+  std::vector<std::size_t> lines;  ///< the file's line (1-based) of each sample, for errors
   std::vector<AxisRecord> axes;
   std::vector<std::string> notes;  ///< what was handled rather than rejected
   int samples() const { return static_cast<int>(time_s.size()); }

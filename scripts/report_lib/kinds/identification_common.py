@@ -250,6 +250,28 @@ def read_solver(node):
             "initial_cost": s.opt_num("initial_cost"), "final_cost": s.opt_num("final_cost")}
 
 
+def read_status(root):
+    """The results' status ("ok" or "failed"; "not recorded" before schema 2) and the messages of
+    its reasons (README, "Failed fits")."""
+    status = root.opt("status", "string")
+    if status is None:
+        return "not recorded", []
+    reasons = [r.expect("object").text("message") for r in root.get("reasons", "array").items()]
+    accepted = root.opt("accepted_failed", "boolean")
+    text = status.value + (" (accepted with --accept-failed)" if accepted is not None and accepted.value else "")
+    return text, reasons
+
+
+def status_note(page, status, reasons, block):
+    """A note at the top of a failed fit's page: why, and that the block is absent (or accepted)."""
+    if not status.startswith("failed"):
+        return
+    accepted = "accepted" in status
+    page.note(f"The fit FAILED: " + " ".join(reasons) + " "
+              + (f"The {block} block was written anyway (--accept-failed): do not use it as identified."
+                 if accepted else f"The results carry no {block} block (--accept-failed writes it)."))
+
+
 def read_selected(root, estimator_names):
     selected = root.get("selected_estimator", "string")
     if selected.value not in estimator_names:

@@ -15,7 +15,7 @@ from . import identification_common as ic
 from .identification_common import M_TO_MM, Trace
 
 KIND = "identify"
-SCHEMA_VERSIONS = (1,)
+SCHEMA_VERSIONS = (1, 2)
 
 # Parameters the toolkit identifies (src/identification/axis_model.h): name -> (label, unit).
 PARAMETER_INFO = {
@@ -49,8 +49,10 @@ class EstimatorResult(ic.Estimator):
 @dataclass
 class Model(ic.IdentificationModel):
     friction: str
-    plant: dict
-    disturbances: list
+    plant: object        # dict, or None (a failed fit's results carry none)
+    disturbances: object
+    status: str = "not recorded"
+    reasons: list = None
 
     @property
     def axes(self):
@@ -103,12 +105,15 @@ def read(root, results_path, options):
     selected = ic.read_selected(root, estimator_names)
     results_dir = os.path.dirname(os.path.abspath(results_path))
     validation = ic.read_validation(root, results_dir, len(logs), estimator_names)
-    plant = root.get("plant", "object").value
-    disturbances = root.get("disturbances", "array").value
+    plant_node = root.opt("plant", "object")
+    disturbances_node = root.opt("disturbances", "array")
+    plant = plant_node.value if plant_node is not None else None
+    disturbances = disturbances_node.value if disturbances_node is not None else None
+    status, reasons = ic.read_status(root)
     notes = ic.strings(root.get("notes", "array"))
     return Model(results_path, root.value["schema_version"], common.context_pairs(root), logs, option_pairs,
                  model.text("equation"), notes, selected, estimators, validation, friction=friction_text,
-                 plant=plant, disturbances=disturbances)
+                 plant=plant, disturbances=disturbances, status=status, reasons=reasons)
 
 
 # ---------------------------------------------------------------------------------------
@@ -168,8 +173,10 @@ def _fit_table(model, page):
 
 def write(model, out_dir, options):
     sel = model.selected_result
-    page = ic.start_page(model, KIND, [("plant block from", sel.label), ("model (per axis)", model.equation),
+    page = ic.start_page(model, KIND, [("status", model.status), ("plant block from", sel.label),
+                                       ("model (per axis)", model.equation),
                                        ("friction f(v)", model.friction), ("axes", ", ".join(model.axes))])
+    ic.status_note(page, model.status, model.reasons or [], "plant")
 
     page.heading("Fit", 2, "fit")
     fits = [f"axis {a.axis}: " + ", ".join(f"{f.fit_percent:.{ic.FIT_DIGITS}g}% on {f.file}"
@@ -200,5 +207,8 @@ def write(model, out_dir, options):
     page.paragraph("The plant and disturbances blocks of the results, in scenario syntax "
                    "(scenarios/README.md); the results' uncertainty block has the interval ends as "
                    "parameter_mismatch entries and study plants.", "meta")
-    page.preformatted(json.dumps({"plant": model.plant, "disturbances": model.disturbances}, indent=2))
+    if model.plant is None:
+        page.note("No plant block: the fit failed (see the status above).")
+    else:
+        page.preformatted(json.dumps({"plant": model.plant, "disturbances": model.disturbances}, indent=2))
     return page

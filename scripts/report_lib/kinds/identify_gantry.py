@@ -22,7 +22,7 @@ from . import identification_common as ic
 from .identification_common import M_TO_MM, M_TO_UM, Trace
 
 KIND = "identify_gantry"
-SCHEMA_VERSIONS = (1,)
+SCHEMA_VERSIONS = (1, 2)
 
 CARRIAGES = ("x1", "x2", "y")
 TWIST = "twist"
@@ -78,12 +78,20 @@ class Model(ic.IdentificationModel):
     flexure_note: str
     velocity_scale: float
     known: dict
-    gantry: dict
+    gantry: dict         # empty: a failed fit's results carry none
+    status: str = "not recorded"
+    reasons: list = None
 
 
 def _gantry_block(node):
     """A gantry block: its keys with numeric values, in the results' order."""
     return {k: v.expect("number").value for k, v in node.expect("object").members()}
+
+
+def _optional_gantry_block(node):
+    """The gantry block under `node`, or {} where a failed fit has none."""
+    block = node.opt("gantry", "object")
+    return _gantry_block(block) if block is not None else {}
 
 
 def _read_estimator(node, n_logs):
@@ -96,7 +104,7 @@ def _read_estimator(node, n_logs):
                            ic.read_covariance(node), ic.read_fits(node, n_logs, FIT_CHANNELS),
                            {c: ic.read_residual(res, c) for c in CARRIAGES},
                            {c: ic.read_whiteness(white.get(c, "object")) for c in CARRIAGES},
-                           ic.read_solver(node), _gantry_block(node.get("gantry", "object")))
+                           ic.read_solver(node), _optional_gantry_block(node))
 
 
 def _log_format(root):
@@ -177,12 +185,13 @@ def read(root, results_path, options):
     validation = ic.read_validation(root, results_dir, len(logs), estimator_names)
     if validation is not None:
         _add_twist(root, validation)
-    gantry = _gantry_block(root.get("gantry", "object"))
+    gantry = _optional_gantry_block(root)
+    status, reasons = ic.read_status(root)
     notes = ic.strings(root.get("notes", "array"))
     return Model(results_path, root.value["schema_version"], common.context_pairs(root), logs, option_pairs,
                  model.text("equation"), notes, selected, estimators, validation, log_format=log_format,
                  identified=identified, masses=masses, flexure_note=model.text("flexure_note", ""),
-                 velocity_scale=velocity_scale, known=known, gantry=gantry)
+                 velocity_scale=velocity_scale, known=known, gantry=gantry, status=status, reasons=reasons)
 
 
 # ---------------------------------------------------------------------------------------
@@ -286,8 +295,10 @@ def _parameter_tables(model, page):
 
 def write(model, out_dir, options):
     sel = model.selected_result
-    page = ic.start_page(model, KIND, [("gantry block from", sel.label), ("model", model.equation),
+    page = ic.start_page(model, KIND, [("status", model.status), ("gantry block from", sel.label),
+                                       ("model", model.equation),
                                        ("carriages", ", ".join(CARRIAGES) + "; twist x1 − x2")], model.log_format)
+    ic.status_note(page, model.status, model.reasons or [], "gantry")
 
     page.heading("Model", 2, "model")
     _model_section(model, page)
@@ -324,5 +335,8 @@ def write(model, out_dir, options):
     page.paragraph(f"The {sel.label} estimator's gantry block (the results' gantry), in trial file syntax "
                    "(scenarios/README.md, \"Gantry trials\"): paste it over a trial file's gantry key, or give "
                    "the results file itself as a later run's --gantry.", "meta")
-    page.preformatted(json.dumps({"gantry": model.gantry}, indent=2))
+    if not model.gantry:
+        page.note("No gantry block: the fit failed (see the status above).")
+    else:
+        page.preformatted(json.dumps({"gantry": model.gantry}, indent=2))
     return page
