@@ -40,7 +40,7 @@ void record_solve(const ceres::Solver::Summary& summary, SolverReport& report, b
   report.message = summary.message;
   report.converged = summary.termination_type == ceres::CONVERGENCE;
   report.usable = summary.IsSolutionUsable();
-  report.iterations += static_cast<int>(summary.iterations.size()) - 1;
+  report.iterations += std::max(0, static_cast<int>(summary.iterations.size()) - 1);
   if (first) report.initial_cost = summary.initial_cost;
   report.final_cost = summary.final_cost;
 }
@@ -127,6 +127,15 @@ InformationCheck check_information(const Eigen::SparseMatrix<double>& normal, in
                                    const std::vector<char>& held,
                                    const std::function<std::string(int)>& name) {
   InformationCheck out;
+  for (Eigen::Index k = 0; k < normal.outerSize(); ++k) {
+    for (Eigen::SparseMatrix<double>::InnerIterator it(normal, k); it; ++it) {
+      if (!std::isfinite(it.value())) {
+        out.problems.push_back(
+            {"not_finite", {}, "the residuals or their derivatives are not finite at the estimate"});
+        return out;
+      }
+    }
+  }
   const auto n = static_cast<int>(normal.rows());
   const int ns = n - p;
   Eigen::MatrixXd information = normal.topLeftCorner(p, p).toDense();
@@ -209,12 +218,14 @@ InformationCheck check_information(const Eigen::SparseMatrix<double>& normal, in
 
 void add_solver_problem(const SolverReport& report, std::vector<FitProblem>& problems) {
   if (report.converged) return;
-  problems.push_back(
-      {"no_convergence",
-       {},
-       fmt::format("Ceres stopped with {} after {} iterations ({}): the estimates are not an "
-                   "optimum (raise --max-iterations, or see the other reasons)",
-                   report.termination, report.iterations, report.message)});
+  problems.push_back({"no_convergence",
+                      {},
+                      fmt::format("Ceres stopped with {} after {} iterations ({}): the estimates "
+                                  "are not an optimum{}",
+                                  report.termination, report.iterations, report.message,
+                                  report.termination == "NO_CONVERGENCE"
+                                      ? " (raise --max-iterations, or see the other reasons)"
+                                      : "")});
 }
 
 void add_estimate_problems(const std::vector<ParameterEstimate>& parameters,

@@ -41,16 +41,26 @@ class StderrSink final : public google::LogSink {
 
 StderrSink g_sink;
 
+std::mutex g_cholmod_mutex;
+std::string g_cholmod_line;  ///< CHOLMOD writes a message in pieces: one line is printed whole
+
 /// SuiteSparse's printf hook: CHOLMOD's warnings and errors, to stderr unless quiet.
 extern "C" int cholmod_printf(const char* format, ...) {
-  if (g_quiet) return 0;
   std::va_list args;
   va_start(args, format);
   char buffer[512];
   const int n = std::vsnprintf(buffer, sizeof buffer, format, args);
   va_end(args);
-  const std::string_view text = first_line(buffer);
-  if (!text.empty()) fmt::print(stderr, "cholmod: {}\n", text);
+  const std::lock_guard<std::mutex> lock(g_cholmod_mutex);
+  for (const char* c = buffer; *c != '\0'; ++c) {
+    if (*c != '\n') {
+      g_cholmod_line += *c;
+      continue;
+    }
+    const std::string_view text = first_line(g_cholmod_line);
+    if (!g_quiet && !text.empty()) fmt::print(stderr, "cholmod: {}\n", text);
+    g_cholmod_line.clear();
+  }
   return n;
 }
 
