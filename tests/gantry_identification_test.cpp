@@ -706,7 +706,7 @@ TEST_F(IdentifyGantryCliTest, WritesTheGantryBlockWhichReproducesTheLogToTheRepo
   EXPECT_NE(r.output.find("gantry, simulation error: iteration 1, cost"), std::string::npos)
       << r.output;
   const nlohmann::json doc = testing::read_json(out);
-  EXPECT_EQ(doc["schema_version"], 1);
+  EXPECT_EQ(doc["schema_version"], kIdentificationSchemaVersion);
   EXPECT_EQ(doc["kind"], "identify_gantry");
   EXPECT_TRUE(doc["context"].contains("git_revision"));
   EXPECT_TRUE(doc["context"]["libraries"].contains("ceres"));

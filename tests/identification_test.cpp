@@ -482,9 +482,27 @@ TEST(IdentificationTest, AnUnexcitedParameterIsReportedNotThrown) {
     EXPECT_NE(e.axes[0].covariance.message.find("rank deficient"), std::string::npos);
     EXPECT_TRUE(std::isnan(e.axes[0].parameter(kCoulombIndex).standard_error));
   }
+  // A failed fit (README, "Failed fits"), naming the two it cannot tell apart; no blocks
+  // unless accepted.
+  for (const EstimatorResult& e : s.estimators) {
+    bool named = false;
+    for (const FitProblem& p : e.axes[0].problems) {
+      named = named || (p.reason == "rank_deficient" && p.parameters.size() == 2 &&
+                        std::count(p.parameters.begin(), p.parameters.end(), "coulomb_n") == 1 &&
+                        std::count(p.parameters.begin(), p.parameters.end(), "bias_n") == 1);
+    }
+    EXPECT_TRUE(named) << to_string(e.estimator);
+  }
+  EXPECT_TRUE(s.failed());
   const nlohmann::ordered_json doc =
       identification_results_json(s, {log}, {}, LogFormat{}, test_options(), make_context());
-  EXPECT_FALSE(doc["uncertainty"]["axes"][0]["covariance_available"].get<bool>());
+  EXPECT_EQ(doc["status"], "failed");
+  EXPECT_FALSE(doc.contains("plant"));
+  EXPECT_FALSE(doc.contains("uncertainty"));
+  const nlohmann::ordered_json accepted = identification_results_json(
+      s, {log}, {}, LogFormat{}, test_options(), make_context(), true);
+  EXPECT_TRUE(accepted["accepted_failed"].get<bool>());
+  EXPECT_FALSE(accepted["uncertainty"]["axes"][0]["covariance_available"].get<bool>());
 }
 
 TEST(IdentificationTest, ALogWithoutMotionIsRejected) {
@@ -516,7 +534,7 @@ TEST(IdentificationTest, ResultsDocumentBlocksDropIntoAScenario) {
   const nlohmann::json doc = nlohmann::json::parse(
       identification_results_json(s, {log}, {}, LogFormat{}, o, make_context({{"cli11", "test"}}))
           .dump());
-  EXPECT_EQ(doc["schema_version"], 1);
+  EXPECT_EQ(doc["schema_version"], kIdentificationSchemaVersion);
   EXPECT_EQ(doc["kind"], "identify");
   EXPECT_TRUE(doc["context"].contains("git_revision"));
   EXPECT_TRUE(doc["context"]["libraries"].contains("ceres"));
