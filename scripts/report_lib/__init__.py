@@ -14,6 +14,6 @@ Layout:
 
 # Results formats this report understands (results/README.md). A file with any other
 # schema_version is refused: its fields may mean something else.
-KNOWN_SCHEMA_VERSIONS = (1,)
+KNOWN_SCHEMA_VERSIONS = (1, 2)  # any kind's (identification results are at 2); each kind checks its own
 
 GENERATOR = "feedtune report"

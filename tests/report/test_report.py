@@ -903,8 +903,8 @@ class BadInputTest(unittest.TestCase):
 
     def test_tune_unknown_schema_version(self):
         def change(d):
-            d["schema_version"] = 2
-        self.assert_refused(self.variant("tune_v2", change, "tune"), "/schema_version", "2",
+            d["schema_version"] = 99
+        self.assert_refused(self.variant("tune_v99", change, "tune"), "/schema_version", "99",
                             "unknown schema_version")
 
     def test_malformed_tune_missing_front(self):
@@ -938,9 +938,31 @@ class BadInputTest(unittest.TestCase):
 
     def test_identify_unknown_schema_version(self):
         def change(d):
-            d["schema_version"] = 2
-        self.assert_refused(self.variant("ident_v2", change, "identify"), "/schema_version", "2",
+            d["schema_version"] = 99
+        self.assert_refused(self.variant("ident_v99", change, "identify"), "/schema_version", "99",
                             "unknown schema_version")
+
+    def test_failed_fits_show_their_status(self):
+        # Schema 2 results of a failed fit: no plant or gantry block, the reasons on the page.
+        for source, blocks, name in (("identify", ("plant", "disturbances", "uncertainty"), "plant"),
+                                     ("identify_gantry", ("gantry",), "gantry")):
+            with self.subTest(source):
+                def change(d):
+                    d["status"] = "failed"
+                    d["reasons"] = [{"reason": "rank_deficient", "parameters": ["a", "b"],
+                                     "message": "a and b cannot be told apart from these logs"}]
+                    d["accepted_failed"] = False
+                    for key in blocks:
+                        del d[key]
+                    for e in d["estimators"]:
+                        e.pop("gantry", None)
+                results = self.variant(f"{source}_failed", change, source)
+                out = os.path.join(WORK, "reports", f"{source}_failed")
+                r = make_report(results, out)
+                self.assertEqual(r.returncode, 0, r.stderr)
+                text, _ = page_links(out)
+                for needle in ("The fit FAILED", "a and b cannot be told apart", f"No {name} block"):
+                    self.assertIn(needle, text)
 
     def test_malformed_identify_missing_field(self):
         def change(d):
@@ -977,7 +999,7 @@ class BadInputTest(unittest.TestCase):
         # (variant name, change, what the message must name), on the gantry identification.
         logs = ("validation_log", "logs", 0)
         cases = [
-            ("gid_v2", ((), "schema_version", 2), ("/schema_version", "2", "unknown schema_version")),
+            ("gid_v99", ((), "schema_version", 99), ("/schema_version", "99", "unknown schema_version")),
             ("gid_nose", (("estimators", 1, "parameters", "coulomb1_n"), "standard_error", None),
              ("/estimators/1/parameters/coulomb1_n", "missing key 'standard_error'")),
             ("gid_nox2", (("estimators", 0, "whiteness"), "x2", None), ("/estimators/0/whiteness", "missing key 'x2'")),

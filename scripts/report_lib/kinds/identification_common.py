@@ -257,7 +257,7 @@ def read_status(root):
     if status is None:
         return "not recorded", []
     reasons = [r.expect("object").text("message") for r in root.get("reasons", "array").items()]
-    accepted = root.opt("accepted_failed", "boolean")
+    accepted = root.opt("accepted_failed", "bool")
     text = status.value + (" (accepted with --accept-failed)" if accepted is not None and accepted.value else "")
     return text, reasons
 
