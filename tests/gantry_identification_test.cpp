@@ -10,7 +10,6 @@
 // encoder readings and the motor forces.
 
 #include "cli_support.h"
-#include "sanitizer.h"
 #include "core/input_error.h"
 #include "gantry/trials.h"
 #include "identification/gantry_identify.h"
@@ -18,6 +17,7 @@
 #include "io/gantry_json.h"
 #include "io/log_csv.h"
 #include "io/results_json.h"
+#include "sanitizer.h"
 
 #include <fmt/format.h>
 #include <gtest/gtest.h>

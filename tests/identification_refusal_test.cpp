@@ -112,10 +112,9 @@ class IdentificationRefusalTest : public ::testing::Test {
       scenario["duration_s"] = duration;
       const std::string file = (dir_ / (std::string(name) + ".json")).string();
       std::ofstream(file) << scenario.dump(2);
-      const CommandResult r = run_feedtune("simulate " + file + " -q -o " +
-                                           (dir_ / (std::string(name) + "_sim.json")).string() +
-                                           " --log-every 1 --log " +
-                                           (dir_ / (std::string(name) + ".csv")).string());
+      const CommandResult r = run_feedtune(
+          "simulate " + file + " -q -o " + (dir_ / (std::string(name) + "_sim.json")).string() +
+          " --log-every 1 --log " + (dir_ / (std::string(name) + ".csv")).string());
       ASSERT_EQ(r.exit_code, 0) << r.output;
     }
   }
@@ -192,9 +191,9 @@ TEST_F(IdentificationRefusalTest, APositionJumpIsRefusedWithItsLineAndColumnForB
     double offset;  // added to the reading (at the row only, or from it on)
     bool stays;
   };
-  for (const Case& c : {Case{"huge", "pos_x", 5000, 1e308, false},
-                        Case{"spike", "pos_y", 9000, 3e-3, false},
-                        Case{"slip", "pos_x", 12000, 1e-3, true}}) {
+  for (const Case& c :
+       {Case{"huge", "pos_x", 5000, 1e308, false}, Case{"spike", "pos_y", 9000, 3e-3, false},
+        Case{"slip", "pos_x", 12000, 1e-3, true}}) {
     SCOPED_TRACE(c.name);
     Csv bad = good;
     const std::size_t col = bad.column(c.column);
@@ -215,10 +214,10 @@ TEST_F(IdentificationRefusalTest, APositionJumpIsRefusedWithItsLineAndColumnForB
   }
 
   // The gantry reads its logs through the same screening.
-  const CommandResult trials = run_feedtune(
-      "trials " + std::string(FEEDTUNE_SOURCE_DIR) +
-      "/scenarios/identification/gantry_circle_c1.json -q -o " + path("trials.json") + " --log " +
-      path("gantry.csv"));
+  const CommandResult trials =
+      run_feedtune("trials " + std::string(FEEDTUNE_SOURCE_DIR) +
+                   "/scenarios/identification/gantry_circle_c1.json -q -o " + path("trials.json") +
+                   " --log " + path("gantry.csv"));
   ASSERT_EQ(trials.exit_code, 0) << trials.output;
   Csv gantry = parse_csv(read_file(path("gantry.csv")));
   gantry.rows[700][gantry.column("pos_x2")] = "-1e308";
@@ -249,7 +248,8 @@ TEST_F(IdentificationRefusalTest, DropOutliersCutsTheLogAndFitsThePiecesAsBefore
             ref["logs"][0]["samples"].get<int>() - 1);
   bool noted = false;
   for (const auto& n : doc["notes"])
-    noted = noted || n.get<std::string>().find("1 sample(s) in pieces shorter") != std::string::npos;
+    noted =
+        noted || n.get<std::string>().find("1 sample(s) in pieces shorter") != std::string::npos;
   EXPECT_TRUE(noted) << doc["notes"];
   // One sample of 18,000 fewer and one more initial state: the same plant within what two
   // fits of true positions differ by.
@@ -341,10 +341,10 @@ TEST_F(IdentificationRefusalTest, SolverLibrariesNeverWriteToStdoutAndQuietSilen
 }
 
 TEST_F(IdentificationRefusalTest, AGantryFitThatDoesNotConvergeIsFailed) {
-  const CommandResult trials = run_feedtune(
-      "trials " + std::string(FEEDTUNE_SOURCE_DIR) +
-      "/scenarios/identification/gantry_circle_c1.json -q -o " + path("trials.json") + " --log " +
-      path("gantry.csv"));
+  const CommandResult trials =
+      run_feedtune("trials " + std::string(FEEDTUNE_SOURCE_DIR) +
+                   "/scenarios/identification/gantry_circle_c1.json -q -o " + path("trials.json") +
+                   " --log " + path("gantry.csv"));
   ASSERT_EQ(trials.exit_code, 0) << trials.output;
   // 0.4 s of the log, and one Levenberg-Marquardt iteration: not converged.
   std::istringstream in(read_file(path("gantry.csv")));

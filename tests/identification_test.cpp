@@ -499,8 +499,8 @@ TEST(IdentificationTest, AnUnexcitedParameterIsReportedNotThrown) {
   EXPECT_EQ(doc["status"], "failed");
   EXPECT_FALSE(doc.contains("plant"));
   EXPECT_FALSE(doc.contains("uncertainty"));
-  const nlohmann::ordered_json accepted = identification_results_json(
-      s, {log}, {}, LogFormat{}, test_options(), make_context(), true);
+  const nlohmann::ordered_json accepted =
+      identification_results_json(s, {log}, {}, LogFormat{}, test_options(), make_context(), true);
   EXPECT_TRUE(accepted["accepted_failed"].get<bool>());
   EXPECT_FALSE(accepted["uncertainty"]["axes"][0]["covariance_available"].get<bool>());
 }

@@ -96,7 +96,8 @@ void print_summary(const IdentificationSummary& s, const std::vector<MotionLog>&
                                    a.covariance.block_length)
                      : "no intervals: " + a.covariance.message);
       fmt::print("{:<4} {}\n", "", a.solver.brief_report);
-      for (const FitProblem& p : a.problems) fmt::print("{:<4} FAILED ({}): {}\n", "", p.reason, p.message);
+      for (const FitProblem& p : a.problems)
+        fmt::print("{:<4} FAILED ({}): {}\n", "", p.reason, p.message);
     }
   }
   for (const std::string& n : s.notes) fmt::print("note: {}\n", n);

@@ -131,7 +131,9 @@ InformationCheck check_information(const Eigen::SparseMatrix<double>& normal, in
     for (Eigen::SparseMatrix<double>::InnerIterator it(normal, k); it; ++it) {
       if (!std::isfinite(it.value())) {
         out.problems.push_back(
-            {"not_finite", {}, "the residuals or their derivatives are not finite at the estimate"});
+            {"not_finite",
+             {},
+             "the residuals or their derivatives are not finite at the estimate"});
         return out;
       }
     }
@@ -149,8 +151,8 @@ InformationCheck check_information(const Eigen::SparseMatrix<double>& normal, in
     const Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(scaled);
     if (ldlt.info() != Eigen::Success) {
       out.identifiability = 0.0;
-      out.problems.push_back({"rank_deficient", {},
-                              "the segments' initial states are not determined by the logs"});
+      out.problems.push_back(
+          {"rank_deficient", {}, "the segments' initial states are not determined by the logs"});
       return out;
     }
     const Eigen::MatrixXd cross = d.asDiagonal() * normal.bottomLeftCorner(ns, p).toDense();

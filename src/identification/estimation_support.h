@@ -104,11 +104,12 @@ void set_covariance(CovarianceReport& report, const Eigen::MatrixXd& covariance,
 // When a fit is not accepted (README, "Failed fits").
 
 /// An eigenvalue of the correlation-scaled information (CovarianceReport::identifiability) below
-/// this is a combination of parameters the logs do not determine: a correlation of their
-/// estimates beyond 1 - 1e-8 in magnitude, so that the combination is known 10^4 times less well
-/// than each parameter alone would be. Logs that identify their parameters sit far above it (the
-/// feed drive's shipped scenario about 1e-2, the gantry with estimated masses about 1e-5); one
-/// on which an axis never reverses, about 1e-12.
+/// this is a combination of parameters the logs do not determine: for two parameters, a
+/// correlation of their estimates beyond 1 - 1e-8 in magnitude, the combination known 10^4 times
+/// less well than each parameter alone would be. Measured (README, "Failed fits"): 1.4e-3 to
+/// 4.7e-2 on the feed drive's shipped logs, 6e-5 for the gantry (2.7e-8 with its masses
+/// estimated, the weakest fit that still passes); 6.7e-10 and below for an axis that never
+/// reverses (Coulomb friction against the bias).
 inline constexpr double kIdentifiabilityTolerance = 1e-8;
 
 /// Components of a near-null direction (unit length) at least this large name its parameters.

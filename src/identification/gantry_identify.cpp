@@ -336,7 +336,7 @@ struct CovarianceInput {
 
 struct CovarianceResult {
   CovarianceReport report;
-  InformationCheck information;  ///< identifiability, from the same J'J
+  InformationCheck information;                  ///< identifiability, from the same J'J
   Eigen::MatrixXd covariance, covariance_white;  ///< physical units, p x p
 };
 

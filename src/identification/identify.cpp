@@ -323,7 +323,7 @@ struct SandwichInput {
 
 struct SandwichResult {
   CovarianceReport report;
-  InformationCheck information;  ///< identifiability, from the same J'J
+  InformationCheck information;      ///< identifiability, from the same J'J
   Eigen::MatrixXd covariance;        ///< physical units (P x P)
   Eigen::MatrixXd covariance_white;  ///< physical units
 };
@@ -700,7 +700,8 @@ void collect_problems(AxisIdentification& out, const std::vector<int>& collapsed
     problems.push_back(std::move(problem));
   }
   add_estimate_problems(out.parameters, out.covariance, problems);
-  for (FitProblem& problem : problems) problem.message = "axis " + out.axis + ": " + problem.message;
+  for (FitProblem& problem : problems)
+    problem.message = "axis " + out.axis + ": " + problem.message;
 }
 
 ResidualTransform make_transform(const IdentificationOptions& o) {

@@ -118,7 +118,7 @@ struct FitProblem {
 
 struct CovarianceReport {
   bool available = false;
-  std::string message;   ///< why not, when not available
+  std::string message;  ///< why not, when not available
   /// Smallest eigenvalue of the information J'J about the parameters (the segment states
   /// profiled out, held parameters left out), scaled to a unit diagonal: 1 when every parameter
   /// is determined independently of the others, 0 when a combination is not determined at all

@@ -75,8 +75,9 @@ std::size_t line_of(const MotionLog& log, std::size_t sample) {
 std::vector<PositionJump> find_position_jumps(const MotionLog& log) {
   std::vector<PositionJump> jumps;
   for (std::size_t a = 0; a < log.axes.size(); ++a) axis_jumps(log.axes[a].position_m, a, jumps);
-  std::stable_sort(jumps.begin(), jumps.end(),
-                   [](const PositionJump& l, const PositionJump& r) { return l.sample < r.sample; });
+  std::stable_sort(jumps.begin(), jumps.end(), [](const PositionJump& l, const PositionJump& r) {
+    return l.sample < r.sample;
+  });
   return jumps;
 }
 
@@ -101,8 +102,8 @@ ScreenedLog screen_log(const MotionLog& log, bool drop, int minimum_samples) {
                     "times both the log's 99th-percentile step and the largest step within {} "
                     "samples around it ({:.4g} m): no motion explains it ({} such jump(s) in the "
                     "log); fix the log, or drop such samples with --drop-outliers",
-                    j.step_m, line_of(log, j.sample - 1), kJumpFactor, kJumpWindow,
-                    j.threshold_m, jumps.size()));
+                    j.step_m, line_of(log, j.sample - 1), kJumpFactor, kJumpWindow, j.threshold_m,
+                    jumps.size()));
   }
   std::vector<std::size_t> cuts = {0};
   for (const PositionJump& j : jumps) {
@@ -112,8 +113,7 @@ ScreenedLog screen_log(const MotionLog& log, bool drop, int minimum_samples) {
   std::vector<std::string> dropped;
   for (std::size_t i = 0; i + 1 < cuts.size(); ++i) {
     const std::size_t from = cuts[i], to = cuts[i + 1];
-    const std::string lines =
-        fmt::format("lines {}-{}", line_of(log, from), line_of(log, to - 1));
+    const std::string lines = fmt::format("lines {}-{}", line_of(log, from), line_of(log, to - 1));
     if (static_cast<int>(to - from) < minimum_samples) {
       out.dropped_samples += static_cast<int>(to - from);
       dropped.push_back(lines);
@@ -135,8 +135,7 @@ ScreenedLog screen_log(const MotionLog& log, bool drop, int minimum_samples) {
       jumps.size(), out.pieces.size());
   if (out.dropped_samples > 0) {
     std::string list;
-    for (std::size_t i = 0; i < dropped.size() && i < 10; ++i)
-      list += (i ? ", " : "") + dropped[i];
+    for (std::size_t i = 0; i < dropped.size() && i < 10; ++i) list += (i ? ", " : "") + dropped[i];
     if (dropped.size() > 10) list += fmt::format(", and {} more", dropped.size() - 10);
     note += fmt::format("; {} sample(s) in pieces shorter than {} samples dropped ({})",
                         out.dropped_samples, minimum_samples, list);

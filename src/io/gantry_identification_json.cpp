@@ -45,12 +45,12 @@ Json estimator_json(const GantryEstimatorResult& e, bool accept_failed) {
             {"status", fit_status(e.failed())},
             {"reasons", problems_json(e.problems)},
             {"wall_time_s", e.wall_time_s},
-          {"parameters", parameters},
-          {"correlation", {{"parameters", names}, {"matrix", c.correlation}}},
-          {"covariance", covariance},
-          {"fit", fits},
-          {"residual", residual},
-          {"whiteness", white},
+            {"parameters", parameters},
+            {"correlation", {{"parameters", names}, {"matrix", c.correlation}}},
+            {"covariance", covariance},
+            {"fit", fits},
+            {"residual", residual},
+            {"whiteness", white},
             {"solver", solver_report_json(e.solver)}};
   if (!e.failed() || accept_failed) j["gantry"] = gantry_parameters_json(e.plant);
   return j;
@@ -101,18 +101,18 @@ nlohmann::ordered_json gantry_identification_results_json(
     estimators.push_back(estimator_json(e, accept_failed));
   const GantryEstimatorResult& selected = summary.result();
   Json doc = {{"schema_version", kIdentificationSchemaVersion},
-          {"kind", "identify_gantry"},
-          {"status", fit_status(summary.failed())},
-          {"reasons", problems_json(selected.problems)},
-          {"accepted_failed", summary.failed() && accept_failed},
-          {"context", ctx},
-          {"logs", logs},
-          {"log_format", log_format_json(format, estimation)},
-          {"options", options},
-          {"model", model},
-          {"notes", summary.notes},
-          {"selected_estimator", to_string(selected.estimator)},
-          {"estimators", estimators}};
+              {"kind", "identify_gantry"},
+              {"status", fit_status(summary.failed())},
+              {"reasons", problems_json(selected.problems)},
+              {"accepted_failed", summary.failed() && accept_failed},
+              {"context", ctx},
+              {"logs", logs},
+              {"log_format", log_format_json(format, estimation)},
+              {"options", options},
+              {"model", model},
+              {"notes", summary.notes},
+              {"selected_estimator", to_string(selected.estimator)},
+              {"estimators", estimators}};
   if (!summary.failed() || accept_failed) doc["gantry"] = gantry_parameters_json(selected.plant);
   return doc;
 }

@@ -164,13 +164,10 @@ nlohmann::ordered_json identified_disturbances_json(const EstimatorResult& r) {
   return list;
 }
 
-nlohmann::ordered_json identification_results_json(const IdentificationSummary& summary,
-                                                   const std::vector<MotionLog>& estimation,
-                                                   const std::vector<MotionLog>& validation,
-                                                   const LogFormat& format,
-                                                   const IdentificationOptions& o,
-                                                   const nlohmann::ordered_json& context,
-                                                   bool accept_failed) {
+nlohmann::ordered_json identification_results_json(
+    const IdentificationSummary& summary, const std::vector<MotionLog>& estimation,
+    const std::vector<MotionLog>& validation, const LogFormat& format,
+    const IdentificationOptions& o, const nlohmann::ordered_json& context, bool accept_failed) {
   const Json ctx = with_ceres_version(context);
 
   Json logs = Json::array();
@@ -210,12 +207,12 @@ nlohmann::ordered_json identification_results_json(const IdentificationSummary& 
               {"status", fit_status(summary.failed())},
               {"reasons", problems_json(reasons)},
               {"accepted_failed", summary.failed() && accept_failed},
-          {"context", ctx},
-          {"logs", logs},
-          {"log_format", log_format_json(format, estimation)},
-          {"options", options_json(o)},
-          {"model", model},
-          {"notes", summary.notes},
+              {"context", ctx},
+              {"logs", logs},
+              {"log_format", log_format_json(format, estimation)},
+              {"options", options_json(o)},
+              {"model", model},
+              {"notes", summary.notes},
               {"selected_estimator", to_string(selected.estimator)},
               {"estimators", estimators}};
   if (!summary.failed() || accept_failed) {
