@@ -682,6 +682,9 @@ void collect_problems(AxisIdentification& out, const std::vector<int>& collapsed
   std::vector<FitProblem>& problems = out.problems;
   add_solver_problem(out.solver, problems);
   for (const int i : collapsed) {
+    // A Stribeck term at 0 is the answer "this machine has none" (it is not in the plant block),
+    // not a failure; m, c and L are.
+    if (i == kStribeckIndex) continue;
     problems.push_back(
         {"at_bound",
          {parameter_name(i)},
