@@ -22,6 +22,7 @@
 #include <fstream>
 #include <iterator>
 #include <map>
+#include <random>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -410,6 +411,20 @@ TEST(PositionJumpRule, FastMovesAndQuantisedStandstillAreNotJumps) {
     EXPECT_EQ(jumps[0].sample, 100u);
     EXPECT_EQ(jumps[2].sample, 203u);
   }
+}
+
+TEST(PositionJumpRule, GaussianNoiseIsNotAJump) {
+  // 1 um of white noise on an axis that stands still for 0.5 s, then moves at 0.1 m/s peak
+  // (20 kHz): the largest noise step (about 8 sigma over 40,000 samples) stays far below ten
+  // times its neighbours'.
+  std::mt19937 rng(7);
+  std::normal_distribution<double> noise(0.0, 1e-6);
+  std::vector<double> x(40000);
+  for (std::size_t k = 0; k < x.size(); ++k) {
+    const double t = 5e-5 * static_cast<double>(k);
+    x[k] = (t < 0.5 ? 0.0 : 0.1 / (2 * M_PI) * (1 - std::cos(2 * M_PI * (t - 0.5)))) + noise(rng);
+  }
+  EXPECT_TRUE(find_position_jumps(one_axis(x)).empty());
 }
 
 }  // namespace
