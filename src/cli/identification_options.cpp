@@ -2,7 +2,6 @@
 
 #include "core/input_error.h"
 #include "identification/log_screening.h"
-#include "identification/solver_logging.h"
 #include "io/results_json.h"
 
 #include <fmt/format.h>
