@@ -10,7 +10,6 @@
 // encoder readings and the motor forces.
 
 #include "cli_support.h"
-#include "sanitizer.h"
 #include "core/input_error.h"
 #include "gantry/trials.h"
 #include "identification/gantry_identify.h"
@@ -18,6 +17,7 @@
 #include "io/gantry_json.h"
 #include "io/log_csv.h"
 #include "io/results_json.h"
+#include "sanitizer.h"
 
 #include <fmt/format.h>
 #include <gtest/gtest.h>
@@ -706,7 +706,7 @@ TEST_F(IdentifyGantryCliTest, WritesTheGantryBlockWhichReproducesTheLogToTheRepo
   EXPECT_NE(r.output.find("gantry, simulation error: iteration 1, cost"), std::string::npos)
       << r.output;
   const nlohmann::json doc = testing::read_json(out);
-  EXPECT_EQ(doc["schema_version"], 1);
+  EXPECT_EQ(doc["schema_version"], kIdentificationSchemaVersion);
   EXPECT_EQ(doc["kind"], "identify_gantry");
   EXPECT_TRUE(doc["context"].contains("git_revision"));
   EXPECT_TRUE(doc["context"]["libraries"].contains("ceres"));
