@@ -48,6 +48,11 @@ struct BatchSummary {
   std::string callback_error;
 };
 
+/// Each job was checked alone when it was parsed; `threads` of them run at once. Throws
+/// InputError(file, "--jobs", ...) when the `threads` largest jobs' per-sample buffers
+/// (run_footprint) exceed the smallest memory_limit_bytes of the jobs, with the estimate.
+void check_batch_memory(const std::vector<BatchJob>& jobs, int threads, const std::string& file);
+
 /// Runs every job whose index is not marked in `skip` (size = jobs.size(), or empty).
 BatchSummary run_batch(const std::vector<BatchJob>& jobs, const std::vector<bool>& skip,
                        const BatchOptions& options);

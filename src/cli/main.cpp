@@ -5,6 +5,7 @@
 
 #include "cli/identify_command.h"
 #include "cli/identify_gantry_command.h"
+#include "cli/progress.h"
 #include "cli/tune_command.h"
 #include "controller/registry.h"
 #include "core/input_error.h"
@@ -37,28 +38,6 @@ constexpr int kExitInterrupted = 130;  // 128 + SIGINT, the shell convention
 std::atomic<bool> g_interrupted{false};
 extern "C" void on_sigint(int) { g_interrupted = true; }
 
-/// Progress on stderr: jobs done / total, rate and time left, rewritten in place.
-class ProgressLine {
- public:
-  ProgressLine(int total, bool enabled) : total_(total), enabled_(enabled), start_(std::chrono::steady_clock::now()) {}
-  void update(int done) {
-    if (!enabled_) return;
-    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
-    const double rate = elapsed > 0.0 ? done / elapsed : 0.0;
-    const double left = rate > 0.0 ? (total_ - done) / rate : 0.0;
-    fmt::print(stderr, "\r[{:>{}}/{}] {:.2f} jobs/s, {:.0f} s left   ", done, std::to_string(total_).size(), total_, rate, left);
-    std::fflush(stderr);
-  }
-  void finish() {
-    if (enabled_) fmt::print(stderr, "\n");
-  }
-
- private:
-  int total_;
-  bool enabled_;
-  std::chrono::steady_clock::time_point start_;
-};
-
 void print_summary(const Scenario& scenario, const std::vector<ScenarioRun>& runs) {
   fmt::print("scenario {} ({}, {} s at Ts = {} s)\n", scenario.name, scenario.trajectory->name(),
              runs.empty() ? 0.0 : runs.front().summary.end_time_s, scenario.options.sample_time_s);
@@ -88,11 +67,32 @@ std::string log_path_for(const std::string& base, const std::string& controller,
 }
 
 int run_simulate(const std::string& scenario_path, std::string output, const std::string& log_path,
-                 int log_every, bool quiet) {
+                 int log_every, bool quiet, bool show_progress) {
   Scenario scenario = load_scenario(scenario_path);
   if (output.empty()) output = (std::filesystem::path("results") / (scenario.name + ".json")).string();
-  if (!log_path.empty()) scenario.options.log_every = log_every;
-  const std::vector<ScenarioRun> runs = run_scenario(scenario);
+  if (!log_path.empty()) {
+    scenario.options.log_every = log_every;
+    // The file passed without a log; with it, only the log can be too large.
+    if (const SizeCheck size = check_scenario_size(scenario); !size.ok()) {
+      throw_size_error(size, nlohmann::json::object(), scenario_path, log_every);
+    }
+  }
+  // Ctrl-C stops the run between samples; nothing is written then (exit 130).
+  std::atomic<std::int64_t> samples_done{0};
+  const bool progress = !quiet && (show_progress || isatty(STDERR_FILENO));
+  scenario.options.monitor.cancel = &g_interrupted;
+  if (progress) scenario.options.monitor.samples_done = &samples_done;
+  std::vector<ScenarioRun> runs;
+  {
+    std::signal(SIGINT, on_sigint);
+    ProgressTicker ticker(samples_done, scenario_samples(scenario), "samples", progress);
+    runs = run_scenario(scenario);
+    std::signal(SIGINT, SIG_DFL);
+  }
+  if (!runs.empty() && runs.back().summary.interrupted) {
+    fmt::print(stderr, "interrupted: nothing written\n");
+    return kExitInterrupted;
+  }
   const nlohmann::ordered_json context = make_context({{"cli11", CLI11_VERSION}});
   nlohmann::ordered_json results = simulation_results_json(scenario, runs, context);
   if (!log_path.empty()) {
@@ -123,6 +123,7 @@ struct BatchArguments {
 
 int run_batch_command(const BatchArguments& args) {
   const Study study = load_study(args.study);
+  check_batch_memory(study.jobs, args.jobs, args.study);
   const std::string output = args.output.empty()
                                  ? (std::filesystem::path("results") / (study.name + ".json")).string()
                                  : args.output;
@@ -179,7 +180,7 @@ int run_batch_command(const BatchArguments& args) {
 struct TrialsArguments {
   std::string scenario, output, log;
   int log_every = 1, log_trial = 0;
-  bool quiet = false;
+  bool quiet = false, progress = false;
 };
 
 int run_trials_command(const TrialsArguments& args) {
@@ -194,13 +195,35 @@ int run_trials_command(const TrialsArguments& args) {
       throw InputError("command line", "--log-trial", std::to_string(args.log_trial),
                        fmt::format("the scenario runs {} trials", s.options.trials));
     }
+    // The file passed without a log; with it, only the log can be too large.
+    if (const SizeCheck size = check_gantry_scenario_size(s); !size.ok()) {
+      throw_size_error(size, nlohmann::json::object(), args.scenario, args.log_every);
+    }
   }
+  // Ctrl-C stops the trials between samples; nothing is written then (exit 130).
+  std::atomic<std::int64_t> samples_done{0};
+  const bool progress = !quiet && (args.progress || isatty(STDERR_FILENO));
+  s.options.monitor.cancel = &g_interrupted;
+  if (progress) s.options.monitor.samples_done = &samples_done;
   std::vector<GantryRun> runs(s.controllers.size());
-  // Controllers are independent: one per thread.
+  {
+    const auto controllers = static_cast<std::int64_t>(s.controllers.size());
+    std::signal(SIGINT, on_sigint);
+    ProgressTicker ticker(samples_done, gantry_run_samples(s.options, *s.trajectory) * controllers, "samples",
+                          progress);
+    // Controllers are independent: one per thread.
 #pragma omp parallel for schedule(dynamic, 1)
-  for (std::size_t i = 0; i < s.controllers.size(); ++i) {
-    runs[i] = run_gantry_trials(s.plant, *s.trajectory, s.controllers[i].name, s.controllers[i].type,
-                                s.controllers[i].gains, s.options);
+    for (std::size_t i = 0; i < s.controllers.size(); ++i) {
+      runs[i] = run_gantry_trials(s.plant, *s.trajectory, s.controllers[i].name, s.controllers[i].type,
+                                  s.controllers[i].gains, s.options);
+    }
+    std::signal(SIGINT, SIG_DFL);
+  }
+  for (const GantryRun& run : runs) {
+    if (run.interrupted) {
+      fmt::print(stderr, "interrupted: nothing written\n");
+      return kExitInterrupted;
+    }
   }
   nlohmann::ordered_json results = gantry_results_json(s, runs, make_context({{"cli11", CLI11_VERSION}}));
   if (!args.log.empty()) {
@@ -259,6 +282,8 @@ int main(int argc, char** argv) {
   simulate->add_option("--log-every", log_every, "Keep every n-th sample in the log")
       ->check(CLI::PositiveNumber);
   simulate->add_flag("-q,--quiet", quiet, "Print nothing on success");
+  bool simulate_progress = false;
+  simulate->add_flag("--progress", simulate_progress, "Show progress even when stderr is not a terminal");
 
   BatchArguments batch_args;
   CLI::App* batch = app.add_subcommand("batch", "Run every job of a study (scenario matrix) in parallel");
@@ -281,6 +306,7 @@ int main(int argc, char** argv) {
   trials->add_option("--log-trial", trials_args.log_trial, "The trial to log, 1-based (default: the last)")
       ->check(CLI::PositiveNumber);
   trials->add_flag("-q,--quiet", trials_args.quiet, "Print nothing on success");
+  trials->add_flag("--progress", trials_args.progress, "Show progress even when stderr is not a terminal");
 
   IdentifyArguments identify_args;
   CLI::App* identify = register_identify(app, identify_args);
@@ -302,7 +328,7 @@ int main(int argc, char** argv) {
   }
 
   try {
-    if (simulate->parsed()) return run_simulate(scenario_path, output, log_path, log_every, quiet);
+    if (simulate->parsed()) return run_simulate(scenario_path, output, log_path, log_every, quiet, simulate_progress);
     if (gains->parsed()) return run_gains(gains_type);
     if (batch->parsed()) return run_batch_command(batch_args);
     if (trials->parsed()) return run_trials_command(trials_args);

@@ -1,5 +1,6 @@
 #include "cli/tune_command.h"
 
+#include "batch/engine.h"
 #include "core/input_error.h"
 #include "io/checkpoint.h"
 #include "io/results_json.h"
@@ -106,6 +107,7 @@ CLI::App* register_tune(CLI::App& app, TuneArguments& args) {
 
 int run_tune(const TuneArguments& args) {
   TuningJob job = load_tuning_job(args.job);
+  check_batch_memory(job.scenario_set.jobs, args.threads, args.job);
   if (!args.algorithm.empty()) {
     job.search.algorithm = search_algorithm_from_name(args.algorithm);
     job.fingerprint += "-a" + args.algorithm;

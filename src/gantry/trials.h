@@ -67,6 +67,11 @@ struct TrialOptions {
   /// The trial to record, 1-based; 0: the last. If the run ends earlier (a trial diverged),
   /// the last trial run is recorded.
   int log_trial = 0;
+  /// Bound of the memory the runs keep in proportion to the trial length [bytes]
+  /// (check_trials_size()).
+  double memory_limit_bytes = kDefaultMemoryLimitBytes;
+  /// Progress (samples of every trial) and cancellation, as for the simulator.
+  RunMonitor monitor;
 };
 
 /// Columns of GantryRun::log, one row per recorded sample t_k: t [s]; per carriage x1, x2, y:
@@ -98,11 +103,28 @@ struct GantryRun {
   std::vector<TrialMetrics> trials;
   TimeSeries log;        ///< with TrialOptions::log_every > 0 (gantry_log_columns)
   int logged_trial = 0;  ///< 1-based trial in `log`; 0 without a log
+  /// Stopped by TrialOptions::monitor.cancel: partial, not a result to report.
+  bool interrupted = false;
 };
+
+/// Empty when the options can run on the path, else the first problem found (sample time,
+/// sub-steps, trials, logging, noise, and the size of one controller's run).
+std::string validate(const TrialOptions& options, const Trajectory& path);
+
+/// The size rules (run_size.h) for `controllers` runs of run_gantry_trials, `concurrent` of
+/// them at once. Each run keeps, for the carriages x1, x2, y, the reference, its rate, the
+/// learned offset and the measured positions at every sample, and one more signal while
+/// learning (13 values a sample); every run's log is kept until all are written, with the CSV
+/// text of one. The trials of a run reuse its buffers, so their number does not count.
+SizeCheck check_trials_size(const TrialOptions& options, const Trajectory& path, int controllers,
+                            int concurrent);
+
+/// Sample instants of one run (every trial) of run_gantry_trials, for progress lines.
+std::int64_t gantry_run_samples(const TrialOptions& options, const Trajectory& path);
 
 /// Runs `options.trials` trials of one controller on the path (the end effector follows
 /// trajectory; carriages x1 = x2 = x_ref, y = y_ref). Learning carries over between trials
-/// for C1 and C3. Throws std::invalid_argument for unusable options.
+/// for C1 and C3. Throws std::invalid_argument for unusable options (validate()).
 GantryRun run_gantry_trials(const GantryParameters& plant, const Trajectory& path, const std::string& name,
                             GantryControllerType type, const GainVector& gains, const TrialOptions& options);
 

@@ -6,6 +6,8 @@
 
 #include <fmt/format.h>
 
+#include <omp.h>
+
 #include <filesystem>
 
 namespace feedtune {
@@ -55,6 +57,10 @@ GantryParameters load_gantry_parameters(const std::string& path) {
   return read_gantry_parameters(g);
 }
 
+SizeCheck check_gantry_scenario_size(const GantryScenario& s) {
+  return check_trials_size(s.options, *s.trajectory, static_cast<int>(s.controllers.size()), omp_get_max_threads());
+}
+
 GantryScenario load_gantry_scenario(const std::string& path) {
   const nlohmann::json doc = read_json_file(path);
   JsonReader r(doc, "", path);
@@ -64,9 +70,14 @@ GantryScenario load_gantry_scenario(const std::string& path) {
   s.description = r.string("description", "");
   TrialOptions& o = s.options;
   o.sample_time_s = r.number("sample_time_s", o.sample_time_s, NumberRule::kPositive);
-  o.substeps = static_cast<int>(r.integer("substeps", o.substeps, 1));
-  o.trials = static_cast<int>(r.integer("trials", o.trials, 1));
+  if (const SizeCheck c = check_sample_time(o.sample_time_s); !c.ok()) {
+    r.fail("sample_time_s", c.message);
+  }
+  o.substeps = read_count(r, "substeps", o.substeps);
+  o.trials = read_count(r, "trials", o.trials);
   o.duration_s = r.number("duration_s", 0.0, NumberRule::kPositive);
+  o.memory_limit_bytes =
+      r.number("memory_limit_gib", kDefaultMemoryLimitGib, NumberRule::kPositive) * kBytesPerGib;
   o.seed = static_cast<std::uint64_t>(r.integer("seed", 1, 0));
   const std::string base = std::filesystem::path(path).parent_path().string();
   s.trajectory = read_trajectory(r.object("trajectory"), base.empty() ? "." : base);
@@ -118,6 +129,10 @@ GantryScenario load_gantry_scenario(const std::string& path) {
     s.controllers.push_back(std::move(spec));
   }
   r.finish();
+  if (const SizeCheck size = check_gantry_scenario_size(s); !size.ok()) {
+    throw_size_error(size, doc, path, o.log_every);
+  }
+  if (const std::string err = validate(o, *s.trajectory); !err.empty()) throw InputError(path, "", "", err);
   return s;
 }
 

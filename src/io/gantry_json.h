@@ -28,6 +28,10 @@ struct GantryScenario {
 /// Reads and validates a gantry trial file; throws InputError (file, pointer, value, rule).
 GantryScenario load_gantry_scenario(const std::string& path);
 
+/// The size rules (check_trials_size) for `feedtune trials` on the scenario: its controllers
+/// run at once on the OpenMP threads, with the options' log.
+SizeCheck check_gantry_scenario_size(const GantryScenario& scenario);
+
 /// A `gantry` block (every key optional, defaults of GantryParameters; unknown keys rejected).
 GantryParameters read_gantry_parameters(JsonReader& block);
 

@@ -194,6 +194,37 @@ void apply_gains(GainVector& g, const nlohmann::json* gains, const std::string& 
   }
 }
 
+int read_count(JsonReader& r, const std::string& key, int fallback) {
+  const long long value = r.integer(key, fallback, 1);
+  if (value > std::numeric_limits<int>::max()) {
+    r.fail(key, fmt::format("must be <= {} (a 32-bit count)", std::numeric_limits<int>::max()));
+  }
+  return static_cast<int>(value);
+}
+
+void throw_size_error(const SizeCheck& check, const nlohmann::json& document, const std::string& file,
+                      int log_every) {
+  if (check.rule == SizeRule::kMemory && check.log_is_the_cause) {
+    throw InputError(file, "--log-every", std::to_string(log_every), check.message);
+  }
+  std::string pointer = "/sample_time_s";
+  if (check.rule == SizeRule::kSteps && (document.contains("substeps") || document.contains("trials"))) {
+    pointer = document.contains("substeps") ? "/substeps" : "/trials";
+  } else if (check.rule != SizeRule::kSampleTime) {
+    const nlohmann::json* trajectory =
+        document.contains("trajectory") && document["trajectory"].is_object() ? &document["trajectory"] : nullptr;
+    if (document.contains("duration_s")) {
+      pointer = "/duration_s";
+    } else if (trajectory && trajectory->contains("duration_s")) {
+      pointer = "/trajectory/duration_s";
+    } else if (trajectory && trajectory->contains("period_s") && trajectory->value("kind", "") == "butterfly") {
+      pointer = "/trajectory/period_s";
+    }
+  }
+  const nlohmann::json::json_pointer at(pointer);
+  throw InputError(file, pointer, document.contains(at) ? describe(document[at]) : std::string(), check.message);
+}
+
 namespace {
 
 GainVector read_gains(const std::string& type, const nlohmann::json* gains,
@@ -215,8 +246,13 @@ Scenario parse_scenario(const nlohmann::json& document, const std::string& file,
   SimulationOptions& o = s.options;
   o.seed = static_cast<std::uint64_t>(r.integer("seed", 1, 0));
   o.sample_time_s = r.number("sample_time_s", o.sample_time_s, NumberRule::kPositive);
-  o.substeps = static_cast<int>(r.integer("substeps", o.substeps, 1));
+  if (const SizeCheck c = check_sample_time(o.sample_time_s); !c.ok()) {
+    r.fail("sample_time_s", c.message);
+  }
+  o.substeps = read_count(r, "substeps", o.substeps);
   o.duration_s = r.number("duration_s", 0.0, NumberRule::kPositive);
+  o.memory_limit_bytes =
+      r.number("memory_limit_gib", kDefaultMemoryLimitGib, NumberRule::kPositive) * kBytesPerGib;
 
   s.nominal = r.has("plant") ? read_plant(r.object("plant")) : paper000_feed_drive();
   s.truth = s.nominal;
@@ -293,6 +329,11 @@ Scenario parse_scenario(const nlohmann::json& document, const std::string& file,
   }
   r.finish();
 
+  // Before anything is allocated for the run (validate() repeats it for one controller, but
+  // without the field to name).
+  if (const SizeCheck size = check_scenario_size(s); !size.ok()) {
+    throw_size_error(size, document, file, o.log_every);
+  }
   if (const std::string err =
           validate(o, s.truth, *s.controllers.front().controller, *s.trajectory);
       !err.empty()) {

@@ -31,6 +31,18 @@ TrajectoryPtr read_trajectory(JsonReader reader, const std::string& base_dir);
 void apply_gains(GainVector& gains, const nlohmann::json* values, const std::string& pointer,
                  const std::string& file);
 
+/// An integer key in [1, INT_MAX] (a count such as substeps or trials); `fallback` when absent.
+int read_count(JsonReader& reader, const std::string& key, int fallback);
+
+/// Throws the InputError for a failed size check (run_size.h) of the run `document` (a
+/// scenario or gantry trial file) describes. The field: `--log-every` (value `log_every`) when
+/// the run fits without its log; /sample_time_s for a sample time below the minimum; else
+/// /substeps (else /trials) for too many integration steps when the file sets it; else
+/// where the duration comes from: /duration_s, the trajectory's duration_s (period_s for the
+/// butterfly), or /sample_time_s when the duration is the trajectory's default.
+[[noreturn]] void throw_size_error(const SizeCheck& check, const nlohmann::json& document,
+                                   const std::string& file, int log_every);
+
 /// Reads a JSON file, throwing InputError for a missing file or malformed JSON (with the
 /// parser's line and column).
 nlohmann::json read_json_file(const std::string& path);

@@ -7,14 +7,15 @@
 namespace feedtune {
 
 namespace {
-ErrorStats stats(double sum_abs, double sum_sq, double max_abs, int n) {
-  if (n <= 0) return {};
+ErrorStats stats(double sum_abs, double sum_sq, double max_abs, std::int64_t samples) {
+  if (samples <= 0) return {};
+  const auto n = static_cast<double>(samples);
   return ErrorStats{sum_abs / n, std::sqrt(sum_sq / n), max_abs};
 }
 }  // namespace
 
 MetricsRecorder::MetricsRecorder(const MetricsOptions& options, const Trajectory& path, int axes,
-                                 int max_samples, double sample_time,
+                                 std::int64_t max_samples, double sample_time,
                                  std::vector<std::string> signal_names)
     : options_(options), path_(path), axes_(axes), sample_time_(sample_time),
       signal_names_(std::move(signal_names)) {
@@ -99,24 +100,20 @@ void MetricsRecorder::record_control(const double* applied, const double* comman
 }
 
 double convergence_time(const std::vector<double>& times, const std::vector<double>& abs_error,
-                        int stride, int offset, double band_factor, double steady_fraction,
-                        double* band_out) {
-  const auto n = static_cast<int>(times.size());
+                        std::size_t stride, std::size_t offset, double band_factor,
+                        double steady_fraction, double* band_out) {
+  const std::size_t n = times.size();
   if (n == 0) return 0.0;
   const double t_end = times.back();
   const double t_steady = t_end - steady_fraction * (t_end - times.front());
   double steady_max = 0.0;
-  for (int k = 0; k < n; ++k) {
-    if (times[static_cast<std::size_t>(k)] >= t_steady) {
-      steady_max = std::max(steady_max, abs_error[static_cast<std::size_t>(k * stride + offset)]);
-    }
+  for (std::size_t k = 0; k < n; ++k) {
+    if (times[k] >= t_steady) steady_max = std::max(steady_max, abs_error[k * stride + offset]);
   }
   const double band = band_factor * steady_max;
   if (band_out) *band_out = band;
-  for (int k = n - 1; k >= 0; --k) {
-    if (abs_error[static_cast<std::size_t>(k * stride + offset)] > band) {
-      return k + 1 < n ? times[static_cast<std::size_t>(k + 1)] : t_end;
-    }
+  for (std::size_t k = n; k-- > 0;) {
+    if (abs_error[k * stride + offset] > band) return k + 1 < n ? times[k + 1] : t_end;
   }
   return times.front();
 }
@@ -125,13 +122,14 @@ RunMetrics MetricsRecorder::finish(double duration) {
   RunMetrics m;
   m.samples = samples_;
   m.duration_s = duration;
-  m.axes.resize(static_cast<std::size_t>(axes_));
+  const auto n_axes = static_cast<std::size_t>(axes_);
+  m.axes.resize(n_axes);
   const std::size_t ns = signal_names_.size();
   for (int i = 0; i < axes_; ++i) {
     const auto a = static_cast<std::size_t>(i);
     AxisMetrics& am = m.axes[a];
     am.tracking = stats(sum_abs_[a], sum_sq_[a], max_abs_[a], samples_);
-    am.convergence_time_s = convergence_time(times_, abs_error_, axes_, i,
+    am.convergence_time_s = convergence_time(times_, abs_error_, n_axes, a,
                                              options_.convergence_band_factor,
                                              options_.steady_state_fraction, &am.convergence_band_m);
     am.control_total_variation_n = tv_[a];
@@ -139,7 +137,7 @@ RunMetrics MetricsRecorder::finish(double duration) {
     am.peak_force_n = peak_[a];
     am.saturation_time_s = saturated_time_[a];
     for (std::size_t k = 0; k < ns; ++k) {
-      const double n = std::max(control_samples_, 1);
+      const auto n = static_cast<double>(std::max<std::int64_t>(control_samples_, 1));
       am.signals.push_back(SignalStats{signal_names_[k], std::sqrt(signal_sum_sq_[a * ns + k] / n),
                                        signal_max_[a * ns + k], signal_last_[a * ns + k]});
     }

@@ -7,6 +7,7 @@
 #include "metrics/contour_error.h"
 #include "trajectory/trajectory.h"
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -76,7 +77,7 @@ struct ContourMetrics {
 };
 
 struct RunMetrics {
-  int samples = 0;
+  std::int64_t samples = 0;
   double duration_s = 0.0;
   std::vector<AxisMetrics> axes;
   bool has_contour = false;
@@ -88,7 +89,7 @@ class MetricsRecorder {
  public:
   /// Reserves buffers for `max_samples` samples of `axes` axes.
   MetricsRecorder(const MetricsOptions& options, const Trajectory& path, int axes,
-                  int max_samples, double sample_time, std::vector<std::string> signal_names);
+                  std::int64_t max_samples, double sample_time, std::vector<std::string> signal_names);
 
   /// Tracking and contour error at a sample instant. Returns the exact signed contour
   /// error [m] (0 when contour is off).
@@ -104,8 +105,8 @@ class MetricsRecorder {
   int axes_;
   double sample_time_;
   std::vector<std::string> signal_names_;
-  int samples_ = 0;
-  int control_samples_ = 0;
+  std::int64_t samples_ = 0;
+  std::int64_t control_samples_ = 0;
   std::vector<double> abs_error_;    // [sample * axes + axis]
   std::vector<double> abs_contour_;  // [sample]
   std::vector<double> times_;
@@ -117,8 +118,9 @@ class MetricsRecorder {
 };
 
 /// Convergence time of a sampled |e| sequence (see MetricsOptions).
+/// abs_error[k * stride + offset] is |e| at times[k].
 double convergence_time(const std::vector<double>& times, const std::vector<double>& abs_error,
-                        int stride, int offset, double band_factor, double steady_fraction,
-                        double* band_out);
+                        std::size_t stride, std::size_t offset, double band_factor,
+                        double steady_fraction, double* band_out);
 
 }  // namespace feedtune

@@ -36,7 +36,16 @@ struct ScenarioRun {
   SimulationSummary summary;
 };
 
-/// Simulates every controller of the scenario in order.
+/// Simulates every controller of the scenario in order. A run stopped by the options'
+/// RunMonitor::cancel ends the list (it is the last, marked `interrupted`).
 std::vector<ScenarioRun> run_scenario(const Scenario& scenario);
+
+/// The size rules (run_size.h) for `feedtune simulate` on the scenario: the controllers run
+/// one after the other, so one run's metrics buffers are kept at a time, but every
+/// controller's log is kept until all are written, with the CSV text of one of them.
+SizeCheck check_scenario_size(const Scenario& scenario);
+
+/// Sample instants `feedtune simulate` runs over every controller (for its progress line).
+std::int64_t scenario_samples(const Scenario& scenario);
 
 }  // namespace feedtune

@@ -43,12 +43,44 @@ const char* axis_name(int i) {
   return names[i];
 }
 
-int sample_count(const SimulationOptions& o, const Trajectory& traj) {
-  const double duration = o.duration_s > 0.0 ? o.duration_s : traj.duration();
-  return static_cast<int>(std::llround(duration / o.sample_time_s));
+double run_duration(const SimulationOptions& o, const Trajectory& traj) {
+  return o.duration_s > 0.0 ? o.duration_s : traj.duration();
 }
 
 }  // namespace
+
+RunFootprint run_footprint(const SimulationOptions& o, const Trajectory& trajectory, int axes,
+                           int controller_signals) {
+  RunFootprint f;
+  f.samples = std::round(run_duration(o, trajectory) / o.sample_time_s);
+  // MetricsRecorder: |e| per axis and the sample time at every sample, |contour error| too
+  // when it is computed.
+  const int per_sample = axes + 1 + (o.metrics.contour && axes >= 2 ? 1 : 0);
+  f.metrics_bytes = (f.samples + 1.0) * per_sample * kBytesPerValue;
+  if (o.log_every > 0) {
+    f.log_rows = std::floor(f.samples / o.log_every) + 2.0;
+    f.log_columns = 2.0 + axes * (5.0 + controller_signals);
+  }
+  return f;
+}
+
+SizeCheck check_run_size(const SimulationOptions& o, const Trajectory& trajectory,
+                         const RunFootprint& f) {
+  SizeEstimate e;
+  e.duration_s = run_duration(o, trajectory);
+  e.sample_time_s = o.sample_time_s;
+  e.samples = f.samples;
+  e.steps = f.samples * o.substeps;
+  e.steps_detail = fmt::format("{:.4g} samples x substeps {}", f.samples, o.substeps);
+  e.bytes = f.bytes();
+  e.log_bytes = f.log_bytes();
+  e.memory_limit_bytes = o.memory_limit_bytes;
+  e.breakdown = fmt::format("metrics {} per sample", human_bytes(f.metrics_bytes / (f.samples + 1.0)));
+  if (f.log_rows > 0.0) {
+    e.breakdown += fmt::format(", log {:.4g} rows x {:.0f} columns x 8 bytes", f.log_rows, f.log_columns);
+  }
+  return check_size(e);
+}
 
 std::string validate(const SimulationOptions& o, const FeedDrive& truth,
                      const Controller& controller, const Trajectory& trajectory) {
@@ -57,7 +89,16 @@ std::string validate(const SimulationOptions& o, const FeedDrive& truth,
   }
   if (o.substeps < 1) return fmt::format("substeps {} must be >= 1", o.substeps);
   if (!(o.duration_s >= 0.0)) return fmt::format("duration {} s must be >= 0", o.duration_s);
-  if (sample_count(o, trajectory) < 1) return "the run is shorter than one sample";
+  if (o.log_every < 0) return fmt::format("log_every {} must be >= 0", o.log_every);
+  if (!(o.memory_limit_bytes > 0.0)) {
+    return fmt::format("memory limit {} bytes must be > 0", o.memory_limit_bytes);
+  }
+  const int signals = static_cast<int>(controller.signal_names().size());
+  if (const SizeCheck size = check_run_size(o, trajectory, run_footprint(o, trajectory, truth.axis_count(), signals));
+      !size.ok()) {
+    return size.message;
+  }
+  if (sample_count(run_duration(o, trajectory), o.sample_time_s) < 1) return "the run is shorter than one sample";
   if (std::abs(controller.sample_time() - o.sample_time_s) > 1e-15) {
     return fmt::format("controller sample time {} s differs from the simulation's {} s",
                        controller.sample_time(), o.sample_time_s);
@@ -102,7 +143,6 @@ std::string validate(const SimulationOptions& o, const FeedDrive& truth,
       }
     }
   }
-  if (o.log_every < 0) return fmt::format("log_every {} must be >= 0", o.log_every);
   return {};
 }
 
@@ -114,7 +154,7 @@ SimulationSummary simulate(const FeedDrive& truth, const DisturbanceSet& disturb
   }
   const auto wall_start = std::chrono::steady_clock::now();
   const int axes = truth.axis_count();
-  const int n = sample_count(o, trajectory);
+  const std::int64_t n = sample_count(run_duration(o, trajectory), o.sample_time_s);
   const double ts = o.sample_time_s;
   const double h = ts / o.substeps;
   const FrictionModel& friction = truth.friction;
@@ -162,9 +202,22 @@ SimulationSummary simulate(const FeedDrive& truth, const DisturbanceSet& disturb
   sensor.reset(axes, q.data());
 
   const double limit = o.actuator.force_limit_n;
-  int k = 0;
+  std::atomic<std::int64_t>* const samples_done = o.monitor.samples_done;
+  const std::atomic<bool>* const cancel = o.monitor.cancel;
+  const bool monitored = samples_done != nullptr || cancel != nullptr;
+  std::int64_t reported = 0;  // samples already added to samples_done
+  std::int64_t k = 0;
   for (; k <= n; ++k) {
-    const double t = k * ts;
+    const double t = static_cast<double>(k) * ts;
+    if (monitored && k % kMonitorStride == 0 && k > 0) {
+      if (samples_done) samples_done->fetch_add(k - reported, std::memory_order_relaxed);
+      reported = k;
+      if (cancel && cancel->load(std::memory_order_relaxed)) {
+        summary.interrupted = true;
+        summary.reason = fmt::format("interrupted at t = {:.6g} s", t);
+        break;
+      }
+    }
     const PathSample sample = trajectory.evaluate(t);
     for (int i = 0; i < axes; ++i) {
       ref[static_cast<std::size_t>(i)] = AxisReference{sample.position[i], sample.velocity[i],
@@ -310,7 +363,8 @@ SimulationSummary simulate(const FeedDrive& truth, const DisturbanceSet& disturb
     }
   }
 
-  summary.end_time_s = std::min(k, n) * ts;
+  if (samples_done) samples_done->fetch_add(std::min(k + 1, n + 1) - reported, std::memory_order_relaxed);
+  summary.end_time_s = static_cast<double>(std::min(k, n)) * ts;
   summary.metrics = recorder.finish(summary.end_time_s);
   for (int i = 0; i < axes; ++i) {
     const auto a = static_cast<std::size_t>(i);

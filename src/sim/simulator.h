@@ -16,9 +16,11 @@
 #include "disturbance/disturbance.h"
 #include "metrics/metrics.h"
 #include "plant/feed_drive.h"
+#include "sim/run_size.h"
 #include "sim/sensor.h"
 #include "trajectory/trajectory.h"
 
+#include <atomic>
 #include <cstdint>
 #include <limits>
 #include <string>
@@ -38,6 +40,15 @@ struct AbortBounds {
   double max_saturation_time_s = std::numeric_limits<double>::infinity();  ///< time clipped, any axis [s]
 };
 
+/// Progress and cancellation of a long run, shared with the caller (and between threads).
+/// Both are looked at every kMonitorStride samples, never in between: with both null (the
+/// default) a run does no extra work. Neither changes the result of a run that finishes.
+struct RunMonitor {
+  std::atomic<std::int64_t>* samples_done = nullptr;  ///< advanced by the samples simulated
+  const std::atomic<bool>* cancel = nullptr;          ///< set: the run stops, `interrupted`
+};
+inline constexpr std::int64_t kMonitorStride = 4096;
+
 struct SimulationOptions {
   double duration_s = 0.0;       ///< 0: the trajectory's duration [s]
   double sample_time_s = 1e-4;   ///< Ts of the controller [s]
@@ -49,6 +60,9 @@ struct SimulationOptions {
   std::vector<double> initial_offset_m;  ///< q(0) - q_ref(0) per axis [m]; empty: all zero
   std::uint64_t seed = 1;        ///< sensor noise engine
   int log_every = 0;             ///< keep every n-th sample in the time series; 0: no log
+  /// Bound of the memory the run keeps in proportion to its length [bytes] (run_footprint()).
+  double memory_limit_bytes = kDefaultMemoryLimitBytes;
+  RunMonitor monitor;
 };
 
 /// kOutOfBounds: an AbortBounds limit was crossed (early abort; the reason names which).
@@ -59,8 +73,8 @@ const char* to_string(RunStatus status);
 struct TimeSeries {
   std::vector<std::string> columns;
   std::vector<double> values;
-  int rows() const {
-    return columns.empty() ? 0 : static_cast<int>(values.size() / columns.size());
+  std::int64_t rows() const {
+    return columns.empty() ? 0 : static_cast<std::int64_t>(values.size() / columns.size());
   }
 };
 
@@ -71,10 +85,32 @@ struct SimulationSummary {
   RunMetrics metrics;       ///< over the part of the run that was simulated
   TimeSeries log;
   double wall_time_s = 0.0; ///< timing only: excluded from determinism comparisons
+  /// Stopped by RunMonitor::cancel: a partial run, not a result to report.
+  bool interrupted = false;
 };
 
+/// What a run of simulate() keeps in proportion to its length: the buffers it reserves
+/// before the first sample (MetricsRecorder's per-sample errors and times, the log).
+struct RunFootprint {
+  double samples = 0.0;          ///< sample intervals round(duration / Ts), as a double
+  double metrics_bytes = 0.0;    ///< (samples + 1) x (axes + 1 + contour) x 8 [bytes]
+  double log_rows = 0.0;         ///< samples / log_every + 2 (0 without a log)
+  double log_columns = 0.0;      ///< t, 5 per axis, contour error, signals per axis
+  double log_bytes() const { return log_rows * log_columns * kBytesPerValue; }
+  double bytes() const { return metrics_bytes + log_bytes(); }
+};
+/// Computed in doubles, so any duration and sample time give a finite estimate.
+RunFootprint run_footprint(const SimulationOptions& options, const Trajectory& trajectory, int axes,
+                           int controller_signals);
+
+/// The size rules of one run (sample time, sample count, memory_limit_bytes) for a run that
+/// keeps `footprint` (see run_size.h).
+SizeCheck check_run_size(const SimulationOptions& options, const Trajectory& trajectory,
+                         const RunFootprint& footprint);
+
 /// Empty when the options fit the plant and controller, else the first problem found
-/// (sample time, sub-steps, the smooth-friction stiffness against the sub-step, axes).
+/// (sample time, sub-steps, the run's size (check_run_size), the smooth-friction stiffness
+/// against the sub-step, axes).
 std::string validate(const SimulationOptions& options, const FeedDrive& truth,
                      const Controller& controller, const Trajectory& trajectory);
 
