@@ -97,7 +97,7 @@ std::size_t column(const TimeSeries& s, const std::string& name) {
   return static_cast<std::size_t>(it - s.columns.begin());
 }
 
-double value(const TimeSeries& s, int row, const std::string& name) {
+double value(const TimeSeries& s, std::int64_t row, const std::string& name) {
   return s.values[static_cast<std::size_t>(row) * s.columns.size() + column(s, name)];
 }
 

@@ -102,7 +102,7 @@ TEST(Simulator, PdSteadyErrorIsDisturbanceOverStiffness) {
   for (const std::string axis : {"x", "y"}) {
     double sum = 0.0;
     int count = 0;
-    for (int r = s.log.rows() / 2; r < s.log.rows(); ++r) {
+    for (std::int64_t r = s.log.rows() / 2; r < s.log.rows(); ++r) {
       const double* row = s.log.values.data() + static_cast<std::size_t>(r) * cols.size();
       sum += row[col("ref_" + axis)] - row[col("pos_" + axis)];
       ++count;

@@ -190,7 +190,7 @@ void write_file_atomically(const std::string& path, const std::string& text) {
 std::string time_series_csv(const TimeSeries& series) {
   std::string out = fmt::format("{}\n", fmt::join(series.columns, ","));
   const std::size_t width = series.columns.size();
-  for (int r = 0; r < series.rows(); ++r) {
+  for (std::int64_t r = 0; r < series.rows(); ++r) {
     const double* row = series.values.data() + static_cast<std::size_t>(r) * width;
     for (std::size_t c = 0; c < width; ++c) {
       out += c == 0 ? fmt::format("{:.9g}", row[c]) : fmt::format(",{:.12g}", row[c]);
