@@ -3,8 +3,8 @@
 // nothing written, by simulate, batch, tune and trials alike); progress lines and Ctrl-C on
 // long simulate and trials runs.
 
-#include "cli_support.h"
 #include "sim/run_size.h"
+#include "cli_support.h"
 #include "sim/simulator.h"
 #include "test_support.h"
 
@@ -64,10 +64,12 @@ TEST(RunSize, ValidateRefusesEachSizeRule) {
   o.sample_time_s = 1e-4;
   const auto c4 = testing::controller("pd", drive, o.sample_time_s);
   o.duration_s = 1e7;
-  EXPECT_NE(validate(o, drive, *c4, *path).find("exceed the bound of 1e+10 samples"), std::string::npos);
+  EXPECT_NE(validate(o, drive, *c4, *path).find("exceed the bound of 1e+10 samples"),
+            std::string::npos);
   o.duration_s = 1e5;
   o.substeps = 1000;
-  EXPECT_NE(validate(o, drive, *c4, *path).find("exceed the bound of 1e+11 steps"), std::string::npos);
+  EXPECT_NE(validate(o, drive, *c4, *path).find("exceed the bound of 1e+11 steps"),
+            std::string::npos);
   o.substeps = 4;
   EXPECT_NE(validate(o, drive, *c4, *path).find("more than the bound of 2 GiB"), std::string::npos);
   o.memory_limit_bytes = 64.0 * kBytesPerGib;  // 1e9 samples x 4 values x 8 bytes = 29.8 GiB
@@ -128,28 +130,33 @@ class RunSizeCli : public testing::ScratchDirTest {
   RunSizeCli() : ScratchDirTest("feedtune_run_size_") {}
   /// Runs `feedtune args` in the scratch folder (so default outputs land there).
   testing::CommandResult run_here(const std::string& args) const {
-    return run_feedtune("-c 'cd \"" + dir_.string() + "\" && exec " FEEDTUNE_BINARY " " + args + "'", "sh");
+    return run_feedtune(
+        "-c 'cd \"" + dir_.string() + "\" && exec " FEEDTUNE_BINARY " " + args + "'", "sh");
   }
   /// Expects exit 2, a message naming every part, and no file created or changed.
   void expect_refused(const std::string& args, const std::vector<std::string>& parts) const {
     const auto before = snapshot(dir_);
     const testing::CommandResult r = run_here(args);
     EXPECT_EQ(r.exit_code, 2) << args << "\n" << r.output;
-    for (const std::string& p : parts) EXPECT_NE(r.output.find(p), std::string::npos) << p << " in\n" << r.output;
+    for (const std::string& p : parts)
+      EXPECT_NE(r.output.find(p), std::string::npos) << p << " in\n" << r.output;
     EXPECT_EQ(snapshot(dir_), before) << args;
     EXPECT_FALSE(std::filesystem::exists(dir_ / "results")) << args;
   }
-  static std::string circle(const std::string& trajectory_extra, const std::string& top_extra = "") {
+  static std::string circle(const std::string& trajectory_extra,
+                            const std::string& top_extra = "") {
     return R"({"name": "c", "sample_time_s": 1e-4, )" + top_extra +
            R"("trajectory": {"kind": "circle", "ramp_in_s": 0.25)" + trajectory_extra +
            R"(}, "controllers": [{"type": "pd"}]})";
   }
-  static std::string gantry(const std::string& trajectory_extra, const std::string& top_extra = R"("trials": 2, )") {
+  static std::string gantry(const std::string& trajectory_extra,
+                            const std::string& top_extra = R"("trials": 2, )") {
     return R"({"name": "g", "sample_time_s": 5e-5, )" + top_extra +
            R"("trajectory": {"kind": "circle", "ramp_in_s": 0.25)" + trajectory_extra +
            R"(}, "controllers": [{"name": "C1", "type": "gismc"}]})";
   }
-  static std::string study(const std::string& trajectory_extra, const std::string& base_extra = "") {
+  static std::string study(const std::string& trajectory_extra,
+                           const std::string& base_extra = "") {
     return R"({"name": "st", "base": {"sample_time_s": 1e-4, )" + base_extra +
            R"("trajectory": {"kind": "circle", "ramp_in_s": 0.25)" + trajectory_extra +
            R"(}}, "seeds": [1, 2], "controllers": [{"name": "pd", "type": "pd"}]})";
@@ -167,10 +174,12 @@ class RunSizeCli : public testing::ScratchDirTest {
 // breaks the memory bound (128 GiB), the 1e7 s one the sample-count bound (1e11 samples).
 TEST_F(RunSizeCli, LongRunsAreRefusedBeforeWorkInEveryCommand) {
   const std::vector<std::pair<std::string, std::vector<std::string>>> durations = {
-      {"429496.8", {"/trajectory/duration_s", "429496.8", "4.295e+09 samples", "128 GiB", "bound of 2 GiB",
-                    "shorten the duration", "raise sample_time_s", "memory_limit_gib"}},
-      {"1e7", {"/trajectory/duration_s", "1e+11 samples", "2.91 TiB", "bound of 1e+10 samples",
-               "shorten the duration", "raise sample_time_s"}},
+      {"429496.8",
+       {"/trajectory/duration_s", "429496.8", "4.295e+09 samples", "128 GiB", "bound of 2 GiB",
+        "shorten the duration", "raise sample_time_s", "memory_limit_gib"}},
+      {"1e7",
+       {"/trajectory/duration_s", "1e+11 samples", "2.91 TiB", "bound of 1e+10 samples",
+        "shorten the duration", "raise sample_time_s"}},
   };
   for (const auto& [duration, parts] : durations) {
     const std::string d = R"(, "duration_s": )" + duration;
@@ -193,17 +202,22 @@ TEST_F(RunSizeCli, RefusalNamesTheFieldThatSetsTheDuration) {
   expect_refused("simulate top.json", {"top.json", "/duration_s: got 429496.8", "128 GiB"});
   write("b.json", R"({"sample_time_s": 1e-4, "trajectory": {"kind": "butterfly", "period_s": 2e6},
                       "controllers": [{"type": "pd"}]})");
-  expect_refused("simulate b.json", {"b.json", "/trajectory/period_s", "2e+10 samples", "bound of 1e+10 samples"});
-  write("sub.json", circle(R"(, "duration_s": 1e6)", R"("substeps": 100, "memory_limit_gib": 1000, )"));
-  expect_refused("simulate sub.json", {"/substeps: got 100", "1e+12 integration steps", "1e+11 steps"});
+  expect_refused("simulate b.json",
+                 {"b.json", "/trajectory/period_s", "2e+10 samples", "bound of 1e+10 samples"});
+  write("sub.json",
+        circle(R"(, "duration_s": 1e6)", R"("substeps": 100, "memory_limit_gib": 1000, )"));
+  expect_refused("simulate sub.json",
+                 {"/substeps: got 100", "1e+12 integration steps", "1e+11 steps"});
   write("g.json", gantry(R"(, "duration_s": 1e5)", R"("trials": 100, "memory_limit_gib": 1000, )"));
   expect_refused("trials g.json", {"/trials: got 100", "integration steps", "x trials 100"});
 }
 
 TEST_F(RunSizeCli, TooShortASampleTimeGetsTheMinimum) {
   for (const std::string ts : {"1e-12", "1e-300", "5e-10"}) {
-    write("s.json", R"({"sample_time_s": )" + ts + R"(, "trajectory": {"kind": "circle"}, "controllers": [{"type": "pd"}]})");
-    expect_refused("simulate s.json", {"s.json", "/sample_time_s", "got " + ts, "must be >= 1e-09 s"});
+    write("s.json", R"({"sample_time_s": )" + ts +
+                        R"(, "trajectory": {"kind": "circle"}, "controllers": [{"type": "pd"}]})");
+    expect_refused("simulate s.json",
+                   {"s.json", "/sample_time_s", "got " + ts, "must be >= 1e-09 s"});
     write("g.json", R"({"sample_time_s": )" + ts + R"(, "trajectory": {"kind": "circle"},
                         "controllers": [{"type": "gismc"}]})");
     expect_refused("trials g.json", {"g.json", "/sample_time_s", "must be >= 1e-09 s"});
@@ -216,28 +230,51 @@ TEST_F(RunSizeCli, ALogBeyondTheBoundNamesLogEvery) {
   // 1 s at 10 kHz: 320 KB of metrics, under the 0.0005 GiB (524 KiB) bound; a log of every
   // sample adds 1e4 rows x 12 columns x (8 + 24) bytes = 3.8 MB.
   write("s.json", circle(R"(, "duration_s": 1.0)", R"("memory_limit_gib": 0.0005, )"));
-  expect_refused("simulate s.json --log run.csv", {"s.json", "--log-every: got 1", "more than the bound of 524 KiB",
-                                                   "a larger --log-every"});
-  const testing::CommandResult r = run_here("simulate s.json --log run.csv --log-every 100 -q -o ok.json");
+  expect_refused(
+      "simulate s.json --log run.csv",
+      {"s.json", "--log-every: got 1", "more than the bound of 524 KiB", "a larger --log-every"});
+  const testing::CommandResult r =
+      run_here("simulate s.json --log run.csv --log-every 100 -q -o ok.json");
   EXPECT_EQ(r.exit_code, 0) << r.output;
   write("g.json", gantry(R"(, "duration_s": 0.5)", R"("memory_limit_gib": 0.001, )"));
-  expect_refused("trials g.json --log run.csv", {"g.json", "--log-every: got 1", "a larger --log-every"});
+  expect_refused("trials g.json --log run.csv",
+                 {"g.json", "--log-every: got 1", "a larger --log-every"});
 }
 
 // Jobs checked alone fit; --jobs N runs N at once, and their sum is bounded too.
 TEST_F(RunSizeCli, ConcurrentJobsAreBoundedTogether) {
   // Each 1 s job keeps 320 KB; the bound 0.0004 GiB (419 KB) admits one at a time.
   write("st.json", study(R"(, "duration_s": 1.0)", R"("memory_limit_gib": 0.0004, )"));
-  expect_refused("batch st.json --jobs 2", {"st.json", "--jobs: got 2", "2 jobs at once", "fewer --jobs"});
+  expect_refused("batch st.json --jobs 2",
+                 {"st.json", "--jobs: got 2", "2 jobs at once", "fewer --jobs"});
   const testing::CommandResult r = run_here("batch st.json --jobs 1 -q -o ok.json");
   EXPECT_EQ(r.exit_code, 0) << r.output;
+}
+
+// A study whose factors cross into more jobs than kMaxStudyJobs is refused before any job is
+// expanded (101^3 = 1,030,301 crossed jobs; each factor entry is tiny).
+TEST_F(RunSizeCli, TooManyStudyJobsAreRefusedBeforeExpansion) {
+  std::string seeds, trajectories, sensors;
+  for (int i = 0; i <= 100; ++i) {
+    const std::string sep = i ? ", " : "";
+    seeds += sep + std::to_string(i);
+    trajectories +=
+        sep + R"({"name": "t)" + std::to_string(i) + R"(", "trajectory": {"kind": "circle"}})";
+    sensors += sep + R"({"name": "s)" + std::to_string(i) + R"("})";
+  }
+  write("st.json", R"({"name": "st", "base": {"trajectory": {"kind": "circle"}}, "seeds": [)" +
+                       seeds + R"(], "trajectories": [)" + trajectories + R"(], "sensors": [)" +
+                       sensors + R"(], "controllers": [{"name": "pd", "type": "pd"}]})");
+  expect_refused("batch st.json",
+                 {"st.json", "1.03e+06 jobs", "more than 1000000", "pair or exclude"});
 }
 
 TEST_F(RunSizeCli, ProgressLinesWithProgressNoneWithQuiet) {
   write("s.json", circle(R"(, "duration_s": 0.5)"));
   const testing::CommandResult shown = run_here("simulate s.json --progress -o a.json");
   EXPECT_EQ(shown.exit_code, 0) << shown.output;
-  EXPECT_NE(shown.output.find("[100.0%] 5e+03 of 5e+03 samples"), std::string::npos) << shown.output;
+  EXPECT_NE(shown.output.find("[100.0%] 5e+03 of 5e+03 samples"), std::string::npos)
+      << shown.output;
   EXPECT_NE(shown.output.find("samples/s"), std::string::npos);
   const testing::CommandResult quiet = run_here("simulate s.json --progress -q -o b.json");
   EXPECT_EQ(quiet.exit_code, 0);
@@ -250,7 +287,8 @@ TEST_F(RunSizeCli, ProgressLinesWithProgressNoneWithQuiet) {
   const testing::CommandResult trials = run_here("trials g.json --progress -o g_out.json");
   EXPECT_EQ(trials.exit_code, 0) << trials.output;
   // 2 trials x (6000 + 1) sample instants.
-  EXPECT_NE(trials.output.find("[100.0%] 1.2e+04 of 1.2e+04 samples"), std::string::npos) << trials.output;
+  EXPECT_NE(trials.output.find("[100.0%] 1.2e+04 of 1.2e+04 samples"), std::string::npos)
+      << trials.output;
   EXPECT_EQ(run_here("trials g.json --progress -q -o g_q.json").output, "");
 }
 

@@ -21,18 +21,20 @@ void check_batch_memory(const std::vector<BatchJob>& jobs, int threads, const st
     bytes.push_back(run_footprint(s.options, *s.trajectory, s.truth.axis_count(), signals).bytes());
     limit = std::min(limit, s.options.memory_limit_bytes);
   }
-  const std::size_t at_once = std::min(bytes.size(), static_cast<std::size_t>(std::max(threads, 1)));
-  std::partial_sort(bytes.begin(), bytes.begin() + static_cast<std::ptrdiff_t>(at_once), bytes.end(),
-                    std::greater<>());
+  const std::size_t at_once =
+      std::min(bytes.size(), static_cast<std::size_t>(std::max(threads, 1)));
+  std::partial_sort(bytes.begin(), bytes.begin() + static_cast<std::ptrdiff_t>(at_once),
+                    bytes.end(), std::greater<>());
   double total = 0.0;
   for (std::size_t i = 0; i < at_once; ++i) total += bytes[i];
   if (total <= limit) return;
-  throw InputError(file, "--jobs", std::to_string(threads),
-                   fmt::format("{} jobs at once keep about {} of per-sample buffers (the largest job {}), more "
-                               "than the bound of {} (memory_limit_gib {:.4g}): use fewer --jobs, shorter "
-                               "durations or larger sample times, or raise memory_limit_gib",
-                               at_once, human_bytes(total), human_bytes(bytes.front()), human_bytes(limit),
-                               limit / kBytesPerGib));
+  throw InputError(
+      file, "--jobs", std::to_string(threads),
+      fmt::format("{} jobs at once keep about {} of per-sample buffers (the largest job {}), more "
+                  "than the bound of {} (memory_limit_gib {:.4g}): use fewer --jobs, shorter "
+                  "durations or larger sample times, or raise memory_limit_gib",
+                  at_once, human_bytes(total), human_bytes(bytes.front()), human_bytes(limit),
+                  limit / kBytesPerGib));
 }
 
 BatchSummary run_batch(const std::vector<BatchJob>& jobs, const std::vector<bool>& skip,

@@ -209,13 +209,13 @@ int run_trials_command(const TrialsArguments& args) {
   {
     const auto controllers = static_cast<std::int64_t>(s.controllers.size());
     std::signal(SIGINT, on_sigint);
-    ProgressTicker ticker(samples_done, gantry_run_samples(s.options, *s.trajectory) * controllers, "samples",
-                          progress);
+    ProgressTicker ticker(samples_done, gantry_run_samples(s.options, *s.trajectory) * controllers,
+                          "samples", progress);
     // Controllers are independent: one per thread.
 #pragma omp parallel for schedule(dynamic, 1)
     for (std::size_t i = 0; i < s.controllers.size(); ++i) {
-      runs[i] = run_gantry_trials(s.plant, *s.trajectory, s.controllers[i].name, s.controllers[i].type,
-                                  s.controllers[i].gains, s.options);
+      runs[i] = run_gantry_trials(s.plant, *s.trajectory, s.controllers[i].name,
+                                  s.controllers[i].type, s.controllers[i].gains, s.options);
     }
     std::signal(SIGINT, SIG_DFL);
   }
@@ -283,7 +283,8 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   simulate->add_flag("-q,--quiet", quiet, "Print nothing on success");
   bool simulate_progress = false;
-  simulate->add_flag("--progress", simulate_progress, "Show progress even when stderr is not a terminal");
+  simulate->add_flag("--progress", simulate_progress,
+                     "Show progress even when stderr is not a terminal");
 
   BatchArguments batch_args;
   CLI::App* batch = app.add_subcommand("batch", "Run every job of a study (scenario matrix) in parallel");
@@ -306,7 +307,8 @@ int main(int argc, char** argv) {
   trials->add_option("--log-trial", trials_args.log_trial, "The trial to log, 1-based (default: the last)")
       ->check(CLI::PositiveNumber);
   trials->add_flag("-q,--quiet", trials_args.quiet, "Print nothing on success");
-  trials->add_flag("--progress", trials_args.progress, "Show progress even when stderr is not a terminal");
+  trials->add_flag("--progress", trials_args.progress,
+                   "Show progress even when stderr is not a terminal");
 
   IdentifyArguments identify_args;
   CLI::App* identify = register_identify(app, identify_args);
@@ -328,7 +330,8 @@ int main(int argc, char** argv) {
   }
 
   try {
-    if (simulate->parsed()) return run_simulate(scenario_path, output, log_path, log_every, quiet, simulate_progress);
+    if (simulate->parsed())
+      return run_simulate(scenario_path, output, log_path, log_every, quiet, simulate_progress);
     if (gains->parsed()) return run_gains(gains_type);
     if (batch->parsed()) return run_batch_command(batch_args);
     if (trials->parsed()) return run_trials_command(trials_args);

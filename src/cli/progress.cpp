@@ -7,17 +7,21 @@
 namespace feedtune {
 
 ProgressLine::ProgressLine(std::int64_t total, bool enabled, std::string unit)
-    : total_(total), enabled_(enabled), unit_(std::move(unit)), start_(std::chrono::steady_clock::now()) {}
+    : total_(total),
+      enabled_(enabled),
+      unit_(std::move(unit)),
+      start_(std::chrono::steady_clock::now()) {}
 
 void ProgressLine::update(std::int64_t done) {
   if (!enabled_) return;
-  const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  const double elapsed =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
   const auto d = static_cast<double>(done), total = static_cast<double>(total_);
   const double rate = elapsed > 0.0 ? d / elapsed : 0.0;
   const double left = rate > 0.0 ? (total - d) / rate : 0.0;
   if (unit_.empty()) {
-    fmt::print(stderr, "\r[{:>{}}/{}] {:.2f} jobs/s, {:.0f} s left   ", done, std::to_string(total_).size(), total_,
-               rate, left);
+    fmt::print(stderr, "\r[{:>{}}/{}] {:.2f} jobs/s, {:.0f} s left   ", done,
+               std::to_string(total_).size(), total_, rate, left);
   } else {
     fmt::print(stderr, "\r[{:5.1f}%] {:.3g} of {:.3g} {}, {:.3g} {}/s, {:.0f} s left   ",
                total > 0.0 ? 100.0 * d / total : 100.0, d, total, unit_, rate, unit_, left);
@@ -29,8 +33,8 @@ void ProgressLine::finish() {
   if (enabled_) fmt::print(stderr, "\n");
 }
 
-ProgressTicker::ProgressTicker(const std::atomic<std::int64_t>& counter, std::int64_t total, std::string unit,
-                               bool enabled)
+ProgressTicker::ProgressTicker(const std::atomic<std::int64_t>& counter, std::int64_t total,
+                               std::string unit, bool enabled)
     : counter_(counter), line_(total, enabled, std::move(unit)) {
   if (!enabled) return;
   thread_ = std::thread([this] {

@@ -33,7 +33,8 @@ class ProgressLine {
 /// destroyed. Disabled, it starts no thread.
 class ProgressTicker {
  public:
-  ProgressTicker(const std::atomic<std::int64_t>& counter, std::int64_t total, std::string unit, bool enabled);
+  ProgressTicker(const std::atomic<std::int64_t>& counter, std::int64_t total, std::string unit,
+                 bool enabled);
   ~ProgressTicker();
   ProgressTicker(const ProgressTicker&) = delete;
   ProgressTicker& operator=(const ProgressTicker&) = delete;

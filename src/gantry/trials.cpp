@@ -124,40 +124,48 @@ std::string validate(const TrialOptions& o, const Trajectory& path) {
     return "gantry trials: need sample time > 0, substeps >= 1, trials >= 1";
   }
   if (o.log_every < 0 || o.log_trial < 0 || o.log_trial > o.trials) {
-    return fmt::format("gantry trials: log_every {} must be >= 0 and log_trial {} in [0, trials = {}]",
-                       o.log_every, o.log_trial, o.trials);
+    return fmt::format(
+        "gantry trials: log_every {} must be >= 0 and log_trial {} in [0, trials = {}]",
+        o.log_every, o.log_trial, o.trials);
   }
   if (!(o.sensor.noise_std_m >= 0.0)) return "gantry trials: encoder noise must be >= 0";
   if (!(o.memory_limit_bytes > 0.0)) {
     return fmt::format("gantry trials: memory limit {} bytes must be > 0", o.memory_limit_bytes);
   }
-  if (const SizeCheck size = check_trials_size(o, path, 1, 1); !size.ok()) return "gantry trials: " + size.message;
-  if (sample_count(trial_duration(o, path), o.sample_time_s) < 1) return "gantry trials: the run is shorter than one sample";
+  if (const SizeCheck size = check_trials_size(o, path, 1, 1); !size.ok())
+    return "gantry trials: " + size.message;
+  if (sample_count(trial_duration(o, path), o.sample_time_s) < 1)
+    return "gantry trials: the run is shorter than one sample";
   return {};
 }
 
-SizeCheck check_trials_size(const TrialOptions& o, const Trajectory& path, int controllers, int concurrent) {
+SizeCheck check_trials_size(const TrialOptions& o, const Trajectory& path, int controllers,
+                            int concurrent) {
   SizeEstimate e;
   e.duration_s = trial_duration(o, path);
   e.sample_time_s = o.sample_time_s;
   e.samples = std::round(e.duration_s / o.sample_time_s);
   e.steps = e.samples * o.substeps * o.trials;
-  e.steps_detail = fmt::format("{:.4g} samples x substeps {} x trials {}", e.samples, o.substeps, o.trials);
+  e.steps_detail =
+      fmt::format("{:.4g} samples x substeps {} x trials {}", e.samples, o.substeps, o.trials);
   const double run_bytes = (e.samples + 1.0) * kGantryValuesPerSample * kBytesPerValue;
   const double at_once = std::max(1, std::min(controllers, concurrent));
   double log_values = 0.0;
   if (o.log_every > 0) {
-    log_values = (std::floor(e.samples / o.log_every) + 2.0) * static_cast<double>(gantry_log_columns().size());
+    log_values = (std::floor(e.samples / o.log_every) + 2.0) *
+                 static_cast<double>(gantry_log_columns().size());
   }
   const double logs = log_values * kBytesPerValue * controllers;
   const double text = log_values * kLogTextBytesPerValue;
   e.bytes = run_bytes * at_once + logs + text;
   e.log_bytes = logs + text;
   e.memory_limit_bytes = o.memory_limit_bytes;
-  e.breakdown = fmt::format("{} per controller's run x {:.0f} at once", human_bytes(run_bytes), at_once);
+  e.breakdown =
+      fmt::format("{} per controller's run x {:.0f} at once", human_bytes(run_bytes), at_once);
   if (log_values > 0.0) {
-    e.breakdown += fmt::format(", logs {} ({} x {:.4g} rows), CSV text {}", human_bytes(logs), controllers,
-                               log_values / static_cast<double>(gantry_log_columns().size()), human_bytes(text));
+    e.breakdown += fmt::format(
+        ", logs {} ({} x {:.4g} rows), CSV text {}", human_bytes(logs), controllers,
+        log_values / static_cast<double>(gantry_log_columns().size()), human_bytes(text));
   }
   return check_size(e);
 }
@@ -166,8 +174,9 @@ std::int64_t gantry_run_samples(const TrialOptions& o, const Trajectory& path) {
   return (sample_count(trial_duration(o, path), o.sample_time_s) + 1) * o.trials;
 }
 
-GantryRun run_gantry_trials(const GantryParameters& p, const Trajectory& path, const std::string& name,
-                            GantryControllerType type, const GainVector& gains, const TrialOptions& o) {
+GantryRun run_gantry_trials(const GantryParameters& p, const Trajectory& path,
+                            const std::string& name, GantryControllerType type,
+                            const GainVector& gains, const TrialOptions& o) {
   if (const std::string err = validate(o, path); !err.empty()) throw std::invalid_argument(err);
   const double ts = o.sample_time_s;
   const auto n = static_cast<std::size_t>(sample_count(trial_duration(o, path), ts));
@@ -239,7 +248,9 @@ GantryRun run_gantry_trials(const GantryParameters& p, const Trajectory& path, c
     for (std::size_t k = 0; k <= n; ++k) {
       const double t = static_cast<double>(k) * ts;
       if (monitored && k % stride == 0 && k > 0) {
-        if (samples_done) samples_done->fetch_add(static_cast<std::int64_t>(k - reported), std::memory_order_relaxed);
+        if (samples_done)
+          samples_done->fetch_add(static_cast<std::int64_t>(k - reported),
+                                  std::memory_order_relaxed);
         reported = k;
         if (cancel && cancel->load(std::memory_order_relaxed)) {
           run.interrupted = true;
@@ -313,7 +324,9 @@ GantryRun run_gantry_trials(const GantryParameters& p, const Trajectory& path, c
       m.final_gamma[c] = gamma[c];
     }
     m.rms_contour_error_m = std::sqrt(sum_contour2 / static_cast<double>(std::max<std::size_t>(samples, 1)));
-    if (samples_done) samples_done->fetch_add(static_cast<std::int64_t>(samples - reported), std::memory_order_relaxed);
+    if (samples_done)
+      samples_done->fetch_add(static_cast<std::int64_t>(samples - reported),
+                              std::memory_order_relaxed);
     if (run.interrupted) break;
     run.trials.push_back(m);
     if (!m.finite) break;

@@ -58,7 +58,8 @@ GantryParameters load_gantry_parameters(const std::string& path) {
 }
 
 SizeCheck check_gantry_scenario_size(const GantryScenario& s) {
-  return check_trials_size(s.options, *s.trajectory, static_cast<int>(s.controllers.size()), omp_get_max_threads());
+  return check_trials_size(s.options, *s.trajectory, static_cast<int>(s.controllers.size()),
+                           omp_get_max_threads());
 }
 
 GantryScenario load_gantry_scenario(const std::string& path) {
@@ -132,7 +133,8 @@ GantryScenario load_gantry_scenario(const std::string& path) {
   if (const SizeCheck size = check_gantry_scenario_size(s); !size.ok()) {
     throw_size_error(size, doc, path, o.log_every);
   }
-  if (const std::string err = validate(o, *s.trajectory); !err.empty()) throw InputError(path, "", "", err);
+  if (const std::string err = validate(o, *s.trajectory); !err.empty())
+    throw InputError(path, "", "", err);
   return s;
 }
 

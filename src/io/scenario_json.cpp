@@ -202,27 +202,32 @@ int read_count(JsonReader& r, const std::string& key, int fallback) {
   return static_cast<int>(value);
 }
 
-void throw_size_error(const SizeCheck& check, const nlohmann::json& document, const std::string& file,
-                      int log_every) {
+void throw_size_error(const SizeCheck& check, const nlohmann::json& document,
+                      const std::string& file, int log_every) {
   if (check.rule == SizeRule::kMemory && check.log_is_the_cause) {
     throw InputError(file, "--log-every", std::to_string(log_every), check.message);
   }
   std::string pointer = "/sample_time_s";
-  if (check.rule == SizeRule::kSteps && (document.contains("substeps") || document.contains("trials"))) {
+  if (check.rule == SizeRule::kSteps &&
+      (document.contains("substeps") || document.contains("trials"))) {
     pointer = document.contains("substeps") ? "/substeps" : "/trials";
   } else if (check.rule != SizeRule::kSampleTime) {
     const nlohmann::json* trajectory =
-        document.contains("trajectory") && document["trajectory"].is_object() ? &document["trajectory"] : nullptr;
+        document.contains("trajectory") && document["trajectory"].is_object()
+            ? &document["trajectory"]
+            : nullptr;
     if (document.contains("duration_s")) {
       pointer = "/duration_s";
     } else if (trajectory && trajectory->contains("duration_s")) {
       pointer = "/trajectory/duration_s";
-    } else if (trajectory && trajectory->contains("period_s") && trajectory->value("kind", "") == "butterfly") {
+    } else if (trajectory && trajectory->contains("period_s") &&
+               trajectory->value("kind", "") == "butterfly") {
       pointer = "/trajectory/period_s";
     }
   }
   const nlohmann::json::json_pointer at(pointer);
-  throw InputError(file, pointer, document.contains(at) ? describe(document[at]) : std::string(), check.message);
+  throw InputError(file, pointer, document.contains(at) ? describe(document[at]) : std::string(),
+                   check.message);
 }
 
 namespace {

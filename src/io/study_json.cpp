@@ -193,6 +193,22 @@ Study parse_study(const nlohmann::json& root, const StudySource& source) {
     digit_of[f] = digit_size.size();
     digit_size.push_back(entries[f].size());
   }
+  // Every job is parsed and kept (scenario and document) before the batch starts, and job
+  // indices are ints: refuse a cross product beyond kMaxStudyJobs before expanding it (the
+  // product is formed in doubles, so it cannot overflow).
+  double crossed = 1.0;
+  for (std::size_t n : digit_size) crossed *= static_cast<double>(n);
+  if (crossed > static_cast<double>(kMaxStudyJobs)) {
+    std::size_t largest = 0;
+    for (std::size_t f = 1; f < kFactors.size(); ++f) {
+      if (entries[f].size() > entries[largest].size()) largest = f;
+    }
+    throw InputError(
+        path, fmt::format("{}/{}", prefix, kFactors[largest]), "",
+        fmt::format("the factors cross into {:.4g} jobs, more than {} (each is read and kept "
+                    "before the batch starts): pair or exclude factors, or split the study",
+                    crossed, kMaxStudyJobs));
+  }
   std::size_t total = 1;
   for (std::size_t n : digit_size) total *= n;
   const std::string& base_dir = source.base_dir;

@@ -11,6 +11,10 @@
 
 namespace feedtune {
 
+/// The most jobs a study's factors may cross into (before exclusions): every job is read and
+/// kept, scenario and document (a few KB each), before the batch starts.
+inline constexpr std::size_t kMaxStudyJobs = 1'000'000;
+
 struct Study {
   std::string name;
   std::string source_file;

@@ -17,7 +17,10 @@ ErrorStats stats(double sum_abs, double sum_sq, double max_abs, std::int64_t sam
 MetricsRecorder::MetricsRecorder(const MetricsOptions& options, const Trajectory& path, int axes,
                                  std::int64_t max_samples, double sample_time,
                                  std::vector<std::string> signal_names)
-    : options_(options), path_(path), axes_(axes), sample_time_(sample_time),
+    : options_(options),
+      path_(path),
+      axes_(axes),
+      sample_time_(sample_time),
       signal_names_(std::move(signal_names)) {
   const auto n = static_cast<std::size_t>(axes);
   abs_error_.reserve(static_cast<std::size_t>(max_samples) * n);
@@ -129,9 +132,9 @@ RunMetrics MetricsRecorder::finish(double duration) {
     const auto a = static_cast<std::size_t>(i);
     AxisMetrics& am = m.axes[a];
     am.tracking = stats(sum_abs_[a], sum_sq_[a], max_abs_[a], samples_);
-    am.convergence_time_s = convergence_time(times_, abs_error_, n_axes, a,
-                                             options_.convergence_band_factor,
-                                             options_.steady_state_fraction, &am.convergence_band_m);
+    am.convergence_time_s =
+        convergence_time(times_, abs_error_, n_axes, a, options_.convergence_band_factor,
+                         options_.steady_state_fraction, &am.convergence_band_m);
     am.control_total_variation_n = tv_[a];
     am.control_hf_energy_n2s = hf_[a];
     am.peak_force_n = peak_[a];

@@ -89,7 +89,8 @@ class MetricsRecorder {
  public:
   /// Reserves buffers for `max_samples` samples of `axes` axes.
   MetricsRecorder(const MetricsOptions& options, const Trajectory& path, int axes,
-                  std::int64_t max_samples, double sample_time, std::vector<std::string> signal_names);
+                  std::int64_t max_samples, double sample_time,
+                  std::vector<std::string> signal_names);
 
   /// Tracking and contour error at a sample instant. Returns the exact signed contour
   /// error [m] (0 when contour is off).

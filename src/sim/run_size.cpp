@@ -65,9 +65,10 @@ SizeCheck check_size(const SizeEstimate& e) {
         "than the bound of {} (memory_limit_gib {:.4g}): {}, or raise memory_limit_gib",
         e.samples, e.duration_s, e.sample_time_s, human_bytes(e.bytes), e.breakdown,
         human_bytes(e.memory_limit_bytes), e.memory_limit_bytes / kBytesPerGib,
-        c.log_is_the_cause ? "log fewer samples (a larger --log-every) or none"
-                           : e.log_bytes > 0.0 ? "shorten the duration, raise sample_time_s or log fewer samples (a larger --log-every)"
-                                               : "shorten the duration or raise sample_time_s");
+        c.log_is_the_cause  ? "log fewer samples (a larger --log-every) or none"
+        : e.log_bytes > 0.0 ? "shorten the duration, raise sample_time_s or log fewer samples (a "
+                              "larger --log-every)"
+                            : "shorten the duration or raise sample_time_s");
   }
   return c;
 }

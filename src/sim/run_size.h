@@ -67,13 +67,13 @@ struct SizeCheck {
 struct SizeEstimate {
   double duration_s = 0.0;
   double sample_time_s = 0.0;
-  double samples = 0.0;           ///< round(duration / Ts), as a double (no overflow)
-  double steps = 0.0;             ///< integration steps of the run (see kMaxSteps)
-  std::string steps_detail;       ///< how `steps` is made ("samples x substeps 4")
-  double bytes = 0.0;             ///< everything kept at once [bytes]
-  double log_bytes = 0.0;         ///< the part of `bytes` due to logs [bytes]
+  double samples = 0.0;      ///< round(duration / Ts), as a double (no overflow)
+  double steps = 0.0;        ///< integration steps of the run (see kMaxSteps)
+  std::string steps_detail;  ///< how `steps` is made ("samples x substeps 4")
+  double bytes = 0.0;        ///< everything kept at once [bytes]
+  double log_bytes = 0.0;    ///< the part of `bytes` due to logs [bytes]
   double memory_limit_bytes = kDefaultMemoryLimitBytes;
-  std::string breakdown;          ///< what `bytes` counts, for the message
+  std::string breakdown;  ///< what `bytes` counts, for the message
 };
 
 /// The sample time rule alone (kMinSampleTime), for a reader that checks it where it reads it.

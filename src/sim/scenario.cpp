@@ -25,7 +25,8 @@ SizeCheck check_scenario_size(const Scenario& scenario) {
   double metrics = 0.0, logs = 0.0, largest_log_values = 0.0;
   RunFootprint any;
   for (const ScenarioController& c : scenario.controllers) {
-    const RunFootprint f = run_footprint(o, path, axes, static_cast<int>(c.controller->signal_names().size()));
+    const RunFootprint f =
+        run_footprint(o, path, axes, static_cast<int>(c.controller->signal_names().size()));
     metrics = std::max(metrics, f.metrics_bytes);
     logs += f.log_bytes();
     largest_log_values = std::max(largest_log_values, f.log_rows * f.log_columns);
@@ -52,7 +53,8 @@ SizeCheck check_scenario_size(const Scenario& scenario) {
 std::int64_t scenario_samples(const Scenario& scenario) {
   const SimulationOptions& o = scenario.options;
   const double duration = o.duration_s > 0.0 ? o.duration_s : scenario.trajectory->duration();
-  return (sample_count(duration, o.sample_time_s) + 1) * static_cast<std::int64_t>(scenario.controllers.size());
+  return (sample_count(duration, o.sample_time_s) + 1) *
+         static_cast<std::int64_t>(scenario.controllers.size());
 }
 
 }  // namespace feedtune

@@ -75,9 +75,11 @@ SizeCheck check_run_size(const SimulationOptions& o, const Trajectory& trajector
   e.bytes = f.bytes();
   e.log_bytes = f.log_bytes();
   e.memory_limit_bytes = o.memory_limit_bytes;
-  e.breakdown = fmt::format("metrics {} per sample", human_bytes(f.metrics_bytes / (f.samples + 1.0)));
+  e.breakdown =
+      fmt::format("metrics {} per sample", human_bytes(f.metrics_bytes / (f.samples + 1.0)));
   if (f.log_rows > 0.0) {
-    e.breakdown += fmt::format(", log {:.4g} rows x {:.0f} columns x 8 bytes", f.log_rows, f.log_columns);
+    e.breakdown +=
+        fmt::format(", log {:.4g} rows x {:.0f} columns x 8 bytes", f.log_rows, f.log_columns);
   }
   return check_size(e);
 }
@@ -94,11 +96,13 @@ std::string validate(const SimulationOptions& o, const FeedDrive& truth,
     return fmt::format("memory limit {} bytes must be > 0", o.memory_limit_bytes);
   }
   const int signals = static_cast<int>(controller.signal_names().size());
-  if (const SizeCheck size = check_run_size(o, trajectory, run_footprint(o, trajectory, truth.axis_count(), signals));
+  if (const SizeCheck size =
+          check_run_size(o, trajectory, run_footprint(o, trajectory, truth.axis_count(), signals));
       !size.ok()) {
     return size.message;
   }
-  if (sample_count(run_duration(o, trajectory), o.sample_time_s) < 1) return "the run is shorter than one sample";
+  if (sample_count(run_duration(o, trajectory), o.sample_time_s) < 1)
+    return "the run is shorter than one sample";
   if (std::abs(controller.sample_time() - o.sample_time_s) > 1e-15) {
     return fmt::format("controller sample time {} s differs from the simulation's {} s",
                        controller.sample_time(), o.sample_time_s);
@@ -363,7 +367,8 @@ SimulationSummary simulate(const FeedDrive& truth, const DisturbanceSet& disturb
     }
   }
 
-  if (samples_done) samples_done->fetch_add(std::min(k + 1, n + 1) - reported, std::memory_order_relaxed);
+  if (samples_done)
+    samples_done->fetch_add(std::min(k + 1, n + 1) - reported, std::memory_order_relaxed);
   summary.end_time_s = static_cast<double>(std::min(k, n)) * ts;
   summary.metrics = recorder.finish(summary.end_time_s);
   for (int i = 0; i < axes; ++i) {

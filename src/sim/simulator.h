@@ -92,10 +92,10 @@ struct SimulationSummary {
 /// What a run of simulate() keeps in proportion to its length: the buffers it reserves
 /// before the first sample (MetricsRecorder's per-sample errors and times, the log).
 struct RunFootprint {
-  double samples = 0.0;          ///< sample intervals round(duration / Ts), as a double
-  double metrics_bytes = 0.0;    ///< (samples + 1) x (axes + 1 + contour) x 8 [bytes]
-  double log_rows = 0.0;         ///< samples / log_every + 2 (0 without a log)
-  double log_columns = 0.0;      ///< t, 5 per axis, contour error, signals per axis
+  double samples = 0.0;        ///< sample intervals round(duration / Ts), as a double
+  double metrics_bytes = 0.0;  ///< (samples + 1) x (axes + 1 + contour) x 8 [bytes]
+  double log_rows = 0.0;       ///< samples / log_every + 2 (0 without a log)
+  double log_columns = 0.0;    ///< t, 5 per axis, contour error, signals per axis
   double log_bytes() const { return log_rows * log_columns * kBytesPerValue; }
   double bytes() const { return metrics_bytes + log_bytes(); }
 };
