@@ -1,11 +1,13 @@
 // feedtune command-line program.
 //
 // Exit codes: 0 success (a run that diverged is still a result), 2 bad input or usage,
-// 1 any other failure (I/O, internal error).
+// 3 an identification whose fit failed (results written with their status, no plant block),
+// 130 interrupted (partial results and checkpoint kept), 1 any other failure (I/O, internal).
 
 #include "cli/command_support.h"
 #include "cli/identify_command.h"
 #include "cli/identify_gantry_command.h"
+#include "cli/progress.h"
 #include "cli/tune_command.h"
 #include "controller/registry.h"
 #include "core/input_error.h"
@@ -39,31 +41,6 @@ constexpr int kExitInterrupted = 130;  // 128 + SIGINT, the shell convention
 
 std::atomic<bool> g_interrupted{false};
 extern "C" void on_sigint(int) { g_interrupted = true; }
-
-/// Progress on stderr: jobs done / total, rate and time left, rewritten in place.
-class ProgressLine {
- public:
-  ProgressLine(int total, bool enabled)
-      : total_(total), enabled_(enabled), start_(std::chrono::steady_clock::now()) {}
-  void update(int done) {
-    if (!enabled_) return;
-    const double elapsed =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
-    const double rate = elapsed > 0.0 ? done / elapsed : 0.0;
-    const double left = rate > 0.0 ? (total_ - done) / rate : 0.0;
-    fmt::print(stderr, "\r[{:>{}}/{}] {:.2f} jobs/s, {:.0f} s left   ", done,
-               std::to_string(total_).size(), total_, rate, left);
-    std::fflush(stderr);
-  }
-  void finish() {
-    if (enabled_) fmt::print(stderr, "\n");
-  }
-
- private:
-  int total_;
-  bool enabled_;
-  std::chrono::steady_clock::time_point start_;
-};
 
 void print_summary(const Scenario& scenario, const std::vector<ScenarioRun>& runs) {
   fmt::print("scenario {} ({}, {} s at Ts = {} s)\n", scenario.name, scenario.trajectory->name(),
@@ -103,7 +80,7 @@ std::filesystem::path results_folder(const OutputFiles& out) {
 struct SimulateArguments {
   std::string scenario, output, log;
   int log_every = 1;
-  bool quiet = false, force = false;
+  bool quiet = false, force = false, progress = false;
 };
 
 int run_simulate(const SimulateArguments& args) {
@@ -116,8 +93,29 @@ int run_simulate(const SimulateArguments& args) {
         args.log.empty() ? "" : log_path_for(args.log, c.name, scenario.controllers.size() > 1));
     if (!args.log.empty()) out.claim(log_files.back(), "--log");
   }
-  if (!args.log.empty()) scenario.options.log_every = args.log_every;
-  const std::vector<ScenarioRun> runs = run_scenario(scenario);
+  if (!args.log.empty()) {
+    scenario.options.log_every = args.log_every;
+    // The file passed without a log; with it, only the log can be too large.
+    if (const SizeCheck size = check_scenario_size(scenario); !size.ok()) {
+      throw_size_error(size, nlohmann::json::object(), args.scenario, args.log_every);
+    }
+  }
+  // Ctrl-C stops the run between samples; nothing is written then (exit 130).
+  std::atomic<std::int64_t> samples_done{0};
+  const bool progress = !args.quiet && (args.progress || isatty(STDERR_FILENO));
+  scenario.options.monitor.cancel = &g_interrupted;
+  if (progress) scenario.options.monitor.samples_done = &samples_done;
+  std::vector<ScenarioRun> runs;
+  {
+    std::signal(SIGINT, on_sigint);
+    ProgressTicker ticker(samples_done, scenario_samples(scenario), "samples", progress);
+    runs = run_scenario(scenario);
+    std::signal(SIGINT, SIG_DFL);
+  }
+  if (!runs.empty() && runs.back().summary.interrupted) {
+    fmt::print(stderr, "interrupted: nothing written\n");
+    return kExitInterrupted;
+  }
   nlohmann::ordered_json results = simulation_results_json(scenario, runs, command_context(out));
   if (!args.log.empty()) {
     // Logs first, so a results file never names a log that is not there yet. Each run's
@@ -146,6 +144,7 @@ struct BatchArguments {
 
 int run_batch_command(const BatchArguments& args) {
   const Study study = load_study(args.study);
+  check_batch_memory(study.jobs, args.jobs, args.study);
   OutputFiles out("batch", {args.study}, args.force);
   const std::string default_path = default_results_path(study.name, "batch");
   out.claim_results(args.output, default_path);
@@ -211,7 +210,7 @@ int run_batch_command(const BatchArguments& args) {
 struct TrialsArguments {
   std::string scenario, output, log;
   int log_every = 1, log_trial = 0;
-  bool quiet = false, force = false;
+  bool quiet = false, force = false, progress = false;
 };
 
 int run_trials_command(const TrialsArguments& args) {
@@ -232,13 +231,35 @@ int run_trials_command(const TrialsArguments& args) {
       throw InputError("command line", "--log-trial", std::to_string(args.log_trial),
                        fmt::format("the scenario runs {} trials", s.options.trials));
     }
+    // The file passed without a log; with it, only the log can be too large.
+    if (const SizeCheck size = check_gantry_scenario_size(s); !size.ok()) {
+      throw_size_error(size, nlohmann::json::object(), args.scenario, args.log_every);
+    }
   }
+  // Ctrl-C stops the trials between samples; nothing is written then (exit 130).
+  std::atomic<std::int64_t> samples_done{0};
+  const bool progress = !quiet && (args.progress || isatty(STDERR_FILENO));
+  s.options.monitor.cancel = &g_interrupted;
+  if (progress) s.options.monitor.samples_done = &samples_done;
   std::vector<GantryRun> runs(s.controllers.size());
-  // Controllers are independent: one per thread.
+  {
+    const auto controllers = static_cast<std::int64_t>(s.controllers.size());
+    std::signal(SIGINT, on_sigint);
+    ProgressTicker ticker(samples_done, gantry_run_samples(s.options, *s.trajectory) * controllers,
+                          "samples", progress);
+    // Controllers are independent: one per thread.
 #pragma omp parallel for schedule(dynamic, 1)
-  for (std::size_t i = 0; i < s.controllers.size(); ++i) {
-    runs[i] = run_gantry_trials(s.plant, *s.trajectory, s.controllers[i].name,
-                                s.controllers[i].type, s.controllers[i].gains, s.options);
+    for (std::size_t i = 0; i < s.controllers.size(); ++i) {
+      runs[i] = run_gantry_trials(s.plant, *s.trajectory, s.controllers[i].name,
+                                  s.controllers[i].type, s.controllers[i].gains, s.options);
+    }
+    std::signal(SIGINT, SIG_DFL);
+  }
+  for (const GantryRun& run : runs) {
+    if (run.interrupted) {
+      fmt::print(stderr, "interrupted: nothing written\n");
+      return kExitInterrupted;
+    }
   }
   nlohmann::ordered_json results = gantry_results_json(s, runs, command_context(out));
   if (!args.log.empty()) {
@@ -312,6 +333,8 @@ int main(int argc, char** argv) {
       ->check(at_least_one());
   add_force_flag(simulate, sim_args.force);
   simulate->add_flag("-q,--quiet", sim_args.quiet, "Print nothing on success");
+  simulate->add_flag("--progress", sim_args.progress,
+                     "Show progress even when stderr is not a terminal");
 
   BatchArguments batch_args;
   CLI::App* batch =
@@ -344,6 +367,8 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0, std::numeric_limits<int>::max()));
   add_force_flag(trials, trials_args.force);
   trials->add_flag("-q,--quiet", trials_args.quiet, "Print nothing on success");
+  trials->add_flag("--progress", trials_args.progress,
+                   "Show progress even when stderr is not a terminal");
 
   IdentifyArguments identify_args;
   CLI::App* identify = register_identify(app, identify_args);
