@@ -12,6 +12,22 @@ endif()
 option(FEEDTUNE_WERROR "Treat warnings as errors (CI turns this on)" OFF)
 option(FEEDTUNE_SANITIZE "Build with address and undefined-behaviour sanitizers" OFF)
 option(FEEDTUNE_BENCHMARKS "Build the Google Benchmark programs" OFF)
+option(FEEDTUNE_FUZZ "Build the libFuzzer targets of tests/fuzz under ASan+UBSan (clang only)" OFF)
+option(FEEDTUNE_TSAN "Build with ThreadSanitizer (clang with libomp: libgomp is not instrumented)" OFF)
+
+if(FEEDTUNE_FUZZ AND NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  message(FATAL_ERROR "FEEDTUNE_FUZZ needs clang (libFuzzer), not ${CMAKE_CXX_COMPILER_ID}: "
+    "configure a fresh build folder with -DCMAKE_CXX_COMPILER=clang++ (scripts/fuzz.sh does)")
+endif()
+if(FEEDTUNE_TSAN AND NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  message(FATAL_ERROR "FEEDTUNE_TSAN needs clang with libomp (GCC's libgomp is not instrumented "
+    "and gives false reports), not ${CMAKE_CXX_COMPILER_ID}: configure a fresh build folder with "
+    "-DCMAKE_CXX_COMPILER=clang++ (scripts/tsan.sh does)")
+endif()
+if(FEEDTUNE_TSAN AND (FEEDTUNE_SANITIZE OR FEEDTUNE_FUZZ))
+  message(FATAL_ERROR "FEEDTUNE_TSAN cannot be combined with FEEDTUNE_SANITIZE or FEEDTUNE_FUZZ "
+    "(ThreadSanitizer excludes AddressSanitizer): use separate build folders")
+endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.10 REQUIRED)
@@ -32,6 +48,16 @@ target_compile_options(feedtune_options INTERFACE ${FEEDTUNE_WARNINGS})
 if(FEEDTUNE_SANITIZE)
   target_compile_options(feedtune_options INTERFACE -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
   target_link_options(feedtune_options INTERFACE -fsanitize=address,undefined)
+endif()
+if(FEEDTUNE_FUZZ)
+  # Coverage instrumentation for libFuzzer in every object; only the fuzz targets link its main.
+  target_compile_options(feedtune_options INTERFACE -fsanitize=fuzzer-no-link,address,undefined
+    -fno-sanitize-recover=all -fno-omit-frame-pointer -g)
+  target_link_options(feedtune_options INTERFACE -fsanitize=address,undefined)
+endif()
+if(FEEDTUNE_TSAN)
+  target_compile_options(feedtune_options INTERFACE -fsanitize=thread -fno-omit-frame-pointer -g)
+  target_link_options(feedtune_options INTERFACE -fsanitize=thread)
 endif()
 
 # Git revision for the results' context block, taken at configure time.
@@ -67,3 +93,6 @@ target_link_libraries(feedtune PRIVATE feedtune_tuner feedtune_core CLI11::CLI11
 
 enable_testing()
 add_subdirectory(tests)
+if(FEEDTUNE_FUZZ)
+  add_subdirectory(tests/fuzz)
+endif()

@@ -1,0 +1,50 @@
+#!/usr/bin/env bash
+# Builds feedtune and its tests with ThreadSanitizer (clang, libomp) in build-tsan/ and runs the
+# tests that run threads: the OpenMP batch engine (batch --jobs 2, the engine's thread-count
+# tests) and the tuner's parallel runs (threads 2, tune --jobs 2, resume after a kill). Exits
+# non-zero when a test fails or ThreadSanitizer reports anything, in the test program or in a
+# feedtune it starts (reports: build-tsan/tsan/). Extra arguments go to the test program, e.g.
+# --gtest_filter=... to run other tests.
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+BUILD="${FEEDTUNE_TSAN_BUILD_DIR:-$ROOT/build-tsan}"
+CLANG="${FEEDTUNE_CLANG:-clang++}"
+
+# The threaded tests; the heavy claims tests (Paper000*, RealisticHardware*) run their threads
+# through the same code and would only add minutes under ThreadSanitizer's slowdown.
+FILTER='BatchTest.ResultsDoNotDependOnThreadCount:BatchTest.ResumeAfterSigkillEqualsUninterruptedRun'
+FILTER+=':CliTest.EveryShippedStudyRuns'
+FILTER+=':TunerJobTest.ThreadCountDoesNotChangeTheResult:TunerResumeTest.*'
+FILTER+=':Tuner.*'
+
+GENERATOR=()
+if command -v ninja >/dev/null 2>&1 && [ ! -f "$BUILD/Makefile" ]; then GENERATOR=(-G Ninja); fi
+cmake -S "$ROOT" -B "$BUILD" "${GENERATOR[@]}" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DCMAKE_CXX_COMPILER="$CLANG" -DFEEDTUNE_TSAN=ON >/dev/null
+cmake --build "$BUILD" -j "${FEEDTUNE_JOBS:-2}" --target feedtune feedtune_tests
+
+# libomp's own synchronisation is not instrumented; Archer, LLVM's OpenMP tool for TSan, tells
+# TSan about it (barriers, critical sections, the end of a parallel region), so that no
+# suppression of the runtime is needed for it.
+ARCHER="$(dirname "$(readlink -f "$(command -v "$CLANG")")")/../lib/libarcher.so"
+if [ ! -f "$ARCHER" ]; then
+  echo "tsan: $ARCHER not found (Debian: libomp-dev)" >&2
+  exit 1
+fi
+REPORTS="$BUILD/tsan"
+rm -rf "$REPORTS"
+mkdir -p "$REPORTS"
+rc=0
+(
+  cd "$BUILD"
+  OMP_TOOL_LIBRARIES="$ARCHER" \
+  TSAN_OPTIONS="suppressions=$ROOT/tests/tsan.supp log_path=$REPORTS/report history_size=4 ${TSAN_OPTIONS:-}" \
+    tests/feedtune_tests --gtest_filter="$FILTER" "$@"
+) || rc=$?
+if compgen -G "$REPORTS/report*" >/dev/null; then
+  echo "tsan: ThreadSanitizer reports:"
+  cat "$REPORTS"/report*
+  rc=1
+fi
+if [ "$rc" -ne 0 ]; then echo "tsan: FAILED"; else echo "tsan: no data race reported"; fi
+exit "$rc"
