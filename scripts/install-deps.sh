@@ -16,6 +16,8 @@ PACKAGES=(
   libbenchmark-dev       # closed-loop cost benchmark
   python3 python3-matplotlib python3-numpy  # reports and plots
   chromium fonts-dejavu-core  # the report test renders the HTML page headless
+  clang libclang-rt-14-dev  # libFuzzer and the sanitizer runtimes (scripts/fuzz.sh, scripts/tsan.sh)
+  libomp-dev             # LLVM's OpenMP runtime and its ThreadSanitizer tool, Archer (scripts/tsan.sh)
 )
 
 missing=()
