@@ -87,10 +87,12 @@ for t in "${TARGETS[@]}"; do
   rc=0
   # -timeout: one input taking seconds is a hang to report; -rss_limit_mb: a reader must not
   # allocate gigabytes for a few kilobytes of input.
+  # The inputs go through files (the readers' own entry): on tmpfs when there is one.
+  TMPDIR="${FEEDTUNE_FUZZ_TMPDIR:-$([ -w /dev/shm ] && echo /dev/shm || echo "${TMPDIR:-/tmp}")}" \
   ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1}" UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1}" \
     "$BUILD/tests/fuzz/$t" "$corpus" "$seeds" "${dict[@]}" "${parallel[@]}" \
     -max_total_time="$SECONDS_PER_TARGET" -timeout=10 -rss_limit_mb=2048 -max_len=65536 \
-    -print_final_stats=1 -artifact_prefix="$artifacts/" >"$log" 2>&1 || rc=$?
+    -print_final_stats=1 -artifact_prefix="$artifacts/" </dev/null >"$log" 2>&1 || rc=$?
   if [ "$WORKERS" -gt 1 ]; then cat fuzz-*.log >>"$log" 2>/dev/null || true; rm -f fuzz-*.log; fi
   execs=$(grep -h 'stat::number_of_executed_units' "$log" | awk '{s += $2} END {print s + 0}')
   found=$(find "$artifacts" -type f -newer "$BUILD/.fuzz-start-$t" | wc -l)

@@ -42,8 +42,9 @@ inline const char* file_name(Reader reader) {
 }
 
 /// Reads `path` as the command that takes such a file does (simulate, batch, tune, trials,
-/// identify). The log is read with the simulator's column layout and `--min-samples 2`, so that
-/// short inputs reach the checks behind the length check (intervals, the dropped last row).
+/// identify). The log is read with the simulator's column layout and `--min-samples 3` (the
+/// smallest the option takes), so that short inputs reach the checks behind the length check
+/// (intervals, the dropped last row).
 /// The gantry file is read both as a trial file and for its `gantry` block. Throws what the
 /// reader throws.
 inline void read_as(Reader reader, const std::string& path) {
@@ -67,7 +68,7 @@ inline void read_as(Reader reader, const std::string& path) {
       return;
     case Reader::kLogCsv: {
       LogFormat format;
-      format.minimum_samples = 2;
+      format.minimum_samples = 3;
       (void)read_motion_log(path, format);
       return;
     }

@@ -34,6 +34,13 @@ inline const std::filesystem::path& scratch_folder() {
     std::filesystem::copy_file(
         std::filesystem::path(FEEDTUNE_SOURCE_DIR) / "scenarios" / "figure_eight.csv",
         p / "figure_eight.csv", std::filesystem::copy_options::overwrite_existing, ignored);
+    // Removed at a normal exit (a crash leaves it, with the input, for inspection). The path
+    // outlives static destruction: the handler runs after `folder` is destroyed.
+    static const std::filesystem::path* const kept = new std::filesystem::path(p);
+    std::atexit([] {
+      std::error_code ignored;
+      std::filesystem::remove_all(*kept, ignored);
+    });
     return p;
   }();
   return folder;
