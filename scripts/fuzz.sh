@@ -8,6 +8,8 @@
 # (the input is then in build-fuzz/artifacts/TARGET/).
 # FEEDTUNE_BINARY: a feedtune binary for the seed log (default: build it in build-fuzz/).
 # FEEDTUNE_FUZZ_WORKERS: parallel fuzzing processes per target (default 1).
+# FEEDTUNE_FUZZ_KEEP_GOING=1: go on past a finding (libFuzzer's fork mode, one child at a time),
+# for long local runs while a known finding is open; every finding still fails the script.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 BUILD="${FEEDTUNE_FUZZ_BUILD_DIR:-$ROOT/build-fuzz}"
@@ -84,6 +86,9 @@ for t in "${TARGETS[@]}"; do
   echo "== $t: ${SECONDS_PER_TARGET} s"
   parallel=()
   if [ "$WORKERS" -gt 1 ]; then parallel=(-jobs="$WORKERS" -workers="$WORKERS"); fi
+  if [ "${FEEDTUNE_FUZZ_KEEP_GOING:-0}" = 1 ]; then
+    parallel=(-fork="$WORKERS" -ignore_crashes=1 -ignore_timeouts=1 -ignore_ooms=1)
+  fi
   rc=0
   # -timeout: one input taking seconds is a hang to report; -rss_limit_mb: a reader must not
   # allocate gigabytes for a few kilobytes of input.
@@ -95,6 +100,10 @@ for t in "${TARGETS[@]}"; do
     -print_final_stats=1 -artifact_prefix="$artifacts/" </dev/null >"$log" 2>&1 || rc=$?
   if [ "$WORKERS" -gt 1 ]; then cat fuzz-*.log >>"$log" 2>/dev/null || true; rm -f fuzz-*.log; fi
   execs=$(grep -h 'stat::number_of_executed_units' "$log" | awk '{s += $2} END {print s + 0}')
+  if [ "${FEEDTUNE_FUZZ_KEEP_GOING:-0}" = 1 ]; then  # fork mode: the last "#N: cov: ..." line
+    execs=$(grep -oE '^#[0-9]+: cov' "$log" | tail -1 | tr -dc '0-9')
+    execs="${execs:-0}"
+  fi
   found=$(find "$artifacts" -type f -newer "$BUILD/.fuzz-start-$t" | wc -l)
   rm -f "$BUILD/.fuzz-start-$t"
   if [ "$rc" -ne 0 ] || [ "$found" -ne 0 ]; then
