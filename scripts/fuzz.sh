@@ -99,10 +99,9 @@ for t in "${TARGETS[@]}"; do
     -max_total_time="$SECONDS_PER_TARGET" -timeout=10 -rss_limit_mb=2048 -max_len=65536 \
     -print_final_stats=1 -artifact_prefix="$artifacts/" </dev/null >"$log" 2>&1 || rc=$?
   if [ "$WORKERS" -gt 1 ]; then cat fuzz-*.log >>"$log" 2>/dev/null || true; rm -f fuzz-*.log; fi
-  execs=$(grep -h 'stat::number_of_executed_units' "$log" | awk '{s += $2} END {print s + 0}')
+  execs=$(awk '/stat::number_of_executed_units/ {s += $2} END {print s + 0}' "$log")
   if [ "${FEEDTUNE_FUZZ_KEEP_GOING:-0}" = 1 ]; then  # fork mode: the last "#N: cov: ..." line
-    execs=$(grep -oE '^#[0-9]+: cov' "$log" | tail -1 | tr -dc '0-9')
-    execs="${execs:-0}"
+    execs=$(awk '/^#[0-9]+: cov/ {n = substr($1, 2) + 0} END {print n + 0}' "$log")
   fi
   found=$(find "$artifacts" -type f -newer "$BUILD/.fuzz-start-$t" | wc -l)
   rm -f "$BUILD/.fuzz-start-$t"

@@ -24,8 +24,9 @@ cmake -S "$ROOT" -B "$BUILD" "${GENERATOR[@]}" -DCMAKE_BUILD_TYPE=RelWithDebInfo
 cmake --build "$BUILD" -j "${FEEDTUNE_JOBS:-2}" --target feedtune feedtune_tests
 
 # libomp's own synchronisation is not instrumented; Archer, LLVM's OpenMP tool for TSan, tells
-# TSan about it (barriers, critical sections, the end of a parallel region), so that no
-# suppression of the runtime is needed for it.
+# TSan about it (barriers, critical sections, the end of a parallel region), and
+# ignore_noninstrumented_modules (as Archer asks) drops the pthread calls libomp and Archer make
+# themselves, whose order TSan cannot see; the project's own accesses stay checked.
 ARCHER="$(dirname "$(readlink -f "$(command -v "$CLANG")")")/../lib/libarcher.so"
 if [ ! -f "$ARCHER" ]; then
   echo "tsan: $ARCHER not found (Debian: libomp-dev)" >&2
@@ -38,7 +39,7 @@ rc=0
 (
   cd "$BUILD"
   OMP_TOOL_LIBRARIES="$ARCHER" \
-  TSAN_OPTIONS="suppressions=$ROOT/tests/tsan.supp log_path=$REPORTS/report history_size=4 ${TSAN_OPTIONS:-}" \
+  TSAN_OPTIONS="suppressions=$ROOT/tests/tsan.supp ignore_noninstrumented_modules=1 log_path=$REPORTS/report history_size=4 ${TSAN_OPTIONS:-}" \
     tests/feedtune_tests --gtest_filter="$FILTER" "$@"
 ) || rc=$?
 if compgen -G "$REPORTS/report*" >/dev/null; then

@@ -73,8 +73,9 @@ TEST(FuzzRegression, EveryFoundInputIsReadOrRefusedWithAnInputError) {
 // (read_json_file, src/io/json_reader.cpp), being rewritten for issue 13; enable once it lands:
 // - pending/scenario/nesting_100000_deep.json: 100,000 nested arrays, SIGSEGV (stack
 //   overflow) instead of an InputError naming the nesting limit;
-// - pending/scenario/number_out_of_range.json: `1e400` escapes as nlohmann's out_of_range
-//   (exit 1, "feedtune: failure: ... number overflow", no file name) instead of an InputError;
+// - pending/scenario/number_out_of_range.json and pending/*/fuzz_number_overflow*.json (found
+//   by every JSON fuzz target): `1e400` escapes as nlohmann's out_of_range (exit 1,
+//   "feedtune: failure: ... number overflow", no file name) instead of an InputError;
 // - pending/tuning_job/scenario_set_is_a_directory.json: a directory as the scenario set file
 //   gives std::bad_alloc (exit 1) instead of an InputError naming the file.
 TEST(FuzzRegression, DISABLED_PendingJsonFileFindingsAreRefusedWithAnInputError) {
