@@ -1,8 +1,9 @@
 // Replays the inputs the fuzzers found (tests/fuzz/regressions/<reader>/, README "Fuzzing")
 // through the same readers, in the normal build: each must be read or refused with an
-// InputError, never crash or throw anything else. Inputs whose fix is pending sit in
-// tests/fuzz/regressions/pending/<reader>/ and are replayed by the DISABLED_ tests below, each
-// naming its finding.
+// InputError, never crash or throw anything else. Among them, the findings fixed in the JSON
+// reader: 100,000 nested arrays (a stack overflow in an error message's dump of the value),
+// numbers beyond a double (`1e400`, found by every JSON target: nlohmann's out_of_range, exit
+// 1, no file named) and a directory as a tuning job's scenario set (std::bad_alloc).
 
 #include "fuzz/fuzz_readers.h"
 
@@ -67,26 +68,6 @@ TEST(FuzzRegression, EveryFoundInputIsReadOrRefusedWithAnInputError) {
   }
   // The folders ship with inputs: an empty replay means the folder moved, not that all is well.
   EXPECT_GT(replayed, 0) << "no inputs under " << kRegressions;
-}
-
-// Findings whose fix belongs to the JSON file reading in front of every JSON reader
-// (read_json_file, src/io/json_reader.cpp), being rewritten for issue 13; enable once it lands:
-// - pending/scenario/nesting_100000_deep.json: 100,000 nested arrays, SIGSEGV (stack
-//   overflow) instead of an InputError naming the nesting limit;
-// - pending/scenario/number_out_of_range.json and pending/*/fuzz_number_overflow*.json (found
-//   by every JSON fuzz target): `1e400` escapes as nlohmann's out_of_range (exit 1,
-//   "feedtune: failure: ... number overflow", no file name) instead of an InputError;
-// - pending/tuning_job/scenario_set_is_a_directory.json: a directory as the scenario set file
-//   gives std::bad_alloc (exit 1) instead of an InputError naming the file.
-TEST(FuzzRegression, DISABLED_PendingJsonFileFindingsAreRefusedWithAnInputError) {
-  int replayed = 0;
-  for (const fuzz::Reader reader : fuzz::kReaders) {
-    for (const fs::path& input : inputs_in(kRegressions / "pending" / fuzz::name(reader))) {
-      expect_read_or_refused(reader, input);
-      ++replayed;
-    }
-  }
-  EXPECT_GT(replayed, 0) << "no inputs under " << kRegressions / "pending";
 }
 
 }  // namespace
