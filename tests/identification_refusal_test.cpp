@@ -206,7 +206,8 @@ TEST_F(IdentificationRefusalTest, APositionJumpIsRefusedWithItsLineAndColumnForB
     const std::string earlier = write("earlier.json", "{\"keep\": true}\n");
     const auto before = snapshot(work_);
     const std::string line = "line " + std::to_string(c.row + 2) + ", column " + c.column;
-    const CommandResult r = run_feedtune("identify " + log + " -o " + earlier);
+    // --force: the earlier file may be replaced, so only the jump refusal keeps it intact.
+    const CommandResult r = run_feedtune("identify " + log + " --force -o " + earlier);
     EXPECT_EQ(r.exit_code, 2) << r.output;
     EXPECT_NE(r.output.find(log + ": " + line), std::string::npos) << r.output;
     EXPECT_NE(r.output.find("position jump"), std::string::npos) << r.output;

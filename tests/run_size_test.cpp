@@ -237,7 +237,7 @@ TEST_F(RunSizeCli, ALogBeyondTheBoundNamesLogEvery) {
       run_here("simulate s.json --log run.csv --log-every 100 -q -o ok.json");
   EXPECT_EQ(r.exit_code, 0) << r.output;
   write("g.json", gantry(R"(, "duration_s": 0.5)", R"("memory_limit_gib": 0.001, )"));
-  expect_refused("trials g.json --log run.csv",
+  expect_refused("trials g.json --log trials_run.csv",
                  {"g.json", "--log-every: got 1", "a larger --log-every"});
 }
 

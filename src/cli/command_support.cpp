@@ -75,9 +75,11 @@ CLI::Validator real_at_least(double minimum, bool strict) {
       [minimum, strict](std::string& text) -> std::string {
         double value = 0.0;
         const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
-        const bool ok = ec == std::errc() && end == text.data() + text.size() && std::isfinite(value) &&
-                        (strict ? value > minimum : value >= minimum);
-        return ok ? std::string() : fmt::format("must be a finite number {} {} (got {})", strict ? ">" : ">=", minimum, text);
+        const bool ok = ec == std::errc() && end == text.data() + text.size() &&
+                        std::isfinite(value) && (strict ? value > minimum : value >= minimum);
+        return ok ? std::string()
+                  : fmt::format("must be a finite number {} {} (got {})",
+                                strict ? ">" : ">=", minimum, text);
       },
       "");
 }

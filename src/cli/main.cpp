@@ -387,7 +387,8 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     if (e.get_exit_code() == 0) return app.exit(e);  // --help, --version
     // Usage errors in the house format, like every other bad input.
-    std::cerr << "feedtune: error: command line: " << e.what() << "\nRun with --help for more information.\n";
+    std::cerr << "feedtune: error: command line: " << e.what()
+              << "\nRun with --help for more information.\n";
     return kExitInputError;
   }
 
