@@ -24,12 +24,7 @@ using feedtune::testing::run_feedtune;
 
 const std::string kSource = FEEDTUNE_SOURCE_DIR;
 
-std::string read_bytes(const std::string& file) {
-  std::ifstream in(file, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+std::string read_bytes(const std::string& file) { return feedtune::testing::file_bytes(file); }
 
 /// `text` with every ',' replaced by `delimiter`, the header names quoted, `eol` line ends and
 /// `prefix` (a byte-order mark) first. The header is the first line not starting with '#'.
@@ -67,14 +62,7 @@ nlohmann::json without_names_and_times(nlohmann::json j) {
   return j;
 }
 
-/// Every file under `dir` with its bytes.
-std::map<std::string, std::string> snapshot(const fs::path& dir) {
-  std::map<std::string, std::string> files;
-  for (const auto& entry : fs::recursive_directory_iterator(dir)) {
-    if (entry.is_regular_file()) files[entry.path().string()] = read_bytes(entry.path().string());
-  }
-  return files;
-}
+using feedtune::testing::snapshot;
 
 class CsvDialectCliTest : public feedtune::testing::ScratchDirTest {
  protected:

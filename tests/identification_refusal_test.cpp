@@ -13,6 +13,7 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+#include <unistd.h>
 
 #include <algorithm>
 
@@ -34,30 +35,13 @@ namespace fs = std::filesystem;
 using testing::CommandResult;
 using testing::run_feedtune;
 
-std::string read_file(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
+std::string read_file(const fs::path& p) { return testing::file_bytes(p); }
 
-/// Every file of a folder with its bytes.
-std::map<std::string, std::string> snapshot(const fs::path& dir) {
-  std::map<std::string, std::string> files;
-  for (const auto& e : fs::directory_iterator(dir)) {
-    if (e.is_regular_file()) files[e.path().filename().string()] = read_file(e.path());
-  }
-  return files;
-}
+using feedtune::testing::snapshot;
 
 /// Runs feedtune with stderr discarded: what it prints on stdout alone.
 std::string stdout_of(const std::string& args) {
-  const std::string command = std::string(FEEDTUNE_BINARY) + " " + args + " 2>/dev/null";
-  std::string out;
-  FILE* pipe = popen(command.c_str(), "r");
-  if (!pipe) return out;
-  char buffer[4096];
-  while (std::fgets(buffer, sizeof buffer, pipe)) out += buffer;
-  pclose(pipe);
-  return out;
+  return feedtune::testing::stdout_of(std::string(FEEDTUNE_BINARY) + " " + args + " 2>/dev/null");
 }
 
 /// A CSV as header and rows of fields.
@@ -102,7 +86,9 @@ Csv parse_csv(const std::string& text) {
 class IdentificationRefusalTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    dir_ = fs::temp_directory_path() / "feedtune_identification_refusal";
+    // One folder per process: CTest runs each test in a process of its own, two at a time,
+    // and a folder shared by name would be wiped by the other's set-up.
+    dir_ = fs::temp_directory_path() / ("feedtune_identification_refusal_" + std::to_string(getpid()));
     fs::remove_all(dir_);
     fs::create_directories(dir_);
     nlohmann::json scenario = testing::read_json(

@@ -53,23 +53,9 @@ const char* kTuneJob = R"({
   "seed": 1
 })";
 
-/// The stdout alone of a shell command.
-std::string stdout_of(const std::string& shell) {
-  std::string out;
-  FILE* pipe = popen(shell.c_str(), "r");
-  if (!pipe) return out;
-  char buffer[4096];
-  while (std::fgets(buffer, sizeof buffer, pipe)) out += buffer;
-  pclose(pipe);
-  return out;
-}
+using feedtune::testing::stdout_of;
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+std::string slurp(const fs::path& p) { return feedtune::testing::file_bytes(p); }
 
 class OutputSafetyTest : public feedtune::testing::ScratchDirTest {
  protected:
@@ -81,13 +67,7 @@ class OutputSafetyTest : public feedtune::testing::ScratchDirTest {
   }
 
   /// Every regular file below the scratch folder with its bytes.
-  std::map<std::string, std::string> snapshot() const {
-    std::map<std::string, std::string> files;
-    for (const auto& e : fs::recursive_directory_iterator(dir_)) {
-      if (e.is_regular_file()) files[fs::relative(e.path(), dir_).string()] = slurp(e.path());
-    }
-    return files;
-  }
+  std::map<std::string, std::string> snapshot() const { return feedtune::testing::snapshot(dir_); }
 
   /// Expects a refusal: exit 2, a message holding every `needle`, and nothing changed.
   void expect_refused(const std::string& args, const std::vector<std::string>& needles) {

@@ -114,16 +114,7 @@ TEST(RunSize, CancelStopsARunAtTheNextCheck) {
 
 // ---- through the binary ----
 
-/// Every file under a folder and its bytes.
-std::map<std::string, std::string> snapshot(const std::filesystem::path& dir) {
-  std::map<std::string, std::string> files;
-  for (const auto& entry : std::filesystem::recursive_directory_iterator(dir)) {
-    if (!entry.is_regular_file()) continue;
-    std::ifstream in(entry.path(), std::ios::binary);
-    files[entry.path().string()] = std::string(std::istreambuf_iterator<char>(in), {});
-  }
-  return files;
-}
+using feedtune::testing::snapshot;
 
 class RunSizeCli : public testing::ScratchDirTest {
  protected:

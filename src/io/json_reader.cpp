@@ -13,6 +13,20 @@ namespace {
 
 constexpr std::size_t kDescribeBudget = 60;  // characters of a value quoted in a message
 
+// One token of a JSON pointer (RFC 6901): '~' and '/' escaped.
+std::string escape_pointer_token(const std::string& key) {
+  std::string out;
+  for (char c : key) {
+    if (c == '~')
+      out += "~0";
+    else if (c == '/')
+      out += "~1";
+    else
+      out += c;
+  }
+  return out;
+}
+
 // Appends a short form of `value` to `out`, stopping once `out` reaches the budget; recursion
 // is bounded by the budget (each level adds a character) and by kMaxJsonDepth.
 void describe_into(const nlohmann::json& value, std::string& out) {
@@ -162,19 +176,6 @@ class InputChecker {
     }
     return p.empty() ? "/" : p;
   }
-  static std::string escape_pointer_token(const std::string& key) {
-    std::string out;
-    for (char c : key) {
-      if (c == '~')
-        out += "~0";
-      else if (c == '/')
-        out += "~1";
-      else
-        out += c;
-    }
-    return out;
-  }
-
   const std::string& text_;
   const std::string& file_;
   std::vector<Frame> frames_;
@@ -198,20 +199,6 @@ nlohmann::json read_json_file(const std::string& path) {
   return parse_json_text(read_text_file(path), path);
 }
 
-namespace {
-std::string escape_pointer_token(const std::string& key) {
-  std::string out;
-  for (char c : key) {
-    if (c == '~')
-      out += "~0";
-    else if (c == '/')
-      out += "~1";
-    else
-      out += c;
-  }
-  return out;
-}
-}  // namespace
 
 JsonReader::JsonReader(const nlohmann::json& value, std::string pointer, std::string file)
     : value_(value), pointer_(std::move(pointer)), file_(std::move(file)) {
