@@ -698,7 +698,9 @@ TEST_F(IdentifyGantryCliTest, WritesTheGantryBlockWhichReproducesTheLogToTheRepo
   EXPECT_NE(no_trial.output.find("--log-trial"), std::string::npos) << no_trial.output;
   EXPECT_FALSE(fs::exists(path("none.csv")));
 
-  r = testing::run_feedtune("identify-gantry " + log + " -o " + out + " --threads 2");
+  // The iteration budget is raised: this test is about the written block, and in some builds
+  // (the sanitizers' -O2) the 0.25 s log's fit needs a few more than the default 30.
+  r = testing::run_feedtune("identify-gantry " + log + " -o " + out + " --threads 2 --max-iterations 100");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("95% interval"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("k_tau1 + k_tau2"), std::string::npos) << r.output;
