@@ -268,6 +268,11 @@ TEST_F(OutputSafetyTest, HostileJsonIsRefusedByEveryReader) {
   s["substeps"] = 4294967297LL;
   write("wrap.json", s);
   expect_refused("simulate wrap.json -q", {"wrap.json", "/substeps", "4294967297"});
+  // A trajectory's own consistency rule (a ramp longer than the circle) names the file.
+  nlohmann::json ramp = nlohmann::json::parse(kScenario);
+  ramp["trajectory"]["ramp_in_s"] = 5.0;
+  write("ramp.json", ramp);
+  expect_refused("simulate ramp.json -q", {"ramp.json", "/trajectory", "ramp_in_s"});
   // A folder or a missing file as input.
   fs::create_directories(dir_ / "folder.json");
   for (const std::string command : {"simulate", "batch", "tune", "trials"}) {

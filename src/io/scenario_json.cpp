@@ -57,7 +57,22 @@ FeedDrive read_plant(JsonReader r) {
 
 }  // namespace
 
+namespace {
+TrajectoryPtr read_trajectory_unchecked(JsonReader& r, const std::string& base_dir);
+}  // namespace
+
 TrajectoryPtr read_trajectory(JsonReader r, const std::string& base_dir) {
+  try {
+    return read_trajectory_unchecked(r, base_dir);
+  } catch (const std::invalid_argument& e) {
+    // A trajectory's own consistency rules (a ramp longer than the run, ...) are input errors
+    // of the file that sets them (found by the study fuzzer: no file was named).
+    throw InputError(r.file(), r.pointer().empty() ? "/" : r.pointer(), "", e.what());
+  }
+}
+
+namespace {
+TrajectoryPtr read_trajectory_unchecked(JsonReader& r, const std::string& base_dir) {
   const std::string kind = r.required_string("kind", {"butterfly", "circle", "heart", "csv"});
   TrajectoryPtr t;
   if (kind == "butterfly") {
@@ -89,6 +104,7 @@ TrajectoryPtr read_trajectory(JsonReader r, const std::string& base_dir) {
   r.finish();
   return t;
 }
+}  // namespace
 
 namespace {
 
@@ -127,7 +143,8 @@ void read_disturbances(const nlohmann::json& list, const std::string& pointer,
       if (f_max < f_min) r.fail("f_max_hz", "must be >= f_min_hz");
       const auto tones = static_cast<int>(r.integer("tones", 64, 1));
       const auto component_seed = static_cast<std::uint64_t>(
-          r.integer("seed", static_cast<long long>(seed + 1000003ULL * (i + 1)), 0, std::numeric_limits<long long>::max()));
+          r.integer("seed", static_cast<long long>(seed + 1000003ULL * (i + 1)), 0,
+                    std::numeric_limits<long long>::max()));
       c = std::make_shared<RandomDisturbance>(rms, f_min, f_max, tones, component_seed);
     } else if (kind == "parameter_mismatch") {
       ParameterMismatch m;
@@ -241,7 +258,8 @@ Scenario parse_scenario(const nlohmann::json& document, const std::string& file,
   s.name = r.file_name("name", std::filesystem::path(file).stem().string());
   s.description = r.string("description", "");
   SimulationOptions& o = s.options;
-  o.seed = static_cast<std::uint64_t>(r.integer("seed", 1, 0, std::numeric_limits<long long>::max()));
+  o.seed =
+      static_cast<std::uint64_t>(r.integer("seed", 1, 0, std::numeric_limits<long long>::max()));
   o.sample_time_s = r.number("sample_time_s", o.sample_time_s, NumberRule::kPositive);
   if (const SizeCheck c = check_sample_time(o.sample_time_s); !c.ok()) {
     r.fail("sample_time_s", c.message);
