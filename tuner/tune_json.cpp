@@ -58,231 +58,234 @@ nlohmann::ordered_json all_gains_json(const GainVector& g) {
 }  // namespace
 
 TuningJob load_tuning_job(const std::string& path) {
-  const std::string text = read_text_file(path, "the tuning job");
-  const nlohmann::json root = parse_json_text(text, path);
-  const std::string base_dir = [&] {
-    const std::string d = std::filesystem::path(path).parent_path().string();
-    return d.empty() ? std::string(".") : d;
-  }();
-  JsonReader r(root, "", path);
-  TuningJob job;
-  job.source_file = path;
-  job.fingerprint = fingerprint(text);
-  job.name = r.file_name("name", std::filesystem::path(path).stem().string());
-  job.description = r.string("description", "");
+  return as_input_error(path, [&]() -> TuningJob {
+    const std::string text = read_text_file(path, "the tuning job");
+    const nlohmann::json root = parse_json_text(text, path);
+    const std::string base_dir = [&] {
+      const std::string d = std::filesystem::path(path).parent_path().string();
+      return d.empty() ? std::string(".") : d;
+    }();
+    JsonReader r(root, "", path);
+    TuningJob job;
+    job.source_file = path;
+    job.fingerprint = fingerprint(text);
+    job.name = r.file_name("name", std::filesystem::path(path).stem().string());
+    job.description = r.string("description", "");
 
-  // Controller and its reference gains.
-  JsonReader controller = r.object("controller");
-  job.controller_type = controller.required_string("type", controller_types());
-  const nlohmann::json* fixed = nullptr;
-  if (controller.has("gains")) {
-    controller.object("gains");
-    fixed = &controller.value().at("gains");
-  }
-  job.reference_gains = GainVector(controller_gain_specs(job.controller_type));
-  apply_gains(job.reference_gains, fixed, controller.pointer("gains"), path);
-  controller.finish();
-
-  // Free gains: names, or objects narrowing bounds / changing the scale.
-  const nlohmann::json& free = r.array("free_gains");
-  if (free.empty()) r.fail("free_gains", "expected at least one gain to tune");
-  std::vector<GainSpec> specs;
-  for (std::size_t i = 0; i < free.size(); ++i) {
-    const std::string p = fmt::format("/free_gains/{}", i);
-    std::string name;
-    const nlohmann::json* entry = &free[i];
-    if (entry->is_string()) {
-      name = entry->get<std::string>();
-    } else if (!entry->is_object()) {
-      throw InputError(path, p, describe(*entry),
-                       "expected a gain name or {\"name\", \"lower\", \"upper\", \"scale\"}");
+    // Controller and its reference gains.
+    JsonReader controller = r.object("controller");
+    job.controller_type = controller.required_string("type", controller_types());
+    const nlohmann::json* fixed = nullptr;
+    if (controller.has("gains")) {
+      controller.object("gains");
+      fixed = &controller.value().at("gains");
     }
-    const int index =
-        job.reference_gains.index(entry->is_string() ? name : entry->value("name", std::string()));
-    std::vector<std::string> names;
-    for (const GainSpec& s : job.reference_gains.specs()) names.push_back(s.name);
-    GainSpec spec;
-    if (entry->is_string()) {
-      if (index < 0)
+    job.reference_gains = GainVector(controller_gain_specs(job.controller_type));
+    apply_gains(job.reference_gains, fixed, controller.pointer("gains"), path);
+    controller.finish();
+
+    // Free gains: names, or objects narrowing bounds / changing the scale.
+    const nlohmann::json& free = r.array("free_gains");
+    if (free.empty()) r.fail("free_gains", "expected at least one gain to tune");
+    std::vector<GainSpec> specs;
+    for (std::size_t i = 0; i < free.size(); ++i) {
+      const std::string p = fmt::format("/free_gains/{}", i);
+      std::string name;
+      const nlohmann::json* entry = &free[i];
+      if (entry->is_string()) {
+        name = entry->get<std::string>();
+      } else if (!entry->is_object()) {
+        throw InputError(path, p, describe(*entry),
+                         "expected a gain name or {\"name\", \"lower\", \"upper\", \"scale\"}");
+      }
+      const int index = job.reference_gains.index(
+          entry->is_string() ? name : entry->value("name", std::string()));
+      std::vector<std::string> names;
+      for (const GainSpec& s : job.reference_gains.specs()) names.push_back(s.name);
+      GainSpec spec;
+      if (entry->is_string()) {
+        if (index < 0)
+          throw InputError(path, p, describe(*entry),
+                           fmt::format("expected a gain of {}: {}", job.controller_type,
+                                       fmt::join(names, ", ")));
+        spec = job.reference_gains.specs()[static_cast<std::size_t>(index)];
+      } else {
+        JsonReader g(*entry, p, path);
+        name = g.required_string("name", names);
+        spec = job.reference_gains.specs()[static_cast<std::size_t>(index)];
+        spec.lower = g.number("lower", spec.lower);
+        spec.upper = g.number("upper", spec.upper);
+        spec.scale = read_scale(g, spec.scale);
+        const GainSpec& own = job.reference_gains.specs()[static_cast<std::size_t>(index)];
+        if (spec.lower < own.lower || spec.upper > own.upper || spec.lower >= spec.upper) {
+          g.fail("lower",
+                 fmt::format("expected {} <= lower < upper <= {} (the gain's admissible range)",
+                             own.lower, own.upper));
+        }
+        if (spec.scale == GainScale::kLog && spec.lower <= 0.0)
+          g.fail("scale", "a log scale needs lower > 0");
+        g.finish();
+      }
+      for (const GainSpec& other : specs) {
+        if (other.name == spec.name)
+          throw InputError(path, p, describe(*entry), "each gain may be listed once");
+      }
+      // The search starts at the reference value, clamped into the searched range.
+      spec.default_value = std::clamp(job.reference_gains.value(index), spec.lower, spec.upper);
+      specs.push_back(spec);
+    }
+    job.free_gains = GainVector(specs);
+
+    // Objectives (two), constraints.
+    const std::vector<std::pair<const char*, bool>> default_objectives = {
+        {"rms_contour_error_um", true}, {"energy_net_j", false}};
+    if (r.has("objectives")) {
+      const nlohmann::json& list = r.array("objectives");
+      if (list.size() != 2)
+        r.fail("objectives", "expected exactly two objectives (the front is two-dimensional)");
+      for (std::size_t k = 0; k < 2; ++k) {
+        JsonReader o(list[k], fmt::format("/objectives/{}", k), path);
+        read_metric(o, job.objectives[k], "mean");
+        job.objectives[k].log_scale = o.string("scale", "linear", {"linear", "log"}) == "log";
+        o.finish();
+      }
+      // The same objective twice has no trade-off to show: its front is one point.
+      if (job.objectives[0].metric == job.objectives[1].metric &&
+          to_string(job.objectives[0].how) == to_string(job.objectives[1].how)) {
         throw InputError(
-            path, p, describe(*entry),
-            fmt::format("expected a gain of {}: {}", job.controller_type, fmt::join(names, ", ")));
-      spec = job.reference_gains.specs()[static_cast<std::size_t>(index)];
+            path, "/objectives/1", to_string(job.objectives[1].metric),
+            "the same objective twice (metric and aggregation): the two objectives must differ");
+      }
     } else {
-      JsonReader g(*entry, p, path);
-      name = g.required_string("name", names);
-      spec = job.reference_gains.specs()[static_cast<std::size_t>(index)];
-      spec.lower = g.number("lower", spec.lower);
-      spec.upper = g.number("upper", spec.upper);
-      spec.scale = read_scale(g, spec.scale);
-      const GainSpec& own = job.reference_gains.specs()[static_cast<std::size_t>(index)];
-      if (spec.lower < own.lower || spec.upper > own.upper || spec.lower >= spec.upper) {
-        g.fail("lower",
-               fmt::format("expected {} <= lower < upper <= {} (the gain's admissible range)",
-                           own.lower, own.upper));
-      }
-      if (spec.scale == GainScale::kLog && spec.lower <= 0.0)
-        g.fail("scale", "a log scale needs lower > 0");
-      g.finish();
-    }
-    for (const GainSpec& other : specs) {
-      if (other.name == spec.name)
-        throw InputError(path, p, describe(*entry), "each gain may be listed once");
-    }
-    // The search starts at the reference value, clamped into the searched range.
-    spec.default_value = std::clamp(job.reference_gains.value(index), spec.lower, spec.upper);
-    specs.push_back(spec);
-  }
-  job.free_gains = GainVector(specs);
-
-  // Objectives (two), constraints.
-  const std::vector<std::pair<const char*, bool>> default_objectives = {
-      {"rms_contour_error_um", true}, {"energy_net_j", false}};
-  if (r.has("objectives")) {
-    const nlohmann::json& list = r.array("objectives");
-    if (list.size() != 2)
-      r.fail("objectives", "expected exactly two objectives (the front is two-dimensional)");
-    for (std::size_t k = 0; k < 2; ++k) {
-      JsonReader o(list[k], fmt::format("/objectives/{}", k), path);
-      read_metric(o, job.objectives[k], "mean");
-      job.objectives[k].log_scale = o.string("scale", "linear", {"linear", "log"}) == "log";
-      o.finish();
-    }
-    // The same objective twice has no trade-off to show: its front is one point.
-    if (job.objectives[0].metric == job.objectives[1].metric &&
-        to_string(job.objectives[0].how) == to_string(job.objectives[1].how)) {
-      throw InputError(
-          path, "/objectives/1", to_string(job.objectives[1].metric),
-          "the same objective twice (metric and aggregation): the two objectives must differ");
-    }
-  } else {
-    for (std::size_t k = 0; k < 2; ++k) {
-      job.objectives[k].metric = metric_from_name(default_objectives[k].first);
-      job.objectives[k].log_scale = default_objectives[k].second;
-    }
-  }
-  if (r.has("constraints")) {
-    const nlohmann::json& list = r.array("constraints");
-    for (std::size_t k = 0; k < list.size(); ++k) {
-      JsonReader o(list[k], fmt::format("/constraints/{}", k), path);
-      ConstraintSpec spec;
-      read_metric(o, spec, "worst");
-      spec.limit = o.required_number("max", NumberRule::kNonNegative);
-      o.finish();
-      job.constraints.push_back(spec);
-    }
-  }
-
-  if (r.has("budget")) {
-    JsonReader b = r.object("budget");
-    job.budget.evaluations = static_cast<int>(b.integer("evaluations", job.budget.evaluations, 1));
-    job.budget.wall_time_s = b.number("wall_time_s", 0.0, NumberRule::kNonNegative);
-    b.finish();
-  }
-  if (r.has("search")) {
-    JsonReader s = r.object("search");
-    job.search.algorithm =
-        search_algorithm_from_name(s.string("algorithm", "bobyqa", search_algorithm_names()));
-    std::vector<std::string> local_names;
-    for (const char* n : {"bobyqa", "sbplx", "cobyla"}) local_names.emplace_back(n);
-    job.search.local_algorithm =
-        search_algorithm_from_name(s.string("local_algorithm", "bobyqa", local_names));
-    const std::string kind = s.string("scalarization", "achievement", scalarization_names());
-    job.search.scalarization = static_cast<Scalarization>(
-        std::find(scalarization_names().begin(), scalarization_names().end(), kind) -
-        scalarization_names().begin());
-    job.search.front_points =
-        static_cast<int>(s.integer("front_points", job.search.front_points, 2));
-    job.search.population = static_cast<int>(s.integer("population", 0, 0));
-    job.search.reuse_budget = s.boolean("reuse_budget", true);
-    s.finish();
-  } else {
-    job.search.algorithm = SearchAlgorithm::kBobyqa;
-  }
-  if (job.search.algorithm != SearchAlgorithm::kRandom &&
-      job.budget.evaluations < job.search.front_points) {
-    r.fail("budget", fmt::format("expected at least one evaluation per front point ({})",
-                                 job.search.front_points));
-  }
-  if (r.has("hypervolume")) {
-    JsonReader h = r.object("hypervolume");
-    if (h.has("reference_point")) {
-      const std::vector<double> p = h.numbers("reference_point");
-      if (p.size() != 2 || !(p[0] > 0.0) || !(p[1] > 0.0))
-        h.fail("reference_point", "expected two positive numbers, one per objective");
-      job.reference_point = ObjectivePair{p[0], p[1]};
-    }
-    job.reference_point_factor =
-        h.number("reference_factor", job.reference_point_factor, NumberRule::kPositive);
-    if (job.reference_point_factor <= 1.0)
-      h.fail("reference_factor",
-             "expected a factor > 1 (the reference gains must lie inside the box)");
-    h.finish();
-  }
-  job.seed =
-      static_cast<std::uint64_t>(r.integer("seed", 1, 0, std::numeric_limits<long long>::max()));
-
-  // Scenario set: a study file or an inline study object, without controllers (the tuner
-  // supplies the tuned one).
-  nlohmann::json set;
-  StudySource source;
-  if (!r.has("scenario_set"))
-    r.fail("scenario_set", "expected a study file name or an inline study object");
-  const nlohmann::json& node = root.at("scenario_set");
-  if (node.is_string()) {
-    r.string("scenario_set", "");
-    const std::filesystem::path file = std::filesystem::path(base_dir) / node.get<std::string>();
-    set = read_json_file(file.string());
-    source.file = file.string();
-    source.base_dir = file.parent_path().empty() ? "." : file.parent_path().string();
-    source.default_name = file.stem().string();
-  } else {
-    r.object("scenario_set");
-    set = node;
-    source.file = path;
-    source.pointer = "/scenario_set";
-    source.base_dir = base_dir;
-    source.default_name = job.name + "_set";
-  }
-  r.finish();
-  if (!set.is_object())
-    throw InputError(source.file, source.pointer, describe(set), "expected a study object");
-  if (set.contains("controllers")) {
-    throw InputError(source.file, source.pointer + "/controllers", "",
-                     "a tuning scenario set names no controllers: the job's \"controller\" is "
-                     "tuned on every scenario");
-  }
-  set["controllers"] =
-      nlohmann::json::array({{{"name", "tuned"},
-                              {"type", job.controller_type},
-                              {"gains", nlohmann::json(all_gains_json(job.reference_gains))}}});
-  source.fingerprint = job.fingerprint;
-  job.scenario_set = parse_study(set, source);
-
-  for (const ObjectiveSpec& o : job.objectives) {
-    if (!needs_contour(o.metric)) continue;
-    for (const BatchJob& j : job.scenario_set.jobs) {
-      if (j.scenario.nominal.axis_count() < 2) {
-        throw InputError(path, "/objectives", to_string(o.metric),
-                         fmt::format("contour metrics need two axes; scenario {} has {}", j.index,
-                                     j.scenario.nominal.axis_count()));
+      for (std::size_t k = 0; k < 2; ++k) {
+        job.objectives[k].metric = metric_from_name(default_objectives[k].first);
+        job.objectives[k].log_scale = default_objectives[k].second;
       }
     }
-  }
-  // A run past a worst-case bound is infeasible whatever follows: stop it there.
-  for (const ConstraintSpec& c : job.constraints) {
-    if (c.how.kind != Aggregate::Kind::kWorst) continue;
-    for (BatchJob& j : job.scenario_set.jobs) {
-      AbortBounds& a = j.scenario.options.abort;
-      if (c.metric == Metric::kMaxContourErrorUm)
-        a.max_contour_error_m = std::min(a.max_contour_error_m, c.limit * 1e-6);
-      if (c.metric == Metric::kSaturationTimeS)
-        a.max_saturation_time_s = std::min(a.max_saturation_time_s, c.limit);
-      if (c.metric == Metric::kMaxAbsErrorUm)
-        a.max_tracking_error_m = std::min(a.max_tracking_error_m, c.limit * 1e-6);
+    if (r.has("constraints")) {
+      const nlohmann::json& list = r.array("constraints");
+      for (std::size_t k = 0; k < list.size(); ++k) {
+        JsonReader o(list[k], fmt::format("/constraints/{}", k), path);
+        ConstraintSpec spec;
+        read_metric(o, spec, "worst");
+        spec.limit = o.required_number("max", NumberRule::kNonNegative);
+        o.finish();
+        job.constraints.push_back(spec);
+      }
     }
-  }
-  return job;
+
+    if (r.has("budget")) {
+      JsonReader b = r.object("budget");
+      job.budget.evaluations =
+          static_cast<int>(b.integer("evaluations", job.budget.evaluations, 1));
+      job.budget.wall_time_s = b.number("wall_time_s", 0.0, NumberRule::kNonNegative);
+      b.finish();
+    }
+    if (r.has("search")) {
+      JsonReader s = r.object("search");
+      job.search.algorithm =
+          search_algorithm_from_name(s.string("algorithm", "bobyqa", search_algorithm_names()));
+      std::vector<std::string> local_names;
+      for (const char* n : {"bobyqa", "sbplx", "cobyla"}) local_names.emplace_back(n);
+      job.search.local_algorithm =
+          search_algorithm_from_name(s.string("local_algorithm", "bobyqa", local_names));
+      const std::string kind = s.string("scalarization", "achievement", scalarization_names());
+      job.search.scalarization = static_cast<Scalarization>(
+          std::find(scalarization_names().begin(), scalarization_names().end(), kind) -
+          scalarization_names().begin());
+      job.search.front_points =
+          static_cast<int>(s.integer("front_points", job.search.front_points, 2));
+      job.search.population = static_cast<int>(s.integer("population", 0, 0));
+      job.search.reuse_budget = s.boolean("reuse_budget", true);
+      s.finish();
+    } else {
+      job.search.algorithm = SearchAlgorithm::kBobyqa;
+    }
+    if (job.search.algorithm != SearchAlgorithm::kRandom &&
+        job.budget.evaluations < job.search.front_points) {
+      r.fail("budget", fmt::format("expected at least one evaluation per front point ({})",
+                                   job.search.front_points));
+    }
+    if (r.has("hypervolume")) {
+      JsonReader h = r.object("hypervolume");
+      if (h.has("reference_point")) {
+        const std::vector<double> p = h.numbers("reference_point");
+        if (p.size() != 2 || !(p[0] > 0.0) || !(p[1] > 0.0))
+          h.fail("reference_point", "expected two positive numbers, one per objective");
+        job.reference_point = ObjectivePair{p[0], p[1]};
+      }
+      job.reference_point_factor =
+          h.number("reference_factor", job.reference_point_factor, NumberRule::kPositive);
+      if (job.reference_point_factor <= 1.0)
+        h.fail("reference_factor",
+               "expected a factor > 1 (the reference gains must lie inside the box)");
+      h.finish();
+    }
+    job.seed =
+        static_cast<std::uint64_t>(r.integer("seed", 1, 0, std::numeric_limits<long long>::max()));
+
+    // Scenario set: a study file or an inline study object, without controllers (the tuner
+    // supplies the tuned one).
+    nlohmann::json set;
+    StudySource source;
+    if (!r.has("scenario_set"))
+      r.fail("scenario_set", "expected a study file name or an inline study object");
+    const nlohmann::json& node = root.at("scenario_set");
+    if (node.is_string()) {
+      r.string("scenario_set", "");
+      const std::filesystem::path file = std::filesystem::path(base_dir) / node.get<std::string>();
+      set = read_json_file(file.string());
+      source.file = file.string();
+      source.base_dir = file.parent_path().empty() ? "." : file.parent_path().string();
+      source.default_name = file.stem().string();
+    } else {
+      r.object("scenario_set");
+      set = node;
+      source.file = path;
+      source.pointer = "/scenario_set";
+      source.base_dir = base_dir;
+      source.default_name = job.name + "_set";
+    }
+    r.finish();
+    if (!set.is_object())
+      throw InputError(source.file, source.pointer, describe(set), "expected a study object");
+    if (set.contains("controllers")) {
+      throw InputError(source.file, source.pointer + "/controllers", "",
+                       "a tuning scenario set names no controllers: the job's \"controller\" is "
+                       "tuned on every scenario");
+    }
+    set["controllers"] =
+        nlohmann::json::array({{{"name", "tuned"},
+                                {"type", job.controller_type},
+                                {"gains", nlohmann::json(all_gains_json(job.reference_gains))}}});
+    source.fingerprint = job.fingerprint;
+    job.scenario_set = parse_study(set, source);
+
+    for (const ObjectiveSpec& o : job.objectives) {
+      if (!needs_contour(o.metric)) continue;
+      for (const BatchJob& j : job.scenario_set.jobs) {
+        if (j.scenario.nominal.axis_count() < 2) {
+          throw InputError(path, "/objectives", to_string(o.metric),
+                           fmt::format("contour metrics need two axes; scenario {} has {}", j.index,
+                                       j.scenario.nominal.axis_count()));
+        }
+      }
+    }
+    // A run past a worst-case bound is infeasible whatever follows: stop it there.
+    for (const ConstraintSpec& c : job.constraints) {
+      if (c.how.kind != Aggregate::Kind::kWorst) continue;
+      for (BatchJob& j : job.scenario_set.jobs) {
+        AbortBounds& a = j.scenario.options.abort;
+        if (c.metric == Metric::kMaxContourErrorUm)
+          a.max_contour_error_m = std::min(a.max_contour_error_m, c.limit * 1e-6);
+        if (c.metric == Metric::kSaturationTimeS)
+          a.max_saturation_time_s = std::min(a.max_saturation_time_s, c.limit);
+        if (c.metric == Metric::kMaxAbsErrorUm)
+          a.max_tracking_error_m = std::min(a.max_tracking_error_m, c.limit * 1e-6);
+      }
+    }
+    return job;
+  });
 }
 
 nlohmann::ordered_json evaluation_to_json(const TuningJob& job, const Evaluation& e) {

@@ -10,6 +10,7 @@
 
 #include <limits>
 #include <set>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -86,6 +87,23 @@ inline constexpr int kMaxJsonDepth = 64;
 /// malformed JSON, a number beyond the range of a double (1e400), nesting deeper than
 /// kMaxJsonDepth, and a key given twice in one object (JSON leaves open which one counts).
 nlohmann::json parse_json_text(const std::string& text, const std::string& file);
+
+/// Runs `read` (a reader of input file `file`) and turns what the domain's constructors throw
+/// on values they cannot take (std::logic_error: invalid_argument, out_of_range, ...; a JSON
+/// type error) into an InputError naming the file, so no rule an input breaks escapes without
+/// its file. An InputError passes as it is.
+template <typename Read>
+auto as_input_error(const std::string& file, Read&& read) -> decltype(read()) {
+  try {
+    return read();
+  } catch (const InputError&) {
+    throw;
+  } catch (const std::logic_error& e) {
+    throw InputError(file, "", "", e.what());
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(file, "", "", e.what());
+  }
+}
 
 /// Reads and parses input file `path` (parse_json_text); a missing, unreadable or non-regular
 /// file is an InputError too.

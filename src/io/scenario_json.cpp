@@ -358,9 +358,11 @@ Scenario parse_scenario(const nlohmann::json& document, const std::string& file,
 }
 
 Scenario load_scenario(const std::string& path) {
-  const nlohmann::json document = read_json_file(path);
-  const std::string base = std::filesystem::path(path).parent_path().string();
-  return parse_scenario(document, path, base.empty() ? "." : base);
+  return as_input_error(path, [&]() -> Scenario {
+    const nlohmann::json document = read_json_file(path);
+    const std::string base = std::filesystem::path(path).parent_path().string();
+    return parse_scenario(document, path, base.empty() ? "." : base);
+  });
 }
 
 }  // namespace feedtune

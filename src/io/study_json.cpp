@@ -100,15 +100,17 @@ std::vector<FactorEntry> read_factor(const nlohmann::json& root, const std::stri
 }  // namespace
 
 Study load_study(const std::string& path) {
-  const std::string text = read_text_file(path, "the study");
-  const nlohmann::json root = parse_json_text(text, path);
-  const std::string base_dir = std::filesystem::path(path).parent_path().string();
-  StudySource source;
-  source.file = path;
-  source.base_dir = base_dir.empty() ? "." : base_dir;
-  source.fingerprint = fingerprint(text);
-  source.default_name = std::filesystem::path(path).stem().string();
-  return parse_study(root, source);
+  return as_input_error(path, [&]() -> Study {
+    const std::string text = read_text_file(path, "the study");
+    const nlohmann::json root = parse_json_text(text, path);
+    const std::string base_dir = std::filesystem::path(path).parent_path().string();
+    StudySource source;
+    source.file = path;
+    source.base_dir = base_dir.empty() ? "." : base_dir;
+    source.fingerprint = fingerprint(text);
+    source.default_name = std::filesystem::path(path).stem().string();
+    return parse_study(root, source);
+  });
 }
 
 Study parse_study(const nlohmann::json& root, const StudySource& source) {
