@@ -71,6 +71,18 @@ std::string log_path_for(const std::string& base, const std::string& controller,
       .string();
 }
 
+/// The --log file of each controller (one file per controller when there are several; empty
+/// names without --log), claimed as outputs.
+std::vector<std::string> claim_logs(OutputFiles& out, const std::string& log,
+                                    const std::vector<std::string>& controllers) {
+  std::vector<std::string> files;
+  for (const std::string& name : controllers) {
+    files.push_back(log.empty() ? "" : log_path_for(log, name, controllers.size() > 1));
+    if (!log.empty()) out.claim(files.back(), "--log");
+  }
+  return files;
+}
+
 /// The folder that the files a results document names are relative to.
 std::filesystem::path results_folder(const OutputFiles& out) {
   return out.results_to_stdout() ? std::filesystem::current_path()
@@ -87,12 +99,9 @@ int run_simulate(const SimulateArguments& args) {
   Scenario scenario = load_scenario(args.scenario);
   OutputFiles out("simulate", {args.scenario}, args.force);
   out.claim_results(args.output, default_results_path(scenario.name, "simulate"));
-  std::vector<std::string> log_files;
-  for (const ScenarioController& c : scenario.controllers) {
-    log_files.push_back(
-        args.log.empty() ? "" : log_path_for(args.log, c.name, scenario.controllers.size() > 1));
-    if (!args.log.empty()) out.claim(log_files.back(), "--log");
-  }
+  std::vector<std::string> names;
+  for (const ScenarioController& c : scenario.controllers) names.push_back(c.name);
+  const std::vector<std::string> log_files = claim_logs(out, args.log, names);
   if (!args.log.empty()) {
     scenario.options.log_every = args.log_every;
     // The file passed without a log; with it, only the log can be too large.
@@ -218,12 +227,9 @@ int run_trials_command(const TrialsArguments& args) {
   const bool quiet = args.quiet;
   OutputFiles out("trials", {args.scenario}, args.force);
   out.claim_results(args.output, default_results_path(s.name, "trials"));
-  std::vector<std::string> log_files;
-  for (const GantryControllerSpec& c : s.controllers) {
-    log_files.push_back(
-        args.log.empty() ? "" : log_path_for(args.log, c.name, s.controllers.size() > 1));
-    if (!args.log.empty()) out.claim(log_files.back(), "--log");
-  }
+  std::vector<std::string> names;
+  for (const GantryControllerSpec& c : s.controllers) names.push_back(c.name);
+  const std::vector<std::string> log_files = claim_logs(out, args.log, names);
   if (!args.log.empty()) {
     s.options.log_every = args.log_every;
     s.options.log_trial = args.log_trial;
