@@ -1,7 +1,7 @@
 // Gantry plant physics: energy conservation, inertia SPD, dM/dq, yaw mode, actuation symmetry;
 // the written-out Coriolis vector and inertia solve, inverse dynamics, autodiff of the RK4 step.
 
-#include "gantry/gantry_plant.h"
+#include "plant/gantry_dynamics.h"
 
 #include <ceres/jet.h>
 #include <Eigen/Cholesky>

@@ -1,6 +1,6 @@
 // RK4 convergence order on a linear mass-damper with a known solution.
 
-#include "sim/rk4.h"
+#include "core/rk4.h"
 
 #include <Eigen/Core>
 #include <gtest/gtest.h>

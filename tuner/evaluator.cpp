@@ -37,6 +37,23 @@ GainVector Evaluator::gains_at(const std::vector<double>& x) const {
   return gains;
 }
 
+namespace {
+
+// A scenario's value of a metric: its headline (last trial), or folded over its learning
+// trials as the job asks (every trial completed, or the evaluation is infeasible already).
+double scenario_value(Metric metric, const JobResult& r, TrialAggregation how) {
+  if (r.trials.empty() || how == TrialAggregation::kLast) return metric_value(metric, r.summary.metrics);
+  double sum = 0.0, worst = -std::numeric_limits<double>::infinity();
+  for (const SimulationSummary& t : r.trials) {
+    const double v = metric_value(metric, t.metrics);
+    sum += v;
+    worst = std::max(worst, v);
+  }
+  return how == TrialAggregation::kMean ? sum / static_cast<double>(r.trials.size()) : worst;
+}
+
+}  // namespace
+
 std::optional<Evaluation> Evaluator::evaluate(const std::vector<double>& x, int threads,
                                               const std::atomic<bool>* cancel) const {
   const auto start = std::chrono::steady_clock::now();
@@ -53,7 +70,8 @@ std::optional<Evaluation> Evaluator::evaluate(const std::vector<double>& x, int 
   for (BatchJob& job : jobs) {
     try {
       job.scenario.controllers.front().controller =
-          make_controller(job_.controller_type, gains, job.scenario.nominal, job.scenario.options.sample_time_s);
+          make_controller(job_.controller_type, gains, job.scenario.nominal->channel_models(),
+                          job.scenario.options.sample_time_s);
     } catch (const std::exception& ex) {
       build_error = ex.what();
       break;
@@ -100,10 +118,13 @@ std::optional<Evaluation> Evaluator::evaluate(const std::vector<double>& x, int 
     e.objectives = {kNaN, kNaN};
     e.constraints.assign(job_.constraints.size(), kNaN);
   } else {
+    const auto trial_value = [&](Metric metric, const JobResult& r) {
+      return scenario_value(metric, r, job_.trials);
+    };
     auto fold = [&](Metric metric, const Aggregate& how) {
       std::vector<double> values;
       values.reserve(results.size());
-      for (const JobResult& r : results) values.push_back(metric_value(metric, r.summary.metrics));
+      for (const JobResult& r : results) values.push_back(trial_value(metric, r));
       return aggregate(how, std::move(values));
     };
     for (std::size_t k = 0; k < 2; ++k) e.objectives[k] = fold(job_.objectives[k].metric, job_.objectives[k].how);

@@ -223,6 +223,10 @@ TuningJob load_tuning_job(const std::string& path) {
     }
     job.seed =
         static_cast<std::uint64_t>(r.integer("seed", 1, 0, std::numeric_limits<long long>::max()));
+    const std::string trials = r.string("trials", "last", {"last", "mean", "worst"});
+    job.trials = trials == "mean"    ? TrialAggregation::kMean
+                 : trials == "worst" ? TrialAggregation::kWorst
+                                     : TrialAggregation::kLast;
 
     // Scenario set: a study file or an inline study object, without controllers (the tuner
     // supplies the tuned one).
@@ -264,10 +268,11 @@ TuningJob load_tuning_job(const std::string& path) {
     for (const ObjectiveSpec& o : job.objectives) {
       if (!needs_contour(o.metric)) continue;
       for (const BatchJob& j : job.scenario_set.jobs) {
-        if (j.scenario.nominal.axis_count() < 2) {
+        if (!j.scenario.nominal->planar()) {
           throw InputError(path, "/objectives", to_string(o.metric),
-                           fmt::format("contour metrics need two axes; scenario {} has {}", j.index,
-                                       j.scenario.nominal.axis_count()));
+                           fmt::format("contour metrics need a planar machine; scenario {} has {} "
+                                       "channel(s)",
+                                       j.index, j.scenario.nominal->channels()));
         }
       }
     }
@@ -414,6 +419,7 @@ nlohmann::ordered_json tuning_results_json(const TuningJob& job, const TuningRes
               {"population", job.search.population},
               {"reuse_budget", job.search.reuse_budget}}},
             {"seed", job.seed},
+            {"trials", to_string(job.trials)},
             {"scenario_set",
              {{"name", job.scenario_set.name},
               {"file", job.scenario_set.source_file},

@@ -9,6 +9,8 @@
 #include "pareto.h"
 #include "search.h"
 
+#include "sim/learning.h"
+
 #include <array>
 #include <cstdint>
 #include <optional>
@@ -60,6 +62,9 @@ struct TuningJob {
   TuningBudget budget;
   TuningSearch search;
   std::uint64_t seed = 1;
+  /// How a learning scenario's trials fold into its value of a metric (before the set's
+  /// aggregate): the last trial, the mean over trials, or the worst (largest) trial.
+  TrialAggregation trials = TrialAggregation::kLast;
   /// Hypervolume reference point in objective units; when absent, each reference-gain
   /// objective f moved out to f + (reference_point_factor - 1) |f| (factor x f when f > 0).
   std::optional<ObjectivePair> reference_point;

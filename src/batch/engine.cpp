@@ -18,7 +18,9 @@ void check_batch_memory(const std::vector<BatchJob>& jobs, int threads, const st
   for (const BatchJob& job : jobs) {
     const Scenario& s = job.scenario;
     const auto signals = static_cast<int>(s.controllers.front().controller->signal_names().size());
-    bytes.push_back(run_footprint(s.options, *s.trajectory, s.truth.axis_count(), signals).bytes());
+    bytes.push_back(run_footprint(s.options, *s.trajectory, s.truth->channels(), signals,
+                                  static_cast<int>(s.truth->state_names().size()))
+                        .bytes());
     limit = std::min(limit, s.options.memory_limit_bytes);
   }
   const std::size_t at_once =
@@ -60,9 +62,9 @@ BatchSummary run_batch(const std::vector<BatchJob>& jobs, const std::vector<bool
     JobResult result;
     result.index = job.index;
     try {
-      const ScenarioController& c = job.scenario.controllers.front();
-      result.summary = simulate(job.scenario.truth, job.scenario.disturbances, *job.scenario.trajectory,
-                                *c.controller, job.scenario.options);
+      ScenarioRun run = run_controller(job.scenario, job.scenario.controllers.front());
+      result.summary = std::move(run.summary);
+      result.trials = std::move(run.trials);
     } catch (const std::exception& e) {
       result.failed = true;
       result.summary.reason = e.what();

@@ -29,7 +29,8 @@ struct BatchJob {
 struct JobResult {
   int index = 0;
   bool failed = false;     ///< the job threw (message in reason); status is then meaningless
-  SimulationSummary summary;
+  SimulationSummary summary;  ///< the headline: the last trial
+  std::vector<SimulationSummary> trials;  ///< every trial when the scenario learns over trials
 };
 
 struct BatchOptions {

@@ -12,7 +12,6 @@
 #include "controller/registry.h"
 #include "core/input_error.h"
 #include "io/batch_results.h"
-#include "io/gantry_json.h"
 #include "io/results_json.h"
 #include "io/scenario_json.h"
 #include "io/study_json.h"
@@ -53,7 +52,7 @@ void print_summary(const Scenario& scenario, const std::vector<ScenarioRun>& run
       const AxisMetrics& a = m.axes[i];
       fmt::print("{:<14} {:<13} {:>4} {:>10.4g} {:>10.4g} {:>10.4g} {:>10.2f} {:>9.3g} {:>9.1f}\n",
                  i == 0 ? run.controller_name : "", i == 0 ? to_string(run.summary.status) : "",
-                 i == 0 ? "x" : "y", a.tracking.mean_abs * 1e6, a.tracking.max_abs * 1e6,
+                 a.channel, a.tracking.mean_abs * 1e6, a.tracking.max_abs * 1e6,
                  a.convergence_time_s, a.energy.net(), a.energy.excess(), a.peak_force_n);
     }
     if (m.has_contour) {
@@ -61,6 +60,15 @@ void print_summary(const Scenario& scenario, const std::vector<ScenarioRun>& run
                  m.contour.exact.rms * 1e6, m.contour.exact.max_abs * 1e6);
     }
     if (!run.summary.reason.empty()) fmt::print("{:<14} reason: {}\n", "", run.summary.reason);
+    // Learning trials: the RMS tracking error of each channel and the contour error, by trial.
+    for (std::size_t t = 0; t < run.trials.size(); ++t) {
+      const RunMetrics& tm = run.trials[t].metrics;
+      std::string row = fmt::format("{:<14} trial {:>3}", "", t + 1);
+      for (const AxisMetrics& a : tm.axes) row += fmt::format("  rms {} {:.4g} um", a.channel, a.tracking.rms * 1e6);
+      if (tm.has_contour) row += fmt::format("  contour {:.4g} um", tm.contour.exact.rms * 1e6);
+      if (run.trials[t].status != RunStatus::kCompleted) row += fmt::format("  {}", to_string(run.trials[t].status));
+      fmt::print("{}\n", row);
+    }
   }
 }
 
@@ -91,7 +99,7 @@ std::filesystem::path results_folder(const OutputFiles& out) {
 
 struct SimulateArguments {
   std::string scenario, output, log;
-  int log_every = 1;
+  int log_every = 1, log_trial = 0;
   bool quiet = false, force = false, progress = false;
 };
 
@@ -102,6 +110,11 @@ int run_simulate(const SimulateArguments& args) {
   std::vector<std::string> names;
   for (const ScenarioController& c : scenario.controllers) names.push_back(c.name);
   const std::vector<std::string> log_files = claim_logs(out, args.log, names);
+  if (args.log_trial > scenario.trials.trials) {
+    throw InputError("command line", "--log-trial", std::to_string(args.log_trial),
+                     fmt::format("the scenario runs {} trial(s)", scenario.trials.trials));
+  }
+  scenario.trials.log_trial = args.log_trial;
   if (!args.log.empty()) {
     scenario.options.log_every = args.log_every;
     // The file passed without a log; with it, only the log can be too large.
@@ -135,6 +148,7 @@ int run_simulate(const SimulateArguments& args) {
       results["runs"][i]["log_file"] =
           std::filesystem::absolute(log_files[i]).lexically_relative(folder).string();
       results["runs"][i]["log_every"] = args.log_every;
+      if (!runs[i].trials.empty()) results["runs"][i]["logged_trial"] = runs[i].logged_trial;
     }
   }
   out.write_results(results.dump(2) + "\n");
@@ -216,101 +230,13 @@ int run_batch_command(const BatchArguments& args) {
   return 0;
 }
 
-struct TrialsArguments {
-  std::string scenario, output, log;
-  int log_every = 1, log_trial = 0;
-  bool quiet = false, force = false, progress = false;
-};
-
-int run_trials_command(const TrialsArguments& args) {
-  GantryScenario s = load_gantry_scenario(args.scenario);
-  const bool quiet = args.quiet;
-  OutputFiles out("trials", {args.scenario}, args.force);
-  out.claim_results(args.output, default_results_path(s.name, "trials"));
-  std::vector<std::string> names;
-  for (const GantryControllerSpec& c : s.controllers) names.push_back(c.name);
-  const std::vector<std::string> log_files = claim_logs(out, args.log, names);
-  if (!args.log.empty()) {
-    s.options.log_every = args.log_every;
-    s.options.log_trial = args.log_trial;
-    if (args.log_trial > s.options.trials) {
-      throw InputError("command line", "--log-trial", std::to_string(args.log_trial),
-                       fmt::format("the scenario runs {} trials", s.options.trials));
-    }
-    // The file passed without a log; with it, only the log can be too large.
-    if (const SizeCheck size = check_gantry_scenario_size(s); !size.ok()) {
-      throw_size_error(size, nlohmann::json::object(), args.scenario, args.log_every);
-    }
-  }
-  // Ctrl-C stops the trials between samples; nothing is written then (exit 130).
-  std::atomic<std::int64_t> samples_done{0};
-  const bool progress = !quiet && (args.progress || isatty(STDERR_FILENO));
-  s.options.monitor.cancel = &g_interrupted;
-  if (progress) s.options.monitor.samples_done = &samples_done;
-  std::vector<GantryRun> runs(s.controllers.size());
-  {
-    const auto controllers = static_cast<std::int64_t>(s.controllers.size());
-    std::signal(SIGINT, on_sigint);
-    ProgressTicker ticker(samples_done, gantry_run_samples(s.options, *s.trajectory) * controllers,
-                          "samples", progress);
-    // Controllers are independent: one per thread.
-#pragma omp parallel for schedule(dynamic, 1)
-    for (std::size_t i = 0; i < s.controllers.size(); ++i) {
-      runs[i] = run_gantry_trials(s.plant, *s.trajectory, s.controllers[i].name,
-                                  s.controllers[i].type, s.controllers[i].gains, s.options);
-    }
-    std::signal(SIGINT, SIG_DFL);
-  }
-  for (const GantryRun& run : runs) {
-    if (run.interrupted) {
-      fmt::print(stderr, "interrupted: nothing written\n");
-      return kExitInterrupted;
-    }
-  }
-  nlohmann::ordered_json results = gantry_results_json(s, runs, command_context(out));
-  if (!args.log.empty()) {
-    // Logs first, named relative to the results file's folder, as for simulate --log.
-    const std::filesystem::path folder = results_folder(out);
-    for (std::size_t i = 0; i < runs.size(); ++i) {
-      write_file_atomically(log_files[i], time_series_csv(runs[i].log));
-      results["runs"][i]["log_file"] =
-          std::filesystem::absolute(log_files[i]).lexically_relative(folder).string();
-      results["runs"][i]["log_every"] = args.log_every;
-      results["runs"][i]["logged_trial"] = runs[i].logged_trial;
-    }
-  }
-  out.write_results(results.dump(2) + "\n");
-  if (quiet) return 0;
-  fmt::print("gantry trials {} ({}, {} trials)\n", s.name, s.trajectory->name(), s.options.trials);
-  fmt::print("{:<8} {:>5} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10} {:>9}\n", "ctrl", "trial",
-             "rms_x1_um", "rms_x2_um", "rms_y_um", "max_x1_um", "rms_cont", "rms_s_x1", "sat_s");
-  for (const GantryRun& run : runs) {
-    for (std::size_t t = 0; t < run.trials.size(); ++t) {
-      const TrialMetrics& m = run.trials[t];
-      fmt::print(
-          "{:<8} {:>5} {:>10.4g} {:>10.4g} {:>10.4g} {:>10.4g} {:>10.4g} {:>10.4g} {:>9.3g}{}\n",
-          t == 0 ? run.controller : "", t + 1, m.rms_error_m[0] * 1e6, m.rms_error_m[1] * 1e6,
-          m.rms_error_m[2] * 1e6, m.max_error_m[0] * 1e6, m.rms_contour_error_m * 1e6,
-          m.rms_sliding[0], m.saturation_time_s, m.finite ? "" : "  diverged");
-    }
-  }
-  if (!out.results_to_stdout()) fmt::print("results written to {}\n", out.results_path());
-  return 0;
-}
-
 int run_gains(const std::string& type) {
-  const std::vector<std::string> feed_drive = controller_types();
-  const std::vector<std::string> gantry = gantry_controller_types();
-  std::vector<GainSpec> specs;
-  if (std::find(feed_drive.begin(), feed_drive.end(), type) != feed_drive.end()) {
-    specs = controller_gain_specs(type);
-  } else if (std::find(gantry.begin(), gantry.end(), type) != gantry.end()) {
-    specs = gantry_gain_specs(gantry_controller_type(type));
-  } else {
+  const std::vector<std::string> types = controller_types();
+  if (std::find(types.begin(), types.end(), type) == types.end()) {
     throw InputError("command line", "gains TYPE", type,
-                     fmt::format("expected a controller type: {} (feed drive), {} (gantry)",
-                                 fmt::join(feed_drive, ", "), fmt::join(gantry, ", ")));
+                     fmt::format("expected a controller type: {}", fmt::join(types, ", ")));
   }
+  const std::vector<GainSpec> specs = controller_gain_specs(type);
   fmt::print("{:<12} {:>12} {:>12} {:>12} {:>6}  {:<10} {}\n", "gain", "default", "lower", "upper",
              "scale", "unit", "meaning");
   for (const GainSpec& g : specs) {
@@ -331,16 +257,25 @@ int main(int argc, char** argv) {
   app.option_defaults()->always_capture_default();
 
   SimulateArguments sim_args;
+  // `trials` is a thin alias of `simulate` (learning trials are a property of a scenario).
   CLI::App* simulate = app.add_subcommand("simulate", "Run every controller of a scenario file");
-  simulate->add_option("scenario", sim_args.scenario, "Scenario JSON file")->required();
-  add_output_option(simulate, sim_args.output, "results/<scenario name>_simulate.json");
-  simulate->add_option("--log", sim_args.log, "Write a CSV time series (one file per controller)");
-  simulate->add_option("--log-every", sim_args.log_every, "Keep every n-th sample in the log")
-      ->check(at_least_one());
-  add_force_flag(simulate, sim_args.force);
-  simulate->add_flag("-q,--quiet", sim_args.quiet, "Print nothing on success");
-  simulate->add_flag("--progress", sim_args.progress,
-                     "Show progress even when stderr is not a terminal");
+  CLI::App* trials = app.add_subcommand("trials", "Alias of simulate (kept for gantry scenarios)");
+  for (CLI::App* command : {simulate, trials}) {
+    command->add_option("scenario", sim_args.scenario, "Scenario JSON file")->required();
+    add_output_option(command, sim_args.output, "results/<scenario name>_simulate.json");
+    command->add_option("--log", sim_args.log,
+                        "Write a CSV time series (one file per controller)");
+    command->add_option("--log-every", sim_args.log_every, "Keep every n-th sample in the log")
+        ->check(at_least_one());
+    command
+        ->add_option("--log-trial", sim_args.log_trial,
+                     "With learning trials: the trial to log, 1-based (0: the last)")
+        ->check(CLI::Range(0, std::numeric_limits<int>::max()));
+    add_force_flag(command, sim_args.force);
+    command->add_flag("-q,--quiet", sim_args.quiet, "Print nothing on success");
+    command->add_flag("--progress", sim_args.progress,
+                      "Show progress even when stderr is not a terminal");
+  }
 
   BatchArguments batch_args;
   CLI::App* batch =
@@ -357,24 +292,6 @@ int main(int argc, char** argv) {
   batch->add_flag("-q,--quiet", batch_args.quiet, "Print nothing on success");
   batch->add_flag("--progress", batch_args.progress,
                   "Show progress even when stderr is not a terminal");
-
-  TrialsArguments trials_args;
-  CLI::App* trials =
-      app.add_subcommand("trials", "Run paper 001's gantry controllers over learning trials");
-  trials->add_option("scenario", trials_args.scenario, "Gantry trial JSON file")->required();
-  add_output_option(trials, trials_args.output, "results/<name>_trials.json");
-  trials->add_option("--log", trials_args.log,
-                     "Write one trial's CSV time series (encoders, motor forces, true state; one "
-                     "file per controller)");
-  trials->add_option("--log-every", trials_args.log_every, "Keep every n-th sample in the log")
-      ->check(at_least_one());
-  trials
-      ->add_option("--log-trial", trials_args.log_trial, "The trial to log, 1-based (0: the last)")
-      ->check(CLI::Range(0, std::numeric_limits<int>::max()));
-  add_force_flag(trials, trials_args.force);
-  trials->add_flag("-q,--quiet", trials_args.quiet, "Print nothing on success");
-  trials->add_flag("--progress", trials_args.progress,
-                   "Show progress even when stderr is not a terminal");
 
   IdentifyArguments identify_args;
   CLI::App* identify = register_identify(app, identify_args);
@@ -399,10 +316,9 @@ int main(int argc, char** argv) {
   }
 
   try {
-    if (simulate->parsed()) return run_simulate(sim_args);
+    if (simulate->parsed() || trials->parsed()) return run_simulate(sim_args);
     if (gains->parsed()) return run_gains(gains_type);
     if (batch->parsed()) return run_batch_command(batch_args);
-    if (trials->parsed()) return run_trials_command(trials_args);
     if (identify->parsed()) return run_identify(identify_args);
     if (identify_gantry->parsed()) return run_identify_gantry(identify_gantry_args);
     if (tune->parsed()) return run_tune(tune_args);

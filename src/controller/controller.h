@@ -1,15 +1,17 @@
 #pragma once
-// Controller: a const, discrete-time control law with a declared sample period.
+// Controller: a const, discrete-time control law with a declared sample period, over the
+// channels of a plant (the feed drive's axes, the gantry's carriages).
 //
 // The simulator owns the ControllerState (integrators and diagnostics) and calls
 // initialize() once before the first sample, then compute() once per sample; the command
-// is held (zero-order hold) until the next sample. Each axis is controlled independently
-// with the same gains and that axis's nominal plant parameters.
+// is held (zero-order hold) until the next sample. Each channel is controlled independently
+// with the same gains and that channel's nominal axis model (Plant::channel_models()).
 
 #include "core/gain_vector.h"
 #include "core/signals.h"
 #include "plant/feed_drive.h"
 
+#include <limits>
 #include <memory>
 #include <span>
 #include <string>
@@ -36,6 +38,9 @@ struct ControllerInput {
   std::span<const AxisReference> reference;
   std::span<const AxisMeasurement> measurement;
   std::span<const AxisActuatorFeedback> actuator;  ///< what happened to the previous command
+  /// The actuator's limit |force| <= force_limit_n [N], the same on every channel; a
+  /// controller may use it for anti-windup of the command it is computing.
+  double force_limit_n = std::numeric_limits<double>::infinity();
 };
 
 class Controller {

@@ -1,5 +1,6 @@
 #include "controller/registry.h"
 
+#include "controller/iterative_smc.h"
 #include "controller/pid.h"
 #include "controller/recursive_terminal_smc.h"
 
@@ -17,6 +18,13 @@ struct Registration {
   std::function<std::vector<GainSpec>()> specs;
   std::function<ControllerPtr(const GainVector&, const FeedDrive&, double)> make;
 };
+
+Registration iterative_smc(std::string type, IterativeSmc::Variant v) {
+  return Registration{std::move(type), [v] { return IterativeSmc::gain_specs(v); },
+                      [v](const GainVector& g, const FeedDrive& n, double ts) -> ControllerPtr {
+                        return std::make_shared<const IterativeSmc>(v, g, n, ts);
+                      }};
+}
 
 template <typename C>
 Registration registration(std::string type) {
@@ -42,6 +50,9 @@ const std::vector<Registration>& registry() {
                      return std::make_shared<const RecursiveTerminalSmc>(
                          RecursiveTerminalSmc::Variant::kProposed, g, n, ts);
                    }},
+      iterative_smc("gismc", IterativeSmc::Variant::kGlobalIterative),
+      iterative_smc("modified_adaptive_smc", IterativeSmc::Variant::kModifiedAdaptive),
+      iterative_smc("smc_learning", IterativeSmc::Variant::kTraditional),
   };
   return r;
 }

@@ -73,17 +73,4 @@ AxisDisturbance DisturbanceSet::evaluate(double t, int axis, const AxisReference
   return total;
 }
 
-FeedDrive apply_mismatch(const FeedDrive& nominal, const ParameterMismatch& mismatch,
-                         const std::vector<int>& axes) {
-  FeedDrive truth = nominal;
-  for (int i = 0; i < truth.axis_count(); ++i) {
-    if (!axes.empty() && std::find(axes.begin(), axes.end(), i) == axes.end()) continue;
-    AxisParameters& a = truth.axes[static_cast<std::size_t>(i)];
-    a.mass *= 1.0 + mismatch.mass;
-    a.viscous *= 1.0 + mismatch.viscous;
-    a.coulomb *= 1.0 + mismatch.coulomb;
-  }
-  return truth;
-}
-
 }  // namespace feedtune

@@ -113,15 +113,4 @@ class DisturbanceSet {
   std::vector<Entry> entries_;
 };
 
-/// Relative parameter mismatch: true = nominal x (1 + delta) per parameter.
-struct ParameterMismatch {
-  double mass = 0.0;
-  double viscous = 0.0;
-  double coulomb = 0.0;
-};
-
-/// The true plant for a nominal one and a mismatch on the listed axes (empty: all).
-FeedDrive apply_mismatch(const FeedDrive& nominal, const ParameterMismatch& mismatch,
-                         const std::vector<int>& axes);
-
 }  // namespace feedtune

@@ -2,7 +2,7 @@
 // System identification of paper 001's flexure-linked gantry from its logs (README, "System
 // identification", "Gantry"), the same way identify.h identifies the feed drive.
 //
-// Model: the simulator's plant (gantry/gantry_plant.h), q = [X, Theta, Y],
+// Model: the simulator's plant (plant/gantry_dynamics.h), q = [X, Theta, Y],
 //
 //     M(q) q'' + c(q, q') + D q' + K q + J^T f_c(x') = J^T F,   x = [x1, x2, y] carriages,
 //
@@ -43,7 +43,7 @@
 // recorded forces, NRMSE fit (statistics.h) of x1, x2, y and of the twist x1 - x2, which is what
 // the flexure shows in.
 
-#include "gantry/gantry_plant.h"
+#include "plant/gantry_dynamics.h"
 #include "identification/identify.h"
 #include "identification/statistics.h"
 #include "io/log_csv.h"

@@ -79,6 +79,7 @@ nlohmann::ordered_json job_record(const BatchJob& job, const JobResult& result) 
       {"metrics", result.failed ? nlohmann::ordered_json() : metrics_to_json(s.metrics)},
       {"scenario", nlohmann::ordered_json::parse(job.document)},
   };
+  if (!result.failed && !result.trials.empty()) r["trials"] = trials_to_json(result.trials);
   return r;
 }
 

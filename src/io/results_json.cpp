@@ -89,7 +89,7 @@ nlohmann::ordered_json metrics_to_json(const RunMetrics& m) {
   for (std::size_t i = 0; i < m.axes.size(); ++i) {
     const AxisMetrics& a = m.axes[i];
     nlohmann::ordered_json j = error_json(a.tracking, "error");
-    j["axis"] = axis_name(i);
+    j["axis"] = a.channel.empty() ? std::string(axis_name(i)) : a.channel;
     j["convergence_time_s"] = a.convergence_time_s;
     j["convergence_band_um"] = a.convergence_band_m * kMicrometresPerMetre;
     j["energy_net_j"] = a.energy.net();
@@ -129,7 +129,21 @@ nlohmann::ordered_json metrics_to_json(const RunMetrics& m) {
     ideal += a.energy.ideal;
   }
   out["total"] = {{"energy_net_j", net}, {"energy_copper_j", copper}, {"energy_no_regen_j", no_regen},
-                  {"energy_ideal_j", ideal}, {"energy_excess_j", net - ideal}};
+                  {"energy_ideal_j", ideal}, {"energy_excess_j", net - ideal},
+                  {"stored_energy_change_j", m.plant_energy.stored_change},
+                  {"internal_dissipation_j", m.plant_energy.internal_dissipation}};
+  return out;
+}
+
+nlohmann::ordered_json trials_to_json(const std::vector<SimulationSummary>& trials) {
+  nlohmann::ordered_json out = nlohmann::ordered_json::array();
+  for (std::size_t t = 0; t < trials.size(); ++t) {
+    out.push_back({{"trial", t + 1},
+                   {"status", to_string(trials[t].status)},
+                   {"reason", trials[t].reason},
+                   {"end_time_s", trials[t].end_time_s},
+                   {"metrics", metrics_to_json(trials[t].metrics)}});
+  }
   return out;
 }
 
@@ -143,15 +157,20 @@ nlohmann::ordered_json simulation_results_json(const Scenario& scenario, const s
     const Controller& c = *scenario.controllers[i].controller;
     nlohmann::ordered_json gains = nlohmann::ordered_json::object();
     for (int g = 0; g < c.gains().size(); ++g) gains[c.gains().specs()[static_cast<std::size_t>(g)].name] = c.gains().value(g);
-    jruns.push_back({{"controller", run.controller_name},
-                     {"controller_type", c.type()},
-                     {"gains", gains},
-                     {"status", to_string(run.summary.status)},
-                     {"reason", run.summary.reason},
-                     {"end_time_s", run.summary.end_time_s},
-                     {"seed", scenario.options.seed},
-                     {"wall_time_s", run.summary.wall_time_s},
-                     {"metrics", metrics_to_json(run.summary.metrics)}});
+    nlohmann::ordered_json jrun = {{"controller", run.controller_name},
+                                   {"controller_type", c.type()},
+                                   {"gains", gains},
+                                   {"status", to_string(run.summary.status)},
+                                   {"reason", run.summary.reason},
+                                   {"end_time_s", run.summary.end_time_s},
+                                   {"seed", scenario.options.seed},
+                                   {"wall_time_s", run.summary.wall_time_s},
+                                   {"metrics", metrics_to_json(run.summary.metrics)}};
+    if (!run.trials.empty()) {
+      jrun["learning"] = scenario.controllers[i].learning;
+      jrun["trials"] = trials_to_json(run.trials);
+    }
+    jruns.push_back(std::move(jrun));
   }
   return {{"schema_version", kResultsSchemaVersion},
           {"kind", "simulate"},
@@ -159,8 +178,10 @@ nlohmann::ordered_json simulation_results_json(const Scenario& scenario, const s
           {"scenario", {{"name", scenario.name}, {"file", scenario.source_file},
                         {"description", scenario.description},
                         {"trajectory", std::string(scenario.trajectory->name())},
+                        {"plant", scenario.truth->model()},
                         {"sample_time_s", scenario.options.sample_time_s},
-                        {"substeps", scenario.options.substeps}}},
+                        {"substeps", scenario.options.substeps},
+                        {"trials", scenario.trials.trials}}},
           {"runs", jruns}};
 }
 

@@ -26,6 +26,9 @@ nlohmann::ordered_json make_context(const nlohmann::ordered_json& extra = nlohma
 /// Metrics of one run, named with their units (for example "rms_contour_error_um").
 nlohmann::ordered_json metrics_to_json(const RunMetrics& metrics);
 
+/// Learning trials of one run: per trial (1-based) its status, reason and metrics.
+nlohmann::ordered_json trials_to_json(const std::vector<SimulationSummary>& trials);
+
 /// The whole results document of one `feedtune simulate`.
 nlohmann::ordered_json simulation_results_json(const Scenario& scenario, const std::vector<ScenarioRun>& runs,
                                        const nlohmann::ordered_json& context);

@@ -1,9 +1,12 @@
 #include "io/scenario_json.h"
 
 #include "controller/registry.h"
+#include "io/gantry_json.h"
 #include "io/json_reader.h"
 #include "io/text_file.h"
 #include "io/user_path_csv.h"
+#include "plant/feed_drive_plant.h"
+#include "plant/gantry_plant.h"
 #include "trajectory/builtin.h"
 
 #include <fmt/format.h>
@@ -17,7 +20,27 @@ namespace feedtune {
 
 namespace {
 
-FeedDrive read_plant(JsonReader r) {
+PlantPtr read_gantry_plant(JsonReader& r) {
+  GantryParameters p;
+  if (r.has("gantry")) {
+    JsonReader g = r.object("gantry");
+    p = read_gantry_parameters(g);
+  }
+  GantryMotor motor;
+  motor.force_constant =
+      r.number("force_constant_n_per_v", motor.force_constant, NumberRule::kPositive);
+  motor.resistance = r.number("resistance_ohm", motor.resistance, NumberRule::kNonNegative);
+  r.finish();
+  try {
+    return std::make_shared<const GantryPlant>(p, motor);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(r.file(), r.pointer("gantry"), "", e.what());
+  }
+}
+
+PlantPtr read_plant(JsonReader r) {
+  const std::string model = r.string("model", "feed_drive", {"feed_drive", "gantry"});
+  if (model == "gantry") return read_gantry_plant(r);
   const std::string preset = r.string("preset", "paper000", {"paper000"});
   FeedDrive drive = paper000_feed_drive();
   (void)preset;
@@ -52,7 +75,7 @@ FeedDrive read_plant(JsonReader r) {
     f.finish();
   }
   r.finish();
-  return drive;
+  return std::make_shared<const FeedDrivePlant>(drive);
 }
 
 }  // namespace
@@ -114,7 +137,8 @@ void read_disturbances(const nlohmann::json& list, const std::string& pointer,
     JsonReader r(list[i], fmt::format("{}/{}", pointer, i), file);
     const std::string kind = r.required_string("kind", {"none", "constant", "paper000", "sinusoid",
                                                         "step", "random", "parameter_mismatch"});
-    const std::vector<int> axes = r.integers("axes", 0, s.nominal.axis_count() - 1);
+    const std::vector<int> axes = r.integers("axes", 0, s.nominal->channels() - 1);
+    const bool gantry = s.nominal->model() == "gantry";
     std::shared_ptr<const DisturbanceComponent> c;
     if (kind == "constant") {
       c = std::make_shared<ConstantDisturbance>(r.required_number("force_n"));
@@ -125,6 +149,10 @@ void read_disturbances(const nlohmann::json& list, const std::string& pointer,
       k.position_n_per_m = r.number("position_n_per_m", k.position_n_per_m);
       k.velocity_n_s_per_m = r.number("velocity_n_s_per_m", k.velocity_n_s_per_m);
       k.acceleration_kg = r.number("acceleration_kg", k.acceleration_kg);
+      if (gantry && form == "state" && k.acceleration_kg != 0.0) {
+        r.fail("form", "the state form's acceleration term adds mass to a carriage, which couples "
+                       "the gantry's carriages: use form \"reference\" or acceleration_kg 0");
+      }
       c = std::make_shared<Paper000Disturbance>(form == "state"
                                                     ? Paper000Disturbance::Form::kState
                                                     : Paper000Disturbance::Form::kReference,
@@ -156,7 +184,7 @@ void read_disturbances(const nlohmann::json& list, const std::string& pointer,
         if (!(value > -1.0))
           r.fail(key, "relative mismatch must be > -1 (the parameter stays positive)");
       }
-      s.truth = apply_mismatch(s.truth, m, axes);
+      s.truth = s.truth->with_mismatch(m, axes);
     }
     r.finish();
     if (c) s.disturbances.add(c, axes);
@@ -269,7 +297,8 @@ Scenario parse_scenario(const nlohmann::json& document, const std::string& file,
   o.memory_limit_bytes =
       r.number("memory_limit_gib", kDefaultMemoryLimitGib, NumberRule::kPositive) * kBytesPerGib;
 
-  s.nominal = r.has("plant") ? read_plant(r.object("plant")) : paper000_feed_drive();
+  s.nominal = r.has("plant") ? read_plant(r.object("plant"))
+                             : std::make_shared<const FeedDrivePlant>(paper000_feed_drive());
   s.truth = s.nominal;
   s.trajectory = read_trajectory(r.object("trajectory"), base_dir);
   if (o.duration_s > s.trajectory->duration() + 1e-12) {
@@ -313,9 +342,25 @@ Scenario parse_scenario(const nlohmann::json& document, const std::string& file,
   }
   o.initial_offset_m = r.numbers("initial_offset_m");
   if (!o.initial_offset_m.empty() &&
-      static_cast<int>(o.initial_offset_m.size()) != s.nominal.axis_count()) {
-    r.fail("initial_offset_m",
-           fmt::format("expected {} entries, one per axis", s.nominal.axis_count()));
+      static_cast<int>(o.initial_offset_m.size()) != s.nominal->channels()) {
+    r.fail("initial_offset_m", fmt::format("expected {} entries, one per channel",
+                                           s.nominal->channels()));
+  }
+  s.trials.trials = read_count(r, "trials", 1);
+  if (r.has("learning")) {
+    JsonReader l = r.object("learning");
+    LearningOptions& lo = s.trials.learning;
+    const std::string law = l.string("law", "standard", {"standard", "as_published"});
+    lo.law = law == "as_published" ? LearningOptions::Law::kAsPublished
+                                   : LearningOptions::Law::kStandard;
+    lo.gain = l.number("gain", lo.gain, NumberRule::kNonNegative);
+    lo.lead_samples = static_cast<int>(l.integer("lead_samples", lo.lead_samples, 0, 1000000));
+    lo.q_cutoff_hz = l.number("q_cutoff_hz", lo.q_cutoff_hz, NumberRule::kPositive);
+    if (!(lo.q_cutoff_hz * o.sample_time_s < 0.5)) {
+      l.fail("q_cutoff_hz", fmt::format("must be below the Nyquist frequency {:.6g} Hz",
+                                        0.5 / o.sample_time_s));
+    }
+    l.finish();
   }
 
   const nlohmann::json& controllers = r.array("controllers");
@@ -334,10 +379,11 @@ Scenario parse_scenario(const nlohmann::json& document, const std::string& file,
       gains = &c.value().at("gains");
     }
     GainVector g = read_gains(type, gains, c.pointer("gains"), file);
+    const bool learns = c.boolean("learning", true);
     c.finish();
     try {
-      s.controllers.push_back(
-          ScenarioController{name, make_controller(type, g, s.nominal, o.sample_time_s)});
+      s.controllers.push_back(ScenarioController{
+          name, make_controller(type, g, s.nominal->channel_models(), o.sample_time_s), learns});
     } catch (const std::invalid_argument& e) {
       throw InputError(file, p, "", e.what());
     }
@@ -350,7 +396,7 @@ Scenario parse_scenario(const nlohmann::json& document, const std::string& file,
     throw_size_error(size, document, file, o.log_every);
   }
   if (const std::string err =
-          validate(o, s.truth, *s.controllers.front().controller, *s.trajectory);
+          validate(o, *s.truth, *s.controllers.front().controller, *s.trajectory);
       !err.empty()) {
     throw InputError(file, "", "", err);
   }

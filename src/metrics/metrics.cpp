@@ -16,16 +16,17 @@ ErrorStats stats(double sum_abs, double sum_sq, double max_abs, std::int64_t sam
 
 MetricsRecorder::MetricsRecorder(const MetricsOptions& options, const Trajectory& path, int axes,
                                  std::int64_t max_samples, double sample_time,
-                                 std::vector<std::string> signal_names)
+                                 std::vector<std::string> signal_names, bool planar)
     : options_(options),
       path_(path),
       axes_(axes),
+      contour_(options.contour && planar),
       sample_time_(sample_time),
       signal_names_(std::move(signal_names)) {
   const auto n = static_cast<std::size_t>(axes);
   abs_error_.reserve(static_cast<std::size_t>(max_samples) * n);
   times_.reserve(static_cast<std::size_t>(max_samples));
-  if (options_.contour && axes >= 2) abs_contour_.reserve(static_cast<std::size_t>(max_samples));
+  if (contour_) abs_contour_.reserve(static_cast<std::size_t>(max_samples));
   sum_abs_.assign(n, 0.0);
   sum_sq_.assign(n, 0.0);
   max_abs_.assign(n, 0.0);
@@ -42,19 +43,20 @@ MetricsRecorder::MetricsRecorder(const MetricsOptions& options, const Trajectory
   chatter_alpha_ = 1.0 - std::exp(-2.0 * std::numbers::pi * options_.chatter_cutoff_hz * sample_time);
 }
 
-double MetricsRecorder::record_position(double t, const PathSample& r, const double* q) {
+double MetricsRecorder::record_position(double t, const PathSample& r,
+                                        const AxisReference* reference, const double* q,
+                                        const Eigen::Vector2d& p) {
   times_.push_back(t);
   for (int i = 0; i < axes_; ++i) {
     const auto a = static_cast<std::size_t>(i);
-    const double e = std::abs(r.position[i] - q[i]);
+    const double e = std::abs(reference[i].position - q[i]);
     abs_error_.push_back(e);
     sum_abs_[a] += e;
     sum_sq_[a] += e * e;
     max_abs_[a] = std::max(max_abs_[a], e);
   }
   double signed_contour = 0.0;
-  if (options_.contour && axes_ >= 2) {
-    const Eigen::Vector2d p(q[0], q[1]);
+  if (contour_) {
     // Start at the current reference point (notes section 4): each sample's search is
     // independent, so a cusp (the heart curve has two, where the path stops and folds back)
     // cannot carry a wrong branch into the following samples.
@@ -145,7 +147,7 @@ RunMetrics MetricsRecorder::finish(double duration) {
                                        signal_max_[a * ns + k], signal_last_[a * ns + k]});
     }
   }
-  if (options_.contour && axes_ >= 2) {
+  if (contour_) {
     m.has_contour = true;
     m.contour.exact = stats(contour_sum_abs_[0], contour_sum_sq_[0], contour_max_[0], samples_);
     m.contour.tangential = stats(contour_sum_abs_[1], contour_sum_sq_[1], contour_max_[1], samples_);

@@ -5,6 +5,7 @@
 // preallocated buffers only (no allocation per sample).
 
 #include "metrics/contour_error.h"
+#include "plant/plant.h"
 #include "trajectory/trajectory.h"
 
 #include <cstdint>
@@ -14,7 +15,7 @@
 namespace feedtune {
 
 struct MetricsOptions {
-  bool contour = true;  ///< compute contour errors (needs two axes)
+  bool contour = true;  ///< compute contour errors (needs a planar plant)
   ContourErrorOptions contour_search;
   /// Convergence band = factor (default 2) x (largest |e| over the final steady_state_fraction of the
   /// run). The convergence time is the first sample time after which |e| stays inside the
@@ -41,23 +42,9 @@ struct SignalStats {
   double final_value = 0.0;
 };
 
-/// Energy terms of one axis over the run [J].
-struct AxisEnergy {
-  double copper = 0.0;         ///< integral Z (tau/Ku)^2 dt
-  double mechanical = 0.0;     ///< integral tau q' dt (negative parts are regenerated)
-  double no_regen_mechanical = 0.0;  ///< integral max(tau q', 0) dt
-  double ideal = 0.0;          ///< copper + mechanical of the force that tracks exactly
-  // Balance terms: mechanical = kinetic_change + viscous + coulomb + disturbance.
-  double viscous = 0.0;        ///< integral c q'^2 dt
-  double coulomb = 0.0;        ///< integral L f(q') q' dt
-  double disturbance = 0.0;    ///< integral d q' dt
-  double kinetic_change = 0.0; ///< (1/2) m (q'(T)^2 - q'(0)^2)
-  double net() const { return copper + mechanical; }
-  double no_regen() const { return copper + no_regen_mechanical; }
-  double excess() const { return net() - ideal; }
-};
-
+/// Metrics of one channel (a feed-drive axis, a gantry carriage).
 struct AxisMetrics {
+  std::string channel;               ///< its name ("x", "y"; "x1", "x2", "y")
   ErrorStats tracking;               ///< e = q_ref - q at sample instants [m]
   double convergence_time_s = 0.0;
   double convergence_band_m = 0.0;
@@ -82,19 +69,23 @@ struct RunMetrics {
   std::vector<AxisMetrics> axes;
   bool has_contour = false;
   ContourMetrics contour;
+  PlantEnergy plant_energy;  ///< the machine-wide terms of the energy balance
 };
 
 /// Streams the per-sample quantities of a run into RunMetrics.
 class MetricsRecorder {
  public:
-  /// Reserves buffers for `max_samples` samples of `axes` axes.
+  /// Reserves buffers for `max_samples` samples of `axes` channels; contour errors are
+  /// recorded when the options ask for them and the plant is `planar`.
   MetricsRecorder(const MetricsOptions& options, const Trajectory& path, int axes,
                   std::int64_t max_samples, double sample_time,
-                  std::vector<std::string> signal_names);
+                  std::vector<std::string> signal_names, bool planar);
 
-  /// Tracking and contour error at a sample instant. Returns the exact signed contour
-  /// error [m] (0 when contour is off).
-  double record_position(double t, const PathSample& reference, const double* position);
+  /// Tracking error of the channels (reference against true position) and contour error of
+  /// the end-effector point `point` against the path at a sample instant. Returns the exact
+  /// signed contour error [m] (0 when contour is off).
+  double record_position(double t, const PathSample& path_sample, const AxisReference* reference,
+                         const double* position, const Eigen::Vector2d& point);
   /// Control quantities of the sample interval starting at this sample.
   void record_control(const double* applied, const double* commanded, const double* signals);
   /// Closes the run; energies are added by the caller into the returned struct.
@@ -104,6 +95,7 @@ class MetricsRecorder {
   MetricsOptions options_;
   const Trajectory& path_;
   int axes_;
+  bool contour_;
   double sample_time_;
   std::vector<std::string> signal_names_;
   std::int64_t samples_ = 0;

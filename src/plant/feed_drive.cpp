@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
+
 namespace feedtune {
 
 FeedDrive paper000_feed_drive() {
@@ -30,6 +32,19 @@ std::string validate(const FeedDrive& drive) {
     return fmt::format("friction velocity_scale {} must be > 0", drive.friction.velocity_scale);
   }
   return {};
+}
+
+FeedDrive apply_mismatch(const FeedDrive& nominal, const ParameterMismatch& mismatch,
+                         const std::vector<int>& axes) {
+  FeedDrive truth = nominal;
+  for (int i = 0; i < truth.axis_count(); ++i) {
+    if (!axes.empty() && std::find(axes.begin(), axes.end(), i) == axes.end()) continue;
+    AxisParameters& a = truth.axes[static_cast<std::size_t>(i)];
+    a.mass *= 1.0 + mismatch.mass;
+    a.viscous *= 1.0 + mismatch.viscous;
+    a.coulomb *= 1.0 + mismatch.coulomb;
+  }
+  return truth;
 }
 
 }  // namespace feedtune

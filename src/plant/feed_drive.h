@@ -102,6 +102,18 @@ struct FeedDrive {
   int axis_count() const { return static_cast<int>(axes.size()); }
 };
 
+/// Relative parameter mismatch: true = nominal x (1 + delta) per parameter of an axis (or a
+/// gantry carriage).
+struct ParameterMismatch {
+  double mass = 0.0;
+  double viscous = 0.0;
+  double coulomb = 0.0;
+};
+
+/// The true drive for a nominal one and a mismatch on the listed axes (empty: all).
+FeedDrive apply_mismatch(const FeedDrive& nominal, const ParameterMismatch& mismatch,
+                         const std::vector<int>& axes);
+
 /// Paper 000 Table 2 nominal parameters for axis 0 and axis 1.
 FeedDrive paper000_feed_drive();
 

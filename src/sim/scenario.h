@@ -4,6 +4,8 @@
 #include "controller/controller.h"
 #include "disturbance/disturbance.h"
 #include "plant/feed_drive.h"
+#include "plant/plant.h"
+#include "sim/learning.h"
 #include "sim/simulator.h"
 #include "trajectory/trajectory.h"
 
@@ -16,25 +18,36 @@ namespace feedtune {
 struct ScenarioController {
   std::string name;
   ControllerPtr controller;
+  /// Whether the scenario's learning law runs around it between trials (with trials > 1).
+  bool learning = true;
 };
 
 struct Scenario {
   std::string name;
   std::string description;
   std::string source_file;   ///< where it was read from ("" if built in code)
-  FeedDrive nominal;         ///< what the controllers know
-  FeedDrive truth;           ///< the simulated machine (nominal with mismatch applied)
+  PlantPtr nominal;          ///< what the controllers know (its channel models)
+  PlantPtr truth;            ///< the simulated machine (nominal with mismatch applied)
   DisturbanceSet disturbances;
   TrajectoryPtr trajectory;
   std::vector<ScenarioController> controllers;
   SimulationOptions options;
+  TrialPlan trials;          ///< one trial unless the scenario asks for learning trials
 };
 
 /// One simulated controller of a scenario.
 struct ScenarioRun {
   std::string controller_name;
+  /// The headline: the last trial run (its status, reason and metrics), with the logged
+  /// trial's time series.
   SimulationSummary summary;
+  /// Every trial when the scenario runs more than one (their logs dropped), else empty.
+  std::vector<SimulationSummary> trials;
+  int logged_trial = 0;  ///< 1-based trial in summary.log; 0 without a log
 };
+
+/// Runs one controller of the scenario over its trials.
+ScenarioRun run_controller(const Scenario& scenario, const ScenarioController& controller);
 
 /// Simulates every controller of the scenario in order. A run stopped by the options'
 /// RunMonitor::cancel ends the list (it is the last, marked `interrupted`).

@@ -1,5 +1,7 @@
 #include "sim/simulator.h"
 
+#include "plant/feed_drive_plant.h"
+
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -21,28 +23,6 @@ const char* to_string(RunStatus status) {
 
 namespace {
 
-// Axis state augmented with the energy quadratures integrated alongside it. Plain scalars,
-// not an Eigen 7-vector: the vector's unaligned fill and aligned reads stalled store-to-load
-// forwarding on every RK4 stage (about 50 ns per axis-step, measured by the benchmark).
-struct AxisAugmentedState {
-  double q, v, mechanical, no_regen, viscous, coulomb, disturbance;
-};
-
-// x + h * k, field by field.
-AxisAugmentedState advance(const AxisAugmentedState& x, double h, const AxisAugmentedState& k) {
-  return {x.q + h * k.q, x.v + h * k.v, x.mechanical + h * k.mechanical, x.no_regen + h * k.no_regen,
-          x.viscous + h * k.viscous, x.coulomb + h * k.coulomb, x.disturbance + h * k.disturbance};
-}
-
-// RK4's stability interval on the negative real axis is about [-2.785, 0]; stay inside it
-// with margin for the smooth friction's stiff slope L / (m v_s) near zero speed.
-constexpr double kRk4StiffnessMargin = 2.5;
-
-const char* axis_name(int i) {
-  static const char* names[kMaxAxes] = {"x", "y", "z", "w"};
-  return names[i];
-}
-
 double run_duration(const SimulationOptions& o, const Trajectory& traj) {
   return o.duration_s > 0.0 ? o.duration_s : traj.duration();
 }
@@ -50,7 +30,7 @@ double run_duration(const SimulationOptions& o, const Trajectory& traj) {
 }  // namespace
 
 RunFootprint run_footprint(const SimulationOptions& o, const Trajectory& trajectory, int axes,
-                           int controller_signals) {
+                           int controller_signals, int plant_states) {
   RunFootprint f;
   f.samples = std::round(run_duration(o, trajectory) / o.sample_time_s);
   // MetricsRecorder: |e| per axis and the sample time at every sample, |contour error| too
@@ -59,7 +39,7 @@ RunFootprint run_footprint(const SimulationOptions& o, const Trajectory& traject
   f.metrics_bytes = (f.samples + 1.0) * per_sample * kBytesPerValue;
   if (o.log_every > 0) {
     f.log_rows = std::floor(f.samples / o.log_every) + 2.0;
-    f.log_columns = 2.0 + axes * (5.0 + controller_signals);
+    f.log_columns = 2.0 + axes * (5.0 + controller_signals) + plant_states;
   }
   return f;
 }
@@ -84,8 +64,8 @@ SizeCheck check_run_size(const SimulationOptions& o, const Trajectory& trajector
   return check_size(e);
 }
 
-std::string validate(const SimulationOptions& o, const FeedDrive& truth,
-                     const Controller& controller, const Trajectory& trajectory) {
+std::string validate(const SimulationOptions& o, const Plant& truth, const Controller& controller,
+                     const Trajectory& trajectory) {
   if (!(o.sample_time_s > 0.0) || !std::isfinite(o.sample_time_s)) {
     return fmt::format("sample time {} s must be > 0", o.sample_time_s);
   }
@@ -95,9 +75,12 @@ std::string validate(const SimulationOptions& o, const FeedDrive& truth,
   if (!(o.memory_limit_bytes > 0.0)) {
     return fmt::format("memory limit {} bytes must be > 0", o.memory_limit_bytes);
   }
+  const int channels = truth.channels();
   const int signals = static_cast<int>(controller.signal_names().size());
-  if (const SizeCheck size =
-          check_run_size(o, trajectory, run_footprint(o, trajectory, truth.axis_count(), signals));
+  if (const SizeCheck size = check_run_size(
+          o, trajectory,
+          run_footprint(o, trajectory, channels, signals,
+                        static_cast<int>(truth.state_names().size())));
       !size.ok()) {
     return size.message;
   }
@@ -107,19 +90,16 @@ std::string validate(const SimulationOptions& o, const FeedDrive& truth,
     return fmt::format("controller sample time {} s differs from the simulation's {} s",
                        controller.sample_time(), o.sample_time_s);
   }
-  if (const std::string err = validate(truth); !err.empty()) return "true plant: " + err;
-  if (truth.axis_count() > 2) {
-    return fmt::format("{} axes: the trajectories are two-dimensional (1 or 2 axes)",
-                       truth.axis_count());
+  if (const std::string err = truth.validate(o.sample_time_s / o.substeps); !err.empty()) {
+    return "true plant: " + err;
   }
-  if (controller.nominal().axis_count() != truth.axis_count()) {
-    return fmt::format("controller knows {} axes, the plant has {}",
-                       controller.nominal().axis_count(), truth.axis_count());
+  if (controller.nominal().axis_count() != channels) {
+    return fmt::format("controller knows {} channels, the {} plant has {}",
+                       controller.nominal().axis_count(), truth.model(), channels);
   }
-  if (!o.initial_offset_m.empty() &&
-      static_cast<int>(o.initial_offset_m.size()) != truth.axis_count()) {
-    return fmt::format("initial offset has {} entries for {} axes", o.initial_offset_m.size(),
-                       truth.axis_count());
+  if (!o.initial_offset_m.empty() && static_cast<int>(o.initial_offset_m.size()) != channels) {
+    return fmt::format("initial offset has {} entries for {} channels", o.initial_offset_m.size(),
+                       channels);
   }
   if (!(o.actuator.force_limit_n > 0.0)) {
     return fmt::format("force limit {} N must be > 0", o.actuator.force_limit_n);
@@ -134,40 +114,58 @@ std::string validate(const SimulationOptions& o, const FeedDrive& truth,
        !(o.sensor.velocity_filter_hz > 0.0) || !(o.sensor.acceleration_filter_hz > 0.0))) {
     return "sensor: resolution and noise must be >= 0, filter cutoffs > 0";
   }
-  if (truth.friction.shape == FrictionShape::kSmooth) {
-    const double h = o.sample_time_s / o.substeps;
-    for (int i = 0; i < truth.axis_count(); ++i) {
-      const AxisParameters& p = truth.axes[static_cast<std::size_t>(i)];
-      const double slope = (p.viscous + p.coulomb / truth.friction.velocity_scale) / p.mass;
-      if (slope * h > kRk4StiffnessMargin) {
-        return fmt::format(
-            "axis {}: smooth Coulomb friction is too stiff for the sub-step {} s (slope {:.3g} "
-            "1/s x step = {:.3g} > {}): raise substeps or friction velocity_scale",
-            i, h, slope, slope * h, kRk4StiffnessMargin);
-      }
-    }
-  }
   return {};
+}
+
+std::string validate(const SimulationOptions& o, const FeedDrive& truth,
+                     const Controller& controller, const Trajectory& trajectory) {
+  if (const std::string err = validate(truth); !err.empty()) return "true plant: " + err;
+  return validate(o, FeedDrivePlant(truth), controller, trajectory);
 }
 
 SimulationSummary simulate(const FeedDrive& truth, const DisturbanceSet& disturbances,
                            const Trajectory& trajectory, const Controller& controller,
                            const SimulationOptions& o) {
+  return simulate(FeedDrivePlant(truth), disturbances, trajectory, controller, o);
+}
+
+SimulationSummary simulate(const Plant& truth, const DisturbanceSet& disturbances,
+                           const Trajectory& trajectory, const Controller& controller,
+                           const SimulationOptions& o, const ReferenceLearning* learning) {
   if (const std::string err = validate(o, truth, controller, trajectory); !err.empty()) {
     throw std::invalid_argument(err);
   }
   const auto wall_start = std::chrono::steady_clock::now();
-  const int axes = truth.axis_count();
+  const int axes = truth.channels();
+  const auto channels = static_cast<std::size_t>(axes);
   const std::int64_t n = sample_count(run_duration(o, trajectory), o.sample_time_s);
   const double ts = o.sample_time_s;
-  const double h = ts / o.substeps;
-  const FrictionModel& friction = truth.friction;
+  const bool planar = truth.planar();
+  const std::string channel_kind = truth.model() == "gantry" ? "carriage " : "axis ";
+  const auto channel_label = [&](int i) { return channel_kind + truth.channel_name(i); };
 
   ControllerState cstate = controller.make_state();
   const std::vector<std::string> signal_names = controller.signal_names();
   const int n_signals = static_cast<int>(signal_names.size());
-  MetricsRecorder recorder(o.metrics, trajectory, axes, n + 1, ts, signal_names);
+  const std::vector<std::string> state_names = truth.state_names();
+  MetricsRecorder recorder(o.metrics, trajectory, axes, n + 1, ts, signal_names, planar);
   SensorState sensor(o.sensor, ts, o.seed, controller.nominal());
+
+  // Learning: the offset on each channel's reference, its rate and its acceleration (central
+  // differences: the offset is low-pass filtered, so smooth), and the measured positions.
+  std::array<const std::vector<double>*, kMaxAxes> offset{};
+  std::array<std::vector<double>*, kMaxAxes> measured{};
+  if (learning) {
+    offset = learning->offset;
+    measured = learning->measured;
+    for (std::size_t c = 0; c < channels; ++c) {
+      if (offset[c] && offset[c]->size() != static_cast<std::size_t>(n + 1)) {
+        throw std::invalid_argument(fmt::format("learning offset of channel {} has {} samples, the run {}",
+                                                c, offset[c]->size(), n + 1));
+      }
+      if (measured[c]) measured[c]->assign(static_cast<std::size_t>(n + 1), 0.0);
+    }
+  }
 
   SimulationSummary summary;
   TimeSeries& log = summary.log;
@@ -175,35 +173,43 @@ SimulationSummary simulate(const FeedDrive& truth, const DisturbanceSet& disturb
     log.columns.push_back("t");
     for (int i = 0; i < axes; ++i) {
       for (const char* c : {"ref_", "pos_", "vel_", "force_", "command_"}) {
-        log.columns.push_back(std::string(c) + axis_name(i));
+        log.columns.push_back(std::string(c) + truth.channel_name(i));
       }
     }
     log.columns.push_back("contour_error");
     for (int i = 0; i < axes; ++i) {
-      for (const std::string& s : signal_names) log.columns.push_back(s + "_" + axis_name(i));
+      for (const std::string& s : signal_names) log.columns.push_back(s + "_" + truth.channel_name(i));
     }
+    for (const std::string& s : state_names) log.columns.push_back(s);
     log.values.reserve(static_cast<std::size_t>(n / o.log_every + 2) * log.columns.size());
   }
 
-  std::array<double, kMaxAxes> q{}, v{}, a_true{}, commanded{}, applied{}, delayed{}, force{};
-  std::array<AxisReference, kMaxAxes> ref{};
-  std::array<AxisMeasurement, kMaxAxes> meas{};
+  std::array<double, kMaxAxes> commanded{}, applied{}, delayed{}, force{}, ideal{};
+  std::array<AxisReference, kMaxAxes> ref{}, command_ref{}, mid_ref{};
+  std::array<AxisMeasurement, kMaxAxes> meas{}, kinematics{};
   std::array<AxisActuatorFeedback, kMaxAxes> feedback{};
   std::array<AxisDisturbance, kMaxAxes> dist{};
   std::array<AxisEnergy, kMaxAxes> energy{};
-  std::array<double, kMaxAxes> v_initial{};
   std::array<double, kMaxAxes> saturated_time{};
+  std::array<double, kMaxPlantStates> state_values{};
+  PlantEnergy plant_energy;
 
+  // The machine starts at rest at the reference start (plus the initial offset).
   const PathSample start = trajectory.evaluate(0.0);
-  for (int i = 0; i < axes; ++i) {
-    const auto a = static_cast<std::size_t>(i);
-    q[a] = start.position[i] + (o.initial_offset_m.empty() ? 0.0 : o.initial_offset_m[a]);
-    v[a] = 0.0;  // the machine starts at rest
-    const AxisReference r0{start.position[i], start.velocity[i], start.acceleration[i], start.jerk[i]};
-    dist[a] = disturbances.evaluate(0.0, i, r0);
-    a_true[a] = axis_acceleration(truth.axes[a], friction, dist[a], q[a], v[a], 0.0);
+  truth.channel_references(start, ref.data());
+  std::array<double, kMaxAxes> q0{};
+  for (std::size_t a = 0; a < channels; ++a) {
+    q0[a] = ref[a].position + (o.initial_offset_m.empty() ? 0.0 : o.initial_offset_m[a]);
+    dist[a] = disturbances.evaluate(0.0, static_cast<int>(a), ref[a]);
   }
-  sensor.reset(axes, q.data());
+  PlantState x = truth.rest_state(q0.data());
+  const double stored_start = truth.stored_energy(x, dist.data());
+  truth.channel_kinematics(x, force.data(), dist.data(), kinematics.data());
+  {
+    std::array<double, kMaxAxes> p0{};
+    for (std::size_t a = 0; a < channels; ++a) p0[a] = kinematics[a].position;
+    sensor.reset(axes, p0.data());
+  }
 
   const double limit = o.actuator.force_limit_n;
   std::atomic<std::int64_t>* const samples_done = o.monitor.samples_done;
@@ -223,28 +229,31 @@ SimulationSummary simulate(const FeedDrive& truth, const DisturbanceSet& disturb
       }
     }
     const PathSample sample = trajectory.evaluate(t);
-    for (int i = 0; i < axes; ++i) {
-      ref[static_cast<std::size_t>(i)] = AxisReference{sample.position[i], sample.velocity[i],
-                                                       sample.acceleration[i], sample.jerk[i]};
-    }
+    truth.channel_references(sample, ref.data());
+    if (k > 0) truth.channel_kinematics(x, applied.data(), dist.data(), kinematics.data());
     bool finite = true;
-    double worst_error = 0.0;
-    int worst_axis = 0;
-    for (int i = 0; i < axes; ++i) {
-      const auto a = static_cast<std::size_t>(i);
-      finite = finite && std::isfinite(q[a]) && std::isfinite(v[a]);
-      const double e = std::abs(ref[a].position - q[a]);
-      if (e > worst_error) {
-        worst_error = e;
-        worst_axis = i;
-      }
+    for (std::size_t i = 0; i < static_cast<std::size_t>(kMaxPlantStates); ++i) {
+      finite = finite && std::isfinite(x[i]);
     }
     if (!finite) {
       summary.status = RunStatus::kDiverged;
       summary.reason = fmt::format("plant state became non-finite at t = {:.6g} s", t);
       break;
     }
-    const double contour = recorder.record_position(t, sample, q.data());
+    double worst_error = 0.0;
+    int worst_axis = 0;
+    std::array<double, kMaxAxes> position{};
+    for (std::size_t a = 0; a < channels; ++a) {
+      position[a] = kinematics[a].position;
+      const double e = std::abs(ref[a].position - position[a]);
+      if (e > worst_error) {
+        worst_error = e;
+        worst_axis = static_cast<int>(a);
+      }
+    }
+    const double contour =
+        recorder.record_position(t, sample, ref.data(), position.data(),
+                                 planar ? truth.contour_point(x) : Eigen::Vector2d::Zero());
     if (std::abs(contour) > o.abort.max_contour_error_m) {
       summary.status = RunStatus::kOutOfBounds;
       summary.reason = fmt::format("contour error {:.4g} m exceeds the bound {:.4g} m at t = {:.6g} s",
@@ -253,31 +262,44 @@ SimulationSummary simulate(const FeedDrive& truth, const DisturbanceSet& disturb
     }
     if (worst_error > o.abort.max_tracking_error_m) {
       summary.status = RunStatus::kOutOfBounds;
-      summary.reason = fmt::format("axis {} tracking error {:.4g} m exceeds the bound {:.4g} m at t = {:.6g} s",
-                                   axis_name(worst_axis), worst_error, o.abort.max_tracking_error_m, t);
+      summary.reason = fmt::format("{} tracking error {:.4g} m exceeds the bound {:.4g} m at t = {:.6g} s",
+                                   channel_label(worst_axis), worst_error,
+                                   o.abort.max_tracking_error_m, t);
       break;
     }
 
+    // The sensors read every sample (the last too, for the log and for learning).
+    for (std::size_t a = 0; a < channels; ++a) {
+      meas[a] = sensor.measure(static_cast<int>(a), kinematics[a].position, kinematics[a].velocity,
+                               kinematics[a].acceleration);
+      if (measured[a]) (*measured[a])[static_cast<std::size_t>(k)] = meas[a].position;
+    }
     const bool control_this_sample = k < n;
     if (control_this_sample) {
-      for (int i = 0; i < axes; ++i) {
-        const auto a = static_cast<std::size_t>(i);
-        meas[a] = sensor.measure(i, q[a], v[a], a_true[a]);
+      command_ref = ref;
+      for (std::size_t a = 0; a < channels; ++a) {
+        if (!offset[a]) continue;
+        const std::vector<double>& w = *offset[a];
+        const auto kk = static_cast<std::size_t>(k);
+        const std::size_t kp = std::min(kk + 1, static_cast<std::size_t>(n)), km = kk == 0 ? 0 : kk - 1;
+        command_ref[a].position += w[kk];
+        command_ref[a].velocity += (w[kp] - w[km]) / (static_cast<double>(kp - km) * ts);
+        if (kp - km == 2) command_ref[a].acceleration += (w[kp] - 2.0 * w[kk] + w[km]) / (ts * ts);
       }
-      const ControllerInput input{t, std::span<const AxisReference>(ref.data(), static_cast<std::size_t>(axes)),
-                                  std::span<const AxisMeasurement>(meas.data(), static_cast<std::size_t>(axes)),
-                                  std::span<const AxisActuatorFeedback>(feedback.data(), static_cast<std::size_t>(axes))};
+      ControllerInput input{t, std::span<const AxisReference>(command_ref.data(), channels),
+                            std::span<const AxisMeasurement>(meas.data(), channels),
+                            std::span<const AxisActuatorFeedback>(feedback.data(), channels)};
+      input.force_limit_n = limit;
       if (k == 0) controller.initialize(cstate, input);
-      controller.compute(cstate, input, std::span<double>(force.data(), static_cast<std::size_t>(axes)));
+      controller.compute(cstate, input, std::span<double>(force.data(), channels));
       bool command_finite = true;
-      for (int i = 0; i < axes; ++i) {
-        const auto a = static_cast<std::size_t>(i);
+      for (std::size_t a = 0; a < channels; ++a) {
         command_finite = command_finite && std::isfinite(force[a]);
         commanded[a] = o.actuator.computation_delay ? delayed[a] : force[a];
         delayed[a] = force[a];
         applied[a] = std::clamp(commanded[a], -limit, limit);
         feedback[a] = AxisActuatorFeedback{commanded[a], applied[a]};
-        sensor.apply(i, applied[a]);
+        sensor.apply(static_cast<int>(a), applied[a]);
       }
       if (!command_finite) {
         summary.status = RunStatus::kDiverged;
@@ -290,8 +312,8 @@ SimulationSummary simulate(const FeedDrive& truth, const DisturbanceSet& disturb
         if (applied[a] != commanded[a]) saturated_time[a] += ts;
         if (saturated_time[a] > o.abort.max_saturation_time_s) {
           summary.status = RunStatus::kOutOfBounds;
-          summary.reason = fmt::format("axis {} saturated for {:.4g} s, more than the bound {:.4g} s, at t = {:.6g} s",
-                                       axis_name(i), saturated_time[a], o.abort.max_saturation_time_s, t);
+          summary.reason = fmt::format("{} saturated for {:.4g} s, more than the bound {:.4g} s, at t = {:.6g} s",
+                                       channel_label(i), saturated_time[a], o.abort.max_saturation_time_s, t);
         }
       }
       if (summary.status != RunStatus::kCompleted) break;
@@ -299,84 +321,50 @@ SimulationSummary simulate(const FeedDrive& truth, const DisturbanceSet& disturb
 
     if (o.log_every > 0 && (k % o.log_every == 0 || k == n)) {
       log.values.push_back(t);
-      for (int i = 0; i < axes; ++i) {
-        const auto a = static_cast<std::size_t>(i);
-        for (double x : {ref[a].position, q[a], v[a], applied[a], commanded[a]}) log.values.push_back(x);
+      for (std::size_t a = 0; a < channels; ++a) {
+        for (double value : {ref[a].position, meas[a].position, kinematics[a].velocity, applied[a], commanded[a]})
+          log.values.push_back(value);
       }
       log.values.push_back(contour);
       for (int i = 0; i < axes; ++i) {
         for (int s = 0; s < n_signals; ++s) log.values.push_back(cstate.axis_signals(i)[s]);
       }
+      truth.state_values(x, state_values.data());
+      for (std::size_t s = 0; s < state_names.size(); ++s) log.values.push_back(state_values[s]);
     }
     if (!control_this_sample) break;
 
     // Hold the command over [t, t + Ts]; disturbances at the interval midpoint.
     const double t_mid = t + 0.5 * ts;
-    const PathSample mid = trajectory.evaluate(t_mid);
-    for (int i = 0; i < axes; ++i) {
-      const auto a = static_cast<std::size_t>(i);
-      const AxisParameters& p = truth.axes[a];
-      const MotorConstants& motor = truth.motors[a];
-      const AxisReference rm{mid.position[i], mid.velocity[i], mid.acceleration[i], mid.jerk[i]};
-      const AxisDisturbance d = disturbances.evaluate(t_mid, i, rm);
-      dist[a] = d;
-      // Force that makes the true plant follow the reference exactly (midpoint rule).
-      const double tau_ideal = p.mass * rm.acceleration + friction_force(p, friction, rm.velocity) +
-                               d.exogenous + d.k_q * rm.position + d.k_v * rm.velocity +
-                               d.k_a * rm.acceleration;
-      const double i_ideal = tau_ideal / motor.force_constant;
-      energy[a].ideal += (motor.resistance * i_ideal * i_ideal + tau_ideal * rm.velocity) * ts;
+    truth.channel_references(trajectory.evaluate(t_mid), mid_ref.data());
+    for (std::size_t a = 0; a < channels; ++a) {
+      dist[a] = disturbances.evaluate(t_mid, static_cast<int>(a), mid_ref[a]);
+    }
+    // Energy of the force that makes the true plant follow the reference exactly (midpoint
+    // rule), and the copper loss of the applied force.
+    truth.ideal_forces(mid_ref.data(), dist.data(), ideal.data());
+    const FeedDrive& models = truth.channel_models();
+    for (std::size_t a = 0; a < channels; ++a) {
+      const MotorConstants& motor = models.motors[a];
+      const double i_ideal = ideal[a] / motor.force_constant;
+      energy[a].ideal += (motor.resistance * i_ideal * i_ideal + ideal[a] * mid_ref[a].velocity) * ts;
       const double current = applied[a] / motor.force_constant;
       energy[a].copper += motor.resistance * current * current * ts;
-
-      const double tau = applied[a];
-      // Stage rate; the friction shape is evaluated once and shared by the acceleration and
-      // the Coulomb power (tanh is the costliest operation of the loop).
-      const auto rate = [&](const AxisAugmentedState& x) {
-        const double f = friction_shape(friction, x.v);
-        const double coulomb = p.coulomb * f;
-        const double acc = (tau - (p.viscous * x.v + coulomb) - d.exogenous - d.k_q * x.q - d.k_v * x.v) /
-                           (p.mass + d.k_a);
-        const double power = tau * x.v;
-        return AxisAugmentedState{x.v, acc, power, std::max(power, 0.0), p.viscous * x.v * x.v, coulomb * x.v,
-                                  (d.exogenous + d.k_q * x.q + d.k_v * x.v + d.k_a * acc) * x.v};
-      };
-      AxisAugmentedState x{q[a], v[a], 0.0, 0.0, 0.0, 0.0, 0.0};
-      for (int s = 0; s < o.substeps; ++s) {
-        const AxisAugmentedState k1 = rate(x);
-        const AxisAugmentedState k2 = rate(advance(x, 0.5 * h, k1));
-        const AxisAugmentedState k3 = rate(advance(x, 0.5 * h, k2));
-        const AxisAugmentedState k4 = rate(advance(x, h, k3));
-        const AxisAugmentedState sum{k1.q + 2.0 * k2.q + 2.0 * k3.q + k4.q,
-                                     k1.v + 2.0 * k2.v + 2.0 * k3.v + k4.v,
-                                     k1.mechanical + 2.0 * k2.mechanical + 2.0 * k3.mechanical + k4.mechanical,
-                                     k1.no_regen + 2.0 * k2.no_regen + 2.0 * k3.no_regen + k4.no_regen,
-                                     k1.viscous + 2.0 * k2.viscous + 2.0 * k3.viscous + k4.viscous,
-                                     k1.coulomb + 2.0 * k2.coulomb + 2.0 * k3.coulomb + k4.coulomb,
-                                     k1.disturbance + 2.0 * k2.disturbance + 2.0 * k3.disturbance + k4.disturbance};
-        x = advance(x, h / 6.0, sum);
-      }
-      q[a] = x.q;
-      v[a] = x.v;
-      energy[a].mechanical += x.mechanical;
-      energy[a].no_regen_mechanical += x.no_regen;
-      energy[a].viscous += x.viscous;
-      energy[a].coulomb += x.coulomb;
-      energy[a].disturbance += x.disturbance;
-      a_true[a] = axis_acceleration(p, friction, d, q[a], v[a], tau);
     }
+    truth.advance(x, applied.data(), dist.data(), ts, o.substeps, energy.data(), plant_energy);
   }
 
   if (samples_done)
     samples_done->fetch_add(std::min(k + 1, n + 1) - reported, std::memory_order_relaxed);
   summary.end_time_s = static_cast<double>(std::min(k, n)) * ts;
   summary.metrics = recorder.finish(summary.end_time_s);
-  for (int i = 0; i < axes; ++i) {
-    const auto a = static_cast<std::size_t>(i);
-    const double effective_mass = truth.axes[a].mass + dist[a].k_a;
-    energy[a].kinetic_change = 0.5 * effective_mass * (v[a] * v[a] - v_initial[a] * v_initial[a]);
+  truth.channel_kinetic_change(x, dist.data(), energy.data());
+  plant_energy.stored_change = truth.stored_energy(x, dist.data()) - stored_start;
+  for (std::size_t a = 0; a < channels; ++a) {
     summary.metrics.axes[a].energy = energy[a];
+    summary.metrics.axes[a].channel = truth.channel_name(static_cast<int>(a));
   }
+  summary.metrics.plant_energy = plant_energy;
   summary.wall_time_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   return summary;

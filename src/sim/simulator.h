@@ -1,10 +1,10 @@
 #pragma once
-// The sampled-data closed-loop simulator (notes section 6).
+// The sampled-data closed-loop simulator: one engine for every plant (plant/plant.h).
 //
-// At each sample t_k = k Ts: the sensors measure the true state, the controller computes
-// a command, the actuator clips it (and optionally delays it one sample), and the command is
-// held (zero-order hold) while the plant is integrated over [t_k, t_k + Ts] with `substeps`
-// fixed RK4 steps. Exogenous disturbances are evaluated at the interval midpoint and held
+// At each sample t_k = k Ts: the sensors measure the true channel positions, the controller
+// computes a command per channel, the actuator clips it (and optionally delays it one
+// sample), and the command is held (zero-order hold) while the plant is integrated over
+// [t_k, t_k + Ts] with `substeps` fixed RK4 steps (Plant::advance). Exogenous disturbances are evaluated at the interval midpoint and held
 // across the sub-steps (second-order accurate in Ts); state-dependent disturbance terms are
 // evaluated at every RK4 stage. Energy integrals are integrated as extra quadrature states
 // of the same RK4 steps, so the energy balance closes to integrator accuracy.
@@ -16,10 +16,12 @@
 #include "disturbance/disturbance.h"
 #include "metrics/metrics.h"
 #include "plant/feed_drive.h"
+#include "plant/plant.h"
 #include "sim/run_size.h"
 #include "sim/sensor.h"
 #include "trajectory/trajectory.h"
 
+#include <array>
 #include <atomic>
 #include <cstdint>
 #include <limits>
@@ -95,13 +97,13 @@ struct RunFootprint {
   double samples = 0.0;        ///< sample intervals round(duration / Ts), as a double
   double metrics_bytes = 0.0;  ///< (samples + 1) x (axes + 1 + contour) x 8 [bytes]
   double log_rows = 0.0;       ///< samples / log_every + 2 (0 without a log)
-  double log_columns = 0.0;    ///< t, 5 per axis, contour error, signals per axis
+  double log_columns = 0.0;    ///< t, 6 per channel, contour error, signals per channel, state
   double log_bytes() const { return log_rows * log_columns * kBytesPerValue; }
   double bytes() const { return metrics_bytes + log_bytes(); }
 };
 /// Computed in doubles, so any duration and sample time give a finite estimate.
 RunFootprint run_footprint(const SimulationOptions& options, const Trajectory& trajectory, int axes,
-                           int controller_signals);
+                           int controller_signals, int plant_states = 0);
 
 /// The size rules of one run (sample time, sample count, memory_limit_bytes) for a run that
 /// keeps `footprint` (see run_size.h).
@@ -109,16 +111,32 @@ SizeCheck check_run_size(const SimulationOptions& options, const Trajectory& tra
                          const RunFootprint& footprint);
 
 /// Empty when the options fit the plant and controller, else the first problem found
-/// (sample time, sub-steps, the run's size (check_run_size), the smooth-friction stiffness
-/// against the sub-step, axes).
-std::string validate(const SimulationOptions& options, const FeedDrive& truth,
+/// (sample time, sub-steps, the run's size (check_run_size), the plant's own rules against
+/// the sub-step (Plant::validate), channels).
+std::string validate(const SimulationOptions& options, const Plant& truth,
                      const Controller& controller, const Trajectory& trajectory);
 
+/// Learning across trials (sim/learning.h) reaches into a run through these: an offset added
+/// to each channel's reference at every sample, and the positions the channel sensors
+/// measured at every sample, written by the run. Per channel, samples 0..n; null: none.
+struct ReferenceLearning {
+  std::array<const std::vector<double>*, kMaxAxes> offset{};
+  std::array<std::vector<double>*, kMaxAxes> measured{};
+};
+
 /// Runs one closed loop. `truth` is the simulated machine (the controller holds the nominal
-/// one). Throws std::invalid_argument when validate() reports a problem; a divergent or
-/// out-of-bounds run is a result (status and reason), not an exception.
+/// channel models). Throws std::invalid_argument when validate() reports a problem; a
+/// divergent or out-of-bounds run is a result (status and reason), not an exception.
+SimulationSummary simulate(const Plant& truth, const DisturbanceSet& disturbances,
+                           const Trajectory& trajectory, const Controller& controller,
+                           const SimulationOptions& options,
+                           const ReferenceLearning* learning = nullptr);
+
+/// The same on a feed drive.
 SimulationSummary simulate(const FeedDrive& truth, const DisturbanceSet& disturbances,
                            const Trajectory& trajectory, const Controller& controller,
                            const SimulationOptions& options);
+std::string validate(const SimulationOptions& options, const FeedDrive& truth,
+                     const Controller& controller, const Trajectory& trajectory);
 
 }  // namespace feedtune

@@ -14,8 +14,11 @@
 // (virtual work; the paper's T_f in eq. (5) differs from J^T in its Theta-Y terms and is not
 // used). K = diag(0, k_tau1 + k_tau2, 0).
 //
-// Parameters: no public set exists; the defaults are the named assumptions of the design
-// notes (section 2). Templated on the scalar type like the feed drive.
+// Parameters: paper 001 publishes none; the defaults below are assumptions of a desktop-sized
+// gantry (results/paper001_reproduction.md, "Setup"). Templated on the scalar type like the
+// feed drive.
+
+#include "core/rk4.h"
 
 #include <Eigen/Core>
 
@@ -45,14 +48,6 @@ struct GantryParametersT {
   double friction_velocity_scale = 1e-5;  ///< v_s of tanh friction [m/s]
 };
 using GantryParameters = GantryParametersT<double>;
-
-/// Actuators: force = force_constant x command, command limited to +-command_limit, force to
-/// +-peak_force (notes section 2 assumptions).
-struct GantryActuators {
-  double force_constant_n_per_v = 30.0;
-  double command_limit_v = 10.0;
-  double peak_force_n = 300.0;
-};
 
 template <typename T>
 using Vector3T = Eigen::Matrix<T, 3, 1>;
@@ -172,19 +167,44 @@ Vector3T<T> gantry_inertia_solve(const Matrix3T<T>& m, const Vector3T<T>& r) {
   return Vector3T<T>(a0, (r[1] - m(0, 1) * a0) / m(1, 1), (r[2] - m(0, 2) * a0) / m(2, 2));
 }
 
-/// Carriage friction forces [N] at carriage velocities xd: viscous mu_k xd and Coulomb
-/// L tanh(xd / v_s), each as `terms` selects.
+/// Carriage viscous friction forces mu_k xd [N] at carriage velocities xd.
+template <typename T>
+Vector3T<T> gantry_carriage_viscous(const GantryParametersT<T>& p, const Vector3T<T>& xd) {
+  return Vector3T<T>(p.mu_k1 * xd[0], p.mu_k2 * xd[1], p.mu_ky * xd[2]);
+}
+
+/// Carriage Coulomb friction forces L tanh(xd / v_s) [N] at carriage velocities xd.
+template <typename T>
+Vector3T<T> gantry_carriage_coulomb(const GantryParametersT<T>& p, const Vector3T<T>& xd) {
+  using std::tanh;
+  const T vs = T(p.friction_velocity_scale);
+  return Vector3T<T>(p.coulomb1 * tanh(xd[0] / vs), p.coulomb2 * tanh(xd[1] / vs),
+                     p.coulomb_y * tanh(xd[2] / vs));
+}
+
+/// Carriage friction forces [N] at carriage velocities xd: viscous plus Coulomb, each as
+/// `terms` selects.
 template <typename T>
 Vector3T<T> gantry_carriage_friction(const GantryParametersT<T>& p, const Vector3T<T>& xd,
                                      const GantryTerms& terms = {}) {
-  using std::tanh;
   Vector3T<T> f = Vector3T<T>::Zero();
-  if (terms.damping) f += Vector3T<T>(p.mu_k1 * xd[0], p.mu_k2 * xd[1], p.mu_ky * xd[2]);
-  if (terms.friction) {
-    const T vs = T(p.friction_velocity_scale);
-    f += Vector3T<T>(p.coulomb1 * tanh(xd[0] / vs), p.coulomb2 * tanh(xd[1] / vs), p.coulomb_y * tanh(xd[2] / vs));
-  }
+  if (terms.damping) f += gantry_carriage_viscous(p, xd);
+  if (terms.friction) f += gantry_carriage_coulomb(p, xd);
   return f;
+}
+
+/// q'' of the gantry at (q, qd) with inertia g = gantry_inertia(p, q) and Jacobian
+/// jac = gantry_jacobian(p, q), for the net carriage forces `carriage_force` (motor minus
+/// friction minus disturbance) [N] and generalised forces h [N, N m, N] added on the left.
+template <typename T>
+Vector3T<T> gantry_acceleration(const GantryParametersT<T>& p, const Vector3T<T>& q,
+                                const Vector3T<T>& qd, const GantryInertia<T>& g,
+                                const Matrix3T<T>& jac, const Vector3T<T>& carriage_force,
+                                const Vector3T<T>& h, const GantryTerms& terms = {}) {
+  Vector3T<T> rhs = jac.transpose() * carriage_force - gantry_coriolis(g, qd) - h;
+  if (terms.damping) rhs[1] -= (p.mu_tau1 + p.mu_tau2) * qd[1];
+  if (terms.stiffness) rhs[1] -= (p.k_tau1 + p.k_tau2) * q[1];
+  return gantry_inertia_solve(g.m, rhs);
 }
 
 /// q'' of the gantry for carriage motor forces F = [F1, F2, Fy] [N] and generalised
@@ -195,10 +215,8 @@ Vector3T<T> gantry_acceleration(const GantryParametersT<T>& p, const Vector3T<T>
   const GantryInertia<T> g = gantry_inertia(p, q);
   const Matrix3T<T> jac = gantry_jacobian(p, q);
   const Vector3T<T> xd = jac * qd;
-  Vector3T<T> rhs = jac.transpose() * (force - gantry_carriage_friction(p, xd, terms)) - gantry_coriolis(g, qd) - h;
-  if (terms.damping) rhs[1] -= (p.mu_tau1 + p.mu_tau2) * qd[1];
-  if (terms.stiffness) rhs[1] -= (p.k_tau1 + p.k_tau2) * q[1];
-  return gantry_inertia_solve(g.m, rhs);
+  return gantry_acceleration(p, q, qd, g, jac, Vector3T<T>(force - gantry_carriage_friction(p, xd, terms)), h,
+                             terms);
 }
 
 /// Inverse dynamics: the motor forces F = [F1, F2, Fy] [N] that give the acceleration qdd at
@@ -225,23 +243,28 @@ Vector3T<T> gantry_motor_forces(const GantryParametersT<T>& p, const Vector3T<T>
   return w + gantry_carriage_friction(p, Vector3T<T>(gantry_jacobian(p, q) * qd), terms);
 }
 
-/// One classical RK4 step of length h of the state (q, q') with the motor force held and no
-/// disturbance: the step `run_gantry_trials` takes (`substeps` of them per sample), shared
-/// with identification so that both integrate the same dynamics, stage for stage.
+/// The gantry's motion state (q, q'), a vector space for the one RK4 step (core/rk4.h).
+template <typename T>
+struct GantryMotion {
+  Vector3T<T> q, qd;
+  friend GantryMotion operator+(const GantryMotion& a, const GantryMotion& b) {
+    return {a.q + b.q, a.qd + b.qd};
+  }
+  friend GantryMotion operator*(double h, const GantryMotion& k) { return {h * k.q, h * k.qd}; }
+};
+
+/// One RK4 step of length h of the state (q, q') with the motor force held and no
+/// disturbance, shared with identification so that both integrate the same dynamics.
 template <typename T>
 void gantry_rk4_step(const GantryParametersT<T>& p, Vector3T<T>& q, Vector3T<T>& qd, const Vector3T<T>& force,
                      double h, const GantryTerms& terms = {}) {
   const Vector3T<T> zero = Vector3T<T>::Zero();
-  const Vector3T<T> k1q = qd;
-  const Vector3T<T> k1v = gantry_acceleration<T>(p, q, qd, force, zero, terms);
-  const Vector3T<T> q2 = q + (0.5 * h) * k1q, k2q = qd + (0.5 * h) * k1v;
-  const Vector3T<T> k2v = gantry_acceleration<T>(p, q2, k2q, force, zero, terms);
-  const Vector3T<T> q3 = q + (0.5 * h) * k2q, k3q = qd + (0.5 * h) * k2v;
-  const Vector3T<T> k3v = gantry_acceleration<T>(p, q3, k3q, force, zero, terms);
-  const Vector3T<T> q4 = q + h * k3q, k4q = qd + h * k3v;
-  const Vector3T<T> k4v = gantry_acceleration<T>(p, q4, k4q, force, zero, terms);
-  q = q + (h / 6.0) * (k1q + 2.0 * k2q + 2.0 * k3q + k4q);
-  qd = qd + (h / 6.0) * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
+  const auto rate = [&](double, const GantryMotion<T>& x) {
+    return GantryMotion<T>{x.qd, gantry_acceleration<T>(p, x.q, x.qd, force, zero, terms)};
+  };
+  const GantryMotion<T> next = rk4_step(rate, 0.0, GantryMotion<T>{q, qd}, h);
+  q = next.q;
+  qd = next.qd;
 }
 
 /// Kinetic plus flexure potential energy [J].

@@ -1,0 +1,150 @@
+#include "sim/learning.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <stdexcept>
+
+namespace feedtune {
+
+const char* to_string(TrialAggregation a) {
+  switch (a) {
+    case TrialAggregation::kLast: return "last";
+    case TrialAggregation::kMean: return "mean";
+    case TrialAggregation::kWorst: return "worst";
+  }
+  return "unknown";
+}
+
+std::uint64_t mix_trial_seed(std::uint64_t seed, int trial) {
+  if (trial <= 1) return seed;
+  // splitmix64 of (seed, trial): trials of neighbouring seeds do not share noise.
+  constexpr std::uint64_t kGolden = 0x9E3779B97F4A7C15, kMix1 = 0xBF58476D1CE4E5B9,
+                          kMix2 = 0x94D049BB133111EB;
+  const auto t = static_cast<std::uint64_t>(trial);
+  std::uint64_t z = seed + kGolden * t;
+  z = (z ^ (z >> 30)) * kMix1;
+  z = (z ^ (z >> 27)) * kMix2;
+  return z ^ (z >> 31);
+}
+
+std::string validate(const TrialPlan& plan, double sample_time_s) {
+  if (plan.trials < 1) return fmt::format("trials {} must be >= 1", plan.trials);
+  if (plan.log_trial < 0 || plan.log_trial > plan.trials) {
+    return fmt::format("log trial {} must be in [0, trials = {}]", plan.log_trial, plan.trials);
+  }
+  const LearningOptions& l = plan.learning;
+  if (!std::isfinite(l.gain)) return fmt::format("learning gain {} must be finite", l.gain);
+  if (l.lead_samples < 0) return fmt::format("learning lead {} samples must be >= 0", l.lead_samples);
+  if (!(l.q_cutoff_hz > 0.0) || !(l.q_cutoff_hz * sample_time_s < 0.5)) {
+    return fmt::format("learning Q cutoff {} Hz must be > 0 and below the Nyquist frequency {:.6g} Hz",
+                       l.q_cutoff_hz, 0.5 / sample_time_s);
+  }
+  return {};
+}
+
+void zero_phase_lowpass(std::vector<double>& x, double cutoff_hz, double ts) {
+  if (x.size() < 3) return;
+  const double k = std::tan(std::numbers::pi * cutoff_hz * ts);
+  const double norm = 1.0 / (1.0 + std::numbers::sqrt2 * k + k * k);
+  const double b0 = k * k * norm, b1 = 2.0 * b0, b2 = b0;
+  const double a1 = 2.0 * (k * k - 1.0) * norm, a2 = (1.0 - std::numbers::sqrt2 * k + k * k) * norm;
+  const auto pass = [&](auto begin, auto end) {
+    // Start as if the signal had been constant at its first value (no start-up step).
+    double x1 = *begin, x2 = *begin, y1 = *begin, y2 = *begin;
+    for (auto it = begin; it != end; ++it) {
+      const double in = *it;
+      const double out = b0 * in + b1 * x1 + b2 * x2 - a1 * y1 - a2 * y2;
+      x2 = x1;
+      x1 = in;
+      y2 = y1;
+      y1 = out;
+      *it = out;
+    }
+  };
+  pass(x.begin(), x.end());
+  pass(x.rbegin(), x.rend());
+}
+
+std::vector<double> learning_update(const std::vector<double>& learned,
+                                    const std::vector<double>& reference,
+                                    const std::vector<double>& measured,
+                                    const LearningOptions& options, double sample_time_s) {
+  const std::size_t size = learned.size();
+  if (reference.size() != size || measured.size() != size || size == 0) {
+    throw std::invalid_argument("learning_update: signals must have the same, non-zero length");
+  }
+  const std::size_t n = size - 1;
+  std::vector<double> next(size);
+  if (options.law == LearningOptions::Law::kStandard) {
+    for (std::size_t k = 0; k <= n; ++k) {
+      const std::size_t lead = std::min(k + static_cast<std::size_t>(options.lead_samples), n);
+      next[k] = learned[k] + options.gain * (reference[lead] - measured[lead]);
+    }
+    zero_phase_lowpass(next, options.q_cutoff_hz, sample_time_s);
+  } else {
+    for (std::size_t k = 0; k <= n; ++k) {
+      next[k] = learned[k] + options.gain * (reference[k] + learned[k] - measured[k]);
+    }
+  }
+  return next;
+}
+
+TrialRuns run_trials(const Plant& truth, const DisturbanceSet& disturbances,
+                     const Trajectory& trajectory, const Controller& controller,
+                     const SimulationOptions& options, const TrialPlan& plan, bool learn) {
+  if (const std::string err = validate(plan, options.sample_time_s); !err.empty()) {
+    throw std::invalid_argument(err);
+  }
+  TrialRuns runs;
+  if (plan.trials == 1) {
+    runs.trials.push_back(simulate(truth, disturbances, trajectory, controller, options));
+    runs.logged_trial = options.log_every > 0 ? 1 : 0;
+    return runs;
+  }
+  const double ts = options.sample_time_s;
+  const double duration = options.duration_s > 0.0 ? options.duration_s : trajectory.duration();
+  const auto n = static_cast<std::size_t>(sample_count(duration, ts));
+  const auto channels = static_cast<std::size_t>(truth.channels());
+  // The channels' references at the samples, the offsets learned and the measured positions.
+  std::vector<std::vector<double>> reference(channels, std::vector<double>(n + 1));
+  std::vector<std::vector<double>> learned(channels, std::vector<double>(n + 1, 0.0));
+  std::vector<std::vector<double>> measured(channels);
+  std::array<AxisReference, kMaxAxes> r{};
+  for (std::size_t k = 0; k <= n; ++k) {
+    truth.channel_references(trajectory.evaluate(static_cast<double>(k) * ts), r.data());
+    for (std::size_t c = 0; c < channels; ++c) reference[c][k] = r[c].position;
+  }
+  const int log_trial = plan.log_trial > 0 ? plan.log_trial : plan.trials;
+  ReferenceLearning hooks;
+  for (std::size_t c = 0; c < channels; ++c) {
+    if (learn) hooks.offset[c] = &learned[c];
+    hooks.measured[c] = &measured[c];
+  }
+  for (int trial = 1; trial <= plan.trials; ++trial) {
+    SimulationOptions o = options;
+    o.seed = mix_trial_seed(options.seed, trial);
+    // Only the logged trial keeps a log; a run that stops early is logged where it stops.
+    const bool logging = options.log_every > 0 && trial <= log_trial;
+    if (!logging) o.log_every = 0;
+    SimulationSummary s = simulate(truth, disturbances, trajectory, controller, o, &hooks);
+    const bool stopped = s.status != RunStatus::kCompleted || s.interrupted;
+    if (logging) {
+      // The previously logged trial gives its log up to this one.
+      if (!runs.trials.empty()) runs.trials.back().log = TimeSeries{};
+      runs.logged_trial = trial;
+    }
+    runs.trials.push_back(std::move(s));
+    if (stopped) break;
+    if (learn && trial < plan.trials) {
+      for (std::size_t c = 0; c < channels; ++c) {
+        learned[c] = learning_update(learned[c], reference[c], measured[c], plan.learning, ts);
+      }
+    }
+  }
+  return runs;
+}
+
+}  // namespace feedtune
