@@ -214,6 +214,171 @@ TEST(ContourErrorButterfly, PointNearASelfIntersectionStaysOnItsOwnBranch) {
 }
 
 // ---------------------------------------------------------------------------------------
+// Cardioid: r = a (1 - cos th), with its cusp at the origin where the motion starts and ends
+// at rest
+
+/// The cardioid's point at polar angle th, from its formula (not from the trajectory).
+Vector2d cardioid_point(double size, double th) {
+  return size * (1.0 - std::cos(th)) * Vector2d(std::cos(th), std::sin(th));
+}
+
+struct ArcPoint {
+  double distance = std::numeric_limits<double>::infinity();  ///< [m]
+  double th = 0.0;                                            ///< [rad]
+};
+
+/// The point of the cardioid's arc th in [lo, hi] nearest to p, found without the contour
+/// error's code: a scan of the arc at 1e5 angles, then golden-section search on the squared
+/// distance between the neighbours of the best sample (the distance is unimodal there, the
+/// samples being far closer than the scales of the curve away from the cusp).
+ArcPoint nearest_on_arc(double size, const Vector2d& p, double lo, double hi) {
+  const auto distance2 = [&](double th) { return (cardioid_point(size, th) - p).squaredNorm(); };
+  constexpr int kScan = 100000;
+  const double step = (hi - lo) / kScan;
+  int best = 0;
+  for (int i = 1; i <= kScan; ++i) {
+    if (distance2(lo + step * i) < distance2(lo + step * best)) best = i;
+  }
+  double left = std::max(lo, lo + step * (best - 1));
+  double right = std::min(hi, lo + step * (best + 1));
+  const double ratio = 0.5 * (std::sqrt(5.0) - 1.0);
+  for (int k = 0; k < 200 && right - left > 1e-16; ++k) {
+    const double m1 = right - ratio * (right - left);
+    const double m2 = left + ratio * (right - left);
+    if (distance2(m1) < distance2(m2)) {
+      right = m2;
+    } else {
+      left = m1;
+    }
+  }
+  const double th = 0.5 * (left + right);
+  return {std::sqrt(distance2(th)), th};
+}
+
+/// The time at which the cardioid with these options reaches polar angle th (inverting its
+/// time law th = 2 pi (D / T) S(t / D) by bisection; S increases on [0, 1]).
+double cardioid_time_at(const CardioidOptions& options, double th) {
+  const double duration = options.duration_s.value_or(options.period_s);
+  const auto law = [&](double t) {
+    const double s = t / duration;
+    const double smoothstep = s * s * s * s * (35.0 + s * (-84.0 + s * (70.0 - 20.0 * s)));
+    return 2.0 * std::numbers::pi * duration / options.period_s * smoothstep;
+  };
+  double left = 0.0;
+  double right = duration;
+  for (int k = 0; k < 200; ++k) {
+    const double mid = 0.5 * (left + right);
+    (law(mid) < th ? left : right) = mid;
+  }
+  return 0.5 * (left + right);
+}
+
+TEST(ContourErrorCardioid, NormalOffsetIsTheSignedDistanceAwayFromTheCusp) {
+  // Within 0.2 rad of the cusp the two branches come closer than 40 um * (a / 10 mm) and the
+  // radius of curvature (4a/3) sin(th/2) falls below 1.3 mm * (a / 10 mm); outside, a 5 um
+  // offset along the normal has the foot of that normal as its nearest point.
+  constexpr double kOffset = 5e-6;         // [m]
+  constexpr double kReferenceLead = 2e-3;  // [s] the reference runs a little ahead
+  constexpr double kCuspAngle = 0.2;       // [rad]
+  constexpr int kSamples = 4000;
+  for (const CardioidOptions& options :
+       {CardioidOptions{}, CardioidOptions{.size_m = 0.02, .period_s = 2.0, .duration_s = 4.0}}) {
+    const TrajectoryPtr path = make_cardioid(options);
+    const double cusp_radius = options.size_m * (1.0 - std::cos(kCuspAngle));
+    int tested = 0;
+    for (int i = 0; i <= kSamples; ++i) {
+      const double t = path->duration() * static_cast<double>(i) / kSamples;
+      const PathSample s = path->evaluate(t);
+      if (s.position.norm() < cusp_radius) continue;
+      ++tested;
+      for (const double side : {1.0, -1.0}) {
+        const Vector2d p = s.position + side * kOffset * left_normal(s);
+        const ContourPoint found = contour_error(*path, p, t + kReferenceLead);
+        EXPECT_NEAR(found.signed_distance, side * kOffset, kDistanceTolerance)
+            << "D = " << path->duration() << ", t = " << t << ", side " << side;
+        EXPECT_LE((path->evaluate(found.path_time).position - s.position).norm(), kFootTolerance)
+            << "D = " << path->duration() << ", t = " << t << ", found t* = " << found.path_time;
+      }
+    }
+    EXPECT_GT(tested, kSamples / 2);
+  }
+}
+
+TEST(ContourErrorCardioid, PointNearTheCuspTakesTheBranchOfItsTimeGuess) {
+  // Near the cusp the branch leaving it (th just above 0, y > 0) and the branch arriving at
+  // it (th just below 2 pi, y < 0) run side by side, mirror images in the x axis, and they
+  // are far apart in time: the motion leaves the cusp at t = 0 and comes back at t = D. A
+  // point between them (on the axis) or beyond the axis (nearer the arriving branch) belongs
+  // to the branch of the time guess: its foot is on that branch, near the guess, and the
+  // distance is the distance to that branch, even where the other one is nearer.
+  const CardioidOptions options;
+  const TrajectoryPtr path = make_cardioid(options);
+  const double a = options.size_m;
+  const double pi = std::numbers::pi;
+  for (const double th : {0.1, 0.2, 0.3, 0.5}) {  // 50 um to 1.1 mm from the cusp
+    const Vector2d on_leaving = cardioid_point(a, th);
+    for (const double fraction : {0.0, -0.5}) {
+      const Vector2d p(on_leaving.x(), fraction * on_leaving.y());
+      const ArcPoint leaving = nearest_on_arc(a, p, 0.0, pi);
+      const ArcPoint arriving = nearest_on_arc(a, p, pi, 2.0 * pi);
+      if (fraction < 0.0) {
+        // The premise: the other branch is the nearer one, so a global search would jump.
+        ASSERT_LT(arriving.distance, 0.9 * leaving.distance) << "th = " << th;
+      }
+      const double t_leaving = cardioid_time_at(options, th);
+      const double t_arriving = path->duration() - t_leaving;  // S(1 - s) = 1 - S(s)
+      // Guesses at the branch's time and a tracking lag or lead either way.
+      for (const double lead : {0.0, 0.02, -0.02, 0.1}) {
+        const ContourPoint from_leaving = contour_error(*path, p, t_leaving + lead);
+        // Between the branches is outside the cardioid, on the right of both.
+        EXPECT_NEAR(from_leaving.signed_distance, -leaving.distance, kDistanceTolerance)
+            << "th = " << th << ", fraction " << fraction << ", lead " << lead;
+        EXPECT_LE((path->evaluate(from_leaving.path_time).position - cardioid_point(a, leaving.th))
+                      .norm(),
+                  kFootTolerance)
+            << "th = " << th << ", fraction " << fraction << ", lead " << lead;
+
+        const ContourPoint from_arriving = contour_error(*path, p, t_arriving - lead);
+        EXPECT_NEAR(from_arriving.signed_distance, -arriving.distance, kDistanceTolerance)
+            << "th = " << th << ", fraction " << fraction << ", lead " << lead;
+        EXPECT_LE(
+            (path->evaluate(from_arriving.path_time).position - cardioid_point(a, arriving.th))
+                .norm(),
+            kFootTolerance)
+            << "th = " << th << ", fraction " << fraction << ", lead " << lead;
+      }
+    }
+  }
+}
+
+TEST(ContourErrorCardioid, StartAndEndAtTheCuspAreNotConfused) {
+  // At the cusp itself the motion is at rest (v = a = j = 0) at t = 0 and at t = D. A point
+  // 1 um above or below the cusp is 1 um from the path (to 3.4 delta^3 / a^2 = 4e-14 m: the
+  // leaving branch rises towards a point above), and its side follows the direction of
+  // travel at the end the guess is at: leaving along +x at the start, arriving along -x at
+  // the end.
+  const TrajectoryPtr path = make_cardioid({});
+  const double end = path->duration();
+  const double window = ContourErrorOptions{}.window_s;
+  constexpr double kNearCusp = 1e-6;  // [m]
+  for (const double side : {1.0, -1.0}) {
+    const Vector2d p(0.0, side * kNearCusp);
+    for (const double guess : {0.0, 0.05, 0.2}) {
+      const ContourPoint found = contour_error(*path, p, guess);
+      EXPECT_LE(found.path_time, guess + window) << "side " << side << ", guess " << guess;
+      EXPECT_NEAR(found.signed_distance, side * kNearCusp, kDistanceTolerance)
+          << "side " << side << ", guess " << guess;
+    }
+    for (const double guess : {end, end - 0.05, end - 0.2}) {
+      const ContourPoint found = contour_error(*path, p, guess);
+      EXPECT_GE(found.path_time, guess - window) << "side " << side << ", guess " << guess;
+      EXPECT_NEAR(found.signed_distance, -side * kNearCusp, kDistanceTolerance)
+          << "side " << side << ", guess " << guess;
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------------------
 // Window, points on the path, misuse
 
 TEST(ContourErrorWindow, SearchStaysInsideTheWindow) {
@@ -229,9 +394,9 @@ TEST(ContourErrorWindow, SearchStaysInsideTheWindow) {
 }
 
 TEST(ContourErrorWindow, PointsOnThePathAreAtZeroDistance) {
-  const TrajectoryPtr paths[] = {make_butterfly({}), make_circle({}),
-                                 make_circle({.duration_s = 1.0, .ramp_in_s = 0.3}),
-                                 make_heart({})};
+  const TrajectoryPtr paths[] = {
+      make_butterfly({}), make_circle({}),   make_circle({.duration_s = 1.0, .ramp_in_s = 0.3}),
+      make_heart({}),     make_cardioid({}), make_cardioid({.period_s = 2.0, .duration_s = 4.0})};
   for (const TrajectoryPtr& path : paths) {
     for (int i = 0; i <= 400; ++i) {
       const double t = path->duration() * static_cast<double>(i) / 400.0;

@@ -1,11 +1,14 @@
 // Tests of the built-in reference trajectories (notes section 3) and of user paths.
 
 #include "core/input_error.h"
+#include "io/json_reader.h"
+#include "io/scenario_json.h"
 #include "io/user_path_csv.h"
 #include "trajectory/builtin.h"
 #include "trajectory/user_path.h"
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <chrono>
@@ -18,6 +21,7 @@
 #include <numbers>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace feedtune {
@@ -142,7 +146,11 @@ INSTANTIATE_TEST_SUITE_P(
         DerivativeCase{"heart", [] { return make_heart({}); }},
         DerivativeCase{
             "heart_half_size_two_turns",
-            [] { return make_heart({.period_s = 2.0, .duration_s = 4.0, .scale = 0.5}); }}),
+            [] { return make_heart({.period_s = 2.0, .duration_s = 4.0, .scale = 0.5}); }},
+        DerivativeCase{"cardioid", [] { return make_cardioid({}); }},
+        DerivativeCase{
+            "cardioid_20mm_two_and_a_half_turns",
+            [] { return make_cardioid({.size_m = 0.02, .period_s = 2.0, .duration_s = 5.0}); }}),
     [](const ::testing::TestParamInfo<DerivativeCase>& case_info) {
       return case_info.param.label;
     });
@@ -351,6 +359,207 @@ TEST(TrajectoryHeart, RejectsInvalidOptions) {
   EXPECT_THROW(make_heart({.period_s = 0.0}), std::invalid_argument);
   EXPECT_THROW(make_heart({.duration_s = -4.0}), std::invalid_argument);
   EXPECT_THROW(make_heart({.scale = 0.0}), std::invalid_argument);
+}
+
+// ---------------------------------------------------------------------------------------
+// Cardioid (the true one, r = a (1 - cos th); paper 001's "cardioid" is the heart above)
+
+/// The septic smoothstep written out in monomials, independently of the trajectory's
+/// factored form.
+double septic(double s) {
+  return 35.0 * std::pow(s, 4) - 84.0 * std::pow(s, 5) + 70.0 * std::pow(s, 6) -
+         20.0 * std::pow(s, 7);
+}
+
+/// The cardioid options these tests run over: the defaults (one traversal), two traversals
+/// (a cusp pass in the middle) and two and a half (ending opposite the cusp, at (-2a, 0)).
+std::vector<CardioidOptions> cardioid_cases() {
+  return {CardioidOptions{}, CardioidOptions{.size_m = 0.02, .period_s = 2.0, .duration_s = 4.0},
+          CardioidOptions{.size_m = 0.005, .period_s = 2.0, .duration_s = 5.0}};
+}
+
+TEST(TrajectoryCardioid, StartsAndEndsAtRest) {
+  for (const CardioidOptions& options : cardioid_cases()) {
+    const TrajectoryPtr path = make_cardioid(options);
+    EXPECT_EQ(path->name(), "cardioid");
+    const double duration = options.duration_s.value_or(options.period_s);
+    EXPECT_EQ(path->duration(), duration);
+    for (const double t : {0.0, duration}) {
+      // S', S'' and S''' of the septic time law are exactly zero at both ends, and every term
+      // of v, a, j carries one of them.
+      const PathSample s = path->evaluate(t);
+      EXPECT_EQ(s.velocity.norm(), 0.0) << "D = " << duration << ", t = " << t;
+      EXPECT_EQ(s.acceleration.norm(), 0.0) << "D = " << duration << ", t = " << t;
+      EXPECT_EQ(s.jerk.norm(), 0.0) << "D = " << duration << ", t = " << t;
+    }
+    // It starts at the cusp, the origin, exactly, and ends there after whole traversals or at
+    // th = 5 pi, (-2a, 0), after two and a half (a few ulps of th = 4 pi or 5 pi move it by
+    // that much times a).
+    EXPECT_EQ(path->evaluate(0.0).position, Vector2d::Zero());
+    const double turns = duration / options.period_s;
+    const Vector2d end =
+        turns == std::floor(turns) ? Vector2d::Zero() : Vector2d(-2.0 * options.size_m, 0.0);
+    EXPECT_LE((path->evaluate(duration).position - end).norm(), 16.0 * kEpsilon * options.size_m)
+        << "D = " << duration;
+    // ...and moves in between: th' = (2 pi / T) S'(t / D) > 0 inside.
+    EXPECT_GT(path->evaluate(1e-3 * duration).velocity.norm(), 0.0);
+    EXPECT_GT(path->evaluate((1.0 - 1e-3) * duration).velocity.norm(), 0.0);
+  }
+}
+
+TEST(TrajectoryCardioid, PointsHaveRadiusAOneMinusCosThAtTheTimeLawsAngle) {
+  // r = |q| and the polar angle phi = atan2(y, x) of each point satisfy r = a (1 - cos phi),
+  // and phi, unwrapped, is th(t) = 2 pi (D / T) S(t / D). The radii are a few roundings of
+  // numbers up to 2a. The test's monomial S sums terms up to 84 to a value up to 1, so it
+  // rounds to ~1e-13, times th up to 5 pi: 1e-11 rad, orders below any error of the time law.
+  for (const CardioidOptions& options : cardioid_cases()) {
+    const TrajectoryPtr path = make_cardioid(options);
+    const double a = options.size_m;
+    const double duration = path->duration();
+    const double radius_tolerance = 16.0 * kEpsilon * a;
+    constexpr double kAngleTolerance = 1e-11;  // [rad]
+    double previous_angle = 0.0;
+    double unwrapped = 0.0;
+    for (int i = 1; i <= 4001; ++i) {
+      const double t = duration * static_cast<double>(i) / 4001.0;
+      const Vector2d q = path->evaluate(t).position;
+      const double angle = std::atan2(q.y(), q.x());
+      if (q.norm() > 0.0) {
+        EXPECT_NEAR(q.norm(), a * (1.0 - std::cos(angle)), radius_tolerance) << "t = " << t;
+        // Samples are far less than pi of th apart; a jump of ~2 pi is the wrap of atan2.
+        double step = angle - previous_angle;
+        if (step < -std::numbers::pi) step += 2.0 * std::numbers::pi;
+        if (step > std::numbers::pi) step -= 2.0 * std::numbers::pi;
+        unwrapped += step;
+        previous_angle = angle;
+        // At the end of whole traversals q is ~1e-34 m, and its angle is that of rounding.
+        if (i < 4001) {
+          const double th =
+              2.0 * std::numbers::pi * duration / options.period_s * septic(t / duration);
+          EXPECT_NEAR(unwrapped, th, kAngleTolerance) << "t = " << t;
+        }
+      }
+    }
+  }
+}
+
+TEST(TrajectoryCardioid, ExtentsLengthAndPeakSpeedAreTheCardioids) {
+  const CardioidOptions options;
+  const TrajectoryPtr path = make_cardioid(options);
+  const double a = options.size_m;
+  constexpr int kSamples = 200000;  // 20 us apart, < 1.4 um of path
+  Vector2d low = Vector2d::Constant(1.0);
+  Vector2d high = Vector2d::Constant(-1.0);
+  double length = 0.0;
+  double peak_speed = 0.0;
+  Vector2d previous = path->evaluate(0.0).position;
+  for (int i = 0; i <= kSamples; ++i) {
+    const PathSample s = path->evaluate(path->duration() * static_cast<double>(i) / kSamples);
+    low = low.cwiseMin(s.position);
+    high = high.cwiseMax(s.position);
+    length += (s.position - previous).norm();
+    previous = s.position;
+    peak_speed = std::max(peak_speed, s.velocity.norm());
+  }
+  // A sampled extremum misses the true one by ~|r''| dt^2 / 8 < 1e-10 m; chords fall short
+  // of the arc by ~kappa^2 h^2 / 24 of it, below 1e-9 even where the curve is tightest.
+  constexpr double kExtentTolerance = 1e-9;  // [m]
+  constexpr double kLengthRelativeTolerance = 1e-8;
+  const double y_extent = 0.75 * std::sqrt(3.0) * a;
+  EXPECT_NEAR(low.x(), -2.0 * a, kExtentTolerance);
+  EXPECT_NEAR(high.x(), 0.25 * a, kExtentTolerance);
+  EXPECT_NEAR(low.y(), -y_extent, kExtentTolerance);
+  EXPECT_NEAR(high.y(), y_extent, kExtentTolerance);
+  EXPECT_NEAR(length, 8.0 * a, kLengthRelativeTolerance * 8.0 * a);
+  // |q'(th)| = 2a |sin(th / 2)| and th' = (2 pi / T) S'(t / D) both peak at t = D / 2, th = pi:
+  // 2a (2 pi / T) 35/16 = 68.72 mm/s, which the sampling hits exactly (i = kSamples / 2).
+  const double expected_peak = 2.0 * a * (2.0 * std::numbers::pi / options.period_s) * 35.0 / 16.0;
+  EXPECT_NEAR(peak_speed, expected_peak, 1e-14);
+  EXPECT_NEAR(expected_peak, 68.72e-3, 0.01e-3);  // the value builtin.h states
+  EXPECT_NEAR(path->evaluate(0.5 * path->duration()).position.x(), -2.0 * a, 4.0 * kEpsilon * a);
+}
+
+TEST(TrajectoryCardioid, ScalesWithSizeAndPeriod) {
+  const TrajectoryPtr reference = make_cardioid({});
+  const TrajectoryPtr scaled = make_cardioid({.size_m = 0.03, .period_s = 2.0});
+  // r(t) = a q(th(t / T)) for D = T: position scales with a, each time derivative by a
+  // further 1/T (here x3, then x2 per derivative).
+  constexpr double kRelative = 1e-13;  // a handful of roundings per term
+  const double peaks[4] = {peak(*scaled, [](const PathSample& s) { return s.position; }),
+                           peak(*scaled, [](const PathSample& s) { return s.velocity; }),
+                           peak(*scaled, [](const PathSample& s) { return s.acceleration; }),
+                           peak(*scaled, [](const PathSample& s) { return s.jerk; })};
+  for (int i = 0; i <= 50; ++i) {
+    const double tau = static_cast<double>(i) / 50.0;
+    const PathSample a = reference->evaluate(4.0 * tau);
+    const PathSample b = scaled->evaluate(2.0 * tau);
+    EXPECT_LE((b.position - 3.0 * a.position).norm(), kRelative * peaks[0]) << "tau = " << tau;
+    EXPECT_LE((b.velocity - 6.0 * a.velocity).norm(), kRelative * peaks[1]) << "tau = " << tau;
+    EXPECT_LE((b.acceleration - 12.0 * a.acceleration).norm(), kRelative * peaks[2])
+        << "tau = " << tau;
+    EXPECT_LE((b.jerk - 24.0 * a.jerk).norm(), kRelative * peaks[3]) << "tau = " << tau;
+  }
+}
+
+TEST(TrajectoryCardioid, PassesTheCuspBetweenTraversalsAtZeroVelocity) {
+  // Two traversals: at t = D / 2, th = 2 pi with th' = (2 pi / T) 35/16 and th'' = 0
+  // (S''(1/2) = 0), so v = q'(2 pi) th' = 0 and a = q''(2 pi) th'^2 = (a th'^2, 0): the path
+  // stops for an instant at the cusp and leaves it along +x, as it left at t = 0.
+  const CardioidOptions options{.size_m = 0.01, .period_s = 2.0, .duration_s = 4.0};
+  const TrajectoryPtr path = make_cardioid(options);
+  const double rate = 2.0 * std::numbers::pi / options.period_s * 35.0 / 16.0;
+  const PathSample s = path->evaluate(2.0);
+  // th = 2 pi is represented to an ulp (9e-16 rad): q, q' are that times a or less.
+  const double rounding = 4.0 * kEpsilon * 2.0 * std::numbers::pi;
+  EXPECT_LE(s.position.norm(), rounding * options.size_m);
+  EXPECT_LE(s.velocity.norm(), rounding * options.size_m * rate);
+  EXPECT_NEAR(s.acceleration.x(), options.size_m * rate * rate, 1e-14);
+  EXPECT_NEAR(s.acceleration.y(), 0.0, 1e-14);
+}
+
+TEST(TrajectoryCardioid, RejectsInvalidOptions) {
+  EXPECT_THROW(make_cardioid({.size_m = 0.0}), std::invalid_argument);
+  EXPECT_THROW(make_cardioid({.size_m = -0.01}), std::invalid_argument);
+  EXPECT_THROW(make_cardioid({.period_s = 0.0}), std::invalid_argument);
+  EXPECT_THROW(make_cardioid({.period_s = std::numeric_limits<double>::infinity()}),
+               std::invalid_argument);
+  EXPECT_THROW(make_cardioid({.duration_s = 0.0}), std::invalid_argument);
+  EXPECT_THROW(make_cardioid({.duration_s = std::numeric_limits<double>::quiet_NaN()}),
+               std::invalid_argument);
+}
+
+TEST(TrajectoryCardioid, IsReadFromAScenarioWithDurationDefaultingToOnePeriod) {
+  const auto read = [](const std::string& text) {
+    return read_trajectory(JsonReader(nlohmann::json::parse(text), "/trajectory", "s.json"), ".");
+  };
+  const TrajectoryPtr plain = read(R"({"kind": "cardioid"})");
+  EXPECT_EQ(plain->name(), "cardioid");
+  EXPECT_EQ(plain->duration(), 4.0);
+  const TrajectoryPtr reference = make_cardioid({});
+  for (const double t : {0.3, 1.7, 2.0, 3.9}) {
+    EXPECT_EQ(plain->evaluate(t).position, reference->evaluate(t).position) << "t = " << t;
+  }
+  EXPECT_EQ(read(R"({"kind": "cardioid", "period_s": 2.5})")->duration(), 2.5);
+  const TrajectoryPtr set =
+      read(R"({"kind": "cardioid", "size_m": 0.02, "period_s": 2.0, "duration_s": 5.0})");
+  EXPECT_EQ(set->duration(), 5.0);
+  EXPECT_EQ(
+      set->evaluate(1.3).position,
+      make_cardioid({.size_m = 0.02, .period_s = 2.0, .duration_s = 5.0})->evaluate(1.3).position);
+  // Bad values and unknown keys are input errors naming the file and the pointer.
+  for (const auto& [text, field] :
+       {std::pair{R"({"kind": "cardioid", "size_m": 0})", "/trajectory/size_m"},
+        {R"({"kind": "cardioid", "period_s": -1})", "/trajectory/period_s"},
+        {R"({"kind": "cardioid", "duration_s": 0})", "/trajectory/duration_s"},
+        {R"({"kind": "cardioid", "radius_m": 0.01})", "/trajectory/radius_m"}}) {
+    try {
+      read(text);
+      ADD_FAILURE() << "no InputError for " << text;
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.file(), "s.json") << text;
+      EXPECT_EQ(e.field(), field) << text;
+    }
+  }
 }
 
 // ---------------------------------------------------------------------------------------

@@ -73,7 +73,8 @@ TrajectoryPtr read_trajectory(JsonReader r, const std::string& base_dir) {
 
 namespace {
 TrajectoryPtr read_trajectory_unchecked(JsonReader& r, const std::string& base_dir) {
-  const std::string kind = r.required_string("kind", {"butterfly", "circle", "heart", "csv"});
+  const std::string kind =
+      r.required_string("kind", {"butterfly", "circle", "heart", "cardioid", "csv"});
   TrajectoryPtr t;
   if (kind == "butterfly") {
     ButterflyOptions o;
@@ -93,6 +94,13 @@ TrajectoryPtr read_trajectory_unchecked(JsonReader& r, const std::string& base_d
     o.duration_s = r.number("duration_s", o.duration_s, NumberRule::kPositive);
     o.scale = r.number("scale", o.scale, NumberRule::kPositive);
     t = make_heart(o);
+  } else if (kind == "cardioid") {
+    CardioidOptions o;
+    o.size_m = r.number("size_m", o.size_m, NumberRule::kPositive);
+    o.period_s = r.number("period_s", o.period_s, NumberRule::kPositive);
+    // One traversal unless the file asks for more (or less) time.
+    o.duration_s = r.number("duration_s", o.period_s, NumberRule::kPositive);
+    t = make_cardioid(o);
   } else {
     std::filesystem::path file = r.required_string("file");
     if (file.is_relative()) file = std::filesystem::path(base_dir) / file;

@@ -58,6 +58,18 @@ Smoothstep quintic_smoothstep(double s) {
           60.0 * s * (1.0 - s) * (1.0 - 2.0 * s), 60.0 - 360.0 * s + 360.0 * s2};
 }
 
+/// The septic smoothstep S(s) = 35 s^4 - 84 s^5 + 70 s^6 - 20 s^7 on [0, 1] and its
+/// derivatives: S' = 140 s^3 (1 - s)^3, S'' = 420 s^2 (1 - s)^2 (1 - 2s),
+/// S''' = 840 s (1 - s) (1 - 5s + 5s^2). S(0) = 0, S(1) = 1, and S', S'', S''' vanish at both
+/// ends, so a motion timed by S also starts and stops with zero jerk: its jerk is continuous
+/// with the rest before and after it, which the quintic's S'''(0) = 60 does not give.
+Smoothstep septic_smoothstep(double s) {
+  const double s2 = s * s;
+  const double g = s * (1.0 - s);
+  return {s2 * s2 * (35.0 + s * (-84.0 + s * (70.0 - 20.0 * s))), 140.0 * g * g * g,
+          420.0 * g * g * (1.0 - 2.0 * s), 840.0 * g * (1.0 - 5.0 * s + 5.0 * s2)};
+}
+
 void require_positive(double value, const char* what) {
   if (!(std::isfinite(value) && value > 0.0)) {
     throw std::invalid_argument(std::string(what) + " must be finite and positive, got " +
@@ -218,6 +230,55 @@ class Heart final : public Trajectory {
   HeartOptions options_;
 };
 
+// ---------------------------------------------------------------------------------------
+// Cardioid
+
+class Cardioid final : public Trajectory {
+ public:
+  explicit Cardioid(const CardioidOptions& options)
+      : size_(options.size_m),
+        period_(options.period_s),
+        duration_(options.duration_s.value_or(options.period_s)) {}
+
+  std::string_view name() const override { return "cardioid"; }
+  double duration() const override { return duration_; }
+
+  PathSample evaluate(double t) const override {
+    // th = 2 pi (D / T) S(t / D): one smoothstep over the whole motion, D / T traversals.
+    const double tau = std::clamp(t, 0.0, duration_) / duration_;
+    const Smoothstep step = septic_smoothstep(tau);
+    const double rate = kTwoPi / period_;  // th' = rate S'(tau)
+    const TimeLawJet law{rate * duration_ * step.value, rate * step.d1, rate * step.d2 / duration_,
+                         rate * step.d3 / (duration_ * duration_)};
+    return compose(curve(law.u), law);
+  }
+
+ private:
+  // x = a (1 - cos th) cos th = a (cos th - cos 2th / 2 - 1/2),
+  // y = a (1 - cos th) sin th = a (sin th - sin 2th / 2): the derivatives follow from the
+  // second forms. The position uses the first, with 1 - cos th = 2 sin^2(th / 2), so that
+  // near the cusp it keeps its relative accuracy instead of cancelling to a few ulps of a.
+  CurveJet curve(double th) const {
+    const double s = std::sin(th);
+    const double c = std::cos(th);
+    const double s2 = std::sin(2.0 * th);
+    const double c2 = std::cos(2.0 * th);
+    const double half = std::sin(0.5 * th);
+    const double radius = 2.0 * size_ * half * half;  // a (1 - cos th)
+
+    CurveJet jet;
+    jet.q = radius * Vector2d(c, s);
+    jet.dq = size_ * Vector2d(-s + s2, c - c2);
+    jet.d2q = size_ * Vector2d(-c + 2.0 * c2, -s + 2.0 * s2);
+    jet.d3q = size_ * Vector2d(s - 4.0 * s2, -c + 4.0 * c2);
+    return jet;
+  }
+
+  double size_;      // a [m]
+  double period_;    // T [s]
+  double duration_;  // D [s]
+};
+
 }  // namespace
 
 TrajectoryPtr make_butterfly(const ButterflyOptions& options) {
@@ -247,6 +308,13 @@ TrajectoryPtr make_heart(const HeartOptions& options) {
   require_positive(options.duration_s, "heart duration_s");
   require_positive(options.scale, "heart scale");
   return std::make_shared<const Heart>(options);
+}
+
+TrajectoryPtr make_cardioid(const CardioidOptions& options) {
+  require_positive(options.size_m, "cardioid size_m");
+  require_positive(options.period_s, "cardioid period_s");
+  if (options.duration_s) require_positive(*options.duration_s, "cardioid duration_s");
+  return std::make_shared<const Cardioid>(options);
 }
 
 // On the curve, nu = |sin th|^2, so 1 - 2 nu = cos 2th and 2 (1 - 2 nu)^2 - 1 = cos 4th; then

@@ -3,6 +3,8 @@
 
 #include "trajectory/trajectory.h"
 
+#include <optional>
+
 namespace feedtune {
 
 /// One closed period of Fay's butterfly without the sin^5(u/12) term, starting at the origin:
@@ -34,7 +36,8 @@ struct CircleOptions {
 };
 TrajectoryPtr make_circle(const CircleOptions& options);
 
-/// Paper 001's "cardioid" (really the heart curve), th = 2 pi t / period:
+/// Paper 001's heart curve, which the paper calls a "cardioid" (the true cardioid is
+/// make_cardioid), th = 2 pi t / period:
 ///   x = 0.06 sin^3(th),  y = 0.065 cos th - 0.025 cos 2th - 0.01 cos 3th - 0.005 cos 4th - 0.025.
 /// It starts at its cusp, the origin, at rest (v = 0, a along +y) and moves at constant th'.
 /// Throws std::invalid_argument unless period, duration and scale are finite and positive.
@@ -44,6 +47,32 @@ struct HeartOptions {
   double scale = 1.0;       ///< multiplies every coefficient (1 = the paper's size)
 };
 TrajectoryPtr make_heart(const HeartOptions& options);
+
+/// The true cardioid r = a (1 - cos th) in polar form about its cusp, which sits at the origin:
+///   x = a (1 - cos th) cos th,  y = a (1 - cos th) sin th,
+///   th(t) = 2 pi (D / T) S(t / D),  S(s) = 35 s^4 - 84 s^5 + 70 s^6 - 20 s^7 (septic smoothstep),
+/// with a = size_m, T = period_s and D = duration_s (one period when unset). It is not what
+/// paper 001 calls its "cardioid": that is the heart curve (make_heart).
+/// The curve runs counter-clockwise (its inside on the left) from the cusp at the origin, over
+/// x in [-2a, a/4], y in [-3 sqrt(3)/4 a, 3 sqrt(3)/4 a], length 8a per traversal. One
+/// smoothstep over the whole motion times D / T traversals, so the mean rate is one traversal
+/// per T and the motion starts and ends at rest: velocity, acceleration and jerk are exactly
+/// zero at t = 0 and t = D (S', S'', S''' vanish there). It ends at the cusp when D is a whole
+/// number of periods. The cusp (q'(th) = 0 at th = 0, 2 pi, ...): the path arrives along -x
+/// below the x axis and leaves along +x above it, |y| ~ sqrt(2 / a) x^(3/2); when D > T the
+/// motion passes it between traversals at zero velocity with its acceleration along +x.
+/// Nothing needs declaring for the contour error: its search is local in path time
+/// (metrics/contour_error.h), so a point near the cusp keeps the branch of its time guess.
+/// With the defaults (D = T) the peak path speed is 68.7 mm/s, at th = pi, t = D/2
+/// (|q'(th)| = 2a |sin(th/2)|, th'(D/2) = (2 pi / T) 35/16).
+/// Throws std::invalid_argument unless size, period and (if set) duration are finite and
+/// positive.
+struct CardioidOptions {
+  double size_m = 0.010;               ///< a [m]
+  double period_s = 4.0;               ///< T: mean time of one traversal [s]
+  std::optional<double> duration_s{};  ///< D [s]; unset means one period
+};
+TrajectoryPtr make_cardioid(const CardioidOptions& options);
 
 /// The corrected implicit function of the heart curve (notes section 3), f = 0 on the curve.
 /// Only meaningful for scale = 1.
