@@ -351,6 +351,48 @@ TEST(ContourErrorCardioid, PointNearTheCuspTakesTheBranchOfItsTimeGuess) {
   }
 }
 
+TEST(ContourErrorCardioid, CuspPassedMidMotionKeepsTheBranchOfAGuessFartherFromTheCusp) {
+  // Two traversals: the motion passes the cusp at t = D / 2 = 2 s at zero speed, and within
+  // 0.3 rad of it both branches lie inside one search window (th' = 6.9 rad/s there: 44 ms
+  // each side). A guess at the foot's time or farther from the cusp (a tracking lag on the
+  // leaving branch, a lead on the arriving one) keeps the branch: Newton converges on it.
+  // A guess between the foot and the cusp, where the path nearly stops, may not: Newton
+  // fails there and the scan returns the nearest point of the window (contour_error.h), as
+  // at the heart's cusps.
+  const CardioidOptions options{.size_m = 0.01, .period_s = 2.0, .duration_s = 4.0};
+  const TrajectoryPtr path = make_cardioid(options);
+  const double a = options.size_m;
+  const double pi = std::numbers::pi;
+  for (const double th : {0.05, 0.1, 0.2, 0.3, 0.5}) {  // 12 um to 1.1 mm from the cusp
+    const Vector2d on_leaving = cardioid_point(a, th);
+    for (const double fraction : {0.0, -0.5}) {
+      const Vector2d p(on_leaving.x(), fraction * on_leaving.y());
+      const ArcPoint leaving = nearest_on_arc(a, p, 0.0, pi);
+      const ArcPoint arriving = nearest_on_arc(a, p, pi, 2.0 * pi);
+      const double t_leaving = cardioid_time_at(options, 2.0 * pi + th);
+      const double t_arriving = cardioid_time_at(options, 2.0 * pi - th);
+      ASSERT_LT(t_leaving - t_arriving, ContourErrorOptions{}.window_s);  // the premise
+      for (const double away : {0.0, 0.005, 0.02, 0.05}) {
+        const ContourPoint from_leaving = contour_error(*path, p, t_leaving + away);
+        EXPECT_NEAR(from_leaving.signed_distance, -leaving.distance, kDistanceTolerance)
+            << "th = " << th << ", fraction " << fraction << ", away " << away;
+        EXPECT_LE((path->evaluate(from_leaving.path_time).position - cardioid_point(a, leaving.th))
+                      .norm(),
+                  kFootTolerance)
+            << "th = " << th << ", fraction " << fraction << ", away " << away;
+        const ContourPoint from_arriving = contour_error(*path, p, t_arriving - away);
+        EXPECT_NEAR(from_arriving.signed_distance, -arriving.distance, kDistanceTolerance)
+            << "th = " << th << ", fraction " << fraction << ", away " << away;
+        EXPECT_LE(
+            (path->evaluate(from_arriving.path_time).position - cardioid_point(a, arriving.th))
+                .norm(),
+            kFootTolerance)
+            << "th = " << th << ", fraction " << fraction << ", away " << away;
+      }
+    }
+  }
+}
+
 TEST(ContourErrorCardioid, StartAndEndAtTheCuspAreNotConfused) {
   // At the cusp itself the motion is at rest (v = a = j = 0) at t = 0 and at t = D. A point
   // 1 um above or below the cusp is 1 um from the path (to 3.4 delta^3 / a^2 = 4e-14 m: the

@@ -59,10 +59,12 @@ std::ostream& operator<<(std::ostream& out, const DerivativeCase& c) { return ou
 
 // The central difference (f(t+h) - f(t-h)) / 2h of a smooth f errs by h^2/6 |f'''| (truncation)
 // plus about eps |f| / h (rounding). With h = 1e-5 of the duration, and the fastest harmonic
-// of these paths at most ~10 rad/s over a duration of a few seconds, truncation is ~1e-8 of the
-// derivative's peak (measured: at most 5e-8, the jerk of the ramped circle) and rounding
-// ~1e-11. The tolerance, 1e-6 of the peak of the derivative checked, sits twenty times above
-// that and orders below the error a wrong factor or sign in any chain-rule term would make.
+// of these paths at most ~14 rad/s (the 2 th term of the cardioid on 2 s traversals) over a
+// duration of a few seconds, truncation is ~1e-8 to 1e-7 of the derivative's peak (measured:
+// at most 7e-8, the jerk of that cardioid; 5e-8, the jerk of the ramped circle) and rounding
+// ~1e-11. The tolerance, 1e-6 of the peak of the derivative checked, sits over ten times above
+// that and orders below the error a wrong factor or sign in any chain-rule term would make
+// (a factor 1.0001 on the cardioid's third derivative of th fails the jerk check fivefold).
 constexpr double kFiniteDifferenceStepFraction = 1e-5;
 constexpr double kFiniteDifferenceRelativeTolerance = 1e-6;
 constexpr int kDerivativeSampleTimes = 997;  // prime, so samples do not line up with the period

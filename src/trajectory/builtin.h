@@ -62,7 +62,11 @@ TrajectoryPtr make_heart(const HeartOptions& options);
 /// below the x axis and leaves along +x above it, |y| ~ sqrt(2 / a) x^(3/2); when D > T the
 /// motion passes it between traversals at zero velocity with its acceleration along +x.
 /// Nothing needs declaring for the contour error: its search is local in path time
-/// (metrics/contour_error.h), so a point near the cusp keeps the branch of its time guess.
+/// (metrics/contour_error.h). At the ends the two branches of the cusp are a whole motion
+/// apart in time, so a point near the cusp keeps the branch of its time guess. At a cusp
+/// passed between traversals both branches fall inside one search window: a guess at the
+/// foot's time or farther from the cusp keeps its branch, one between the foot and the cusp
+/// may get the nearer branch of the window (as at the heart's cusps).
 /// With the defaults (D = T) the peak path speed is 68.7 mm/s, at th = pi, t = D/2
 /// (|q'(th)| = 2a |sin(th/2)|, th'(D/2) = (2 pi / T) 35/16).
 /// Throws std::invalid_argument unless size, period and (if set) duration are finite and
