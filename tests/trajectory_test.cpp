@@ -478,6 +478,8 @@ TEST(TrajectoryCardioid, ExtentsLengthAndPeakSpeedAreTheCardioids) {
   const double expected_peak = 2.0 * a * (2.0 * std::numbers::pi / options.period_s) * 35.0 / 16.0;
   EXPECT_NEAR(peak_speed, expected_peak, 1e-14);
   EXPECT_NEAR(expected_peak, 68.72e-3, 0.01e-3);  // the value builtin.h states
+  // It lingers at the cusp (th ~ 70 pi (t / D)^4): 7.68 um from it after 0.5 s of 4.
+  EXPECT_NEAR(path->evaluate(0.5).position.norm(), 7.68e-6, 0.01e-6);
   EXPECT_NEAR(path->evaluate(0.5 * path->duration()).position.x(), -2.0 * a, 4.0 * kEpsilon * a);
 }
 

@@ -68,7 +68,8 @@ TrajectoryPtr make_heart(const HeartOptions& options);
 /// foot's time or farther from the cusp keeps its branch, one between the foot and the cusp
 /// may get the nearer branch of the window (as at the heart's cusps).
 /// With the defaults (D = T) the peak path speed is 68.7 mm/s, at th = pi, t = D/2
-/// (|q'(th)| = 2a |sin(th/2)|, th'(D/2) = (2 pi / T) 35/16).
+/// (|q'(th)| = 2a |sin(th/2)|, th'(D/2) = (2 pi / T) 35/16). The motion lingers at the cusp:
+/// th ~ 70 pi (t / D)^4 and |r| ~ a th^2 / 2 there, 7.7 um at t = 0.5 s with the defaults.
 /// Throws std::invalid_argument unless size, period and (if set) duration are finite and
 /// positive.
 struct CardioidOptions {
