@@ -11,7 +11,8 @@
 
 #include "cli_support.h"
 #include "core/input_error.h"
-#include "gantry/trials.h"
+#include "io/scenario_json.h"
+#include "sim/scenario.h"
 #include "identification/gantry_identify.h"
 #include "io/gantry_identification_json.h"
 #include "io/gantry_json.h"
@@ -43,10 +44,17 @@ using testing::kSanitized;
 
 constexpr double kResolution = 0.5e-6;  // the scenario's encoder count [m]
 
-GantryScenario identification_scenario() {
-  return load_gantry_scenario(std::string(FEEDTUNE_SOURCE_DIR) +
-                              "/scenarios/identification/gantry_circle_c1.json");
+Scenario identification_scenario() {
+  return load_scenario(std::string(FEEDTUNE_SOURCE_DIR) +
+                       "/scenarios/identification/gantry_circle_c1.json");
 }
+
+/// The gantry the identification scenario simulates.
+GantryParameters scenario_gantry() {
+  return dynamic_cast<const GantryPlant&>(*identification_scenario().truth).parameters();
+}
+
+
 
 struct LogSpec {
   double duration_s = 1.25;  // the ramp-in and one whole circle
@@ -58,27 +66,26 @@ struct LogSpec {
   int substeps = 2;  // the scenario's
 };
 
-GantryRun run_logged(const LogSpec& spec) {
-  GantryScenario s = identification_scenario();
+ScenarioRun run_logged(const LogSpec& spec) {
+  Scenario s = identification_scenario();
   s.options.duration_s = spec.duration_s;
   s.options.sensor.noise_std_m = spec.noise_std_m;
   s.options.seed = spec.seed;
-  s.options.trials = spec.trials;
+  s.trials.trials = spec.trials;
   s.options.log_every = spec.log_every;
-  s.options.log_trial = spec.log_trial;
+  s.trials.log_trial = spec.log_trial;
   s.options.substeps = spec.substeps;
-  const GantryControllerSpec& c = s.controllers.front();
-  return run_gantry_trials(s.plant, *s.trajectory, c.name, c.type, c.gains, s.options);
+  return run_controller(s, s.controllers.front());
 }
 
 /// The log as identification reads it: through the CSV, with the gantry log format.
-MotionLog motion_log(const GantryRun& run, const std::string& name) {
-  return parse_motion_log(time_series_csv(run.log), name, gantry_log_format());
+MotionLog motion_log(const ScenarioRun& run, const std::string& name) {
+  return parse_motion_log(time_series_csv(run.summary.log), name, gantry_log_format());
 }
 
 double truth(int parameter) {
   return gantry_parameter_vector(
-      identification_scenario().plant)[static_cast<std::size_t>(parameter)];
+      scenario_gantry())[static_cast<std::size_t>(parameter)];
 }
 
 double relative_error(const GantryEstimatorResult& e, int parameter) {
@@ -112,11 +119,20 @@ class IdentifyGantryCliTest : public testing::ScratchDirTest {
 TEST(GantryLog, ColumnsLengthDecimationAndCsvRoundTrip) {
   constexpr double kTs = 5e-5;
   constexpr int kSamples = 2000;  // 0.1 s
-  const GantryRun every = run_logged({0.1, 0.0, 1, 1, 1, 0});
-  ASSERT_EQ(every.log.columns, gantry_log_columns());
-  const std::vector<std::string> head = {"t",        "ref_x1",     "pos_x1",
+  const ScenarioRun every_run = run_logged({0.1, 0.0, 1, 1, 1, 0});
+  const TimeSeries& every_log = every_run.summary.log;
+  const std::vector<std::string> head = {"t",        "ref_x1",     "pos_x1", "vel_x1",
                                          "force_x1", "command_x1", "ref_x2"};
-  EXPECT_TRUE(std::equal(head.begin(), head.end(), every.log.columns.begin()));
+  EXPECT_TRUE(std::equal(head.begin(), head.end(), every_log.columns.begin()));
+  for (const char* state : {"q_X", "q_Theta", "q_Y", "qd_X", "qd_Theta", "qd_Y"}) {
+    EXPECT_NE(std::find(every_log.columns.begin(), every_log.columns.end(), state),
+              every_log.columns.end())
+        << state;
+  }
+  struct {
+    const TimeSeries& log;
+    int logged_trial;
+  } every{every_log, every_run.logged_trial};
   EXPECT_EQ(every.log.rows(), kSamples + 1);
   EXPECT_EQ(every.logged_trial, 1);
   for (int r = 0; r < every.log.rows(); r += 97) {
@@ -124,7 +140,7 @@ TEST(GantryLog, ColumnsLengthDecimationAndCsvRoundTrip) {
     // Encoder readings: whole counts, within half a count of the true carriage positions.
     const Eigen::Vector3d q(value(every.log, r, "q_X"), value(every.log, r, "q_Theta"),
                             value(every.log, r, "q_Y"));
-    const Eigen::Vector3d x = gantry_carriages<double>(identification_scenario().plant, q);
+    const Eigen::Vector3d x = gantry_carriages<double>(scenario_gantry(), q);
     for (int c = 0; c < 3; ++c) {
       const double pos = value(every.log, r, std::string("pos_") + kGantryCarriages[c]);
       EXPECT_NEAR(pos / kResolution, std::round(pos / kResolution), 1e-6);
@@ -133,7 +149,7 @@ TEST(GantryLog, ColumnsLengthDecimationAndCsvRoundTrip) {
   }
 
   // Through the CSV: the reader gets every sample, positions and forces as written.
-  const MotionLog log = motion_log(every, "every.csv");
+  const MotionLog log = motion_log(every_run, "every.csv");
   ASSERT_EQ(log.samples(), kSamples + 1);
   EXPECT_NEAR(log.sample_time_s, kTs, 1e-12);
   ASSERT_EQ(log.axes.size(), 3u);
@@ -150,40 +166,43 @@ TEST(GantryLog, ColumnsLengthDecimationAndCsvRoundTrip) {
 
   // Every 7th sample and the last: 286 rows, then t = 0.1 s; the reader drops that last, short
   // interval and says so.
-  const GantryRun decimated = run_logged({0.1, 0.0, 1, 7, 1, 0});
-  ASSERT_EQ(decimated.log.rows(), kSamples / 7 + 2);
-  EXPECT_NEAR(value(decimated.log, 1, "t"), 7 * kTs, 1e-12);
-  EXPECT_NEAR(value(decimated.log, decimated.log.rows() - 1, "t"), kSamples * kTs, 1e-12);
-  EXPECT_EQ(value(decimated.log, 3, "pos_x1"), value(every.log, 21, "pos_x1"));
-  EXPECT_EQ(value(decimated.log, 3, "force_y"), value(every.log, 21, "force_y"));
-  const MotionLog thin = motion_log(decimated, "thin.csv");
+  const ScenarioRun decimated_run = run_logged({0.1, 0.0, 1, 7, 1, 0});
+  const TimeSeries& decimated = decimated_run.summary.log;
+  ASSERT_EQ(decimated.rows(), kSamples / 7 + 2);
+  EXPECT_NEAR(value(decimated, 1, "t"), 7 * kTs, 1e-12);
+  EXPECT_NEAR(value(decimated, decimated.rows() - 1, "t"), kSamples * kTs, 1e-12);
+  EXPECT_EQ(value(decimated, 3, "pos_x1"), value(every.log, 21, "pos_x1"));
+  EXPECT_EQ(value(decimated, 3, "force_y"), value(every.log, 21, "force_y"));
+  const MotionLog thin = motion_log(decimated_run, "thin.csv");
   EXPECT_EQ(thin.samples(), kSamples / 7 + 1);
   ASSERT_FALSE(thin.notes.empty());
 
   // Logging changes nothing in the run, and --log-trial picks the trial.
-  GantryScenario s = identification_scenario();
+  Scenario s = identification_scenario();
   s.options.duration_s = 0.1;
-  s.options.trials = 2;
-  const GantryControllerSpec& c = s.controllers.front();
-  const GantryRun plain =
-      run_gantry_trials(s.plant, *s.trajectory, c.name, c.type, c.gains, s.options);
-  const GantryRun last = run_logged({0.1, 0.0, 1, 1, 2, 0});
-  const GantryRun first = run_logged({0.1, 0.0, 1, 1, 2, 1});
-  EXPECT_TRUE(plain.log.values.empty());
+  s.trials.trials = 2;
+  const ScenarioRun plain = run_controller(s, s.controllers.front());
+  const ScenarioRun last = run_logged({0.1, 0.0, 1, 1, 2, 0});
+  const ScenarioRun first = run_logged({0.1, 0.0, 1, 1, 2, 1});
+  EXPECT_TRUE(plain.summary.log.values.empty());
+  ASSERT_EQ(plain.trials.size(), 2u);
+  ASSERT_EQ(last.trials.size(), 2u);
   for (std::size_t t = 0; t < 2; ++t) {
-    for (int k = 0; k < 3; ++k)
-      EXPECT_EQ(plain.trials[t].rms_error_m[k], last.trials[t].rms_error_m[k]);
+    for (std::size_t k = 0; k < 3; ++k)
+      EXPECT_EQ(plain.trials[t].metrics.axes[k].tracking.rms,
+                last.trials[t].metrics.axes[k].tracking.rms);
   }
   EXPECT_EQ(last.logged_trial, 2);
   EXPECT_EQ(first.logged_trial, 1);
-  EXPECT_EQ(first.log.values, every.log.values);  // trial 1 of 2 is the only trial of 1
-  EXPECT_NE(last.log.values, first.log.values);   // learning moved the second trial
+  EXPECT_EQ(first.summary.log.values, every.log.values);  // trial 1 of 2 is the only trial of 1
+  EXPECT_NE(last.summary.log.values, first.summary.log.values);  // learning moved trial 2
 }
 
 TEST_F(IdentifyGantryCliTest, ABadLogIsAnInputErrorNamingFileLineAndColumn) {
-  const std::string good = time_series_csv(run_logged({0.02, 0.0, 1, 1, 1, 0}).log);
+  const TimeSeries good_log = run_logged({0.02, 0.0, 1, 1, 1, 0}).summary.log;
+  const std::string good = time_series_csv(good_log);
   // Line 5 (the 4th data row) with text in force_x2.
-  const std::vector<std::string> columns = gantry_log_columns();
+  const std::vector<std::string> columns = good_log.columns;
   const auto index = static_cast<std::size_t>(
       std::find(columns.begin(), columns.end(), "force_x2") - columns.begin());
   std::string bad;
@@ -561,13 +580,14 @@ TEST(GantryIdentification, DISABLED_CarriageCoulombErrorsAgainstStandardErrorsOv
 // defects), apart from the closed loop that shapes each log's forces from its own noise.
 TEST(GantryIdentification, DISABLED_CarriageCoulombErrorsAgainstStandardErrorsFixedDesign) {
   constexpr int kDraws = 40;
-  const GantryRun run = run_logged({0.65, 1e-6, 1, 1, 1, 0, 1});
-  const MotionLog recorded = motion_log(run, "noisy.csv");
-  const GantryParameters plant = identification_scenario().plant;
+  const ScenarioRun scenario_run = run_logged({0.65, 1e-6, 1, 1, 1, 0, 1});
+  const MotionLog recorded = motion_log(scenario_run, "noisy.csv");
+  const TimeSeries& run_log = scenario_run.summary.log;
+  const GantryParameters plant = scenario_gantry();
   std::vector<Eigen::Vector3d> carriages;
-  for (int row = 0; row < run.log.rows(); ++row) {
-    const Eigen::Vector3d q(value(run.log, row, "q_X"), value(run.log, row, "q_Theta"),
-                            value(run.log, row, "q_Y"));
+  for (int row = 0; row < run_log.rows(); ++row) {
+    const Eigen::Vector3d q(value(run_log, row, "q_X"), value(run_log, row, "q_Theta"),
+                            value(run_log, row, "q_Y"));
     carriages.push_back(gantry_carriages<double>(plant, q));
   }
   std::mt19937_64 engine(12346);
@@ -669,7 +689,7 @@ nlohmann::json scenario_json(double duration_s, const nlohmann::json* gantry = n
                                         "/scenarios/identification/gantry_circle_c1.json");
   s["duration_s"] = duration_s;
   s["trials"] = 1;
-  if (gantry) s["gantry"] = *gantry;
+  if (gantry) s["plant"]["gantry"] = *gantry;
   return s;
 }
 

@@ -1,8 +1,9 @@
 // Paper 001 on the gantry: the learning update and its Q filter, and the paper's claims on the
 // shipped trial scenarios (results/paper001_reproduction.md).
 
-#include "gantry/trials.h"
-#include "io/gantry_json.h"
+#include "io/scenario_json.h"
+#include "sim/learning.h"
+#include "sim/scenario.h"
 
 #include <gtest/gtest.h>
 
@@ -83,28 +84,28 @@ TEST(GantryLearning, AsPublishedLawAccumulatesTheNoiseEveryTrial) {
   EXPECT_NEAR(after30, 30.0 * noise_rms, 1e-3 * noise_rms);
 }
 
-double mean_rms_error(const TrialMetrics& m) { return (m.rms_error_m[0] + m.rms_error_m[1] + m.rms_error_m[2]) / 3.0; }
+double mean_rms_error(const SimulationSummary& s) {
+  const std::vector<AxisMetrics>& a = s.metrics.axes;
+  return (a[0].tracking.rms + a[1].tracking.rms + a[2].tracking.rms) / 3.0;
+}
 
 struct PaperRuns {
-  std::vector<GantryRun> runs;  // C1, C2, C3
+  std::vector<ScenarioRun> runs;  // C1, C2, C3
 };
 
-PaperRuns run_scenario(const std::string& file, int trials = 0, LearningOptions::Law law = LearningOptions::Law::kStandard) {
-  GantryScenario s = load_gantry_scenario(std::string(FEEDTUNE_SOURCE_DIR) + "/scenarios/gantry/" + file);
-  if (trials > 0) s.options.trials = trials;
-  s.options.learning.law = law;
-  PaperRuns out;
-  for (const GantryControllerSpec& c : s.controllers) {
-    out.runs.push_back(run_gantry_trials(s.plant, *s.trajectory, c.name, c.type, c.gains, s.options));
-  }
-  return out;
+PaperRuns run_paper_scenario(const std::string& file, int trials = 0,
+                             LearningOptions::Law law = LearningOptions::Law::kStandard) {
+  Scenario s = load_scenario(std::string(FEEDTUNE_SOURCE_DIR) + "/scenarios/gantry/" + file);
+  if (trials > 0) s.trials.trials = trials;
+  s.trials.learning.law = law;
+  return PaperRuns{run_scenario(s)};
 }
 
 class Paper001Claims : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(Paper001Claims, WithoutLearningC2IsFarWorse) {
   // Holds: after 6 trials the learning controllers track several times better than C2.
-  const PaperRuns r = run_scenario(GetParam());
+  const PaperRuns r = run_paper_scenario(GetParam());
   const double c1 = mean_rms_error(r.runs[0].trials.back());
   const double c2 = mean_rms_error(r.runs[1].trials.back());
   const double c3 = mean_rms_error(r.runs[2].trials.back());
@@ -116,8 +117,8 @@ TEST_P(Paper001Claims, WithoutLearningC2IsFarWorse) {
 
 TEST_P(Paper001Claims, C1ErrorFallsOverTheTrials) {
   // Holds: the error falls at every trial, most in the second one.
-  const PaperRuns r = run_scenario(GetParam());
-  const std::vector<TrialMetrics>& t = r.runs[0].trials;
+  const PaperRuns r = run_paper_scenario(GetParam());
+  const std::vector<SimulationSummary>& t = r.runs[0].trials;
   ASSERT_EQ(t.size(), 6u);
   for (std::size_t k = 1; k < t.size(); ++k) EXPECT_LT(mean_rms_error(t[k]), mean_rms_error(t[k - 1])) << k;
   EXPECT_LT(mean_rms_error(t.back()), 0.05 * mean_rms_error(t.front()));
@@ -125,7 +126,7 @@ TEST_P(Paper001Claims, C1ErrorFallsOverTheTrials) {
 
 TEST_P(Paper001Claims, C1BestThenC3ThenC2) {
   // Holds with the paper's gains: after 6 trials C1 < C3 < C2 on both tasks.
-  const PaperRuns r = run_scenario(GetParam());
+  const PaperRuns r = run_paper_scenario(GetParam());
   const double c1 = mean_rms_error(r.runs[0].trials.back());
   const double c2 = mean_rms_error(r.runs[1].trials.back());
   const double c3 = mean_rms_error(r.runs[2].trials.back());
@@ -138,12 +139,12 @@ INSTANTIATE_TEST_SUITE_P(Shipped, Paper001Claims, ::testing::Values("paper001_ci
 
 TEST(Paper001Learning, StableOverThirtyTrialsWithQAndDivergentAsPublished) {
   // With Q the error keeps falling to trial 30; the printed law grows without bound.
-  const PaperRuns q = run_scenario("paper001_circle.json", 30);
-  const std::vector<TrialMetrics>& t = q.runs[0].trials;
+  const PaperRuns q = run_paper_scenario("paper001_circle.json", 30);
+  const std::vector<SimulationSummary>& t = q.runs[0].trials;
   ASSERT_EQ(t.size(), 30u);
   EXPECT_LT(mean_rms_error(t.back()), mean_rms_error(t[5]));
-  const PaperRuns printed = run_scenario("paper001_circle.json", 30, LearningOptions::Law::kAsPublished);
-  const std::vector<TrialMetrics>& p = printed.runs[0].trials;
+  const PaperRuns printed = run_paper_scenario("paper001_circle.json", 30, LearningOptions::Law::kAsPublished);
+  const std::vector<SimulationSummary>& p = printed.runs[0].trials;
   EXPECT_GT(mean_rms_error(p.back()), 100.0 * mean_rms_error(t.back()));
 }
 

@@ -9,6 +9,7 @@
 // (SensorState with the run's seed) to get exactly what the controller measured: the logs
 // carry the measured position and the applied force, as a real machine's would.
 
+#include "plant/feed_drive_plant.h"
 #include "controller/controller.h"
 #include "core/input_error.h"
 #include "identification/axis_model.h"
@@ -361,26 +362,26 @@ TEST(IdentificationTest, RoundTripThroughThePlantBlockAndTheSimulator) {
   const Scenario identified = parse_scenario(scenario, "identified.json", ".");
   const EstimatorResult& result = s.result();
   for (int i = 0; i < 2; ++i) {
-    EXPECT_DOUBLE_EQ(identified.truth.axes[static_cast<std::size_t>(i)].mass,
+    EXPECT_DOUBLE_EQ(as_feed_drive(*identified.truth).axes[static_cast<std::size_t>(i)].mass,
                      result.axes[static_cast<std::size_t>(i)].parameter(kMassIndex).value);
   }
 
   // Open loop: the recorded forces into the identified plant.
   std::vector<std::vector<double>> forces = {run.log.axes[0].force_n, run.log.axes[1].force_n};
-  const auto replay = std::make_shared<ForceReplay>(identified.nominal, spec.sample_time_s, forces);
+  const auto replay = std::make_shared<ForceReplay>(as_feed_drive(*identified.nominal), spec.sample_time_s, forces);
   SimulationOptions replay_options = identified.options;
   replay_options.log_every = 1;
   const PathSample start = identified.trajectory->evaluate(0.0);
   replay_options.initial_offset_m = {run.log.axes[0].position_m[0] - start.position[0],
                                      run.log.axes[1].position_m[0] - start.position[1]};
-  const SimulationSummary open = simulate(identified.truth, identified.disturbances,
+  const SimulationSummary open = simulate(*identified.truth, identified.disturbances,
                                           *identified.trajectory, *replay, replay_options);
   ASSERT_EQ(open.status, RunStatus::kCompleted) << open.reason;
 
   // Closed loop: the log's controller (PD on the nominal plant), encoder and seed.
   SimulationOptions closed_options = run.options;
   const ControllerPtr pd = testing::controller("pd", paper000_feed_drive(), spec.sample_time_s);
-  const SimulationSummary closed = simulate(identified.truth, identified.disturbances,
+  const SimulationSummary closed = simulate(*identified.truth, identified.disturbances,
                                             *identified.trajectory, *pd, closed_options);
   ASSERT_EQ(closed.status, RunStatus::kCompleted) << closed.reason;
 
@@ -558,9 +559,9 @@ TEST(IdentificationTest, ResultsDocumentBlocksDropIntoAScenario) {
     const Scenario parsed = parse_scenario(scenario, "u.json", ".");
     for (std::size_t i = 0; i < 2; ++i) {
       const ParameterEstimate& mass = s.result().axes[i].parameter(kMassIndex);
-      EXPECT_NEAR(parsed.truth.axes[i].mass, std::string(end) == "lower" ? mass.lower : mass.upper,
+      EXPECT_NEAR(as_feed_drive(*parsed.truth).axes[i].mass, std::string(end) == "lower" ? mass.lower : mass.upper,
                   1e-9 * mass.value);
-      EXPECT_DOUBLE_EQ(parsed.nominal.axes[i].mass, mass.value);
+      EXPECT_DOUBLE_EQ(as_feed_drive(*parsed.nominal).axes[i].mass, mass.value);
     }
   }
   // Study plants entries carry the same blocks.

@@ -148,7 +148,7 @@ int run_simulate(const SimulateArguments& args) {
       results["runs"][i]["log_file"] =
           std::filesystem::absolute(log_files[i]).lexically_relative(folder).string();
       results["runs"][i]["log_every"] = args.log_every;
-      if (!runs[i].trials.empty()) results["runs"][i]["logged_trial"] = runs[i].logged_trial;
+      results["runs"][i]["logged_trial"] = runs[i].logged_trial;
     }
   }
   out.write_results(results.dump(2) + "\n");

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 namespace feedtune {
 
@@ -162,6 +163,12 @@ void FeedDrivePlant::channel_kinetic_change(const PlantState& x, const AxisDistu
 PlantPtr FeedDrivePlant::with_mismatch(const ParameterMismatch& mismatch,
                                        const std::vector<int>& channels) const {
   return std::make_shared<const FeedDrivePlant>(apply_mismatch(drive_, mismatch, channels));
+}
+
+const FeedDrive& as_feed_drive(const Plant& plant) {
+  const auto* drive = dynamic_cast<const FeedDrivePlant*>(&plant);
+  if (!drive) throw std::invalid_argument("expected a feed drive, got the " + plant.model());
+  return drive->drive();
 }
 
 }  // namespace feedtune

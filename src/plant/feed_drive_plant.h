@@ -40,4 +40,7 @@ class FeedDrivePlant final : public Plant {
   FeedDrive drive_;
 };
 
+/// The drive of a feed-drive plant. Throws std::invalid_argument for another model.
+const FeedDrive& as_feed_drive(const Plant& plant);
+
 }  // namespace feedtune

@@ -59,11 +59,7 @@ inline void read_as(Reader reader, const std::string& path) {
       (void)load_tuning_job(path);
       return;
     case Reader::kGantry:
-      try {
-        (void)load_gantry_scenario(path);
-      } catch (const InputError&) {
-        // refused as a trial file; its gantry block is read on its own below
-      }
+      // A gantry scenario is read whole, an identify-gantry result's block alone.
       (void)load_gantry_parameters(path);
       return;
     case Reader::kLogCsv: {
