@@ -35,9 +35,11 @@ struct GantryAugmentedState {
   }
 };
 
-// RK4's stability interval on the negative real axis is about [-2.785, 0]; the carriages'
-// smooth Coulomb friction has slope L / v_s on a mass of at least the end effector's.
-constexpr double kRk4StiffnessMargin = 2.5;
+// RK4's stability interval on the negative real axis is about [-2.785, 0]. The carriages'
+// smooth Coulomb friction has slope L / v_s on the carriage's mass; the bound is the
+// interval itself (not the feed drive's 2.5 margin): the identification logs of paper 001's
+// loop run the y carriage at 2.67 with one sub-step, stably.
+constexpr double kRk4StiffnessMargin = 2.78;
 
 Vector3 to_vector(const double* v) { return Vector3(v[0], v[1], v[2]); }
 

@@ -39,7 +39,7 @@ RunFootprint run_footprint(const SimulationOptions& o, const Trajectory& traject
   f.metrics_bytes = (f.samples + 1.0) * per_sample * kBytesPerValue;
   if (o.log_every > 0) {
     f.log_rows = std::floor(f.samples / o.log_every) + 2.0;
-    f.log_columns = 2.0 + axes * (5.0 + controller_signals) + plant_states;
+    f.log_columns = 2.0 + axes * (6.0 + controller_signals) + plant_states;
   }
   return f;
 }
@@ -172,7 +172,7 @@ SimulationSummary simulate(const Plant& truth, const DisturbanceSet& disturbance
   if (o.log_every > 0) {
     log.columns.push_back("t");
     for (int i = 0; i < axes; ++i) {
-      for (const char* c : {"ref_", "pos_", "vel_", "force_", "command_"}) {
+      for (const char* c : {"ref_", "pos_", "meas_", "vel_", "force_", "command_"}) {
         log.columns.push_back(std::string(c) + truth.channel_name(i));
       }
     }
@@ -322,7 +322,8 @@ SimulationSummary simulate(const Plant& truth, const DisturbanceSet& disturbance
     if (o.log_every > 0 && (k % o.log_every == 0 || k == n)) {
       log.values.push_back(t);
       for (std::size_t a = 0; a < channels; ++a) {
-        for (double value : {ref[a].position, meas[a].position, kinematics[a].velocity, applied[a], commanded[a]})
+        for (double value : {ref[a].position, kinematics[a].position, meas[a].position,
+                             kinematics[a].velocity, applied[a], commanded[a]})
           log.values.push_back(value);
       }
       log.values.push_back(contour);

@@ -71,7 +71,11 @@ struct SimulationOptions {
 enum class RunStatus { kCompleted, kDiverged, kOutOfBounds };
 const char* to_string(RunStatus status);
 
-/// Decimated time series of a run: named columns, row-major values.
+/// Decimated time series of a run: named columns, row-major values. Columns: t; per channel
+/// ref_ (the path's reference, without a learned offset), pos_ (true position), meas_ (what
+/// the position sensor reported: the encoder reading), vel_ (true velocity), force_ (applied
+/// over the coming interval), command_ (before the actuator's limit); contour_error; the
+/// controller's signals per channel; the plant's state (Plant::state_names()).
 struct TimeSeries {
   std::vector<std::string> columns;
   std::vector<double> values;
