@@ -3,8 +3,8 @@
 // tuner/README.md): which controller, which gains are free and how they are searched, the
 // scenario set, the two objectives, constraints, budget, search strategy and seed.
 
+#include "batch/study.h"
 #include "core/gain_vector.h"
-#include "io/study_json.h"
 #include "objective.h"
 #include "pareto.h"
 #include "search.h"
@@ -23,7 +23,8 @@ enum class Scalarization {
   kWeightedSum,        ///< min (1 - t) U_0 + t U_1 (finds only the convex part of a front)
   kEpsilonConstraint,  ///< min U_0 subject to U_1 <= 1 - t
 };
-const std::vector<std::string>& scalarization_names();  ///< achievement, weighted_sum, epsilon_constraint
+/// achievement, weighted_sum, epsilon_constraint
+const std::vector<std::string>& scalarization_names();
 
 struct TuningSearch {
   SearchAlgorithm algorithm = SearchAlgorithm::kCrs2;

@@ -53,16 +53,6 @@ std::array<double, kGantryMaxParameters> gantry_parameter_vector(const GantryPar
           p.m_e};
 }
 
-LogFormat gantry_log_format() {
-  LogFormat f;
-  for (const char* carriage : kGantryCarriages) {
-    AxisColumns a;
-    a.axis = carriage;
-    f.axes.push_back(a);
-  }
-  return f;
-}
-
 std::string validate(const GantryIdentificationOptions& o) {
   const GantryParameters& k = o.known;
   for (const double v :

@@ -45,8 +45,8 @@
 
 #include "gantry/gantry_plant.h"
 #include "identification/identify.h"
+#include "identification/motion_log.h"
 #include "identification/statistics.h"
-#include "io/log_csv.h"
 
 #include <array>
 #include <string>
@@ -188,14 +188,10 @@ struct GantryIdentificationSummary {
   bool failed() const { return result().failed(); }
 };
 
-/// The log format of `feedtune trials --log`: time `t`, axes x1, x2, y with pos_* [m] and
-/// force_* [N] columns (every other column is ignored).
-LogFormat gantry_log_format();
-
 /// Identifies the gantry from its logs. Every log must carry the axes x1, x2, y (in that order,
-/// as gantry_log_format reads them). Throws std::invalid_argument for unusable options or logs
-/// (wrong axes, no motion); a fit that does not converge or a covariance that cannot be computed
-/// is a result.
+/// as gantry_log_format of io/log_csv.h reads them). Throws std::invalid_argument for unusable
+/// options or logs (wrong axes, no motion); a fit that does not converge or a covariance that
+/// cannot be computed is a result.
 GantryIdentificationSummary identify_gantry(const std::vector<MotionLog>& estimation,
                                             const std::vector<MotionLog>& validation,
                                             const GantryIdentificationOptions& options);

@@ -48,8 +48,8 @@
 // segment) with the recorded force over each whole log, fit_percent of the positions.
 
 #include "identification/axis_model.h"
+#include "identification/motion_log.h"
 #include "identification/statistics.h"
-#include "io/log_csv.h"
 
 #include <functional>
 #include <limits>

@@ -18,7 +18,7 @@
 // ten times the log's fast steps would need the axis to reach ten times its velocity in one
 // sample and lose it again: no drive does that.
 
-#include "io/log_csv.h"
+#include "identification/motion_log.h"
 
 #include <cstddef>
 #include <string>

@@ -1,6 +1,7 @@
 #include "io/log_csv.h"
 
 #include "core/input_error.h"
+#include "identification/gantry_identify.h"
 #include "io/csv_table.h"
 #include "io/text_file.h"
 
@@ -233,6 +234,16 @@ MotionLog parse_motion_log(std::string_view text, const std::string& file,
 
 MotionLog read_motion_log(const std::string& path, const LogFormat& format) {
   return parse_motion_log(read_text_file(path, "the log"), path, format);
+}
+
+LogFormat gantry_log_format() {
+  LogFormat f;
+  for (const char* carriage : kGantryCarriages) {
+    AxisColumns a;
+    a.axis = carriage;
+    f.axes.push_back(a);
+  }
+  return f;
 }
 
 }  // namespace feedtune

@@ -25,7 +25,8 @@
 // the simulator logs it; with --log-every N > 1 that no longer holds, so identify from logs
 // written with --log-every 1.
 
-#include <cstddef>
+#include "identification/motion_log.h"
+
 #include <string>
 #include <string_view>
 #include <vector>
@@ -58,27 +59,6 @@ struct LogFormat {
   int minimum_samples = 200;         ///< shorter logs are rejected
 };
 
-/// The signals of one axis, converted to SI.
-struct AxisRecord {
-  std::string axis;
-  std::vector<double> position_m;
-  std::vector<double> force_n;           ///< applied over [t_k, t_k+1)
-  std::vector<double> velocity_m_per_s;  ///< empty unless a velocity column was mapped
-  double force_constant_n_per_a = 0.0;   ///< > 0 when the force came from a current
-  std::string position_column;           ///< header name of the position column (for errors)
-};
-
-struct MotionLog {
-  std::string file;
-  double sample_time_s = 0.0;  ///< median interval [s]
-  std::vector<double> time_s;
-  std::vector<std::size_t> lines;  ///< the file's line (1-based) of each sample, for errors
-  std::vector<AxisRecord> axes;
-  std::vector<std::string> notes;  ///< what was handled rather than rejected
-  int samples() const { return static_cast<int>(time_s.size()); }
-  double duration_s() const { return time_s.empty() ? 0.0 : time_s.back() - time_s.front(); }
-};
-
 /// Empty when the format is usable, else the first problem (units, force constants, ...).
 std::string validate(const LogFormat& format);
 
@@ -87,6 +67,10 @@ MotionLog parse_motion_log(std::string_view text, const std::string& file, const
 
 /// Reads and parses a log file. Throws InputError for a missing or unreadable file too.
 MotionLog read_motion_log(const std::string& path, const LogFormat& format);
+
+/// The log format of `feedtune trials --log`: time `t`, axes x1, x2, y with pos_* [m] and
+/// force_* [N] columns (every other column is ignored), the axes identify_gantry takes.
+LogFormat gantry_log_format();
 
 /// "m", "mm", "um", "counts".
 const char* to_string(PositionUnit unit);

@@ -2,7 +2,7 @@
 // Study files (format: scenarios/README.md, "Studies"): a base scenario and factor lists
 // that expand to a matrix of jobs, each a complete scenario with one controller.
 
-#include "batch/engine.h"
+#include "batch/study.h"
 
 #include <nlohmann/json.hpp>
 
@@ -15,15 +15,6 @@ namespace feedtune {
 /// kept, scenario and document (a few KB each), before the batch starts.
 inline constexpr std::size_t kMaxStudyJobs = 1'000'000;
 
-struct Study {
-  std::string name;
-  std::string source_file;
-  std::string fingerprint;                 ///< hash of the study file's content (checkpoints)
-  std::vector<std::string> factors;        ///< factor names in expansion order
-  std::vector<std::string> group_factors;  ///< factors that define a summary group
-  std::vector<BatchJob> jobs;
-};
-
 /// Reads a study and expands and validates every job before anything runs. Throws
 /// InputError: for the study's own keys with their JSON pointer; for a job that does not make
 /// a valid scenario, naming the job and its factor labels, then the field in the job's
@@ -33,11 +24,11 @@ Study load_study(const std::string& path);
 /// Where a study's JSON came from: a file of its own, or an object inside another file (a
 /// tuning job's scenario set) at a JSON pointer.
 struct StudySource {
-  std::string file;          ///< named in every error
-  std::string pointer;       ///< JSON pointer of the study object in `file` ("" for the root)
+  std::string file;            ///< named in every error
+  std::string pointer;         ///< JSON pointer of the study object in `file` ("" for the root)
   std::string base_dir = ".";  ///< relative user-path files are resolved here
-  std::string fingerprint;   ///< of the input text, for checkpoints
-  std::string default_name;  ///< when the study has no "name"
+  std::string fingerprint;     ///< of the input text, for checkpoints
+  std::string default_name;    ///< when the study has no "name"
 };
 
 /// load_study on an already-read JSON object.
