@@ -68,34 +68,111 @@ if(NOT FEEDTUNE_GIT_REVISION)
   set(FEEDTUNE_GIT_REVISION "unknown")
 endif()
 
-# One folder per concept under src/; every .cpp there belongs to the core library.
-file(GLOB FEEDTUNE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*/*.cpp)
-list(FILTER FEEDTUNE_SOURCES EXCLUDE REGEX ".*/src/cli/.*")
-add_library(feedtune_core STATIC ${FEEDTUNE_SOURCES})
-target_include_directories(feedtune_core PUBLIC ${CMAKE_SOURCE_DIR}/src)
-target_link_libraries(feedtune_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json fmt::fmt Ceres::ceres
-  OpenMP::OpenMP_CXX PRIVATE feedtune_options)
+# Layers, bottom to top (README "Architecture"): each is one static library, and a layer sees
+# only its own headers and those of the layers it links. A layer's include root is a folder of
+# the build tree, layers/<layer>/, holding one link per source folder of the layer
+# (layers/model/plant -> src/plant, ...): `#include "plant/feed_drive.h"` works wherever the
+# model is linked, and `#include "sim/simulator.h"` from the model is "No such file", a build
+# error. New .cpp and .h files in a folder are picked up; a new folder must be given a layer
+# (configuring fails until it is). tests/layering/check_layer.cmake proves the rule (ctest
+# -R layering).
+set(FEEDTUNE_LAYERS model simulation identification io tuner program)
+set(FEEDTUNE_LAYER_model_FOLDERS core plant trajectory controller disturbance)
+set(FEEDTUNE_LAYER_simulation_FOLDERS sim metrics batch gantry)
+set(FEEDTUNE_LAYER_identification_FOLDERS identification)
+set(FEEDTUNE_LAYER_io_FOLDERS io)
+set(FEEDTUNE_LAYER_tuner_FOLDERS)  # tuner/, outside src/: its headers are included by bare name
+set(FEEDTUNE_LAYER_program_FOLDERS cli)
+set(FEEDTUNE_LAYER_ROOT ${CMAKE_BINARY_DIR}/layers)
+
+file(GLOB FEEDTUNE_SOURCE_FOLDERS LIST_DIRECTORIES true RELATIVE ${CMAKE_SOURCE_DIR}/src
+  CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*)
+foreach(folder ${FEEDTUNE_SOURCE_FOLDERS})
+  if(IS_DIRECTORY ${CMAKE_SOURCE_DIR}/src/${folder})
+    set(layer_of_folder "")
+    foreach(layer ${FEEDTUNE_LAYERS})
+      if(folder IN_LIST FEEDTUNE_LAYER_${layer}_FOLDERS)
+        set(layer_of_folder ${layer})
+      endif()
+    endforeach()
+    if(NOT layer_of_folder)
+      message(FATAL_ERROR "src/${folder} is in no layer: add it to one FEEDTUNE_LAYER_<layer>_FOLDERS "
+        "list in CMakeLists.txt (README \"Architecture\")")
+    endif()
+  endif()
+endforeach()
+
+# Makes layers/<layer>/ (links only, rebuilt at every configure so that a removed folder's link
+# goes) and returns the layer's .cpp files in <sources>.
+function(feedtune_stage_layer layer sources)
+  set(root ${FEEDTUNE_LAYER_ROOT}/${layer})
+  file(GLOB stale LIST_DIRECTORIES true ${root}/*)
+  foreach(link ${stale})
+    file(REMOVE ${link})  # the link, never what it points to
+  endforeach()
+  file(MAKE_DIRECTORY ${root})
+  set(found)
+  foreach(folder ${FEEDTUNE_LAYER_${layer}_FOLDERS})
+    if(NOT IS_DIRECTORY ${CMAKE_SOURCE_DIR}/src/${folder})
+      message(FATAL_ERROR "layer ${layer} lists src/${folder}, which does not exist: take it off "
+        "FEEDTUNE_LAYER_${layer}_FOLDERS in CMakeLists.txt")
+    endif()
+    file(CREATE_LINK ${CMAKE_SOURCE_DIR}/src/${folder} ${root}/${folder} SYMBOLIC)
+    file(GLOB folder_sources CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/${folder}/*.cpp)
+    list(APPEND found ${folder_sources})
+  endforeach()
+  set(${sources} ${found} PARENT_SCOPE)
+endfunction()
+
+# Eigen, fmt and OpenMP are on every object as before the split (Eigen parallelises its
+# products under _OPENMP: one setting everywhere keeps the numbers where they were).
+feedtune_stage_layer(model FEEDTUNE_MODEL_SOURCES)
+add_library(feedtune_model STATIC ${FEEDTUNE_MODEL_SOURCES})
+target_include_directories(feedtune_model PUBLIC ${FEEDTUNE_LAYER_ROOT}/model)
+target_link_libraries(feedtune_model PUBLIC Eigen3::Eigen fmt::fmt OpenMP::OpenMP_CXX
+  PRIVATE feedtune_options)
+
+feedtune_stage_layer(simulation FEEDTUNE_SIMULATION_SOURCES)
+add_library(feedtune_simulation STATIC ${FEEDTUNE_SIMULATION_SOURCES})
+target_include_directories(feedtune_simulation PUBLIC ${FEEDTUNE_LAYER_ROOT}/simulation)
+target_link_libraries(feedtune_simulation PUBLIC feedtune_model PRIVATE feedtune_options)
+
+# Identification's headers name the gantry's plant (src/gantry, simulation) and Ceres types.
+feedtune_stage_layer(identification FEEDTUNE_IDENTIFICATION_SOURCES)
+add_library(feedtune_identification STATIC ${FEEDTUNE_IDENTIFICATION_SOURCES})
+target_include_directories(feedtune_identification PUBLIC ${FEEDTUNE_LAYER_ROOT}/identification)
+target_link_libraries(feedtune_identification PUBLIC feedtune_simulation Ceres::ceres
+  PRIVATE feedtune_options)
 # CHOLMOD, under Ceres' sparse solvers, prints through SuiteSparse_config's printf hook, which
 # the identification routes (src/identification/solver_logging.cpp).
 find_path(SUITESPARSE_CONFIG_INCLUDE_DIR SuiteSparse_config.h PATH_SUFFIXES suitesparse REQUIRED)
 find_library(SUITESPARSE_CONFIG_LIBRARY suitesparseconfig REQUIRED)
-target_include_directories(feedtune_core PRIVATE ${SUITESPARSE_CONFIG_INCLUDE_DIR})
-target_link_libraries(feedtune_core PRIVATE ${SUITESPARSE_CONFIG_LIBRARY})
+target_include_directories(feedtune_identification PRIVATE ${SUITESPARSE_CONFIG_INCLUDE_DIR})
+target_link_libraries(feedtune_identification PRIVATE ${SUITESPARSE_CONFIG_LIBRARY})
+
+# io reads and writes the files of every layer below it (scenarios, studies, logs, results).
+feedtune_stage_layer(io FEEDTUNE_IO_SOURCES)
+add_library(feedtune_io STATIC ${FEEDTUNE_IO_SOURCES})
+target_include_directories(feedtune_io PUBLIC ${FEEDTUNE_LAYER_ROOT}/io)
+target_link_libraries(feedtune_io PUBLIC feedtune_identification nlohmann_json::nlohmann_json
+  PRIVATE feedtune_options)
 # Only the results' context block reads these: defined on that one file, so a new revision at
 # reconfigure time rebuilds one object, not the library.
 set_source_files_properties(${CMAKE_SOURCE_DIR}/src/io/results_json.cpp PROPERTIES COMPILE_DEFINITIONS
   "FEEDTUNE_GIT_REVISION=\"${FEEDTUNE_GIT_REVISION}\";FEEDTUNE_BUILD_TYPE=\"${CMAKE_BUILD_TYPE}\";FEEDTUNE_VERSION=\"${PROJECT_VERSION}\"")
 
-# The tuner (tuner/): NLopt searches over the batch engine. It uses src/, never the reverse;
-# only the program (src/cli) sits above both.
+# The tuner (tuner/): NLopt searches over the batch engine. Its headers show the simulation
+# layer only; its job and results files go through io, privately.
 file(GLOB FEEDTUNE_TUNER_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tuner/*.cpp)
 add_library(feedtune_tuner STATIC ${FEEDTUNE_TUNER_SOURCES})
 target_include_directories(feedtune_tuner PUBLIC ${CMAKE_SOURCE_DIR}/tuner)
-target_link_libraries(feedtune_tuner PUBLIC feedtune_core NLopt::nlopt PRIVATE feedtune_options)
+target_link_libraries(feedtune_tuner PUBLIC feedtune_simulation nlohmann_json::nlohmann_json
+  PRIVATE feedtune_io NLopt::nlopt feedtune_options)
 
-file(GLOB FEEDTUNE_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/cli/*.cpp)
+feedtune_stage_layer(program FEEDTUNE_CLI_SOURCES)
 add_executable(feedtune ${FEEDTUNE_CLI_SOURCES})
-target_link_libraries(feedtune PRIVATE feedtune_tuner feedtune_core CLI11::CLI11 feedtune_options)
+target_include_directories(feedtune PRIVATE ${FEEDTUNE_LAYER_ROOT}/program)
+target_link_libraries(feedtune PRIVATE feedtune_tuner feedtune_io CLI11::CLI11 feedtune_options)
 
 enable_testing()
 add_subdirectory(tests)

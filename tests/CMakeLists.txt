@@ -4,7 +4,7 @@ include(GoogleTest)
 # Every tests/*_test.cpp goes into one test program; ctest lists each TEST separately.
 file(GLOB FEEDTUNE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 add_executable(feedtune_tests ${FEEDTUNE_TEST_SOURCES})
-target_link_libraries(feedtune_tests PRIVATE feedtune_tuner feedtune_core Ceres::ceres GTest::gtest GTest::gtest_main feedtune_options)
+target_link_libraries(feedtune_tests PRIVATE feedtune_tuner feedtune_io Ceres::ceres GTest::gtest GTest::gtest_main feedtune_options)
 target_compile_definitions(feedtune_tests PRIVATE
   FEEDTUNE_BINARY="$<TARGET_FILE:feedtune>"
   FEEDTUNE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
@@ -28,3 +28,49 @@ add_test(NAME report_tests
 set_tests_properties(report_tests PROPERTIES
   ENVIRONMENT "FEEDTUNE_BINARY=$<TARGET_FILE:feedtune>"
   TIMEOUT 900)
+
+# Layering (README "Architecture"): for each layer, its headers and those below it preprocess
+# with the include path its own sources compile with, and no header of a layer above does.
+# layering_check_detects_a_leak gives the model layer src/ as well (every folder visible) and
+# passes only when the check names the leak.
+set(FEEDTUNE_LAYERING_BELOW "")
+set(FEEDTUNE_LAYERING_ABOVE "")
+foreach(layer ${FEEDTUNE_LAYERS})
+  set(entries "")
+  if(layer STREQUAL "tuner")
+    list(APPEND entries "tuner|tuner|")
+  endif()
+  foreach(folder ${FEEDTUNE_LAYER_${layer}_FOLDERS})
+    list(APPEND entries "${layer}|src/${folder}|${folder}/")
+  endforeach()
+  set(FEEDTUNE_LAYERING_OWN_${layer} ${entries})
+  list(APPEND FEEDTUNE_LAYERING_ALL ${entries})
+endforeach()
+foreach(layer ${FEEDTUNE_LAYERS})
+  set(target feedtune_${layer})
+  if(layer STREQUAL "program")
+    set(target feedtune)
+  endif()
+  set(hidden ${FEEDTUNE_LAYERING_ALL})
+  list(REMOVE_ITEM hidden ${FEEDTUNE_LAYERING_OWN_${layer}} ${FEEDTUNE_LAYERING_BELOW})
+  set(config ${CMAKE_CURRENT_BINARY_DIR}/layering/${layer}.cmake)
+  file(GENERATE OUTPUT ${config} CONTENT "set(LAYER ${layer})
+set(COMPILER [[${CMAKE_CXX_COMPILER}]])
+set(STD_FLAG [[${CMAKE_CXX20_STANDARD_COMPILE_OPTION}]])
+set(SOURCE_DIR [[${CMAKE_SOURCE_DIR}]])
+set(WORK_DIR [[${CMAKE_CURRENT_BINARY_DIR}/layering/${layer}]])
+set(INCLUDES [[$<TARGET_PROPERTY:${target},INCLUDE_DIRECTORIES>]])
+set(OWN [[${FEEDTUNE_LAYERING_OWN_${layer}}]])
+set(VISIBLE [[${FEEDTUNE_LAYERING_BELOW}]])
+set(HIDDEN [[${hidden}]])
+")
+  add_test(NAME layering_${layer}
+    COMMAND ${CMAKE_COMMAND} -DCONFIG=${config} -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/check_layer.cmake)
+  list(APPEND FEEDTUNE_LAYERING_BELOW ${FEEDTUNE_LAYERING_OWN_${layer}})
+endforeach()
+add_test(NAME layering_check_detects_a_leak
+  COMMAND ${CMAKE_COMMAND} -DCONFIG=${CMAKE_CURRENT_BINARY_DIR}/layering/model.cmake
+          -DEXTRA_INCLUDE=${CMAKE_SOURCE_DIR}/src
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/check_layer.cmake)
+set_tests_properties(layering_check_detects_a_leak PROPERTIES
+  PASS_REGULAR_EXPRESSION "layer model can include \"sim/simulator.h\" of layer simulation")
