@@ -78,7 +78,7 @@ endif()
 # -R layering).
 set(FEEDTUNE_LAYERS model simulation identification io tuner program)
 set(FEEDTUNE_LAYER_model_FOLDERS core plant trajectory controller disturbance)
-set(FEEDTUNE_LAYER_simulation_FOLDERS sim metrics batch gantry)
+set(FEEDTUNE_LAYER_simulation_FOLDERS sim metrics batch)
 set(FEEDTUNE_LAYER_identification_FOLDERS identification)
 set(FEEDTUNE_LAYER_io_FOLDERS io)
 set(FEEDTUNE_LAYER_tuner_FOLDERS)  # tuner/, outside src/: its headers are included by bare name
@@ -137,7 +137,8 @@ add_library(feedtune_simulation STATIC ${FEEDTUNE_SIMULATION_SOURCES})
 target_include_directories(feedtune_simulation PUBLIC ${FEEDTUNE_LAYER_ROOT}/simulation)
 target_link_libraries(feedtune_simulation PUBLIC feedtune_model PRIVATE feedtune_options)
 
-# Identification's headers name the gantry's plant (src/gantry, simulation) and Ceres types.
+# Identification's headers name the gantry's dynamics (src/plant, model) and Ceres types; it sits
+# on the simulation layer in the stack, though it includes nothing of it.
 feedtune_stage_layer(identification FEEDTUNE_IDENTIFICATION_SOURCES)
 add_library(feedtune_identification STATIC ${FEEDTUNE_IDENTIFICATION_SOURCES})
 target_include_directories(feedtune_identification PUBLIC ${FEEDTUNE_LAYER_ROOT}/identification)

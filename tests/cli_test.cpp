@@ -78,15 +78,25 @@ TEST_F(CliTest, EveryShippedStudyRuns) {
   EXPECT_GE(count, 1);
 }
 
-TEST_F(CliTest, EveryShippedGantryTrialRuns) {
-  const int count = run_every_shipped(*this, "gantry", "trials", [](const std::string&, const nlohmann::json& j) {
-    EXPECT_EQ(j.at("kind"), "trials");
+TEST_F(CliTest, EveryShippedGantryScenarioRunsItsTrialsThroughSimulate) {
+  const int count = run_every_shipped(*this, "gantry", "simulate", [](const std::string& file, const nlohmann::json& j) {
+    EXPECT_EQ(j.at("kind"), "simulate");
+    EXPECT_EQ(j.at("scenario").at("plant"), "gantry");
     for (const auto& run : j.at("runs")) {
-      EXPECT_EQ(run.at("trials").size(), 6u);
+      ASSERT_EQ(run.at("trials").size(), 6u) << file;
       for (const auto& t : run.at("trials")) EXPECT_EQ(t.at("status"), "completed");
+      // The headline is the last trial; the carriages are the channels.
+      EXPECT_EQ(run.at("metrics"), run.at("trials").back().at("metrics"));
+      EXPECT_EQ(run.at("metrics").at("axes").at(0).at("axis"), "x1");
+      EXPECT_EQ(run.at("metrics").at("axes").at(2).at("axis"), "y");
     }
   });
   EXPECT_GE(count, 2);
+  // `trials` is an alias of `simulate`: the same results, kind and default file.
+  const std::string scenario = std::string(FEEDTUNE_SOURCE_DIR) + "/scenarios/gantry/paper001_circle.json";
+  const CommandResult alias = run_feedtune("trials " + scenario + " -q -o " + path("alias.json"));
+  ASSERT_EQ(alias.exit_code, 0) << alias.output;
+  EXPECT_EQ(testing::read_json(path("alias.json")).at("kind"), "simulate");
 }
 
 TEST_F(CliTest, LogWritesCsvTimeSeries) {
@@ -97,7 +107,7 @@ TEST_F(CliTest, LogWritesCsvTimeSeries) {
   std::ifstream in(path("log.csv"));
   std::string header;
   std::getline(in, header);
-  EXPECT_EQ(header.rfind("t,ref_x,pos_x,vel_x,force_x,command_x,ref_y,pos_y,vel_y,force_y,command_y,contour_error", 0), 0u);
+  EXPECT_EQ(header.rfind("t,ref_x,pos_x,meas_x,vel_x,force_x,command_x,ref_y,pos_y,meas_y,vel_y,force_y,command_y,contour_error", 0), 0u);
   int rows = 0;
   for (std::string line; std::getline(in, line);) ++rows;
   EXPECT_EQ(rows, 2000 / 10 + 1);

@@ -121,8 +121,8 @@ TEST(GantryLog, ColumnsLengthDecimationAndCsvRoundTrip) {
   constexpr int kSamples = 2000;  // 0.1 s
   const ScenarioRun every_run = run_logged({0.1, 0.0, 1, 1, 1, 0});
   const TimeSeries& every_log = every_run.summary.log;
-  const std::vector<std::string> head = {"t",        "ref_x1",     "pos_x1", "vel_x1",
-                                         "force_x1", "command_x1", "ref_x2"};
+  const std::vector<std::string> head = {"t",      "ref_x1",   "pos_x1",     "meas_x1",
+                                         "vel_x1", "force_x1", "command_x1", "ref_x2"};
   EXPECT_TRUE(std::equal(head.begin(), head.end(), every_log.columns.begin()));
   for (const char* state : {"q_X", "q_Theta", "q_Y", "qd_X", "qd_Theta", "qd_Y"}) {
     EXPECT_NE(std::find(every_log.columns.begin(), every_log.columns.end(), state),
@@ -142,7 +142,7 @@ TEST(GantryLog, ColumnsLengthDecimationAndCsvRoundTrip) {
                             value(every.log, r, "q_Y"));
     const Eigen::Vector3d x = gantry_carriages<double>(scenario_gantry(), q);
     for (int c = 0; c < 3; ++c) {
-      const double pos = value(every.log, r, std::string("pos_") + kGantryCarriages[c]);
+      const double pos = value(every.log, r, std::string("meas_") + kGantryCarriages[c]);
       EXPECT_NEAR(pos / kResolution, std::round(pos / kResolution), 1e-6);
       EXPECT_LE(std::abs(pos - x[c]), 0.5 * kResolution + 1e-12);
     }
@@ -157,7 +157,7 @@ TEST(GantryLog, ColumnsLengthDecimationAndCsvRoundTrip) {
     for (std::size_t c = 0; c < 3; ++c) {
       const std::string name = kGantryCarriages[c];
       EXPECT_NEAR(log.axes[c].position_m[static_cast<std::size_t>(r)],
-                  value(every.log, r, "pos_" + name), 1e-15);
+                  value(every.log, r, "meas_" + name), 1e-15);
       EXPECT_NEAR(log.axes[c].force_n[static_cast<std::size_t>(r)],
                   value(every.log, r, "force_" + name),
                   1e-11 * std::max(1.0, std::abs(value(every.log, r, "force_" + name))));
@@ -171,7 +171,7 @@ TEST(GantryLog, ColumnsLengthDecimationAndCsvRoundTrip) {
   ASSERT_EQ(decimated.rows(), kSamples / 7 + 2);
   EXPECT_NEAR(value(decimated, 1, "t"), 7 * kTs, 1e-12);
   EXPECT_NEAR(value(decimated, decimated.rows() - 1, "t"), kSamples * kTs, 1e-12);
-  EXPECT_EQ(value(decimated, 3, "pos_x1"), value(every.log, 21, "pos_x1"));
+  EXPECT_EQ(value(decimated, 3, "meas_x1"), value(every.log, 21, "meas_x1"));
   EXPECT_EQ(value(decimated, 3, "force_y"), value(every.log, 21, "force_y"));
   const MotionLog thin = motion_log(decimated_run, "thin.csv");
   EXPECT_EQ(thin.samples(), kSamples / 7 + 1);

@@ -241,6 +241,8 @@ LogFormat gantry_log_format() {
   for (const char* carriage : kGantryCarriages) {
     AxisColumns a;
     a.axis = carriage;
+    // The encoder readings of `feedtune simulate` logs (pos_ is the true position there).
+    a.position = std::string("meas_") + carriage;
     f.axes.push_back(a);
   }
   return f;
