@@ -1,9 +1,12 @@
-// One contract every registered controller passes, and the plant's autodiff Jacobian.
+// One contract every (plant, controller) pair passes: every registered controller on the feed
+// drive's axes and on the gantry's carriages. And the feed drive's autodiff Jacobian.
 
 #include "controller/registry.h"
 #include "core/input_error.h"
 #include "io/scenario_json.h"
 #include "plant/feed_drive.h"
+#include "plant/feed_drive_plant.h"
+#include "plant/gantry_plant.h"
 #include "sim/simulator.h"
 
 #include "test_support.h"
@@ -12,6 +15,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <map>
+#include <tuple>
 
 namespace feedtune {
 namespace {
@@ -30,74 +35,120 @@ class StationaryPoint final : public Trajectory {
   }
 };
 
-class ControllerContract : public ::testing::TestWithParam<std::string> {};
+using Pair = std::tuple<std::string, std::string>;  // plant model, controller type
+
+PlantPtr plant_of(const std::string& model) {
+  if (model == "gantry") return std::make_shared<const GantryPlant>(GantryParameters{});
+  return std::make_shared<const FeedDrivePlant>(paper000_feed_drive());
+}
+
+class ControllerContract : public ::testing::TestWithParam<Pair> {
+ protected:
+  const std::string& model() const { return std::get<0>(GetParam()); }
+  const std::string& type() const { return std::get<1>(GetParam()); }
+  PlantPtr plant() const { return plant_of(model()); }
+  ControllerPtr make() const { return testing::controller(type(), plant()->channel_models(), kTs); }
+};
 
 TEST_P(ControllerContract, StateDimensionsMatchNames) {
-  const FeedDrive drive = paper000_feed_drive();
-  const auto c = testing::controller(GetParam(), drive, kTs);
+  const auto c = make();
+  const int channels = plant()->channels();
   const ControllerState s = c->make_state();
-  EXPECT_EQ(s.axes, 2);
-  EXPECT_EQ(s.states.size(), 2 * c->state_names().size());
-  EXPECT_EQ(s.signals.size(), 2 * c->signal_names().size());
-  EXPECT_EQ(c->type(), GetParam());
+  EXPECT_EQ(s.axes, channels);
+  EXPECT_EQ(s.states.size(), static_cast<std::size_t>(channels) * c->state_names().size());
+  EXPECT_EQ(s.signals.size(), static_cast<std::size_t>(channels) * c->signal_names().size());
+  EXPECT_EQ(c->type(), type());
   EXPECT_EQ(c->sample_time(), kTs);
 }
 
 TEST_P(ControllerContract, RestStaysAtRest) {
   // Zero disturbance, zero friction at zero speed, reference fixed: exactly zero force.
-  const FeedDrive drive = paper000_feed_drive();
-  const auto c = testing::controller(GetParam(), drive, kTs);
+  const auto c = make();
   SimulationOptions o;
   o.sample_time_s = kTs;
   o.substeps = 2;
-  const SimulationSummary s = simulate(drive, DisturbanceSet{}, StationaryPoint{}, *c, o);
+  const SimulationSummary s = simulate(*plant(), DisturbanceSet{}, StationaryPoint{}, *c, o);
   ASSERT_EQ(s.status, RunStatus::kCompleted);
   for (const AxisMetrics& a : s.metrics.axes) {
-    EXPECT_EQ(a.tracking.max_abs, 0.0);
-    EXPECT_EQ(a.peak_force_n, 0.0);
+    EXPECT_EQ(a.tracking.max_abs, 0.0) << a.channel;
+    EXPECT_EQ(a.peak_force_n, 0.0) << a.channel;
   }
 }
 
 TEST_P(ControllerContract, RerunWithFreshStateIsIdentical) {
-  const FeedDrive drive = paper000_feed_drive();
-  const auto c = testing::controller(GetParam(), drive, kTs);
+  const auto c = make();
   DisturbanceSet d;
-  d.add(std::make_shared<Paper000Disturbance>(Paper000Disturbance::Form::kReference,
-                                              Paper000Disturbance::Coefficients{}), {});
+  d.add(std::make_shared<SinusoidalDisturbance>(2.0, 3.0, 0.1), {});
   SimulationOptions o;
   o.sample_time_s = kTs;
   o.substeps = 2;
   o.duration_s = 0.5;
   o.log_every = 1;
-  const SimulationSummary a = simulate(drive, d, *testing::butterfly(), *c, o);
-  const SimulationSummary b = simulate(drive, d, *testing::butterfly(), *c, o);
+  o.abort.max_tracking_error_m = 1.0;  // the contract is determinism, not tracking quality
+  const SimulationSummary a = simulate(*plant(), d, *testing::butterfly(), *c, o);
+  const SimulationSummary b = simulate(*plant(), d, *testing::butterfly(), *c, o);
+  EXPECT_FALSE(a.log.values.empty());
   EXPECT_TRUE(a.log.values == b.log.values);
 }
 
-nlohmann::json scenario_with_gains(const std::string& type, const nlohmann::json& gains) {
-  return {{"sample_time_s", kTs},
-          {"substeps", 2},
-          {"trajectory", {{"kind", "circle"}, {"duration_s", 0.1}}},
-          {"controllers", {{{"type", type}, {"gains", gains}}}}};
+TEST_P(ControllerContract, FollowsAReferenceItIsGiven) {
+  // Every controller closes the loop on every plant: after a 0.5 mm step of the reference
+  // at rest, the mean error over 0.5 s is well below the step. Paper 001's controllers form
+  // s in millimetres here (length_unit 1e3): with metres and the paper's gains their command
+  // stays below the carriages' Coulomb friction for a 0.5 mm error.
+  class Step final : public Trajectory {
+   public:
+    std::string_view name() const override { return "step"; }
+    double duration() const override { return 0.5; }
+    PathSample evaluate(double) const override {
+      PathSample s;
+      s.position = Eigen::Vector2d(0.0105, -0.0195);
+      return s;
+    }
+  };
+  const bool paper001 = type() == "gismc" || type() == "modified_adaptive_smc" || type() == "smc_learning";
+  std::map<std::string, double> gains;
+  if (paper001) gains["length_unit"] = 1e3;
+  // Gamma_bar is per unit of s: the paper's 1000 V per metre is 1 V per millimetre.
+  if (paper001 && type() != "smc_learning") gains["gamma_bar"] = 1.0;
+  const auto c = testing::controller(type(), plant()->channel_models(), kTs, gains);
+  SimulationOptions o;
+  o.sample_time_s = kTs;
+  o.substeps = 2;
+  o.initial_offset_m.assign(static_cast<std::size_t>(plant()->channels()), -0.5e-3);
+  const SimulationSummary s = simulate(*plant(), DisturbanceSet{}, Step{}, *c, o);
+  ASSERT_EQ(s.status, RunStatus::kCompleted) << s.reason;
+  for (const AxisMetrics& a : s.metrics.axes) EXPECT_LT(a.tracking.mean_abs, 0.5 * 0.5e-3) << a.channel;
+}
+
+nlohmann::json scenario_with_gains(const std::string& model, const std::string& type,
+                                   const nlohmann::json& gains) {
+  nlohmann::json s = {{"sample_time_s", kTs},
+                      {"substeps", 2},
+                      {"trajectory", {{"kind", "circle"}, {"duration_s", 0.1}}},
+                      {"controllers", {{{"type", type}, {"gains", gains}}}}};
+  if (model == "gantry") s["plant"] = {{"model", "gantry"}};
+  return s;
 }
 
 TEST_P(ControllerContract, GainsRoundTripThroughJson) {
-  GainVector g(controller_gain_specs(GetParam()));
+  GainVector g(controller_gain_specs(type()));
   for (int i = 0; i < g.size(); ++i) g.set_normalized(i, 0.37 + 0.05 * i / g.size());
   nlohmann::json gains = nlohmann::json::object();
   for (int i = 0; i < g.size(); ++i) gains[g.specs()[static_cast<std::size_t>(i)].name] = g.value(i);
-  const Scenario s = parse_scenario(nlohmann::json::parse(scenario_with_gains(GetParam(), gains).dump()),
-                                    "roundtrip.json", ".");
+  const Scenario s = parse_scenario(
+      nlohmann::json::parse(scenario_with_gains(model(), type(), gains).dump()), "roundtrip.json", ".");
+  EXPECT_EQ(s.truth->model(), model());
   const GainVector& back = s.controllers.front().controller->gains();
   ASSERT_EQ(back.size(), g.size());
   for (int i = 0; i < g.size(); ++i) EXPECT_EQ(back.value(i), g.value(i)) << g.specs()[static_cast<std::size_t>(i)].name;
 }
 
 TEST_P(ControllerContract, OutOfBoundsGainsAreRejectedByName) {
-  GainVector g(controller_gain_specs(GetParam()));
+  GainVector g(controller_gain_specs(type()));
   for (const GainSpec& spec : g.specs()) {
     for (const double bad : {spec.upper * 2.0 + 1.0, spec.lower - 1.0}) {
-      const nlohmann::json doc = scenario_with_gains(GetParam(), {{spec.name, bad}});
+      const nlohmann::json doc = scenario_with_gains(model(), type(), {{spec.name, bad}});
       try {
         parse_scenario(doc, "bounds.json", ".");
         ADD_FAILURE() << spec.name << " = " << bad << " accepted";
@@ -107,12 +158,16 @@ TEST_P(ControllerContract, OutOfBoundsGainsAreRejectedByName) {
       }
     }
   }
-  const nlohmann::json unknown = scenario_with_gains(GetParam(), {{"no_such_gain", 1.0}});
+  const nlohmann::json unknown = scenario_with_gains(model(), type(), {{"no_such_gain", 1.0}});
   EXPECT_THROW(parse_scenario(unknown, "bounds.json", "."), InputError);
 }
 
-INSTANTIATE_TEST_SUITE_P(AllRegistered, ControllerContract, ::testing::ValuesIn(controller_types()),
-                         [](const auto& param_info) { return param_info.param; });
+INSTANTIATE_TEST_SUITE_P(EveryPlantAndController, ControllerContract,
+                         ::testing::Combine(::testing::Values("feed_drive", "gantry"),
+                                            ::testing::ValuesIn(controller_types())),
+                         [](const auto& param_info) {
+                           return std::get<0>(param_info.param) + "_" + std::get<1>(param_info.param);
+                         });
 
 TEST(FeedDrivePlant, AutodiffJacobianMatchesFiniteDifferences) {
   // d q'' / d(m, c, L, q', tau) through ceres::Jet against central differences.
