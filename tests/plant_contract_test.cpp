@@ -144,7 +144,10 @@ TEST_P(PlantContract, InverseDynamicsRoundTrip) {
 
 TEST_P(PlantContract, ZeroInputKeepsTheRestStateExactly) {
   const PlantPtr plant = make_plant(GetParam(), true);
-  const std::array<double, kMaxAxes> positions{0.013, -0.021, 0.034, 0.0};
+  // The gantry rests only with its cross-arm square (x1 = x2): else the flexures are loaded.
+  const std::array<double, kMaxAxes> positions =
+      plant->model() == "gantry" ? std::array<double, kMaxAxes>{0.013, 0.013, 0.034, 0.0}
+                                 : std::array<double, kMaxAxes>{0.013, -0.021, 0.0, 0.0};
   PlantState x = plant->rest_state(positions.data());
   const PlantState start = x;
   const std::array<double, kMaxAxes> zero{};

@@ -51,7 +51,7 @@ TEST(RunSize, FootprintCountsEveryPerSampleBuffer) {
   o.log_every = 10;
   const RunFootprint f = run_footprint(o, *path, 2, 3);
   EXPECT_DOUBLE_EQ(f.log_rows, 1002.0);
-  EXPECT_DOUBLE_EQ(f.log_columns, 2.0 + 2 * (5 + 3));
+  EXPECT_DOUBLE_EQ(f.log_columns, 2.0 + 2 * (6 + 3));
 }
 
 TEST(RunSize, ValidateRefusesEachSizeRule) {

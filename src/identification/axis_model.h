@@ -13,6 +13,7 @@
 // feedtune::axis_acceleration (plant/feed_drive.h) so that identification and simulation
 // share one definition; everything is templated on the scalar type for ceres::Jet autodiff.
 
+#include "core/rk4.h"
 #include "plant/feed_drive.h"
 
 #include <cmath>
@@ -79,23 +80,18 @@ T model_force(const AxisModelOptions& o, const T* theta, const T& velocity, cons
 }
 
 /// Advances (q, v) over one sample interval ts with the force held (zero-order hold), by
-/// o.substeps classical RK4 steps: the same scheme, stage for stage, as the simulator.
+/// o.substeps steps of the one RK4 (core/rk4.h): the simulator's scheme, stage for stage.
 template <typename T>
 void model_step(const AxisModelOptions& o, const T* theta, double force, double ts, T& q, T& v) {
   const double h = ts / o.substeps;
   const T tau(force);
-  for (int s = 0; s < o.substeps; ++s) {
-    const T k1q = v;
-    const T k1v = model_acceleration(o, theta, q, v, tau);
-    const T k2q = v + 0.5 * h * k1v;
-    const T k2v = model_acceleration(o, theta, T(q + 0.5 * h * k1q), k2q, tau);
-    const T k3q = v + 0.5 * h * k2v;
-    const T k3v = model_acceleration(o, theta, T(q + 0.5 * h * k2q), k3q, tau);
-    const T k4q = v + h * k3v;
-    const T k4v = model_acceleration(o, theta, T(q + h * k3q), k4q, tau);
-    q = q + (h / 6.0) * (k1q + 2.0 * k2q + 2.0 * k3q + k4q);
-    v = v + (h / 6.0) * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
-  }
+  const auto rate = [&](double, const AxisMotion<T>& x) {
+    return AxisMotion<T>{x.v, model_acceleration(o, theta, x.q, x.v, tau)};
+  };
+  AxisMotion<T> x{q, v};
+  for (int s = 0; s < o.substeps; ++s) x = rk4_step(rate, 0.0, x, h);
+  q = x.q;
+  v = x.v;
 }
 
 }  // namespace feedtune

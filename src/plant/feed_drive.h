@@ -94,6 +94,14 @@ T axis_acceleration(const AxisParametersT<T>& p, const FrictionModel& friction, 
   return (force - friction_force(p, friction, velocity) - exogenous) / p.mass;
 }
 
+/// One axis's motion state (q, q'), a vector space for the one RK4 step (core/rk4.h).
+template <typename T>
+struct AxisMotion {
+  T q, v;
+  friend AxisMotion operator+(const AxisMotion& a, const AxisMotion& b) { return {a.q + b.q, a.v + b.v}; }
+  friend AxisMotion operator*(double h, const AxisMotion& k) { return {h * k.q, h * k.v}; }
+};
+
 /// A feed drive: one parameter set and motor per axis.
 struct FeedDrive {
   std::vector<AxisParameters> axes;
