@@ -4,32 +4,42 @@ and the validation log of `feedtune identify` (load_validation_log, at the end).
 The simulate log:
 
 Header, then one row per logged sample:
-  t, ref_x, pos_x, vel_x, force_x, command_x, ref_y, ..., command_y, contour_error,
-  <signal>_x ..., <signal>_y ...
-in s, m, m/s, N. `force` is the applied force, held over [t_k, t_k + Ts) (zero-order hold),
-`command` what reached the actuator before its limit; `vel` is the true velocity.
+  t, ref_<c>, pos_<c>, meas_<c>, vel_<c>, force_<c>, command_<c> per channel c, contour_error,
+  <signal>_<c> per controller signal and channel, the plant's state
+in s, m, m/s, N. Channels are x, y on the feed drive and x1, x2, y (the carriages) on the
+gantry. `pos` is the true position, `meas` the position sensor's reading (absent from logs of
+older feedtune versions), `vel` the true velocity, `force` the applied force, held over
+[t_k, t_k + Ts) (zero-order hold), `command` what reached the actuator before its limit. The
+plant's state is the gantry's q_X, q_Theta, q_Y, qd_X, qd_Theta, qd_Y (m, rad, m/s, rad/s);
+the feed drive logs none.
 """
 
 import csv
 import math
+import re
 import warnings
 
 import numpy as np
 
-AXIS_NAMES = ("x", "y")
 AXIS_FIELDS = ("ref", "pos", "vel", "force", "command")
+OPTIONAL_AXIS_FIELDS = ("meas",)
+# Plant state columns (the gantry's generalised coordinates and their rates): q_<name> and
+# qd_<name>, told from controller signals by a name that is no channel's.
+STATE_COLUMN = re.compile(r"qd?_[A-Za-z]\w*$")
+GANTRY_STATE = ("q_X", "q_Theta", "q_Y")
 
 
 class TimeSeries:
     """One run's log: time `t` [s], per-axis columns, signed contour error, controller signals."""
 
-    def __init__(self, file, header, data, axes, signals, log_every):
+    def __init__(self, file, header, data, axes, signals, log_every, states=()):
         self.file = file
         self.log_every = log_every
         self._col = {name: data[:, i] for i, name in enumerate(header)}
         self.t = self._col["t"]
-        self.axes = axes          # e.g. ["x", "y"]
+        self.axes = axes          # channels, e.g. ["x", "y"] or ["x1", "x2", "y"]
         self.signals = signals    # controller signal names without the axis suffix, in file order
+        self.states = list(states)  # plant state columns (q_X, ...), in file order
 
     def __len__(self):
         return len(self.t)
@@ -47,10 +57,38 @@ class TimeSeries:
         """At least two samples (a run stopped at its first sample logs one row)."""
         return len(self.t) >= 2
 
+    def measured(self, axis):
+        """The position sensor's reading [m] (meas_), or None in logs without it."""
+        return self._col.get(f"meas_{axis}")
+
+    def state(self, name):
+        """A plant state column (q_X, q_Theta, ...) or None."""
+        return self._col.get(name)
+
+    @property
+    def is_gantry(self):
+        """The log carries the gantry's state: the end effector's path comes from it."""
+        return all(n in self._col for n in GANTRY_STATE) and {"x1", "y"} <= set(self.axes)
+
+    def path(self):
+        """((reference x, y), (actual x, y)) of the point whose contour error is logged [m], or
+        None when the log has no path. The feed drive's table is (pos_x, pos_y); the gantry's
+        end effector is at (X - Y sin Theta, Y cos Theta) of its state q = (X, Theta, Y), and its
+        reference path is (ref_x1, ref_y), the carriages' reference at Theta = 0."""
+        if self.is_gantry:
+            x, theta, y = (self._col[n] for n in GANTRY_STATE)
+            return ((self.axis("ref", "x1"), self.axis("ref", "y")),
+                    (x - y * np.sin(theta), y * np.cos(theta)))
+        if len(self.axes) == 2:
+            a, b = self.axes
+            return (self.axis("ref", a), self.axis("ref", b)), (self.axis("pos", a), self.axis("pos", b))
+        return None
+
     @property
     def has_contour(self):
-        """The contour error is logged and means something (a path needs two axes)."""
-        return "contour_error" in self._col and len(self.axes) == 2
+        """The contour error is logged and means something (there is a path: two axes, or the
+        gantry's end effector)."""
+        return "contour_error" in self._col and (len(self.axes) == 2 or self.is_gantry)
 
     @property
     def contour(self):
@@ -96,24 +134,27 @@ def load_log(path, log_every, where):
         raise bad(f"line 1: the header must start with 't', got '{header_line.strip()[:60]}'")
     if len(set(header)) != len(header):
         raise bad("line 1: duplicate column names")
-    axes = [a for a in AXIS_NAMES if f"ref_{a}" in header]
+    axes = [h[len("ref_"):] for h in header if h.startswith("ref_") and len(h) > len("ref_")]
     if not axes:
         raise bad("line 1: no axis columns (ref_x, pos_x, ...)")
     for a in axes:
         for fld in AXIS_FIELDS:
             if f"{fld}_{a}" not in header:
                 raise bad(f"line 1: missing column '{fld}_{a}'")
-    base = {"t", "contour_error"} | {f"{fld}_{a}" for a in axes for fld in AXIS_FIELDS}
-    signals = []
+    base = {"t", "contour_error"} | {f"{fld}_{a}" for a in axes for fld in AXIS_FIELDS + OPTIONAL_AXIS_FIELDS}
+    signals, states = [], []
     for name in header:
         if name in base:
             continue
         stem, _, suffix = name.rpartition("_")
-        if not stem or suffix not in axes:
-            raise bad(f"line 1: column '{name}' is neither a known column nor a controller signal "
-                      "'<name>_<axis>'")
-        if stem not in signals:
-            signals.append(stem)
+        if stem and suffix in axes:
+            if stem not in signals:
+                signals.append(stem)
+        elif STATE_COLUMN.match(name):
+            states.append(name)
+        else:
+            raise bad(f"line 1: column '{name}' is neither a known column, a controller signal "
+                      "'<name>_<axis>' nor a plant state 'q_<name>' or 'qd_<name>'")
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # "input contained no data": a run stopped at t = 0
@@ -127,7 +168,7 @@ def load_log(path, log_every, where):
     t = data[:, 0]
     if not np.all(np.isfinite(t)) or np.any(np.diff(t) < 0):
         raise bad("column t: time must be finite and non-decreasing")
-    return TimeSeries(path, header, data, axes, signals, log_every)
+    return TimeSeries(path, header, data, axes, signals, log_every, states)
 
 
 def envelope_indices(y, max_points):

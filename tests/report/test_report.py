@@ -3,11 +3,13 @@
 The results are made here, by running the feedtune binary on shipped scenarios cut short
 (scenarios/paper000_butterfly.json and default.json at 0.5 s), on a study trimmed to 8
 short jobs (scenarios/studies/baseline_matrix.json), on 3 short gantry learning trials
-(scenarios/gantry/paper001_circle.json), by identifying the plant from two short logs of
+(scenarios/gantry/paper001_circle.json through `feedtune simulate`, logged), by identifying the plant from two short logs of
 scenarios/identification/pd_butterfly_20khz.json (one estimation, one held out), by identifying
 the gantry from two short trial logs of scenarios/identification/gantry_circle_c1.json, and by tuning
 scenarios/tune/pd_quick.json on a smaller budget (and a variant of it whose evaluations mostly
-stop early or break a constraint). Environment:
+stop early or break a constraint). Results of the removed `feedtune trials` stack (kind "trials",
+which no feedtune writes any more) come from a fixture in its schema, tests/report/data/.
+Environment:
   FEEDTUNE_BINARY        the feedtune program (CTest passes it; default build/feedtune)
   FEEDTUNE_CHROMIUM      the browser (default /usr/bin/chromium, else chromium on PATH)
   FEEDTUNE_REPORT_KEEP   a folder to copy the reports and screenshots to, for a person to look at
@@ -38,6 +40,10 @@ SCENARIO_DURATION_S = 0.5   # short runs: the report's code paths, not the physi
 LOG_EVERY = 10
 STUDY_DURATION_S = 0.3
 TRIALS = 3
+# Results in the schema of the removed `feedtune trials` (kind "trials"): the report still reads them.
+OLD_TRIALS_FIXTURE = os.path.join(HERE, "data", "trials_schema1.json")
+# Plant state columns of a log (the gantry's q_X, q_Theta, ..., qd_Y): not controller signals.
+STATE_COLUMN = r"qd?_[A-Z]\w*"
 # Identification logs: 0.4 s at 20 kHz (8000 samples, 8 shooting segments), the butterfly at
 # 1 s per period so the axes move and reverse; a different period for the held-out log.
 IDENTIFY_DURATION_S = 0.4
@@ -153,14 +159,19 @@ def setUpModule():
     # The same without a log: metric tables only.
     RESULTS["nolog"] = os.path.join(WORK, "nolog", "results.json")
     feedtune("simulate", sc, "-q", "-o", RESULTS["nolog"])
-    # Paper 001's gantry over 3 short learning trials.
+    # Paper 001's gantry over 3 short learning trials through simulate, logged (the last trial).
     with open(os.path.join(SCENARIOS, "gantry", "paper001_circle.json"), encoding="utf-8") as f:
         gantry = json.load(f)
     gantry["trials"] = TRIALS
     gantry["duration_s"] = SCENARIO_DURATION_S
-    gt = write_json(os.path.join(WORK, "trials", "gantry.json"), gantry)
+    gt = write_json(os.path.join(WORK, "gantry", "gantry.json"), gantry)
+    RESULTS["gantry"] = os.path.join(WORK, "gantry", "results.json")
+    feedtune("simulate", gt, "-q", "-o", RESULTS["gantry"], "--log", os.path.join(WORK, "gantry", "run.csv"),
+             "--log-every", str(LOG_EVERY))
+    # Old trials results, copied into the test folder (variants are written beside them).
     RESULTS["trials"] = os.path.join(WORK, "trials", "results.json")
-    feedtune("trials", gt, "-q", "-o", RESULTS["trials"])
+    os.makedirs(os.path.dirname(RESULTS["trials"]))
+    shutil.copyfile(OLD_TRIALS_FIXTURE, RESULTS["trials"])
     # A study trimmed to 2 plants x 1 disturbance set x 2 trajectories x 2 controllers = 8 jobs.
     with open(os.path.join(SCENARIOS, "studies", "baseline_matrix.json"), encoding="utf-8") as f:
         study = json.load(f)
@@ -197,7 +208,7 @@ def setUpModule():
         gantry_ident["trajectory"]["duration_s"] = change["duration_s"]
         sc = write_json(os.path.join(WORK, "identify_gantry", f"{role}.json"), gantry_ident)
         logs[role] = os.path.join(WORK, "identify_gantry", f"{role}.csv")
-        feedtune("trials", sc, "-q", "-o", os.path.join(WORK, "identify_gantry", f"{role}_run.json"),
+        feedtune("simulate", sc, "-q", "-o", os.path.join(WORK, "identify_gantry", f"{role}_run.json"),
                  "--log", logs[role], "--log-every", "1")
     RESULTS["identify_gantry_logs"] = logs
     RESULTS["identify_gantry"] = os.path.join(WORK, "identify_gantry", "out", "ident_gantry.json")
@@ -297,13 +308,33 @@ def expected_simulate_images(results):
         stem = r["controller"]  # the shipped controllers' names are file-name safe
         names |= {f"{stem}_{k}.png" for k in ("position", "tracking_error", "force", "energy")}
         first_signal = header.index("contour_error") + 1
-        signals = {c.rsplit("_", 1)[0] for c in header[first_signal:]}
+        signals = {c.rsplit("_", 1)[0] for c in header[first_signal:] if not re.fullmatch(STATE_COLUMN, c)}
         if any(re.fullmatch(r"a_\d+", s) for s in signals):
             names.add(f"{stem}_adaptive_gains.png")
         if any(not re.fullmatch(r"a_\d+", s) for s in signals):
             names.add(f"{stem}_controller_signals.png")
-        if "contour_error" in header and "ref_y" in header:
+        gantry = "q_Theta" in header
+        if "contour_error" in header and (header.count("ref_x") + header.count("ref_y") == 2 or gantry):
             names.add(f"{stem}_path_contour.png")
+        if gantry:
+            names.add(f"{stem}_yaw.png")
+    return names | expected_trials_images(doc)
+
+
+def expected_trials_images(doc):
+    """The learning-curve figures of a simulate report (runs with 2 or more trials) or of an old
+    trials report: RMS error per channel, contour error, one per controller signal, energy."""
+    runs = [r for r in doc["runs"] if len(r.get("trials", [])) > 1]
+    if not runs:
+        return set()
+    names = {"trials_tracking_error.png", "trials_contour.png", "trials_energy.png"}
+    for r in runs:
+        for t in r["trials"]:
+            if doc["kind"] == "trials":
+                names |= {"trials_signal_sliding.png", "trials_signal_gamma.png"}
+            else:
+                for axis in t["metrics"]["axes"]:
+                    names |= {f"trials_signal_{s}.png" for s in axis["controller_signals"]}
     return names
 
 
@@ -541,18 +572,106 @@ class BatchReportTest(ReportFolderChecks, unittest.TestCase):
         self.assert_on_page("not run", text)
 
 
-class TrialsReportTest(ReportFolderChecks, unittest.TestCase):
+class OldTrialsReportTest(ReportFolderChecks, unittest.TestCase):
+    """Results of the removed `feedtune trials` stack are still read (through kinds/trials.py,
+    an adapter onto the learning curves of kinds/learning.py)."""
+
     def test_learning_curves(self):
         out = report_of("trials")
-        self.check_folder(out, {f"trials_{k}.png" for k in
-                                ("contour", "tracking_error", "sliding", "gain", "energy")})
         with open(RESULTS["trials"], encoding="utf-8") as f:
             doc = json.load(f)
+        expected = expected_trials_images(doc)
+        self.assertIn("trials_signal_gamma.png", expected)
+        self.check_folder(out, expected)
         text, _ = page_links(out)
+        self.assert_on_page("removed `feedtune trials` stack", text)
         for run_record in doc["runs"]:
             self.assert_on_page(f"<td>{run_record['controller']}</td>", text)
             last = run_record["trials"][-1]
-            self.assert_on_page(f"{last['rms_contour_error_um']:.4g}", text)
+            for key in ("rms_contour_error_um", "command_energy_v2s"):
+                self.assert_on_page(f"{last[key]:.4g}", text)
+            for carriage in last["carriages"].values():
+                for key in ("rms_error_um", "rms_sliding", "final_gamma_v"):
+                    self.assert_on_page(f"{carriage[key]:.4g}", text)
+
+
+class GantryReportTest(ReportFolderChecks, unittest.TestCase):
+    """Paper 001's gantry through simulate with learning trials: the runs' tables (the last
+    trial), learning curves per channel and controller, the end effector's path, the yaw."""
+
+    def load(self):
+        with open(RESULTS["gantry"], encoding="utf-8") as f:
+            return json.load(f)
+
+    def test_learning_curves_path_and_yaw(self):
+        doc = self.load()
+        self.assertEqual(doc["scenario"]["plant"], "gantry")
+        expected = expected_simulate_images(RESULTS["gantry"])
+        for name in ("C1_yaw.png", "C1_path_contour.png", "trials_tracking_error.png", "trials_contour.png",
+                     "trials_signal_sliding.png", "trials_signal_gamma.png", "trials_energy.png"):
+            self.assertIn(name, expected)
+        out = report_of("gantry")
+        self.check_folder(out, expected)
+        text, _ = page_links(out)
+        self.assert_on_page("end effector", text)
+        self.assert_on_page(f"trial {TRIALS} of {TRIALS}", text)
+        for run_record in doc["runs"]:
+            self.assertEqual(len(run_record["trials"]), TRIALS)
+            self.assert_on_page(f"<td>{run_record['controller']}</td>", text)
+            for trial in run_record["trials"]:
+                m = trial["metrics"]
+                self.assert_on_page(f"{m['contour']['rms_contour_error_um']:.4g}", text)
+                for axis in m["axes"]:
+                    self.assert_on_page(f"{axis['rms_error_um']:.4g}", text)
+                    self.assert_on_page(f"{axis['controller_signals']['sliding']['rms']:.4g}", text)
+            self.assert_on_page(f"{run_record['metrics']['total']['internal_dissipation_j']:.4g}", text)
+
+    def test_path_is_the_point_whose_contour_error_is_logged(self):
+        # The report's end effector, (X - Y sin Theta, Y cos Theta) of the logged state, lies at
+        # the logged contour error's distance from the reference path (ref_x1, ref_y), to within
+        # the sag of the polyline through the logged reference points on the circle of radius R.
+        import numpy as np
+        sys.path.insert(0, os.path.join(SOURCE_DIR, "scripts"))
+        from report_lib import document
+        from report_lib.kinds import simulate
+        doc = self.load()
+        root = document.load_document(RESULTS["gantry"])
+        model = simulate.read(root, RESULTS["gantry"], None)
+        with open(os.path.join(WORK, "gantry", "gantry.json"), encoding="utf-8") as f:
+            radius = json.load(f)["trajectory"]["radius_m"]
+        for run in model.runs:
+            ts = run.log
+            self.assertTrue(ts.is_gantry)
+            (rx, ry), (ex, ey) = ts.path()
+            ref = np.column_stack((rx, ry))
+            a, b = ref[:-1], ref[1:]
+            ab = b - a
+            length2 = np.maximum((ab ** 2).sum(axis=1), 1e-30)
+            sag = length2.max() / (8 * radius)
+            csv_round_off = 1e-9  # the log's 12 significant digits of positions of up to 0.04 m
+            for i in range(0, len(ts), 7):
+                p = np.array([ex[i], ey[i]])
+                t = np.clip(((p - a) * ab).sum(axis=1) / length2, 0.0, 1.0)
+                distance = np.sqrt(((p - (a + ab * t[:, None])) ** 2).sum(axis=1)).min()
+                self.assertAlmostEqual(distance, abs(ts.contour[i]), delta=sag + csv_round_off,
+                                       msg=f"{run.name} at t = {ts.t[i]}")
+        self.assertEqual(len(model.runs), len(doc["runs"]))
+
+    def test_log_of_an_earlier_trial(self):
+        # --log-trial 1: the log is trial 1's, the tables the last trial's, and the page says so.
+        results = os.path.join(WORK, "gantry_trial1", "results.json")
+        feedtune("simulate", os.path.join(WORK, "gantry", "gantry.json"), "-q", "-o", results, "--log",
+                 os.path.join(WORK, "gantry_trial1", "run.csv"), "--log-every", str(LOG_EVERY), "--log-trial", "1")
+        out = os.path.join(WORK, "reports", "gantry_trial1")
+        r = make_report(results, out)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.check_folder(out, expected_simulate_images(results))
+        text, _ = page_links(out)
+        self.assert_on_page(f"trial 1 of {TRIALS} (not the last", text)
+        # The energy check compares the log with trial 1's mechanical energy.
+        with open(results, encoding="utf-8") as f:
+            first = json.load(f)["runs"][0]["trials"][0]["metrics"]["axes"][0]
+        self.assert_on_page(f"{first['energy_mechanical_j']:.4g} J from the simulator", text)
 
 
 def numeric_cells(text):
@@ -889,6 +1008,28 @@ class BadInputTest(unittest.TestCase):
         self.assert_refused(self.variant("btrials", change, "trials"), "/runs/2/trials/0/carriages",
                             "must be an object")
 
+    def test_malformed_simulate_trials(self):
+        # (variant name, change, what the message must name), on the gantry's trials.
+        def axes_not_array(d):
+            d["runs"][1]["trials"][0]["metrics"]["axes"] = "x1"
+
+        def trial_not_integer(d):
+            d["runs"][0]["trials"][2]["trial"] = "third"
+
+        def logged_trial_out_of_range(d):
+            d["runs"][2]["logged_trial"] = TRIALS + 1
+
+        def no_metrics(d):
+            del d["runs"][0]["trials"][1]["metrics"]
+        cases = [("gt_axes", axes_not_array, ("/runs/1/trials/0/metrics/axes", "must be an array")),
+                 ("gt_trial", trial_not_integer, ("/runs/0/trials/2/trial", "must be an integer")),
+                 ("gt_logged", logged_trial_out_of_range, ("/runs/2/logged_trial", str(TRIALS + 1),
+                                                           "not a trial of this run")),
+                 ("gt_nometrics", no_metrics, ("/runs/0/trials/1", "missing key 'metrics'"))]
+        for name, change, needles in cases:
+            with self.subTest(name):
+                self.assert_refused(self.variant(name, change, "gantry"), *needles)
+
     def test_unknown_kind(self):
         def change(d):
             d["kind"] = "banana"
@@ -1133,6 +1274,9 @@ class BrowserTest(unittest.TestCase):
     def test_trials_page(self):
         self.check_page("trials")
 
+    def test_gantry_page(self):
+        self.check_page("gantry")
+
     def test_identify_page(self):
         self.check_page("identify")
 
@@ -1186,6 +1330,47 @@ class LibraryTest(unittest.TestCase):
         data = np.column_stack((t, pos, pos, np.zeros(4), force, force))
         ts = TimeSeries("mem.csv", header, data, ["x"], [], 1)
         np.testing.assert_allclose(ts.mechanical_work("x"), [0.0, 0.1, 0.5, 0.55])
+
+    def test_gantry_log_columns(self):
+        # A gantry log: three channels with meas_, controller signals, the plant's state. The
+        # end effector is (X - Y sin Theta, Y cos Theta); a column that is none of those is refused.
+        import numpy as np
+        from report_lib.errors import ReportInputError
+        from report_lib.timeseries import load_log
+        from report_lib.document import Node
+        channels = ("x1", "x2", "y")
+        header = ["t", *[f"{f}_{c}" for c in channels for f in ("ref", "pos", "meas", "vel", "force", "command")],
+                  "contour_error", *[f"{s}_{c}" for s in ("sliding", "gamma") for c in channels],
+                  "q_X", "q_Theta", "q_Y", "qd_X", "qd_Theta", "qd_Y"]
+        rows = np.zeros((3, len(header)))
+        rows[:, 0] = [0.0, 0.1, 0.2]
+        state = {"q_X": [0.01, 0.02, 0.03], "q_Theta": [0.0, 0.1, -0.2], "q_Y": [0.005, 0.01, -0.02]}
+        for name, values in state.items():
+            rows[:, header.index(name)] = values
+        folder = tempfile.mkdtemp(dir=WORK)
+        path = os.path.join(folder, "gantry.csv")
+        np.savetxt(path, rows, delimiter=",", header=",".join(header), comments="")
+        where = Node("log.csv", "results.json", "/runs/0/log_file")
+        ts = load_log(path, 1, where)
+        self.assertEqual(ts.axes, list(channels))
+        self.assertEqual(ts.signals, ["sliding", "gamma"])
+        self.assertEqual(ts.states, ["q_X", "q_Theta", "q_Y", "qd_X", "qd_Theta", "qd_Y"])
+        self.assertTrue(ts.is_gantry and ts.has_contour)
+        (_, _), (ex, ey) = ts.path()
+        x, theta, y = (np.array(state[k]) for k in ("q_X", "q_Theta", "q_Y"))
+        np.testing.assert_allclose(ex, x - y * np.sin(theta), rtol=0, atol=1e-15)
+        np.testing.assert_allclose(ey, y * np.cos(theta), rtol=0, atol=1e-15)
+        self.assertIsNotNone(ts.measured("x2"))
+        with open(path, encoding="utf-8") as f:
+            lines = f.readlines()
+        lines[0] = lines[0].rstrip("\n") + ",stray\n"
+        for i in range(1, len(lines)):
+            lines[i] = lines[i].rstrip("\n") + ",0\n"
+        with open(path, "w", encoding="utf-8") as f:
+            f.writelines(lines)
+        with self.assertRaises(ReportInputError) as e:
+            load_log(path, 1, where)
+        self.assertIn("'stray'", str(e.exception))
 
     def test_contour_colour_scale(self):
         import numpy as np

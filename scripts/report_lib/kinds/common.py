@@ -1,4 +1,5 @@
-"""Pieces every kind of results shares: the context block, headline metrics, file names."""
+"""Pieces every kind of results shares: the context block, headline metrics, controller
+signals, file names."""
 
 import math
 import re
@@ -16,6 +17,28 @@ HEADLINE = (
     ("saturation_time_s", "saturation time (worst axis)", "s"),
 )
 HEADLINE_INFO = {k: (label, unit) for k, label, unit in HEADLINE}
+
+# Controller signals in the log and metrics: (description, unit), from the control laws in
+# src/controller/recursive_terminal_smc.h (sigma ~ e'', tau_sw' = m0 sum a_j |q^(j)| sgn(s)),
+# src/controller/pid.h and src/controller/iterative_smc.h (paper 001: s = length_unit (lambda e
+# + e'), in m/s for length_unit 1; Gamma in the motor's command unit, V on the gantry's
+# amplifiers, A on the feed drive's). Signals not listed are plotted without a unit.
+SIGNAL_INFO = {
+    "s": ("sliding variable s = σ + λ σ_I", "m/s²"),
+    "sigma": ("recursive terminal surface σ", "m/s²"),
+    "switching_force": ("switching force τ_sw", "N"),
+    "integral_force": ("integral force ki z", "N"),
+    "a_0": ("adaptive gain a_0", "m/s³"),
+    "a_1": ("adaptive gain a_1", "1/s³"),
+    "a_2": ("adaptive gain a_2", "1/s²"),
+    "a_3": ("adaptive gain a_3", "1/s"),
+    "sliding": ("sliding variable s = length_unit (λ e + e')", "m/s"),
+    "gamma": ("adaptive gain Γ (the motor's command unit: V on the gantry)", "V"),
+}
+ADAPTIVE_GAIN = re.compile(r"a_\d+$")
+# Signals that are gains (they grow or settle over a run): their value at the end of a run is
+# what a learning curve shows; for the others, their RMS over the run.
+GAIN_SIGNALS = re.compile(r"a_\d+$|gamma$")
 
 CONTEXT_KEYS = ("date", "host", "feedtune_version", "git_revision", "build_type", "compiler",
                 "threads", "cli11")

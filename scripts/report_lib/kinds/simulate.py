@@ -4,14 +4,13 @@ controller signals and the path coloured by contour error."""
 
 import math
 import os
-import re
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..page import Num, Page
 from ..timeseries import load_log
-from . import common
+from . import common, learning
 
 # The figure functions import ..plots (matplotlib) when they run, not at module load:
 # matplotlib takes about a second to import, and bad input is refused before any drawing.
@@ -21,6 +20,7 @@ SCHEMA_VERSIONS = (1,)
 
 M_TO_MM = 1e3
 M_TO_UM = 1e6
+RAD_TO_URAD = 1e6
 
 # Per-axis metrics shown, (key, column label); results/README.md defines them.
 TRACKING_COLUMNS = (
@@ -38,23 +38,13 @@ ENERGY_COLUMNS = (
     ("work_disturbance_j", "disturbance J"), ("kinetic_energy_change_j", "ΔKE J"),
 )
 TOTAL_KEYS = ("energy_net_j", "energy_copper_j", "energy_no_regen_j", "energy_ideal_j", "energy_excess_j")
+# The whole plant's energy balance (total): energy stored (kinetic, and the gantry's flexure)
+# at the end minus at the start, and what the plant dissipated inside (the flexure's damping).
+PLANT_ENERGY_KEYS = ("stored_energy_change_j", "internal_dissipation_j")
 CONTOUR_KEYS = ("mean_abs_contour_error_um", "rms_contour_error_um", "max_abs_contour_error_um")
 
-# Controller signals in the log and metrics: (description, unit), from the control laws in
-# src/controller/recursive_terminal_smc.h (sigma ~ e'', tau_sw' = m0 sum a_j |q^(j)| sgn(s))
-# and src/controller/pid.h. Signals not listed are plotted without a unit.
-SIGNAL_INFO = {
-    "s": ("sliding variable s = σ + λ σ_I", "m/s²"),
-    "sigma": ("recursive terminal surface σ", "m/s²"),
-    "switching_force": ("switching force τ_sw", "N"),
-    "integral_force": ("integral force ki z", "N"),
-    "a_0": ("adaptive gain a_0", "m/s³"),
-    "a_1": ("adaptive gain a_1", "1/s³"),
-    "a_2": ("adaptive gain a_2", "1/s²"),
-    "a_3": ("adaptive gain a_3", "1/s"),
-}
-ADAPTIVE_GAIN = re.compile(r"a_\d+$")
-AXIS_COLORS = {"x": "#1f77b4", "y": "#ff7f0e"}  # matplotlib's first two default colours
+# matplotlib's default colours: x and the gantry's x1 first, y second, x2 fifth.
+AXIS_COLORS = {"x": "#1f77b4", "y": "#ff7f0e", "x1": "#1f77b4", "x2": "#9467bd"}
 
 
 @dataclass
@@ -80,6 +70,11 @@ class Run:
     log_file: str = ""
     log_every: object = None
     stem: str = ""
+    learning: object = None     # the run's "learning" flag with trials; None without trials
+    trials: list = field(default_factory=list)  # learning.Trial, with "trials" > 1
+    logged_trial: int = 0       # 1-based trial of the log; 0: no trials (the run is the log)
+    logged_axes: list = field(default_factory=list)  # metrics per axis of the logged run or trial
+    logged_total: dict = None   # its total
 
 
 @dataclass
@@ -108,14 +103,8 @@ def _read_axis(node):
     return Axis(node.text("axis"), values, signals)
 
 
-def _read_run(node, results_dir, taken):
-    node.expect("object")
-    gains = []
-    g = node.opt("gains", "object")
-    if g is not None:
-        for k, v in g.members():
-            gains.append((k, float(v.expect("number").value)))
-    metrics = node.opt("metrics", "object")
+def _read_metrics(metrics):
+    """(axes, contour, total) of a metrics node (a run's or a trial's); None: none of them."""
     axes, contour, total = [], None, None
     if metrics is not None:
         axes = [_read_axis(a) for a in metrics.get("axes", "array").items()]
@@ -127,17 +116,58 @@ def _read_run(node, results_dir, taken):
                 contour[approx] = {k: a.opt_num(k) for k in CONTOUR_KEYS} if a is not None else None
         t = metrics.opt("total", "object")
         if t is not None:
-            total = {k: t.opt_num(k) for k in TOTAL_KEYS}
+            total = {k: t.opt_num(k) for k in TOTAL_KEYS + PLANT_ENERGY_KEYS}
+    return axes, contour, total
+
+
+def _read_trial(node):
+    """One entry of a run's "trials" array: {trial, status, reason, end_time_s, metrics}, the
+    metrics in the run's layout."""
+    node.expect("object")
+    axes, contour, total = _read_metrics(node.get("metrics", "object"))
+    trial = learning.Trial(node.get("trial", "integer").value, node.text("status"), node.text("reason", ""),
+                           {a.name: {k: a.values[k] for k, _, _ in learning.CHANNEL_KEYS} for a in axes},
+                           {a.name: a.signals for a in axes}, learning.trial_values(contour, axes, total))
+    return trial, (axes, total)
+
+
+def _read_run(node, results_dir, taken):
+    node.expect("object")
+    gains = []
+    g = node.opt("gains", "object")
+    if g is not None:
+        for k, v in g.members():
+            gains.append((k, float(v.expect("number").value)))
+    metrics = node.opt("metrics", "object")
+    axes, contour, total = _read_metrics(metrics)
     run = Run(name=node.text("controller"), controller_type=node.text("controller_type"),
               status=node.text("status"), reason=node.text("reason", ""),
               end_time_s=node.num("end_time_s"), gains=gains, axes=axes,
               contour=contour, total=total, headline=common.headline(metrics))
     run.stem = common.file_stem(run.name, taken)
+    learn = node.opt("learning", "bool")
+    run.learning = learn.value if learn is not None else None
+    trials = node.opt("trials", "array")
+    trial_parts = []
+    if trials is not None:
+        for t in trials.items():
+            trial, parts = _read_trial(t)
+            run.trials.append(trial)
+            trial_parts.append(parts)
+    run.logged_axes, run.logged_total = axes, total
     log_file = node.opt("log_file", "string")
     if log_file is not None:
         every = node.opt("log_every", "integer")
         run.log_file = log_file.value
         run.log_every = every.value if every is not None else None
+        logged = node.opt("logged_trial", "integer")
+        if logged is not None and run.trials:
+            if not 1 <= logged.value <= len(run.trials):
+                raise logged.error(f"got {logged.value}: not a trial of this run (1 to {len(run.trials)})")
+            run.logged_trial = logged.value
+            # The log's trial may not be the last (feedtune simulate --log-trial): its checks
+            # compare with that trial's metrics, not the headline's.
+            run.logged_axes, run.logged_total = trial_parts[logged.value - 1]
         path = os.path.join(results_dir, log_file.value)
         run.log = load_log(path, run.log_every, log_file)
         if axes and len(run.log.axes) != len(axes):
@@ -153,8 +183,10 @@ def read(root, results_path, options):
         "description": scen.text("description", ""),
         "file": scen.text("file", ""),
         "trajectory": scen.text("trajectory", ""),
+        "plant": scen.text("plant", "feed_drive"),
         "sample_time_s": scen.opt_num("sample_time_s"),
         "substeps": scen.value.get("substeps"),
+        "trials": scen.value.get("trials"),
     }
     results_dir = os.path.dirname(os.path.abspath(results_path))
     taken = set()
@@ -219,10 +251,11 @@ def _run_figures(run, out_dir, options, contour_colours, page):
         mp)
     check = []
     for i, a in enumerate(axes):
-        sim = run.axes[i].values["energy_mechanical_j"] if i < len(run.axes) else math.nan
+        sim = run.logged_axes[i].values["energy_mechanical_j"] if i < len(run.logged_axes) else math.nan
         check.append(f"axis {a}: {works[a][-1]:.4g} J from the log, {sim:.4g} J from the simulator")
-    copper = run.total["energy_copper_j"] if run.total else math.nan
-    net = run.total["energy_net_j"] if run.total else math.nan
+    total = run.logged_total
+    copper = total["energy_copper_j"] if total else math.nan
+    net = total["energy_net_j"] if total else math.nan
     page.figure(name, "Cumulative mechanical work ∫ τ q' dt per axis [J], integrated from the log "
                       "(applied force times the true position increment). The energy model's copper "
                       "loss ∫ Z (τ/Ku)² dt needs the motor constants Ku and Z, which the log does not "
@@ -234,36 +267,50 @@ def _run_figures(run, out_dir, options, contour_colours, page):
                        "--log-every 1 makes it exact)."))
 
     signals = list(ts.signals)
-    others = [s for s in signals if not ADAPTIVE_GAIN.match(s)]
+    others = [s for s in signals if not common.ADAPTIVE_GAIN.match(s)]
     groups = [("controller_signals", "sliding variables and controller signals"
-               if {"s", "sigma"} & set(others) else "controller signals", others),
-              ("adaptive_gains", "adaptive gains", [s for s in signals if ADAPTIVE_GAIN.match(s)])]
+               if {"s", "sigma", "sliding"} & set(others) else "controller signals", others),
+              ("adaptive_gains", "adaptive gains", [s for s in signals if common.ADAPTIVE_GAIN.match(s)])]
     for suffix, what, names in groups:
         if not names:
             continue
         panels = []
         for s in names:
-            desc, unit = SIGNAL_INFO.get(s, (s, ""))
+            desc, unit = common.SIGNAL_INFO.get(s, (s, ""))
             lines = [Line(ts.t, ts.signal(s, a), f"{s}_{a}", {"color": AXIS_COLORS.get(a)}) for a in axes]
             panels.append(Panel(f"{s} [{unit}]" if unit else s, lines, title=desc))
         name = f"{stem}_{suffix}.png"
         plots.time_series(os.path.join(out_dir, name), f"{run.name}: {what}", panels, mp)
         page.figure(name, f"The controller's {what} per axis, as logged ("
-                    + ", ".join(f"{s}: {SIGNAL_INFO.get(s, (s, ''))[0]}" for s in names) + ").")
+                    + ", ".join(f"{s}: {common.SIGNAL_INFO.get(s, (s, ''))[0]}" for s in names) + ").")
 
     if ts.has_contour:
         name = f"{stem}_path_contour.png"
-        x, y = axes
         mag = np.abs(ts.contour) * M_TO_UM
+        ref, actual = ts.path()
+        what = "end effector" if ts.is_gantry else "path"
         plots.path_contour(os.path.join(out_dir, name),
-                           f"{run.name}: path coloured by |contour error|",
-                           (ts.axis("ref", x) * M_TO_MM, ts.axis("ref", y) * M_TO_MM),
-                           (ts.axis("pos", x) * M_TO_MM, ts.axis("pos", y) * M_TO_MM),
+                           f"{run.name}: {what} coloured by |contour error|",
+                           tuple(v * M_TO_MM for v in ref), tuple(v * M_TO_MM for v in actual),
                            mag, contour_colours, mp)
-        page.figure(name, "The actual path (x, y) [mm] coloured by the magnitude of the exact "
-                          "contour error [µm] over the reference path, as paper 000's Figure 3; the "
-                          "colour scale is the same for every controller of this report: "
-                          + contour_colours.describe() + ".")
+        page.figure(name, ("The gantry's end effector (X − Y sin Θ, Y cos Θ) of the true state q = "
+                           "(X, Θ, Y) [mm] over the reference path (ref_x1, ref_y)"
+                           if ts.is_gantry else "The actual path (x, y) [mm] over the reference path")
+                    + ", coloured by the magnitude of the exact contour error [µm], as paper 000's "
+                      "Figure 3; the colour scale is the same for every controller of this report: "
+                    + contour_colours.describe() + ".")
+
+    if ts.is_gantry:
+        name = f"{stem}_yaw.png"
+        twist = ts.axis("pos", "x1") - ts.axis("pos", "x2")
+        plots.time_series(os.path.join(out_dir, name), f"{run.name}: yaw of the cross-arm", [
+            Panel("Θ [µrad]", [Line(ts.t, ts.state("q_Theta") * RAD_TO_URAD, "yaw Θ (q_Theta)",
+                                    {"color": plots.COLORS[3]})]),
+            Panel("x1 − x2 [µm]", [Line(ts.t, twist * M_TO_UM, "carriage twist x1 − x2 (true positions)",
+                                        {"color": plots.COLORS[4]})])], mp)
+        page.figure(name, "Yaw Θ of the cross-arm over time [µrad] (the flexures' twist, from the "
+                          "log's true state q_Theta), and the difference of the two X carriages' true "
+                          f"positions x1 − x2 [µm], which the yaw makes.{tail}")
 
 
 def _comparison_figures(runs, out_dir, options, page):
@@ -343,12 +390,20 @@ def _tables(model, page):
                    "no regen counts only positive mechanical power; ideal is the net energy of the force "
                    "that makes the true plant follow the reference exactly; excess = net − ideal. "
                    "Definitions: results/README.md.", "meta")
+    rows = [[r.name, *[Num(r.total.get(k, math.nan)) for k in PLANT_ENERGY_KEYS]] for r in runs
+            if r.total is not None and any(not math.isnan(r.total.get(k, math.nan)) for k in PLANT_ENERGY_KEYS)]
+    if rows:
+        page.table(["controller", "stored energy change J", "internal dissipation J"], rows)
+        page.paragraph("The whole plant's balance: the mechanical work of all channels = stored energy "
+                       "change (kinetic, and the gantry flexures' potential energy, end minus start) + "
+                       "viscous, Coulomb and disturbance work + internal dissipation (the flexures' "
+                       "damping; zero on the feed drive).", "meta")
 
     sig_rows = []
     for r in runs:
         for a in r.axes:
             for s, v in a.signals.items():
-                unit = SIGNAL_INFO.get(s, (s, ""))[1]
+                unit = common.SIGNAL_INFO.get(s, (s, ""))[1]
                 sig_rows.append([r.name, a.name, s, unit, Num(v["rms"]), Num(v["max_abs"]), Num(v["final"])])
     if sig_rows:
         page.heading("Controller signals", 3)
@@ -367,8 +422,9 @@ def write(model, out_dir, options):
         page.paragraph(sc["description"])
     page.keyvalues([("results file", model.results_path), ("kind", "simulate"),
                     ("schema_version", model.schema_version), ("scenario file", sc["file"]),
-                    ("trajectory", sc["trajectory"]), ("sample time Ts [s]", sc["sample_time_s"]),
-                    ("RK4 substeps", sc["substeps"]), *model.context])
+                    ("plant", sc["plant"]), ("trajectory", sc["trajectory"]),
+                    ("sample time Ts [s]", sc["sample_time_s"]), ("RK4 substeps", sc["substeps"]),
+                    ("trials", sc["trials"]), *model.context])
 
     page.heading("Summary", 2, "summary")
     if not runs:
@@ -384,7 +440,17 @@ def write(model, out_dir, options):
     page.figure("summary_metrics.png", "Headline metrics per controller (as the batch engine defines "
                                        "them: worst axis for errors and times, sum of axes for energies). "
                                        "n/a: not available for that run.")
+    with_trials = [r for r in runs if len(r.trials) > 1]
+    if with_trials:
+        page.paragraph("The scenario runs learning trials: each run's metrics (the tables here) are "
+                       "those of its last trial; the learning curves and the per-trial tables follow.",
+                       "meta")
     _tables(model, page)
+    if with_trials:
+        gantry = sc["plant"] == "gantry"
+        learning.write_sections(page, [learning.LearningRun(r.name, r.controller_type, r.learning, r.trials)
+                                       for r in runs], out_dir, options,
+                                path_point="the end effector" if gantry else "the path point")
 
     if len(logged) > 1:
         page.heading("Controllers compared over time", 2, "compare")
@@ -404,7 +470,10 @@ def write(model, out_dir, options):
                       "at its first samples.")
         else:
             every = f"every {r.log_every} samples" if r.log_every else "logging interval not recorded"
-            page.paragraph(f"Log: {r.log_file} ({len(r.log)} rows, {every}).", "meta")
+            trial = (f", trial {r.logged_trial} of {len(r.trials)}"
+                     + (" (not the last: the tables' metrics are the last trial's)"
+                        if r.logged_trial != len(r.trials) else "")) if r.logged_trial else ""
+            page.paragraph(f"Log: {r.log_file} ({len(r.log)} rows, {every}{trial}).", "meta")
             _run_figures(r, out_dir, options, contour_colours, page)
         if r.gains:
             page.open_details(f"gains of {r.name} ({len(r.gains)})")
