@@ -8,7 +8,7 @@ Layout:
   plots.py       the figures (matplotlib, Agg backend)
   page.py        the HTML page (self-contained: inline CSS, no script, relative image paths)
   kinds/         one module per results "kind" (simulate, batch, trials, identify, tune); kinds/__init__.py
-                 dispatches
+                 dispatches; kinds/learning.py draws learning trials for simulate and trials
   cli.py         argument parsing, schema check, writing the output folder
 """
 

@@ -3,8 +3,9 @@
 The results are made here, by running the feedtune binary on shipped scenarios cut short
 (scenarios/paper000_butterfly.json and default.json at 0.5 s), on a study trimmed to 8
 short jobs (scenarios/studies/baseline_matrix.json), on 3 short gantry learning trials
-(scenarios/gantry/paper001_circle.json through `feedtune simulate`, logged), by identifying the plant from two short logs of
-scenarios/identification/pd_butterfly_20khz.json (one estimation, one held out), by identifying
+(scenarios/gantry/paper001_circle.json through `feedtune simulate`, logged), by identifying
+the plant from two short logs of scenarios/identification/pd_butterfly_20khz.json (one
+estimation, one held out), by identifying
 the gantry from two short trial logs of scenarios/identification/gantry_circle_c1.json, and by tuning
 scenarios/tune/pd_quick.json on a smaller budget (and a variant of it whose evaluations mostly
 stop early or break a constraint). Results of the removed `feedtune trials` stack (kind "trials",
@@ -659,9 +660,14 @@ class GantryReportTest(ReportFolderChecks, unittest.TestCase):
 
     def test_log_of_an_earlier_trial(self):
         # --log-trial 1: the log is trial 1's, the tables the last trial's, and the page says so.
+        # C1 alone (a third of the figures to draw).
+        with open(os.path.join(WORK, "gantry", "gantry.json"), encoding="utf-8") as f:
+            scenario = json.load(f)
+        scenario["controllers"] = scenario["controllers"][:1]
+        sc = write_json(os.path.join(WORK, "gantry_trial1", "c1.json"), scenario)
         results = os.path.join(WORK, "gantry_trial1", "results.json")
-        feedtune("simulate", os.path.join(WORK, "gantry", "gantry.json"), "-q", "-o", results, "--log",
-                 os.path.join(WORK, "gantry_trial1", "run.csv"), "--log-every", str(LOG_EVERY), "--log-trial", "1")
+        feedtune("simulate", sc, "-q", "-o", results, "--log", os.path.join(WORK, "gantry_trial1", "run.csv"),
+                 "--log-every", str(LOG_EVERY), "--log-trial", "1")
         out = os.path.join(WORK, "reports", "gantry_trial1")
         r = make_report(results, out)
         self.assertEqual(r.returncode, 0, r.stderr)

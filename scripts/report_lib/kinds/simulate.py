@@ -1,6 +1,9 @@
-"""Report of `feedtune simulate` results: metric tables for every run, and for each run that
-was logged (`--log`, the run record's "log_file" and "log_every") its time series, energy,
-controller signals and the path coloured by contour error."""
+"""Report of `feedtune simulate` results, on either plant (scenario.plant "feed_drive" or
+"gantry"): metric tables for every run, and for each run that was logged (`--log`, the run
+record's "log_file", "log_every" and, with trials, "logged_trial") its time series, energy,
+controller signals and the path coloured by contour error (on the gantry the end effector's,
+from the log's true state, and the yaw over time). A scenario with learning trials (runs with
+a "trials" array) also gets the learning curves and per-trial tables of kinds/learning.py."""
 
 import math
 import os
