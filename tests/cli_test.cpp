@@ -96,7 +96,7 @@ TEST_F(CliTest, EveryShippedGantryScenarioRunsItsTrialsThroughSimulate) {
   const std::string scenario = std::string(FEEDTUNE_SOURCE_DIR) + "/scenarios/gantry/paper001_circle.json";
   const CommandResult alias = run_feedtune("trials " + scenario + " -q -o " + path("alias.json"));
   ASSERT_EQ(alias.exit_code, 0) << alias.output;
-  EXPECT_EQ(testing::read_json(path("alias.json")).at("kind"), "simulate");
+  EXPECT_EQ(feedtune::testing::read_json(path("alias.json")).at("kind"), "simulate");
 }
 
 TEST_F(CliTest, LogWritesCsvTimeSeries) {
