@@ -15,7 +15,8 @@ Evaluator::Evaluator(const TuningJob& job) : job_(job) {}
 
 std::vector<double> Evaluator::reference_x() const {
   std::vector<double> x(static_cast<std::size_t>(job_.free_gains.size()));
-  for (int i = 0; i < job_.free_gains.size(); ++i) x[static_cast<std::size_t>(i)] = job_.free_gains.normalized(i);
+  for (int i = 0; i < job_.free_gains.size(); ++i)
+    x[static_cast<std::size_t>(i)] = job_.free_gains.normalized(i);
   return x;
 }
 
@@ -28,13 +29,32 @@ std::vector<double> Evaluator::free_values_at(const std::vector<double>& x) cons
   return free.values();
 }
 
+namespace {
+
+// A free gain is the controller's unless the job marks it a learning-law parameter (a job
+// built in code without the marks tunes controller gains only).
+bool is_learning(const TuningJob& job, std::size_t i) {
+  return i < job.free_learning.size() && job.free_learning[i].has_value();
+}
+
+}  // namespace
+
 GainVector Evaluator::gains_at(const std::vector<double>& x) const {
   GainVector gains = job_.reference_gains;
   const std::vector<double> values = free_values_at(x);
-  for (int i = 0; i < job_.free_gains.size(); ++i) {
-    gains.set(job_.free_gains.specs()[static_cast<std::size_t>(i)].name, values[static_cast<std::size_t>(i)]);
+  for (std::size_t i = 0; i < values.size(); ++i) {
+    if (!is_learning(job_, i)) gains.set(job_.free_gains.specs()[i].name, values[i]);
   }
   return gains;
+}
+
+LearningOptions Evaluator::learning_at(const std::vector<double>& x, LearningOptions base) const {
+  const std::vector<double> values = free_values_at(x);
+  for (std::size_t i = 0; i < values.size(); ++i) {
+    if (!is_learning(job_, i)) continue;
+    (*job_.free_learning[i] == LearningParameter::kGain ? base.gain : base.q_cutoff_hz) = values[i];
+  }
+  return base;
 }
 
 namespace {
@@ -42,7 +62,8 @@ namespace {
 // A scenario's value of a metric: its headline (last trial), or folded over its learning
 // trials as the job asks (every trial completed, or the evaluation is infeasible already).
 double scenario_value(Metric metric, const JobResult& r, TrialAggregation how) {
-  if (r.trials.empty() || how == TrialAggregation::kLast) return metric_value(metric, r.summary.metrics);
+  if (r.trials.empty() || how == TrialAggregation::kLast)
+    return metric_value(metric, r.summary.metrics);
   double sum = 0.0, worst = -std::numeric_limits<double>::infinity();
   for (const SimulationSummary& t : r.trials) {
     const double v = metric_value(metric, t.metrics);
@@ -63,11 +84,13 @@ std::optional<Evaluation> Evaluator::evaluate(const std::vector<double>& x, int 
   e.gains = free_values_at(x);
   const GainVector gains = gains_at(x);
 
-  // The set's jobs with the controller rebuilt at these gains (the plant, disturbances and
+  // The set's jobs with the controller rebuilt at these gains and the learning law at these
+  // learning parameters, if any are free (the plant, disturbances and
   // trajectory objects are shared, immutable).
   std::vector<BatchJob> jobs = job_.scenario_set.jobs;
   std::string build_error;
   for (BatchJob& job : jobs) {
+    job.scenario.trials.learning = learning_at(x, job.scenario.trials.learning);
     try {
       job.scenario.controllers.front().controller =
           make_controller(job_.controller_type, gains, job.scenario.nominal->channel_models(),
@@ -98,8 +121,9 @@ std::optional<Evaluation> Evaluator::evaluate(const std::vector<double>& x, int 
   double completed = 0.0;
   for (std::size_t i = 0; i < jobs.size(); ++i) {
     const JobResult& r = results[i];
-    const double duration = jobs[i].scenario.options.duration_s > 0.0 ? jobs[i].scenario.options.duration_s
-                                                                      : jobs[i].scenario.trajectory->duration();
+    const double duration = jobs[i].scenario.options.duration_s > 0.0
+                                ? jobs[i].scenario.options.duration_s
+                                : jobs[i].scenario.trajectory->duration();
     completed += r.failed ? 0.0 : std::min(1.0, r.summary.end_time_s / duration);
     if (!e.status.empty()) continue;
     if (r.failed) {
@@ -111,7 +135,8 @@ std::optional<Evaluation> Evaluator::evaluate(const std::vector<double>& x, int 
     } else {
       continue;
     }
-    e.reason = fmt::format("scenario {} ({}): {}", i, jobs[i].scenario.description, r.summary.reason);
+    e.reason =
+        fmt::format("scenario {} ({}): {}", i, jobs[i].scenario.description, r.summary.reason);
   }
   e.completed_fraction = completed / static_cast<double>(jobs.size());
   if (!e.status.empty()) {
@@ -127,18 +152,21 @@ std::optional<Evaluation> Evaluator::evaluate(const std::vector<double>& x, int 
       for (const JobResult& r : results) values.push_back(trial_value(metric, r));
       return aggregate(how, std::move(values));
     };
-    for (std::size_t k = 0; k < 2; ++k) e.objectives[k] = fold(job_.objectives[k].metric, job_.objectives[k].how);
+    for (std::size_t k = 0; k < 2; ++k)
+      e.objectives[k] = fold(job_.objectives[k].metric, job_.objectives[k].how);
     for (const ConstraintSpec& c : job_.constraints) e.constraints.push_back(fold(c.metric, c.how));
     e.status = "feasible";
     for (std::size_t j = 0; j < job_.constraints.size(); ++j) {
       const ConstraintSpec& c = job_.constraints[j];
       if (!(e.constraints[j] <= c.limit)) {
         e.status = "constraint";
-        e.reason = fmt::format("{} {} = {:.6g} > {:.6g}", to_string(c.how), to_string(c.metric), e.constraints[j], c.limit);
+        e.reason = fmt::format("{} {} = {:.6g} > {:.6g}", to_string(c.how), to_string(c.metric),
+                               e.constraints[j], c.limit);
         break;
       }
     }
-    if (e.status == "feasible" && !(std::isfinite(e.objectives[0]) && std::isfinite(e.objectives[1]))) {
+    if (e.status == "feasible" &&
+        !(std::isfinite(e.objectives[0]) && std::isfinite(e.objectives[1]))) {
       e.status = "failed";
       e.reason = "an objective is not finite";
     }

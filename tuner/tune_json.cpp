@@ -9,10 +9,12 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <optional>
 #include <sstream>
 
 namespace feedtune {
@@ -55,6 +57,66 @@ nlohmann::ordered_json all_gains_json(const GainVector& g) {
   return out;
 }
 
+// Bounds of the learning gain: with a closed loop of unit gain in its band, the standard law's
+// error contracts from trial to trial, e_{k+1} ~ (1 - gamma) e_k, only for 0 < gamma < 2.
+constexpr double kLearningGainMax = 2.0;
+// Bounds of the Q filter's cutoff: below 0.1 Hz its transient spans any trial; the top is 90%
+// of the set's lowest Nyquist frequency (the scenario refuses a cutoff at or above it).
+constexpr double kQCutoffMinHz = 0.1;
+constexpr double kQCutoffMaxNyquistFraction = 0.9;
+
+// The free-gain declaration of a learning-law parameter over the scenario set: its admissible
+// range, default scale and the reference value, the one the set's scenarios share. Throws
+// InputError at `pointer` when the set cannot tune it.
+GainSpec learning_parameter_spec(LearningParameter parameter, const Study& set,
+                                 const std::string& file, const std::string& pointer) {
+  const bool gain = parameter == LearningParameter::kGain;
+  const std::string name = gain ? kLearningGainName : kLearningQCutoffName;
+  double largest_sample_time = 0.0;
+  std::optional<double> reference;
+  for (const BatchJob& j : set.jobs) {
+    const TrialPlan& plan = j.scenario.trials;
+    const std::string which =
+        fmt::format("scenario {} of the set ({})", j.index, j.scenario.description.substr(0, 120));
+    if (plan.trials < 2) {
+      throw InputError(file, pointer, name,
+                       fmt::format("tunes the learning law between trials, but {} runs 1 trial: "
+                                   "give the set's scenarios \"trials\": N > 1",
+                                   which));
+    }
+    if (!gain && plan.learning.law == LearningOptions::Law::kAsPublished) {
+      throw InputError(
+          file, pointer, name,
+          fmt::format("{} learns with the as_published law, which has no Q filter", which));
+    }
+    const double value = gain ? plan.learning.gain : plan.learning.q_cutoff_hz;
+    if (reference && *reference != value) {
+      throw InputError(file, pointer, name,
+                       fmt::format("the set's scenarios learn with different values ({} and {} "
+                                   "in {}): its reference value must be one",
+                                   *reference, value, which));
+    }
+    reference = value;
+    largest_sample_time = std::max(largest_sample_time, j.scenario.options.sample_time_s);
+  }
+  GainSpec spec;
+  spec.name = name;
+  if (gain) {
+    spec.lower = 0.0;
+    spec.upper = kLearningGainMax;
+    spec.scale = GainScale::kLinear;
+    spec.doc = "learning gain gamma of the set's learning law";
+  } else {
+    spec.lower = kQCutoffMinHz;
+    spec.upper = kQCutoffMaxNyquistFraction * 0.5 / largest_sample_time;
+    spec.scale = GainScale::kLog;
+    spec.unit = "Hz";
+    spec.doc = "cutoff of the learning law's zero-phase Q filter";
+  }
+  spec.default_value = reference.value_or(spec.lower);
+  return spec;
+}
+
 }  // namespace
 
 TuningJob load_tuning_job(const std::string& path) {
@@ -83,58 +145,6 @@ TuningJob load_tuning_job(const std::string& path) {
     job.reference_gains = GainVector(controller_gain_specs(job.controller_type));
     apply_gains(job.reference_gains, fixed, controller.pointer("gains"), path);
     controller.finish();
-
-    // Free gains: names, or objects narrowing bounds / changing the scale.
-    const nlohmann::json& free = r.array("free_gains");
-    if (free.empty()) r.fail("free_gains", "expected at least one gain to tune");
-    std::vector<GainSpec> specs;
-    for (std::size_t i = 0; i < free.size(); ++i) {
-      const std::string p = fmt::format("/free_gains/{}", i);
-      std::string name;
-      const nlohmann::json* entry = &free[i];
-      if (entry->is_string()) {
-        name = entry->get<std::string>();
-      } else if (!entry->is_object()) {
-        throw InputError(path, p, describe(*entry),
-                         "expected a gain name or {\"name\", \"lower\", \"upper\", \"scale\"}");
-      }
-      const int index = job.reference_gains.index(
-          entry->is_string() ? name : entry->value("name", std::string()));
-      std::vector<std::string> names;
-      for (const GainSpec& s : job.reference_gains.specs()) names.push_back(s.name);
-      GainSpec spec;
-      if (entry->is_string()) {
-        if (index < 0)
-          throw InputError(path, p, describe(*entry),
-                           fmt::format("expected a gain of {}: {}", job.controller_type,
-                                       fmt::join(names, ", ")));
-        spec = job.reference_gains.specs()[static_cast<std::size_t>(index)];
-      } else {
-        JsonReader g(*entry, p, path);
-        name = g.required_string("name", names);
-        spec = job.reference_gains.specs()[static_cast<std::size_t>(index)];
-        spec.lower = g.number("lower", spec.lower);
-        spec.upper = g.number("upper", spec.upper);
-        spec.scale = read_scale(g, spec.scale);
-        const GainSpec& own = job.reference_gains.specs()[static_cast<std::size_t>(index)];
-        if (spec.lower < own.lower || spec.upper > own.upper || spec.lower >= spec.upper) {
-          g.fail("lower",
-                 fmt::format("expected {} <= lower < upper <= {} (the gain's admissible range)",
-                             own.lower, own.upper));
-        }
-        if (spec.scale == GainScale::kLog && spec.lower <= 0.0)
-          g.fail("scale", "a log scale needs lower > 0");
-        g.finish();
-      }
-      for (const GainSpec& other : specs) {
-        if (other.name == spec.name)
-          throw InputError(path, p, describe(*entry), "each gain may be listed once");
-      }
-      // The search starts at the reference value, clamped into the searched range.
-      spec.default_value = std::clamp(job.reference_gains.value(index), spec.lower, spec.upper);
-      specs.push_back(spec);
-    }
-    job.free_gains = GainVector(specs);
 
     // Objectives (two), constraints.
     const std::vector<std::pair<const char*, bool>> default_objectives = {
@@ -250,7 +260,6 @@ TuningJob load_tuning_job(const std::string& path) {
       source.base_dir = base_dir;
       source.default_name = job.name + "_set";
     }
-    r.finish();
     if (!set.is_object())
       throw InputError(source.file, source.pointer, describe(set), "expected a study object");
     if (set.contains("controllers")) {
@@ -264,6 +273,73 @@ TuningJob load_tuning_job(const std::string& path) {
                                 {"gains", nlohmann::json(all_gains_json(job.reference_gains))}}});
     source.fingerprint = job.fingerprint;
     job.scenario_set = parse_study(set, source);
+
+    // Free gains: names, or objects narrowing bounds / changing the scale; a name may also be
+    // a learning-law parameter of the set (after the set, whose learning it reads).
+    const nlohmann::json& free = r.array("free_gains");
+    if (free.empty()) r.fail("free_gains", "expected at least one gain to tune");
+    std::vector<std::string> names;
+    for (const GainSpec& s : job.reference_gains.specs()) names.push_back(s.name);
+    std::vector<std::string> accepted = names;
+    accepted.emplace_back(kLearningGainName);
+    accepted.emplace_back(kLearningQCutoffName);
+    std::vector<GainSpec> specs;
+    for (std::size_t i = 0; i < free.size(); ++i) {
+      const std::string p = fmt::format("/free_gains/{}", i);
+      const nlohmann::json* entry = &free[i];
+      if (!entry->is_string() && !entry->is_object()) {
+        throw InputError(path, p, describe(*entry),
+                         "expected a gain name or {\"name\", \"lower\", \"upper\", \"scale\"}");
+      }
+      std::optional<JsonReader> g;
+      std::string name;
+      if (entry->is_string()) {
+        name = entry->get<std::string>();
+      } else {
+        g.emplace(*entry, p, path);
+        name = g->required_string("name", accepted);
+      }
+      const int index = job.reference_gains.index(name);
+      std::optional<LearningParameter> learning;
+      if (index < 0 && name == kLearningGainName) learning = LearningParameter::kGain;
+      if (index < 0 && name == kLearningQCutoffName) learning = LearningParameter::kQCutoffHz;
+      if (index < 0 && !learning) {
+        throw InputError(path, p, describe(*entry),
+                         fmt::format("expected a gain of {}: {} (or a learning parameter of the "
+                                     "set's trials: {}, {})",
+                                     job.controller_type, fmt::join(names, ", "), kLearningGainName,
+                                     kLearningQCutoffName));
+      }
+      // `own`: the admissible range and default scale; `reference`: the reference value.
+      const GainSpec own = learning ? learning_parameter_spec(*learning, job.scenario_set, path, p)
+                                    : job.reference_gains.specs()[static_cast<std::size_t>(index)];
+      const double reference = learning ? own.default_value : job.reference_gains.value(index);
+      GainSpec spec = own;
+      if (g) {
+        spec.lower = g->number("lower", spec.lower);
+        spec.upper = g->number("upper", spec.upper);
+        spec.scale = read_scale(*g, spec.scale);
+        if (spec.lower < own.lower || spec.upper > own.upper || spec.lower >= spec.upper) {
+          g->fail("lower",
+                  fmt::format("expected {} <= lower < upper <= {} (the {}'s admissible range)",
+                              own.lower, own.upper, learning ? "learning parameter" : "gain"));
+        }
+        if (spec.scale == GainScale::kLog && spec.lower <= 0.0)
+          g->fail("scale", "a log scale needs lower > 0");
+        g->finish();
+      }
+      for (const GainSpec& other : specs) {
+        if (other.name == spec.name)
+          throw InputError(path, p, describe(*entry), "each gain may be listed once");
+      }
+      // The search starts at the reference value, clamped into the searched range.
+      spec.default_value = std::clamp(reference, spec.lower, spec.upper);
+      specs.push_back(spec);
+      job.free_learning.push_back(learning);
+    }
+    job.free_gains = GainVector(specs);
+
+    r.finish();
 
     for (const ObjectiveSpec& o : job.objectives) {
       if (!needs_contour(o.metric)) continue;
@@ -335,14 +411,30 @@ Evaluation evaluation_from_json(const nlohmann::ordered_json& j) {
 
 namespace {
 
+// The free learning-law parameters at `x` as keys of a scenario's "learning" block (empty
+// when the job tunes none).
+nlohmann::ordered_json free_learning_json(const TuningJob& job, const std::vector<double>& x) {
+  nlohmann::ordered_json out = nlohmann::ordered_json::object();
+  const LearningOptions l =
+      Evaluator(job).learning_at(x, job.scenario_set.jobs.front().scenario.trials.learning);
+  for (const std::optional<LearningParameter>& p : job.free_learning) {
+    if (p == LearningParameter::kGain) out["gain"] = l.gain;
+    if (p == LearningParameter::kQCutoffHz) out["q_cutoff_hz"] = l.q_cutoff_hz;
+  }
+  return out;
+}
+
 nlohmann::ordered_json point_json(const TuningJob& job, const TuningResult& r, int index) {
   if (index < 0) return nullptr;
   const Evaluation& e = r.archive[static_cast<std::size_t>(index)];
   const Evaluator evaluator(job);
-  return {{"evaluation", index},
-          {"objectives", {number_or_null(e.objectives[0]), number_or_null(e.objectives[1])}},
-          {"status", e.status},
-          {"gains", all_gains_json(evaluator.gains_at(e.x))}};
+  nlohmann::ordered_json point = {
+      {"evaluation", index},
+      {"objectives", {number_or_null(e.objectives[0]), number_or_null(e.objectives[1])}},
+      {"status", e.status},
+      {"gains", all_gains_json(evaluator.gains_at(e.x))}};
+  if (nlohmann::ordered_json l = free_learning_json(job, e.x); !l.empty()) point["learning"] = l;
+  return point;
 }
 
 }  // namespace
@@ -467,6 +559,20 @@ nlohmann::json chosen_points_scenario(const TuningJob& job, const TuningResult& 
                            {"gains", nlohmann::json(all_gains_json(g))}});
   }
   doc["controllers"] = controllers;
+  // One learning law per scenario: with learning parameters tuned, every controller of the
+  // file learns with the knee's (the reference's when there is no knee).
+  const int learning_point = r.knee >= 0 ? r.knee : r.reference;
+  if (learning_point >= 0) {
+    const nlohmann::ordered_json l =
+        free_learning_json(job, r.archive[static_cast<std::size_t>(learning_point)].x);
+    if (!l.empty()) {
+      for (auto it = l.begin(); it != l.end(); ++it) doc["learning"][it.key()] = it.value();
+      doc["description"] =
+          doc["description"].get<std::string>() +
+          fmt::format(" Every controller learns with the {} point's learning parameters {}.",
+                      r.knee >= 0 ? "knee" : "reference", l.dump());
+    }
+  }
   return doc;
 }
 

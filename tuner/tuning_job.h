@@ -44,6 +44,13 @@ struct TuningBudget {
   double wall_time_s = 0.0;  ///< 0: none. A wall-time stop is not reproducible (README).
 };
 
+/// A parameter of the scenarios' learning law (sim/learning.h) that a job may tune beside the
+/// controller's gains, as a free gain of this name: the learning gain gamma, and the Q filter's
+/// cutoff [Hz]. Accepted only when every scenario of the set runs learning trials (trials > 1).
+enum class LearningParameter { kGain, kQCutoffHz };
+inline constexpr const char* kLearningGainName = "learning_gain";
+inline constexpr const char* kLearningQCutoffName = "learning_q_cutoff_hz";
+
 struct TuningJob {
   std::string name;
   std::string description;
@@ -56,6 +63,10 @@ struct TuningJob {
   /// The free gains as a vector of their own: bounds and scale as searched (may be narrower
   /// than the controller's), default = the reference value.
   GainVector free_gains{{}};
+  /// Per free gain (same order): the learning-law parameter it stands for, or none for a gain
+  /// of the controller. A learning parameter's value replaces that parameter in every
+  /// scenario's TrialPlan::learning; its reference value is the set's (one value for all).
+  std::vector<std::optional<LearningParameter>> free_learning;
   /// One job per scenario of the set, each with the tuned controller at the reference gains.
   Study scenario_set;
   std::array<ObjectiveSpec, 2> objectives{};
