@@ -15,8 +15,7 @@ Evaluator::Evaluator(const TuningJob& job) : job_(job) {}
 
 std::vector<double> Evaluator::reference_x() const {
   std::vector<double> x(static_cast<std::size_t>(job_.free_gains.size()));
-  for (int i = 0; i < job_.free_gains.size(); ++i)
-    x[static_cast<std::size_t>(i)] = job_.free_gains.normalized(i);
+  for (int i = 0; i < job_.free_gains.size(); ++i) x[static_cast<std::size_t>(i)] = job_.free_gains.normalized(i);
   return x;
 }
 
@@ -62,8 +61,7 @@ namespace {
 // A scenario's value of a metric: its headline (last trial), or folded over its learning
 // trials as the job asks (every trial completed, or the evaluation is infeasible already).
 double scenario_value(Metric metric, const JobResult& r, TrialAggregation how) {
-  if (r.trials.empty() || how == TrialAggregation::kLast)
-    return metric_value(metric, r.summary.metrics);
+  if (r.trials.empty() || how == TrialAggregation::kLast) return metric_value(metric, r.summary.metrics);
   double sum = 0.0, worst = -std::numeric_limits<double>::infinity();
   for (const SimulationSummary& t : r.trials) {
     const double v = metric_value(metric, t.metrics);
@@ -84,9 +82,9 @@ std::optional<Evaluation> Evaluator::evaluate(const std::vector<double>& x, int 
   e.gains = free_values_at(x);
   const GainVector gains = gains_at(x);
 
-  // The set's jobs with the controller rebuilt at these gains and the learning law at these
-  // learning parameters, if any are free (the plant, disturbances and
-  // trajectory objects are shared, immutable).
+  // The set's jobs with the controller rebuilt at these gains and the learning law at the
+  // free learning parameters, if any (the plant, disturbances and trajectory objects are
+  // shared, immutable).
   std::vector<BatchJob> jobs = job_.scenario_set.jobs;
   std::string build_error;
   for (BatchJob& job : jobs) {
@@ -121,9 +119,8 @@ std::optional<Evaluation> Evaluator::evaluate(const std::vector<double>& x, int 
   double completed = 0.0;
   for (std::size_t i = 0; i < jobs.size(); ++i) {
     const JobResult& r = results[i];
-    const double duration = jobs[i].scenario.options.duration_s > 0.0
-                                ? jobs[i].scenario.options.duration_s
-                                : jobs[i].scenario.trajectory->duration();
+    const double duration = jobs[i].scenario.options.duration_s > 0.0 ? jobs[i].scenario.options.duration_s
+                                                                      : jobs[i].scenario.trajectory->duration();
     completed += r.failed ? 0.0 : std::min(1.0, r.summary.end_time_s / duration);
     if (!e.status.empty()) continue;
     if (r.failed) {
@@ -135,8 +132,7 @@ std::optional<Evaluation> Evaluator::evaluate(const std::vector<double>& x, int 
     } else {
       continue;
     }
-    e.reason =
-        fmt::format("scenario {} ({}): {}", i, jobs[i].scenario.description, r.summary.reason);
+    e.reason = fmt::format("scenario {} ({}): {}", i, jobs[i].scenario.description, r.summary.reason);
   }
   e.completed_fraction = completed / static_cast<double>(jobs.size());
   if (!e.status.empty()) {
@@ -152,21 +148,18 @@ std::optional<Evaluation> Evaluator::evaluate(const std::vector<double>& x, int 
       for (const JobResult& r : results) values.push_back(trial_value(metric, r));
       return aggregate(how, std::move(values));
     };
-    for (std::size_t k = 0; k < 2; ++k)
-      e.objectives[k] = fold(job_.objectives[k].metric, job_.objectives[k].how);
+    for (std::size_t k = 0; k < 2; ++k) e.objectives[k] = fold(job_.objectives[k].metric, job_.objectives[k].how);
     for (const ConstraintSpec& c : job_.constraints) e.constraints.push_back(fold(c.metric, c.how));
     e.status = "feasible";
     for (std::size_t j = 0; j < job_.constraints.size(); ++j) {
       const ConstraintSpec& c = job_.constraints[j];
       if (!(e.constraints[j] <= c.limit)) {
         e.status = "constraint";
-        e.reason = fmt::format("{} {} = {:.6g} > {:.6g}", to_string(c.how), to_string(c.metric),
-                               e.constraints[j], c.limit);
+        e.reason = fmt::format("{} {} = {:.6g} > {:.6g}", to_string(c.how), to_string(c.metric), e.constraints[j], c.limit);
         break;
       }
     }
-    if (e.status == "feasible" &&
-        !(std::isfinite(e.objectives[0]) && std::isfinite(e.objectives[1]))) {
+    if (e.status == "feasible" && !(std::isfinite(e.objectives[0]) && std::isfinite(e.objectives[1]))) {
       e.status = "failed";
       e.reason = "an objective is not finite";
     }

@@ -338,7 +338,6 @@ TuningJob load_tuning_job(const std::string& path) {
       job.free_learning.push_back(learning);
     }
     job.free_gains = GainVector(specs);
-
     r.finish();
 
     for (const ObjectiveSpec& o : job.objectives) {
