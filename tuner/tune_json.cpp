@@ -565,11 +565,15 @@ nlohmann::json chosen_points_scenario(const TuningJob& job, const TuningResult& 
     const nlohmann::ordered_json l =
         free_learning_json(job, r.archive[static_cast<std::size_t>(learning_point)].x);
     if (!l.empty()) {
-      for (auto it = l.begin(); it != l.end(); ++it) doc["learning"][it.key()] = it.value();
+      std::vector<std::string> values;
+      for (auto it = l.begin(); it != l.end(); ++it) {
+        doc["learning"][it.key()] = it.value();
+        values.push_back(fmt::format("{} {:.6g}", it.key(), it.value().get<double>()));
+      }
       doc["description"] =
           doc["description"].get<std::string>() +
-          fmt::format(" Every controller learns with the {} point's learning parameters {}.",
-                      r.knee >= 0 ? "knee" : "reference", l.dump());
+          fmt::format(" Every controller learns with the {} point's learning {}.",
+                      r.knee >= 0 ? "knee" : "reference", fmt::join(values, ", "));
     }
   }
   return doc;
