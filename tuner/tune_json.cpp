@@ -570,10 +570,9 @@ nlohmann::json chosen_points_scenario(const TuningJob& job, const TuningResult& 
         doc["learning"][it.key()] = it.value();
         values.push_back(fmt::format("{} {:.6g}", it.key(), it.value().get<double>()));
       }
-      doc["description"] =
-          doc["description"].get<std::string>() +
-          fmt::format(" Every controller learns with the {} point's learning {}.",
-                      r.knee >= 0 ? "knee" : "reference", fmt::join(values, ", "));
+      doc["description"] = doc["description"].get<std::string>() +
+                           fmt::format(" Every controller learns with the {} point's learning {}.",
+                                       r.knee >= 0 ? "knee" : "reference", fmt::join(values, ", "));
     }
   }
   return doc;
