@@ -201,6 +201,16 @@ TEST_F(GantryJobsTest, LearningParametersAreDeclaredAndAppliedLikeGains) {
   EXPECT_EQ(j.free_gains.specs()[1].default_value, 0.5);
   EXPECT_EQ(j.free_gains.specs()[2].default_value, 20.0);
   EXPECT_EQ(j.free_gains.specs()[2].scale, GainScale::kLog);
+  // By name alone: the admissible ranges (gain [0, 2]; cutoff up to 90% of the 10 kHz Nyquist
+  // frequency of the set's 20 kHz sampling).
+  nlohmann::json by_name = learning_job();
+  by_name["free_gains"][1] = "learning_gain";
+  by_name["free_gains"][2] = "learning_q_cutoff_hz";
+  const TuningJob named = load_tuning_job(write("named.json", by_name));
+  EXPECT_EQ(named.free_gains.specs()[1].lower, 0.0);
+  EXPECT_EQ(named.free_gains.specs()[1].upper, 2.0);
+  EXPECT_EQ(named.free_gains.specs()[2].lower, 0.1);
+  EXPECT_DOUBLE_EQ(named.free_gains.specs()[2].upper, 9000.0);
   const Evaluator evaluator(j);
   // The controller's gains never see the learning parameters.
   EXPECT_EQ(evaluator.gains_at(evaluator.reference_x()).size(), j.reference_gains.size());
