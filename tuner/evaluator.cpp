@@ -28,13 +28,32 @@ std::vector<double> Evaluator::free_values_at(const std::vector<double>& x) cons
   return free.values();
 }
 
+namespace {
+
+// A free gain is the controller's unless the job marks it a learning-law parameter (a job
+// built in code without the marks tunes controller gains only).
+bool is_learning(const TuningJob& job, std::size_t i) {
+  return i < job.free_learning.size() && job.free_learning[i].has_value();
+}
+
+}  // namespace
+
 GainVector Evaluator::gains_at(const std::vector<double>& x) const {
   GainVector gains = job_.reference_gains;
   const std::vector<double> values = free_values_at(x);
-  for (int i = 0; i < job_.free_gains.size(); ++i) {
-    gains.set(job_.free_gains.specs()[static_cast<std::size_t>(i)].name, values[static_cast<std::size_t>(i)]);
+  for (std::size_t i = 0; i < values.size(); ++i) {
+    if (!is_learning(job_, i)) gains.set(job_.free_gains.specs()[i].name, values[i]);
   }
   return gains;
+}
+
+LearningOptions Evaluator::learning_at(const std::vector<double>& x, LearningOptions base) const {
+  const std::vector<double> values = free_values_at(x);
+  for (std::size_t i = 0; i < values.size(); ++i) {
+    if (!is_learning(job_, i)) continue;
+    (*job_.free_learning[i] == LearningParameter::kGain ? base.gain : base.q_cutoff_hz) = values[i];
+  }
+  return base;
 }
 
 namespace {
@@ -63,11 +82,13 @@ std::optional<Evaluation> Evaluator::evaluate(const std::vector<double>& x, int 
   e.gains = free_values_at(x);
   const GainVector gains = gains_at(x);
 
-  // The set's jobs with the controller rebuilt at these gains (the plant, disturbances and
-  // trajectory objects are shared, immutable).
+  // The set's jobs with the controller rebuilt at these gains and the learning law at the
+  // free learning parameters, if any (the plant, disturbances and trajectory objects are
+  // shared, immutable).
   std::vector<BatchJob> jobs = job_.scenario_set.jobs;
   std::string build_error;
   for (BatchJob& job : jobs) {
+    job.scenario.trials.learning = learning_at(x, job.scenario.trials.learning);
     try {
       job.scenario.controllers.front().controller =
           make_controller(job_.controller_type, gains, job.scenario.nominal->channel_models(),

@@ -36,6 +36,8 @@ class Evaluator {
                                      const std::atomic<bool>* cancel) const;
   /// The controller's full gain vector at normalised free gains `x`.
   GainVector gains_at(const std::vector<double>& x) const;
+  /// `base` with the free learning-law parameters (TuningJob::free_learning) at `x`.
+  LearningOptions learning_at(const std::vector<double>& x, LearningOptions base) const;
   /// The free gains' values at `x`.
   std::vector<double> free_values_at(const std::vector<double>& x) const;
   /// The reference gains' normalised coordinates.
