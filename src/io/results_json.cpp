@@ -135,6 +135,13 @@ nlohmann::ordered_json metrics_to_json(const RunMetrics& m) {
   return out;
 }
 
+nlohmann::ordered_json learning_json(const LearningOptions& l) {
+  return {{"law", l.law == LearningOptions::Law::kAsPublished ? "as_published" : "standard"},
+          {"gain", l.gain},
+          {"lead_samples", l.lead_samples},
+          {"q_cutoff_hz", l.q_cutoff_hz}};
+}
+
 nlohmann::ordered_json trials_to_json(const std::vector<SimulationSummary>& trials) {
   nlohmann::ordered_json out = nlohmann::ordered_json::array();
   for (std::size_t t = 0; t < trials.size(); ++t) {
@@ -181,7 +188,8 @@ nlohmann::ordered_json simulation_results_json(const Scenario& scenario, const s
                         {"plant", scenario.truth->model()},
                         {"sample_time_s", scenario.options.sample_time_s},
                         {"substeps", scenario.options.substeps},
-                        {"trials", scenario.trials.trials}}},
+                        {"trials", scenario.trials.trials},
+                        {"learning", learning_json(scenario.trials.learning)}}},
           {"runs", jruns}};
 }
 
