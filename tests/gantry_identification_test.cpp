@@ -228,13 +228,15 @@ TEST_F(IdentifyGantryCliTest, ABadLogIsAnInputErrorNamingFileLineAndColumn) {
     EXPECT_EQ(e.value(), "'abc'");
   }
   std::string renamed = good;
+  // Neither the encoder column nor the true position: the error names the fallback, pos_y.
   renamed.replace(renamed.find("meas_y"), 6, "enc_y");
+  renamed.replace(renamed.find("pos_y"), 5, "tru_y");
   try {
     parse_motion_log(renamed, "renamed.csv", format);
     ADD_FAILURE() << "no error";
   } catch (const InputError& e) {
     EXPECT_EQ(e.file(), "renamed.csv");
-    EXPECT_NE(std::string(e.what()).find("meas_y"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("pos_y"), std::string::npos) << e.what();
   }
 
   // And through the command: exit 2, one message with file, line and column, nothing written.

@@ -208,12 +208,12 @@ TEST_F(IdentificationRefusalTest, APositionJumpIsRefusedWithItsLineAndColumnForB
                    " --log " + path("gantry.csv"));
   ASSERT_EQ(trials.exit_code, 0) << trials.output;
   Csv gantry = parse_csv(read_file(path("gantry.csv")));
-  gantry.rows[700][gantry.column("pos_x2")] = "-1e308";
+  gantry.rows[700][gantry.column("meas_x2")] = "-1e308";  // the encoder column it fits
   const std::string log = write("gantry_bad.csv", gantry.text());
   const auto before = snapshot(work_);
   const CommandResult r = run_feedtune("identify-gantry " + log + " -o " + path("g.json"));
   EXPECT_EQ(r.exit_code, 2) << r.output;
-  EXPECT_NE(r.output.find(log + ": line 702, column pos_x2"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find(log + ": line 702, column meas_x2"), std::string::npos) << r.output;
   EXPECT_EQ(snapshot(work_), before);
 }
 

@@ -57,7 +57,7 @@ void add_identification_options(CLI::App* c, EstimationArguments& e, LogFormatAr
                 "Metres per encoder count (with --position-unit counts)")
       ->check(positive_number())
       ->group(format_group);
-  c->add_option("--position-column", f.position_columns, "AXIS=COLUMN (default pos_AXIS; identify-gantry: meas_AXIS, the encoder reading)")
+  c->add_option("--position-column", f.position_columns, "AXIS=COLUMN (default pos_AXIS; identify-gantry: meas_AXIS where the log has it)")
       ->group(format_group);
   c->add_option("--force-column", f.force_columns,
                 "AXIS=COLUMN, applied force in N (default force_AXIS)")
@@ -243,9 +243,6 @@ LogFormat log_format(const LogFormatArguments& a, const std::vector<std::string>
     AxisColumns c;
     c.axis = axis;
     c.position = find_column(position, axis);
-    // The gantry's own logs carry the encoder readings as meas_<carriage> (pos_ is the true
-    // position there), what identify-gantry has always fitted; the feed drive's read pos_.
-    if (c.position.empty() && !fixed_axes.empty()) c.position = "meas_" + axis;
     c.force = find_column(force, axis);
     c.current = find_column(current, axis);
     c.velocity = find_column(velocity, axis);
@@ -265,6 +262,9 @@ LogFormat log_format(const LogFormatArguments& a, const std::vector<std::string>
   }
   if (const std::string err = validate(f); !err.empty())
     throw InputError("command line", "log format", "", err);
+  // The gantry's own logs carry its encoder readings as meas_<carriage> (pos_ is the true
+  // position there), what identify-gantry has always fitted; the feed drive's read pos_.
+  f.prefer_encoder_column = !fixed_axes.empty();
   return f;
 }
 

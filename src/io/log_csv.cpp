@@ -148,7 +148,10 @@ MotionLog parse_motion_log(std::string_view text, const std::string& file,
     const AxisColumns& c = axes[a];
     AxisRecord& r = log.axes[a];
     r.axis = c.axis;
-    r.position_column = c.position.empty() ? "pos_" + c.axis : c.position;
+    r.position_column = !c.position.empty() ? c.position
+                        : format.prefer_encoder_column && has("meas_" + c.axis)
+                            ? "meas_" + c.axis
+                            : "pos_" + c.axis;
     require(r.position_column, "position of axis " + c.axis, &r.position_m, pscale);
     if (!c.current.empty()) {
       require(c.current, "current of axis " + c.axis, &r.force_n, c.force_constant_n_per_a);
@@ -238,11 +241,11 @@ MotionLog read_motion_log(const std::string& path, const LogFormat& format) {
 
 LogFormat gantry_log_format() {
   LogFormat f;
+  // The encoder readings of `feedtune simulate` logs (pos_ is the true position there).
+  f.prefer_encoder_column = true;
   for (const char* carriage : kGantryCarriages) {
     AxisColumns a;
     a.axis = carriage;
-    // The encoder readings of `feedtune simulate` logs (pos_ is the true position there).
-    a.position = std::string("meas_") + carriage;
     f.axes.push_back(a);
   }
   return f;

@@ -57,6 +57,9 @@ struct LogFormat {
   char delimiter = 0;                ///< ',', ';' or '\t'; 0: detected from the header line
   double interval_tolerance = 0.01;  ///< relative deviation of an interval from the median
   int minimum_samples = 200;         ///< shorter logs are rejected
+  /// An axis without a position column named reads meas_<axis> (the encoder reading of
+  /// `feedtune simulate` logs) when the header has one, else pos_<axis>. Off: pos_<axis>.
+  bool prefer_encoder_column = false;
 };
 
 /// Empty when the format is usable, else the first problem (units, force constants, ...).
@@ -68,8 +71,9 @@ MotionLog parse_motion_log(std::string_view text, const std::string& file, const
 /// Reads and parses a log file. Throws InputError for a missing or unreadable file too.
 MotionLog read_motion_log(const std::string& path, const LogFormat& format);
 
-/// The log format of `feedtune trials --log`: time `t`, axes x1, x2, y with pos_* [m] and
-/// force_* [N] columns (every other column is ignored), the axes identify_gantry takes.
+/// The log format of a gantry's `feedtune simulate --log`: time `t`, axes x1, x2, y with
+/// positions from meas_* (the encoders; pos_* in a log without them) [m] and force_* [N]
+/// columns (every other column is ignored), the axes identify_gantry takes.
 LogFormat gantry_log_format();
 
 /// "m", "mm", "um", "counts".
