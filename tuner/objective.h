@@ -1,45 +1,17 @@
 #pragma once
 // What a tuning job measures: named run metrics, aggregated over the scenario set.
 //
-// A metric is one number per simulated scenario (axes combined as the name says: energies
-// summed over the axes, errors, peak force and saturation time the worst axis). An
-// aggregate folds those numbers over the scenario set: the mean, the worst (largest) or a
-// percentile.
+// A metric is one number per simulated scenario, named and folded over the channels by the
+// registry (metrics/metric_registry.h: energies summed over the axes, errors, peak force and
+// saturation time the worst axis). An aggregate folds those numbers over the scenario set: the
+// mean, the worst (largest) or a percentile.
 
-#include "metrics/metrics.h"
+#include "metrics/metric_registry.h"
 
 #include <string>
 #include <vector>
 
 namespace feedtune {
-
-enum class Metric {
-  kRmsContourErrorUm,
-  kMaxContourErrorUm,
-  kMeanContourErrorUm,
-  kMeanAbsErrorUm,
-  kRmsErrorUm,
-  kMaxAbsErrorUm,
-  kEnergyNetJ,
-  kEnergyCopperJ,
-  kEnergyNoRegenJ,
-  kEnergyExcessJ,
-  kConvergenceTimeS,
-  kSaturationTimeS,
-  kPeakForceN,
-  kControlTotalVariationN,
-};
-
-/// Every metric name, in the order of the enum (for error messages and docs).
-const std::vector<std::string>& metric_names();
-/// Throws std::invalid_argument naming the known metrics.
-Metric metric_from_name(const std::string& name);
-const std::string& to_string(Metric metric);
-/// Whether the metric needs the contour error (two-axis scenarios).
-bool needs_contour(Metric metric);
-
-/// The metric's value for one run (NaN if the run has no contour and the metric needs one).
-double metric_value(Metric metric, const RunMetrics& metrics);
 
 struct Aggregate {
   enum class Kind { kMean, kWorst, kPercentile } kind = Kind::kMean;

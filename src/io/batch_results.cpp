@@ -17,20 +17,6 @@ namespace feedtune {
 namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-double number_at(const nlohmann::ordered_json& j, const char* key) {
-  return j.contains(key) && j[key].is_number() ? j[key].get<double>() : kNaN;
-}
-
-double max_over_axes(const nlohmann::ordered_json& metrics, const char* key) {
-  double worst = kNaN;
-  if (!metrics.contains("axes")) return worst;
-  for (const auto& a : metrics["axes"]) {
-    const double v = number_at(a, key);
-    if (!std::isnan(v)) worst = std::isnan(worst) ? v : std::max(worst, v);
-  }
-  return worst;
-}
-
 // Linear-interpolation percentile (the "linear" method of numpy) of sorted values.
 double percentile(std::vector<double> v, double p) {
   if (v.empty()) return kNaN;
@@ -39,20 +25,6 @@ double percentile(std::vector<double> v, double p) {
   const auto lo = static_cast<std::size_t>(std::floor(pos));
   const std::size_t hi = std::min(lo + 1, v.size() - 1);
   return v[lo] + (pos - static_cast<double>(lo)) * (v[hi] - v[lo]);
-}
-
-const std::vector<std::pair<const char*, double Headline::*>>& headline_fields() {
-  static const std::vector<std::pair<const char*, double Headline::*>> f = {
-      {"rms_contour_error_um", &Headline::rms_contour_error_um},
-      {"max_contour_error_um", &Headline::max_contour_error_um},
-      {"mean_abs_error_um", &Headline::mean_abs_error_um},
-      {"max_abs_error_um", &Headline::max_abs_error_um},
-      {"energy_net_j", &Headline::energy_net_j},
-      {"energy_excess_j", &Headline::energy_excess_j},
-      {"convergence_time_s", &Headline::convergence_time_s},
-      {"saturation_time_s", &Headline::saturation_time_s},
-  };
-  return f;
 }
 
 std::string csv_field(const std::string& s) {
@@ -83,23 +55,13 @@ nlohmann::ordered_json job_record(const BatchJob& job, const JobResult& result) 
   return r;
 }
 
-Headline headline(const nlohmann::ordered_json& record) {
-  Headline h{kNaN, kNaN, kNaN, kNaN, kNaN, kNaN, kNaN, kNaN};
-  if (!record.contains("metrics") || record["metrics"].is_null()) return h;
-  const auto& m = record["metrics"];
-  if (m.contains("contour")) {
-    h.rms_contour_error_um = number_at(m["contour"], "rms_contour_error_um");
-    h.max_contour_error_um = number_at(m["contour"], "max_abs_contour_error_um");
-  }
-  h.mean_abs_error_um = max_over_axes(m, "mean_abs_error_um");
-  h.max_abs_error_um = max_over_axes(m, "max_abs_error_um");
-  h.convergence_time_s = max_over_axes(m, "convergence_time_s");
-  h.saturation_time_s = max_over_axes(m, "saturation_time_s");
-  if (m.contains("total")) {
-    h.energy_net_j = number_at(m["total"], "energy_net_j");
-    h.energy_excess_j = number_at(m["total"], "energy_excess_j");
-  }
-  return h;
+std::vector<double> headline(const nlohmann::ordered_json& record) {
+  const auto& columns = batch_headline_metrics();
+  std::vector<double> values(columns.size(), kNaN);
+  if (!record.contains("metrics") || record["metrics"].is_null()) return values;
+  for (std::size_t c = 0; c < columns.size(); ++c)
+    values[c] = metric_from_json(record["metrics"], columns[c]);
+  return values;
 }
 
 nlohmann::ordered_json batch_results_json(const Study& study, const std::vector<nlohmann::ordered_json>& records,
@@ -142,28 +104,28 @@ nlohmann::ordered_json batch_results_json(const Study& study, const std::vector<
       }
     }
     int feasible = 0;
-    std::vector<std::vector<double>> values(headline_fields().size());
+    const auto& columns = batch_headline_metrics();
+    std::vector<std::vector<double>> values(columns.size());
     std::map<std::string, int> statuses;
     for (const auto* rec : members) {
       const std::string status = (*rec)["status"].get<std::string>();
       ++statuses[status];
       if (status != "completed") continue;
       ++feasible;
-      const Headline h = headline(*rec);
-      for (std::size_t f = 0; f < headline_fields().size(); ++f) {
-        const double v = h.*(headline_fields()[f].second);
-        if (!std::isnan(v)) values[f].push_back(v);
+      const std::vector<double> h = headline(*rec);
+      for (std::size_t f = 0; f < columns.size(); ++f) {
+        if (!std::isnan(h[f])) values[f].push_back(h[f]);
       }
     }
     nlohmann::ordered_json stats = nlohmann::ordered_json::object();
-    for (std::size_t f = 0; f < headline_fields().size(); ++f) {
+    for (std::size_t f = 0; f < columns.size(); ++f) {
       const auto& v = values[f];
       if (v.empty()) continue;
       double sum = 0.0;
       for (double x : v) sum += x;
-      stats[headline_fields()[f].first] = {{"mean", sum / static_cast<double>(v.size())},
-                                           {"worst", *std::max_element(v.begin(), v.end())},
-                                           {"p90", percentile(v, 0.9)}};
+      stats[to_string(columns[f])] = {{"mean", sum / static_cast<double>(v.size())},
+                                      {"worst", *std::max_element(v.begin(), v.end())},
+                                      {"p90", percentile(v, 0.9)}};
     }
     nlohmann::ordered_json jstatus = nlohmann::ordered_json::object();
     for (const auto& [status, count] : statuses) jstatus[status] = count;
@@ -194,7 +156,7 @@ std::string batch_csv(const Study& study, const std::vector<nlohmann::ordered_js
   std::string out = "index";
   for (const std::string& f : study.factors) out += "," + f;
   out += ",status,reason";
-  for (const auto& [name, member] : headline_fields()) out += std::string(",") + name;
+  for (const Metric metric : batch_headline_metrics()) out += "," + to_string(metric);
   out += "\n";
   for (const auto& r : records) {
     if (r.is_null()) continue;
@@ -204,19 +166,34 @@ std::string batch_csv(const Study& study, const std::vector<nlohmann::ordered_js
       out += csv_field(r["labels"].value(f, std::string()));
     }
     out += fmt::format(",{},{}", r["status"].get<std::string>(), csv_field(r["reason"].get<std::string>()));
-    const Headline h = headline(r);
-    for (const auto& [name, member] : headline_fields()) {
-      const double v = h.*member;
+    for (const double v : headline(r))
       out += std::isnan(v) ? std::string(",") : fmt::format(",{:.10g}", v);
-    }
     out += "\n";
   }
   return out;
 }
 
+namespace {
+// The table's metric columns: a group statistic of a headline metric under a short header.
+struct TableColumn {
+  Metric metric;
+  const char* header;
+  const char* stat;  ///< "mean", "worst" or "p90" (batch_results_json's group stats)
+  int width;
+};
+constexpr TableColumn kTableColumns[] = {
+    {Metric::kRmsContourErrorUm, "rms_cont_um", "mean", 13},
+    {Metric::kMaxContourErrorUm, "worst_cont_um", "worst", 13},
+    {Metric::kMeanAbsErrorUm, "mean|e|_um", "mean", 12},
+    {Metric::kEnergyNetJ, "energy_J", "mean", 11},
+    {Metric::kEnergyExcessJ, "excess_J", "mean", 11},
+};
+}  // namespace
+
 std::string batch_table(const nlohmann::ordered_json& results) {
-  std::string out = fmt::format("{:<44} {:>7} {:>13} {:>13} {:>12} {:>11} {:>11}\n", "group", "ok/n",
-                                "rms_cont_um", "worst_cont_um", "mean|e|_um", "energy_J", "excess_J");
+  std::string out = fmt::format("{:<44} {:>7}", "group", "ok/n");
+  for (const TableColumn& c : kTableColumns) out += fmt::format(" {:>{}}", c.header, c.width);
+  out += "\n";
   for (const auto& g : results["groups"]) {
     std::string label;
     for (auto it = g["labels"].begin(); it != g["labels"].end(); ++it) {
@@ -225,13 +202,16 @@ std::string batch_table(const nlohmann::ordered_json& results) {
       label += it.value().get<std::string>();
     }
     const auto& st = g["stats"];
-    const auto stat = [&](const char* k, const char* which) {
-      return st.contains(k) ? fmt::format("{:.4g}", st[k][which].get<double>()) : std::string("-");
-    };
-    out += fmt::format("{:<44} {:>7} {:>13} {:>13} {:>12} {:>11} {:>11}\n", label.substr(0, 44),
-                       fmt::format("{}/{}", g["feasible"].get<int>(), g["jobs"].get<std::size_t>()),
-                       stat("rms_contour_error_um", "mean"), stat("max_contour_error_um", "worst"),
-                       stat("mean_abs_error_um", "mean"), stat("energy_net_j", "mean"), stat("energy_excess_j", "mean"));
+    out +=
+        fmt::format("{:<44} {:>7}", label.substr(0, 44),
+                    fmt::format("{}/{}", g["feasible"].get<int>(), g["jobs"].get<std::size_t>()));
+    for (const TableColumn& c : kTableColumns) {
+      const std::string& k = to_string(c.metric);
+      const std::string cell =
+          st.contains(k) ? fmt::format("{:.4g}", st[k][c.stat].get<double>()) : std::string("-");
+      out += fmt::format(" {:>{}}", cell, c.width);
+    }
+    out += "\n";
   }
   return out;
 }

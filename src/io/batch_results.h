@@ -18,12 +18,10 @@ namespace feedtune {
 /// only field that depends on the machine's load.
 nlohmann::ordered_json job_record(const BatchJob& job, const JobResult& result);
 
-/// Headline numbers of a record used by groups, tables and CSV (NaN when absent).
-struct Headline {
-  double rms_contour_error_um, max_contour_error_um, mean_abs_error_um, max_abs_error_um,
-      energy_net_j, energy_excess_j, convergence_time_s, saturation_time_s;
-};
-Headline headline(const nlohmann::ordered_json& record);
+/// The batch headline metrics (metrics/metric_registry.h, batch_headline) of a record, in
+/// registry order: the columns of groups and CSV. NaN where absent (a failed run, no contour);
+/// the record may come back from a checkpoint (read through io/results_json.h metric_from_json).
+std::vector<double> headline(const nlohmann::ordered_json& record);
 
 /// The results document: schema_version, kind "batch", context, study, complete flag,
 /// jobs (by index; missing ones are null while incomplete), and groups: per combination of the

@@ -5,10 +5,13 @@
 #include <omp.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <ctime>
 #include <filesystem>
+#include <limits>
 #include <stdexcept>
 
 #ifndef FEEDTUNE_GIT_REVISION
@@ -42,10 +45,26 @@ std::string host_name() {
   return buf;
 }
 
-nlohmann::ordered_json error_json(const ErrorStats& s, const std::string& what) {
-  return {{"mean_abs_" + what + "_um", s.mean_abs * kMicrometresPerMetre},
-          {"rms_" + what + "_um", s.rms * kMicrometresPerMetre},
-          {"max_abs_" + what + "_um", s.max_abs * kMicrometresPerMetre}};
+const char* block_name(RecordBlock block) {
+  switch (block) {
+    case RecordBlock::kContour:
+      return "contour";
+    case RecordBlock::kTotal:
+      return "total";
+    case RecordBlock::kNone:
+      break;
+  }
+  return nullptr;
+}
+
+const char* block_key(Metric metric) { return metric_info(metric).block_key; }
+
+// The contour block's statistics are named as the contour metrics; its approximations reuse
+// the names inside their own objects.
+nlohmann::ordered_json contour_error_json(const ErrorStats& s) {
+  return {{block_key(Metric::kMeanContourErrorUm), s.mean_abs * kMicrometresPerMetre},
+          {block_key(Metric::kRmsContourErrorUm), s.rms * kMicrometresPerMetre},
+          {block_key(Metric::kMaxContourErrorUm), s.max_abs * kMicrometresPerMetre}};
 }
 
 const char* axis_name(std::size_t i) {
@@ -88,24 +107,32 @@ nlohmann::ordered_json metrics_to_json(const RunMetrics& m) {
   nlohmann::ordered_json axes = nlohmann::ordered_json::array();
   for (std::size_t i = 0; i < m.axes.size(); ++i) {
     const AxisMetrics& a = m.axes[i];
-    nlohmann::ordered_json j = error_json(a.tracking, "error");
+    nlohmann::ordered_json j = nlohmann::ordered_json::object();
+    // A run-level metric's per-channel number, in the metric's unit, under the registry's key.
+    const auto put = [&](Metric metric) {
+      const MetricInfo& info = metric_info(metric);
+      j[info.channel_key] = info.channel_value(a) * info.scale;
+    };
+    put(Metric::kMeanAbsErrorUm);
+    put(Metric::kRmsErrorUm);
+    put(Metric::kMaxAbsErrorUm);
     j["axis"] = a.channel.empty() ? std::string(axis_name(i)) : a.channel;
-    j["convergence_time_s"] = a.convergence_time_s;
+    put(Metric::kConvergenceTimeS);
     j["convergence_band_um"] = a.convergence_band_m * kMicrometresPerMetre;
-    j["energy_net_j"] = a.energy.net();
-    j["energy_copper_j"] = a.energy.copper;
+    put(Metric::kEnergyNetJ);
+    put(Metric::kEnergyCopperJ);
     j["energy_mechanical_j"] = a.energy.mechanical;
-    j["energy_no_regen_j"] = a.energy.no_regen();
+    put(Metric::kEnergyNoRegenJ);
     j["energy_ideal_j"] = a.energy.ideal;
-    j["energy_excess_j"] = a.energy.excess();
+    put(Metric::kEnergyExcessJ);
     j["work_viscous_j"] = a.energy.viscous;
     j["work_coulomb_j"] = a.energy.coulomb;
     j["work_disturbance_j"] = a.energy.disturbance;
     j["kinetic_energy_change_j"] = a.energy.kinetic_change;
-    j["control_total_variation_n"] = a.control_total_variation_n;
+    put(Metric::kControlTotalVariationN);
     j["control_hf_energy_n2s"] = a.control_hf_energy_n2s;
-    j["peak_force_n"] = a.peak_force_n;
-    j["saturation_time_s"] = a.saturation_time_s;
+    put(Metric::kPeakForceN);
+    put(Metric::kSaturationTimeS);
     nlohmann::ordered_json signals = nlohmann::ordered_json::object();
     for (const SignalStats& s : a.signals) {
       signals[s.name] = {{"rms", s.rms}, {"max_abs", s.max_abs}, {"final", s.final_value}};
@@ -115,24 +142,63 @@ nlohmann::ordered_json metrics_to_json(const RunMetrics& m) {
   }
   nlohmann::ordered_json out = {{"samples", m.samples}, {"duration_s", m.duration_s}, {"axes", axes}};
   if (m.has_contour) {
-    nlohmann::ordered_json c = error_json(m.contour.exact, "contour_error");
+    nlohmann::ordered_json c = contour_error_json(m.contour.exact);
     c["convergence_time_s"] = m.contour.convergence_time_s;
-    c["tangential_approximation"] = error_json(m.contour.tangential, "contour_error");
-    c["circular_approximation"] = error_json(m.contour.circular, "contour_error");
-    out["contour"] = c;
+    c["tangential_approximation"] = contour_error_json(m.contour.tangential);
+    c["circular_approximation"] = contour_error_json(m.contour.circular);
+    out[block_name(RecordBlock::kContour)] = c;
   }
-  double net = 0.0, copper = 0.0, no_regen = 0.0, ideal = 0.0;
-  for (const AxisMetrics& a : m.axes) {
-    net += a.energy.net();
-    copper += a.energy.copper;
-    no_regen += a.energy.no_regen();
-    ideal += a.energy.ideal;
-  }
-  out["total"] = {{"energy_net_j", net}, {"energy_copper_j", copper}, {"energy_no_regen_j", no_regen},
-                  {"energy_ideal_j", ideal}, {"energy_excess_j", net - ideal},
-                  {"stored_energy_change_j", m.plant_energy.stored_change},
-                  {"internal_dissipation_j", m.plant_energy.internal_dissipation}};
+  double ideal = 0.0;
+  for (const AxisMetrics& a : m.axes) ideal += a.energy.ideal;
+  const double net = metric_value(Metric::kEnergyNetJ, m);
+  // The total excess is net - ideal of the totals (equal to the registry's sum of the
+  // channels' excess up to rounding; kept as written since results were first published).
+  out[block_name(RecordBlock::kTotal)] = {
+      {block_key(Metric::kEnergyNetJ), net},
+      {block_key(Metric::kEnergyCopperJ), metric_value(Metric::kEnergyCopperJ, m)},
+      {block_key(Metric::kEnergyNoRegenJ), metric_value(Metric::kEnergyNoRegenJ, m)},
+      {"energy_ideal_j", ideal},
+      {block_key(Metric::kEnergyExcessJ), net - ideal},
+      {"stored_energy_change_j", m.plant_energy.stored_change},
+      {"internal_dissipation_j", m.plant_energy.internal_dissipation}};
   return out;
+}
+
+double metric_from_json(const nlohmann::ordered_json& metrics, Metric metric) {
+  constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  const auto number_at = [](const nlohmann::ordered_json& j, const char* key) {
+    return j.is_object() && j.contains(key) && j[key].is_number() ? j[key].get<double>() : kNaN;
+  };
+  if (!metrics.is_object()) return kNaN;
+  const MetricInfo& info = metric_info(metric);
+  if (info.block != RecordBlock::kNone) {
+    const char* block = block_name(info.block);
+    return metrics.contains(block) ? number_at(metrics[block], info.block_key) : kNaN;
+  }
+  if (!metrics.contains("axes")) return kNaN;
+  double folded = kNaN;
+  std::size_t channels = 0;
+  for (const auto& a : metrics["axes"]) {
+    const double v = number_at(a, info.channel_key);
+    if (std::isnan(v)) continue;
+    switch (info.fold) {
+      case ChannelFold::kWorst:
+        folded = channels == 0 ? v : std::max(folded, v);
+        break;
+      case ChannelFold::kSum:
+        folded = channels == 0 ? v : folded + v;
+        break;
+      case ChannelFold::kRms:
+        folded = channels == 0 ? v * v : folded + v * v;
+        break;
+      case ChannelFold::kContour:
+        break;  // contour metrics have a block
+    }
+    ++channels;
+  }
+  if (info.fold == ChannelFold::kRms && channels > 0)
+    folded = std::sqrt(folded / static_cast<double>(channels));
+  return folded;
 }
 
 nlohmann::ordered_json learning_json(const LearningOptions& l) {

@@ -2,6 +2,7 @@
 // Results JSON (format: results/README.md) and the CSV time-series log.
 
 #include "io/output_files.h"
+#include "metrics/metric_registry.h"
 #include "sim/scenario.h"
 
 #include <nlohmann/json.hpp>
@@ -23,8 +24,16 @@ const char* feedtune_build_type();
 /// versions. `extra` entries (for example the CLI library's version) are merged in.
 nlohmann::ordered_json make_context(const nlohmann::ordered_json& extra = nlohmann::ordered_json::object());
 
-/// Metrics of one run, named with their units (for example "rms_contour_error_um").
+/// Metrics of one run, named with their units (for example "rms_contour_error_um"): per channel
+/// under "axes", the contour block, the energy totals. The keys shared with the run-level
+/// metrics are the registry's (metrics/metric_registry.h).
 nlohmann::ordered_json metrics_to_json(const RunMetrics& metrics);
+
+/// A run-level metric read from a "metrics" object written by metrics_to_json (a job record's,
+/// possibly read back from a checkpoint): the registry's key in the contour or total block, or
+/// its per-channel key folded over "axes" (channels without the number are skipped). NaN when
+/// the number is absent (null metrics, no contour block).
+double metric_from_json(const nlohmann::ordered_json& metrics, Metric metric);
 
 /// Learning trials of one run: per trial (1-based) its status, reason and metrics.
 nlohmann::ordered_json trials_to_json(const std::vector<SimulationSummary>& trials);
