@@ -29,6 +29,7 @@
 #include "controller/registry.h"
 #include "disturbance/disturbance.h"
 #include "plant/feed_drive.h"
+#include "plant/gantry_plant.h"
 #include "sim/simulator.h"
 #include "trajectory/builtin.h"
 
@@ -113,16 +114,30 @@ using namespace feedtune;
 // ---------------------------------------------------------------------------------------
 // The case every benchmark runs.
 
-// Controller types measured through the framework. A sliding-mode type is added here by
-// name, one line, once controller/registry.h registers it; a listed name that is not
-// registered is reported and skipped.
-const std::vector<std::string> kFrameworkControllers = {
-    "pd",
-    "so_rtsm",
-    "artsm",
+// Every registered controller type (controller_types()) is measured through the framework on
+// both machines. Controller types with a flat feed-drive yardstick of their own
+// (flat_loop_of()); the gantry's are kFlatGantryControllers.
+const std::vector<std::string> kFlatControllers = {"pd", "so_rtsm", "artsm", "gismc"};
+
+/// The flat loop framework/<type> (gantry false) or framework/gantry_<type> is measured
+/// against: its own where one exists, else the flat loop of the closest law on the same
+/// machine (pid: PD's, the integrator is one add; modified_adaptive_smc, smc_learning: C1's,
+/// the same law with another adaptation or none). `law_offset` names the gantry types whose
+/// law is far dearer than the yardstick's (so_rtsm, artsm: fractional powers): their ratio
+/// is also printed against the yardstick plus the law's extra cost on the feed drive,
+/// flat/<type> - flat/pd per channel-step.
+struct Yardstick {
+  std::string flat;
+  bool law_offset = false;
 };
-// Controller types with a flat yardstick (flat_loop_of()).
-const std::vector<std::string> kFlatControllers = {"pd", "so_rtsm", "artsm"};
+
+Yardstick yardstick_of(const std::string& type, bool gantry) {
+  const std::string prefix = gantry ? "flat_gantry/" : "flat/";
+  if (type == "pd" || type == "gismc") return {prefix + type};
+  if (type == "modified_adaptive_smc" || type == "smc_learning") return {prefix + "gismc"};
+  if (!gantry && (type == "so_rtsm" || type == "artsm")) return {prefix + type};
+  return {prefix + "pd", gantry && (type == "so_rtsm" || type == "artsm")};
+}
 
 constexpr double kSampleTime = 1e-4;  // Ts [s]
 constexpr int kSubsteps = 4;          // RK4 steps per sample
@@ -136,6 +151,7 @@ constexpr double kLongRunS = 1.0;
 // simulate() gives ~1e-16) but not a different model; keep flat_rate() in simulate()'s order
 // anyway, or the yardstick measures the ordering instead of the framework.
 constexpr double kSameMathsTolerance = 1e-9;
+constexpr double kFeedDriveC3Gamma = 10.0;  // smc_learning's Gamma on the feed drive [A]
 
 double g_duration_s = 10.0;  // simulated time per benchmarked run [s]; --duration_s
 
@@ -154,7 +170,8 @@ struct ClosedLoopCase {
   int samples() const {
     return static_cast<int>(std::llround(options.duration_s / options.sample_time_s));
   }
-  double axis_steps() const { return static_cast<double>(samples()) * truth.axis_count(); }
+  /// Time unit of the benchmarks: one control sample of one channel (here an axis).
+  double channel_steps() const { return static_cast<double>(samples()) * truth.axis_count(); }
   SimulationSummary run() const {
     return simulate(truth, disturbances, *path, *controller, options);
   }
@@ -167,8 +184,11 @@ ClosedLoopCase make_case(const std::string& type, bool contour, double duration_
       std::make_shared<Paper000Disturbance>(Paper000Disturbance::Form::kReference, kDisturbance),
       {});
   c.path = make_butterfly(ButterflyOptions{});
-  c.controller =
-      make_controller(type, GainVector(controller_gain_specs(type)), c.truth, kSampleTime);
+  GainVector gains(controller_gain_specs(type));
+  // C3's fixed default Gamma = 1 A is too weak for paper 000's axes on the butterfly (the x
+  // axis leaves the 50 mm tracking bound at 0.29 s); at its upper bound it stays in.
+  if (type == "smc_learning") gains.set("gamma_initial", kFeedDriveC3Gamma);
+  c.controller = make_controller(type, gains, c.truth, kSampleTime);
   c.options.duration_s = duration_s;
   c.options.sample_time_s = kSampleTime;
   c.options.substeps = kSubsteps;
@@ -193,8 +213,8 @@ ClosedLoopCase make_case(const std::string& type, bool contour, double duration_
 struct FlatProblem {
   const Trajectory* path = nullptr;
   int axes = 0;
-  int samples = 0;              ///< n control samples; errors are also recorded at t_n
-  double sample_time = 0.0;     ///< Ts [s]
+  int samples = 0;           ///< n control samples; errors are also recorded at t_n
+  double sample_time = 0.0;  ///< Ts [s]
   int substeps = 0;
   double velocity_scale = 0.0;  ///< v_s of the tanh friction [m/s]
   std::array<AxisParameters, kMaxAxes> truth{};
@@ -202,6 +222,10 @@ struct FlatProblem {
   std::array<MotorConstants, kMaxAxes> motors{};
   double kp = 0.0;  ///< [N/m]   (pd)
   double kd = 0.0;  ///< [N s/m] (pd)
+  /// Paper 001's C1 gains (gismc), as IterativeSmc reads them.
+  struct Gismc {
+    double lambda = 0.0, a = 0.0, gamma_initial = 0.0, unit = 0.0, gamma_bar = 0.0;
+  } gismc;
   /// Recursive terminal SMC gains (so_rtsm, artsm), as RecursiveTerminalSmc reads them.
   struct Smc {
     double lam1 = 0.0, lam2 = 0.0, g1 = 0.0, g2 = 0.0, lam = 0.0, v_ratio = 0.0, beta = 1.0;
@@ -240,6 +264,8 @@ FlatProblem flat_problem(const ClosedLoopCase& c) {
   if (c.controller->type() == "pd") {
     p.kp = g["kp"];
     p.kd = g["kd"];
+  } else if (c.controller->type() == "gismc") {
+    p.gismc = {g["lambda"], g["a"], g["gamma_initial"], g["length_unit"], g["gamma_bar"]};
   } else {  // so_rtsm, artsm
     const bool proportional = c.controller->type() == "artsm";
     p.smc.lam1 = g["lam1"];
@@ -276,8 +302,8 @@ inline FlatRate flat_rate(const AxisParameters& p, double vs, double d, double t
 /// interval's midpoint reference `mid`) and `substeps` RK4 steps of the true plant from (q, v)
 /// with the force tau held, with the quadratures of the mechanical energy terms. Returns the
 /// paper 000 disturbance d acting over the interval.
-inline double flat_plant_interval(const FlatProblem& pb, std::size_t a, const PathSample& mid, double tau,
-                                  double& q, double& v, AxisEnergy& energy) {
+inline double flat_plant_interval(const FlatProblem& pb, std::size_t a, const PathSample& mid,
+                                  double tau, double& q, double& v, AxisEnergy& energy) {
   const int i = static_cast<int>(a);
   const double h = pb.sample_time / pb.substeps;
   const double ts = pb.sample_time;
@@ -286,8 +312,8 @@ inline double flat_plant_interval(const FlatProblem& pb, std::size_t a, const Pa
   const AxisParameters& p = pb.truth[a];
   const MotorConstants& motor = pb.motors[a];
   const double rp = mid.position[i], rv = mid.velocity[i], ra = mid.acceleration[i];
-  const double d = c.constant_n + c.position_n_per_m * rp + c.velocity_n_s_per_m * rv +
-                   c.acceleration_kg * ra;
+  const double d =
+      c.constant_n + c.position_n_per_m * rp + c.velocity_n_s_per_m * rv + c.acceleration_kg * ra;
   const double tau_ideal = p.mass * ra + (p.viscous * rv + p.coulomb * std::tanh(rv / vs)) + d;
   const double i_ideal = tau_ideal / motor.force_constant;
   energy.ideal += (motor.resistance * i_ideal * i_ideal + tau_ideal * rv) * ts;
@@ -304,11 +330,13 @@ inline double flat_plant_interval(const FlatProblem& pb, std::size_t a, const Pa
     const double h6 = h / 6.0;
     qq = qq + h6 * (k1.q + 2.0 * k2.q + 2.0 * k3.q + k4.q);
     vv = vv + h6 * (k1.v + 2.0 * k2.v + 2.0 * k3.v + k4.v);
-    w.mechanical += h6 * (k1.mechanical + 2.0 * k2.mechanical + 2.0 * k3.mechanical + k4.mechanical);
+    w.mechanical +=
+        h6 * (k1.mechanical + 2.0 * k2.mechanical + 2.0 * k3.mechanical + k4.mechanical);
     w.no_regen += h6 * (k1.no_regen + 2.0 * k2.no_regen + 2.0 * k3.no_regen + k4.no_regen);
     w.viscous += h6 * (k1.viscous + 2.0 * k2.viscous + 2.0 * k3.viscous + k4.viscous);
     w.coulomb += h6 * (k1.coulomb + 2.0 * k2.coulomb + 2.0 * k3.coulomb + k4.coulomb);
-    w.disturbance += h6 * (k1.disturbance + 2.0 * k2.disturbance + 2.0 * k3.disturbance + k4.disturbance);
+    w.disturbance +=
+        h6 * (k1.disturbance + 2.0 * k2.disturbance + 2.0 * k3.disturbance + k4.disturbance);
   }
   q = qq;
   v = vv;
@@ -321,6 +349,10 @@ inline double flat_plant_interval(const FlatProblem& pb, std::size_t a, const Pa
 }
 
 // Kept out of line, like simulate() in the library, so the caller's context cannot be folded in.
+// kGismc: paper 001's C1 law (IterativeSmc) instead of PD, per axis e = q - r,
+// s = unit (lambda e + e'), tau = Ku (-Gamma tanh(a s / 2)), Gamma = max(0, Gamma + Ts
+// Gamma_bar |s|); its anti-windup test against the infinite force limit is left out.
+template <bool kGismc>
 [[gnu::noinline]] FlatRunResult flat_pd_closed_loop(const FlatProblem& pb) {
   const int axes = pb.axes;
   const int n = pb.samples;
@@ -328,9 +360,10 @@ inline double flat_plant_interval(const FlatProblem& pb, std::size_t a, const Pa
   const double vs = pb.velocity_scale;
 
   FlatRunResult out;
-  std::array<double, kMaxAxes> q{}, v{}, force{};
+  std::array<double, kMaxAxes> q{}, v{}, force{}, gamma{};
   const PathSample start = pb.path->evaluate(0.0);
   for (int i = 0; i < axes; ++i) q[static_cast<std::size_t>(i)] = start.position[i];
+  gamma.fill(pb.gismc.gamma_initial);
 
   for (int k = 0; k <= n; ++k) {
     const double t = k * ts;
@@ -347,11 +380,18 @@ inline double flat_plant_interval(const FlatProblem& pb, std::size_t a, const Pa
 
     for (int i = 0; i < axes; ++i) {
       const auto a = static_cast<std::size_t>(i);
-      const AxisParameters& m0 = pb.nominal[a];
       const double rv = ref.velocity[i];
-      const double feedforward =
-          m0.mass * ref.acceleration[i] + (m0.viscous * rv + m0.coulomb * std::tanh(rv / vs));
-      force[a] = feedforward + pb.kp * (ref.position[i] - q[a]) + pb.kd * (rv - v[a]);
+      if constexpr (kGismc) {
+        const FlatProblem::Gismc& g = pb.gismc;
+        const double s = g.unit * (g.lambda * (q[a] - ref.position[i]) + (v[a] - rv));
+        force[a] = pb.motors[a].force_constant * (-gamma[a] * std::tanh(0.5 * g.a * s));
+        gamma[a] = std::max(0.0, gamma[a] + ts * (g.gamma_bar * std::abs(s)));
+      } else {
+        const AxisParameters& m0 = pb.nominal[a];
+        const double feedforward =
+            m0.mass * ref.acceleration[i] + (m0.viscous * rv + m0.coulomb * std::tanh(rv / vs));
+        force[a] = feedforward + pb.kp * (ref.position[i] - q[a]) + pb.kd * (rv - v[a]);
+      }
     }
 
     const PathSample mid = pb.path->evaluate(t + 0.5 * ts);
@@ -417,7 +457,8 @@ template <bool kProportional, class Power>
     q[a] = start.position[i];
     // The true acceleration at rest with no force, under the disturbance at t = 0.
     const double d = c.constant_n + c.position_n_per_m * start.position[i] +
-                     c.velocity_n_s_per_m * start.velocity[i] + c.acceleration_kg * start.acceleration[i];
+                     c.velocity_n_s_per_m * start.velocity[i] +
+                     c.acceleration_kg * start.acceleration[i];
     acc[a] = (0.0 - (p.viscous * 0.0 + p.coulomb * std::tanh(0.0 / vs)) - d) / p.mass;
     a_integral[a] = g.a_initial;
   }
@@ -453,7 +494,8 @@ template <bool kProportional, class Power>
       if constexpr (kProportional) {
         const double abs_s_beta = Power::of(abs_s, g.beta);
         for (std::size_t j = 0; j < 4; ++j) {
-          gain_sum += (a_integral[a][j] + g.eta_p_inv[j] * magnitude[j] * abs_s_beta) * magnitude[j];
+          gain_sum +=
+              (a_integral[a][j] + g.eta_p_inv[j] * magnitude[j] * abs_s_beta) * magnitude[j];
         }
       } else {
         for (std::size_t j = 0; j < 4; ++j) gain_sum += a_integral[a][j] * magnitude[j];
@@ -486,7 +528,8 @@ using FlatLoop = FlatRunResult (*)(const FlatProblem&);
 
 /// The flat loop of a controller type; `exact_powers` false: the stand-in for std::pow.
 FlatLoop flat_loop_of(const std::string& type, bool exact_powers) {
-  if (type == "pd") return &flat_pd_closed_loop;
+  if (type == "pd") return &flat_pd_closed_loop<false>;
+  if (type == "gismc") return &flat_pd_closed_loop<true>;
   const bool proportional = type == "artsm";
   if (exact_powers) {
     return proportional ? &flat_smc_closed_loop<true, ExactPower>
@@ -498,8 +541,7 @@ FlatLoop flat_loop_of(const std::string& type, bool exact_powers) {
 
 /// Empty when the flat loop reproduces simulate()'s tracking errors and energies on `c`
 /// within kSameMathsTolerance (relative), else what differs.
-std::string compare_flat_with_framework(const ClosedLoopCase& c, FlatLoop loop,
-                                        double* worst_out) {
+std::string compare_flat_with_framework(const ClosedLoopCase& c, FlatLoop loop, double* worst_out) {
   const SimulationSummary s = c.run();
   if (s.status != RunStatus::kCompleted) return "simulate() stopped early: " + s.reason;
   const FlatRunResult f = loop(flat_problem(c));
@@ -544,6 +586,367 @@ std::string compare_flat_with_framework(const ClosedLoopCase& c, FlatLoop loop,
 }
 
 // ---------------------------------------------------------------------------------------
+// The gantry case: paper 001's flexure-linked gantry (GantryPlant with its default, assumed
+// parameters and motors), paper 001's circle (R = 20 mm, 1 Hz, 0.25 s ramp-in; 1.25 s, or
+// --duration_s when shorter), Ts = 5e-5 s with 2 RK4 sub-steps (paper 001's scenarios), no
+// disturbance (paper 001 has none), ideal sensors (like the feed-drive case: the encoder
+// model's rounding costs the framework and a hand-written loop alike, so leaving it out keeps
+// the ratio about the engine), no force limit, the type's default gains (for gismc those are
+// paper 001's: lambda 6, a 10, Gamma(0) 1, Gamma_bar 1000).
+
+constexpr double kGantrySampleTime = 5e-5;  // Ts [s]
+constexpr int kGantrySubsteps = 2;          // RK4 steps per sample
+constexpr double kGantryCircleS = 1.25;     // the circle's length with its ramp-in [s]
+constexpr int kGantryChannels = 3;          // carriages x1, x2, y
+
+double gantry_duration_s() { return std::min(g_duration_s, kGantryCircleS); }
+
+struct GantryCase {
+  std::shared_ptr<const GantryPlant> truth;
+  DisturbanceSet disturbances;
+  TrajectoryPtr path;
+  ControllerPtr controller;
+  SimulationOptions options;
+
+  int samples() const {
+    return static_cast<int>(std::llround(options.duration_s / options.sample_time_s));
+  }
+  double channel_steps() const { return static_cast<double>(samples()) * kGantryChannels; }
+  SimulationSummary run() const {
+    return simulate(*truth, disturbances, *path, *controller, options);
+  }
+};
+
+GantryCase make_gantry_case(const std::string& type, bool contour, double duration_s) {
+  GantryCase c;
+  c.truth = std::make_shared<const GantryPlant>(GantryParameters{});
+  c.path = make_circle(CircleOptions{
+      .radius_m = 0.02, .frequency_hz = 1.0, .duration_s = kGantryCircleS, .ramp_in_s = 0.25});
+  c.controller = make_controller(type, GainVector(controller_gain_specs(type)),
+                                 c.truth->channel_models(), kGantrySampleTime);
+  c.options.duration_s = duration_s;
+  c.options.sample_time_s = kGantrySampleTime;
+  c.options.substeps = kGantrySubsteps;
+  c.options.sensor.kind = SensorKind::kIdeal;
+  c.options.metrics.contour = contour;
+  return c;
+}
+
+// The gantry yardsticks: one flat loop of the maths simulate() runs on GantryPlant, written
+// by hand over gantry_dynamics.h's free (inline, templated) functions, with the law inline:
+//   gismc (C1), per carriage: e = x - r, s = unit (lambda e + e'), force = Ku (-Gamma
+//     tanh(a s / 2)), then Gamma = max(0, Gamma + Ts Gamma_bar |s|) (IterativeSmc);
+//   pd: force = m0 r'' + c0 r' + L0 tanh(r' / v_s) + kp (r - x) + kd (r' - x'), with the
+//     carriage channel models (GantryPlant::channel_models()) as the nominal axes.
+// Same as simulate(): the same Trajectory object's evaluate() at t = 0, at every t_k
+// including t_n and at every interval midpoint; channel references x1 = x2 = x_ref,
+// y = y_ref; the rest state through gantry_coordinates; the carriage positions and
+// velocities x = gantry_carriages(q), x' = J q' that ideal sensors pass on; tracking-error
+// sums; the ideal energy of the inverse-dynamics force gantry_motor_forces at the midpoint
+// reference (zero yaw) and the copper energy of the applied force; `substeps` RK4 steps of
+// the gantry with the forces held, integrating alongside, as GantryPlant::advance does, each
+// carriage's mechanical, no-regen mechanical, viscous and Coulomb energy and the flexure
+// damping's dissipation; the stored energy at the start and the end.
+// Left out, as a hand-written loop for this case would: the disturbance (none: its force and
+// its energy quadrature are zero), the carriage accelerations (GantryPlant::channel_kinematics
+// solves the dynamics once more per sample for them; C1 and PD do not read them), the
+// end-effector point (the contour metric is off), the clamp to an infinite force limit and
+// C1's anti-windup test against it, finiteness and abort checks, the sensor call, the
+// control-signal metrics, virtual dispatch to the plant, the controller and the disturbance
+// set.
+
+using Vector3 = Eigen::Vector3d;
+
+enum class GantryLaw { kGismc, kPd };
+
+struct FlatGantryProblem {
+  const Trajectory* path = nullptr;
+  const GantryPlant* plant = nullptr;  ///< only for the flat_gantry_accelerations variants
+  int samples = 0;                     ///< n control samples; errors are also recorded at t_n
+  double sample_time = 0.0;            ///< Ts [s]
+  int substeps = 0;
+  GantryParameters truth;
+  std::array<AxisParameters, kGantryChannels> nominal{};  ///< carriage channel models
+  std::array<MotorConstants, kGantryChannels> motors{};
+  double nominal_velocity_scale = 0.0;  ///< v_s of the channel models' tanh friction [m/s]
+  double kp = 0.0, kd = 0.0;            ///< pd [N/m], [N s/m]
+  double lambda = 0.0, a = 0.0, gamma_initial = 0.0, unit = 0.0, gamma_bar = 0.0;  ///< gismc
+};
+
+struct FlatGantryResult {
+  FlatRunResult run;
+  double internal_dissipation = 0.0;  ///< flexure damping [J]
+  double stored_change = 0.0;         ///< kinetic plus flexure energy, end minus start [J]
+};
+
+FlatGantryProblem flat_gantry_problem(const GantryCase& c) {
+  FlatGantryProblem p;
+  p.path = c.path.get();
+  p.plant = c.truth.get();
+  p.samples = c.samples();
+  p.sample_time = c.options.sample_time_s;
+  p.substeps = c.options.substeps;
+  p.truth = c.truth->parameters();
+  const FeedDrive& models = c.controller->nominal();
+  for (std::size_t i = 0; i < kGantryChannels; ++i) {
+    p.nominal[i] = models.axes[i];
+    p.motors[i] = c.truth->channel_models().motors[i];
+  }
+  p.nominal_velocity_scale = models.friction.velocity_scale;
+  const GainVector& g = c.controller->gains();
+  if (c.controller->type() == "pd") {
+    p.kp = g["kp"];
+    p.kd = g["kd"];
+  } else {  // gismc
+    p.lambda = g["lambda"];
+    p.a = g["a"];
+    p.gamma_initial = g["gamma_initial"];
+    p.unit = g["length_unit"];
+    p.gamma_bar = g["gamma_bar"];
+  }
+  return p;
+}
+
+/// Time derivative of the gantry's (q, q') and of the quadratures over one sample.
+struct FlatGantryRate {
+  Vector3 q, qd, mechanical, no_regen, viscous, coulomb, disturbance;
+  double flexure = 0.0;
+};
+
+/// The zero carriage disturbance d = exogenous + k_q x + k_v x' as GantryPlant::advance
+/// forms it (the flat_gantry_disturbance variant): runtime zeros, so nothing folds away.
+struct ZeroDisturbance {
+  Vector3 exogenous = Vector3::Zero(), k_q = Vector3::Zero(), k_v = Vector3::Zero();
+};
+
+template <bool kDisturbance>
+inline FlatGantryRate flat_gantry_rate(const GantryParameters& p, const Vector3& force,
+                                       const Vector3& q, const Vector3& qd,
+                                       const ZeroDisturbance& d) {
+  const GantryInertia<double> g = gantry_inertia(p, q);
+  const Eigen::Matrix3d jac = gantry_jacobian(p, q);
+  const Vector3 xd = jac * qd;
+  const Vector3 viscous = gantry_carriage_viscous(p, xd), coulomb = gantry_carriage_coulomb(p, xd);
+  Vector3 disturbance = Vector3::Zero();
+  Vector3 net = force - (viscous + coulomb);
+  if constexpr (kDisturbance) {
+    disturbance = d.exogenous + d.k_q.cwiseProduct(gantry_carriages(p, q)) + d.k_v.cwiseProduct(xd);
+    net = force - ((viscous + coulomb) + disturbance);
+  }
+  const Vector3 acc = gantry_acceleration<double>(p, q, qd, g, jac, net, Vector3::Zero());
+  const Vector3 power = force.cwiseProduct(xd);
+  return {qd,
+          acc,
+          power,
+          power.cwiseMax(0.0),
+          viscous.cwiseProduct(xd),
+          coulomb.cwiseProduct(xd),
+          disturbance.cwiseProduct(xd),
+          (p.mu_tau1 + p.mu_tau2) * qd[1] * qd[1]};
+}
+
+/// kDisturbance, kAccelerations: the diagnostic variants that add back work simulate() does
+/// and the plain flat loop leaves out (see kFlatGantryVariants); they change no value.
+template <GantryLaw kLaw, bool kDisturbance = false, bool kAccelerations = false>
+[[gnu::noinline]] FlatGantryResult flat_gantry_closed_loop(const FlatGantryProblem& pb) {
+  const int n = pb.samples;
+  const double ts = pb.sample_time;
+  const double h = ts / pb.substeps;
+  const double h6 = h / 6.0;
+  const GantryParameters& p = pb.truth;
+  const ZeroDisturbance zero;
+  std::array<AxisDisturbance, kMaxAxes> no_disturbance{};
+  std::array<AxisMeasurement, kMaxAxes> kinematics{};
+
+  FlatGantryResult out;
+  std::array<double, kGantryChannels> r{}, rv{}, ra{}, gamma{};
+  Vector3 force = Vector3::Zero();
+  const auto references = [&](const PathSample& s) {
+    r = {s.position[0], s.position[0], s.position[1]};
+    rv = {s.velocity[0], s.velocity[0], s.velocity[1]};
+    ra = {s.acceleration[0], s.acceleration[0], s.acceleration[1]};
+  };
+  references(pb.path->evaluate(0.0));
+  Vector3 q = gantry_coordinates<double>(p, Vector3(r[0], r[1], r[2]));
+  Vector3 qd = Vector3::Zero();
+  const double stored_start = gantry_energy<double>(p, q, qd);
+  gamma.fill(pb.gamma_initial);
+
+  for (int k = 0; k <= n; ++k) {
+    const double t = k * ts;
+    references(pb.path->evaluate(t));
+    Vector3 x = gantry_carriages(p, q);
+    Vector3 xd = gantry_jacobian(p, q) * qd;
+    if constexpr (kAccelerations) {
+      // What simulate() asks the plant for: positions, velocities and accelerations (the
+      // same position and velocity maths; the accelerations are kept, unused, as an ideal
+      // sensor passes them on to C1 and PD, which ignore them).
+      const PlantState state{q[0], q[1], q[2], qd[0], qd[1], qd[2], 0.0, 0.0};
+      const std::array<double, kMaxAxes> applied{force[0], force[1], force[2], 0.0};
+      pb.plant->channel_kinematics(state, applied.data(), no_disturbance.data(), kinematics.data());
+      benchmark::DoNotOptimize(kinematics);
+      x = Vector3(kinematics[0].position, kinematics[1].position, kinematics[2].position);
+      xd = Vector3(kinematics[0].velocity, kinematics[1].velocity, kinematics[2].velocity);
+    }
+    for (std::size_t i = 0; i < kGantryChannels; ++i) {
+      const double e = std::abs(r[i] - x[static_cast<Eigen::Index>(i)]);
+      out.run.axes[i].sum_abs_error += e;
+      out.run.axes[i].sum_sq_error += e * e;
+      out.run.axes[i].max_abs_error = std::max(out.run.axes[i].max_abs_error, e);
+    }
+    ++out.run.samples;
+    if (k == n) break;
+
+    for (std::size_t i = 0; i < kGantryChannels; ++i) {
+      const auto c = static_cast<Eigen::Index>(i);
+      if constexpr (kLaw == GantryLaw::kGismc) {
+        const double s = pb.unit * (pb.lambda * (x[c] - r[i]) + (xd[c] - rv[i]));
+        force[c] = pb.motors[i].force_constant * (-gamma[i] * std::tanh(0.5 * pb.a * s));
+        gamma[i] = std::max(0.0, gamma[i] + ts * (pb.gamma_bar * std::abs(s)));
+      } else {
+        const AxisParameters& m0 = pb.nominal[i];
+        const double feedforward =
+            m0.mass * ra[i] +
+            (m0.viscous * rv[i] + m0.coulomb * std::tanh(rv[i] / pb.nominal_velocity_scale));
+        force[c] = feedforward + pb.kp * (r[i] - x[c]) + pb.kd * (rv[i] - xd[c]);
+      }
+    }
+
+    // The ideal force at the midpoint reference (zero yaw, X = x_ref, Y = y_ref) and the
+    // energy books.
+    references(pb.path->evaluate(t + 0.5 * ts));
+    const Vector3 q_ref(r[0], 0.0, r[2]), qd_ref(rv[0], 0.0, rv[2]), qdd_ref(ra[0], 0.0, ra[2]);
+    const Vector3 ideal = gantry_motor_forces<double>(p, q_ref, qd_ref, qdd_ref, Vector3::Zero());
+    for (std::size_t i = 0; i < kGantryChannels; ++i) {
+      const auto c = static_cast<Eigen::Index>(i);
+      const MotorConstants& motor = pb.motors[i];
+      AxisEnergy& energy = out.run.axes[i].energy;
+      const double i_ideal = ideal[c] / motor.force_constant;
+      energy.ideal += (motor.resistance * i_ideal * i_ideal + ideal[c] * rv[i]) * ts;
+      const double current = force[c] / motor.force_constant;
+      energy.copper += motor.resistance * current * current * ts;
+    }
+
+    FlatGantryRate w{Vector3::Zero(), Vector3::Zero(), Vector3::Zero(), Vector3::Zero(),
+                     Vector3::Zero(), Vector3::Zero(), Vector3::Zero(), 0.0};  // over this sample
+    const auto rate = [&](const Vector3& qq, const Vector3& vv) {
+      return flat_gantry_rate<kDisturbance>(p, force, qq, vv, zero);
+    };
+    for (int s = 0; s < pb.substeps; ++s) {
+      const FlatGantryRate k1 = rate(q, qd);
+      const FlatGantryRate k2 =
+          rate(Vector3(q + (0.5 * h) * k1.q), Vector3(qd + (0.5 * h) * k1.qd));
+      const FlatGantryRate k3 =
+          rate(Vector3(q + (0.5 * h) * k2.q), Vector3(qd + (0.5 * h) * k2.qd));
+      const FlatGantryRate k4 = rate(Vector3(q + h * k3.q), Vector3(qd + h * k3.qd));
+      q = q + h6 * (k1.q + 2.0 * k2.q + 2.0 * k3.q + k4.q);
+      qd = qd + h6 * (k1.qd + 2.0 * k2.qd + 2.0 * k3.qd + k4.qd);
+      w.mechanical = w.mechanical + h6 * (k1.mechanical + 2.0 * k2.mechanical +
+                                          2.0 * k3.mechanical + k4.mechanical);
+      w.no_regen =
+          w.no_regen + h6 * (k1.no_regen + 2.0 * k2.no_regen + 2.0 * k3.no_regen + k4.no_regen);
+      w.viscous = w.viscous + h6 * (k1.viscous + 2.0 * k2.viscous + 2.0 * k3.viscous + k4.viscous);
+      w.coulomb = w.coulomb + h6 * (k1.coulomb + 2.0 * k2.coulomb + 2.0 * k3.coulomb + k4.coulomb);
+      w.flexure = w.flexure + h6 * (k1.flexure + 2.0 * k2.flexure + 2.0 * k3.flexure + k4.flexure);
+      if constexpr (kDisturbance) {
+        w.disturbance = w.disturbance + h6 * (k1.disturbance + 2.0 * k2.disturbance +
+                                              2.0 * k3.disturbance + k4.disturbance);
+      }
+    }
+    for (std::size_t i = 0; i < kGantryChannels; ++i) {
+      const auto c = static_cast<Eigen::Index>(i);
+      AxisEnergy& energy = out.run.axes[i].energy;
+      energy.mechanical += w.mechanical[c];
+      energy.no_regen_mechanical += w.no_regen[c];
+      energy.viscous += w.viscous[c];
+      energy.coulomb += w.coulomb[c];
+      if constexpr (kDisturbance) energy.disturbance += w.disturbance[c];
+    }
+    out.internal_dissipation += w.flexure;
+  }
+  out.stored_change = gantry_energy<double>(p, q, qd) - stored_start;
+  return out;
+}
+
+using FlatGantryLoop = FlatGantryResult (*)(const FlatGantryProblem&);
+
+/// Controller types with a flat gantry yardstick of their own.
+const std::vector<std::string> kFlatGantryControllers = {"gismc", "pd"};
+
+/// Diagnostic variants of the C1 loop (flat_gantry_<variant>/gismc): each adds back one piece
+/// of work that simulate() does on this case and flat_gantry/gismc leaves out, so that
+/// framework - flat splits into its parts.
+///   disturbance    GantryPlant::advance's zero carriage disturbance in every RK4 stage
+///                  (d = exogenous + k_q x(q) + k_v x', a sine and a cosine of the yaw for
+///                  x(q)) and its energy quadrature
+///   accelerations  GantryPlant::channel_kinematics every sample (the carriage accelerations:
+///                  the dynamics solved once more) instead of positions and velocities alone
+///   both           the two together
+const std::vector<std::string> kFlatGantryVariants = {"disturbance", "accelerations", "both"};
+
+FlatGantryLoop flat_gantry_loop_of(const std::string& type, const std::string& variant = {}) {
+  if (type == "pd") return &flat_gantry_closed_loop<GantryLaw::kPd>;
+  if (variant == "disturbance") return &flat_gantry_closed_loop<GantryLaw::kGismc, true, false>;
+  if (variant == "accelerations") return &flat_gantry_closed_loop<GantryLaw::kGismc, false, true>;
+  if (variant == "both") return &flat_gantry_closed_loop<GantryLaw::kGismc, true, true>;
+  return &flat_gantry_closed_loop<GantryLaw::kGismc>;
+}
+
+/// Relative difference of two values, for the same-maths checks.
+struct WorstDifference {
+  double worst = 0.0;
+  std::string name;
+  void check(const std::string& what, double flat, double framework) {
+    const double scale = std::max({std::abs(flat), std::abs(framework), 1e-300});
+    const double rel = std::abs(flat - framework) / scale;
+    if (rel >= worst) {
+      worst = rel;
+      name = what;
+    }
+  }
+};
+
+/// As compare_flat_with_framework, for the gantry: the carriages' tracking errors and energies
+/// and the machine's flexure dissipation and stored-energy change.
+std::string compare_flat_gantry_with_framework(const GantryCase& c, FlatGantryLoop loop,
+                                               double* worst_out) {
+  const SimulationSummary s = c.run();
+  if (s.status != RunStatus::kCompleted) return "simulate() stopped early: " + s.reason;
+  const FlatGantryResult f = loop(flat_gantry_problem(c));
+  if (f.run.samples != s.metrics.samples) {
+    return "flat loop recorded " + std::to_string(f.run.samples) + " samples, simulate() " +
+           std::to_string(s.metrics.samples);
+  }
+  WorstDifference d;
+  for (std::size_t a = 0; a < kGantryChannels; ++a) {
+    const FlatAxisResult& fa = f.run.axes[a];
+    const AxisMetrics& ma = s.metrics.axes[a];
+    const std::string carriage = "carriage " + c.truth->channel_name(static_cast<int>(a)) + " ";
+    const double samples = f.run.samples;
+    d.check(carriage + "mean |e|", fa.sum_abs_error / samples, ma.tracking.mean_abs);
+    d.check(carriage + "rms e", std::sqrt(fa.sum_sq_error / samples), ma.tracking.rms);
+    d.check(carriage + "max |e|", fa.max_abs_error, ma.tracking.max_abs);
+    d.check(carriage + "copper", fa.energy.copper, ma.energy.copper);
+    d.check(carriage + "ideal", fa.energy.ideal, ma.energy.ideal);
+    d.check(carriage + "mechanical", fa.energy.mechanical, ma.energy.mechanical);
+    d.check(carriage + "no-regen mechanical", fa.energy.no_regen_mechanical,
+            ma.energy.no_regen_mechanical);
+    d.check(carriage + "viscous", fa.energy.viscous, ma.energy.viscous);
+    d.check(carriage + "coulomb", fa.energy.coulomb, ma.energy.coulomb);
+    d.check(carriage + "disturbance", fa.energy.disturbance, ma.energy.disturbance);
+  }
+  d.check("flexure dissipation", f.internal_dissipation,
+          s.metrics.plant_energy.internal_dissipation);
+  d.check("stored energy change", f.stored_change, s.metrics.plant_energy.stored_change);
+  if (worst_out) *worst_out = d.worst;
+  if (d.worst > kSameMathsTolerance) {
+    return "flat gantry loop differs from simulate(): " + d.name + " relative difference " +
+           std::to_string(d.worst);
+  }
+  return {};
+}
+
+// ---------------------------------------------------------------------------------------
 // Benchmarks
 
 struct AllocationCheck {
@@ -555,7 +958,8 @@ struct AllocationCheck {
 std::map<std::string, AllocationCheck> g_allocation_checks;  // by benchmark name
 std::map<std::string, double> g_same_maths;                  // flat name -> worst relative diff
 
-long long allocations_of_one_run(const ClosedLoopCase& c, std::string* failure) {
+template <class Case>
+long long allocations_of_one_run(const Case& c, std::string* failure) {
   const long long before = allocations_so_far();
   {
     const SimulationSummary s = c.run();
@@ -565,14 +969,15 @@ long long allocations_of_one_run(const ClosedLoopCase& c, std::string* failure) 
 }
 
 /// Run once per benchmark name: the benchmark function itself is called once per
-/// repetition and per iteration-count trial.
+/// repetition and per iteration-count trial. `make` is make_case or make_gantry_case.
+template <class MakeCase>
 const AllocationCheck& allocation_check(const std::string& name, const std::string& type,
-                                        bool contour) {
+                                        bool contour, MakeCase make) {
   const auto found = g_allocation_checks.find(name);
   if (found != g_allocation_checks.end()) return found->second;
   AllocationCheck check;
-  check.short_run = allocations_of_one_run(make_case(type, contour, kShortRunS), &check.failure);
-  check.long_run = allocations_of_one_run(make_case(type, contour, kLongRunS), &check.failure);
+  check.short_run = allocations_of_one_run(make(type, contour, kShortRunS), &check.failure);
+  check.long_run = allocations_of_one_run(make(type, contour, kLongRunS), &check.failure);
   if (check.failure.empty() && check.short_run != check.long_run) {
     check.failure = "simulate() allocates per step: " + std::to_string(check.short_run) +
                     " allocations in a 0.1 s run, " + std::to_string(check.long_run) +
@@ -581,22 +986,25 @@ const AllocationCheck& allocation_check(const std::string& name, const std::stri
   return g_allocation_checks.emplace(name, check).first->second;
 }
 
-void set_counters(benchmark::State& state, double axis_steps, long long allocations) {
-  // Inverted iteration-invariant rate: CPU seconds per axis-step.
-  state.counters["time_per_axis_step"] = benchmark::Counter(
-      axis_steps, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+void set_counters(benchmark::State& state, double channel_steps, long long allocations) {
+  // Inverted iteration-invariant rate: CPU seconds per channel-step.
+  state.counters["time_per_channel_step"] = benchmark::Counter(
+      channel_steps, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
   state.counters["allocs_per_run"] =
       benchmark::Counter(static_cast<double>(allocations), benchmark::Counter::kAvgIterations);
 }
 
-void framework_benchmark(benchmark::State& state, const std::string& name,
-                         const std::string& type, bool contour) {
-  const AllocationCheck& check = allocation_check(name, type, contour);
+/// framework/<type> and framework_contour/<type> (make_case, the feed drive),
+/// framework/gantry_<type> and framework_contour/gantry_<type> (make_gantry_case).
+template <class MakeCase>
+void framework_benchmark(benchmark::State& state, const std::string& name, const std::string& type,
+                         bool contour, double duration_s, MakeCase make) {
+  const AllocationCheck& check = allocation_check(name, type, contour, make);
   if (!check.failure.empty()) {
     state.SkipWithError(check.failure.c_str());
     return;
   }
-  const ClosedLoopCase c = make_case(type, contour, g_duration_s);
+  const auto c = make(type, contour, duration_s);
   long long allocations = 0;
   RunStatus status = RunStatus::kCompleted;
   for (auto _ : state) {
@@ -610,7 +1018,36 @@ void framework_benchmark(benchmark::State& state, const std::string& name,
     state.SkipWithError("simulate() stopped early");
     return;
   }
-  set_counters(state, c.axis_steps(), allocations);
+  set_counters(state, c.channel_steps(), allocations);
+}
+
+/// flat_gantry/<type>: the same-maths check once, then the flat gantry loop timed.
+void flat_gantry_benchmark(benchmark::State& state, const std::string& name,
+                           const std::string& type, const std::string& variant) {
+  const GantryCase c = make_gantry_case(type, false, gantry_duration_s());
+  const FlatGantryLoop loop = flat_gantry_loop_of(type, variant);
+  if (!g_same_maths.contains(name)) {
+    double worst = 0.0;
+    const std::string failure = compare_flat_gantry_with_framework(c, loop, &worst);
+    if (!failure.empty()) {
+      state.SkipWithError(failure.c_str());
+      return;
+    }
+    g_same_maths[name] = worst;
+  }
+  const FlatGantryProblem problem = flat_gantry_problem(c);
+  long long allocations = 0;
+  for (auto _ : state) {
+    const long long before = allocations_so_far();
+    const FlatGantryResult r = loop(problem);
+    allocations += allocations_so_far() - before;
+    benchmark::DoNotOptimize(r);
+  }
+  if (allocations != 0) {
+    state.SkipWithError("the flat gantry loop allocated");
+    return;
+  }
+  set_counters(state, c.channel_steps(), allocations);
 }
 
 /// Empty when every tracking error and energy of `r` is finite, else what is not.
@@ -620,7 +1057,8 @@ std::string check_finite(const FlatRunResult& r, int axes) {
     for (const double x : {a.sum_abs_error, a.sum_sq_error, a.max_abs_error, a.energy.copper,
                            a.energy.ideal, a.energy.mechanical, a.energy.no_regen_mechanical,
                            a.energy.viscous, a.energy.coulomb, a.energy.disturbance}) {
-      if (!std::isfinite(x)) return "the stand-in loop became non-finite on axis " + std::to_string(i);
+      if (!std::isfinite(x))
+        return "the stand-in loop became non-finite on axis " + std::to_string(i);
     }
   }
   return {};
@@ -667,7 +1105,7 @@ void flat_benchmark(benchmark::State& state, const std::string& name, const std:
     state.SkipWithError("the flat loop allocated");
     return;
   }
-  set_counters(state, c.axis_steps(), allocations);
+  set_counters(state, c.channel_steps(), allocations);
 }
 
 // ---------------------------------------------------------------------------------------
@@ -702,7 +1140,7 @@ class CollectingReporter final : public benchmark::ConsoleReporter {
         m.error = run.error_message;
         continue;
       }
-      const auto counter = run.counters.find("time_per_axis_step");
+      const auto counter = run.counters.find("time_per_channel_step");
       if (counter == run.counters.end()) continue;
       if (run.run_type == Run::RT_Iteration) {
         m.repetitions.push_back(counter->second.value);
@@ -723,9 +1161,14 @@ constexpr double kTargetRatio = 1.3;  // the issue's bound on framework / flat
 /// Prints medians, ratios and allocation counts; returns false if a benchmark failed.
 bool print_summary(const std::map<std::string, Measured>& measured) {
   bool ok = true;
-  std::printf("\n== closed-loop cost per axis-step: butterfly %.3g s, Ts %.3g s, %d RK4 sub-steps, "
-              "CPU time\n   (median over the repetitions; min in brackets)\n",
-              g_duration_s, kSampleTime, kSubsteps);
+  std::printf(
+      "\n== closed-loop cost per channel-step, CPU time (median over the repetitions; min "
+      "in brackets)\n   feed drive (flat/, flat_nopow/, framework/<type>): butterfly "
+      "%.3g s, Ts %.3g s, %d RK4 sub-steps, per axis-step\n   gantry (flat_gantry/, "
+      "framework/gantry_<type>): paper 001 circle %.3g s, Ts %.3g s, %d RK4 sub-steps, "
+      "per carriage-step\n",
+      g_duration_s, kSampleTime, kSubsteps, gantry_duration_s(), kGantrySampleTime,
+      kGantrySubsteps);
   const auto ns = [](double seconds) { return seconds * 1e9; };
   for (const auto& [name, m] : measured) {
     if (!m.error.empty()) {
@@ -742,33 +1185,75 @@ bool print_summary(const std::map<std::string, Measured>& measured) {
                ? nullptr
                : &it->second;
   };
-  for (const std::string& type : kFrameworkControllers) {
-    const Measured* framework = get("framework/" + type);
-    const Measured* flat = get("flat/" + type);
-    const Measured* contour = get("framework_contour/" + type);
-    if (framework && flat) {
-      const double ratio = framework->best() / flat->best();
-      std::printf("  framework/flat (%s): %.3f (min-based %.3f), target <= %.2f: %s\n",
-                  type.c_str(), ratio, framework->minimum() / flat->minimum(), kTargetRatio,
-                  ratio <= kTargetRatio ? "met" : "NOT met");
-    } else if (framework) {
-      std::printf("  framework/flat (%s): no flat yardstick for this type\n", type.c_str());
+  for (const bool gantry : {false, true}) {
+    std::printf(gantry ? "== gantry (per carriage-step): framework/gantry_<type> / yardstick\n"
+                       : "== feed drive (per axis-step): framework/<type> / yardstick\n");
+    for (const std::string& type : controller_types()) {
+      const std::string label = gantry ? "gantry_" + type : type;
+      const Yardstick yard = yardstick_of(type, gantry);
+      const Measured* framework = get("framework/" + label);
+      const Measured* flat = get(yard.flat);
+      const Measured* contour = get("framework_contour/" + label);
+      if (framework && flat) {
+        const double ratio = framework->best() / flat->best();
+        std::printf("  framework/flat (%s) vs %s: %.3f (min-based %.3f), target <= %.2f: %s\n",
+                    label.c_str(), yard.flat.c_str(), ratio, framework->minimum() / flat->minimum(),
+                    kTargetRatio, ratio <= kTargetRatio ? "met" : "NOT met");
+        const Measured* law = get("flat/" + type);
+        const Measured* pd = get("flat/pd");
+        if (yard.law_offset && law && pd) {
+          const double adjusted = flat->best() + (law->best() - pd->best());
+          const double ratio_adjusted = framework->best() / adjusted;
+          std::printf(
+              "    with the law's extra cost (flat/%s - flat/pd = %.1f ns) added to the "
+              "yardstick: %.3f, target <= %.2f: %s\n",
+              type.c_str(), ns(law->best() - pd->best()), ratio_adjusted, kTargetRatio,
+              ratio_adjusted <= kTargetRatio ? "met" : "NOT met");
+        }
+      } else if (framework) {
+        std::printf("  framework/flat (%s): yardstick %s not measured\n", label.c_str(),
+                    yard.flat.c_str());
+      }
+      const Measured* own_flat = gantry ? nullptr : get("flat/" + type);
+      const Measured* stand_in = gantry ? nullptr : get("flat_nopow/" + type);
+      if (own_flat && stand_in) {
+        const double powers = own_flat->best() - stand_in->best();
+        const double powers_min = own_flat->minimum() - stand_in->minimum();
+        std::printf(
+            "  fractional powers (%s): %.1f ns per axis-step (%.1f%% of the flat SMC loop); "
+            "min-based %.1f ns (%.1f%%)\n",
+            type.c_str(), ns(powers), 100.0 * powers / own_flat->best(), ns(powers_min),
+            100.0 * powers_min / own_flat->minimum());
+      }
+      if (framework && contour) {
+        const double extra = contour->best() - framework->best();
+        const int channels = gantry ? kGantryChannels : paper000_feed_drive().axis_count();
+        std::printf(
+            "  exact contour error (%s): +%.1f ns per channel-step (+%.1f ns per sample), "
+            "%.2fx the run without it\n",
+            label.c_str(), ns(extra), ns(extra) * channels, contour->best() / framework->best());
+      }
     }
-    const Measured* stand_in = get("flat_nopow/" + type);
-    if (flat && stand_in) {
-      const double powers = flat->best() - stand_in->best();
-      const double powers_min = flat->minimum() - stand_in->minimum();
-      std::printf("  fractional powers (%s): %.1f ns per axis-step (%.1f%% of the flat SMC loop); "
-                  "min-based %.1f ns (%.1f%%)\n",
-                  type.c_str(), ns(powers), 100.0 * powers / flat->best(), ns(powers_min),
-                  100.0 * powers_min / flat->minimum());
+  }
+  if (const Measured* framework = get("framework/gantry_gismc"), *flat = get("flat_gantry/gismc");
+      framework && flat) {
+    std::printf(
+        "== framework/gantry_gismc - flat_gantry/gismc = %.1f ns per carriage-step, of which\n",
+        ns(framework->best() - flat->best()));
+    for (const std::string& variant : kFlatGantryVariants) {
+      if (const Measured* v = get("flat_gantry_" + variant + "/gismc")) {
+        std::printf(
+            "  %-14s +%.1f ns (flat_gantry_%s/gismc - flat_gantry/gismc); framework / it = "
+            "%.3f\n",
+            variant.c_str(), ns(v->best() - flat->best()), variant.c_str(),
+            framework->best() / v->best());
+      }
     }
-    if (framework && contour) {
-      const double extra = contour->best() - framework->best();
-      std::printf("  exact contour error (%s): +%.1f ns per axis-step (+%.1f ns per sample), "
-                  "%.2fx the run without it\n",
-                  type.c_str(), ns(extra), ns(extra) * paper000_feed_drive().axis_count(),
-                  contour->best() / framework->best());
+    if (const Measured* both = get("flat_gantry_both/gismc")) {
+      std::printf(
+          "  the rest       +%.1f ns (framework/gantry_gismc - flat_gantry_both/gismc: "
+          "virtual calls, sensors, metrics, references, checks)\n",
+          ns(framework->best() - both->best()));
     }
   }
   for (const auto& [name, worst] : g_same_maths) {
@@ -782,9 +1267,10 @@ bool print_summary(const std::map<std::string, Measured>& measured) {
   std::printf("== allocations of one simulate() run (%.3g s vs %.3g s of samples)\n", kShortRunS,
               kLongRunS);
   for (const auto& [name, check] : g_allocation_checks) {
-    const char* verdict = check.short_run != check.long_run ? "GROWS with the samples: allocates per step"
-                          : check.failure.empty()           ? "constant, nothing allocated per step"
-                                                            : check.failure.c_str();
+    const char* verdict = check.short_run != check.long_run
+                              ? "GROWS with the samples: allocates per step"
+                          : check.failure.empty() ? "constant, nothing allocated per step"
+                                                  : check.failure.c_str();
     std::printf("  %-26s %lld vs %lld: %s\n", name.c_str(), check.short_run, check.long_run,
                 verdict);
   }
@@ -845,38 +1331,67 @@ int main(int argc, char** argv) {
 
   benchmark::AddCustomContext("feedtune_git_revision", FEEDTUNE_GIT_REVISION);
   benchmark::AddCustomContext("feedtune_build_type", FEEDTUNE_BUILD_TYPE);
-  benchmark::AddCustomContext("case", "butterfly, paper000 drive and disturbance (reference), "
-                                      "ideal sensors");
+  benchmark::AddCustomContext("case",
+                              "butterfly, paper000 drive and disturbance (reference), "
+                              "ideal sensors");
   benchmark::AddCustomContext("duration_s", std::to_string(g_duration_s));
   benchmark::AddCustomContext("sample_time_s", std::to_string(kSampleTime));
   benchmark::AddCustomContext("substeps", std::to_string(kSubsteps));
 
+  benchmark::AddCustomContext("gantry_case",
+                              "paper001 circle (R 20 mm, 1 Hz, 0.25 s ramp-in), "
+                              "default gantry, no disturbance, ideal sensors");
+  benchmark::AddCustomContext("gantry_duration_s", std::to_string(gantry_duration_s()));
+  benchmark::AddCustomContext("gantry_sample_time_s", std::to_string(kGantrySampleTime));
+  benchmark::AddCustomContext("gantry_substeps", std::to_string(kGantrySubsteps));
+
   const std::vector<std::string> registered = controller_types();
+  const auto is_registered = [&](const std::string& type) {
+    return std::find(registered.begin(), registered.end(), type) != registered.end();
+  };
   for (const std::string& type : kFlatControllers) {
-    if (std::find(registered.begin(), registered.end(), type) == registered.end()) continue;
+    if (!is_registered(type)) continue;
     for (const bool exact_powers : {true, false}) {
-      if (!exact_powers && type == "pd") continue;  // PD has no fractional powers
+      // PD and C1 have no fractional powers.
+      if (!exact_powers && (type == "pd" || type == "gismc")) continue;
       const std::string name = (exact_powers ? "flat/" : "flat_nopow/") + type;
-      benchmark::RegisterBenchmark(name.c_str(),
-                                   [name, type, exact_powers](benchmark::State& s) {
-                                     flat_benchmark(s, name, type, exact_powers);
-                                   })
-          ->Unit(benchmark::kMillisecond);
+      benchmark::RegisterBenchmark(name.c_str(), [name, type, exact_powers](benchmark::State& s) {
+        flat_benchmark(s, name, type, exact_powers);
+      })->Unit(benchmark::kMillisecond);
     }
   }
-  for (const std::string& type : kFrameworkControllers) {
-    if (std::find(registered.begin(), registered.end(), type) == registered.end()) {
-      std::fprintf(stderr, "closed_loop_bench: controller type '%s' is not registered; skipped\n",
-                   type.c_str());
-      continue;
+  for (const std::string& type : kFlatGantryControllers) {
+    if (!is_registered(type)) continue;
+    std::vector<std::string> variants = {""};
+    if (type == "gismc")
+      variants.insert(variants.end(), kFlatGantryVariants.begin(), kFlatGantryVariants.end());
+    for (const std::string& variant : variants) {
+      const std::string name = "flat_gantry" + (variant.empty() ? "" : "_" + variant) + "/" + type;
+      benchmark::RegisterBenchmark(name.c_str(), [name, type, variant](benchmark::State& s) {
+        flat_gantry_benchmark(s, name, type, variant);
+      })->Unit(benchmark::kMillisecond);
     }
-    for (const bool contour : {false, true}) {
-      const std::string name = (contour ? "framework_contour/" : "framework/") + type;
-      benchmark::RegisterBenchmark(name.c_str(),
-                                   [name, type, contour](benchmark::State& s) {
-                                     framework_benchmark(s, name, type, contour);
-                                   })
-          ->Unit(benchmark::kMillisecond);
+  }
+  const auto has = [](const std::vector<std::string>& list, const std::string& type) {
+    return std::find(list.begin(), list.end(), type) != list.end();
+  };
+  for (const std::string& type : registered) {
+    for (const bool gantry : {false, true}) {
+      // The contour variants for the types with a flat loop of their own.
+      for (const bool contour : {false, true}) {
+        if (contour && !has(gantry ? kFlatGantryControllers : kFlatControllers, type)) continue;
+        const std::string name = std::string(contour ? "framework_contour/" : "framework/") +
+                                 (gantry ? "gantry_" : "") + type;
+        if (gantry) {
+          benchmark::RegisterBenchmark(name.c_str(), [name, type, contour](benchmark::State& s) {
+            framework_benchmark(s, name, type, contour, gantry_duration_s(), make_gantry_case);
+          })->Unit(benchmark::kMillisecond);
+        } else {
+          benchmark::RegisterBenchmark(name.c_str(), [name, type, contour](benchmark::State& s) {
+            framework_benchmark(s, name, type, contour, g_duration_s, make_case);
+          })->Unit(benchmark::kMillisecond);
+        }
+      }
     }
   }
 
@@ -891,9 +1406,10 @@ int main(int argc, char** argv) {
   const bool ok = print_summary(reporter.measured());
   if (busy_before >= 0.0) {
     // Near 0 on a quiet machine; the benchmark itself is single-threaded.
-    std::printf("== other processes took %.2f of a core on average during the %.0f s of "
-                "benchmarks%s\n",
-                foreign, wall, foreign > 0.1 ? ": the machine was NOT quiet, numbers suspect" : "");
+    std::printf(
+        "== other processes took %.2f of a core on average during the %.0f s of "
+        "benchmarks%s\n",
+        foreign, wall, foreign > 0.1 ? ": the machine was NOT quiet, numbers suspect" : "");
   }
   benchmark::Shutdown();
   return ok ? 0 : 1;
