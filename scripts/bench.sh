@@ -2,14 +2,20 @@
 # Closed-loop cost benchmark: builds tests/bench/closed_loop_bench (Release,
 # -DFEEDTUNE_BENCHMARKS=ON) in build-bench/ and runs it with repetitions in random interleaved
 # order (so a drifting machine load hits every benchmark alike). Prints each repetition, the
-# medians, the cost per axis-step of the flat loops (PD, SO-RTSM, ARTSM, and the two SMC loops
-# with std::pow stubbed out), the framework and the framework with the exact contour error,
-# the framework / flat ratio per controller type against the 1.3x target, the share of the
-# flat SMC loops spent in fractional powers, and the allocation check. The JSON results (with
-# a context block) go to build-bench/closed_loop_bench.json.
+# medians of the cost per channel-step (axis-step on the feed drive, carriage-step on the
+# gantry) of the flat, hand-written loops (feed drive: PD, SO-RTSM, ARTSM, C1 and the two SMC
+# loops with std::pow stubbed out; gantry: C1 and PD, and three C1 variants that add back
+# pieces of simulate()'s work), of simulate() for every registered controller type on both
+# machines (with the exact contour error for the types with a flat loop), the framework /
+# flat ratio per type and machine against the issue's 1.3x target (naming the yardstick of
+# the types without a flat loop of their own), where the gantry's framework cost goes, the
+# share of the flat SMC loops spent in fractional powers, the same-maths checks and the
+# allocation check. The JSON results (with a context block) go to
+# build-bench/closed_loop_bench.json.
 #
 # Usage: scripts/bench.sh [benchmark options], for example --duration_s=1 (simulated time per
-# run, default the whole 10 s butterfly) or --benchmark_filter=framework.
+# run: default the whole 10 s butterfly on the feed drive; the gantry's 1.25 s circle is cut
+# to it when shorter) or --benchmark_filter=gantry.
 # Environment: FEEDTUNE_BENCH_REPETITIONS (default 5), FEEDTUNE_BUILD_JOBS (default 2),
 # FEEDTUNE_BENCH_BUILD_DIR (default build-bench), FEEDTUNE_BENCH_MAX_LOAD (default 0.5) and
 # FEEDTUNE_BENCH_LOAD_WAIT_S (default 1200): after building, wait until the 1-minute load

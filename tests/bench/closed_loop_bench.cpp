@@ -1,30 +1,45 @@
-// Closed-loop cost benchmark: what one axis-step of feedtune::simulate() costs on the
-// butterfly, against a flat, hand-written loop of the same maths built with the same flags.
+// Closed-loop cost benchmark: what one channel-step of feedtune::simulate() costs, on both
+// plants, against flat, hand-written loops of the same maths built with the same flags.
+//   feed drive: paper 000's drive on the butterfly (per axis-step, Ts 1e-4 s, 4 RK4 sub-steps);
+//   gantry: paper 001's flexure-linked gantry on paper 001's circle (per carriage-step,
+//           Ts 5e-5 s, 2 RK4 sub-steps; make_gantry_case()).
 //
-// Benchmarks (one iteration = one whole run; the counter time_per_axis_step is the CPU time
-// of a run divided by its control samples x axes):
-//   flat/pd                   the PD yardstick: flat_pd_closed_loop() below
+// Benchmarks (one iteration = one whole run; the counter time_per_channel_step is the CPU time
+// of a run divided by its control samples x channels):
+//   flat/pd, flat/gismc       the feed drive's PD and C1 yardsticks: flat_pd_closed_loop()
 //   flat/so_rtsm, flat/artsm  the sliding-mode yardsticks: flat_smc_closed_loop() below, the
 //                             recursive terminal SMC law without / with the proportional
 //                             adaptive terms
 //   flat_nopow/<smc type>     the same flat SMC loop with every std::pow(|x|, y) replaced by
 //                             the stand-in |x| * y (keeps the data dependence), so that
 //                             flat/<type> - flat_nopow/<type> is what the fractional powers cost
-//   framework/<type>          simulate() with the contour metrics off
-//   framework_contour/<type>  simulate() with the exact contour error on, so the difference
-//                             to framework/<type> is what the contour search costs
-// Target (issue): framework/<type> costs at most 1.3 x flat/<type>, for pd, so_rtsm, artsm.
+//   flat_gantry/gismc, flat_gantry/pd   the gantry's C1 and PD yardsticks:
+//                             flat_gantry_closed_loop() (no Plant, no virtual call, no
+//                             Controller)
+//   flat_gantry_<variant>/gismc  the C1 loop with work simulate() does added back
+//                             (kFlatGantryVariants), to split framework - flat into its parts
+//   framework/<type>          simulate() on the feed drive, for every registered type
+//   framework/gantry_<type>   simulate() on the gantry, for every registered type
+//   framework_contour/...     the same with the exact contour error on (for the types with a
+//                             flat loop), so the difference is what the contour search costs
+// Target (issue): framework costs at most 1.3 x flat for every controller type, both plants.
+// A type without a flat loop of its own is measured against the closest law's on the same
+// machine (yardstick_of(): pid -> pd; modified_adaptive_smc, smc_learning -> gismc; on the
+// gantry so_rtsm, artsm -> flat_gantry/pd, also with the law's extra cost on the feed drive
+// added).
 //
 // Checks, each failing its benchmark with SkipWithError:
 //   - allocations: operator new is counted; a 0.1 s and a 1 s simulate() run must allocate
-//     the same number of times (nothing per step), and the flat loop not at all;
-//   - same maths: before it is timed, each flat loop's tracking errors and energies must equal
-//     simulate()'s on the same case (the stand-in flat_nopow loops are only checked to stay
-//     finite: they run a different law).
+//     the same number of times (nothing per step), and the flat loops not at all;
+//   - same maths: before it is timed, each flat loop's tracking errors and energies (on the
+//     gantry also the flexure dissipation and the stored-energy change) must equal
+//     simulate()'s on the same case (they do bit for bit; the stand-in flat_nopow loops are
+//     only checked to stay finite: they run a different law).
 //
-// After the benchmarks it prints the medians over the repetitions, framework / flat and the
-// allocation counts. Extra flag after Google Benchmark's own: --duration_s=<s>, the simulated
-// time per run (default 10 s, the whole butterfly).
+// After the benchmarks it prints the medians over the repetitions, framework / flat per type
+// and machine, the gantry's breakdown and the allocation counts. Extra flag after Google
+// Benchmark's own: --duration_s=<s>, the simulated time per run (default 10 s, the whole
+// butterfly; the gantry runs min(--duration_s, 1.25 s), its circle).
 
 #include "controller/registry.h"
 #include "disturbance/disturbance.h"
