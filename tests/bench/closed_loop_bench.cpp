@@ -724,31 +724,18 @@ FlatGantryProblem flat_gantry_problem(const GantryCase& c) {
 
 /// Time derivative of the gantry's (q, q') and of the quadratures over one sample.
 struct FlatGantryRate {
-  Vector3 q, qd, mechanical, no_regen, viscous, coulomb, disturbance;
+  Vector3 q, qd, mechanical, no_regen, viscous, coulomb;
   double flexure = 0.0;
 };
 
-/// The zero carriage disturbance d = exogenous + k_q x + k_v x' as GantryPlant::advance
-/// forms it (the flat_gantry_disturbance variant): runtime zeros, so nothing folds away.
-struct ZeroDisturbance {
-  Vector3 exogenous = Vector3::Zero(), k_q = Vector3::Zero(), k_v = Vector3::Zero();
-};
-
-template <bool kDisturbance>
 inline FlatGantryRate flat_gantry_rate(const GantryParameters& p, const Vector3& force,
-                                       const Vector3& q, const Vector3& qd,
-                                       const ZeroDisturbance& d) {
+                                       const Vector3& q, const Vector3& qd) {
   const GantryInertia<double> g = gantry_inertia(p, q);
   const Eigen::Matrix3d jac = gantry_jacobian(p, q);
   const Vector3 xd = jac * qd;
   const Vector3 viscous = gantry_carriage_viscous(p, xd), coulomb = gantry_carriage_coulomb(p, xd);
-  Vector3 disturbance = Vector3::Zero();
-  Vector3 net = force - (viscous + coulomb);
-  if constexpr (kDisturbance) {
-    disturbance = d.exogenous + d.k_q.cwiseProduct(gantry_carriages(p, q)) + d.k_v.cwiseProduct(xd);
-    net = force - ((viscous + coulomb) + disturbance);
-  }
-  const Vector3 acc = gantry_acceleration<double>(p, q, qd, g, jac, net, Vector3::Zero());
+  const Vector3 acc = gantry_acceleration<double>(
+      p, q, qd, g, jac, Vector3(force - (viscous + coulomb)), Vector3::Zero());
   const Vector3 power = force.cwiseProduct(xd);
   return {qd,
           acc,
@@ -756,22 +743,22 @@ inline FlatGantryRate flat_gantry_rate(const GantryParameters& p, const Vector3&
           power.cwiseMax(0.0),
           viscous.cwiseProduct(xd),
           coulomb.cwiseProduct(xd),
-          disturbance.cwiseProduct(xd),
           (p.mu_tau1 + p.mu_tau2) * qd[1] * qd[1]};
 }
 
-/// kDisturbance, kAccelerations: the diagnostic variants that add back work simulate() does
-/// and the plain flat loop leaves out (see kFlatGantryVariants); they change no value.
-template <GantryLaw kLaw, bool kDisturbance = false, bool kAccelerations = false>
+/// kAdvance, kAccelerations: the diagnostic variants that hand a piece of the loop to the
+/// library's GantryPlant (kFlatGantryVariants); they change no value.
+template <GantryLaw kLaw, bool kAdvance = false, bool kAccelerations = false>
 [[gnu::noinline]] FlatGantryResult flat_gantry_closed_loop(const FlatGantryProblem& pb) {
   const int n = pb.samples;
   const double ts = pb.sample_time;
   const double h = ts / pb.substeps;
   const double h6 = h / 6.0;
   const GantryParameters& p = pb.truth;
-  const ZeroDisturbance zero;
   std::array<AxisDisturbance, kMaxAxes> no_disturbance{};
   std::array<AxisMeasurement, kMaxAxes> kinematics{};
+  std::array<AxisEnergy, kMaxAxes> plant_channel_energy{};
+  PlantEnergy plant_energy;
 
   FlatGantryResult out;
   std::array<double, kGantryChannels> r{}, rv{}, ra{}, gamma{};
@@ -790,8 +777,7 @@ template <GantryLaw kLaw, bool kDisturbance = false, bool kAccelerations = false
   for (int k = 0; k <= n; ++k) {
     const double t = k * ts;
     references(pb.path->evaluate(t));
-    Vector3 x = gantry_carriages(p, q);
-    Vector3 xd = gantry_jacobian(p, q) * qd;
+    Vector3 x, xd;
     if constexpr (kAccelerations) {
       // What simulate() asks the plant for: positions, velocities and accelerations (the
       // same position and velocity maths; the accelerations are kept, unused, as an ideal
@@ -802,6 +788,9 @@ template <GantryLaw kLaw, bool kDisturbance = false, bool kAccelerations = false
       benchmark::DoNotOptimize(kinematics);
       x = Vector3(kinematics[0].position, kinematics[1].position, kinematics[2].position);
       xd = Vector3(kinematics[0].velocity, kinematics[1].velocity, kinematics[2].velocity);
+    } else {
+      x = gantry_carriages(p, q);
+      xd = gantry_jacobian(p, q) * qd;
     }
     for (std::size_t i = 0; i < kGantryChannels; ++i) {
       const double e = std::abs(r[i] - x[static_cast<Eigen::Index>(i)]);
@@ -842,18 +831,32 @@ template <GantryLaw kLaw, bool kDisturbance = false, bool kAccelerations = false
       energy.copper += motor.resistance * current * current * ts;
     }
 
-    FlatGantryRate w{Vector3::Zero(), Vector3::Zero(), Vector3::Zero(), Vector3::Zero(),
-                     Vector3::Zero(), Vector3::Zero(), Vector3::Zero(), 0.0};  // over this sample
-    const auto rate = [&](const Vector3& qq, const Vector3& vv) {
-      return flat_gantry_rate<kDisturbance>(p, force, qq, vv, zero);
-    };
+    if constexpr (kAdvance) {
+      // The library's sample interval (GantryPlant::advance: the zero disturbance formed
+      // and integrated, the augmented state's RK4), called directly (GantryPlant is final).
+      PlantState state{q[0], q[1], q[2], qd[0], qd[1], qd[2], 0.0, 0.0};
+      const std::array<double, kMaxAxes> applied{force[0], force[1], force[2], 0.0};
+      pb.plant->advance(state, applied.data(), no_disturbance.data(), ts, pb.substeps,
+                        plant_channel_energy.data(), plant_energy);
+      q = Vector3(state[0], state[1], state[2]);
+      qd = Vector3(state[3], state[4], state[5]);
+      continue;
+    }
+    FlatGantryRate w{Vector3::Zero(),
+                     Vector3::Zero(),
+                     Vector3::Zero(),
+                     Vector3::Zero(),
+                     Vector3::Zero(),
+                     Vector3::Zero(),
+                     0.0};  // quadratures over this sample
     for (int s = 0; s < pb.substeps; ++s) {
-      const FlatGantryRate k1 = rate(q, qd);
-      const FlatGantryRate k2 =
-          rate(Vector3(q + (0.5 * h) * k1.q), Vector3(qd + (0.5 * h) * k1.qd));
-      const FlatGantryRate k3 =
-          rate(Vector3(q + (0.5 * h) * k2.q), Vector3(qd + (0.5 * h) * k2.qd));
-      const FlatGantryRate k4 = rate(Vector3(q + h * k3.q), Vector3(qd + h * k3.qd));
+      const FlatGantryRate k1 = flat_gantry_rate(p, force, q, qd);
+      const FlatGantryRate k2 = flat_gantry_rate(p, force, Vector3(q + (0.5 * h) * k1.q),
+                                                 Vector3(qd + (0.5 * h) * k1.qd));
+      const FlatGantryRate k3 = flat_gantry_rate(p, force, Vector3(q + (0.5 * h) * k2.q),
+                                                 Vector3(qd + (0.5 * h) * k2.qd));
+      const FlatGantryRate k4 =
+          flat_gantry_rate(p, force, Vector3(q + h * k3.q), Vector3(qd + h * k3.qd));
       q = q + h6 * (k1.q + 2.0 * k2.q + 2.0 * k3.q + k4.q);
       qd = qd + h6 * (k1.qd + 2.0 * k2.qd + 2.0 * k3.qd + k4.qd);
       w.mechanical = w.mechanical + h6 * (k1.mechanical + 2.0 * k2.mechanical +
@@ -863,10 +866,6 @@ template <GantryLaw kLaw, bool kDisturbance = false, bool kAccelerations = false
       w.viscous = w.viscous + h6 * (k1.viscous + 2.0 * k2.viscous + 2.0 * k3.viscous + k4.viscous);
       w.coulomb = w.coulomb + h6 * (k1.coulomb + 2.0 * k2.coulomb + 2.0 * k3.coulomb + k4.coulomb);
       w.flexure = w.flexure + h6 * (k1.flexure + 2.0 * k2.flexure + 2.0 * k3.flexure + k4.flexure);
-      if constexpr (kDisturbance) {
-        w.disturbance = w.disturbance + h6 * (k1.disturbance + 2.0 * k2.disturbance +
-                                              2.0 * k3.disturbance + k4.disturbance);
-      }
     }
     for (std::size_t i = 0; i < kGantryChannels; ++i) {
       const auto c = static_cast<Eigen::Index>(i);
@@ -875,9 +874,20 @@ template <GantryLaw kLaw, bool kDisturbance = false, bool kAccelerations = false
       energy.no_regen_mechanical += w.no_regen[c];
       energy.viscous += w.viscous[c];
       energy.coulomb += w.coulomb[c];
-      if constexpr (kDisturbance) energy.disturbance += w.disturbance[c];
     }
     out.internal_dissipation += w.flexure;
+  }
+  if constexpr (kAdvance) {
+    for (std::size_t i = 0; i < kGantryChannels; ++i) {
+      AxisEnergy& energy = out.run.axes[i].energy;
+      const AxisEnergy& e = plant_channel_energy[i];
+      energy.mechanical = e.mechanical;
+      energy.no_regen_mechanical = e.no_regen_mechanical;
+      energy.viscous = e.viscous;
+      energy.coulomb = e.coulomb;
+      energy.disturbance = e.disturbance;
+    }
+    out.internal_dissipation = plant_energy.internal_dissipation;
   }
   out.stored_change = gantry_energy<double>(p, q, qd) - stored_start;
   return out;
@@ -888,20 +898,22 @@ using FlatGantryLoop = FlatGantryResult (*)(const FlatGantryProblem&);
 /// Controller types with a flat gantry yardstick of their own.
 const std::vector<std::string> kFlatGantryControllers = {"gismc", "pd"};
 
-/// Diagnostic variants of the C1 loop (flat_gantry_<variant>/gismc): each adds back one piece
-/// of work that simulate() does on this case and flat_gantry/gismc leaves out, so that
-/// framework - flat splits into its parts.
-///   disturbance    GantryPlant::advance's zero carriage disturbance in every RK4 stage
-///                  (d = exogenous + k_q x(q) + k_v x', a sine and a cosine of the yaw for
-///                  x(q)) and its energy quadrature
-///   accelerations  GantryPlant::channel_kinematics every sample (the carriage accelerations:
-///                  the dynamics solved once more) instead of positions and velocities alone
-///   both           the two together
-const std::vector<std::string> kFlatGantryVariants = {"disturbance", "accelerations", "both"};
+/// Diagnostic variants of the C1 loop (flat_gantry_<variant>/gismc): each hands one piece of
+/// the loop to the library's GantryPlant, called directly (no virtual dispatch), so that
+/// framework - flat splits into GantryPlant's share and the engine's (simulator.cpp):
+///   advance        GantryPlant::advance for the sample interval instead of the hand-written
+///                  RK4 (it forms the zero carriage disturbance d = exogenous + k_q x(q) +
+///                  k_v x' in every stage and integrates its energy, and steps the augmented
+///                  state, quadratures included, through core/rk4.h)
+///   accelerations  GantryPlant::channel_kinematics every sample (what simulate() calls: the
+///                  carriage accelerations too, the dynamics solved once more) instead of
+///                  positions and velocities alone
+///   both           the two together: framework - flat_gantry_both is the engine's own cost
+const std::vector<std::string> kFlatGantryVariants = {"advance", "accelerations", "both"};
 
 FlatGantryLoop flat_gantry_loop_of(const std::string& type, const std::string& variant = {}) {
   if (type == "pd") return &flat_gantry_closed_loop<GantryLaw::kPd>;
-  if (variant == "disturbance") return &flat_gantry_closed_loop<GantryLaw::kGismc, true, false>;
+  if (variant == "advance") return &flat_gantry_closed_loop<GantryLaw::kGismc, true, false>;
   if (variant == "accelerations") return &flat_gantry_closed_loop<GantryLaw::kGismc, false, true>;
   if (variant == "both") return &flat_gantry_closed_loop<GantryLaw::kGismc, true, true>;
   return &flat_gantry_closed_loop<GantryLaw::kGismc>;
@@ -948,7 +960,7 @@ std::string compare_flat_gantry_with_framework(const GantryCase& c, FlatGantryLo
             ma.energy.no_regen_mechanical);
     d.check(carriage + "viscous", fa.energy.viscous, ma.energy.viscous);
     d.check(carriage + "coulomb", fa.energy.coulomb, ma.energy.coulomb);
-    d.check(carriage + "disturbance", fa.energy.disturbance, ma.energy.disturbance);
+    d.check(carriage + "disturbance", fa.energy.disturbance, ma.energy.disturbance);  // 0
   }
   d.check("flexure dissipation", f.internal_dissipation,
           s.metrics.plant_energy.internal_dissipation);
@@ -1266,8 +1278,8 @@ bool print_summary(const std::map<std::string, Measured>& measured) {
     }
     if (const Measured* both = get("flat_gantry_both/gismc")) {
       std::printf(
-          "  the rest       +%.1f ns (framework/gantry_gismc - flat_gantry_both/gismc: "
-          "virtual calls, sensors, metrics, references, checks)\n",
+          "  the engine     +%.1f ns (framework/gantry_gismc - flat_gantry_both/gismc: "
+          "simulator.cpp's loop: virtual calls, sensors, metrics, references, checks)\n",
           ns(framework->best() - both->best()));
     }
   }
