@@ -6,27 +6,28 @@
 //
 // Benchmarks (one iteration = one whole run; the counter time_per_channel_step is the CPU time
 // of a run divided by its control samples x channels):
-//   flat/pd, flat/gismc       the feed drive's PD and C1 yardsticks: flat_pd_closed_loop()
+//   flat/<law type>           the feed drive's yardsticks for pd, pid, gismc (C1),
+//                             modified_adaptive_smc (C2), smc_learning (C3):
+//                             flat_pd_closed_loop<law>() with flat_channel_law<law>()
 //   flat/so_rtsm, flat/artsm  the sliding-mode yardsticks: flat_smc_closed_loop() below, the
 //                             recursive terminal SMC law without / with the proportional
 //                             adaptive terms
 //   flat_nopow/<smc type>     the same flat SMC loop with every std::pow(|x|, y) replaced by
 //                             the stand-in |x| * y (keeps the data dependence), so that
 //                             flat/<type> - flat_nopow/<type> is what the fractional powers cost
-//   flat_gantry/gismc, flat_gantry/pd   the gantry's C1 and PD yardsticks:
-//                             flat_gantry_closed_loop() (no Plant, no virtual call, no
+//   flat_gantry/<law type>    the gantry's yardsticks for the same five types:
+//                             flat_gantry_closed_loop<law>() (no Plant, no virtual call, no
 //                             Controller)
 //   flat_gantry_<variant>/gismc  the C1 loop with work simulate() does added back
 //                             (kFlatGantryVariants), to split framework - flat into its parts
 //   framework/<type>          simulate() on the feed drive, for every registered type
 //   framework/gantry_<type>   simulate() on the gantry, for every registered type
-//   framework_contour/...     the same with the exact contour error on (for the types with a
-//                             flat loop), so the difference is what the contour search costs
+//   framework_contour/...     the same with the exact contour error on (kContourControllers),
+//                             so the difference is what the contour search costs
 // Target (issue): framework costs at most 1.3 x flat for every controller type, both plants.
-// A type without a flat loop of its own is measured against the closest law's on the same
-// machine (yardstick_of(): pid -> pd; modified_adaptive_smc, smc_learning -> gismc; on the
-// gantry so_rtsm, artsm -> flat_gantry/pd, also with the law's extra cost on the feed drive
-// added).
+// Every type has a flat loop of its own on each machine except so_rtsm and artsm on the
+// gantry, which are measured against flat_gantry/pd and against flat_gantry/pd plus the
+// law's extra cost on the feed drive, flat/<type> - flat/pd (yardstick_of()).
 //
 // Checks, each failing its benchmark with SkipWithError:
 //   - allocations: operator new is counted; a 0.1 s and a 1 s simulate() run must allocate
@@ -131,8 +132,14 @@ using namespace feedtune;
 
 // Every registered controller type (controller_types()) is measured through the framework on
 // both machines. Controller types with a flat feed-drive yardstick of their own
-// (flat_loop_of()); the gantry's are kFlatGantryControllers.
-const std::vector<std::string> kFlatControllers = {"pd", "so_rtsm", "artsm", "gismc"};
+// (flat_loop_of()):
+const std::vector<std::string> kFlatControllers = {
+    "pd", "pid", "so_rtsm", "artsm", "gismc", "modified_adaptive_smc", "smc_learning"};
+// Controller types with a flat gantry yardstick of their own (flat_gantry_loop_of()).
+const std::vector<std::string> kFlatGantryControllers = {"pd", "pid", "gismc",
+                                                         "modified_adaptive_smc", "smc_learning"};
+// The types also measured with the exact contour error (framework_contour/...).
+const std::vector<std::string> kContourControllers = {"pd", "so_rtsm", "artsm", "gismc"};
 
 /// The flat loop framework/<type> (gantry false) or framework/gantry_<type> is measured
 /// against: its own where one exists, else the flat loop of the closest law on the same
@@ -147,11 +154,13 @@ struct Yardstick {
 };
 
 Yardstick yardstick_of(const std::string& type, bool gantry) {
-  const std::string prefix = gantry ? "flat_gantry/" : "flat/";
-  if (type == "pd" || type == "gismc") return {prefix + type};
-  if (type == "modified_adaptive_smc" || type == "smc_learning") return {prefix + "gismc"};
-  if (!gantry && (type == "so_rtsm" || type == "artsm")) return {prefix + type};
-  return {prefix + "pd", gantry && (type == "so_rtsm" || type == "artsm")};
+  const auto has = [&](const std::vector<std::string>& list) {
+    return std::find(list.begin(), list.end(), type) != list.end();
+  };
+  if (has(gantry ? kFlatGantryControllers : kFlatControllers)) {
+    return {(gantry ? "flat_gantry/" : "flat/") + type};
+  }
+  return {gantry ? "flat_gantry/pd" : "flat/pd", gantry && (type == "so_rtsm" || type == "artsm")};
 }
 
 constexpr double kSampleTime = 1e-4;  // Ts [s]
@@ -225,6 +234,76 @@ ClosedLoopCase make_case(const std::string& type, bool contour, double duration_
 // true acceleration after the step (ideal sensors only pass it on; PD ignores it), the
 // control-signal metrics, virtual dispatch to the controller and the disturbance set.
 
+// The channel laws of the flat loops with a law of their own per channel (both machines),
+// each written out as its controller class computes it, with ideal sensors and no force
+// limit:
+//   pd, pid: e = r - y, feedforward m0 r'' + c0 r' + L0 tanh(r' / v_s) (model_feedforward),
+//     force = feedforward + kp e + kd e' (+ ki z after z += Ts e: PidController; its
+//     anti-windup never triggers without a limit);
+//   gismc (C1), modified_adaptive_smc (C2), smc_learning (C3), IterativeSmc: e = y - r,
+//     s = unit (lambda e + e'), force = Ku (-Gamma tanh(a s / 2)), then Gamma = max(0,
+//     Gamma + Ts Gamma_bar |s|) (C1), Gamma_bar |s| sgn(|s| - eps) (C2), fixed (C3; the
+//     class adds Ts 0 |s|, which changes no bit); the anti-windup test against the infinite
+//     limit is left out.
+enum class FlatLaw { kPd, kPid, kGismc, kModifiedAdaptive, kTraditional };
+
+struct FlatLawGains {
+  double kp = 0.0, kd = 0.0, ki = 0.0;  ///< pd, pid [N/m], [N s/m], [N/(m s)]
+  double lambda = 0.0, a = 0.0, gamma_initial = 0.0, unit = 0.0, gamma_bar = 0.0,
+         epsilon = 0.0;  ///< C1, C2, C3, as IterativeSmc reads them
+};
+
+FlatLawGains flat_law_gains(const Controller& c) {
+  const GainVector& g = c.gains();
+  const auto get = [&](const char* name) { return g.index(name) >= 0 ? g[name] : 0.0; };
+  return {get("kp"),          get("kd"),        get("ki"),
+          get("lambda"),      get("a"),         get("gamma_initial"),
+          get("length_unit"), get("gamma_bar"), get("epsilon")};
+}
+
+/// The channel state's start: Gamma(0) for the SMC laws, the integral 0 for PID.
+template <FlatLaw kLaw>
+double flat_law_initial_state(const FlatLawGains& g) {
+  return kLaw == FlatLaw::kPd || kLaw == FlatLaw::kPid ? 0.0 : g.gamma_initial;
+}
+
+/// One channel's force at t_k from the reference (r, r', r'') and the measured (y, y');
+/// `state` is PID's error integral or the SMC's Gamma.
+template <FlatLaw kLaw>
+inline double flat_channel_law(const FlatLawGains& g, double r, double rv, double ra, double y,
+                               double yv, const AxisParameters& m0, double vs, double ku, double ts,
+                               double& state) {
+  if constexpr (kLaw == FlatLaw::kPd || kLaw == FlatLaw::kPid) {
+    const double e = r - y, de = rv - yv;
+    const double feedforward = m0.mass * ra + (m0.viscous * rv + m0.coulomb * std::tanh(rv / vs));
+    if constexpr (kLaw == FlatLaw::kPd) {
+      return feedforward + g.kp * e + g.kd * de;
+    } else {
+      state += ts * e;
+      return feedforward + g.kp * e + g.kd * de + g.ki * state;
+    }
+  } else {
+    const double s = g.unit * (g.lambda * (y - r) + (yv - rv));
+    const double force = ku * (-state * std::tanh(0.5 * g.a * s));
+    if constexpr (kLaw == FlatLaw::kGismc) {
+      state = std::max(0.0, state + ts * (g.gamma_bar * std::abs(s)));
+    } else if constexpr (kLaw == FlatLaw::kModifiedAdaptive) {
+      state = std::max(
+          0.0, state + ts * (g.gamma_bar * std::abs(s) * (std::abs(s) > g.epsilon ? 1.0 : -1.0)));
+    }
+    return force;
+  }
+}
+
+/// The FlatLaw of a registered type with a channel law (not so_rtsm, artsm).
+FlatLaw flat_law_of(const std::string& type) {
+  if (type == "pid") return FlatLaw::kPid;
+  if (type == "gismc") return FlatLaw::kGismc;
+  if (type == "modified_adaptive_smc") return FlatLaw::kModifiedAdaptive;
+  if (type == "smc_learning") return FlatLaw::kTraditional;
+  return FlatLaw::kPd;
+}
+
 struct FlatProblem {
   const Trajectory* path = nullptr;
   int axes = 0;
@@ -235,12 +314,7 @@ struct FlatProblem {
   std::array<AxisParameters, kMaxAxes> truth{};
   std::array<AxisParameters, kMaxAxes> nominal{};
   std::array<MotorConstants, kMaxAxes> motors{};
-  double kp = 0.0;  ///< [N/m]   (pd)
-  double kd = 0.0;  ///< [N s/m] (pd)
-  /// Paper 001's C1 gains (gismc), as IterativeSmc reads them.
-  struct Gismc {
-    double lambda = 0.0, a = 0.0, gamma_initial = 0.0, unit = 0.0, gamma_bar = 0.0;
-  } gismc;
+  FlatLawGains law;  ///< pd, pid, gismc, modified_adaptive_smc, smc_learning
   /// Recursive terminal SMC gains (so_rtsm, artsm), as RecursiveTerminalSmc reads them.
   struct Smc {
     double lam1 = 0.0, lam2 = 0.0, g1 = 0.0, g2 = 0.0, lam = 0.0, v_ratio = 0.0, beta = 1.0;
@@ -276,12 +350,10 @@ FlatProblem flat_problem(const ClosedLoopCase& c) {
     p.motors[a] = c.truth.motors[a];
   }
   const GainVector& g = c.controller->gains();
-  if (c.controller->type() == "pd") {
-    p.kp = g["kp"];
-    p.kd = g["kd"];
-  } else if (c.controller->type() == "gismc") {
-    p.gismc = {g["lambda"], g["a"], g["gamma_initial"], g["length_unit"], g["gamma_bar"]};
-  } else {  // so_rtsm, artsm
+  const std::string type = c.controller->type();
+  if (type != "so_rtsm" && type != "artsm") {
+    p.law = flat_law_gains(*c.controller);
+  } else {
     const bool proportional = c.controller->type() == "artsm";
     p.smc.lam1 = g["lam1"];
     p.smc.lam2 = g["lam2"];
@@ -364,10 +436,8 @@ inline double flat_plant_interval(const FlatProblem& pb, std::size_t a, const Pa
 }
 
 // Kept out of line, like simulate() in the library, so the caller's context cannot be folded in.
-// kGismc: paper 001's C1 law (IterativeSmc) instead of PD, per axis e = q - r,
-// s = unit (lambda e + e'), tau = Ku (-Gamma tanh(a s / 2)), Gamma = max(0, Gamma + Ts
-// Gamma_bar |s|); its anti-windup test against the infinite force limit is left out.
-template <bool kGismc>
+// The law per axis is flat_channel_law<kLaw> (PD, PID, C1, C2, C3).
+template <FlatLaw kLaw>
 [[gnu::noinline]] FlatRunResult flat_pd_closed_loop(const FlatProblem& pb) {
   const int axes = pb.axes;
   const int n = pb.samples;
@@ -375,10 +445,10 @@ template <bool kGismc>
   const double vs = pb.velocity_scale;
 
   FlatRunResult out;
-  std::array<double, kMaxAxes> q{}, v{}, force{}, gamma{};
+  std::array<double, kMaxAxes> q{}, v{}, force{}, law_state{};
   const PathSample start = pb.path->evaluate(0.0);
   for (int i = 0; i < axes; ++i) q[static_cast<std::size_t>(i)] = start.position[i];
-  gamma.fill(pb.gismc.gamma_initial);
+  law_state.fill(flat_law_initial_state<kLaw>(pb.law));
 
   for (int k = 0; k <= n; ++k) {
     const double t = k * ts;
@@ -396,17 +466,9 @@ template <bool kGismc>
     for (int i = 0; i < axes; ++i) {
       const auto a = static_cast<std::size_t>(i);
       const double rv = ref.velocity[i];
-      if constexpr (kGismc) {
-        const FlatProblem::Gismc& g = pb.gismc;
-        const double s = g.unit * (g.lambda * (q[a] - ref.position[i]) + (v[a] - rv));
-        force[a] = pb.motors[a].force_constant * (-gamma[a] * std::tanh(0.5 * g.a * s));
-        gamma[a] = std::max(0.0, gamma[a] + ts * (g.gamma_bar * std::abs(s)));
-      } else {
-        const AxisParameters& m0 = pb.nominal[a];
-        const double feedforward =
-            m0.mass * ref.acceleration[i] + (m0.viscous * rv + m0.coulomb * std::tanh(rv / vs));
-        force[a] = feedforward + pb.kp * (ref.position[i] - q[a]) + pb.kd * (rv - v[a]);
-      }
+      force[a] =
+          flat_channel_law<kLaw>(pb.law, ref.position[i], rv, ref.acceleration[i], q[a], v[a],
+                                 pb.nominal[a], vs, pb.motors[a].force_constant, ts, law_state[a]);
     }
 
     const PathSample mid = pb.path->evaluate(t + 0.5 * ts);
@@ -543,8 +605,19 @@ using FlatLoop = FlatRunResult (*)(const FlatProblem&);
 
 /// The flat loop of a controller type; `exact_powers` false: the stand-in for std::pow.
 FlatLoop flat_loop_of(const std::string& type, bool exact_powers) {
-  if (type == "pd") return &flat_pd_closed_loop<false>;
-  if (type == "gismc") return &flat_pd_closed_loop<true>;
+  switch (flat_law_of(type)) {
+    case FlatLaw::kPd:
+      if (type == "pd") return &flat_pd_closed_loop<FlatLaw::kPd>;
+      break;  // so_rtsm, artsm
+    case FlatLaw::kPid:
+      return &flat_pd_closed_loop<FlatLaw::kPid>;
+    case FlatLaw::kGismc:
+      return &flat_pd_closed_loop<FlatLaw::kGismc>;
+    case FlatLaw::kModifiedAdaptive:
+      return &flat_pd_closed_loop<FlatLaw::kModifiedAdaptive>;
+    case FlatLaw::kTraditional:
+      return &flat_pd_closed_loop<FlatLaw::kTraditional>;
+  }
   const bool proportional = type == "artsm";
   if (exact_powers) {
     return proportional ? &flat_smc_closed_loop<true, ExactPower>
@@ -672,8 +745,6 @@ GantryCase make_gantry_case(const std::string& type, bool contour, double durati
 
 using Vector3 = Eigen::Vector3d;
 
-enum class GantryLaw { kGismc, kPd };
-
 struct FlatGantryProblem {
   const Trajectory* path = nullptr;
   const GantryPlant* plant = nullptr;  ///< only for the flat_gantry_accelerations variants
@@ -684,8 +755,7 @@ struct FlatGantryProblem {
   std::array<AxisParameters, kGantryChannels> nominal{};  ///< carriage channel models
   std::array<MotorConstants, kGantryChannels> motors{};
   double nominal_velocity_scale = 0.0;  ///< v_s of the channel models' tanh friction [m/s]
-  double kp = 0.0, kd = 0.0;            ///< pd [N/m], [N s/m]
-  double lambda = 0.0, a = 0.0, gamma_initial = 0.0, unit = 0.0, gamma_bar = 0.0;  ///< gismc
+  FlatLawGains law;
 };
 
 struct FlatGantryResult {
@@ -708,17 +778,7 @@ FlatGantryProblem flat_gantry_problem(const GantryCase& c) {
     p.motors[i] = c.truth->channel_models().motors[i];
   }
   p.nominal_velocity_scale = models.friction.velocity_scale;
-  const GainVector& g = c.controller->gains();
-  if (c.controller->type() == "pd") {
-    p.kp = g["kp"];
-    p.kd = g["kd"];
-  } else {  // gismc
-    p.lambda = g["lambda"];
-    p.a = g["a"];
-    p.gamma_initial = g["gamma_initial"];
-    p.unit = g["length_unit"];
-    p.gamma_bar = g["gamma_bar"];
-  }
+  p.law = flat_law_gains(*c.controller);
   return p;
 }
 
@@ -748,7 +808,7 @@ inline FlatGantryRate flat_gantry_rate(const GantryParameters& p, const Vector3&
 
 /// kAdvance, kAccelerations: the diagnostic variants that hand a piece of the loop to the
 /// library's GantryPlant (kFlatGantryVariants); they change no value.
-template <GantryLaw kLaw, bool kAdvance = false, bool kAccelerations = false>
+template <FlatLaw kLaw, bool kAdvance = false, bool kAccelerations = false>
 [[gnu::noinline]] FlatGantryResult flat_gantry_closed_loop(const FlatGantryProblem& pb) {
   const int n = pb.samples;
   const double ts = pb.sample_time;
@@ -761,7 +821,7 @@ template <GantryLaw kLaw, bool kAdvance = false, bool kAccelerations = false>
   PlantEnergy plant_energy;
 
   FlatGantryResult out;
-  std::array<double, kGantryChannels> r{}, rv{}, ra{}, gamma{};
+  std::array<double, kGantryChannels> r{}, rv{}, ra{}, law_state{};
   Vector3 force = Vector3::Zero();
   const auto references = [&](const PathSample& s) {
     r = {s.position[0], s.position[0], s.position[1]};
@@ -772,7 +832,7 @@ template <GantryLaw kLaw, bool kAdvance = false, bool kAccelerations = false>
   Vector3 q = gantry_coordinates<double>(p, Vector3(r[0], r[1], r[2]));
   Vector3 qd = Vector3::Zero();
   const double stored_start = gantry_energy<double>(p, q, qd);
-  gamma.fill(pb.gamma_initial);
+  law_state.fill(flat_law_initial_state<kLaw>(pb.law));
 
   for (int k = 0; k <= n; ++k) {
     const double t = k * ts;
@@ -803,17 +863,9 @@ template <GantryLaw kLaw, bool kAdvance = false, bool kAccelerations = false>
 
     for (std::size_t i = 0; i < kGantryChannels; ++i) {
       const auto c = static_cast<Eigen::Index>(i);
-      if constexpr (kLaw == GantryLaw::kGismc) {
-        const double s = pb.unit * (pb.lambda * (x[c] - r[i]) + (xd[c] - rv[i]));
-        force[c] = pb.motors[i].force_constant * (-gamma[i] * std::tanh(0.5 * pb.a * s));
-        gamma[i] = std::max(0.0, gamma[i] + ts * (pb.gamma_bar * std::abs(s)));
-      } else {
-        const AxisParameters& m0 = pb.nominal[i];
-        const double feedforward =
-            m0.mass * ra[i] +
-            (m0.viscous * rv[i] + m0.coulomb * std::tanh(rv[i] / pb.nominal_velocity_scale));
-        force[c] = feedforward + pb.kp * (r[i] - x[c]) + pb.kd * (rv[i] - xd[c]);
-      }
+      force[c] = flat_channel_law<kLaw>(pb.law, r[i], rv[i], ra[i], x[c], xd[c], pb.nominal[i],
+                                        pb.nominal_velocity_scale, pb.motors[i].force_constant, ts,
+                                        law_state[i]);
     }
 
     // The ideal force at the midpoint reference (zero yaw, X = x_ref, Y = y_ref) and the
@@ -895,9 +947,6 @@ template <GantryLaw kLaw, bool kAdvance = false, bool kAccelerations = false>
 
 using FlatGantryLoop = FlatGantryResult (*)(const FlatGantryProblem&);
 
-/// Controller types with a flat gantry yardstick of their own.
-const std::vector<std::string> kFlatGantryControllers = {"gismc", "pd"};
-
 /// Diagnostic variants of the C1 loop (flat_gantry_<variant>/gismc): each hands one piece of
 /// the loop to the library's GantryPlant, called directly (no virtual dispatch), so that
 /// framework - flat splits into GantryPlant's share and the engine's (simulator.cpp):
@@ -912,11 +961,22 @@ const std::vector<std::string> kFlatGantryControllers = {"gismc", "pd"};
 const std::vector<std::string> kFlatGantryVariants = {"advance", "accelerations", "both"};
 
 FlatGantryLoop flat_gantry_loop_of(const std::string& type, const std::string& variant = {}) {
-  if (type == "pd") return &flat_gantry_closed_loop<GantryLaw::kPd>;
-  if (variant == "advance") return &flat_gantry_closed_loop<GantryLaw::kGismc, true, false>;
-  if (variant == "accelerations") return &flat_gantry_closed_loop<GantryLaw::kGismc, false, true>;
-  if (variant == "both") return &flat_gantry_closed_loop<GantryLaw::kGismc, true, true>;
-  return &flat_gantry_closed_loop<GantryLaw::kGismc>;
+  if (variant == "advance") return &flat_gantry_closed_loop<FlatLaw::kGismc, true, false>;
+  if (variant == "accelerations") return &flat_gantry_closed_loop<FlatLaw::kGismc, false, true>;
+  if (variant == "both") return &flat_gantry_closed_loop<FlatLaw::kGismc, true, true>;
+  switch (flat_law_of(type)) {
+    case FlatLaw::kPd:
+      return &flat_gantry_closed_loop<FlatLaw::kPd>;
+    case FlatLaw::kPid:
+      return &flat_gantry_closed_loop<FlatLaw::kPid>;
+    case FlatLaw::kGismc:
+      return &flat_gantry_closed_loop<FlatLaw::kGismc>;
+    case FlatLaw::kModifiedAdaptive:
+      return &flat_gantry_closed_loop<FlatLaw::kModifiedAdaptive>;
+    case FlatLaw::kTraditional:
+      return &flat_gantry_closed_loop<FlatLaw::kTraditional>;
+  }
+  return nullptr;
 }
 
 /// Relative difference of two values, for the same-maths checks.
@@ -1380,7 +1440,7 @@ int main(int argc, char** argv) {
     if (!is_registered(type)) continue;
     for (const bool exact_powers : {true, false}) {
       // PD and C1 have no fractional powers.
-      if (!exact_powers && (type == "pd" || type == "gismc")) continue;
+      if (!exact_powers && type != "so_rtsm" && type != "artsm") continue;
       const std::string name = (exact_powers ? "flat/" : "flat_nopow/") + type;
       benchmark::RegisterBenchmark(name.c_str(), [name, type, exact_powers](benchmark::State& s) {
         flat_benchmark(s, name, type, exact_powers);
@@ -1406,7 +1466,8 @@ int main(int argc, char** argv) {
     for (const bool gantry : {false, true}) {
       // The contour variants for the types with a flat loop of their own.
       for (const bool contour : {false, true}) {
-        if (contour && !has(gantry ? kFlatGantryControllers : kFlatControllers, type)) continue;
+        if (contour && !has(kContourControllers, type)) continue;
+        if (contour && gantry && !has(kFlatGantryControllers, type)) continue;
         const std::string name = std::string(contour ? "framework_contour/" : "framework/") +
                                  (gantry ? "gantry_" : "") + type;
         if (gantry) {
