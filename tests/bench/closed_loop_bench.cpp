@@ -142,12 +142,11 @@ const std::vector<std::string> kFlatGantryControllers = {"pd", "pid", "gismc",
 const std::vector<std::string> kContourControllers = {"pd", "so_rtsm", "artsm", "gismc"};
 
 /// The flat loop framework/<type> (gantry false) or framework/gantry_<type> is measured
-/// against: its own where one exists, else the flat loop of the closest law on the same
-/// machine (pid: PD's, the integrator is one add; modified_adaptive_smc, smc_learning: C1's,
-/// the same law with another adaptation or none). `law_offset` names the gantry types whose
-/// law is far dearer than the yardstick's (so_rtsm, artsm: fractional powers): their ratio
-/// is also printed against the yardstick plus the law's extra cost on the feed drive,
-/// flat/<type> - flat/pd per channel-step.
+/// against: its own where one exists (kFlatControllers, kFlatGantryControllers), else PD's on
+/// the same machine. `law_offset` marks the gantry types without one (so_rtsm, artsm), whose
+/// law is far dearer than PD's (fractional powers): their ratio is also printed against the
+/// yardstick plus the law's extra cost on the feed drive, flat/<type> - flat/pd per
+/// channel-step.
 struct Yardstick {
   std::string flat;
   bool law_offset = false;
