@@ -60,6 +60,10 @@ class Controller {
   virtual std::vector<std::string> state_names() const = 0;
   virtual std::vector<std::string> signal_names() const = 0;
 
+  /// Whether compute() reads the measured acceleration (AxisMeasurement::acceleration). The
+  /// simulator skips the plant's forward dynamics for ideal sensors when it does not.
+  virtual bool reads_acceleration() const { return false; }
+
   /// A zeroed state sized for the nominal drive's axes.
   ControllerState make_state() const;
   /// Sets the initial integrator values from the situation before the first sample.

@@ -48,6 +48,7 @@ class RecursiveTerminalSmc final : public Controller {
   Variant variant() const { return variant_; }
   std::vector<std::string> state_names() const override;
   std::vector<std::string> signal_names() const override;
+  bool reads_acceleration() const override { return true; }  // sigma uses e
   void initialize(ControllerState& state, const ControllerInput& input) const override;
   void compute(ControllerState& state, const ControllerInput& input,
                std::span<double> force) const override;

@@ -78,12 +78,15 @@ PlantState FeedDrivePlant::rest_state(const double* positions) const {
 }
 
 void FeedDrivePlant::channel_kinematics(const PlantState& x, const double* force,
-                                        const AxisDisturbance* d, AxisMeasurement* out) const {
+                                        const AxisDisturbance* d, AxisMeasurement* out,
+                                        bool acceleration) const {
   for (int i = 0; i < drive_.axis_count(); ++i) {
     const auto a = static_cast<std::size_t>(i);
     const double q = x[2 * a], v = x[2 * a + 1];
-    out[i] = AxisMeasurement{q, v, axis_acceleration(drive_.axes[a], drive_.friction, d[i], q, v,
-                                                     force[i])};
+    out[i] = AxisMeasurement{
+        q, v,
+        acceleration ? axis_acceleration(drive_.axes[a], drive_.friction, d[i], q, v, force[i])
+                     : 0.0};
   }
 }
 

@@ -20,7 +20,8 @@ class FeedDrivePlant final : public Plant {
   void channel_references(const PathSample& path, AxisReference* out) const override;
   PlantState rest_state(const double* positions) const override;
   void channel_kinematics(const PlantState& x, const double* force,
-                          const AxisDisturbance* disturbance, AxisMeasurement* out) const override;
+                          const AxisDisturbance* disturbance, AxisMeasurement* out,
+                          bool acceleration = true) const override;
   bool planar() const override { return drive_.axis_count() >= 2; }
   Eigen::Vector2d contour_point(const PlantState& x) const override;
   void advance(PlantState& x, const double* force, const AxisDisturbance* disturbance,

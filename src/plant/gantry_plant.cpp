@@ -122,13 +122,18 @@ PlantState GantryPlant::rest_state(const double* positions) const {
 }
 
 void GantryPlant::channel_kinematics(const PlantState& x, const double* force,
-                                     const AxisDisturbance* d, AxisMeasurement* out) const {
+                                     const AxisDisturbance* d, AxisMeasurement* out,
+                                     bool acceleration) const {
   const GantryParameters& p = parameters_;
   const Vector3 q(x[0], x[1], x[2]), qd(x[3], x[4], x[5]);
-  const GantryInertia<double> g = gantry_inertia(p, q);
   const Eigen::Matrix3d jac = gantry_jacobian(p, q);
   const Vector3 xd = jac * qd;
   const Vector3 pos = gantry_carriages(p, q);
+  if (!acceleration) {
+    for (int i = 0; i < 3; ++i) out[i] = AxisMeasurement{pos[i], xd[i], 0.0};
+    return;
+  }
+  const GantryInertia<double> g = gantry_inertia(p, q);
   Vector3 disturbance;
   for (int c = 0; c < 3; ++c) disturbance[c] = d[c].exogenous + d[c].k_q * pos[c] + d[c].k_v * xd[c];
   const Vector3 qdd = gantry_acceleration<double>(
@@ -153,20 +158,26 @@ void GantryPlant::advance(PlantState& state, const double* force, const AxisDist
   const Vector3 exogenous(d[0].exogenous, d[1].exogenous, d[2].exogenous);
   const Vector3 k_q(d[0].k_q, d[1].k_q, d[2].k_q), k_v(d[0].k_v, d[1].k_v, d[2].k_v);
   const double flexure_damping = p.mu_tau1 + p.mu_tau2;
+  const bool disturbed = (exogenous.array() != 0.0).any() || (k_q.array() != 0.0).any() ||
+                         (k_v.array() != 0.0).any();
   const auto rate = [&](double, const GantryAugmentedState& x) {
     const GantryInertia<double> g = gantry_inertia(p, x.q);
     const Eigen::Matrix3d jac = gantry_jacobian(p, x.q);
     const Vector3 xd = jac * x.qd;
     const Vector3 viscous = gantry_carriage_viscous(p, xd), coulomb = gantry_carriage_coulomb(p, xd);
-    const Vector3 disturbance =
-        exogenous + k_q.cwiseProduct(gantry_carriages(p, x.q)) + k_v.cwiseProduct(xd);
     // Summed as gantry_carriage_friction sums them (zero, viscous, Coulomb), so that without a
     // disturbance the motion is bit for bit gantry_rk4_step's.
     Vector3 friction = Vector3::Zero();
     friction += viscous;
     friction += coulomb;
-    const Vector3 acc = gantry_acceleration<double>(
-        p, x.q, x.qd, g, jac, Vector3(f - (friction + disturbance)), Vector3::Zero());
+    // Without a disturbance its terms are skipped (the benchmark's largest avoidable cost of a
+    // stage); with a zero one the result is the same, f - (friction + 0) = f - friction.
+    Vector3 disturbance = Vector3::Zero();
+    if (disturbed) {
+      disturbance = exogenous + k_q.cwiseProduct(gantry_carriages(p, x.q)) + k_v.cwiseProduct(xd);
+    }
+    const Vector3 net = disturbed ? Vector3(f - (friction + disturbance)) : Vector3(f - friction);
+    const Vector3 acc = gantry_acceleration<double>(p, x.q, x.qd, g, jac, net, Vector3::Zero());
     const Vector3 power = f.cwiseProduct(xd);
     return GantryAugmentedState{x.qd,
                                 acc,

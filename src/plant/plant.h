@@ -84,11 +84,12 @@ class Plant {
   virtual void channel_references(const PathSample& path, AxisReference* out) const = 0;
   /// The machine at rest with its channels at `positions`.
   virtual PlantState rest_state(const double* positions) const = 0;
-  /// What ideal channel sensors read: true position, velocity and acceleration with the
-  /// forces `force` and disturbances `disturbance` acting.
+  /// What ideal channel sensors read: true position, velocity and, with `acceleration`,
+  /// acceleration (the forward dynamics) with the forces `force` and disturbances
+  /// `disturbance` acting; without it the acceleration is left 0.
   virtual void channel_kinematics(const PlantState& x, const double* force,
-                                  const AxisDisturbance* disturbance,
-                                  AxisMeasurement* out) const = 0;
+                                  const AxisDisturbance* disturbance, AxisMeasurement* out,
+                                  bool acceleration = true) const = 0;
   /// True when the end effector moves in the plane (contour error exists).
   virtual bool planar() const = 0;
   /// The end-effector point in the path's plane [m] (planar plants only).

@@ -203,8 +203,12 @@ SimulationSummary simulate(const Plant& truth, const DisturbanceSet& disturbance
     dist[a] = disturbances.evaluate(0.0, static_cast<int>(a), ref[a]);
   }
   PlantState x = truth.rest_state(q0.data());
+  // The true acceleration (the plant's forward dynamics at t_k-) reaches a controller only
+  // through ideal sensors, and only one that reads it needs it (the gantry's costs a solve).
+  const bool true_acceleration =
+      o.sensor.kind == SensorKind::kIdeal && controller.reads_acceleration();
   const double stored_start = truth.stored_energy(x, dist.data());
-  truth.channel_kinematics(x, force.data(), dist.data(), kinematics.data());
+  truth.channel_kinematics(x, force.data(), dist.data(), kinematics.data(), true_acceleration);
   {
     std::array<double, kMaxAxes> p0{};
     for (std::size_t a = 0; a < channels; ++a) p0[a] = kinematics[a].position;
@@ -230,7 +234,9 @@ SimulationSummary simulate(const Plant& truth, const DisturbanceSet& disturbance
     }
     const PathSample sample = trajectory.evaluate(t);
     truth.channel_references(sample, ref.data());
-    if (k > 0) truth.channel_kinematics(x, applied.data(), dist.data(), kinematics.data());
+    if (k > 0) {
+      truth.channel_kinematics(x, applied.data(), dist.data(), kinematics.data(), true_acceleration);
+    }
     bool finite = true;
     for (std::size_t i = 0; i < static_cast<std::size_t>(kMaxPlantStates); ++i) {
       finite = finite && std::isfinite(x[i]);
