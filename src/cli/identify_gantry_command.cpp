@@ -26,7 +26,7 @@ CLI::App* register_identify_gantry(CLI::App& app, IdentifyGantryArguments& a) {
   const std::string model_group = "Model";
   c->add_option("--gantry", a.gantry,
                 "JSON file with a `gantry` block (a trial file): the geometry, the masses and v_s "
-                "of the model (default: the notes' assumptions)")
+                "of the model (default: the assumed gantry of results/paper001_reproduction.md)")
       ->group(model_group);
   CLI::Option* known = c->add_flag("--masses-known", a.masses_known,
                                    "Hold the masses at the --gantry values (the default)")

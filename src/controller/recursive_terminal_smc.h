@@ -1,6 +1,6 @@
 #pragma once
 // Paper 000's controllers: the SO-RTSM baseline (Deng et al. 2020) and the proposed adaptive
-// recursive terminal sliding mode controller (Nyobuya 2025), read as in notes section 1.
+// recursive terminal sliding mode controller (Nyobuya 2025), read as in results/paper000_reproduction.md (its equations and typos, below).
 
 #include "controller/controller.h"
 

@@ -1,5 +1,6 @@
 #pragma once
-// Disturbance sets: named, combinable forces acting on the axes (notes section 1).
+// Disturbance sets: named, combinable forces acting on the channels (scenarios/README.md,
+// "disturbances").
 //
 // A DisturbanceSet is a const description: evaluate() is a pure function of time, axis and
 // reference. Random components draw their tones once, at construction, from their seed.
@@ -36,7 +37,7 @@ class ConstantDisturbance final : public DisturbanceComponent {
 };
 
 /// Paper 000's rho = c0 + c_q q + c_v q' + c_a q'' [N].
-/// kReference (default reading, notes section 1): evaluated on the reference signals, an
+/// kReference (our default reading of paper 000, results/paper000_reproduction.md): evaluated on the reference signals, an
 ///   exogenous force opposing the motion.
 /// kState (literal reading): evaluated on the true plant state; the c_a term adds c_a kg
 ///   of effective mass.

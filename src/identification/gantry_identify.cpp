@@ -593,7 +593,7 @@ void fill_parameters(GantryEstimatorResult& out, const Estimate& e, const Covari
   out.plant = gantry_parameters_with(known, e.theta.data(), p);
 }
 
-/// The given plant's parameters, where > 0, else the notes' assumptions (GantryParameters{}):
+/// The given plant's parameters, where > 0, else the assumed defaults (GantryParameters{}):
 /// the fallback of a start that is not positive.
 Parameters reference_values(const GantryParameters& given) {
   Parameters v = gantry_parameter_vector(given);

@@ -57,7 +57,7 @@ double MetricsRecorder::record_position(double t, const PathSample& r,
   }
   double signed_contour = 0.0;
   if (contour_) {
-    // Start at the current reference point (notes section 4): each sample's search is
+    // Start at the current reference point (results/README.md, "Metric definitions"): each sample's search is
     // independent, so a cusp (the heart curve has two, where the path stops and folds back)
     // cannot carry a wrong branch into the following samples.
     const ContourPoint cp = contour_error(path_, p, std::clamp(t, 0.0, path_.duration()),

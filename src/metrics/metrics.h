@@ -1,5 +1,5 @@
 #pragma once
-// Run metrics (notes section 4): tracking, contour, energy, convergence, chattering.
+// Run metrics (definitions: results/README.md): tracking, contour, energy, convergence, chattering.
 //
 // MetricsRecorder is fed by the simulator at every sample and finished once; it keeps
 // preallocated buffers only (no allocation per sample).

@@ -1,5 +1,5 @@
 #pragma once
-// Built-in reference trajectories (notes section 3). All derivatives are analytic.
+// Built-in reference trajectories (their JSON and shapes: scenarios/README.md, "trajectory"). All derivatives are analytic.
 
 #include "trajectory/trajectory.h"
 
@@ -79,7 +79,7 @@ struct CardioidOptions {
 };
 TrajectoryPtr make_cardioid(const CardioidOptions& options);
 
-/// The corrected implicit function of the heart curve (notes section 3), f = 0 on the curve.
+/// The corrected implicit function of the heart curve (paper 001 prints it with a typo), f = 0 on the curve.
 /// Only meaningful for scale = 1.
 double heart_implicit_function(double x, double y);
 
