@@ -1072,6 +1072,19 @@ const AllocationCheck& allocation_check(const std::string& name, const std::stri
   return g_allocation_checks.emplace(name, check).first->second;
 }
 
+/// Runs `run` once per benchmark iteration (what is timed); returns the allocations made.
+template <class Run>
+long long time_runs(benchmark::State& state, const Run& run) {
+  long long allocations = 0;
+  for (auto _ : state) {
+    const long long before = allocations_so_far();
+    const auto result = run();
+    allocations += allocations_so_far() - before;
+    benchmark::DoNotOptimize(result);
+  }
+  return allocations;
+}
+
 void set_counters(benchmark::State& state, double channel_steps, long long allocations) {
   // Inverted iteration-invariant rate: CPU seconds per channel-step.
   state.counters["time_per_channel_step"] = benchmark::Counter(
@@ -1091,15 +1104,12 @@ void framework_benchmark(benchmark::State& state, const std::string& name, const
     return;
   }
   const auto c = make(type, contour, duration_s);
-  long long allocations = 0;
   RunStatus status = RunStatus::kCompleted;
-  for (auto _ : state) {
-    const long long before = allocations_so_far();
-    const SimulationSummary s = c.run();
-    allocations += allocations_so_far() - before;
+  const long long allocations = time_runs(state, [&] {
+    SimulationSummary s = c.run();
     status = s.status;
-    benchmark::DoNotOptimize(s);
-  }
+    return s;
+  });
   if (status != RunStatus::kCompleted) {
     state.SkipWithError("simulate() stopped early");
     return;
@@ -1122,13 +1132,7 @@ void flat_gantry_benchmark(benchmark::State& state, const std::string& name,
     g_same_maths[name] = worst;
   }
   const FlatGantryProblem problem = flat_gantry_problem(c);
-  long long allocations = 0;
-  for (auto _ : state) {
-    const long long before = allocations_so_far();
-    const FlatGantryResult r = loop(problem);
-    allocations += allocations_so_far() - before;
-    benchmark::DoNotOptimize(r);
-  }
+  const long long allocations = time_runs(state, [&] { return loop(problem); });
   if (allocations != 0) {
     state.SkipWithError("the flat gantry loop allocated");
     return;
@@ -1180,13 +1184,7 @@ void flat_benchmark(benchmark::State& state, const std::string& name, const std:
     g_stand_in_max_error[name] = worst;
   }
   const FlatProblem problem = flat_problem(c);
-  long long allocations = 0;
-  for (auto _ : state) {
-    const long long before = allocations_so_far();
-    const FlatRunResult r = loop(problem);
-    allocations += allocations_so_far() - before;
-    benchmark::DoNotOptimize(r);
-  }
+  const long long allocations = time_runs(state, [&] { return loop(problem); });
   if (allocations != 0) {
     state.SkipWithError("the flat loop allocated");
     return;
