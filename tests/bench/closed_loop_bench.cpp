@@ -1085,6 +1085,20 @@ long long time_runs(benchmark::State& state, const Run& run) {
   return allocations;
 }
 
+void set_counters(benchmark::State& state, double channel_steps, long long allocations);
+
+/// A flat loop timed: it must not allocate at all (`what` names it when it does).
+template <class Run>
+void time_flat_loop(benchmark::State& state, const Run& run, double channel_steps,
+                    const char* what) {
+  const long long allocations = time_runs(state, run);
+  if (allocations != 0) {
+    state.SkipWithError(what);
+    return;
+  }
+  set_counters(state, channel_steps, allocations);
+}
+
 void set_counters(benchmark::State& state, double channel_steps, long long allocations) {
   // Inverted iteration-invariant rate: CPU seconds per channel-step.
   state.counters["time_per_channel_step"] = benchmark::Counter(
@@ -1132,12 +1146,7 @@ void flat_gantry_benchmark(benchmark::State& state, const std::string& name,
     g_same_maths[name] = worst;
   }
   const FlatGantryProblem problem = flat_gantry_problem(c);
-  const long long allocations = time_runs(state, [&] { return loop(problem); });
-  if (allocations != 0) {
-    state.SkipWithError("the flat gantry loop allocated");
-    return;
-  }
-  set_counters(state, c.channel_steps(), allocations);
+  time_flat_loop(state, [&] { return loop(problem); }, c.channel_steps(), "the flat gantry loop allocated");
 }
 
 /// Empty when every tracking error and energy of `r` is finite, else what is not.
@@ -1184,12 +1193,7 @@ void flat_benchmark(benchmark::State& state, const std::string& name, const std:
     g_stand_in_max_error[name] = worst;
   }
   const FlatProblem problem = flat_problem(c);
-  const long long allocations = time_runs(state, [&] { return loop(problem); });
-  if (allocations != 0) {
-    state.SkipWithError("the flat loop allocated");
-    return;
-  }
-  set_counters(state, c.channel_steps(), allocations);
+  time_flat_loop(state, [&] { return loop(problem); }, c.channel_steps(), "the flat loop allocated");
 }
 
 // ---------------------------------------------------------------------------------------
