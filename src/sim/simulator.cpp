@@ -141,6 +141,8 @@ SimulationSummary simulate(const Plant& truth, const DisturbanceSet& disturbance
   const std::int64_t n = sample_count(run_duration(o, trajectory), o.sample_time_s);
   const double ts = o.sample_time_s;
   const bool planar = truth.planar();
+  // The end-effector point is needed only when the contour error is recorded.
+  const bool records_contour = planar && o.metrics.contour;
   const std::string channel_kind = truth.model() == "gantry" ? "carriage " : "axis ";
   const auto channel_label = [&](int i) { return channel_kind + truth.channel_name(i); };
 
@@ -259,7 +261,7 @@ SimulationSummary simulate(const Plant& truth, const DisturbanceSet& disturbance
     }
     const double contour =
         recorder.record_position(t, sample, ref.data(), position.data(),
-                                 planar ? truth.contour_point(x) : Eigen::Vector2d::Zero());
+                                 records_contour ? truth.contour_point(x) : Eigen::Vector2d::Zero());
     if (std::abs(contour) > o.abort.max_contour_error_m) {
       summary.status = RunStatus::kOutOfBounds;
       summary.reason = fmt::format("contour error {:.4g} m exceeds the bound {:.4g} m at t = {:.6g} s",
