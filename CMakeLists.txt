@@ -48,6 +48,11 @@ target_compile_options(feedtune_options INTERFACE ${FEEDTUNE_WARNINGS})
 if(FEEDTUNE_SANITIZE)
   target_compile_options(feedtune_options INTERFACE -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
   target_link_options(feedtune_options INTERFACE -fsanitize=address,undefined)
+  # GCC's maybe-uninitialized analysis gives false positives under the sanitizers' instrumentation
+  # (GCC's manual says so; libstdc++'s <regex> triggered one). The Release build keeps the warning.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    target_compile_options(feedtune_options INTERFACE -Wno-maybe-uninitialized)
+  endif()
 endif()
 if(FEEDTUNE_FUZZ)
   # Coverage instrumentation for libFuzzer in every object; only the fuzz targets link its main.

@@ -11,7 +11,6 @@
 #include <cmath>
 #include <fstream>
 #include <iterator>
-#include <regex>
 #include <set>
 #include <stdexcept>
 #include <string>
@@ -140,10 +139,15 @@ TEST(MetricRegistry, EveryTunerMetricNameIsInTheRegistry) {
   ASSERT_NE(to, std::string::npos);
   const std::string paragraph = text.substr(from, to - from);
   std::vector<std::string> documented;
-  const std::regex name("`([a-z_]+)`");
-  for (auto it = std::sregex_iterator(paragraph.begin(), paragraph.end(), name);
-       it != std::sregex_iterator(); ++it) {
-    documented.push_back((*it)[1]);
+  // Every `name` in backticks made of lower-case letters and underscores.
+  for (std::size_t open = paragraph.find('`'); open != std::string::npos;) {
+    const std::size_t close = paragraph.find('`', open + 1);
+    if (close == std::string::npos) break;
+    const std::string word = paragraph.substr(open + 1, close - open - 1);
+    const bool is_name = !word.empty() && word.find_first_not_of("abcdefghijklmnopqrstuvwxyz_") ==
+                                              std::string::npos;
+    if (is_name) documented.push_back(word);
+    open = paragraph.find('`', close + 1);
   }
   EXPECT_EQ(documented, metric_names());
 
