@@ -96,6 +96,8 @@ void print_summary(const IdentificationSummary& s, const std::vector<MotionLog>&
                      ? fmt::format("intervals from {} blocks of {} samples", a.covariance.blocks,
                                    a.covariance.block_length)
                      : "no intervals: " + a.covariance.message);
+      if (!a.covariance.interval_note.empty())
+        fmt::print("{:<4} intervals: {}\n", "", a.covariance.interval_note);
       fmt::print("{:<4} {}\n", "", a.solver.brief_report);
       for (const FitProblem& p : a.problems)
         fmt::print("{:<4} FAILED ({}): {}\n", "", p.reason, p.message);

@@ -77,6 +77,8 @@ void print_summary(const GantryIdentificationSummary& s, const std::vector<Motio
                            ? fmt::format("intervals from {} blocks of {} samples",
                                          e.covariance.blocks, e.covariance.block_length)
                            : "no intervals: " + e.covariance.message);
+    if (!e.covariance.interval_note.empty())
+      fmt::print("intervals: {}\n", e.covariance.interval_note);
     fmt::print("{}\n", e.solver.brief_report);
     for (const FitProblem& p : e.problems) fmt::print("FAILED ({}): {}\n", p.reason, p.message);
   }

@@ -123,6 +123,56 @@ void set_covariance(CovarianceReport& report, const Eigen::MatrixXd& covariance,
   }
 }
 
+void set_interval(ParameterEstimate& p, double t, IntervalScale scale) {
+  switch (scale) {
+    case IntervalScale::kLog: {
+      const double factor = std::exp(t * p.standard_error / p.value);
+      p.lower = p.value / factor;
+      p.upper = p.value * factor;
+      return;
+    }
+    case IntervalScale::kLinear:
+      p.lower = p.value - t * p.standard_error;
+      p.upper = p.value + t * p.standard_error;
+      return;
+    case IntervalScale::kFromZero:
+      p.lower = 0.0;
+      p.upper = p.value + t * p.standard_error;
+      return;
+  }
+}
+
+void add_systematic_component(std::vector<ParameterEstimate>& simulation,
+                              CovarianceReport& covariance,
+                              const std::vector<ParameterEstimate>& equation, bool residual_white,
+                              const std::function<IntervalScale(int)>& scale) {
+  if (!covariance.available) return;
+  if (residual_white) {
+    covariance.interval_note =
+        "the residual is white: the intervals are the sandwich's and assume the model is right";
+    return;
+  }
+  bool compared = !equation.empty();
+  for (std::size_t i = 0; compared && i < simulation.size(); ++i)
+    compared = i < equation.size() && std::isfinite(equation[i].value);
+  if (!compared) {
+    covariance.interval_note =
+        "the residual is not white and there is no equation-error estimate to compare with: the "
+        "intervals are the sandwich's and may be too narrow";
+    return;
+  }
+  for (std::size_t i = 0; i < simulation.size(); ++i) {
+    ParameterEstimate& p = simulation[i];
+    p.systematic_error = std::abs(p.value - equation[i].value);
+    p.standard_error = std::hypot(p.standard_error_sandwich, p.systematic_error);
+    set_interval(p, covariance.quantile, scale(static_cast<int>(i)));
+  }
+  covariance.systematic_component = true;
+  covariance.interval_note =
+      "the residual is not white (model error or quantisation, not only noise): each interval "
+      "adds the disagreement with the equation error as a systematic component";
+}
+
 InformationCheck check_information(const Eigen::SparseMatrix<double>& normal, int p,
                                    const std::vector<char>& held,
                                    const std::function<std::string(int)>& name) {

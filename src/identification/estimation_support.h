@@ -100,6 +100,32 @@ BatchMeans batch_means(const std::vector<Eigen::MatrixXd>& psi,
 void set_covariance(CovarianceReport& report, const Eigen::MatrixXd& covariance, int blocks,
                     double confidence);
 
+/// How an interval is formed from an estimate and its standard error.
+enum class IntervalScale {
+  kLog,       ///< of log theta: theta exp(+-t se / theta) (positive parameters)
+  kLinear,    ///< theta +- t se
+  kFromZero,  ///< [0, theta + t se] (a positive parameter held at its lower bound)
+};
+
+/// Sets p.lower and p.upper from p.value and p.standard_error with Student-t quantile `t`.
+void set_interval(ParameterEstimate& p, double t, IntervalScale scale);
+
+/// The simulation error's intervals on residuals that are not white (README "Uncertainty").
+/// Its sandwich then describes noise that is not all there is: output-error fitting of a closed
+/// loop is biased when the encoder's error feeds back through the controller into the force,
+/// and so is a friction law that is not exactly the model's. Neither shows in the spread of the
+/// residual's influence, so the sandwich intervals miss the truth (measured: 9-22% coverage on
+/// quantised encoder logs). The equation error, whose filtered regression sees those errors
+/// differently, keeps calibrated intervals on the same logs; the disagreement of the two
+/// estimates is taken as a systematic component, se = sqrt(se_sandwich^2 + (theta_sim -
+/// theta_eq)^2). When `residual_white` the sandwich stands and only the note is set. `equation`
+/// is empty or lacks a parameter when the equation error has no usable estimate: then the note
+/// says the intervals may be too narrow. `scale(i)` gives each parameter's interval form.
+void add_systematic_component(std::vector<ParameterEstimate>& simulation,
+                              CovarianceReport& covariance,
+                              const std::vector<ParameterEstimate>& equation, bool residual_white,
+                              const std::function<IntervalScale(int)>& scale);
+
 // ---------------------------------------------------------------------------------------
 // When a fit is not accepted (README, "Failed fits").
 

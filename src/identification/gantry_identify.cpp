@@ -579,15 +579,8 @@ void fill_parameters(GantryEstimatorResult& out, const Estimate& e, const Covari
     pe.standard_error = cov.report.available ? std::sqrt(std::max(0.0, cov.covariance(i, i))) : nan;
     pe.standard_error_white =
         cov.report.available ? std::sqrt(std::max(0.0, cov.covariance_white(i, i))) : nan;
-    const double t = cov.report.quantile;
-    if (pe.fixed) {
-      pe.lower = 0.0;
-      pe.upper = pe.value + t * pe.standard_error;
-    } else {
-      const double factor = std::exp(t * pe.standard_error / pe.value);
-      pe.lower = pe.value / factor;
-      pe.upper = pe.value * factor;
-    }
+    pe.standard_error_sandwich = pe.standard_error;
+    set_interval(pe, cov.report.quantile, pe.fixed ? IntervalScale::kFromZero : IntervalScale::kLog);
     out.parameters.push_back(pe);
   }
   out.plant = gantry_parameters_with(known, e.theta.data(), p);
@@ -1092,6 +1085,11 @@ void identify_with(const std::vector<PreparedLog>& estimation,
   }
   for (const PreparedLog& log : validation)
     sim.fits.push_back(free_run_fit<P>(log, sim_estimate, nullptr, true, o));
+  const bool white = std::all_of(sim.whiteness.begin(), sim.whiteness.end(),
+                                 [](const WhitenessTest& w) { return w.white(); });
+  add_systematic_component(sim.parameters, sim.covariance, eq.parameters, white, [&](int i) {
+    return sim.parameter(i).fixed ? IntervalScale::kFromZero : IntervalScale::kLog;
+  });
   summary.estimators.push_back(sim);
 }
 

@@ -593,6 +593,11 @@ struct AxisEstimate {
   std::vector<std::array<double, 2>> initial_state;  ///< per estimation log, when known
 };
 
+/// Positive parameters get the interval of log theta (while positive), the bias a linear one.
+IntervalScale interval_scale(int i, double value) {
+  return is_positive_parameter(i) && value > 0.0 ? IntervalScale::kLog : IntervalScale::kLinear;
+}
+
 /// Estimates and intervals from the covariance. Positive parameters get the interval of the
 /// log parameter phi, theta exp(+-t se_phi) (se_phi = se_theta / theta: positive, and the
 /// same as theta +- t se_theta to first order); the bias gets theta +- t se_theta.
@@ -611,15 +616,8 @@ void fill_parameters(AxisIdentification& out, const AxisEstimate& e, const Sandw
     } else {
       pe.standard_error = pe.standard_error_white = std::numeric_limits<double>::quiet_NaN();
     }
-    const double t = cov.report.quantile;
-    if (is_positive_parameter(i) && pe.value > 0.0) {
-      const double factor = std::exp(t * pe.standard_error / pe.value);
-      pe.lower = pe.value / factor;
-      pe.upper = pe.value * factor;
-    } else {
-      pe.lower = pe.value - t * pe.standard_error;
-      pe.upper = pe.value + t * pe.standard_error;
-    }
+    pe.standard_error_sandwich = pe.standard_error;
+    set_interval(pe, cov.report.quantile, interval_scale(i, pe.value));
     out.parameters.push_back(pe);
   }
 }
@@ -1143,6 +1141,8 @@ void identify_axis(const std::vector<LogAxis>& estimation, const std::vector<Log
   }
   for (const LogAxis& la : validation)
     sim.fits.push_back(free_run_fit(la, sim_estimate, nullptr, true, o));
+  add_systematic_component(sim.parameters, sim.covariance, eq.parameters, sim.whiteness.white(),
+                           [&](int i) { return interval_scale(i, sim.parameter(i).value); });
   summary.estimators[1].axes[axis] = sim;
 }
 

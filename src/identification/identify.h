@@ -99,8 +99,14 @@ struct ParameterEstimate {
   std::string name;  ///< "mass_kg", "viscous_n_s_per_m", "coulomb_n", "bias_n", "stribeck_n"
   std::string unit;
   double value = 0.0;
-  double standard_error = 0.0;        ///< sandwich (reported; intervals use it)
-  double standard_error_white = 0.0;  ///< sigma^2 (J'J)^-1, assuming white residuals
+  /// What the interval uses: the sandwich's, combined with the systematic component when there
+  /// is one (sqrt(sandwich^2 + systematic^2)).
+  double standard_error = 0.0;
+  double standard_error_sandwich = 0.0;  ///< the batch-means sandwich's alone
+  double standard_error_white = 0.0;     ///< sigma^2 (J'J)^-1, assuming white residuals
+  /// Model error that is not noise (README "Uncertainty"): the disagreement with the equation
+  /// error, |theta - theta_equation|, when the residual is not white; else 0.
+  double systematic_error = 0.0;
   double lower = 0.0, upper = 0.0;    ///< confidence interval
   bool fixed = false;                 ///< held constant by this estimator (not identifiable)
 };
@@ -129,7 +135,11 @@ struct CovarianceReport {
   double correlation_length =
       0.0;                ///< lag where the residual autocorrelation drops below 0.1 [samples]
   double quantile = 0.0;  ///< Student-t quantile used for the intervals
-  std::vector<std::vector<double>> correlation;  ///< parameter correlation matrix
+  std::vector<std::vector<double>> correlation;  ///< parameter correlation matrix (sandwich)
+  /// The intervals carry a systematic component (ParameterEstimate::systematic_error).
+  bool systematic_component = false;
+  /// What the residual test means for the intervals, in one sentence (empty: nothing to say).
+  std::string interval_note;
 };
 
 struct SolverReport {

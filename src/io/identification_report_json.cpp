@@ -14,6 +14,8 @@ nlohmann::ordered_json parameter_estimate_json(const ParameterEstimate& p, bool 
   Json j = {{"value", p.value}};
   if (!p.unit.empty()) j["unit"] = p.unit;
   j["standard_error"] = p.standard_error;
+  j["standard_error_sandwich"] = p.standard_error_sandwich;
+  j["systematic_error"] = p.systematic_error;
   j["standard_error_white"] = p.standard_error_white;
   j["lower"] = p.lower;
   j["upper"] = p.upper;
@@ -108,6 +110,8 @@ nlohmann::ordered_json covariance_report_json(const CovarianceReport& c,
             {"t_quantile", c.quantile}};
   // NaN (not computed) is written as null.
   j["identifiability"] = c.identifiability;
+  j["systematic_component"] = c.systematic_component;
+  if (!c.interval_note.empty()) j["interval_note"] = c.interval_note;
   if (!c.message.empty()) j["message"] = c.message;
   return j;
 }
