@@ -181,13 +181,14 @@ TEST_P(IdentificationCoverage, NinetyFivePercentIntervalsOnMachineLikeLogs) {
              2 * kLogs);
 }
 
+std::string condition_name(const ::testing::TestParamInfo<int>& param) {
+  static const char* const names[] = {"SignFriction", "WideTanh", "CoarseEncoder", "SignWithNoise"};
+  return names[param.param];
+}
+
 INSTANTIATE_TEST_SUITE_P(Conditions, IdentificationCoverage,
                          ::testing::Range(0, static_cast<int>(conditions().size())),
-                         [](const ::testing::TestParamInfo<int>& info) {
-                           static const char* const names[] = {"SignFriction", "WideTanh",
-                                                               "CoarseEncoder", "SignWithNoise"};
-                           return std::string(names[info.param]);
-                         });
+                         condition_name);
 
 }  // namespace
 }  // namespace feedtune
