@@ -179,8 +179,8 @@ TEST_F(IdentificationRefusalTest, APositionJumpIsRefusedWithItsLineAndColumnForB
     bool stays;
   };
   for (const Case& c :
-       {Case{"huge", "pos_x", 5000, 1e308, false}, Case{"spike", "pos_y", 9000, 3e-3, false},
-        Case{"slip", "pos_x", 12000, 1e-3, true}}) {
+       {Case{"huge", "meas_x", 5000, 1e308, false}, Case{"spike", "meas_y", 9000, 3e-3, false},
+        Case{"slip", "meas_x", 12000, 1e-3, true}}) {
     SCOPED_TRACE(c.name);
     Csv bad = good;
     const std::size_t col = bad.column(c.column);
@@ -220,7 +220,7 @@ TEST_F(IdentificationRefusalTest, APositionJumpIsRefusedWithItsLineAndColumnForB
 TEST_F(IdentificationRefusalTest, DropOutliersCutsTheLogAndFitsThePiecesAsBefore) {
   const std::string clean = copy("good.csv");
   Csv bad = parse_csv(read_file(clean));
-  bad.rows[6000][bad.column("pos_x")] = "1e308";
+  bad.rows[6000][bad.column("meas_x")] = "1e308";  // the encoder column identify fits
   const std::string log = write("bad.csv", bad.text());
   ASSERT_EQ(run_feedtune("identify " + clean + " -q -o " + path("clean.json")).exit_code, 0);
   const CommandResult r =
@@ -312,7 +312,7 @@ TEST_F(IdentificationRefusalTest, SolverLibrariesNeverWriteToStdoutAndQuietSilen
   // Positions scaled by 1e306: no jump (the screening is scale-free), but the fit overflows,
   // which makes Ceres and CHOLMOD complain.
   Csv huge = parse_csv(read_file(dir_ / "good.csv"));
-  const std::size_t col = huge.column("pos_x");
+  const std::size_t col = huge.column("meas_x");
   for (auto& row : huge.rows) row[col] = fmt::format("{:.12g}", std::stod(row[col]) * 1e306);
   const std::string log = write("huge.csv", huge.text());
   const std::string args = "identify " + log + " --axes x -o " + path("id.json");

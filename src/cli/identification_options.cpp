@@ -262,9 +262,10 @@ LogFormat log_format(const LogFormatArguments& a, const std::vector<std::string>
   }
   if (const std::string err = validate(f); !err.empty())
     throw InputError("command line", "log format", "", err);
-  // The gantry's own logs carry its encoder readings as meas_<carriage> (pos_ is the true
-  // position there), what identify-gantry has always fitted; the feed drive's read pos_.
-  f.prefer_encoder_column = !fixed_axes.empty();
+  // `feedtune simulate` logs carry the encoder's reading as meas_<axis> beside the true
+  // position pos_<axis>: identification fits what the machine measured, as it would on a real
+  // log (README "Identification"). A hand-made log without meas_ columns reads pos_.
+  f.prefer_encoder_column = true;
   return f;
 }
 

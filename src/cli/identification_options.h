@@ -50,7 +50,7 @@ struct EstimationArguments {
   double segment_s = 0.05;
   int substeps = 4;
   double continuity_weight = 100.0;
-  int max_iterations = 30;
+  int max_iterations = 100;
   double confidence = 0.95;
   int threads = 1;
   bool quiet = false;

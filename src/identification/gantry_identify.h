@@ -128,7 +128,7 @@ struct GantryIdentificationOptions {
   // Simulation error.
   double segment_s = 0.05;           ///< multiple-shooting segment [s]
   double continuity_weight = 100.0;  ///< defect penalty relative to one noise scale
-  int simulation_error_iterations = 30;
+  int simulation_error_iterations = 100;
   // Uncertainty and fit.
   double confidence = 0.95;
   int whiteness_lags = 20;
