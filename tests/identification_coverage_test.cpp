@@ -5,7 +5,14 @@
 // of seeded logs whose 95% intervals contain the true value, per parameter.
 
 #include "plant/feed_drive_plant.h"
+#include "plant/gantry_plant.h"
+#include "identification/gantry_identify.h"
+#include "identification/estimation_support.h"
 #include "identification/identify.h"
+#include "io/log_csv.h"
+#include "io/results_json.h"
+#include "io/scenario_json.h"
+#include "sim/scenario.h"
 #include "test_support.h"
 
 #include "sanitizer.h"
@@ -123,6 +130,14 @@ Truth truth() {
   return t;
 }
 
+/// Whether v lies in the interval the sandwich alone gives (no systematic component): what the
+/// intervals were before it, printed beside for comparison.
+bool inside_sandwich(ParameterEstimate p, double v, double t, IntervalScale scale) {
+  p.standard_error = p.standard_error_sandwich;
+  set_interval(p, t, scale);
+  return p.lower <= v && v <= p.upper;
+}
+
 constexpr int kLogs = 20;
 // At 95% true coverage, 14 or fewer of 20 independent logs inside has probability 3e-4 per
 // parameter; over a condition's 160 intervals (eight parameters, correlated within a log) the
@@ -143,6 +158,7 @@ TEST_P(IdentificationCoverage, NinetyFivePercentIntervalsOnMachineLikeLogs) {
   int inside[2][2][4] = {};
   double worst_error[2] = {};
   int systematic = 0;
+  int sandwich_inside = 0;
   for (int seed = 1; seed <= kLogs; ++seed) {
     const MotionLog log = machine_log(t, c, static_cast<std::uint64_t>(seed));
     const IdentificationSummary s = identify({log}, {}, options);
@@ -155,6 +171,8 @@ TEST_P(IdentificationCoverage, NinetyFivePercentIntervalsOnMachineLikeLogs) {
           const ParameterEstimate& p = ax.parameter(i);
           const double v = t.value(a, i);
           if (p.lower <= v && v <= p.upper) ++inside[e][a][i];
+          const IntervalScale scale = i == kBiasIndex ? IntervalScale::kLinear : IntervalScale::kLog;
+          if (e == 1 && inside_sandwich(p, v, ax.covariance.quantile, scale)) ++sandwich_inside;
           worst_error[e] = std::max(worst_error[e], std::abs(p.value - v) / std::abs(v));
         }
       }
@@ -177,8 +195,10 @@ TEST_P(IdentificationCoverage, NinetyFivePercentIntervalsOnMachineLikeLogs) {
     fmt::print("| {} | {} |{} | {:.0f}% | {:.3g}% |\n", c.name, estimator, row, 100.0 * share,
                100 * worst_error[e]);
   }
-  fmt::print("simulation error with a systematic component: {} of {} axis fits\n", systematic,
-             2 * kLogs);
+  fmt::print(
+      "simulation error with a systematic component: {} of {} axis fits; the sandwich alone "
+      "would cover {:.0f}%\n",
+      systematic, 2 * kLogs, 100.0 * sandwich_inside / (8 * kLogs));
 }
 
 std::string condition_name(const ::testing::TestParamInfo<int>& param) {
@@ -189,6 +209,70 @@ std::string condition_name(const ::testing::TestParamInfo<int>& param) {
 INSTANTIATE_TEST_SUITE_P(Conditions, IdentificationCoverage,
                          ::testing::Range(0, static_cast<int>(conditions().size())),
                          condition_name);
+
+// The gantry: scenarios/identification/gantry_circle_c1.json (C1 on paper 001's circle at 20 kHz,
+// 0.5 um encoders, a gantry whose friction and flexure differ from the identification's start),
+// with a trace of position noise (0.05 um, a tenth of a count, the seeded part) before the
+// quantisation, which the controller sees too. 0.65 s logs simulated and identified with one
+// RK4 step per sample, as the gantry's own coverage test does, to keep 20 fits affordable.
+TEST(GantryIdentificationCoverage, NinetyFivePercentIntervalsOnQuantisedLogs) {
+  if (kSanitized) GTEST_SKIP() << "a statistic over 20 gantry fits: the Release suite runs it";
+  constexpr int kGantryLogs = 20;
+  const Scenario base =
+      load_scenario(std::string(FEEDTUNE_SOURCE_DIR) + "/scenarios/identification/gantry_circle_c1.json");
+  const auto truth_vector =
+      gantry_parameter_vector(dynamic_cast<const GantryPlant&>(*base.truth).parameters());
+  GantryIdentificationOptions options;
+  options.threads = 2;
+  options.substeps = 1;
+  int inside[2][kGantryFrictionParameters] = {};
+  int systematic = 0;
+  int sandwich_inside = 0;
+  for (int seed = 1; seed <= kGantryLogs; ++seed) {
+    Scenario s = base;
+    s.options.duration_s = 0.65;
+    s.options.sensor.noise_std_m = 0.05e-6;
+    s.options.seed = static_cast<std::uint64_t>(seed);
+    s.options.log_every = 1;
+    s.trials.trials = 1;
+    s.trials.log_trial = 0;
+    s.options.substeps = 1;
+    const ScenarioRun run = run_controller(s, s.controllers.front());
+    const MotionLog log =
+        parse_motion_log(time_series_csv(run.summary.log), "quantised.csv", gantry_log_format());
+    const GantryIdentificationSummary r = identify_gantry({log}, {}, options);
+    for (std::size_t e = 0; e < 2; ++e) {
+      const GantryEstimatorResult& est = r.estimators[e];
+      ASSERT_TRUE(est.covariance.available) << est.covariance.message;
+      if (e == 1 && est.covariance.systematic_component) ++systematic;
+      for (int i = 0; i < kGantryFrictionParameters; ++i) {
+        const ParameterEstimate& p = est.parameter(i);
+        const double v = truth_vector[static_cast<std::size_t>(i)];
+        if (p.lower <= v && v <= p.upper) ++inside[e][i];
+        const IntervalScale scale = p.fixed ? IntervalScale::kFromZero : IntervalScale::kLog;
+        if (e == 1 && inside_sandwich(p, v, est.covariance.quantile, scale)) ++sandwich_inside;
+      }
+    }
+  }
+  for (std::size_t e = 0; e < 2; ++e) {
+    const char* estimator = e == 0 ? "equation_error" : "simulation_error";
+    std::string row;
+    int total = 0;
+    for (int i = 0; i < kGantryFrictionParameters; ++i) {
+      row += fmt::format(" {:2d}", inside[e][i]);
+      total += inside[e][i];
+      EXPECT_GE(inside[e][i], kRequiredPerParameter) << estimator << ", " << gantry_parameter_name(i);
+    }
+    const double share = static_cast<double>(total) / (kGantryFrictionParameters * kGantryLogs);
+    EXPECT_GE(share, kRequiredShare) << estimator;
+    fmt::print("| gantry, 0.5 um encoder, 0.05 um noise | {} |{} | {:.0f}% |\n", estimator, row,
+               100.0 * share);
+  }
+  fmt::print(
+      "simulation error with a systematic component: {} of {} fits; the sandwich alone would "
+      "cover {:.0f}%\n",
+      systematic, kGantryLogs, 100.0 * sandwich_inside / (kGantryFrictionParameters * kGantryLogs));
+}
 
 }  // namespace
 }  // namespace feedtune
