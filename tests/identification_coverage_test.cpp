@@ -4,14 +4,14 @@
 // that differs between the logs of one condition). For each condition and estimator, the number
 // of seeded logs whose 95% intervals contain the true value, per parameter.
 
-#include "plant/feed_drive_plant.h"
-#include "plant/gantry_plant.h"
-#include "identification/gantry_identify.h"
 #include "identification/estimation_support.h"
+#include "identification/gantry_identify.h"
 #include "identification/identify.h"
 #include "io/log_csv.h"
 #include "io/results_json.h"
 #include "io/scenario_json.h"
+#include "plant/feed_drive_plant.h"
+#include "plant/gantry_plant.h"
 #include "sim/scenario.h"
 #include "test_support.h"
 
@@ -171,7 +171,8 @@ TEST_P(IdentificationCoverage, NinetyFivePercentIntervalsOnMachineLikeLogs) {
           const ParameterEstimate& p = ax.parameter(i);
           const double v = t.value(a, i);
           if (p.lower <= v && v <= p.upper) ++inside[e][a][i];
-          const IntervalScale scale = i == kBiasIndex ? IntervalScale::kLinear : IntervalScale::kLog;
+          const IntervalScale scale =
+              i == kBiasIndex ? IntervalScale::kLinear : IntervalScale::kLog;
           if (e == 1 && inside_sandwich(p, v, ax.covariance.quantile, scale)) ++sandwich_inside;
           worst_error[e] = std::max(worst_error[e], std::abs(p.value - v) / std::abs(v));
         }
@@ -218,8 +219,8 @@ INSTANTIATE_TEST_SUITE_P(Conditions, IdentificationCoverage,
 TEST(GantryIdentificationCoverage, NinetyFivePercentIntervalsOnQuantisedLogs) {
   if (kSanitized) GTEST_SKIP() << "a statistic over 20 gantry fits: the Release suite runs it";
   constexpr int kGantryLogs = 20;
-  const Scenario base =
-      load_scenario(std::string(FEEDTUNE_SOURCE_DIR) + "/scenarios/identification/gantry_circle_c1.json");
+  const Scenario base = load_scenario(std::string(FEEDTUNE_SOURCE_DIR) +
+                                      "/scenarios/identification/gantry_circle_c1.json");
   const auto truth_vector =
       gantry_parameter_vector(dynamic_cast<const GantryPlant&>(*base.truth).parameters());
   GantryIdentificationOptions options;
@@ -261,7 +262,8 @@ TEST(GantryIdentificationCoverage, NinetyFivePercentIntervalsOnQuantisedLogs) {
     for (int i = 0; i < kGantryFrictionParameters; ++i) {
       row += fmt::format(" {:2d}", inside[e][i]);
       total += inside[e][i];
-      EXPECT_GE(inside[e][i], kRequiredPerParameter) << estimator << ", " << gantry_parameter_name(i);
+      EXPECT_GE(inside[e][i], kRequiredPerParameter)
+          << estimator << ", " << gantry_parameter_name(i);
     }
     const double share = static_cast<double>(total) / (kGantryFrictionParameters * kGantryLogs);
     EXPECT_GE(share, kRequiredShare) << estimator;

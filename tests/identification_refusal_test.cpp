@@ -12,8 +12,8 @@
 
 #include <fmt/format.h>
 #include <gtest/gtest.h>
-#include <nlohmann/json.hpp>
 #include <unistd.h>
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 
@@ -88,7 +88,8 @@ class IdentificationRefusalTest : public ::testing::Test {
   static void SetUpTestSuite() {
     // One folder per process: CTest runs each test in a process of its own, two at a time,
     // and a folder shared by name would be wiped by the other's set-up.
-    dir_ = fs::temp_directory_path() / ("feedtune_identification_refusal_" + std::to_string(getpid()));
+    dir_ =
+        fs::temp_directory_path() / ("feedtune_identification_refusal_" + std::to_string(getpid()));
     fs::remove_all(dir_);
     fs::create_directories(dir_);
     nlohmann::json scenario = testing::read_json(
@@ -157,8 +158,27 @@ TEST_F(IdentificationRefusalTest, AGoodLogIdentifiesWithStatusOkAndNoSolverChatt
           << e["estimator"] << " " << a["axis"];
     }
   }
-  // True positions: the plant the simulator ran (paper 000 +10% mass), 25 N and -15 N bias.
-  constexpr double kRecovery = 1e-3;  // relative; simulator logs identify to ~1e-6
+  // The log is the encoder's reading (meas_*, 0.5 um counts): the simulation error's residual is
+  // not white, so its intervals carry the systematic component, and the summary says so.
+  EXPECT_EQ(doc["log_format"]["axes"][0]["position_column"], "meas_x");
+  EXPECT_NE(r.output.find("intervals: the residual is not white"), std::string::npos) << r.output;
+  for (const auto& e : doc["estimators"]) {
+    const bool simulation = e["estimator"] == "simulation_error";
+    for (const auto& a : e["axes"]) {
+      EXPECT_EQ(a["covariance"]["systematic_component"].get<bool>(), simulation) << a["axis"];
+      for (const auto& [name, p] : a["parameters"].items()) {
+        const double sandwich = p["standard_error_sandwich"].get<double>();
+        const double systematic = p["systematic_error"].get<double>();
+        EXPECT_DOUBLE_EQ(p["standard_error"].get<double>(), std::hypot(sandwich, systematic))
+            << name;
+        if (!simulation) {
+          EXPECT_EQ(systematic, 0.0) << name;
+        }
+      }
+    }
+  }
+  // The plant the simulator ran (paper 000 +10% mass), 25 N and -15 N bias.
+  constexpr double kRecovery = 1e-3;  // relative; these logs identify to ~1e-5
   EXPECT_NEAR(doc["disturbances"][0]["force_n"].get<double>(), 25.0, 25.0 * kRecovery);
   EXPECT_NEAR(doc["disturbances"][1]["force_n"].get<double>(), -15.0, 15.0 * kRecovery);
 

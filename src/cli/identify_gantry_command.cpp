@@ -90,8 +90,9 @@ void print_summary(const GantryIdentificationSummary& s, const std::vector<Motio
 int run_identify_gantry(const IdentifyGantryArguments& a) {
   const EstimationArguments& e = a.estimation;
   configure_solver_logging(e.quiet);
-  const IdentificationOutput output =
-      identification_output(e, "identify_gantry", a.gantry.empty() ? std::vector<std::string>{} : std::vector<std::string>{a.gantry});
+  const IdentificationOutput output = identification_output(
+      e, "identify_gantry",
+      a.gantry.empty() ? std::vector<std::string>{} : std::vector<std::string>{a.gantry});
   const LogFormat format =
       log_format(a.format, {kGantryCarriages[0], kGantryCarriages[1], kGantryCarriages[2]});
   GantryIdentificationOptions o;

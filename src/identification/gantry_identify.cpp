@@ -580,7 +580,8 @@ void fill_parameters(GantryEstimatorResult& out, const Estimate& e, const Covari
     pe.standard_error_white =
         cov.report.available ? std::sqrt(std::max(0.0, cov.covariance_white(i, i))) : nan;
     pe.standard_error_sandwich = pe.standard_error;
-    set_interval(pe, cov.report.quantile, pe.fixed ? IntervalScale::kFromZero : IntervalScale::kLog);
+    set_interval(pe, cov.report.quantile,
+                 pe.fixed ? IntervalScale::kFromZero : IntervalScale::kLog);
     out.parameters.push_back(pe);
   }
   out.plant = gantry_parameters_with(known, e.theta.data(), p);

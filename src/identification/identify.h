@@ -107,8 +107,8 @@ struct ParameterEstimate {
   /// Model error that is not noise (README "Uncertainty"): the disagreement with the equation
   /// error, |theta - theta_equation|, when the residual is not white; else 0.
   double systematic_error = 0.0;
-  double lower = 0.0, upper = 0.0;    ///< confidence interval
-  bool fixed = false;                 ///< held constant by this estimator (not identifiable)
+  double lower = 0.0, upper = 0.0;  ///< confidence interval
+  bool fixed = false;               ///< held constant by this estimator (not identifiable)
 };
 
 /// Why a fit is not accepted (README, "Failed fits"): the results say it, and the command offers

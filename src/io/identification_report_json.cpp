@@ -48,7 +48,10 @@ nlohmann::ordered_json log_format_json(const LogFormat& f, const std::vector<Mot
       const auto it = std::find_if(f.axes.begin(), f.axes.end(),
                                    [&](const AxisColumns& c) { return c.axis == r.axis; });
       const AxisColumns c = it != f.axes.end() ? *it : AxisColumns{r.axis, "", "", "", 0.0, ""};
-      a["position_column"] = c.position.empty() ? "pos_" + r.axis : c.position;
+      // The column the reader took (meas_ or pos_ when none was named), not a guess at it.
+      a["position_column"] = !r.position_column.empty() ? r.position_column
+                             : c.position.empty()       ? "pos_" + r.axis
+                                                        : c.position;
       if (!c.current.empty()) {
         a["current_column"] = c.current;
         a["force_constant_n_per_a"] = c.force_constant_n_per_a;
