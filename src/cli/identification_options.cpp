@@ -2,8 +2,8 @@
 
 #include "cli/command_support.h"
 #include "core/input_error.h"
-#include "io/csv_table.h"
 #include "identification/log_screening.h"
+#include "io/csv_table.h"
 #include "io/results_json.h"
 
 #include <fmt/format.h>
@@ -57,7 +57,8 @@ void add_identification_options(CLI::App* c, EstimationArguments& e, LogFormatAr
                 "Metres per encoder count (with --position-unit counts)")
       ->check(positive_number())
       ->group(format_group);
-  c->add_option("--position-column", f.position_columns, "AXIS=COLUMN (default pos_AXIS; identify-gantry: meas_AXIS where the log has it)")
+  c->add_option("--position-column", f.position_columns,
+                "AXIS=COLUMN (default pos_AXIS; identify-gantry: meas_AXIS where the log has it)")
       ->group(format_group);
   c->add_option("--force-column", f.force_columns,
                 "AXIS=COLUMN, applied force in N (default force_AXIS)")
@@ -124,7 +125,8 @@ void add_identification_options(CLI::App* c, EstimationArguments& e, LogFormatAr
       ->check(positive_number())
       ->group(group);
   c->add_option("--max-iterations", e.max_iterations,
-                "Ceres iteration limit of the simulation error")
+                "Ceres iteration limit of the simulation error (default: identify 100, "
+                "identify-gantry 30)")
       ->check(CLI::Range(1, 10000))
       ->group(group);
   c->add_option("--confidence", e.confidence, "Confidence level of the intervals")

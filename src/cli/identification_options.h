@@ -50,7 +50,7 @@ struct EstimationArguments {
   double segment_s = 0.05;
   int substeps = 4;
   double continuity_weight = 100.0;
-  int max_iterations = 100;
+  int max_iterations = 0;  ///< 0: the command's own default (EstimationOptions)
   double confidence = 0.95;
   int threads = 1;
   bool quiet = false;
@@ -100,7 +100,7 @@ void apply_estimation_arguments(const EstimationArguments& e, Options& o) {
   o.min_speed_m_per_s = e.min_speed;
   o.segment_s = e.segment_s;
   o.continuity_weight = e.continuity_weight;
-  o.simulation_error_iterations = e.max_iterations;
+  if (e.max_iterations > 0) o.simulation_error_iterations = e.max_iterations;
   o.confidence = e.confidence;
   o.threads = e.threads;
   if (!e.quiet) o.progress = print_progress;

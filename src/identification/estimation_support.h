@@ -52,6 +52,12 @@ struct ResidualTransform {
   }
 };
 
+/// Smallest noise scale a residual is divided by, per residual unit: a log with no noise at all
+/// (an exact simulator log) must not divide by zero. The equation error's residual is a force
+/// [N], the simulation error's a position [m] (a millionth of the finest encoder count).
+inline constexpr double kForceNoiseFloor_n = 1e-9;
+inline constexpr double kPositionNoiseFloor_m = 1e-12;
+
 /// The transform of `loss` with `threshold` noise scales (0: 1.345 for Huber, 2.3849 for Cauchy,
 /// 95% efficiency on Gaussian noise), scale 1.
 ResidualTransform robust_transform(RobustLoss loss, double threshold);
@@ -163,12 +169,10 @@ void add_solver_problem(const SolverReport& report, std::vector<FitProblem>& pro
 void add_estimate_problems(const std::vector<ParameterEstimate>& parameters,
                            const CovarianceReport& covariance, std::vector<FitProblem>& problems);
 
-/// Empty when the options both estimators take (loss threshold, filter, minimum speed, segment,
+/// Empty when the options both models share (loss threshold, filter, minimum speed, segment,
 /// continuity weight, iteration limits, confidence, whiteness lags, threads) are usable, else the
-/// first problem. `Options` is IdentificationOptions or GantryIdentificationOptions (the same
-/// field names); each validate() adds its model's own checks.
-template <class Options>
-std::string validate_estimation(const Options& o) {
+/// first problem; each model's validate() adds its own checks.
+inline std::string validate_estimation(const EstimationOptions& o) {
   if (!(o.loss_threshold >= 0.0))
     return fmt::format("loss threshold {} must be >= 0", o.loss_threshold);
   if (!(o.filter_cutoff_hz > 0.0))

@@ -781,13 +781,13 @@ Estimate equation_error(const std::vector<PreparedLog>& logs, const GantryIdenti
   };
   clean(theta, false);
   equation_residuals(logs, o, theta, P, raw, present);
-  std::array<double, 3> sigma = robust_scales(raw, present, 1e-9);
+  std::array<double, 3> sigma = robust_scales(raw, present, kForceNoiseFloor_n);
   theta = least_squares<P>(
       logs, o,
       {1.0 / (sigma[0] * sigma[0]), 1.0 / (sigma[1] * sigma[1]), 1.0 / (sigma[2] * sigma[2])});
   clean(theta, true);
   equation_residuals(logs, o, theta, P, raw, present);
-  sigma = robust_scales(raw, present, 1e-9);
+  sigma = robust_scales(raw, present, kForceNoiseFloor_n);
 
   const Parameters scale = start_scale(theta, P, o.known);
   Parameters phi{};
@@ -814,7 +814,7 @@ Estimate equation_error(const std::vector<PreparedLog>& logs, const GantryIdenti
       problem, identification_solver_options(o.equation_error_iterations, o.threads, false), o.loss,
       [&] {
         residuals_now();
-        transform = carriage_transforms(o, robust_scales(raw, present, 1e-9));
+        transform = carriage_transforms(o, robust_scales(raw, present, kForceNoiseFloor_n));
       },
       out.solver, "gantry, equation error", o.progress);
   residuals_now();
@@ -939,7 +939,7 @@ Estimate simulation_error(const std::vector<PreparedLog>& logs, const Estimate& 
     return list;
   };
   raw_residuals();
-  const std::array<double, 3> sigma = robust_scales(raw, present, 1e-12);
+  const std::array<double, 3> sigma = robust_scales(raw, present, kPositionNoiseFloor_m);
   transform = carriage_transforms(o, sigma);
   const std::vector<SegmentSimulation<P>> segment_functors = functors(sigma);
 
@@ -977,7 +977,7 @@ Estimate simulation_error(const std::vector<PreparedLog>& logs, const Estimate& 
       o.loss,
       [&] {
         raw_residuals();
-        transform = carriage_transforms(o, robust_scales(raw, present, 1e-12));
+        transform = carriage_transforms(o, robust_scales(raw, present, kPositionNoiseFloor_m));
       },
       out.solver, "gantry, simulation error", o.progress);
   raw_residuals();

@@ -43,10 +43,10 @@
 // recorded forces, NRMSE fit (statistics.h) of x1, x2, y and of the twist x1 - x2, which is what
 // the flexure shows in.
 
-#include "plant/gantry_dynamics.h"
 #include "identification/identify.h"
 #include "identification/motion_log.h"
 #include "identification/statistics.h"
+#include "plant/gantry_dynamics.h"
 
 #include <array>
 #include <string>
@@ -109,31 +109,15 @@ GantryParametersT<T> gantry_parameters_with(const GantryParameters& known, const
   return p;
 }
 
-struct GantryIdentificationOptions {
+struct GantryIdentificationOptions : EstimationOptions {
+  /// Its tests and measured numbers (README, "Gantry") were taken at 30 iterations; more move a
+  /// Cauchy fit of an outlier burst to another local minimum (flexure damping 10% off, not 1%).
+  GantryIdentificationOptions() { simulation_error_iterations = 30; }
   /// Geometry, v_s, and the masses (held unless estimate_masses); its friction and flexure
   /// values are not used (the equation error's least squares starts the fit).
   GantryParameters known;
   bool estimate_masses = false;
-  /// The estimator of the plant block; equation error always runs (the starting point).
-  Estimator estimator = Estimator::kSimulationError;
   int substeps = 2;  ///< RK4 steps per sample (the trials' default)
-  /// Robust loss of both estimators (for logs with outliers) and its threshold in noise scales
-  /// (0: the loss's default), as for the feed drive (identify.h).
-  RobustLoss loss = RobustLoss::kNone;
-  double loss_threshold = 0.0;
-  // Equation error.
-  double filter_cutoff_hz = 50.0;   ///< zero-phase low-pass of the derivatives [Hz]
-  double min_speed_m_per_s = 2e-3;  ///< per carriage, slower stretches are left out [m/s]
-  int equation_error_iterations = 20;
-  // Simulation error.
-  double segment_s = 0.05;           ///< multiple-shooting segment [s]
-  double continuity_weight = 100.0;  ///< defect penalty relative to one noise scale
-  int simulation_error_iterations = 100;
-  // Uncertainty and fit.
-  double confidence = 0.95;
-  int whiteness_lags = 20;
-  int threads = 1;            ///< Ceres' and the covariance's threads
-  ProgressFunction progress;  ///< one line per solver iteration; empty: silent
   int parameter_count() const {
     return estimate_masses ? kGantryMaxParameters : kGantryFrictionParameters;
   }

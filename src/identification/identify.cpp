@@ -831,7 +831,7 @@ AxisEstimate equation_error(const std::vector<LogAxis>& logs, const Identificati
     std::vector<double> r;
     std::vector<char> p;
     concatenate(raw, present, 0, r, p);
-    transform.scale = std::max(robust_sigma(r, p), 1e-9);
+    transform.scale = std::max(robust_sigma(r, p), kForceNoiseFloor_n);
   };
   update_scale();
 
@@ -996,7 +996,7 @@ AxisEstimate simulation_error(const std::vector<LogAxis>& logs, const AxisEstima
     std::vector<double> r;
     std::vector<char> p;
     concatenate(raw, present, 0, r, p);
-    transform.scale = std::max(robust_sigma(r, p), 1e-12);
+    transform.scale = std::max(robust_sigma(r, p), kPositionNoiseFloor_m);
   };
 
   update_scale();

@@ -67,8 +67,9 @@ const char* to_string(RobustLoss loss);
 /// Receives one line of progress (per solver iteration); the CLI prints it to stderr.
 using ProgressFunction = std::function<void(const std::string&)>;
 
-struct IdentificationOptions {
-  AxisModelOptions model;
+/// The options of the estimation pipeline, one struct for both models (the feed drive's
+/// IdentificationOptions and the gantry's GantryIdentificationOptions add their model's own).
+struct EstimationOptions {
   /// The estimator whose estimates become the plant block. Equation error always runs (it
   /// is the starting point); simulation error runs unless this is kEquationError.
   Estimator estimator = Estimator::kSimulationError;
@@ -79,17 +80,23 @@ struct IdentificationOptions {
   // Equation error.
   double filter_cutoff_hz = 50.0;   ///< zero-phase low-pass of the derivatives [Hz]
   double min_speed_m_per_s = 2e-3;  ///< stretches slower than this are left out [m/s]
-  bool use_velocity = false;        ///< derive q', q'' from the logged velocity, if any
   int equation_error_iterations = 20;
   // Simulation error.
   double segment_s = 0.05;           ///< multiple-shooting segment length [s]
   double continuity_weight = 100.0;  ///< defect penalty relative to one noise scale
+  /// The feed drive's quantised encoder logs need up to about 40 Levenberg-Marquardt
+  /// iterations; the gantry keeps 30 (GantryIdentificationOptions).
   int simulation_error_iterations = 100;
   // Uncertainty and fit.
   double confidence = 0.95;
   int whiteness_lags = 20;
-  int threads = 1;            ///< Ceres' threads
+  int threads = 1;            ///< Ceres' and the covariance's threads
   ProgressFunction progress;  ///< empty: silent (may be called from several threads at once)
+};
+
+struct IdentificationOptions : EstimationOptions {
+  AxisModelOptions model;
+  bool use_velocity = false;  ///< derive q', q'' from the logged velocity, if any
 };
 
 /// Empty when the options are usable, else the first problem.
