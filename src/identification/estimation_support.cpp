@@ -173,6 +173,16 @@ void add_systematic_component(std::vector<ParameterEstimate>& simulation,
       "adds the disagreement with the equation error as a systematic component";
 }
 
+void note_equation_error_intervals(CovarianceReport& covariance, bool residual_white) {
+  if (!covariance.available) return;
+  covariance.interval_note =
+      residual_white
+          ? "the residual is white: the intervals are the sandwich's"
+          : "the residual is not white (filtered quantisation or model error): the intervals are "
+            "the sandwich's over blocks longer than its correlation, which covered the truth in "
+            "94-99% of seeded quantised logs (README, Uncertainty)";
+}
+
 InformationCheck check_information(const Eigen::SparseMatrix<double>& normal, int p,
                                    const std::vector<char>& held,
                                    const std::function<std::string(int)>& name) {

@@ -132,6 +132,11 @@ void add_systematic_component(std::vector<ParameterEstimate>& simulation,
                               const std::vector<ParameterEstimate>& equation, bool residual_white,
                               const std::function<IntervalScale(int)>& scale);
 
+/// The equation error's note on its intervals: they are always the sandwich's, whose blocks
+/// span its filtered residual's correlation; on residuals that are not white the note says so
+/// and that they were measured calibrated on quantised encoder logs (README "Uncertainty").
+void note_equation_error_intervals(CovarianceReport& covariance, bool residual_white);
+
 // ---------------------------------------------------------------------------------------
 // When a fit is not accepted (README, "Failed fits").
 

@@ -1075,6 +1075,9 @@ void identify_with(const std::vector<PreparedLog>& estimation,
     eq.fits.push_back(free_run_fit<P>(log, eq_estimate, nullptr, false, o));
   for (const PreparedLog& log : validation)
     eq.fits.push_back(free_run_fit<P>(log, eq_estimate, nullptr, true, o));
+  note_equation_error_intervals(eq.covariance,
+                                std::all_of(eq.whiteness.begin(), eq.whiteness.end(),
+                                            [](const WhitenessTest& w) { return w.white(); }));
   summary.estimators.push_back(eq);
   if (o.estimator == Estimator::kEquationError) return;
 

@@ -1128,6 +1128,7 @@ void identify_axis(const std::vector<LogAxis>& estimation, const std::vector<Log
     eq.fits.push_back(free_run_fit(la, eq_estimate, nullptr, false, o));
   for (const LogAxis& la : validation)
     eq.fits.push_back(free_run_fit(la, eq_estimate, nullptr, true, o));
+  note_equation_error_intervals(eq.covariance, eq.whiteness.white());
   summary.estimators[0].axes[axis] = eq;
   if (o.estimator == Estimator::kEquationError) return;
 
