@@ -58,7 +58,7 @@ void add_identification_options(CLI::App* c, EstimationArguments& e, LogFormatAr
       ->check(positive_number())
       ->group(format_group);
   c->add_option("--position-column", f.position_columns,
-                "AXIS=COLUMN (default pos_AXIS; identify-gantry: meas_AXIS where the log has it)")
+                "AXIS=COLUMN (default meas_AXIS where the log has it, else pos_AXIS)")
       ->group(format_group);
   c->add_option("--force-column", f.force_columns,
                 "AXIS=COLUMN, applied force in N (default force_AXIS)")

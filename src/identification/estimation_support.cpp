@@ -179,8 +179,8 @@ void note_equation_error_intervals(CovarianceReport& covariance, bool residual_w
       residual_white
           ? "the residual is white: the intervals are the sandwich's"
           : "the residual is not white (filtered quantisation or model error): the intervals are "
-            "the sandwich's over blocks longer than its correlation, which covered the truth in "
-            "94-99% of seeded quantised logs (README, Uncertainty)";
+            "the sandwich's over blocks longer than its correlation, measured calibrated on "
+            "quantised encoder logs (README, Uncertainty)";
 }
 
 InformationCheck check_information(const Eigen::SparseMatrix<double>& normal, int p,

@@ -563,6 +563,12 @@ void collect_problems(GantryEstimatorResult& out, int p,
   add_estimate_problems(out.parameters, out.covariance, out.problems);
 }
 
+/// Every gantry parameter is positive: the interval of log theta, or [0, theta + t se] at the
+/// lower bound.
+IntervalScale interval_scale(const ParameterEstimate& p) {
+  return p.fixed ? IntervalScale::kFromZero : IntervalScale::kLog;
+}
+
 /// Estimates and intervals: theta exp(+-t se / theta), the interval of log theta (positive); at
 /// the lower bound, [0, theta + t se].
 void fill_parameters(GantryEstimatorResult& out, const Estimate& e, const CovarianceResult& cov,
@@ -580,8 +586,7 @@ void fill_parameters(GantryEstimatorResult& out, const Estimate& e, const Covari
     pe.standard_error_white =
         cov.report.available ? std::sqrt(std::max(0.0, cov.covariance_white(i, i))) : nan;
     pe.standard_error_sandwich = pe.standard_error;
-    set_interval(pe, cov.report.quantile,
-                 pe.fixed ? IntervalScale::kFromZero : IntervalScale::kLog);
+    set_interval(pe, cov.report.quantile, interval_scale(pe));
     out.parameters.push_back(pe);
   }
   out.plant = gantry_parameters_with(known, e.theta.data(), p);
@@ -1091,9 +1096,8 @@ void identify_with(const std::vector<PreparedLog>& estimation,
     sim.fits.push_back(free_run_fit<P>(log, sim_estimate, nullptr, true, o));
   const bool white = std::all_of(sim.whiteness.begin(), sim.whiteness.end(),
                                  [](const WhitenessTest& w) { return w.white(); });
-  add_systematic_component(sim.parameters, sim.covariance, eq.parameters, white, [&](int i) {
-    return sim.parameter(i).fixed ? IntervalScale::kFromZero : IntervalScale::kLog;
-  });
+  add_systematic_component(sim.parameters, sim.covariance, eq.parameters, white,
+                           [&](int i) { return interval_scale(sim.parameter(i)); });
   summary.estimators.push_back(sim);
 }
 
