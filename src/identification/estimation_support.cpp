@@ -306,6 +306,30 @@ void add_estimate_problems(const std::vector<ParameterEstimate>& parameters,
   }
 }
 
+std::size_t filter_guard(double cutoff_hz, double sample_time_s) {
+  return static_cast<std::size_t>(std::ceil(2.0 / (cutoff_hz * sample_time_s)));
+}
+
+std::vector<char> away_from_slow(const std::vector<char>& slow, std::size_t guard) {
+  const std::size_t n = slow.size();
+  std::vector<char> used(n, 1);
+  constexpr std::size_t kNone = std::numeric_limits<std::size_t>::max();
+  std::size_t last = kNone;
+  for (std::size_t k = 0; k < n; ++k) {
+    if (slow[k]) last = k;
+    if (last != kNone && k - last <= guard) used[k] = 0;
+  }
+  last = kNone;
+  for (std::size_t k = n; k-- > 0;) {
+    if (slow[k]) last = k;
+    if (last != kNone && last - k <= guard) used[k] = 0;
+  }
+  for (std::size_t k = 0; k < n; ++k) {
+    if (k <= guard || k + guard >= n) used[k] = 0;
+  }
+  return used;
+}
+
 int segment_samples(double segment_s, double sample_time_s) {
   return std::max(10, static_cast<int>(std::lround(segment_s / sample_time_s)));
 }

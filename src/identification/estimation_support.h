@@ -196,6 +196,21 @@ inline std::string validate_estimation(const EstimationOptions& o) {
   return {};
 }
 
+// ---------------------------------------------------------------------------------------
+// Log preparation.
+
+/// Samples the zero-phase filter of `cutoff_hz` smears a stop or an end over at `sample_time_s`:
+/// two cutoff periods.
+std::size_t filter_guard(double cutoff_hz, double sample_time_s);
+
+/// The equation error's samples: 1 farther than `guard` samples from every `slow` sample and
+/// from both ends of the log (where the filtered velocity and acceleration are not to be
+/// trusted).
+std::vector<char> away_from_slow(const std::vector<char>& slow, std::size_t guard);
+
+// ---------------------------------------------------------------------------------------
+// Multiple shooting.
+
 /// Samples per multiple-shooting segment of `segment_s` seconds at `sample_time_s` (at least 10).
 int segment_samples(double segment_s, double sample_time_s);
 

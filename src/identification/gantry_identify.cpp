@@ -1,12 +1,15 @@
 #include "identification/gantry_identify.h"
 
 #include "identification/estimation_support.h"
+#include "identification/multiple_shooting.h"
+#include "identification/residual_set.h"
+#include "identification/sandwich.h"
 #include "identification/solver_logging.h"
 
 #include <ceres/ceres.h>
 #include <fmt/format.h>
 #include <Eigen/Dense>
-#include <Eigen/SparseCholesky>
+#include <utility>
 
 #include <algorithm>
 #include <chrono>
@@ -92,8 +95,6 @@ double seconds_since(Clock::time_point start) {
 }
 
 using Parameters = std::array<double, kGantryMaxParameters>;
-using Channels = std::array<std::vector<double>, 3>;
-using ChannelMask = std::array<std::vector<char>, 3>;
 
 /// theta = scale exp(phi): every gantry parameter is positive.
 template <typename T>
@@ -111,29 +112,8 @@ struct PreparedLog {
   int samples = 0;
   std::vector<Eigen::Vector3d> q, qd, qdd;  ///< of the filtered carriage positions
   std::vector<Eigen::Vector3d> force;       ///< filtered, (F_{k-1} + F_k) / 2
-  ChannelMask used;                         ///< equation-error samples per carriage
+  std::array<std::vector<char>, 3> used;    ///< equation-error samples per carriage
 };
-
-/// Samples farther than `guard` from every `slow` sample and from both ends.
-std::vector<char> away_from(const std::vector<char>& slow, std::size_t guard) {
-  const std::size_t n = slow.size();
-  std::vector<char> used(n, 1);
-  constexpr std::size_t kNone = std::numeric_limits<std::size_t>::max();
-  std::size_t last = kNone;
-  for (std::size_t k = 0; k < n; ++k) {
-    if (slow[k]) last = k;
-    if (last != kNone && k - last <= guard) used[k] = 0;
-  }
-  last = kNone;
-  for (std::size_t k = n; k-- > 0;) {
-    if (slow[k]) last = k;
-    if (last != kNone && last - k <= guard) used[k] = 0;
-  }
-  for (std::size_t k = 0; k < n; ++k) {
-    if (k <= guard || k + guard >= n) used[k] = 0;
-  }
-  return used;
-}
 
 PreparedLog prepare(const MotionLog& log, const GantryIdentificationOptions& o) {
   PreparedLog pl;
@@ -142,7 +122,7 @@ PreparedLog prepare(const MotionLog& log, const GantryIdentificationOptions& o) 
   pl.samples = log.samples();
   const auto n = static_cast<std::size_t>(pl.samples);
   const double ts = pl.ts, fc = o.filter_cutoff_hz;
-  Channels x, f;
+  std::array<std::vector<double>, 3> x, f;
   for (std::size_t c = 0; c < 3; ++c) {
     x[c] = zero_phase_lowpass(log.axes[c].position_m, fc, ts);
     f[c] = zero_phase_lowpass(log.axes[c].force_n, fc, ts);
@@ -167,15 +147,14 @@ PreparedLog prepare(const MotionLog& log, const GantryIdentificationOptions& o) 
     for (std::size_t c = 0; c < 3; ++c)
       pl.force[k][static_cast<Eigen::Index>(c)] = 0.5 * (f[c][k - 1] + f[c][k]);
   }
-  const auto guard = static_cast<std::size_t>(std::ceil(2.0 / (fc * ts)));
-  ChannelMask slow;
+  std::array<std::vector<char>, 3> slow;
   for (auto& s : slow) s.assign(n, 0);
   for (std::size_t k = 0; k < n; ++k) {
     const Eigen::Vector3d xd = gantry_jacobian<double>(o.known, q[k]) * pl.qd[k];
     for (std::size_t c = 0; c < 3; ++c)
       slow[c][k] = std::abs(xd[static_cast<Eigen::Index>(c)]) < o.min_speed_m_per_s;
   }
-  for (std::size_t c = 0; c < 3; ++c) pl.used[c] = away_from(slow[c], guard);
+  for (std::size_t c = 0; c < 3; ++c) pl.used[c] = away_from_slow(slow[c], filter_guard(fc, ts));
   return pl;
 }
 
@@ -300,217 +279,6 @@ struct SegmentSimulation {
 };
 
 // ---------------------------------------------------------------------------------------
-// Covariance: C = (J'J)^-1 from the assembled normal matrix, and the batch-means sandwich.
-
-/// A residual block: its first 3 x `samples` rows are data (sample first + row / 3, carriage
-/// row % 3); rows after them (continuity defects) carry no noise.
-struct BlockRecord {
-  ceres::CostFunction* cost = nullptr;
-  std::vector<double*> parameters;
-  std::vector<int> column;  ///< first column of each parameter block in the normal matrix
-  int log = 0, first = 0, samples = 0;
-};
-
-struct CovarianceInput {
-  int p = 0;        ///< theta parameters, columns [0, p)
-  int columns = 0;  ///< p + 6 x segment states
-  std::vector<BlockRecord> blocks;
-  std::vector<Channels> raw;         ///< raw residual per log and carriage (0 where absent)
-  std::vector<ChannelMask> present;  ///< per log and carriage
-  const double* theta = nullptr;     ///< physical; d theta / d phi = theta
-  int free_parameters = 0;
-  int minimum_block = 1;
-  double confidence = 0.95;
-  int threads = 1;
-};
-
-struct CovarianceResult {
-  CovarianceReport report;
-  InformationCheck information;                  ///< identifiability, from the same J'J
-  Eigen::MatrixXd covariance, covariance_white;  ///< physical units, p x p
-};
-
-/// Largest lag, over the carriages, at which the residual autocorrelation falls below 0.1.
-double correlation_length(const std::vector<Channels>& raw, const std::vector<ChannelMask>& present,
-                          int max_lag) {
-  double longest = 1.0;
-  for (std::size_t c = 0; c < 3; ++c) {
-    std::vector<double> r;
-    std::vector<char> p;
-    for (std::size_t l = 0; l < raw.size(); ++l) {
-      r.insert(r.end(), raw[l][c].begin(), raw[l][c].end());
-      p.insert(p.end(), present[l][c].begin(), present[l][c].end());
-      r.push_back(0.0);  // one absent sample between logs
-      p.push_back(0);
-    }
-    int lag = 1;
-    while (lag < max_lag && std::abs(autocorrelation(r, p, lag)) >= 0.1) {
-      lag = std::max(lag + 1, static_cast<int>(std::ceil(lag * 1.25)));
-    }
-    longest = std::max(longest, static_cast<double>(std::min(lag, max_lag)));
-  }
-  return longest;
-}
-
-CovarianceResult sandwich(const CovarianceInput& in) {
-  using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-  CovarianceResult out;
-  const int p = in.p;
-
-  // Every block's residuals and stacked Jacobian, once (Evaluate is const and does not throw),
-  // its theta columns turned from phi into physical units (d r / d theta = (d r / d phi) / theta),
-  // so that a parameter at its lower bound keeps a usable column.
-  struct Evaluated {
-    Eigen::VectorXd residual;
-    Eigen::MatrixXd jacobian;  // rows x (sum of the block's parameter sizes)
-  };
-  std::vector<Evaluated> evaluated(in.blocks.size());
-  const auto block_count = static_cast<std::ptrdiff_t>(in.blocks.size());
-#pragma omp parallel for schedule(dynamic) num_threads(in.threads)
-  for (std::ptrdiff_t bi = 0; bi < block_count; ++bi) {
-    const BlockRecord& b = in.blocks[static_cast<std::size_t>(bi)];
-    Evaluated& e = evaluated[static_cast<std::size_t>(bi)];
-    const int m = b.cost->num_residuals();
-    const std::vector<int32_t>& sizes = b.cost->parameter_block_sizes();
-    std::vector<RowMatrix> parts;
-    std::vector<double*> pointers;
-    int width = 0;
-    for (const int32_t size : sizes) {
-      parts.emplace_back(m, size);
-      width += size;
-    }
-    for (RowMatrix& part : parts) pointers.push_back(part.data());
-    e.residual.resize(m);
-    b.cost->Evaluate(b.parameters.data(), e.residual.data(), pointers.data());
-    e.jacobian.resize(m, width);
-    int column = 0;
-    for (std::size_t i = 0; i < parts.size(); ++i) {
-      e.jacobian.middleCols(column, sizes[i]) = parts[i];
-      if (b.column[i] == 0) {
-        for (int k = 0; k < p; ++k) e.jacobian.col(column + k) /= in.theta[k];
-      }
-      column += sizes[i];
-    }
-  }
-
-  // Normal matrix J'J over theta and every segment state, Jacobi-scaled, and its factor.
-  std::vector<Eigen::Triplet<double>> triplets;
-  const auto global = [&](const BlockRecord& b, int local) {
-    const std::vector<int32_t>& sizes = b.cost->parameter_block_sizes();
-    for (std::size_t i = 0; i < sizes.size(); ++i) {
-      if (local < sizes[i]) return b.column[i] + local;
-      local -= sizes[i];
-    }
-    return -1;
-  };
-  for (std::size_t bi = 0; bi < in.blocks.size(); ++bi) {
-    const Eigen::MatrixXd& j = evaluated[bi].jacobian;
-    const Eigen::MatrixXd jtj = j.transpose().lazyProduct(j);
-    for (Eigen::Index r = 0; r < jtj.rows(); ++r) {
-      for (Eigen::Index c = 0; c < jtj.cols(); ++c) {
-        if (jtj(r, c) != 0.0) {
-          triplets.emplace_back(global(in.blocks[bi], static_cast<int>(r)),
-                                global(in.blocks[bi], static_cast<int>(c)), jtj(r, c));
-        }
-      }
-    }
-  }
-  Eigen::SparseMatrix<double> normal(in.columns, in.columns);
-  normal.setFromTriplets(triplets.begin(), triplets.end());
-  out.information = check_information(normal, p, std::vector<char>(static_cast<std::size_t>(p), 0),
-                                      gantry_parameter_name);
-  out.report.identifiability = out.information.identifiability;
-  const Eigen::VectorXd diagonal = normal.diagonal();
-  if (!(diagonal.minCoeff() > 0.0)) {
-    out.report.message =
-        "the normal matrix has a zero diagonal entry: a parameter does not enter the residuals at "
-        "all";
-    return out;
-  }
-  const Eigen::VectorXd unscale = diagonal.cwiseSqrt().cwiseInverse();
-  const Eigen::SparseMatrix<double> scaled = unscale.asDiagonal() * normal * unscale.asDiagonal();
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(scaled);
-  constexpr double kRankTolerance = 1e-12;  // smallest pivot of the unit-diagonal matrix
-  if (ldlt.info() != Eigen::Success ||
-      !(ldlt.vectorD().minCoeff() > kRankTolerance * ldlt.vectorD().maxCoeff())) {
-    out.report.message =
-        "the problem is rank deficient: the logs do not excite every parameter (for example a "
-        "carriage that never "
-        "reverses, which cannot separate its Coulomb from its viscous friction)";
-    return out;
-  }
-  // Columns of C for theta: C e_i = S (S J'J S)^-1 S e_i.
-  Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(in.columns, p);
-  for (int i = 0; i < p; ++i) rhs(i, i) = unscale[i];
-  const Eigen::MatrixXd c_theta = unscale.asDiagonal() * ldlt.solve(rhs);  // columns x p
-
-  // Influence of every data residual on theta, summed per sample of each log.
-  std::vector<Eigen::MatrixXd> psi(in.raw.size());
-  for (std::size_t l = 0; l < psi.size(); ++l) {
-    psi[l] = Eigen::MatrixXd::Zero(p, static_cast<Eigen::Index>(in.raw[l][0].size()));
-  }
-  std::vector<Eigen::MatrixXd> unit(in.blocks.size());
-  std::vector<double> squares(in.blocks.size(), 0.0);
-#pragma omp parallel for schedule(dynamic) num_threads(in.threads)
-  for (std::ptrdiff_t bi = 0; bi < block_count; ++bi) {
-    const auto ub = static_cast<std::size_t>(bi);
-    const BlockRecord& b = in.blocks[ub];
-    const Evaluated& e = evaluated[ub];
-    const Eigen::Index width = e.jacobian.cols();
-    Eigen::MatrixXd c_block(width, p);
-    for (Eigen::Index local = 0; local < width; ++local)
-      c_block.row(local) = c_theta.row(global(b, static_cast<int>(local)));
-    const Eigen::Index rows = 3 * b.samples;
-    const Eigen::MatrixXd influence =
-        e.jacobian.topRows(rows).lazyProduct(c_block);  // rows x p: h_k'
-    unit[ub] = influence.transpose().lazyProduct(influence);
-    squares[ub] = e.residual.head(rows).squaredNorm();
-    Eigen::MatrixXd& target = psi[static_cast<std::size_t>(b.log)];
-    for (Eigen::Index row = 0; row < rows; ++row) {
-      target.col(b.first + row / 3) += influence.row(row).transpose() * e.residual[row];
-    }
-  }
-  Eigen::MatrixXd unit_sum = Eigen::MatrixXd::Zero(p, p);
-  double sum_squares = 0.0;
-  int outputs = 0;
-  for (std::size_t bi = 0; bi < in.blocks.size(); ++bi) {
-    unit_sum += unit[bi];
-    sum_squares += squares[bi];
-  }
-  for (const ChannelMask& m : in.present) {
-    for (const auto& channel : m)
-      outputs += static_cast<int>(std::count(channel.begin(), channel.end(), 1));
-  }
-
-  int total_samples = 0;
-  for (const Channels& r : in.raw) total_samples += static_cast<int>(r[0].size());
-  const double lc = correlation_length(in.raw, in.present, std::max(1, total_samples / 50));
-  const int block = batch_block_length(lc, total_samples, in.minimum_block);
-  // A sample holds data when any carriage's residual is present there.
-  std::vector<std::vector<char>> has_data(psi.size());
-  for (std::size_t l = 0; l < psi.size(); ++l) {
-    has_data[l].assign(static_cast<std::size_t>(psi[l].cols()), 0);
-    for (const auto& channel : in.present[l]) {
-      for (std::size_t k = 0; k < channel.size() && k < has_data[l].size(); ++k)
-        has_data[l][k] = static_cast<char>(has_data[l][k] | channel[k]);
-    }
-  }
-  const BatchMeans means = batch_means(psi, has_data, block, p);
-  out.report.correlation_length = lc;
-  out.report.block_length = block;
-  out.report.blocks = means.blocks;
-  if (means.blocks < 2) {
-    out.report.message = "too few samples for the covariance";
-    return out;
-  }
-  out.covariance = means.meat;
-  const double dof = std::max(1, outputs - in.free_parameters);
-  out.covariance_white = unit_sum * (sum_squares / dof);
-  set_covariance(out.report, out.covariance, means.blocks, in.confidence);
-  return out;
-}
-
-// ---------------------------------------------------------------------------------------
 
 /// What an estimator hands on: physical parameters and each estimation log's initial state.
 struct Estimate {
@@ -548,7 +316,7 @@ std::array<bool, kGantryMaxParameters> at_bound(const double* phi, int p,
 /// Every reason the fit is not accepted (FitProblem), after its covariance.
 void collect_problems(GantryEstimatorResult& out, int p,
                       const std::array<bool, kGantryMaxParameters>& bound,
-                      const CovarianceResult& cov) {
+                      const SandwichResult& cov) {
   add_solver_problem(out.solver, out.problems);
   for (int i = 0; i < p; ++i) {
     if (!bound[static_cast<std::size_t>(i)]) continue;
@@ -571,7 +339,7 @@ IntervalScale interval_scale(const ParameterEstimate& p) {
 
 /// Estimates and intervals: theta exp(+-t se / theta), the interval of log theta (positive); at
 /// the lower bound, [0, theta + t se].
-void fill_parameters(GantryEstimatorResult& out, const Estimate& e, const CovarianceResult& cov,
+void fill_parameters(GantryEstimatorResult& out, const Estimate& e, const SandwichResult& cov,
                      int p, const std::array<bool, kGantryMaxParameters>& bound,
                      const GantryParameters& known) {
   out.parameters.clear();
@@ -616,61 +384,39 @@ Parameters start_scale(const Parameters& theta, int p, const GantryParameters& g
   return scale;
 }
 
-/// Per-carriage root mean square of the present residuals, and their count.
-std::array<double, 3> rms_present(const std::vector<Channels>& raw,
-                                  const std::vector<ChannelMask>& present, int& count) {
-  std::array<double, 3> rms{};
-  count = 0;
-  for (std::size_t c = 0; c < 3; ++c) {
-    double ss = 0.0;
-    int n = 0;
-    for (std::size_t l = 0; l < raw.size(); ++l) {
-      for (std::size_t k = 0; k < raw[l][c].size(); ++k) {
-        if (!present[l][c][k]) continue;
-        ss += raw[l][c][k] * raw[l][c][k];
-        ++n;
-      }
-    }
-    rms[c] = std::sqrt(ss / std::max(1, n));
-    count += n;
-  }
-  return rms;
+/// The residual set's log lengths.
+std::vector<int> log_samples(const std::vector<PreparedLog>& logs) {
+  std::vector<int> samples;
+  for (const PreparedLog& log : logs) samples.push_back(log.samples);
+  return samples;
 }
 
-/// Ljung-Box per carriage over the logs (joined with absent gaps longer than the lags).
-std::array<WhitenessTest, 3> whiteness(const std::vector<Channels>& raw,
-                                       const std::vector<ChannelMask>& present, int lags,
-                                       int stride) {
-  std::array<WhitenessTest, 3> tests;
-  for (std::size_t c = 0; c < 3; ++c) {
-    std::vector<double> r;
-    std::vector<char> p;
-    for (std::size_t l = 0; l < raw.size(); ++l) {
-      if (l > 0) {
-        r.insert(r.end(), static_cast<std::size_t>(stride * (lags + 1)), 0.0);
-        p.insert(p.end(), static_cast<std::size_t>(stride * (lags + 1)), 0);
-      }
-      r.insert(r.end(), raw[l][c].begin(), raw[l][c].end());
-      p.insert(p.end(), present[l][c].begin(), present[l][c].end());
-    }
-    tests[c] = ljung_box(r, p, lags, stride);
-  }
-  return tests;
+/// Per-carriage figures as the results carry them.
+template <typename T>
+std::array<T, 3> per_carriage(const std::vector<T>& v) {
+  return {v[0], v[1], v[2]};
 }
 
-std::array<double, 3> robust_scales(const std::vector<Channels>& raw,
-                                    const std::vector<ChannelMask>& present, double floor) {
-  std::array<double, 3> scale{};
-  for (std::size_t c = 0; c < 3; ++c) {
-    std::vector<double> r;
-    std::vector<char> p;
-    for (std::size_t l = 0; l < raw.size(); ++l) {
-      r.insert(r.end(), raw[l][c].begin(), raw[l][c].end());
-      p.insert(p.end(), present[l][c].begin(), present[l][c].end());
-    }
-    scale[c] = std::max(robust_sigma(r, p), floor);
-  }
-  return scale;
+std::array<double, 3> carriage_scales(const ResidualSet& r, double floor) {
+  return per_carriage(robust_scales(r, floor));
+}
+
+/// The sandwich's input shared by both estimators: theta's p columns of `columns`; every gantry
+/// parameter is positive, theta = scale exp(phi), so d theta / d phi = theta; none is held.
+SandwichInput sandwich_input(int p, int columns, std::vector<ResidualBlock> blocks,
+                             const ResidualSet& residuals, const Parameters& theta,
+                             const GantryIdentificationOptions& o) {
+  SandwichInput si;
+  si.p = p;
+  si.columns = columns;
+  si.blocks = std::move(blocks);
+  si.residuals = &residuals;
+  si.theta_per_phi.assign(theta.begin(), theta.begin() + p);
+  si.held.assign(static_cast<std::size_t>(p), 0);
+  si.confidence = o.confidence;
+  si.threads = o.threads;
+  si.name = gantry_parameter_name;
+  return si;
 }
 
 // ---------------------------------------------------------------------------------------
@@ -718,17 +464,13 @@ Parameters least_squares(const std::vector<PreparedLog>& logs, const GantryIdent
 
 /// Equation-error residuals (raw, N) of every log at theta, with their presence.
 void equation_residuals(const std::vector<PreparedLog>& logs, const GantryIdentificationOptions& o,
-                        const Parameters& theta, int p, std::vector<Channels>& raw,
-                        std::vector<ChannelMask>& present) {
-  raw.assign(logs.size(), {});
-  present.assign(logs.size(), {});
+                        const Parameters& theta, int p, ResidualSet& residuals) {
+  residuals.reset(log_samples(logs), 3, 0);
+  auto& raw = residuals.raw;
   for (std::size_t l = 0; l < logs.size(); ++l) {
     const PreparedLog& log = logs[l];
     const auto n = static_cast<std::size_t>(log.samples);
-    for (std::size_t c = 0; c < 3; ++c) {
-      raw[l][c].assign(n, 0.0);
-      present[l][c] = log.used[c];
-    }
+    for (std::size_t c = 0; c < 3; ++c) residuals.present[l][c] = log.used[c];
     for (std::size_t k = 0; k < n; ++k) {
       if (!log.used[0][k] && !log.used[1][k] && !log.used[2][k]) continue;
       const Eigen::Vector3d f = model_forces(o.known, theta, p, log, k);
@@ -746,7 +488,7 @@ Estimate equation_error(const std::vector<PreparedLog>& logs, const GantryIdenti
                         GantryEstimatorResult& out, std::vector<std::string>& notes) {
   const auto start = Clock::now();
   out.estimator = Estimator::kEquationError;
-  out.residual_unit = "N";
+  out.residual_unit = std::string(1, 'N');  // not = "N": a GCC 12 -Wrestrict false positive
   std::array<int, 3> used_per_carriage{};
   for (const PreparedLog& log : logs) {
     for (std::size_t c = 0; c < 3; ++c) {
@@ -766,8 +508,7 @@ Estimate equation_error(const std::vector<PreparedLog>& logs, const GantryIdenti
   }
 
   // Start: least squares, its residual scales, then the weighted least squares.
-  std::vector<Channels> raw;
-  std::vector<ChannelMask> present;
+  ResidualSet residuals;
   Parameters theta = least_squares<P>(logs, o, {1.0, 1.0, 1.0});
   const Parameters given = reference_values(o.known);
   const auto clean = [&](Parameters& t, bool report) {
@@ -785,20 +526,20 @@ Estimate equation_error(const std::vector<PreparedLog>& logs, const GantryIdenti
     }
   };
   clean(theta, false);
-  equation_residuals(logs, o, theta, P, raw, present);
-  std::array<double, 3> sigma = robust_scales(raw, present, kForceNoiseFloor_n);
+  equation_residuals(logs, o, theta, P, residuals);
+  std::array<double, 3> sigma = carriage_scales(residuals, kForceNoiseFloor_n);
   theta = least_squares<P>(
       logs, o,
       {1.0 / (sigma[0] * sigma[0]), 1.0 / (sigma[1] * sigma[1]), 1.0 / (sigma[2] * sigma[2])});
   clean(theta, true);
-  equation_residuals(logs, o, theta, P, raw, present);
-  sigma = robust_scales(raw, present, kForceNoiseFloor_n);
+  equation_residuals(logs, o, theta, P, residuals);
+  sigma = carriage_scales(residuals, kForceNoiseFloor_n);
 
   const Parameters scale = start_scale(theta, P, o.known);
   Parameters phi{};
   CarriageTransforms transform = carriage_transforms(o, sigma);
   ceres::Problem problem;
-  CovarianceInput ci;
+  std::vector<ResidualBlock> blocks;
   constexpr int kChunk = 500;
   for (std::size_t l = 0; l < logs.size(); ++l) {
     for (int first = 0; first < logs[l].samples; first += kChunk) {
@@ -806,20 +547,20 @@ Estimate equation_error(const std::vector<PreparedLog>& logs, const GantryIdenti
       auto* cost = new ceres::AutoDiffCostFunction<EquationErrorChunk<P>, ceres::DYNAMIC, P>(
           new EquationErrorChunk<P>{&o.known, scale.data(), &logs[l], first, n, &transform}, 3 * n);
       problem.AddResidualBlock(cost, nullptr, phi.data());
-      ci.blocks.push_back(BlockRecord{cost, {phi.data()}, {0}, static_cast<int>(l), first, n});
+      blocks.push_back(ResidualBlock{cost, {phi.data()}, {0}, static_cast<int>(l), 3 * n, first});
     }
   }
   bound_below(problem, phi.data(), P);
   Estimate estimate;
   const auto residuals_now = [&] {
     physical(phi.data(), scale.data(), P, estimate.theta.data());
-    equation_residuals(logs, o, estimate.theta, P, raw, present);
+    equation_residuals(logs, o, estimate.theta, P, residuals);
   };
   solve_with_loss(
       problem, identification_solver_options(o.equation_error_iterations, o.threads, false), o.loss,
       [&] {
         residuals_now();
-        transform = carriage_transforms(o, robust_scales(raw, present, kForceNoiseFloor_n));
+        transform = carriage_transforms(o, carriage_scales(residuals, kForceNoiseFloor_n));
       },
       out.solver, "gantry, equation error", o.progress);
   residuals_now();
@@ -827,17 +568,11 @@ Estimate equation_error(const std::vector<PreparedLog>& logs, const GantryIdenti
   const std::array<bool, kGantryMaxParameters> bound =
       at_bound(phi.data(), P, notes, out.estimator);
 
-  ci.p = P;
-  ci.columns = P;
-  ci.raw = raw;
-  ci.present = present;
-  ci.theta = estimate.theta.data();
+  SandwichInput ci = sandwich_input(P, P, std::move(blocks), residuals, estimate.theta, o);
   ci.free_parameters = P;
   // The filtered residual rings (negative lobes) over a few cutoff periods: blocks span them.
   ci.minimum_block = static_cast<int>(std::ceil(4.0 / (o.filter_cutoff_hz * logs[0].ts)));
-  ci.confidence = o.confidence;
-  ci.threads = o.threads;
-  const CovarianceResult cov = sandwich(ci);
+  const SandwichResult cov = sandwich(ci);
   out.covariance = cov.report;
   fill_parameters(out, estimate, cov, P, bound, o.known);
   collect_problems(out, P, bound, cov);
@@ -845,8 +580,8 @@ Estimate equation_error(const std::vector<PreparedLog>& logs, const GantryIdenti
   // Whiteness at the filter's bandwidth: the residual decimated to 2 fc.
   const int stride =
       std::max(1, static_cast<int>(std::floor(1.0 / (2.0 * o.filter_cutoff_hz * logs[0].ts))));
-  out.whiteness = whiteness(raw, present, o.whiteness_lags, stride);
-  out.residual_rms = rms_present(raw, present, out.samples_used);
+  out.whiteness = per_carriage(whiteness(residuals, o.whiteness_lags, stride));
+  out.residual_rms = per_carriage(rms_present(residuals, out.samples_used));
   out.wall_time_s = seconds_since(start);
   return estimate;
 }
@@ -860,7 +595,8 @@ std::array<double, 6> state_at(const PreparedLog& log, std::size_t k) {
 
 /// Measured minus simulated carriage positions (raw, m) over one segment from `state`.
 void segment_residuals(const GantryParameters& plant, const MotionLog& log, int first, int n,
-                       int substeps, const std::array<double, 6>& state, Channels& raw) {
+                       int substeps, const std::array<double, 6>& state,
+                       std::vector<std::vector<double>>& raw) {
   Eigen::Vector3d q(state[0], state[1], state[2]), qd(state[3], state[4], state[5]);
   const double h = log.sample_time_s / substeps;
   for (int k = 0; k < n; ++k) {
@@ -880,49 +616,27 @@ Estimate simulation_error(const std::vector<PreparedLog>& logs, const Estimate& 
                           std::vector<std::string>& notes) {
   const auto start = Clock::now();
   out.estimator = Estimator::kSimulationError;
-  out.residual_unit = "m";
+  out.residual_unit = std::string(1, 'm');
   const Parameters scale = start_scale(start_estimate.theta, P, o.known);
   Parameters phi{};
 
-  struct Segment {
-    int log, first, length;
-    std::size_t state;
-  };
-  std::vector<Segment> segments;
-  std::vector<std::array<double, 6>> states;
-  std::vector<std::size_t> first_state(logs.size());
-  for (std::size_t l = 0; l < logs.size(); ++l) {
-    const std::vector<int> starts =
-        segment_starts(logs[l].samples, segment_samples(o.segment_s, logs[l].ts));
-    first_state[l] = states.size();
-    for (std::size_t j = 0; j < starts.size(); ++j) {
-      const int end = j + 1 < starts.size() ? starts[j + 1] : logs[l].samples;
-      segments.push_back(Segment{static_cast<int>(l), starts[j], end - starts[j], states.size()});
-      states.push_back(state_at(logs[l], static_cast<std::size_t>(starts[j])));
-    }
-  }
-  out.segments = static_cast<int>(segments.size());
-  const auto has_next = [&](std::size_t j) {
-    return j + 1 < segments.size() && segments[j + 1].log == segments[j].log;
-  };
+  std::vector<double> sample_times;
+  for (const PreparedLog& log : logs) sample_times.push_back(log.ts);
+  ShootingLayout<6> layout = shooting_layout<6>(
+      log_samples(logs), sample_times, o.segment_s,
+      [&](std::size_t l, int k) { return state_at(logs[l], static_cast<std::size_t>(k)); });
+  out.segments = static_cast<int>(layout.segments.size());
 
-  std::vector<Channels> raw;
-  std::vector<ChannelMask> present;
+  ResidualSet residuals;
   const auto raw_residuals = [&] {
     Parameters theta{};
     physical(phi.data(), scale.data(), P, theta.data());
     const GantryParameters plant = gantry_parameters_with(o.known, theta.data(), P);
-    raw.assign(logs.size(), {});
-    present.assign(logs.size(), {});
-    for (std::size_t l = 0; l < logs.size(); ++l) {
-      for (std::size_t c = 0; c < 3; ++c) {
-        raw[l][c].assign(static_cast<std::size_t>(logs[l].samples), 0.0);
-        present[l][c].assign(static_cast<std::size_t>(logs[l].samples), 1);
-      }
-    }
-    for (const Segment& s : segments) {
+    residuals.reset(log_samples(logs), 3, 1);
+    for (const auto& s : layout.segments) {
       segment_residuals(plant, *logs[static_cast<std::size_t>(s.log)].log, s.first, s.length,
-                        o.substeps, states[s.state], raw[static_cast<std::size_t>(s.log)]);
+                        o.substeps, layout.states[s.state],
+                        residuals.raw[static_cast<std::size_t>(s.log)]);
     }
   };
   // The segment functors for carriage noise scales sigma. Defects in noise scales: positions at
@@ -932,47 +646,28 @@ Estimate simulation_error(const std::vector<PreparedLog>& logs, const Estimate& 
     const double w = o.continuity_weight / std::min({sigma[0], sigma[1], sigma[2]}),
                  arm = 0.5 * o.known.l_ca;
     std::vector<SegmentSimulation<P>> list;
-    for (std::size_t j = 0; j < segments.size(); ++j) {
-      const Segment& s = segments[j];
+    for (std::size_t j = 0; j < layout.segments.size(); ++j) {
+      const auto& s = layout.segments[j];
       const PreparedLog& log = logs[static_cast<std::size_t>(s.log)];
       const double duration = s.length * log.ts;
       const std::array<double, 6> weight = {
           w, w * arm, w, w * duration, w * arm * duration, w * duration};
       list.push_back(SegmentSimulation<P>{&o.known, scale.data(), log.log, s.first, s.length,
-                                          o.substeps, &transform, has_next(j), weight});
+                                          o.substeps, &transform, layout.has_next(j), weight});
     }
     return list;
   };
   raw_residuals();
-  const std::array<double, 3> sigma = robust_scales(raw, present, kPositionNoiseFloor_m);
+  const std::array<double, 3> sigma = carriage_scales(residuals, kPositionNoiseFloor_m);
   transform = carriage_transforms(o, sigma);
   const std::vector<SegmentSimulation<P>> segment_functors = functors(sigma);
 
   ceres::Problem problem;
-  CovarianceInput ci;
-  ci.p = P;
-  ci.columns = P + 6 * static_cast<int>(states.size());
-  for (std::size_t j = 0; j < segments.size(); ++j) {
-    const Segment& s = segments[j];
+  std::vector<ResidualBlock> blocks;
+  for (std::size_t j = 0; j < layout.segments.size(); ++j) {
     const SegmentSimulation<P>& functor = segment_functors[j];
-    BlockRecord b;
-    b.log = s.log;
-    b.first = s.first;
-    b.samples = s.length;
-    const int state_column = P + 6 * static_cast<int>(s.state);
-    if (functor.with_end) {
-      b.cost = new ShootingCost<SegmentSimulation<P>, 6, P>(new SegmentSimulation<P>(functor),
-                                                            3 * s.length, functor.end_weight);
-      b.parameters = {states[s.state].data(), states[s.state + 1].data(), phi.data()};
-      b.column = {state_column, state_column + 6, 0};
-    } else {
-      b.cost = new ceres::AutoDiffCostFunction<SegmentSimulation<P>, ceres::DYNAMIC, 6, P>(
-          new SegmentSimulation<P>(functor), 3 * s.length);
-      b.parameters = {states[s.state].data(), phi.data()};
-      b.column = {state_column, 0};
-    }
-    problem.AddResidualBlock(b.cost, nullptr, b.parameters);
-    ci.blocks.push_back(b);
+    blocks.push_back(add_shooting_block<SegmentSimulation<P>, 6, P>(
+        problem, layout, j, functor, 3 * functor.n, functor.end_weight, phi.data()));
   }
   bound_below(problem, phi.data(), P);
   // With a loss, the continuity weights stay those of the first scales (they only need to be
@@ -982,7 +677,7 @@ Estimate simulation_error(const std::vector<PreparedLog>& logs, const Estimate& 
       o.loss,
       [&] {
         raw_residuals();
-        transform = carriage_transforms(o, robust_scales(raw, present, kPositionNoiseFloor_m));
+        transform = carriage_transforms(o, carriage_scales(residuals, kPositionNoiseFloor_m));
       },
       out.solver, "gantry, simulation error", o.progress);
   raw_residuals();
@@ -992,20 +687,16 @@ Estimate simulation_error(const std::vector<PreparedLog>& logs, const Estimate& 
 
   Estimate estimate;
   physical(phi.data(), scale.data(), P, estimate.theta.data());
-  for (std::size_t l = 0; l < logs.size(); ++l)
-    estimate.initial_state.push_back(states[first_state[l]]);
-  ci.raw = raw;
-  ci.present = present;
-  ci.theta = estimate.theta.data();
-  ci.free_parameters = P + 6 * static_cast<int>(states.size());
-  ci.confidence = o.confidence;
-  ci.threads = o.threads;
-  const CovarianceResult cov = sandwich(ci);
+  estimate.initial_state = layout.initial_states();
+  SandwichInput ci =
+      sandwich_input(P, layout.columns(P), std::move(blocks), residuals, estimate.theta, o);
+  ci.free_parameters = layout.fitted(P);
+  const SandwichResult cov = sandwich(ci);
   out.covariance = cov.report;
   fill_parameters(out, estimate, cov, P, bound, o.known);
   collect_problems(out, P, bound, cov);
-  out.whiteness = whiteness(raw, present, o.whiteness_lags, 1);
-  out.residual_rms = rms_present(raw, present, out.samples_used);
+  out.whiteness = per_carriage(whiteness(residuals, o.whiteness_lags, 1));
+  out.residual_rms = per_carriage(rms_present(residuals, out.samples_used));
   out.wall_time_s = seconds_since(start);
   return estimate;
 }

@@ -1,6 +1,9 @@
 #include "identification/identify.h"
 
 #include "identification/estimation_support.h"
+#include "identification/multiple_shooting.h"
+#include "identification/residual_set.h"
+#include "identification/sandwich.h"
 #include "identification/solver_logging.h"
 #include "identification/statistics.h"
 
@@ -265,324 +268,11 @@ LogAxis prepare(const MotionLog& log, std::size_t axis, const IdentificationOpti
   }
   for (std::size_t k = 1; k < n; ++k) la.force[k] = 0.5 * (tau[k - 1] + tau[k]);
 
-  // Leave out the ends and everything within the guard of a slow stretch.
-  const auto guard = static_cast<std::size_t>(std::ceil(2.0 / (fc * ts)));
-  la.used.assign(n, 1);
   std::vector<char> slow(n, 0);
   for (std::size_t k = 0; k < n; ++k)
     slow[k] = std::abs(la.velocity[k]) < o.min_speed_m_per_s ? 1 : 0;
-  std::size_t last_slow = std::numeric_limits<std::size_t>::max();
-  for (std::size_t k = 0; k < n; ++k) {
-    if (slow[k]) last_slow = k;
-    if (last_slow != std::numeric_limits<std::size_t>::max() && k - last_slow <= guard)
-      la.used[k] = 0;
-  }
-  last_slow = std::numeric_limits<std::size_t>::max();
-  for (std::size_t k = n; k-- > 0;) {
-    if (slow[k]) last_slow = k;
-    if (last_slow != std::numeric_limits<std::size_t>::max() && last_slow - k <= guard)
-      la.used[k] = 0;
-  }
-  for (std::size_t k = 0; k < n; ++k) {
-    if (k <= guard || k + guard >= n) la.used[k] = 0;
-  }
+  la.used = away_from_slow(slow, filter_guard(fc, ts));
   return la;
-}
-
-// ---------------------------------------------------------------------------------------
-// The sandwich covariance, common to both estimators.
-
-/// A residual block of the problem and where its output rows sit in time.
-struct BlockRecord {
-  ceres::CostFunction* cost = nullptr;
-  std::vector<double*> parameters;  ///< as added to the problem
-  std::vector<int> state_index;     ///< per parameter block: state block index, -1 for theta
-  int outputs = 0;                  ///< first `outputs` residuals are data (the rest defects)
-  int log = 0;
-  const int* sample = nullptr;  ///< sample index of each output row (equation error), or
-  int first_sample = 0;         ///< consecutive from here (simulation error)
-  int sample_of(int row) const { return sample ? sample[row] : first_sample + row; }
-};
-
-struct SandwichInput {
-  ceres::Problem* problem = nullptr;
-  double* theta = nullptr;
-  int p = 0;
-  std::vector<double*> states;  ///< state blocks (size 2 each)
-  std::vector<BlockRecord> blocks;
-  std::vector<int> log_samples;          ///< samples per log
-  std::vector<std::vector<double>> raw;  ///< raw residual per log and sample (0 where unused)
-  std::vector<std::vector<char>> present;
-  const double* scale = nullptr;  ///< d theta / d phi per parameter (the covariance's units)
-  int free_parameters = 0;        ///< for the white-noise variance's dof
-  int minimum_block = 1;          ///< shortest block of the batch means [samples]
-  std::array<bool, kMaxModelParameters> fixed{};  ///< held parameters (pinned in the covariance)
-  double confidence = 0.95;
-  int threads = 1;
-};
-
-struct SandwichResult {
-  CovarianceReport report;
-  InformationCheck information;      ///< identifiability, from the same J'J
-  Eigen::MatrixXd covariance;        ///< physical units (P x P)
-  Eigen::MatrixXd covariance_white;  ///< physical units
-};
-
-/// Concatenates per-log sequences with `gap` absent samples between logs.
-void concatenate(const std::vector<std::vector<double>>& raw,
-                 const std::vector<std::vector<char>>& present, std::size_t gap,
-                 std::vector<double>& r, std::vector<char>& p) {
-  r.clear();
-  p.clear();
-  for (std::size_t i = 0; i < raw.size(); ++i) {
-    if (i > 0) {
-      r.insert(r.end(), gap, 0.0);
-      p.insert(p.end(), gap, 0);
-    }
-    r.insert(r.end(), raw[i].begin(), raw[i].end());
-    p.insert(p.end(), present[i].begin(), present[i].end());
-  }
-}
-
-/// First lag at which the residual autocorrelation falls below 0.1 (searched on a growing grid).
-double correlation_length(const std::vector<double>& r, const std::vector<char>& p, int max_lag) {
-  int lag = 1;
-  while (lag < max_lag) {
-    if (std::abs(autocorrelation(r, p, lag)) < 0.1) return lag;
-    lag = std::max(lag + 1, static_cast<int>(std::ceil(lag * 1.25)));
-  }
-  return max_lag;
-}
-
-/// A residual block reduced to its square-root information: k residuals (zero) whose Jacobian
-/// R satisfies R'R = J'J of the original block. Ceres' covariance depends on J'J only, so a
-/// problem of these gives the same covariance as the original with a few rows per block.
-class SquareRootInformation final : public ceres::CostFunction {
- public:
-  SquareRootInformation(std::vector<int32_t> sizes, Eigen::MatrixXd r) : r_(std::move(r)) {
-    set_num_residuals(static_cast<int>(r_.rows()));
-    *mutable_parameter_block_sizes() = std::move(sizes);
-  }
-  bool Evaluate(double const* const*, double* residuals, double** jacobians) const override {
-    const Eigen::Index rows = r_.rows();
-    std::fill(residuals, residuals + rows, 0.0);
-    if (!jacobians) return true;
-    Eigen::Index column = 0;
-    for (std::size_t i = 0; i < parameter_block_sizes().size(); ++i) {
-      const int size = parameter_block_sizes()[i];
-      if (jacobians[i]) {
-        Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
-            jacobians[i], rows, size) = r_.middleCols(column, size);
-      }
-      column += size;
-    }
-    return true;
-  }
-
- private:
-  Eigen::MatrixXd r_;
-};
-
-SandwichResult sandwich(SandwichInput& in) {
-  SandwichResult out;
-  const int p = in.p;
-  out.covariance = Eigen::MatrixXd::Zero(p, p);
-  out.covariance_white = Eigen::MatrixXd::Zero(p, p);
-
-  // Every block's residuals and Jacobians, once (one OpenMP task per block; Evaluate is const
-  // and does not throw), and its square-root information.
-  struct Evaluated {
-    std::vector<double> residual;
-    std::vector<std::vector<double>> jacobian;  // per parameter block, row-major
-    Eigen::MatrixXd r;
-  };
-  std::vector<Evaluated> evaluated(in.blocks.size());
-  const auto block_count = static_cast<std::ptrdiff_t>(in.blocks.size());
-#pragma omp parallel for schedule(dynamic) num_threads(in.threads)
-  for (std::ptrdiff_t bi = 0; bi < block_count; ++bi) {
-    const BlockRecord& b = in.blocks[static_cast<std::size_t>(bi)];
-    Evaluated& e = evaluated[static_cast<std::size_t>(bi)];
-    const int m = b.cost->num_residuals();
-    const std::vector<int32_t>& sizes = b.cost->parameter_block_sizes();
-    e.residual.assign(static_cast<std::size_t>(m), 0.0);
-    e.jacobian.resize(sizes.size());
-    std::vector<double*> pointers(sizes.size());
-    int width = 0;
-    for (std::size_t i = 0; i < sizes.size(); ++i) {
-      e.jacobian[i].assign(static_cast<std::size_t>(m * sizes[i]), 0.0);
-      pointers[i] = e.jacobian[i].data();
-      width += sizes[i];
-    }
-    b.cost->Evaluate(b.parameters.data(), e.residual.data(), pointers.data());
-    Eigen::MatrixXd stacked(m, width);
-    int column = 0;
-    for (std::size_t i = 0; i < sizes.size(); ++i) {
-      stacked.middleCols(column, sizes[i]) =
-          Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
-              e.jacobian[i].data(), m, sizes[i]);
-      column += sizes[i];
-    }
-    if (m > width) {
-      const Eigen::HouseholderQR<Eigen::MatrixXd> qr(stacked);
-      e.r = qr.matrixQR().topRows(width).triangularView<Eigen::Upper>();
-    } else {
-      e.r = stacked;
-    }
-  }
-
-  // J'J = sum R'R over theta and the states, for the identifiability check.
-  {
-    std::vector<Eigen::Triplet<double>> triplets;
-    for (std::size_t bi = 0; bi < in.blocks.size(); ++bi) {
-      const BlockRecord& b = in.blocks[bi];
-      const std::vector<int32_t>& sizes = b.cost->parameter_block_sizes();
-      std::vector<int> column;  // global column of each local column
-      for (std::size_t i = 0; i < sizes.size(); ++i) {
-        const int first = b.state_index[i] < 0 ? 0 : p + 2 * b.state_index[i];
-        for (int c = 0; c < sizes[i]; ++c) column.push_back(first + c);
-      }
-      const Eigen::MatrixXd rtr = evaluated[bi].r.transpose() * evaluated[bi].r;
-      for (Eigen::Index r = 0; r < rtr.rows(); ++r) {
-        for (Eigen::Index c = 0; c < rtr.cols(); ++c) {
-          if (rtr(r, c) != 0.0)
-            triplets.emplace_back(column[static_cast<std::size_t>(r)],
-                                  column[static_cast<std::size_t>(c)], rtr(r, c));
-        }
-      }
-    }
-    const auto columns = static_cast<Eigen::Index>(p + 2 * static_cast<int>(in.states.size()));
-    Eigen::SparseMatrix<double> normal(columns, columns);
-    normal.setFromTriplets(triplets.begin(), triplets.end());
-    const std::vector<char> held(in.fixed.begin(), in.fixed.begin() + p);
-    out.information = check_information(normal, p, held, parameter_name);
-    out.report.identifiability = out.information.identifiability;
-  }
-
-  ceres::Problem compressed;
-  for (std::size_t bi = 0; bi < in.blocks.size(); ++bi) {
-    const BlockRecord& b = in.blocks[bi];
-    compressed.AddResidualBlock(
-        new SquareRootInformation(b.cost->parameter_block_sizes(), evaluated[bi].r), nullptr,
-        b.parameters);
-  }
-  // Held parameters get a stiff prior row instead of a manifold, which gives their partners
-  // the covariance conditional on them. (A Ceres manifold here would also do, but the
-  // manifold path of Ceres' covariance breaks under AddressSanitizer builds: Eigen aligns
-  // its allocations differently there than in the uninstrumented libceres.)
-  double largest = 1.0;
-  for (const Evaluated& e : evaluated) largest = std::max(largest, e.r.cwiseAbs().maxCoeff());
-  const int held = static_cast<int>(std::count(in.fixed.begin(), in.fixed.begin() + p, true));
-  if (held > 0) {
-    Eigen::MatrixXd pin = Eigen::MatrixXd::Zero(held, p);
-    int row = 0;
-    for (int i = 0; i < p; ++i) {
-      if (in.fixed[static_cast<std::size_t>(i)]) pin(row++, i) = 1e4 * largest;
-    }
-    compressed.AddResidualBlock(new SquareRootInformation({p}, pin), nullptr, in.theta);
-  }
-
-  ceres::Covariance::Options co;
-  co.algorithm_type = ceres::SPARSE_QR;
-  co.num_threads = in.threads;
-  co.apply_loss_function = false;
-  ceres::Covariance covariance(co);
-  std::vector<std::pair<const double*, const double*>> pairs;
-  pairs.emplace_back(in.theta, in.theta);
-  for (double* s : in.states) pairs.emplace_back(in.theta, s);
-  if (!covariance.Compute(pairs, &compressed)) {
-    out.report.message =
-        "Ceres could not compute the covariance: the problem is rank deficient (the log "
-        "does not excite every parameter, for example Coulomb friction and bias when the axis "
-        "only moves one way)";
-    return out;
-  }
-  using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-  RowMatrix c_tt(p, p);
-  covariance.GetCovarianceBlock(in.theta, in.theta, c_tt.data());
-  std::vector<RowMatrix> c_ts(in.states.size(), RowMatrix(p, 2));
-  for (std::size_t j = 0; j < in.states.size(); ++j) {
-    covariance.GetCovarianceBlock(in.theta, in.states[j], c_ts[j].data());
-  }
-
-  // Influence of each output residual on theta, in time order per log. Fixed-size algebra
-  // (parameters padded with zeros to kMaxModelParameters); blocks own distinct samples.
-  using Vector = Eigen::Matrix<double, kMaxModelParameters, 1>;
-  using Matrix = Eigen::Matrix<double, kMaxModelParameters, kMaxModelParameters>;
-  Matrix c_theta = Matrix::Zero();
-  c_theta.topLeftCorner(p, p) = c_tt;
-  std::vector<Eigen::Matrix<double, kMaxModelParameters, 2>> c_state(in.states.size());
-  for (std::size_t j = 0; j < in.states.size(); ++j) {
-    c_state[j].setZero();
-    c_state[j].topRows(p) = c_ts[j];
-  }
-  std::vector<Eigen::MatrixXd> psi(in.log_samples.size());
-  for (std::size_t l = 0; l < psi.size(); ++l)
-    psi[l] = Eigen::MatrixXd::Zero(kMaxModelParameters, in.log_samples[l]);
-  std::vector<Matrix> block_influence(in.blocks.size(), Matrix::Zero());
-  std::vector<double> block_squares(in.blocks.size(), 0.0);
-#pragma omp parallel for schedule(dynamic) num_threads(in.threads)
-  for (std::ptrdiff_t bi = 0; bi < block_count; ++bi) {
-    const auto ub = static_cast<std::size_t>(bi);
-    const BlockRecord& b = in.blocks[ub];
-    const Evaluated& e = evaluated[ub];
-    const std::vector<int32_t>& sizes = b.cost->parameter_block_sizes();
-    Eigen::MatrixXd& target = psi[static_cast<std::size_t>(b.log)];
-    Matrix influence = Matrix::Zero();
-    double squares = 0.0;
-    for (int row = 0; row < b.outputs; ++row) {
-      const double r = e.residual[static_cast<std::size_t>(row)];
-      squares += r * r;
-      // h = C J_k': the influence of a unit residual k on theta.
-      Vector h = Vector::Zero();
-      for (std::size_t i = 0; i < sizes.size(); ++i) {
-        const int size = sizes[i];
-        const double* j_row = e.jacobian[i].data() + static_cast<std::ptrdiff_t>(row) * size;
-        if (b.state_index[i] < 0) {
-          for (int c = 0; c < size; ++c) h += c_theta.col(c) * j_row[c];
-        } else {
-          const auto& cs = c_state[static_cast<std::size_t>(b.state_index[i])];
-          for (int c = 0; c < size; ++c) h += cs.col(c) * j_row[c];
-        }
-      }
-      target.col(b.sample_of(row)) += h * r;
-      influence += h * h.transpose();
-    }
-    block_influence[ub] = influence;
-    block_squares[ub] = squares;
-  }
-  double weighted_sum_squares = 0.0;
-  int outputs = 0;
-  Matrix unit_sum = Matrix::Zero();
-  for (std::size_t bi = 0; bi < in.blocks.size(); ++bi) {
-    weighted_sum_squares += block_squares[bi];
-    unit_sum += block_influence[bi];
-    outputs += in.blocks[bi].outputs;
-  }
-  const Eigen::MatrixXd unit_influence = unit_sum.topLeftCorner(p, p);
-
-  std::vector<double> r_all;
-  std::vector<char> p_all;
-  concatenate(in.raw, in.present, 1, r_all, p_all);
-  const int n_total = outputs;
-  const double lc = correlation_length(r_all, p_all, std::max(1, n_total / 50));
-  const int block = batch_block_length(lc, n_total, in.minimum_block);
-  const BatchMeans means = batch_means(psi, in.present, block, p);
-  out.report.correlation_length = lc;
-  out.report.block_length = block;
-  out.report.blocks = means.blocks;
-  if (means.blocks < 2) {
-    out.report.message = "too few samples for the covariance";
-    return out;
-  }
-  const Eigen::VectorXd scale = Eigen::Map<const Eigen::VectorXd>(in.scale, p);
-  const Eigen::MatrixXd d = scale.asDiagonal();
-  out.covariance = d * means.meat * d;
-  // White residuals of variance sigma^2: Cov = sigma^2 sum_k h_k h_k' (= sigma^2 C without
-  // continuity defects, which carry no noise).
-  const double dof = std::max(1, outputs - in.free_parameters);
-  out.covariance_white = d * (unit_influence * (weighted_sum_squares / dof)) * d;
-  set_covariance(out.report, out.covariance, means.blocks, in.confidence);
-  return out;
 }
 
 // ---------------------------------------------------------------------------------------
@@ -709,15 +399,31 @@ ResidualTransform make_transform(const IdentificationOptions& o) {
   return robust_transform(o.loss, o.loss_threshold);
 }
 
-double rms_present(const std::vector<double>& r, const std::vector<char>& p, int& n) {
-  double ss = 0.0;
-  n = 0;
-  for (std::size_t k = 0; k < r.size(); ++k) {
-    if (!p[k]) continue;
-    ss += r[k] * r[k];
-    ++n;
-  }
-  return std::sqrt(ss / std::max(1, n));
+/// The sandwich's input shared by both estimators: theta's p columns of `columns`, d theta /
+/// d phi, the held parameters, confidence and threads.
+SandwichInput sandwich_input(int p, int columns, const std::vector<ResidualBlock>& blocks,
+                             const ResidualSet& residuals,
+                             const std::array<double, kMaxModelParameters>& theta_per_phi,
+                             const std::array<bool, kMaxModelParameters>& fixed,
+                             const IdentificationOptions& o) {
+  SandwichInput si;
+  si.p = p;
+  si.columns = columns;
+  si.blocks = blocks;
+  si.residuals = &residuals;
+  si.theta_per_phi.assign(theta_per_phi.begin(), theta_per_phi.begin() + p);
+  si.held.assign(fixed.begin(), fixed.begin() + p);
+  si.confidence = o.confidence;
+  si.threads = o.threads;
+  si.name = parameter_name;
+  return si;
+}
+
+/// The residual sets' log lengths.
+std::vector<int> log_samples(const std::vector<LogAxis>& logs) {
+  std::vector<int> samples;
+  for (const LogAxis& la : logs) samples.push_back(la.samples());
+  return samples;
 }
 
 // ---------------------------------------------------------------------------------------
@@ -728,7 +434,7 @@ AxisEstimate equation_error(const std::vector<LogAxis>& logs, const Identificati
                             AxisIdentification& out, std::vector<std::string>& notes) {
   const auto start = Clock::now();
   const AxisModelOptions& model = o.model;
-  out.residual_unit = "N";
+  out.residual_unit = std::string(1, 'N');  // not = "N": a GCC 12 -Wrestrict false positive
 
   // Used samples, contiguous per log.
   struct Used {
@@ -809,34 +515,28 @@ AxisEstimate equation_error(const std::vector<LogAxis>& logs, const Identificati
   if (fixed[kStribeckIndex]) scale[kStribeckIndex] = 0.0;
 
   ResidualTransform transform = make_transform(o);
-  std::vector<std::vector<double>> raw;
-  std::vector<std::vector<char>> present;
+  ResidualSet residuals;
   const auto raw_residuals = [&] {
     std::array<double, kMaxModelParameters> p{};
     physical<P>(phi.data(), scale.data(), p.data());
-    raw.assign(logs.size(), {});
-    present.assign(logs.size(), {});
+    residuals.reset(log_samples(logs), 1, 0);
     for (std::size_t l = 0; l < logs.size(); ++l) {
-      raw[l].assign(static_cast<std::size_t>(logs[l].samples()), 0.0);
-      present[l].assign(static_cast<std::size_t>(logs[l].samples()), 0);
       for (std::size_t k = 0; k < used[l].v.size(); ++k) {
         const auto s = static_cast<std::size_t>(used[l].sample[k]);
-        raw[l][s] = used[l].tau[k] - model_force(model, p.data(), used[l].v[k], used[l].a[k]);
-        present[l][s] = 1;
+        residuals.raw[l][0][s] =
+            used[l].tau[k] - model_force(model, p.data(), used[l].v[k], used[l].a[k]);
+        residuals.present[l][0][s] = 1;
       }
     }
   };
   const auto update_scale = [&] {
     raw_residuals();
-    std::vector<double> r;
-    std::vector<char> p;
-    concatenate(raw, present, 0, r, p);
-    transform.scale = std::max(robust_sigma(r, p), kForceNoiseFloor_n);
+    transform.scale = robust_scales(residuals, kForceNoiseFloor_n)[0];
   };
   update_scale();
 
   ceres::Problem problem;
-  std::vector<BlockRecord> blocks;
+  std::vector<ResidualBlock> blocks;
   constexpr int kChunk = 1000;
   for (std::size_t l = 0; l < used.size(); ++l) {
     const Used& u = used[l];
@@ -849,12 +549,12 @@ AxisEstimate equation_error(const std::vector<LogAxis>& logs, const Identificati
       auto* cost =
           new ceres::AutoDiffCostFunction<EquationErrorChunk<P>, ceres::DYNAMIC, P>(functor, len);
       problem.AddResidualBlock(cost, nullptr, phi.data());
-      BlockRecord b;
+      ResidualBlock b;
       b.cost = cost;
       b.parameters = {phi.data()};
-      b.state_index = {-1};
-      b.outputs = len;
+      b.column = {0};
       b.log = static_cast<int>(l);
+      b.data_rows = len;
       b.sample = u.sample.data() + f;
       blocks.push_back(b);
     }
@@ -871,35 +571,21 @@ AxisEstimate equation_error(const std::vector<LogAxis>& logs, const Identificati
   physical<P>(phi.data(), scale.data(), estimate.theta.data());
   const std::array<double, kMaxModelParameters> derivative =
       theta_derivative(estimate.theta, scale);
-  SandwichInput si;
-  si.problem = &problem;
-  si.theta = phi.data();
-  si.p = P;
-  si.blocks = blocks;
-  for (const LogAxis& la : logs) si.log_samples.push_back(la.samples());
-  si.raw = raw;
-  si.present = present;
-  si.scale = derivative.data();
+  SandwichInput si = sandwich_input(P, P, blocks, residuals, derivative, fixed, o);
   si.free_parameters = P - static_cast<int>(std::count(fixed.begin(), fixed.end(), true));
-  si.fixed = fixed;
   // The filtered residual's autocorrelation rings (negative lobes) over a few cutoff periods:
   // blocks must span them or the batch means overstate the variance.
   si.minimum_block = static_cast<int>(std::ceil(4.0 / (o.filter_cutoff_hz * logs[0].ts)));
-  si.confidence = o.confidence;
-  si.threads = o.threads;
   const SandwichResult cov = sandwich(si);
   out.covariance = cov.report;
   fill_parameters(out, estimate, cov, P, fixed);
   collect_problems(out, collapsed, cov);
 
   // Whiteness at the filter's bandwidth: the residual decimated to 2 fc.
-  std::vector<double> r;
-  std::vector<char> p;
   const int stride =
       std::max(1, static_cast<int>(std::floor(1.0 / (2.0 * o.filter_cutoff_hz * logs[0].ts))));
-  concatenate(raw, present, static_cast<std::size_t>(stride * (o.whiteness_lags + 1)), r, p);
-  out.whiteness = ljung_box(r, p, o.whiteness_lags, stride);
-  out.residual_rms = rms_present(r, p, out.samples_used);
+  out.whiteness = whiteness(residuals, o.whiteness_lags, stride)[0];
+  out.residual_rms = rms_present(residuals, out.samples_used)[0];
   out.noise_scale = transform.scale;
   out.wall_time_s = seconds_since(start);
   return estimate;
@@ -908,17 +594,13 @@ AxisEstimate equation_error(const std::vector<LogAxis>& logs, const Identificati
 // ---------------------------------------------------------------------------------------
 // (b) Simulation error by multiple shooting.
 
-int segment_length(const IdentificationOptions& o, double ts) {
-  return std::max(10, static_cast<int>(std::lround(o.segment_s / ts)));
-}
-
 template <int P>
 AxisEstimate simulation_error(const std::vector<LogAxis>& logs, const AxisEstimate& start_estimate,
                               const IdentificationOptions& o, AxisIdentification& out,
                               std::vector<std::string>& notes) {
   const auto start = Clock::now();
   const AxisModelOptions& model = o.model;
-  out.residual_unit = "m";
+  out.residual_unit = std::string(1, 'm');
 
   std::array<double, kMaxModelParameters> start_theta = start_estimate.theta;
   if (P > kStribeckIndex && !(start_theta[kStribeckIndex] > 0.0)) {
@@ -929,30 +611,17 @@ AxisEstimate simulation_error(const std::vector<LogAxis>& logs, const AxisEstima
   parameterise(start_theta, P, scale, phi);
 
   // Segments and their states, started from the position and the filtered velocity.
-  struct Segment {
-    int log, first, length;
-    std::size_t state;
-  };
-  std::vector<Segment> segments;
-  std::vector<std::array<double, 2>> states;
-  std::vector<std::size_t> first_state(logs.size());
-  for (std::size_t l = 0; l < logs.size(); ++l) {
-    const LogAxis& la = logs[l];
-    const std::vector<int> starts = segment_starts(la.samples(), segment_length(o, la.ts));
-    first_state[l] = states.size();
-    for (std::size_t j = 0; j < starts.size(); ++j) {
-      const int end = j + 1 < starts.size() ? starts[j + 1] : la.samples();
-      segments.push_back(Segment{static_cast<int>(l), starts[j], end - starts[j], states.size()});
-      const auto k = static_cast<std::size_t>(starts[j]);
-      states.push_back({la.record->position_m[k], la.velocity[k]});
-    }
-  }
-  out.segments = static_cast<int>(segments.size());
-  const auto has_next = [&](std::size_t j) {
-    return j + 1 < segments.size() && segments[j + 1].log == segments[j].log;
-  };
+  std::vector<double> sample_times;
+  for (const LogAxis& la : logs) sample_times.push_back(la.ts);
+  ShootingLayout<2> layout =
+      shooting_layout<2>(log_samples(logs), sample_times, o.segment_s, [&](std::size_t l, int k) {
+        const LogAxis& la = logs[l];
+        const auto uk = static_cast<std::size_t>(k);
+        return std::array<double, 2>{la.record->position_m[uk], la.velocity[uk]};
+      });
+  out.segments = static_cast<int>(layout.segments.size());
   const auto segment_functor = [&](std::size_t j, const ResidualTransform* transform) {
-    const Segment& s = segments[j];
+    const auto& s = layout.segments[j];
     const LogAxis& la = logs[static_cast<std::size_t>(s.log)];
     const auto f = static_cast<std::size_t>(s.first);
     const double weight_q = o.continuity_weight / transform->scale;
@@ -963,71 +632,43 @@ AxisEstimate simulation_error(const std::vector<LogAxis>& logs, const AxisEstima
                                 la.record->force_n.data() + f,
                                 s.length,
                                 la.ts,
-                                has_next(j),
+                                layout.has_next(j),
                                 weight_q,
                                 weight_q * s.length * la.ts};
   };
 
   ResidualTransform transform = make_transform(o);
   const ResidualTransform identity;
-  std::vector<std::vector<double>> raw;
-  std::vector<std::vector<char>> present;
+  ResidualSet residuals;
   const auto raw_residuals = [&] {
     std::array<double, kMaxModelParameters> p{};
     physical<P>(phi.data(), scale.data(), p.data());
-    raw.assign(logs.size(), {});
-    present.assign(logs.size(), {});
-    for (std::size_t l = 0; l < logs.size(); ++l) {
-      raw[l].assign(static_cast<std::size_t>(logs[l].samples()), 0.0);
-      present[l].assign(static_cast<std::size_t>(logs[l].samples()), 0);
-    }
-    for (const Segment& s : segments) {
+    residuals.reset(log_samples(logs), 1, 1);
+    for (const auto& s : layout.segments) {
       const LogAxis& la = logs[static_cast<std::size_t>(s.log)];
       const auto f = static_cast<std::size_t>(s.first);
       double q, v;
       shoot(model, p.data(), identity, la.record->position_m.data() + f,
-            la.record->force_n.data() + f, s.length, la.ts, states[s.state].data(),
-            raw[static_cast<std::size_t>(s.log)].data() + f, q, v, false);
-      std::fill_n(present[static_cast<std::size_t>(s.log)].begin() + s.first, s.length, 1);
+            la.record->force_n.data() + f, s.length, la.ts, layout.states[s.state].data(),
+            residuals.raw[static_cast<std::size_t>(s.log)][0].data() + f, q, v, false);
     }
   };
   const auto update_scale = [&] {
     raw_residuals();
-    std::vector<double> r;
-    std::vector<char> p;
-    concatenate(raw, present, 0, r, p);
-    transform.scale = std::max(robust_sigma(r, p), kPositionNoiseFloor_m);
+    transform.scale = robust_scales(residuals, kPositionNoiseFloor_m)[0];
   };
 
   update_scale();
 
   // States and parameters together, with continuity.
   ceres::Problem problem;
-  std::vector<BlockRecord> blocks;
-  std::vector<double*> state_blocks;
-  for (auto& s : states) state_blocks.push_back(s.data());
-  for (std::size_t j = 0; j < segments.size(); ++j) {
-    const Segment& s = segments[j];
-    BlockRecord b;
-    b.outputs = s.length;
-    b.log = s.log;
-    b.first_sample = s.first;
-    if (has_next(j)) {
-      const SegmentSimulation<P> segment = segment_functor(j, &transform);
-      // The generic block (estimation_support.h): the defects w (q_end - q_j+1),
-      // w t_v (v_end - v_j+1), their s_j+1 Jacobian written, not autodiffed.
-      b.cost = new ShootingCost<SegmentSimulation<P>, 2, P>(
-          new SegmentSimulation<P>(segment), segment.n, {segment.weight_q, segment.weight_v});
-      b.parameters = {states[s.state].data(), states[s.state + 1].data(), phi.data()};
-      b.state_index = {static_cast<int>(s.state), static_cast<int>(s.state + 1), -1};
-    } else {
-      b.cost = new ceres::AutoDiffCostFunction<SegmentSimulation<P>, ceres::DYNAMIC, 2, P>(
-          new SegmentSimulation<P>(segment_functor(j, &transform)), s.length);
-      b.parameters = {states[s.state].data(), phi.data()};
-      b.state_index = {static_cast<int>(s.state), -1};
-    }
-    problem.AddResidualBlock(b.cost, nullptr, b.parameters);
-    blocks.push_back(b);
+  std::vector<ResidualBlock> blocks;
+  for (std::size_t j = 0; j < layout.segments.size(); ++j) {
+    // The defects w (q_end - q_j+1), w t_v (v_end - v_j+1).
+    const SegmentSimulation<P> segment = segment_functor(j, &transform);
+    blocks.push_back(add_shooting_block<SegmentSimulation<P>, 2, P>(
+        problem, layout, j, segment, segment.n, {segment.weight_q, segment.weight_v},
+        phi.data()));
   }
 
   // With a loss, the continuity weights stay those of the first scale (they only need to be
@@ -1042,35 +683,20 @@ AxisEstimate simulation_error(const std::vector<LogAxis>& logs, const AxisEstima
 
   AxisEstimate estimate;
   physical<P>(phi.data(), scale.data(), estimate.theta.data());
-  for (std::size_t l = 0; l < logs.size(); ++l)
-    estimate.initial_state.push_back(states[first_state[l]]);
+  estimate.initial_state = layout.initial_states();
   const std::array<double, kMaxModelParameters> derivative =
       theta_derivative(estimate.theta, scale);
-  SandwichInput si;
-  si.problem = &problem;
-  si.theta = phi.data();
-  si.p = P;
-  si.states = state_blocks;
-  si.blocks = blocks;
-  for (const LogAxis& la : logs) si.log_samples.push_back(la.samples());
-  si.raw = raw;
-  si.present = present;
-  si.scale = derivative.data();
-  si.fixed = fixed;
-  si.free_parameters = P - static_cast<int>(std::count(fixed.begin(), fixed.end(), true)) +
-                       2 * static_cast<int>(states.size());
-  si.confidence = o.confidence;
-  si.threads = o.threads;
+  SandwichInput si =
+      sandwich_input(P, layout.columns(P), blocks, residuals, derivative, fixed, o);
+  si.free_parameters =
+      layout.fitted(P - static_cast<int>(std::count(fixed.begin(), fixed.end(), true)));
   const SandwichResult cov = sandwich(si);
   out.covariance = cov.report;
   fill_parameters(out, estimate, cov, P, fixed);
   collect_problems(out, collapsed, cov);
 
-  std::vector<double> r;
-  std::vector<char> p;
-  concatenate(raw, present, static_cast<std::size_t>(o.whiteness_lags + 1), r, p);
-  out.whiteness = ljung_box(r, p, o.whiteness_lags, 1);
-  out.residual_rms = rms_present(r, p, out.samples_used);
+  out.whiteness = whiteness(residuals, o.whiteness_lags, 1)[0];
+  out.residual_rms = rms_present(residuals, out.samples_used)[0];
   out.wall_time_s = seconds_since(start);
   return estimate;
 }
@@ -1083,7 +709,7 @@ std::array<double, 2> fit_initial_state(const LogAxis& la,
                                         const std::array<double, kMaxModelParameters>& theta,
                                         const IdentificationOptions& o) {
   std::array<double, 2> state = {la.record->position_m[0], la.velocity[0]};
-  const int length = std::min(la.samples(), segment_length(o, la.ts));
+  const int length = std::min(la.samples(), segment_samples(o.segment_s, la.ts));
   ResidualTransform transform;
   transform.scale = 1e-6;
   ceres::Problem problem;
