@@ -177,8 +177,10 @@ TEST(Sandwich, BatchMeansIntervalsCoverUnderCorrelatedNoise) {
   std::printf("batch means: a covered by %d of %d, b by %d; white intervals cover a %d times; "
               "mean variance ratio %.1f\n",
               covered_a, kLogs, covered_b, white_covered_a, inflation);
-  // 95% intervals over 120 logs: a binomial count of mean 114 and standard deviation 2.4, so
-  // 104 (88%) is four standard deviations below; the white intervals stay far below it.
+  // 95% intervals over 120 logs: a binomial count of mean 114 and standard deviation 2.4. Batch
+  // means of finite blocks understate a long-run variance somewhat (measured here: ratio 15.4
+  // against 19, coverage 109 and 107 of 120), so the bound is 104 (87%); the white intervals
+  // (45 of 120) stay far below it.
   EXPECT_GE(covered_a, 104) << "of " << kLogs;
   EXPECT_GE(covered_b, 104) << "of " << kLogs;
   EXPECT_LT(white_covered_a, 80) << "of " << kLogs;
