@@ -145,6 +145,10 @@ constexpr int kLogs = 20;
 constexpr int kRequiredPerParameter = 14;
 constexpr double kRequiredShare = 0.88;
 
+// The accuracy a misspecified friction law still allows, per parameter (m, c, L, d): 1%, 1%,
+// 3%, 3% of the truth on every log (measured: at most 0.11%, the README's table).
+constexpr std::array<double, 4> kAccuracy = {0.01, 0.01, 0.03, 0.03};
+
 class IdentificationCoverage : public ::testing::TestWithParam<int> {};
 
 // One condition per test, so that CTest runs conditions side by side (each fit on one thread).
@@ -174,7 +178,10 @@ TEST_P(IdentificationCoverage, NinetyFivePercentIntervalsOnMachineLikeLogs) {
           const IntervalScale scale =
               i == kBiasIndex ? IntervalScale::kLinear : IntervalScale::kLog;
           if (e == 1 && inside_sandwich(p, v, ax.covariance.quantile, scale)) ++sandwich_inside;
-          worst_error[e] = std::max(worst_error[e], std::abs(p.value - v) / std::abs(v));
+          const double error = std::abs(p.value - v) / std::abs(v);
+          worst_error[e] = std::max(worst_error[e], error);
+          EXPECT_LE(error, kAccuracy[static_cast<std::size_t>(i)])
+              << c.name << ", seed " << seed << ", axis " << a << ", " << parameter_name(i);
         }
       }
     }
