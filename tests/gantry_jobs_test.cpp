@@ -17,6 +17,7 @@
 #include <algorithm>
 #include <chrono>
 #include <csignal>
+#include <cstdio>
 #include <filesystem>
 #include <functional>
 #include <map>
@@ -145,10 +146,13 @@ TEST(GantryPdLearning, ErrorFallsOverTrialsAndStaysBoundedOverThirtyWithTheQFilt
   EXPECT_LT(e[2], kFallFactor * e[0]) << e[0] << " -> " << e[2];
   // Bounded: what remains is encoder noise and quantisation, which the Q filter keeps from
   // being learned, so trials 11..30 stay at the level of trials 4..10 (measured: worst 0.44 um
-  // against 0.28 um, ratio 1.5; the printed law, below, grows instead).
+  // against 0.30 um, ratio 1.5; the printed law, below, grows instead).
   constexpr double kDriftFactor = 2.0;
   const double early = *std::max_element(e.begin() + 3, e.begin() + 10);
   const double late = *std::max_element(e.begin() + 10, e.end());
+  std::printf("PD with learning: %.3g um -> %.3g um at trial 3; worst of trials 4-10 %.3g um, of "
+              "11-30 %.3g um\n",
+              e[0], e[2], early, late);
   EXPECT_LT(late, kDriftFactor * early) << early << " then " << late;
   EXPECT_LT(late, kFallFactor * e[0]);
 }

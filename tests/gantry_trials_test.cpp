@@ -1,6 +1,7 @@
 // Paper 001 on the gantry: the learning update and its Q filter, and the paper's claims on the
 // shipped trial scenarios (results/paper001_reproduction.md).
 
+#include "core/zero_phase_filter.h"
 #include "io/scenario_json.h"
 #include "sim/learning.h"
 #include "sim/scenario.h"
@@ -8,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 #include <string>
 
@@ -31,8 +33,8 @@ TEST(GantryLearning, ZeroPhaseLowPassPassesLowAndStopsHighFrequencies) {
     high[k] = std::sin(2 * std::numbers::pi * 2000.0 * t);
   }
   const std::vector<double> low_in = low;
-  zero_phase_lowpass(low, 40.0, kTs);
-  zero_phase_lowpass(high, 40.0, kTs);
+  low = zero_phase_lowpass(low, 40.0, kTs);
+  high = zero_phase_lowpass(high, 40.0, kTs);
   // Away from the ends: no phase shift (so no delay), gain ~1 at 2 Hz, ~(40/2000)^4 at 2 kHz.
   double worst = 0.0;
   for (std::size_t k = n / 4; k < 3 * n / 4; ++k) worst = std::max(worst, std::abs(low[k] - low_in[k]));
@@ -65,10 +67,18 @@ TEST(GantryLearning, QFilterDoesNotAmplifyInjectedHighFrequencyError) {
   LearningOptions standard;
   double noise_rms = 0.0;
   const double after5 = rms(learned_after(5, standard, &noise_rms));
-  const double after30 = rms(learned_after(30, standard, &noise_rms));
-  // The 3 kHz error is filtered out, not learned: what remains (about 1%) is the filter's
-  // transient at the ends of the trial.
-  EXPECT_LT(after30, 0.03 * noise_rms);
+  const std::vector<double> w30 = learned_after(30, standard, &noise_rms);
+  const double after30 = rms(w30);
+  // The 3 kHz error is filtered out, not learned: away from the ends nothing of it remains ...
+  const std::size_t n = w30.size();
+  const std::vector<double> middle(w30.begin() + static_cast<std::ptrdiff_t>(n / 4),
+                                   w30.begin() + static_cast<std::ptrdiff_t>(3 * n / 4));
+  std::printf("learned after 30 trials: rms %.3g of the error's, %.3g in the middle half\n",
+              after30 / noise_rms, rms(middle) / noise_rms);
+  EXPECT_LT(rms(middle), 1e-3 * noise_rms);
+  // ... and what remains over the whole trial is the filter's end transient (the zero-phase
+  // filter keeps each end's value, here one sample of the error): a few percent.
+  EXPECT_LT(after30, 0.05 * noise_rms);
   EXPECT_LT(after30, 2.0 * after5 + 1e-12);  // and does not grow with trials
 }
 

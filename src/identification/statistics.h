@@ -1,8 +1,10 @@
 #pragma once
 // Statistics for identification: fit percentage, residual whiteness, distribution quantiles,
-// and the zero-phase filter used for derivatives.
+// the robust noise scale; and the zero-phase filter used for derivatives (core/).
 
 #include <vector>
+
+#include "core/zero_phase_filter.h"
 
 namespace feedtune {
 
@@ -40,13 +42,6 @@ double chi_square_upper_tail(double x, double k);
 /// Two-sided Student-t quantile: the t with P(|T| <= t) = confidence, `dof` > 0 degrees of
 /// freedom (large dof tends to the normal quantile, 1.95996 for 0.95).
 double student_t_quantile(double confidence, double dof);
-
-/// Zero-phase low-pass: a second-order Butterworth at cutoff_hz (bilinear, pre-warped), run
-/// forward then backward (so |H|^2, fourth order, no phase). The ends are padded by odd
-/// reflection over two cutoff periods and the filter starts in steady state, which keeps the
-/// end transients short; callers still discard two cutoff periods at each end.
-std::vector<double> zero_phase_lowpass(const std::vector<double>& x, double cutoff_hz,
-                                       double sample_time_s);
 
 /// Median of the absolute values times 1.4826: a robust estimate of the standard deviation
 /// of a zero-mean Gaussian sample (ignores `present[k]` false).

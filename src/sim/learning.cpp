@@ -2,9 +2,10 @@
 
 #include <fmt/format.h>
 
+#include "core/zero_phase_filter.h"
+
 #include <algorithm>
 #include <cmath>
-#include <numbers>
 #include <stdexcept>
 
 namespace feedtune {
@@ -45,29 +46,6 @@ std::string validate(const TrialPlan& plan, double sample_time_s) {
   return {};
 }
 
-void zero_phase_lowpass(std::vector<double>& x, double cutoff_hz, double ts) {
-  if (x.size() < 3) return;
-  const double k = std::tan(std::numbers::pi * cutoff_hz * ts);
-  const double norm = 1.0 / (1.0 + std::numbers::sqrt2 * k + k * k);
-  const double b0 = k * k * norm, b1 = 2.0 * b0, b2 = b0;
-  const double a1 = 2.0 * (k * k - 1.0) * norm, a2 = (1.0 - std::numbers::sqrt2 * k + k * k) * norm;
-  const auto pass = [&](auto begin, auto end) {
-    // Start as if the signal had been constant at its first value (no start-up step).
-    double x1 = *begin, x2 = *begin, y1 = *begin, y2 = *begin;
-    for (auto it = begin; it != end; ++it) {
-      const double in = *it;
-      const double out = b0 * in + b1 * x1 + b2 * x2 - a1 * y1 - a2 * y2;
-      x2 = x1;
-      x1 = in;
-      y2 = y1;
-      y1 = out;
-      *it = out;
-    }
-  };
-  pass(x.begin(), x.end());
-  pass(x.rbegin(), x.rend());
-}
-
 std::vector<double> learning_update(const std::vector<double>& learned,
                                     const std::vector<double>& reference,
                                     const std::vector<double>& measured,
@@ -83,7 +61,7 @@ std::vector<double> learning_update(const std::vector<double>& learned,
       const std::size_t lead = std::min(k + static_cast<std::size_t>(options.lead_samples), n);
       next[k] = learned[k] + options.gain * (reference[lead] - measured[lead]);
     }
-    zero_phase_lowpass(next, options.q_cutoff_hz, sample_time_s);
+    next = zero_phase_lowpass(next, options.q_cutoff_hz, sample_time_s);
   } else {
     for (std::size_t k = 0; k <= n; ++k) {
       next[k] = learned[k] + options.gain * (reference[k] + learned[k] - measured[k]);

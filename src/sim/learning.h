@@ -71,7 +71,5 @@ std::vector<double> learning_update(const std::vector<double>& learned,
                                     const std::vector<double>& measured,
                                     const LearningOptions& options, double sample_time_s);
 
-/// Zero-phase second-order Butterworth low-pass (forward then backward), in place.
-void zero_phase_lowpass(std::vector<double>& signal, double cutoff_hz, double sample_time_s);
 
 }  // namespace feedtune
