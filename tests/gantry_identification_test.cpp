@@ -608,14 +608,14 @@ TEST(GantryIdentification, DISABLED_CarriageCoulombErrorsAgainstStandardErrorsFi
     const GantryIdentificationSummary s = identify_gantry({log}, {}, o);
     const GantryEstimatorResult& r = s.result();
     const bool flagged =
-        !r.solver.converged || std::any_of(r.parameters.begin(), r.parameters.end(),
+        !r.solver.converged() || std::any_of(r.parameters.begin(), r.parameters.end(),
                                            [](const ParameterEstimate& p) { return p.fixed; });
     all.add(r);
     if (!flagged) flagged_left_out.add(r);
     fmt::print("draw {}: coulomb1 - coulomb2 error {:+.5f} N, standard error {:.5f} N{}\n", draw,
                all.last_error(CarriageCoulombErrors::kDifference),
                all.last_standard_error(CarriageCoulombErrors::kDifference),
-               flagged ? fmt::format(" (flagged: {}, {} iterations)", r.solver.termination,
+               flagged ? fmt::format(" (flagged: {}, {} iterations)", to_string(r.solver.termination),
                                      r.solver.iterations)
                        : "");
   }

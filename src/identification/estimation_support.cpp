@@ -36,9 +36,14 @@ ceres::Solver::Options identification_solver_options(int iterations, int threads
 
 void record_solve(const ceres::Solver::Summary& summary, SolverReport& report, bool first) {
   report.brief_report = summary.BriefReport();
-  report.termination = ceres::TerminationTypeToString(summary.termination_type);
+  switch (summary.termination_type) {
+    case ceres::CONVERGENCE: report.termination = SolverTermination::kConvergence; break;
+    case ceres::NO_CONVERGENCE: report.termination = SolverTermination::kNoConvergence; break;
+    case ceres::USER_SUCCESS: report.termination = SolverTermination::kUserSuccess; break;
+    case ceres::USER_FAILURE: report.termination = SolverTermination::kUserFailure; break;
+    case ceres::FAILURE: report.termination = SolverTermination::kFailure; break;
+  }
   report.message = summary.message;
-  report.converged = summary.termination_type == ceres::CONVERGENCE;
   report.usable = summary.IsSolutionUsable();
   report.iterations += std::max(0, static_cast<int>(summary.iterations.size()) - 1);
   if (first) report.initial_cost = summary.initial_cost;
@@ -279,13 +284,13 @@ InformationCheck check_information(const Eigen::SparseMatrix<double>& normal, in
 }
 
 void add_solver_problem(const SolverReport& report, std::vector<FitProblem>& problems) {
-  if (report.converged) return;
+  if (report.converged()) return;
   problems.push_back({"no_convergence",
                       {},
                       fmt::format("Ceres stopped with {} after {} iterations ({}): the estimates "
                                   "are not an optimum{}",
-                                  report.termination, report.iterations, report.message,
-                                  report.termination == "NO_CONVERGENCE"
+                                  to_string(report.termination), report.iterations, report.message,
+                                  report.termination == SolverTermination::kNoConvergence
                                       ? " (raise --max-iterations, or see the other reasons)"
                                       : "")});
 }

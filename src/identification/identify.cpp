@@ -29,6 +29,18 @@ const char* to_string(Estimator estimator) {
   return estimator == Estimator::kEquationError ? "equation_error" : "simulation_error";
 }
 
+const char* to_string(SolverTermination termination) {
+  switch (termination) {
+    case SolverTermination::kNotRun: return "NOT_RUN";
+    case SolverTermination::kConvergence: return "CONVERGENCE";
+    case SolverTermination::kNoConvergence: return "NO_CONVERGENCE";
+    case SolverTermination::kFailure: return "FAILURE";
+    case SolverTermination::kUserSuccess: return "USER_SUCCESS";
+    case SolverTermination::kUserFailure: return "USER_FAILURE";
+  }
+  return "?";
+}
+
 const char* to_string(RobustLoss loss) {
   switch (loss) {
     case RobustLoss::kNone:

@@ -64,6 +64,10 @@ const char* to_string(Estimator estimator);
 enum class RobustLoss { kNone, kHuber, kCauchy };
 const char* to_string(RobustLoss loss);
 
+/// Why the solver stopped (Ceres' termination types; to_string gives Ceres' names).
+enum class SolverTermination { kNotRun, kConvergence, kNoConvergence, kFailure, kUserSuccess, kUserFailure };
+const char* to_string(SolverTermination termination);
+
 /// Receives one line of progress (per solver iteration); the CLI prints it to stderr.
 using ProgressFunction = std::function<void(const std::string&)>;
 
@@ -151,9 +155,9 @@ struct CovarianceReport {
 
 struct SolverReport {
   std::string brief_report;  ///< ceres::Solver::Summary::BriefReport() of the last solve
-  std::string termination;   ///< "CONVERGENCE", "NO_CONVERGENCE", ...
+  SolverTermination termination = SolverTermination::kNotRun;
   std::string message;
-  bool converged = false;
+  bool converged() const { return termination == SolverTermination::kConvergence; }
   bool usable = false;
   int iterations = 0;  ///< over every solve (robust losses solve twice)
   double initial_cost = 0.0, final_cost = 0.0;

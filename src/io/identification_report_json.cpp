@@ -83,9 +83,9 @@ nlohmann::ordered_json with_ceres_version(nlohmann::ordered_json context) {
 
 nlohmann::ordered_json solver_report_json(const SolverReport& s) {
   return {{"brief_report", s.brief_report},
-          {"termination", s.termination},
+          {"termination", to_string(s.termination)},
           {"message", s.message},
-          {"converged", s.converged},
+          {"converged", s.converged()},
           {"usable", s.usable},
           {"iterations", s.iterations},
           {"initial_cost", s.initial_cost},
