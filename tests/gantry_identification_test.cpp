@@ -14,12 +14,14 @@
 #include "io/scenario_json.h"
 #include "sim/scenario.h"
 #include "identification/gantry_identify.h"
+#include "identification/gantry_sensitivity.h"
 #include "io/gantry_identification_json.h"
 #include "io/gantry_json.h"
 #include "io/log_csv.h"
 #include "io/results_json.h"
 #include "sanitizer.h"
 
+#include <ceres/autodiff_cost_function.h>
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
@@ -888,6 +890,120 @@ TEST_F(IdentifyGantryCliTest, MapsAMachineLogLayout) {
     EXPECT_NE(e.output.find(b_case.says), std::string::npos) << e.output;
     EXPECT_FALSE(fs::exists(path("bad.json")));
     EXPECT_FALSE(fs::exists(path("bad_validation.csv")));
+  }
+}
+
+// The simulation error's Jacobian comes from forward sensitivities (gantry_sensitivity.h) with
+// hand-written partials of the dynamics, not from Jets through gantry_rk4_step: at random points
+// of state, force and parameters (friction, flexure and masses; a velocity scale that puts the
+// carriages inside the tanh's slope, so that the Coulomb slope counts) a few RK4 steps must give
+// gantry_rk4_step<double>'s state exactly, and its sensitivities must be autodiff's through the
+// original step to round-off and central differences' to their truncation error.
+template <int P>
+struct GantrySteps {
+  GantryParameters known;
+  Eigen::Vector3d force;
+  double h;
+  int steps;
+  template <typename T>
+  bool operator()(const T* z, const T* theta, T* out) const {
+    const GantryParametersT<T> p = gantry_parameters_with(known, theta, P);
+    Vector3T<T> q(z[0], z[1], z[2]), qd(z[3], z[4], z[5]);
+    const Vector3T<T> f = force.cast<T>();
+    for (int k = 0; k < steps; ++k) gantry_rk4_step<T>(p, q, qd, f, h);
+    for (int i = 0; i < 3; ++i) {
+      out[i] = q[i];
+      out[3 + i] = qd[i];
+    }
+    return true;
+  }
+};
+
+template <int P>
+void expect_sensitivities_match(std::mt19937& rng) {
+  constexpr int kN = 6 + P;
+  constexpr auto kSize = static_cast<std::size_t>(kN);
+  // Autodiff and the variational equations round differently; the 6 x 20 products of a few
+  // steps leave some 1e-13 of a column's scale, far below any error in a partial.
+  constexpr double kAutodiffTolerance = 1e-9;
+  // Central differences with relative step 1e-5: truncation ~1e-10 x the third derivative,
+  // round-off ~1e-16 / 1e-5, both well below a missing term's size.
+  constexpr double kDifferenceTolerance = 1e-6;
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  const auto around = [&](double v, double spread) { return v * (1.0 + spread * unit(rng)); };
+  GantrySteps<P> steps;
+  steps.known.friction_velocity_scale = 0.05;
+  steps.known.m_e = around(3.0, 0.3);
+  steps.force = Eigen::Vector3d(20.0 * unit(rng), 20.0 * unit(rng), 20.0 * unit(rng));
+  steps.h = 2e-4;
+  steps.steps = 3;
+  std::array<double, kSize> z{};
+  const double state[6] = {0.1 * unit(rng),  0.02 * unit(rng), 0.1 * unit(rng),
+                           0.05 * unit(rng), 0.5 * unit(rng),  0.05 * unit(rng)};
+  for (int i = 0; i < 6; ++i) z[static_cast<std::size_t>(i)] = state[i];
+  const std::array<double, kGantryMaxParameters> nominal = gantry_parameter_vector(steps.known);
+  for (int i = 0; i < P; ++i)
+    z[static_cast<std::size_t>(6 + i)] = around(nominal[static_cast<std::size_t>(i)], 0.5);
+  const double* theta = z.data() + 6;
+
+  // The sensitivities, directions z = (q, q', theta).
+  const GantryParameters p = gantry_parameters_with(steps.known, theta, P);
+  GantrySensitiveMotion<kN> m;
+  m.x.q = Eigen::Vector3d(z[0], z[1], z[2]);
+  m.x.qd = Eigen::Vector3d(z[3], z[4], z[5]);
+  m.dx.setZero();
+  m.dx.template leftCols<6>().setIdentity();
+  Eigen::Matrix<double, P, kN> dtheta = Eigen::Matrix<double, P, kN>::Zero();
+  dtheta.template rightCols<P>().setIdentity();
+  Eigen::Vector3d q = m.x.q, qd = m.x.qd;
+  for (int k = 0; k < steps.steps; ++k) {
+    gantry_rk4_step_sensitivity<P, kN>(p, m, dtheta, steps.force, steps.h);
+    gantry_rk4_step<double>(p, q, qd, steps.force, steps.h);
+  }
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(m.x.q[i], q[i]) << i;
+    EXPECT_EQ(m.x.qd[i], qd[i]) << i;
+  }
+
+  // Autodiff of the original step.
+  ceres::AutoDiffCostFunction<GantrySteps<P>, 6, 6, P> autodiff(new GantrySteps<P>(steps));
+  Eigen::Matrix<double, 6, 6, Eigen::RowMajor> d_state;
+  Eigen::Matrix<double, 6, P, Eigen::RowMajor> d_theta;
+  double values[6];
+  const double* blocks[2] = {z.data(), theta};
+  double* jacobians[2] = {d_state.data(), d_theta.data()};
+  ASSERT_TRUE(autodiff.Evaluate(blocks, values, jacobians));
+  Eigen::Matrix<double, 6, kN> reference;
+  reference << d_state, d_theta;
+
+  for (int col = 0; col < kN; ++col) {
+    const auto ucol = static_cast<std::size_t>(col);
+    // Central difference of the double step in direction col.
+    const double step = 1e-5 * std::max(std::abs(z[ucol]), col < 6 ? 0.01 : 1e-3);
+    std::array<double, kSize> plus = z, minus = z;
+    plus[ucol] += step;
+    minus[ucol] -= step;
+    double up[6], down[6];
+    steps(plus.data(), plus.data() + 6, up);
+    steps(minus.data(), minus.data() + 6, down);
+    for (int row = 0; row < 6; ++row) {
+      // Each row against the larger of its column's and its own scale, in the row's units.
+      const double scale = std::max(reference.col(col).cwiseAbs().maxCoeff(),
+                                    reference.row(row).cwiseAbs().maxCoeff());
+      const double difference = (up[row] - down[row]) / (2.0 * step);
+      EXPECT_NEAR(m.dx(row, col), reference(row, col), kAutodiffTolerance * scale)
+          << "P " << P << ", row " << row << ", column " << col;
+      EXPECT_NEAR(m.dx(row, col), difference, kDifferenceTolerance * scale)
+          << "P " << P << ", row " << row << ", column " << col;
+    }
+  }
+}
+
+TEST(GantrySegmentSensitivity, MatchesAutodiff) {
+  std::mt19937 rng(20261217);
+  for (int trial = 0; trial < 10; ++trial) {
+    expect_sensitivities_match<kGantryFrictionParameters>(rng);
+    expect_sensitivities_match<kGantryMaxParameters>(rng);
   }
 }
 

@@ -1,6 +1,7 @@
 #include "identification/gantry_identify.h"
 
 #include "identification/estimation_support.h"
+#include "identification/gantry_sensitivity.h"
 #include "identification/solver_logging.h"
 
 #include <ceres/ceres.h>
@@ -254,18 +255,77 @@ struct SegmentSimulation {
   std::array<double, 6> end_weight;
   const double* held = nullptr;
 
+  // Called with Jets (autodiff), the segment is simulated in doubles with its sensitivities
+  // propagated alongside (gantry_sensitivity.h): the same residuals and, to round-off, the same
+  // Jacobian as Jets through the dynamics, several times faster.
   template <typename T>
   bool operator()(const T* s, const T* phi, T* residual) const {
-    T theta[kGantryMaxParameters];
-    physical(phi, scale, P, theta);
-    return simulate(gantry_parameters_with(*known, theta, P), s, residual);
+    if constexpr (kJetDimension<T> > 0) {
+      return simulate_with_sensitivities<P>(s, phi, residual);
+    } else {
+      T theta[kGantryMaxParameters];
+      physical(phi, scale, P, theta);
+      return simulate(gantry_parameters_with(*known, theta, P), s, residual);
+    }
   }
 
   template <typename T>
   bool operator()(const T* s, T* residual) const {
-    T theta[kGantryMaxParameters];
-    for (int i = 0; i < P; ++i) theta[i] = T(held[i]);
-    return simulate(gantry_parameters_with(*known, theta, P), s, residual);
+    if constexpr (kJetDimension<T> > 0) {
+      return simulate_with_sensitivities<0>(s, s, residual);
+    } else {
+      T theta[kGantryMaxParameters];
+      for (int i = 0; i < P; ++i) theta[i] = T(held[i]);
+      return simulate(gantry_parameters_with(*known, theta, P), s, residual);
+    }
+  }
+
+  /// The residuals as Jets of the directions z the Jets of s (and, Q = P, of phi) carry; Q = 0:
+  /// the parameters are `held` (phi is not read).
+  template <int Q, int N>
+  bool simulate_with_sensitivities(const ceres::Jet<double, N>* s, const ceres::Jet<double, N>* phi,
+                                   ceres::Jet<double, N>* residual) const {
+    using Jet = ceres::Jet<double, N>;
+    double theta[kGantryMaxParameters];
+    Eigen::Matrix<double, Q, N> dtheta;  // d theta / dz = theta d phi / dz
+    if constexpr (Q > 0) {
+      double phi_value[kGantryMaxParameters];
+      for (int i = 0; i < P; ++i) phi_value[i] = phi[i].a;
+      physical(phi_value, scale, P, theta);
+      for (int i = 0; i < P; ++i) dtheta.row(i) = theta[i] * phi[i].v.transpose();
+    } else {
+      for (int i = 0; i < P; ++i) theta[i] = held[i];
+    }
+    const GantryParameters p = gantry_parameters_with(*known, theta, P);
+    GantrySensitiveMotion<N> m;
+    m.x.q = Eigen::Vector3d(s[0].a, s[1].a, s[2].a);
+    m.x.qd = Eigen::Vector3d(s[3].a, s[4].a, s[5].a);
+    for (int i = 0; i < 6; ++i) m.dx.row(i) = s[i].v.transpose();
+    const double h = log->sample_time_s / substeps;
+    for (int k = 0; k < n; ++k) {
+      const auto j = static_cast<std::size_t>(first + k);
+      // The carriage positions and their sensitivity (d x / d q = J).
+      const Eigen::Vector3d x = gantry_carriages(p, m.x.q);
+      const Eigen::Matrix<double, 3, N> dx = gantry_jacobian(p, m.x.q) * m.dx.template topRows<3>();
+      for (std::size_t c = 0; c < 3; ++c) {
+        const auto e = static_cast<Eigen::Index>(c);
+        residual[3 * k + static_cast<int>(c)] = (*transform)[c](
+            Jet(log->axes[c].position_m[j] - x[e], Eigen::Matrix<double, N, 1>(-dx.row(e).transpose())));
+      }
+      if (k + 1 == n && !with_end) break;
+      const Eigen::Vector3d force(log->axes[0].force_n[j], log->axes[1].force_n[j],
+                                  log->axes[2].force_n[j]);
+      for (int sub = 0; sub < substeps; ++sub) gantry_rk4_step_sensitivity<Q, N>(p, m, dtheta, force, h);
+    }
+    if (with_end) {
+      for (int i = 0; i < 6; ++i) {
+        const double w = end_weight[static_cast<std::size_t>(i)];
+        const double value = i < 3 ? m.x.q[i] : m.x.qd[i - 3];
+        residual[3 * n + i] = Jet(w * value, Eigen::Matrix<double, N, 1>(w * m.dx.row(i).transpose()));
+      }
+    }
+    // A trial step that makes the segment diverge is a failed evaluation (Ceres rejects it).
+    return m.x.q.allFinite() && m.x.qd.allFinite();
   }
 
   template <typename T>
