@@ -948,16 +948,14 @@ void expect_sensitivities_match(std::mt19937& rng) {
 
   // The sensitivities, directions z = (q, q', theta).
   const GantryParameters p = gantry_parameters_with(steps.known, theta, P);
-  GantrySensitiveMotion<kN> m;
+  GantrySensitiveMotion<P> m;
   m.x.q = Eigen::Vector3d(z[0], z[1], z[2]);
   m.x.qd = Eigen::Vector3d(z[3], z[4], z[5]);
   m.dx.setZero();
   m.dx.template leftCols<6>().setIdentity();
-  Eigen::Matrix<double, P, kN> dtheta = Eigen::Matrix<double, P, kN>::Zero();
-  dtheta.template rightCols<P>().setIdentity();
   Eigen::Vector3d q = m.x.q, qd = m.x.qd;
   for (int k = 0; k < steps.steps; ++k) {
-    gantry_rk4_step_sensitivity<P, kN>(p, m, dtheta, steps.force, steps.h);
+    gantry_rk4_step_sensitivity<P>(p, m, steps.force, steps.h);
     gantry_rk4_step<double>(p, q, qd, steps.force, steps.h);
   }
   for (int i = 0; i < 3; ++i) {

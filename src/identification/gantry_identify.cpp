@@ -260,7 +260,7 @@ struct SegmentSimulation {
   // Jacobian as Jets through the dynamics, several times faster.
   template <typename T>
   bool operator()(const T* s, const T* phi, T* residual) const {
-    if constexpr (kJetDimension<T> > 0) {
+    if constexpr (kJetDimension < T >> 0) {
       return simulate_with_sensitivities<P>(s, phi, residual);
     } else {
       T theta[kGantryMaxParameters];
@@ -271,7 +271,7 @@ struct SegmentSimulation {
 
   template <typename T>
   bool operator()(const T* s, T* residual) const {
-    if constexpr (kJetDimension<T> > 0) {
+    if constexpr (kJetDimension < T >> 0) {
       return simulate_with_sensitivities<0>(s, s, residual);
     } else {
       T theta[kGantryMaxParameters];
@@ -280,48 +280,63 @@ struct SegmentSimulation {
     }
   }
 
-  /// The residuals as Jets of the directions z the Jets of s (and, Q = P, of phi) carry; Q = 0:
+  /// The residuals as Jets of the directions the Jets of s (and, Q = P, of phi) carry; Q = 0:
   /// the parameters are `held` (phi is not read).
   template <int Q, int N>
   bool simulate_with_sensitivities(const ceres::Jet<double, N>* s, const ceres::Jet<double, N>* phi,
                                    ceres::Jet<double, N>* residual) const {
     using Jet = ceres::Jet<double, N>;
+    using Direction = Eigen::Matrix<double, N, 1>;
+    static_assert(N == 6 + Q, "AutoDiffCostFunction's Jets: one direction per entry of s and phi");
+    // The simulation's sensitivities are to (s, theta); dz maps them to the Jets' directions,
+    // d theta = theta d phi.
+    Eigen::Matrix<double, N, N> dz;
+    for (int i = 0; i < 6; ++i) dz.row(i) = s[i].v.transpose();
     double theta[kGantryMaxParameters];
-    Eigen::Matrix<double, Q, N> dtheta;  // d theta / dz = theta d phi / dz
     if constexpr (Q > 0) {
       double phi_value[kGantryMaxParameters];
       for (int i = 0; i < P; ++i) phi_value[i] = phi[i].a;
       physical(phi_value, scale, P, theta);
-      for (int i = 0; i < P; ++i) dtheta.row(i) = theta[i] * phi[i].v.transpose();
+      for (int i = 0; i < P; ++i) dz.row(6 + i) = theta[i] * phi[i].v.transpose();
     } else {
       for (int i = 0; i < P; ++i) theta[i] = held[i];
     }
+    // Ceres seeds each Jet with its own unit direction: then dz is diagonal and mapping the
+    // sensitivities a column scaling rather than a product per sample.
+    const Eigen::Matrix<double, N, 1> dz_diagonal = dz.diagonal();
+    const bool diagonal = (dz - Eigen::Matrix<double, N, N>(dz_diagonal.asDiagonal())).isZero(0.0);
     const GantryParameters p = gantry_parameters_with(*known, theta, P);
-    GantrySensitiveMotion<N> m;
+    GantrySensitiveMotion<Q> m;
     m.x.q = Eigen::Vector3d(s[0].a, s[1].a, s[2].a);
     m.x.qd = Eigen::Vector3d(s[3].a, s[4].a, s[5].a);
-    for (int i = 0; i < 6; ++i) m.dx.row(i) = s[i].v.transpose();
+    m.dx.setZero();
+    m.dx.template leftCols<6>().setIdentity();
     const double h = log->sample_time_s / substeps;
     for (int k = 0; k < n; ++k) {
       const auto j = static_cast<std::size_t>(first + k);
       // The carriage positions and their sensitivity (d x / d q = J).
       const Eigen::Vector3d x = gantry_carriages(p, m.x.q);
-      const Eigen::Matrix<double, 3, N> dx = gantry_jacobian(p, m.x.q) * m.dx.template topRows<3>();
+      const Eigen::Matrix<double, 3, 6 + Q> dq =
+          gantry_jacobian(p, m.x.q).lazyProduct(m.dx.template topRows<3>());
+      const Eigen::Matrix<double, 3, N> dx =
+          diagonal ? Eigen::Matrix<double, 3, N>(dq * dz_diagonal.asDiagonal())
+                   : Eigen::Matrix<double, 3, N>(dq.lazyProduct(dz));
       for (std::size_t c = 0; c < 3; ++c) {
         const auto e = static_cast<Eigen::Index>(c);
         residual[3 * k + static_cast<int>(c)] = (*transform)[c](
-            Jet(log->axes[c].position_m[j] - x[e], Eigen::Matrix<double, N, 1>(-dx.row(e).transpose())));
+            Jet(log->axes[c].position_m[j] - x[e], Direction(-dx.row(e).transpose())));
       }
       if (k + 1 == n && !with_end) break;
       const Eigen::Vector3d force(log->axes[0].force_n[j], log->axes[1].force_n[j],
                                   log->axes[2].force_n[j]);
-      for (int sub = 0; sub < substeps; ++sub) gantry_rk4_step_sensitivity<Q, N>(p, m, dtheta, force, h);
+      for (int sub = 0; sub < substeps; ++sub) gantry_rk4_step_sensitivity<Q>(p, m, force, h);
     }
     if (with_end) {
+      const Eigen::Matrix<double, 6, N> end = m.dx.lazyProduct(dz);
       for (int i = 0; i < 6; ++i) {
         const double w = end_weight[static_cast<std::size_t>(i)];
         const double value = i < 3 ? m.x.q[i] : m.x.qd[i - 3];
-        residual[3 * n + i] = Jet(w * value, Eigen::Matrix<double, N, 1>(w * m.dx.row(i).transpose()));
+        residual[3 * n + i] = Jet(w * value, Direction(w * end.row(i).transpose()));
       }
     }
     // A trial step that makes the segment diverge is a failed evaluation (Ceres rejects it).

@@ -53,8 +53,9 @@ GantryAccelerationPartials<P> gantry_acceleration_partials(const GantryParameter
   using Eigen::Vector3d;
   GantryAccelerationPartials<P> out;
   // The same steps as the five-argument gantry_acceleration, keeping what the partials reuse.
-  const GantryInertia<double> g = gantry_inertia<double>(p, q);
-  const Matrix3d jac = gantry_jacobian<double>(p, q);
+  const double c = std::cos(q[1]), s = std::sin(q[1]);
+  const GantryInertia<double> g = gantry_inertia<double>(p, q, c, s);
+  const Matrix3d jac = gantry_jacobian<double>(p, q, c, s);
   const Vector3d xd = jac * qd;
   const Vector3d cf = force - gantry_carriage_friction<double>(p, xd);
   out.qdd = gantry_acceleration<double>(p, q, qd, g, jac, cf, Vector3d::Zero());
@@ -62,7 +63,6 @@ GantryAccelerationPartials<P> gantry_acceleration_partials(const GantryParameter
 
   const double x = q[0], th = q[1], y = q[2];
   const double u0 = qd[0], u1 = qd[1], u2 = qd[2];
-  const double c = std::cos(th), s = std::sin(th);
   const double half = p.l_ca / 2.0;
   const double vs = p.friction_velocity_scale;
   const Vector3d t(std::tanh(xd[0] / vs), std::tanh(xd[1] / vs), std::tanh(xd[2] / vs));
@@ -150,19 +150,25 @@ GantryAccelerationPartials<P> gantry_acceleration_partials(const GantryParameter
           k_a * (ex * sgn_x / 6.0) + k_b1 * (y * s) + (k_e1 + k_b2) * -c + k_d2 * (4.0 * y));
   }
 
-  // M^-1 once (three solves of the shared solver), then every column.
+  // M^-1 once, then every column: gantry_inertia_solve's elimination (M(1,2) = 0, Schur
+  // complement on the first row) applied to the unit vectors.
+  const double u = g.m(0, 1) / g.m(1, 1), v = g.m(0, 2) / g.m(2, 2);
+  const double schur = 1.0 / (g.m(0, 0) - u * g.m(0, 1) - v * g.m(0, 2));
   Matrix3d inverse;
-  for (int k = 0; k < 3; ++k) inverse.col(k) = gantry_inertia_solve<double>(g.m, Vector3d::Unit(k));
-  out.state = inverse * r.template leftCols<6>();
-  if constexpr (P > 0) out.parameters = inverse * r.template rightCols<P>();
+  inverse << schur, -u * schur, -v * schur,                        //
+      -u * schur, 1.0 / g.m(1, 1) + u * u * schur, u * v * schur,  //
+      -v * schur, u * v * schur, 1.0 / g.m(2, 2) + v * v * schur;
+  out.state = inverse.lazyProduct(r.template leftCols<6>());
+  if constexpr (P > 0) out.parameters = inverse.lazyProduct(r.template rightCols<P>());
   return out;
 }
 
-/// The gantry's motion state with its sensitivity d(q, q')/dz to N directions z.
-template <int N>
+/// The gantry's motion state with its sensitivity to the directions z = (q, q' at the start of
+/// the simulation, the first P parameters of theta).
+template <int P>
 struct GantrySensitiveMotion {
   GantryMotion<double> x;
-  Eigen::Matrix<double, 6, N> dx;  ///< rows q then q'
+  Eigen::Matrix<double, 6, 6 + P> dx;  ///< d(q, q')/dz, rows q then q'
   friend GantrySensitiveMotion operator+(const GantrySensitiveMotion& a,
                                          const GantrySensitiveMotion& b) {
     return {a.x + b.x, a.dx + b.dx};
@@ -173,19 +179,17 @@ struct GantrySensitiveMotion {
 };
 
 /// One RK4 step of length h of gantry_rk4_step<double> (the same state, bit for bit) carrying
-/// the sensitivity m.dx, for parameters whose first P entries of theta move with z as
-/// `dtheta` (P x N; P = 0: the parameters do not depend on z).
-template <int P, int N>
-void gantry_rk4_step_sensitivity(const GantryParameters& p, GantrySensitiveMotion<N>& m,
-                                 const Eigen::Matrix<double, P, N>& dtheta,
+/// the sensitivity m.dx (start it at [I 0]).
+template <int P>
+void gantry_rk4_step_sensitivity(const GantryParameters& p, GantrySensitiveMotion<P>& m,
                                  const Eigen::Vector3d& force, double h) {
-  const auto rate = [&](double, const GantrySensitiveMotion<N>& z) {
+  const auto rate = [&](double, const GantrySensitiveMotion<P>& z) {
     const GantryAccelerationPartials<P> d =
         gantry_acceleration_partials<P>(p, z.x.q, z.x.qd, force);
-    GantrySensitiveMotion<N> k{{z.x.qd, d.qdd}, {}};
+    GantrySensitiveMotion<P> k{{z.x.qd, d.qdd}, {}};
     k.dx.template topRows<3>() = z.dx.template bottomRows<3>();
-    k.dx.template bottomRows<3>().noalias() = d.state * z.dx;
-    if constexpr (P > 0) k.dx.template bottomRows<3>().noalias() += d.parameters * dtheta;
+    k.dx.template bottomRows<3>() = d.state.lazyProduct(z.dx);
+    if constexpr (P > 0) k.dx.template bottomRightCorner<3, P>() += d.parameters;
     return k;
   };
   m = rk4_step(rate, 0.0, m, h);

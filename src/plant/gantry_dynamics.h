@@ -61,13 +61,12 @@ struct GantryInertia {
   Matrix3T<T> dm[3];
 };
 
+/// With c = cos Theta and s = sin Theta given by a caller that has them.
 template <typename T>
-GantryInertia<T> gantry_inertia(const GantryParametersT<T>& p, const Vector3T<T>& q) {
+GantryInertia<T> gantry_inertia(const GantryParametersT<T>& p, const Vector3T<T>& q, const T& c,
+                                const T& s) {
   using std::abs;
-  using std::cos;
-  using std::sin;
-  const T x = q[0], th = q[1], y = q[2];
-  const T c = cos(th), s = sin(th);
+  const T x = q[0], y = q[2];
   const T half = p.l_ca / T(2);
   const T abs_x = abs(x);
   const T sgn_x = T(x > T(0) ? 1.0 : (x < T(0) ? -1.0 : 0.0));
@@ -96,6 +95,13 @@ GantryInertia<T> gantry_inertia(const GantryParametersT<T>& p, const Vector3T<T>
   return g;
 }
 
+template <typename T>
+GantryInertia<T> gantry_inertia(const GantryParametersT<T>& p, const Vector3T<T>& q) {
+  using std::cos;
+  using std::sin;
+  return gantry_inertia(p, q, T(cos(q[1])), T(sin(q[1])));
+}
+
 /// Carriage positions x = [x1, x2, xy] of q.
 template <typename T>
 Vector3T<T> gantry_carriages(const GantryParametersT<T>& p, const Vector3T<T>& q) {
@@ -115,16 +121,22 @@ Vector3T<T> gantry_coordinates(const GantryParametersT<T>& p, const Vector3T<T>&
   return Vector3T<T>((x[0] + x[1]) / T(2), th, x[2] / cos(th));
 }
 
+/// J = dx/dq, with c = cos Theta and s = sin Theta given by a caller that has them.
+template <typename T>
+Matrix3T<T> gantry_jacobian(const GantryParametersT<T>& p, const Vector3T<T>& q, const T& c,
+                            const T& s) {
+  const T half = p.l_ca / T(2);
+  Matrix3T<T> j;
+  j << T(1), half * c, T(0), T(1), -half * c, T(0), T(0), -q[2] * s, c;
+  return j;
+}
+
 /// J = dx/dq.
 template <typename T>
 Matrix3T<T> gantry_jacobian(const GantryParametersT<T>& p, const Vector3T<T>& q) {
   using std::cos;
   using std::sin;
-  const T half = p.l_ca / T(2);
-  const T c = cos(q[1]), s = sin(q[1]);
-  Matrix3T<T> j;
-  j << T(1), half * c, T(0), T(1), -half * c, T(0), T(0), -q[2] * s, c;
-  return j;
+  return gantry_jacobian(p, q, T(cos(q[1])), T(sin(q[1])));
 }
 
 /// Switches for the energy-conservation test: each term can be dropped.
@@ -212,8 +224,11 @@ Vector3T<T> gantry_acceleration(const GantryParametersT<T>& p, const Vector3T<T>
 template <typename T>
 Vector3T<T> gantry_acceleration(const GantryParametersT<T>& p, const Vector3T<T>& q, const Vector3T<T>& qd,
                                 const Vector3T<T>& force, const Vector3T<T>& h, const GantryTerms& terms = {}) {
-  const GantryInertia<T> g = gantry_inertia(p, q);
-  const Matrix3T<T> jac = gantry_jacobian(p, q);
+  using std::cos;
+  using std::sin;
+  const T c = cos(q[1]), s = sin(q[1]);  // once for both (the simulation's hot path)
+  const GantryInertia<T> g = gantry_inertia(p, q, c, s);
+  const Matrix3T<T> jac = gantry_jacobian(p, q, c, s);
   const Vector3T<T> xd = jac * qd;
   return gantry_acceleration(p, q, qd, g, jac, Vector3T<T>(force - gantry_carriage_friction(p, xd, terms)), h,
                              terms);
