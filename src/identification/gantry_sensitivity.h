@@ -4,9 +4,9 @@
 // Autodiff through gantry_rk4_step with Jets of the segment state and the parameters carries
 // every derivative through every operation of the dynamics (and copies Jet temporaries all the
 // way). The same derivatives follow from the variational equations: with the acceleration's
-// partials A = d q'' / d(q, q') and B = d q'' / d theta at a stage, the stage's sensitivity
-// d(q, q')/dz moves as d/dt [dq; dq'] = [dq'; A [dq; dq'] + B dtheta/dz]. RK4 applied to the
-// state together with its sensitivity is exactly the derivative of RK4 applied to the state
+// partials A = d q'' / d(q, q') and B = d q'' / d theta at a stage, the sensitivity to
+// z = (start state, theta) moves as d/dt [dq; dq'] = [dq'; A [dq; dq'] + B dtheta/dz]. RK4 applied
+// to the state together with its sensitivity is exactly the derivative of RK4 applied to the state
 // (the same stages, differentiated), so this is autodiff's Jacobian to round-off; the state
 // itself comes from the shared dynamics (gantry_dynamics.h) through the one RK4 (core/rk4.h),
 // the same operations as gantry_rk4_step<double>. A and B are written out by hand below in

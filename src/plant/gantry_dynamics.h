@@ -16,7 +16,9 @@
 //
 // Parameters: paper 001 publishes none; the defaults below are assumptions of a desktop-sized
 // gantry (results/paper001_reproduction.md, "Setup"). Templated on the scalar type like the
-// feed drive.
+// feed drive. identification/gantry_sensitivity.h differentiates this model by hand for the
+// simulation error's Jacobian: a change here must go there too (GantrySegmentSensitivity fails
+// until it does).
 
 #include "core/rk4.h"
 
