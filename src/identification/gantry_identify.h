@@ -110,9 +110,6 @@ GantryParametersT<T> gantry_parameters_with(const GantryParameters& known, const
 }
 
 struct GantryIdentificationOptions : EstimationOptions {
-  /// Its tests and measured numbers (README, "Gantry") were taken at 30 iterations; more move a
-  /// Cauchy fit of an outlier burst to another local minimum (flexure damping 10% off, not 1%).
-  GantryIdentificationOptions() { simulation_error_iterations = 30; }
   /// Geometry, v_s, and the masses (held unless estimate_masses); its friction and flexure
   /// values are not used (the equation error's least squares starts the fit).
   GantryParameters known;
