@@ -16,20 +16,29 @@ namespace feedtune {
 
 namespace {
 
-const std::vector<std::string> kNames = {"crs2", "isres", "direct_l", "esch", "mlsl",
-                                         "bobyqa", "sbplx", "cobyla", "random"};
+const std::vector<std::string> kNames = {"crs2",   "isres", "direct_l", "esch",  "mlsl",
+                                         "bobyqa", "sbplx", "cobyla",   "random"};
 
 nlopt_algorithm nlopt_id(SearchAlgorithm a) {
   switch (a) {
-    case SearchAlgorithm::kCrs2: return NLOPT_GN_CRS2_LM;
-    case SearchAlgorithm::kIsres: return NLOPT_GN_ISRES;
-    case SearchAlgorithm::kDirectL: return NLOPT_GN_DIRECT_L;
-    case SearchAlgorithm::kEsch: return NLOPT_GN_ESCH;
-    case SearchAlgorithm::kMlsl: return NLOPT_G_MLSL_LDS;
-    case SearchAlgorithm::kBobyqa: return NLOPT_LN_BOBYQA;
-    case SearchAlgorithm::kSbplx: return NLOPT_LN_SBPLX;
-    case SearchAlgorithm::kCobyla: return NLOPT_LN_COBYLA;
-    case SearchAlgorithm::kRandom: break;
+    case SearchAlgorithm::kCrs2:
+      return NLOPT_GN_CRS2_LM;
+    case SearchAlgorithm::kIsres:
+      return NLOPT_GN_ISRES;
+    case SearchAlgorithm::kDirectL:
+      return NLOPT_GN_DIRECT_L;
+    case SearchAlgorithm::kEsch:
+      return NLOPT_GN_ESCH;
+    case SearchAlgorithm::kMlsl:
+      return NLOPT_G_MLSL_LDS;
+    case SearchAlgorithm::kBobyqa:
+      return NLOPT_LN_BOBYQA;
+    case SearchAlgorithm::kSbplx:
+      return NLOPT_LN_SBPLX;
+    case SearchAlgorithm::kCobyla:
+      return NLOPT_LN_COBYLA;
+    case SearchAlgorithm::kRandom:
+      break;
   }
   throw std::logic_error("random search is not an NLopt algorithm");
 }
@@ -118,7 +127,8 @@ int automatic_population(SearchAlgorithm a, unsigned n, int budget) {
 SearchResult random_search(const SearchProblem& p) {
   SearchResult r;
   r.best_value = std::numeric_limits<double>::infinity();
-  for (const std::vector<double>& x : random_unit_points(p.seed, p.start.size(), p.max_evaluations)) {
+  for (const std::vector<double>& x :
+       random_unit_points(p.seed, p.start.size(), p.max_evaluations)) {
     const std::optional<double> f = p.objective(x);
     if (!f) {
       r.stopped = true;
@@ -136,9 +146,11 @@ SearchResult random_search(const SearchProblem& p) {
 
 }  // namespace
 
-std::vector<std::vector<double>> random_unit_points(std::uint64_t seed, std::size_t dimension, int count) {
+std::vector<std::vector<double>> random_unit_points(std::uint64_t seed, std::size_t dimension,
+                                                    int count) {
   std::mt19937_64 engine(seed);
-  std::vector<std::vector<double>> points(static_cast<std::size_t>(std::max(count, 0)), std::vector<double>(dimension));
+  std::vector<std::vector<double>> points(static_cast<std::size_t>(std::max(count, 0)),
+                                          std::vector<double>(dimension));
   for (std::vector<double>& x : points) {
     for (double& v : x) v = static_cast<double>(engine() >> 11) * 0x1.0p-53;
   }
@@ -149,22 +161,27 @@ const std::vector<std::string>& search_algorithm_names() { return kNames; }
 
 SearchAlgorithm search_algorithm_from_name(const std::string& name) {
   const auto it = std::find(kNames.begin(), kNames.end(), name);
-  if (it == kNames.end()) throw std::invalid_argument(fmt::format("expected one of: {}", fmt::join(kNames, ", ")));
+  if (it == kNames.end())
+    throw std::invalid_argument(fmt::format("expected one of: {}", fmt::join(kNames, ", ")));
   return static_cast<SearchAlgorithm>(it - kNames.begin());
 }
 
 const std::string& to_string(SearchAlgorithm a) { return kNames[static_cast<std::size_t>(a)]; }
 
 bool is_global(SearchAlgorithm a) {
-  return a == SearchAlgorithm::kCrs2 || a == SearchAlgorithm::kIsres || a == SearchAlgorithm::kDirectL ||
-         a == SearchAlgorithm::kEsch || a == SearchAlgorithm::kMlsl || a == SearchAlgorithm::kRandom;
+  return a == SearchAlgorithm::kCrs2 || a == SearchAlgorithm::kIsres ||
+         a == SearchAlgorithm::kDirectL || a == SearchAlgorithm::kEsch ||
+         a == SearchAlgorithm::kMlsl || a == SearchAlgorithm::kRandom;
 }
 
-bool supports_constraints(SearchAlgorithm a) { return a == SearchAlgorithm::kIsres || a == SearchAlgorithm::kCobyla; }
+bool supports_constraints(SearchAlgorithm a) {
+  return a == SearchAlgorithm::kIsres || a == SearchAlgorithm::kCobyla;
+}
 
 SearchResult minimize(const SearchProblem& p) {
   if (p.start.empty()) throw std::invalid_argument("search: the problem has no free variables");
-  if (p.max_evaluations < 1) throw std::invalid_argument("search: the budget must be at least one evaluation");
+  if (p.max_evaluations < 1)
+    throw std::invalid_argument("search: the budget must be at least one evaluation");
   if (p.algorithm == SearchAlgorithm::kRandom) return random_search(p);
 
   const auto n = static_cast<unsigned>(p.start.size());
@@ -208,7 +225,8 @@ SearchResult minimize(const SearchProblem& p) {
   if (supports_constraints(p.algorithm)) {
     for (std::size_t i = 0; i < p.constraints.size(); ++i) {
       constraint_contexts[i] = ConstraintContext{&context, i};
-      nlopt_add_inequality_constraint(opt.get(), constraint_trampoline, &constraint_contexts[i], 1e-8);
+      nlopt_add_inequality_constraint(opt.get(), constraint_trampoline, &constraint_contexts[i],
+                                      1e-8);
     }
   }
 
@@ -231,8 +249,8 @@ SearchResult minimize(const SearchProblem& p) {
   // With constraints NLopt's answer is the best feasible point (the tracked minimum may be
   // infeasible); without, the two agree unless the search was stopped mid-way.
   const bool answer_valid = code > 0 || code == NLOPT_FORCED_STOP || code == NLOPT_ROUNDOFF_LIMITED;
-  if (supports_constraints(p.algorithm) && !p.constraints.empty() && answer_valid && std::isfinite(f) &&
-      f < std::numeric_limits<double>::max() && !context.error) {
+  if (supports_constraints(p.algorithm) && !p.constraints.empty() && answer_valid &&
+      std::isfinite(f) && f < std::numeric_limits<double>::max() && !context.error) {
     result.best_x = x;
     result.best_value = f;
   }

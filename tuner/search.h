@@ -16,15 +16,15 @@
 namespace feedtune {
 
 enum class SearchAlgorithm {
-  kCrs2,      ///< GN_CRS2_LM: controlled random search with local mutation (global)
-  kIsres,     ///< GN_ISRES: improved stochastic ranking evolution strategy (global, constraints)
-  kDirectL,   ///< GN_DIRECT_L: locally biased DIRECT (global, deterministic)
-  kEsch,      ///< GN_ESCH: evolutionary strategy (global)
-  kMlsl,      ///< G_MLSL_LDS: multi-level single linkage on a low-discrepancy sequence (global)
-  kBobyqa,    ///< LN_BOBYQA: quadratic trust-region model (local)
-  kSbplx,     ///< LN_SBPLX: subplex, a Nelder-Mead variant (local)
-  kCobyla,    ///< LN_COBYLA: linear approximations, handles constraints (local)
-  kRandom,    ///< uniform random samples (yardstick, not NLopt)
+  kCrs2,     ///< GN_CRS2_LM: controlled random search with local mutation (global)
+  kIsres,    ///< GN_ISRES: improved stochastic ranking evolution strategy (global, constraints)
+  kDirectL,  ///< GN_DIRECT_L: locally biased DIRECT (global, deterministic)
+  kEsch,     ///< GN_ESCH: evolutionary strategy (global)
+  kMlsl,     ///< G_MLSL_LDS: multi-level single linkage on a low-discrepancy sequence (global)
+  kBobyqa,   ///< LN_BOBYQA: quadratic trust-region model (local)
+  kSbplx,    ///< LN_SBPLX: subplex, a Nelder-Mead variant (local)
+  kCobyla,   ///< LN_COBYLA: linear approximations, handles constraints (local)
+  kRandom,   ///< uniform random samples (yardstick, not NLopt)
 };
 
 /// Names as written in job files: crs2, isres, direct_l, esch, mlsl, bobyqa, sbplx, cobyla,
@@ -52,7 +52,7 @@ struct SearchProblem {
   /// CRS2/ISRES/ESCH population; 0: automatic (NLopt's default when the budget is at least
   /// four populations, else a quarter of the budget, at least n + 2).
   int population = 0;
-  std::uint64_t seed = 1;     ///< NLopt's (thread-local) generator, and the random search
+  std::uint64_t seed = 1;  ///< NLopt's (thread-local) generator, and the random search
   SearchObjective objective;
   /// Used natively by supports_constraints() algorithms; others never call it (the objective
   /// must penalise violations itself).
@@ -63,8 +63,8 @@ struct SearchResult {
   std::vector<double> best_x;
   double best_value = 0.0;  ///< +inf if nothing was evaluated
   int evaluations = 0;
-  bool stopped = false;     ///< the objective asked to stop
-  std::string message;      ///< how NLopt ended, for example "MAXEVAL_REACHED"
+  bool stopped = false;  ///< the objective asked to stop
+  std::string message;   ///< how NLopt ended, for example "MAXEVAL_REACHED"
 };
 
 SearchResult minimize(const SearchProblem& problem);
@@ -72,6 +72,7 @@ SearchResult minimize(const SearchProblem& problem);
 /// `count` uniform points in [0, 1]^dimension from a seeded 64-bit Mersenne twister, 53 bits
 /// per coordinate: the same numbers on every platform (std::uniform_real_distribution's
 /// algorithm is implementation-defined). The random search draws exactly these.
-std::vector<std::vector<double>> random_unit_points(std::uint64_t seed, std::size_t dimension, int count);
+std::vector<std::vector<double>> random_unit_points(std::uint64_t seed, std::size_t dimension,
+                                                    int count);
 
 }  // namespace feedtune

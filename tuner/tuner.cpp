@@ -15,13 +15,14 @@
 namespace feedtune {
 
 const std::vector<std::string>& scalarization_names() {
-  static const std::vector<std::string> names = {"achievement", "weighted_sum", "epsilon_constraint"};
+  static const std::vector<std::string> names = {"achievement", "weighted_sum",
+                                                 "epsilon_constraint"};
   return names;
 }
 
 namespace {
 
-constexpr double kAugmentation = 1e-3;  // rho: breaks ties towards properly non-dominated points
+constexpr double kAugmentation = 1e-3;    // rho: breaks ties towards properly non-dominated points
 constexpr double kEpsilonPenalty = 10.0;  // per unit of normalised epsilon violation (penalty form)
 constexpr double kTiny = 1e-300;
 constexpr int kGapRounds = 4;  // rounds of gap runs at most (each aims at the front so far)
@@ -46,10 +47,13 @@ struct Subproblem {
     const double u0 = norm.u(0, f[0]), u1 = norm.u(1, f[1]);
     if (anchor) return anchor_objective == 0 ? u0 + kAugmentation * u1 : u1 + kAugmentation * u0;
     switch (kind) {
-      case Scalarization::kAchievement: return std::max(u0 - t, u1 - (1.0 - t)) + kAugmentation * (u0 + u1);
-      case Scalarization::kWeightedSum: return (1.0 - t) * u0 + t * u1;
+      case Scalarization::kAchievement:
+        return std::max(u0 - t, u1 - (1.0 - t)) + kAugmentation * (u0 + u1);
+      case Scalarization::kWeightedSum:
+        return (1.0 - t) * u0 + t * u1;
       case Scalarization::kEpsilonConstraint:
-        return u0 + kAugmentation * u1 + (native_epsilon ? 0.0 : kEpsilonPenalty * std::max(0.0, epsilon_gap(f)));
+        return u0 + kAugmentation * u1 +
+               (native_epsilon ? 0.0 : kEpsilonPenalty * std::max(0.0, epsilon_gap(f)));
     }
     return u0;
   }
@@ -132,7 +136,8 @@ class RunDriver {
     p.objective = [this](const std::vector<double>& x) { return objective(x); };
     if (supports_constraints(p.algorithm)) {
       for (std::size_t j = 0; j < job.constraints.size(); ++j) {
-        p.constraints.push_back([this, j](const std::vector<double>& x) { return constraint(x, static_cast<int>(j)); });
+        p.constraints.push_back(
+            [this, j](const std::vector<double>& x) { return constraint(x, static_cast<int>(j)); });
       }
       if (sub_.native_epsilon) {
         p.constraints.push_back([this](const std::vector<double>& x) { return constraint(x, -1); });
@@ -160,8 +165,10 @@ class RunDriver {
     // With native constraints an infeasible point can score lower than every feasible one:
     // it is never the run's best.
     const bool native = supports_constraints(shared_.job->search.algorithm);
-    const bool admissible = !native || ((e->feasible || e->status != "constraint") &&
-                                        (!sub_.native_epsilon || !e->feasible || sub_.epsilon_gap(e->objectives) <= 1e-9));
+    const bool admissible =
+        !native ||
+        ((e->feasible || e->status != "constraint") &&
+         (!sub_.native_epsilon || !e->feasible || sub_.epsilon_gap(e->objectives) <= 1e-9));
     if (admissible && v < best_value_) {
       best_value_ = v;
       best_index_ = next_index_;
@@ -196,7 +203,8 @@ class RunDriver {
     for (std::size_t j = 0; j < e.constraints.size(); ++j) {
       const ConstraintSpec& c = shared_.job->constraints[j];
       const double scale = c.limit != 0.0 ? std::abs(c.limit) : 1.0;
-      if (std::isfinite(e.constraints[j])) penalty += std::min(1.0, std::max(0.0, (e.constraints[j] - c.limit) / scale));
+      if (std::isfinite(e.constraints[j]))
+        penalty += std::min(1.0, std::max(0.0, (e.constraints[j] - c.limit) / scale));
     }
     return penalty;
   }
@@ -214,8 +222,9 @@ class RunDriver {
 };
 
 void sort_archive(std::vector<Evaluation>& archive) {
-  std::sort(archive.begin(), archive.end(),
-            [](const Evaluation& a, const Evaluation& b) { return a.run != b.run ? a.run < b.run : a.index < b.index; });
+  std::sort(archive.begin(), archive.end(), [](const Evaluation& a, const Evaluation& b) {
+    return a.run != b.run ? a.run < b.run : a.index < b.index;
+  });
 }
 
 /// Phase-1 normalisation: relative to the reference gains' objectives (raw units if the
@@ -243,8 +252,10 @@ Normalisation front_normalisation(const TuningJob& job, const std::vector<Evalua
                                   const Normalisation& phase1) {
   Normalisation n = phase1;
   const Evaluation* anchor[2] = {nullptr, nullptr};
-  double best[2] = {std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity()};
-  std::array<double, 2> ideal{std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity()};
+  double best[2] = {std::numeric_limits<double>::infinity(),
+                    std::numeric_limits<double>::infinity()};
+  std::array<double, 2> ideal{std::numeric_limits<double>::infinity(),
+                              std::numeric_limits<double>::infinity()};
   for (const Evaluation& e : archive) {
     if (!e.feasible) continue;
     for (std::size_t a = 0; a < 2; ++a) {
@@ -261,7 +272,8 @@ Normalisation front_normalisation(const TuningJob& job, const std::vector<Evalua
     n.log[k] = job.objectives[k].log_scale;
     const double nadir = n.g(k, anchor[1 - k]->objectives[k]);
     n.lo[k] = ideal[k];
-    n.span[k] = nadir > ideal[k] ? nadir - ideal[k] : (n.log[k] ? 1.0 : std::max(std::abs(ideal[k]), 1e-12));
+    n.span[k] = nadir > ideal[k] ? nadir - ideal[k]
+                                 : (n.log[k] ? 1.0 : std::max(std::abs(ideal[k]), 1e-12));
   }
   return n;
 }
@@ -270,17 +282,22 @@ Normalisation front_normalisation(const TuningJob& job, const std::vector<Evalua
 /// (normalised objectives u): achievement points at (t, 1 - t) from the ideal, so a front point
 /// u is reached at t = (u0 - u1 + 1) / 2; a weighted sum touches the front where its weights
 /// match the gap's slope; an epsilon bound 1 - t = m1 cuts the front at the midpoint's U_1.
-double gap_position(Scalarization kind, const std::array<double, 2>& a, const std::array<double, 2>& b) {
+double gap_position(Scalarization kind, const std::array<double, 2>& a,
+                    const std::array<double, 2>& b) {
   const std::array<double, 2> m{0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])};
   double t = 0.5;
   switch (kind) {
-    case Scalarization::kAchievement: t = 0.5 * (m[0] - m[1] + 1.0); break;
+    case Scalarization::kAchievement:
+      t = 0.5 * (m[0] - m[1] + 1.0);
+      break;
     case Scalarization::kWeightedSum: {
       const double d0 = std::abs(b[0] - a[0]), d1 = std::abs(b[1] - a[1]);
       t = d0 + d1 > 0.0 ? d0 / (d0 + d1) : 0.5;
       break;
     }
-    case Scalarization::kEpsilonConstraint: t = 1.0 - m[1]; break;
+    case Scalarization::kEpsilonConstraint:
+      t = 1.0 - m[1];
+      break;
   }
   return std::clamp(t, 0.0, 1.0);
 }
@@ -291,7 +308,8 @@ double gap_position(Scalarization kind, const std::array<double, 2>& a, const st
 std::vector<double> gap_positions(const std::vector<Evaluation>& archive, const Normalisation& norm,
                                   Scalarization kind, int count) {
   std::vector<ObjectivePair> points;
-  for (const Evaluation& e : archive) points.push_back(e.feasible ? e.objectives : ObjectivePair{NAN, NAN});
+  for (const Evaluation& e : archive)
+    points.push_back(e.feasible ? e.objectives : ObjectivePair{NAN, NAN});
   const std::vector<int> front = non_dominated(points);  // ascending in objective 0
   struct Gap {
     double length, t;
@@ -300,17 +318,20 @@ std::vector<double> gap_positions(const std::vector<Evaluation>& archive, const 
   for (std::size_t i = 0; i + 1 < front.size(); ++i) {
     const ObjectivePair& fa = points[static_cast<std::size_t>(front[i])];
     const ObjectivePair& fb = points[static_cast<std::size_t>(front[i + 1])];
-    const std::array<double, 2> a{norm.u(0, fa[0]), norm.u(1, fa[1])}, b{norm.u(0, fb[0]), norm.u(1, fb[1])};
+    const std::array<double, 2> a{norm.u(0, fa[0]), norm.u(1, fa[1])},
+        b{norm.u(0, fb[0]), norm.u(1, fb[1])};
     const double length = std::hypot(b[0] - a[0], b[1] - a[1]);
     if (std::isfinite(length) && length > 0.0) gaps.push_back({length, gap_position(kind, a, b)});
   }
-  std::stable_sort(gaps.begin(), gaps.end(), [](const Gap& x, const Gap& y) { return x.length > y.length; });
+  std::stable_sort(gaps.begin(), gaps.end(),
+                   [](const Gap& x, const Gap& y) { return x.length > y.length; });
   // Two gaps can ask for the same t (weighted sums see only a gap's slope; epsilon bounds
   // clamp): the run would be the same run twice.
   std::vector<double> t;
   for (const Gap& g : gaps) {
     if (static_cast<int>(t.size()) >= count) break;
-    const bool repeated = std::any_of(t.begin(), t.end(), [&](double u) { return std::abs(u - g.t) < 1e-9; });
+    const bool repeated =
+        std::any_of(t.begin(), t.end(), [&](double u) { return std::abs(u - g.t) < 1e-9; });
     if (!repeated) t.push_back(g.t);
   }
   return t;
@@ -348,13 +369,16 @@ void summarise_front(const TuningJob& job, TuningResult& r) {
       const ObjectivePair& f = r.archive[static_cast<std::size_t>(r.reference)].objectives;
       r.reference_point = {beyond(f[0]), beyond(f[1])};
     } else {
-      ObjectivePair worst{-std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity()};
+      ObjectivePair worst{-std::numeric_limits<double>::infinity(),
+                          -std::numeric_limits<double>::infinity()};
       for (std::size_t i = 0; i < points.size(); ++i) {
         if (!feasible[i]) continue;
         worst[0] = std::max(worst[0], points[i][0]);
         worst[1] = std::max(worst[1], points[i][1]);
       }
-      r.reference_point = std::isfinite(worst[0]) ? ObjectivePair{beyond(worst[0]), beyond(worst[1])} : ObjectivePair{0.0, 0.0};
+      r.reference_point = std::isfinite(worst[0])
+                              ? ObjectivePair{beyond(worst[0]), beyond(worst[1])}
+                              : ObjectivePair{0.0, 0.0};
     }
   }
   r.hypervolume = hypervolume(points, r.reference_point);
@@ -363,8 +387,10 @@ void summarise_front(const TuningJob& job, TuningResult& r) {
   r.most_accurate = r.front.empty() ? -1 : r.front.front();
   r.most_frugal = r.front.empty() ? -1 : r.front.back();
   if (!r.front.empty()) {
-    r.ideal = {points[static_cast<std::size_t>(r.front.front())][0], points[static_cast<std::size_t>(r.front.back())][1]};
-    r.nadir = {points[static_cast<std::size_t>(r.front.back())][0], points[static_cast<std::size_t>(r.front.front())][1]};
+    r.ideal = {points[static_cast<std::size_t>(r.front.front())][0],
+               points[static_cast<std::size_t>(r.front.back())][1]};
+    r.nadir = {points[static_cast<std::size_t>(r.front.back())][0],
+               points[static_cast<std::size_t>(r.front.front())][1]};
   }
 }
 
@@ -377,7 +403,8 @@ TuningResult run_tuning(const TuningJob& job, const TuningOptions& options) {
   return run_tuning(job, evaluate, options);
 }
 
-TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate, const TuningOptions& options) {
+TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate,
+                        const TuningOptions& options) {
   const auto start_time = std::chrono::steady_clock::now();
   if (job.free_gains.size() < 1) throw std::invalid_argument("tuning: no free gains");
   Shared shared;
@@ -385,7 +412,8 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate, 
   shared.options = &options;
   shared.evaluate = &evaluate;
   std::vector<double> reference_x(static_cast<std::size_t>(job.free_gains.size()));
-  for (int i = 0; i < job.free_gains.size(); ++i) reference_x[static_cast<std::size_t>(i)] = job.free_gains.normalized(i);
+  for (int i = 0; i < job.free_gains.size(); ++i)
+    reference_x[static_cast<std::size_t>(i)] = job.free_gains.normalized(i);
   for (const Evaluation& e : options.resumed) shared.replay[{e.run, e.index}] = e;
   if (job.budget.wall_time_s > 0.0) {
     shared.deadline = start_time + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
@@ -410,13 +438,15 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate, 
 
   if (reference && !shared.must_stop()) {
     const Normalisation phase1 = reference_normalisation(job, *reference);
-    const int runs = job.search.algorithm == SearchAlgorithm::kRandom ? 1 : std::max(2, job.search.front_points);
+    const int runs =
+        job.search.algorithm == SearchAlgorithm::kRandom ? 1 : std::max(2, job.search.front_points);
     const std::vector<int> budgets = split_budget(job.budget.evaluations, runs);
     if (job.search.algorithm == SearchAlgorithm::kRandom) {
       // Independent samples: evaluated in parallel, numbered in draw order.
-      TuningRun run{1, "random", 0.0, "random", job.budget.evaluations, 0, 0.0, -1, "MAXEVAL_REACHED"};
-      const auto points = random_unit_points(job.seed + 1, static_cast<std::size_t>(job.free_gains.size()),
-                                             job.budget.evaluations);
+      TuningRun run{1, "random", 0.0, "random",         job.budget.evaluations,
+                    0, 0.0,      -1,  "MAXEVAL_REACHED"};
+      const auto points = random_unit_points(
+          job.seed + 1, static_cast<std::size_t>(job.free_gains.size()), job.budget.evaluations);
       std::atomic<int> done{0};
 #pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
       for (int k = 0; k < static_cast<int>(points.size()); ++k) {
@@ -430,7 +460,8 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate, 
       for (std::size_t a = 0; a < 2; ++a) {
         const int id = static_cast<int>(a) + 1;
         result.runs.push_back(TuningRun{id, fmt::format("anchor {}", a), a == 0 ? 0.0 : 1.0,
-                                        to_string(job.search.algorithm), budgets[a], 0, 0.0, -1, ""});
+                                        to_string(job.search.algorithm), budgets[a], 0, 0.0, -1,
+                                        ""});
       }
       for (std::size_t a = 0; a < 2; ++a) {
         Subproblem sub;
@@ -438,7 +469,8 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate, 
         sub.anchor_objective = a;
         sub.t = a == 0 ? 0.0 : 1.0;
         sub.norm = phase1;
-        drivers.push_back(std::make_unique<RunDriver>(shared, result.runs[a + 1], sub, reference_x));
+        drivers.push_back(
+            std::make_unique<RunDriver>(shared, result.runs[a + 1], sub, reference_x));
       }
       run_phase(drivers);
       drivers.clear();  // they refer into result.runs, which grows below
@@ -452,37 +484,42 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate, 
         so_far = shared.archive;
         sort_archive(so_far);
       };
-      const auto scalarised_runs = [&](const std::vector<double>& positions, const std::vector<int>& run_budgets,
+      const auto scalarised_runs = [&](const std::vector<double>& positions,
+                                       const std::vector<int>& run_budgets,
                                        const std::string& role) {
         std::vector<std::unique_ptr<RunDriver>> drivers_here;
         const std::size_t first = result.runs.size();
         const auto& names = scalarization_names();
         for (std::size_t k = 0; k < positions.size(); ++k) {
-          result.runs.push_back(TuningRun{static_cast<int>(first + k),
-                                          fmt::format("{}{} t={:.3g}", role,
-                                                      names[static_cast<std::size_t>(job.search.scalarization)],
-                                                      positions[k]),
-                                          positions[k], to_string(job.search.algorithm), run_budgets[k], 0, 0.0, -1,
-                                          ""});
+          result.runs.push_back(TuningRun{
+              static_cast<int>(first + k),
+              fmt::format("{}{} t={:.3g}", role,
+                          names[static_cast<std::size_t>(job.search.scalarization)], positions[k]),
+              positions[k], to_string(job.search.algorithm), run_budgets[k], 0, 0.0, -1, ""});
         }
         for (std::size_t k = 0; k < positions.size(); ++k) {
           Subproblem sub;
           sub.kind = job.search.scalarization;
           sub.t = positions[k];
           sub.norm = phase2;
-          sub.native_epsilon = sub.kind == Scalarization::kEpsilonConstraint && supports_constraints(job.search.algorithm);
+          sub.native_epsilon = sub.kind == Scalarization::kEpsilonConstraint &&
+                               supports_constraints(job.search.algorithm);
           // Warm start: the archive point best for this subproblem.
           std::vector<double> x0 = reference_x;
           double best = std::numeric_limits<double>::infinity();
           for (const Evaluation& e : so_far) {
             if (!e.feasible) continue;
-            const double v = sub.value(e.objectives) + (sub.native_epsilon ? kEpsilonPenalty * std::max(0.0, sub.epsilon_gap(e.objectives)) : 0.0);
+            const double v =
+                sub.value(e.objectives) +
+                (sub.native_epsilon ? kEpsilonPenalty * std::max(0.0, sub.epsilon_gap(e.objectives))
+                                    : 0.0);
             if (v < best) {
               best = v;
               x0 = e.x;
             }
           }
-          drivers_here.push_back(std::make_unique<RunDriver>(shared, result.runs[first + k], sub, x0));
+          drivers_here.push_back(
+              std::make_unique<RunDriver>(shared, result.runs[first + k], sub, x0));
         }
         run_phase(drivers_here);
       };
@@ -491,7 +528,8 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate, 
         snapshot();
         phase2 = front_normalisation(job, so_far, phase1);
         std::vector<double> positions;
-        for (int k = 1; k < runs - 1; ++k) positions.push_back(static_cast<double>(k) / static_cast<double>(runs - 1));
+        for (int k = 1; k < runs - 1; ++k)
+          positions.push_back(static_cast<double>(k) / static_cast<double>(runs - 1));
         scalarised_runs(positions, std::vector<int>(budgets.begin() + 2, budgets.end()), "");
       }
 
@@ -500,7 +538,8 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate, 
       // from the archive of the rounds before, so a job stays reproducible and resumable.
       const int dimension = static_cast<int>(job.free_gains.size());
       const int minimum_run = 2 * dimension + 2;  // BOBYQA's interpolation set and a step
-      for (int round = 1; job.search.reuse_budget && round <= kGapRounds && !shared.must_stop(); ++round) {
+      for (int round = 1; job.search.reuse_budget && round <= kGapRounds && !shared.must_stop();
+           ++round) {
         int used = 0;
         for (std::size_t i = 1; i < result.runs.size(); ++i) used += result.runs[i].evaluations;
         const int left = job.budget.evaluations - used;
@@ -508,7 +547,8 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate, 
         if (count < 1) break;
         snapshot();
         if (runs <= 2) phase2 = front_normalisation(job, so_far, phase1);
-        const std::vector<double> positions = gap_positions(so_far, phase2, job.search.scalarization, count);
+        const std::vector<double> positions =
+            gap_positions(so_far, phase2, job.search.scalarization, count);
         if (positions.empty()) break;
         scalarised_runs(positions, split_budget(left, static_cast<int>(positions.size())),
                         fmt::format("gap {}: ", round));
@@ -531,10 +571,12 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate, 
     const int local = run.id == 0 ? 0 : run.best_evaluation;
     run.best_evaluation = -1;
     for (std::size_t i = 0; i < result.archive.size() && local >= 0; ++i) {
-      if (result.archive[i].run == run.id && result.archive[i].index == local) run.best_evaluation = static_cast<int>(i);
+      if (result.archive[i].run == run.id && result.archive[i].index == local)
+        run.best_evaluation = static_cast<int>(i);
     }
   }
-  result.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
+  result.wall_time_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
   return result;
 }
 

@@ -48,30 +48,30 @@ struct TuningOptions {
 
 struct TuningRun {
   int id = 0;
-  std::string role;        ///< "reference", "anchor 0", "anchor 1", "achievement t=0.25", ...
-  double t = 0.0;          ///< position along the front (0: objective 0's anchor)
+  std::string role;  ///< "reference", "anchor 0", "anchor 1", "achievement t=0.25", ...
+  double t = 0.0;    ///< position along the front (0: objective 0's anchor)
   std::string algorithm;
   int budget = 0;
   int evaluations = 0;
-  double best_value = 0.0; ///< of its own scalarised objective
-  int best_evaluation = -1;///< index into the archive
-  std::string message;     ///< how the search ended
+  double best_value = 0.0;   ///< of its own scalarised objective
+  int best_evaluation = -1;  ///< index into the archive
+  std::string message;       ///< how the search ended
 };
 
 struct TuningResult {
   std::vector<Evaluation> archive;  ///< every evaluation, ordered by (run, index)
   std::vector<TuningRun> runs;
-  std::vector<int> front;           ///< archive indices of the non-dominated feasible points, by objective 0
+  std::vector<int> front;  ///< archive indices of the non-dominated feasible points, by objective 0
   ObjectivePair reference_point{};
   double hypervolume = 0.0;
   std::vector<double> hypervolume_history;  ///< after each archive entry
-  int reference = -1;      ///< archive index of the reference gains' evaluation
-  int knee = -1;           ///< archive indices (-1 when the front is empty)
-  int most_accurate = -1;  ///< best objective 0 on the front
-  int most_frugal = -1;    ///< best objective 1 on the front
-  ObjectivePair ideal{}, nadir{};  ///< of the front (objective units)
-  int replayed = 0;        ///< evaluations served from `resumed`
-  bool complete = true;    ///< false when cancelled before the budget was spent
+  int reference = -1;                       ///< archive index of the reference gains' evaluation
+  int knee = -1;                            ///< archive indices (-1 when the front is empty)
+  int most_accurate = -1;                   ///< best objective 0 on the front
+  int most_frugal = -1;                     ///< best objective 1 on the front
+  ObjectivePair ideal{}, nadir{};           ///< of the front (objective units)
+  int replayed = 0;                         ///< evaluations served from `resumed`
+  bool complete = true;                     ///< false when cancelled before the budget was spent
   bool wall_time_exhausted = false;
   double wall_time_s = 0.0;
 };
@@ -82,9 +82,10 @@ TuningResult run_tuning(const TuningJob& job, const TuningOptions& options);
 /// The same search with another evaluation (test problems with known fronts): it must return
 /// an Evaluation with x, feasibility and objectives set (run and index are filled in here), or
 /// std::nullopt when cancelled. The job supplies everything but the scenario set.
-using EvaluateFunction =
-    std::function<std::optional<Evaluation>(const std::vector<double>& x, int threads, const std::atomic<bool>* cancel)>;
-TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate, const TuningOptions& options);
+using EvaluateFunction = std::function<std::optional<Evaluation>(
+    const std::vector<double>& x, int threads, const std::atomic<bool>* cancel)>;
+TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate,
+                        const TuningOptions& options);
 
 /// The front, hypervolume, history and chosen points of an archive (run_tuning's last step;
 /// also used to report a partial archive).
