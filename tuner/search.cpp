@@ -52,6 +52,7 @@ struct Context {
   SearchResult* result = nullptr;
   std::exception_ptr error;
   int calls = 0;
+  bool budget_spent = false;  // the search asked for more than the budget: forced, but by us
 };
 
 struct ConstraintContext {
@@ -62,14 +63,29 @@ struct ConstraintContext {
 double objective_trampoline(unsigned n, const double* x, double* gradient, void* data) {
   auto* c = static_cast<Context*>(data);
   (void)gradient;  // only derivative-free algorithms are used
-  if (c->calls >= c->problem->max_evaluations) {
-    // MLSL's inner searches can overshoot the outer maxeval: the budget is hard here.
-    nlopt_force_stop(c->opt);
-    return std::numeric_limits<double>::max();
-  }
   c->x.assign(x, x + n);
-  for (double& v : c->x) v = std::clamp(v, 0.0, 1.0);  // NLopt may step a hair outside
+  // NLopt may step a hair outside, and BOBYQA's box is wider than the unit box where a start
+  // lies near a bound (minimize): the objective is the unit box's, extended flat.
+  for (double& v : c->x) v = std::clamp(v, 0.0, 1.0);
   try {
+    if (c->problem->known && c->result->answered < c->problem->max_answered) {
+      if (const std::optional<double> k = c->problem->known(c->x)) {
+        ++c->result->answered;
+        const double value = std::isfinite(*k) ? *k : std::numeric_limits<double>::max();
+        if (value < c->result->best_value) {
+          c->result->best_value = value;
+          c->result->best_x = c->x;
+        }
+        return value;
+      }
+    }
+    if (c->calls >= c->problem->max_evaluations) {
+      // NLopt's maxeval also counts answered points, and MLSL's inner searches can overshoot
+      // the outer one: the budget is hard here.
+      c->budget_spent = true;
+      nlopt_force_stop(c->opt);
+      return std::numeric_limits<double>::max();
+    }
     const std::optional<double> f = c->problem->objective(c->x);
     if (!f) {
       c->result->stopped = true;
@@ -115,6 +131,13 @@ using OptHandle = std::unique_ptr<std::remove_pointer_t<nlopt_opt>, OptDeleter>;
 // thousands; one subproblem of a front gets tens. Below four generations' worth the
 // population shrinks to a quarter of the budget, never under n + 2 (CRS2 needs n + 1 points
 // for its simplex reflections). 0: keep NLopt's default.
+// Local searches' first steps, a tenth of the unit box (NLopt's default is a heuristic on the
+// bounds that can be half of it).
+constexpr double kLocalInitialStep = 0.1;
+// BOBYQA's box reaches this fraction of a step beyond the step from a start near a bound:
+// far above roundoff in Powell's test, small enough to waste little of the box.
+constexpr double kBobyqaWidening = 1e-3;
+
 int automatic_population(SearchAlgorithm a, unsigned n, int budget) {
   int standard = 0;
   if (a == SearchAlgorithm::kCrs2) standard = 10 * static_cast<int>(n + 1);
@@ -129,12 +152,18 @@ SearchResult random_search(const SearchProblem& p) {
   r.best_value = std::numeric_limits<double>::infinity();
   for (const std::vector<double>& x :
        random_unit_points(p.seed, p.start.size(), p.max_evaluations)) {
-    const std::optional<double> f = p.objective(x);
-    if (!f) {
-      r.stopped = true;
-      break;
+    std::optional<double> f;
+    if (p.known && r.answered < p.max_answered) f = p.known(x);
+    if (f) {
+      ++r.answered;
+    } else {
+      f = p.objective(x);
+      if (!f) {
+        r.stopped = true;
+        break;
+      }
+      ++r.evaluations;
     }
-    ++r.evaluations;
     if (*f < r.best_value) {
       r.best_value = *f;
       r.best_x = x;
@@ -197,20 +226,33 @@ SearchResult minimize(const SearchProblem& p) {
   context.problem = &p;
   context.opt = opt.get();
   context.result = &result;
-  const std::vector<double> lower(n, 0.0), upper(n, 1.0);
+  std::vector<double> lower(n, 0.0), upper(n, 1.0);
+  std::vector<double> x = p.start;
+  for (double& v : x) v = std::clamp(v, 0.0, 1.0);
+  if (p.algorithm == SearchAlgorithm::kBobyqa) {
+    // Powell's BOBYQA moves a start coordinate lying strictly within its first step (rhobeg)
+    // of a bound to rhobeg from it (a start on the bound stays). Widening the box on that side
+    // to a little more than rhobeg from the start keeps the start where it is; the trampoline
+    // clamps what BOBYQA asks for in the widened strip back onto the bound.
+    const double reach = kLocalInitialStep * (1.0 + kBobyqaWidening);
+    for (unsigned i = 0; i < n; ++i) {
+      if (x[i] > 0.0 && x[i] < kLocalInitialStep) lower[i] = x[i] - reach;
+      if (x[i] < 1.0 && x[i] > 1.0 - kLocalInitialStep) upper[i] = x[i] + reach;
+    }
+  }
   nlopt_set_lower_bounds(opt.get(), lower.data());
   nlopt_set_upper_bounds(opt.get(), upper.data());
   nlopt_set_min_objective(opt.get(), objective_trampoline, &context);
-  nlopt_set_maxeval(opt.get(), p.max_evaluations);
+  // NLopt counts every call, answered ones too; the budget itself is held in the trampoline.
+  const int answered_limit = p.known ? std::max(0, p.max_answered) : 0;
+  nlopt_set_maxeval(opt.get(), p.max_evaluations + answered_limit);
   if (!is_global(p.algorithm)) nlopt_set_xtol_rel(opt.get(), p.x_tolerance);
   if (p.population > 0) {
     nlopt_set_population(opt.get(), static_cast<unsigned>(p.population));
   } else if (const int pop = automatic_population(p.algorithm, n, p.max_evaluations); pop > 0) {
     nlopt_set_population(opt.get(), static_cast<unsigned>(pop));
   }
-  // Local searches start with steps of a tenth of the box (NLopt's default is a heuristic on
-  // the bounds that can be half of it).
-  if (!is_global(p.algorithm)) nlopt_set_initial_step1(opt.get(), 0.1);
+  if (!is_global(p.algorithm)) nlopt_set_initial_step1(opt.get(), kLocalInitialStep);
 
   OptHandle local;
   if (p.algorithm == SearchAlgorithm::kMlsl) {
@@ -230,11 +272,12 @@ SearchResult minimize(const SearchProblem& p) {
     }
   }
 
-  std::vector<double> x = p.start;
-  for (double& v : x) v = std::clamp(v, 0.0, 1.0);
   double f = 0.0;
   const nlopt_result code = nlopt_optimize(opt.get(), x.data(), &f);
-  result.message = nlopt_result_to_string(code);
+  for (double& v : x) v = std::clamp(v, 0.0, 1.0);  // BOBYQA's widened box
+  result.message = code == NLOPT_FORCED_STOP && context.budget_spent
+                       ? nlopt_result_to_string(NLOPT_MAXEVAL_REACHED)
+                       : nlopt_result_to_string(code);
   if (context.error) {
     try {
       std::rethrow_exception(context.error);

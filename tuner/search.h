@@ -6,6 +6,11 @@
 // interrupt) by returning std::nullopt. No exception from NLopt leaves minimize(): roundoff
 // and forced stops are normal endings, and any other NLopt failure becomes the result's
 // `message`.
+//
+// The budget counts the objective's calls; a point the caller already knows (`known`) is
+// answered without a call and counted apart (`answered`), so a search that asks for a point
+// twice does not pay twice. Every local search starts at `start` exactly (BOBYQA would move a
+// coordinate lying within its first step of a bound: its box is widened there, see minimize).
 
 #include <cstdint>
 #include <functional>
@@ -40,6 +45,8 @@ bool supports_constraints(SearchAlgorithm algorithm);
 
 /// f(x) on the unit box; std::nullopt stops the search (the point is not counted).
 using SearchObjective = std::function<std::optional<double>(const std::vector<double>& x)>;
+/// f(x) if it is already known (no cost, no budget), else std::nullopt.
+using SearchLookup = std::function<std::optional<double>(const std::vector<double>& x)>;
 /// g(x) <= 0 is feasible; evaluated right after the objective at the same x.
 using SearchConstraint = std::function<double(const std::vector<double>& x)>;
 
@@ -47,7 +54,12 @@ struct SearchProblem {
   SearchAlgorithm algorithm = SearchAlgorithm::kCrs2;
   SearchAlgorithm local_algorithm = SearchAlgorithm::kBobyqa;  ///< MLSL's local search
   std::vector<double> start;  ///< x0 in [0, 1]^n (local algorithms start here)
-  int max_evaluations = 100;  ///< budget of objective calls (>= 1)
+  int max_evaluations = 100;  ///< budget of objective calls (>= 1), a hard cap
+  /// Asked before every objective call; a known value is answered without calling it.
+  SearchLookup known;
+  /// Answered points at most (they are free, but a search must end): NLopt's own limit is
+  /// max_evaluations + max_answered calls, and an answered point past it stops the search.
+  int max_answered = 0;
   double x_tolerance = 1e-6;  ///< relative x tolerance of local searches on the unit box
   /// CRS2/ISRES/ESCH population; 0: automatic (NLopt's default when the budget is at least
   /// four populations, else a quarter of the budget, at least n + 2).
@@ -62,9 +74,13 @@ struct SearchProblem {
 struct SearchResult {
   std::vector<double> best_x;
   double best_value = 0.0;  ///< +inf if nothing was evaluated
-  int evaluations = 0;
-  bool stopped = false;  ///< the objective asked to stop
-  std::string message;   ///< how NLopt ended, for example "MAXEVAL_REACHED"
+  int evaluations = 0;      ///< objective calls (the budget's count)
+  int answered = 0;         ///< points answered by `known`
+  bool stopped = false;     ///< the objective asked to stop
+  /// How NLopt ended, for example "XTOL_REACHED"; "MAXEVAL_REACHED" whenever the search
+  /// stopped because the budget (or the answered-point limit) was spent, whichever side
+  /// noticed it first; "FORCED_STOP" only when the objective asked to stop.
+  std::string message;
 };
 
 SearchResult minimize(const SearchProblem& problem);

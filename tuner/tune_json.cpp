@@ -473,6 +473,7 @@ nlohmann::ordered_json tuning_results_json(const TuningJob& job, const TuningRes
                     {"algorithm", run.algorithm},
                     {"budget", run.budget},
                     {"evaluations", run.evaluations},
+                    {"answered", run.answered},
                     {"best_value", number_or_null(run.best_value)},
                     {"best_evaluation", run.best_evaluation},
                     {"message", run.message}});
@@ -521,6 +522,7 @@ nlohmann::ordered_json tuning_results_json(const TuningJob& job, const TuningRes
           {"evaluations_count", r.archive.size()},
           {"feasible_count", feasible},
           {"replayed_count", r.replayed},
+          {"archive_hits", r.archive_hits},
           {"evaluations_per_s", r.wall_time_s > 0.0 && fresh > 0 ? fresh / r.wall_time_s : 0.0},
           {"mean_evaluation_s",
            r.archive.empty() ? 0.0 : evaluated_time / static_cast<double>(r.archive.size())},

@@ -62,17 +62,25 @@ struct Subproblem {
 };
 
 using EvaluationKey = std::pair<int, int>;
+/// "The same point": the free gains' values at x, the doubles a simulation is built from and
+/// that the checkpoint and results store (JSON numbers that read back to the same double).
+/// Equal values give the same simulation, so an answer from the archive is exact.
+using PointKey = std::vector<double>;
 
 /// What the runs share: the job, the archive (under a lock), the replay cache, the stop
-/// conditions.
+/// conditions, and the part of the archive every run of the current phase may look up.
 struct Shared {
   const TuningJob* job = nullptr;
   const TuningOptions* options = nullptr;
   const EvaluateFunction* evaluate = nullptr;
+  std::unique_ptr<Evaluator> points;  // x -> PointKey (no simulation)
   std::mutex lock;
   std::vector<Evaluation> archive;
   std::map<EvaluationKey, Evaluation> replay;
   int replayed = 0;
+  /// The archive as it was when the current phase began, first (run, index) of each point.
+  /// Read-only while the phase runs: a lookup cannot depend on which thread finished first.
+  std::map<PointKey, Evaluation> frozen;
   std::chrono::steady_clock::time_point deadline = std::chrono::steady_clock::time_point::max();
   std::atomic<bool> out_of_time{false};
   std::atomic<bool> callback_failed{false};
@@ -86,6 +94,19 @@ struct Shared {
       return true;
     }
     return false;
+  }
+
+  PointKey key(const std::vector<double>& x) const { return points->free_values_at(x); }
+
+  /// Between phases: what every run of the next phase may look up (`sorted` in (run, index)
+  /// order).
+  void freeze(const std::vector<Evaluation>& sorted) {
+    frozen.clear();
+    for (const Evaluation& e : sorted) frozen.emplace(key(e.x), e);
+  }
+  const Evaluation* find_frozen(const PointKey& k) const {
+    const auto it = frozen.find(k);
+    return it == frozen.end() ? nullptr : &it->second;
   }
 
   /// The evaluation (run, index) at x: replayed if the checkpoint has it at the same x, else
@@ -120,8 +141,13 @@ struct Shared {
 /// One search run: its subproblem, its own penalty memory and evaluation counter.
 class RunDriver {
  public:
-  RunDriver(Shared& shared, TuningRun& record, Subproblem subproblem, std::vector<double> start)
-      : shared_(shared), record_(record), sub_(std::move(subproblem)), start_(std::move(start)) {}
+  RunDriver(Shared& shared, TuningRun& record, EvaluationKey& best, Subproblem subproblem,
+            std::vector<double> start)
+      : shared_(shared),
+        record_(record),
+        best_key_(best),
+        sub_(std::move(subproblem)),
+        start_(std::move(start)) {}
 
   void execute(int inner_threads) {
     inner_threads_ = inner_threads;
@@ -134,6 +160,8 @@ class RunDriver {
     p.population = job.search.population;
     p.seed = job.seed + static_cast<std::uint64_t>(record_.id);
     p.objective = [this](const std::vector<double>& x) { return objective(x); };
+    p.known = [this](const std::vector<double>& x) { return known(x); };
+    p.max_answered = record_.budget;
     if (supports_constraints(p.algorithm)) {
       for (std::size_t j = 0; j < job.constraints.size(); ++j) {
         p.constraints.push_back(
@@ -151,37 +179,56 @@ class RunDriver {
     }
     record_.evaluations = next_index_;
     record_.best_value = best_value_;
-    record_.best_evaluation = best_index_;  // run-local until run_tuning maps it
   }
 
   double best_value() const { return best_value_; }
 
  private:
+  /// A point this run may already know: an earlier phase's (Shared::frozen) or its own. Not
+  /// a new archive entry; the search gets the value, penalised as if it were simulated now.
+  std::optional<double> known(const std::vector<double>& x) {
+    const PointKey k = shared_.key(x);
+    const Evaluation* e = shared_.find_frozen(k);
+    if (!e) {
+      const auto it = own_.find(k);
+      if (it != own_.end()) e = &it->second;
+    }
+    if (!e) return std::nullopt;
+    ++record_.answered;
+    return value_of(*e, x);
+  }
+
   std::optional<double> objective(const std::vector<double>& x) {
     const std::optional<Evaluation> e = shared_.fetch(record_.id, next_index_, x, inner_threads_);
     if (!e) return std::nullopt;
-    last_ = *e;
-    const double v = scalarised(*e);
+    own_.emplace(shared_.key(x), *e);
+    ++next_index_;
+    return value_of(*e, x);
+  }
+
+  double value_of(const Evaluation& e, const std::vector<double>& x) {
+    last_ = e;
+    last_x_ = x;
+    const double v = scalarised(e);
     // With native constraints an infeasible point can score lower than every feasible one:
     // it is never the run's best.
     const bool native = supports_constraints(shared_.job->search.algorithm);
     const bool admissible =
         !native ||
-        ((e->feasible || e->status != "constraint") &&
-         (!sub_.native_epsilon || !e->feasible || sub_.epsilon_gap(e->objectives) <= 1e-9));
+        ((e.feasible || e.status != "constraint") &&
+         (!sub_.native_epsilon || !e.feasible || sub_.epsilon_gap(e.objectives) <= 1e-9));
     if (admissible && v < best_value_) {
       best_value_ = v;
-      best_index_ = next_index_;
+      best_key_ = {e.run, e.index};
     }
-    ++next_index_;
     return v;
   }
 
   // Native constraints (ISRES, COBYLA) are evaluated right after the objective at the same
   // x; the evaluation is looked up, not repeated.
   double constraint(const std::vector<double>& x, int j) {
-    if (!last_ || last_->x != x) {
-      if (!objective(x)) return 0.0;  // stopping: the value no longer matters
+    if (!last_ || last_x_ != x) {
+      if (!known(x) && !objective(x)) return 0.0;  // stopping: the value no longer matters
     }
     const Evaluation& e = *last_;
     const bool simulated = e.status == "feasible" || e.status == "constraint";
@@ -211,14 +258,16 @@ class RunDriver {
 
   Shared& shared_;
   TuningRun& record_;
+  EvaluationKey& best_key_;  // (run, index) of its best point, possibly an earlier run's
   Subproblem sub_;
   std::vector<double> start_;
   int inner_threads_ = 1;
-  int next_index_ = 0;
-  int best_index_ = -1;
+  int next_index_ = 0;  // its simulations so far (answered points take no index)
   double worst_feasible_ = -std::numeric_limits<double>::infinity();
   double best_value_ = std::numeric_limits<double>::infinity();
-  std::optional<Evaluation> last_;
+  std::optional<Evaluation> last_;  // the evaluation last asked for, at last_x_
+  std::vector<double> last_x_;
+  std::map<PointKey, Evaluation> own_;  // its own simulations
 };
 
 void sort_archive(std::vector<Evaluation>& archive) {
@@ -411,6 +460,7 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate,
   shared.job = &job;
   shared.options = &options;
   shared.evaluate = &evaluate;
+  shared.points = std::make_unique<Evaluator>(job);
   std::vector<double> reference_x(static_cast<std::size_t>(job.free_gains.size()));
   for (int i = 0; i < job.free_gains.size(); ++i)
     reference_x[static_cast<std::size_t>(i)] = job.free_gains.normalized(i);
@@ -421,9 +471,11 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate,
   }
   const int threads = std::max(1, options.threads);
   TuningResult result;
+  std::vector<EvaluationKey> best_keys;  // per run: its best point's (run, index)
 
   // Run 0: the reference gains, the set's scenarios in parallel.
-  result.runs.push_back(TuningRun{0, "reference", 0.0, "none", 1, 0, 0.0, -1, ""});
+  result.runs.push_back(TuningRun{0, "reference", 0.0, "none", 1, 0, 0, 0.0, -1, ""});
+  best_keys.push_back({0, 0});
   const std::optional<Evaluation> reference = shared.fetch(0, 0, reference_x, threads);
   result.runs[0].evaluations = reference ? 1 : 0;
   result.runs[0].message = reference ? "evaluated" : "stopped";
@@ -441,36 +493,46 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate,
     const int runs =
         job.search.algorithm == SearchAlgorithm::kRandom ? 1 : std::max(2, job.search.front_points);
     const std::vector<int> budgets = split_budget(job.budget.evaluations, runs);
+    shared.freeze({*reference});
     if (job.search.algorithm == SearchAlgorithm::kRandom) {
-      // Independent samples: evaluated in parallel, numbered in draw order.
-      TuningRun run{1, "random", 0.0, "random",         job.budget.evaluations,
-                    0, 0.0,      -1,  "MAXEVAL_REACHED"};
+      // Independent samples: evaluated in parallel, numbered in draw order. A sample may only
+      // repeat the reference gains (a draw of the other samples is not fixed yet).
+      TuningRun run{1, "random", 0.0, "random", job.budget.evaluations,
+                    0, 0,        0.0, -1,       "MAXEVAL_REACHED"};
       const auto points = random_unit_points(
           job.seed + 1, static_cast<std::size_t>(job.free_gains.size()), job.budget.evaluations);
-      std::atomic<int> done{0};
+      std::atomic<int> done{0}, answered{0};
 #pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
       for (int k = 0; k < static_cast<int>(points.size()); ++k) {
-        if (shared.fetch(1, k, points[static_cast<std::size_t>(k)], 1)) ++done;
+        const std::vector<double>& x = points[static_cast<std::size_t>(k)];
+        if (shared.find_frozen(shared.key(x))) {
+          ++answered;
+        } else if (shared.fetch(1, k, x, 1)) {
+          ++done;
+        }
       }
       run.evaluations = done.load();
-      if (run.evaluations < job.budget.evaluations) run.message = "FORCED_STOP";
+      run.answered = answered.load();
+      if (run.evaluations + run.answered < job.budget.evaluations) run.message = "FORCED_STOP";
       result.runs.push_back(run);
+      best_keys.push_back({-1, -1});
     } else {
       std::vector<std::unique_ptr<RunDriver>> drivers;
       for (std::size_t a = 0; a < 2; ++a) {
         const int id = static_cast<int>(a) + 1;
         result.runs.push_back(TuningRun{id, fmt::format("anchor {}", a), a == 0 ? 0.0 : 1.0,
-                                        to_string(job.search.algorithm), budgets[a], 0, 0.0, -1,
+                                        to_string(job.search.algorithm), budgets[a], 0, 0, 0.0, -1,
                                         ""});
       }
+      best_keys.resize(result.runs.size(), {-1, -1});
       for (std::size_t a = 0; a < 2; ++a) {
         Subproblem sub;
         sub.anchor = true;
         sub.anchor_objective = a;
         sub.t = a == 0 ? 0.0 : 1.0;
         sub.norm = phase1;
-        drivers.push_back(
-            std::make_unique<RunDriver>(shared, result.runs[a + 1], sub, reference_x));
+        drivers.push_back(std::make_unique<RunDriver>(shared, result.runs[a + 1], best_keys[a + 1],
+                                                      sub, reference_x));
       }
       run_phase(drivers);
       drivers.clear();  // they refer into result.runs, which grows below
@@ -483,6 +545,7 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate,
         std::lock_guard<std::mutex> guard(shared.lock);
         so_far = shared.archive;
         sort_archive(so_far);
+        shared.freeze(so_far);  // every run of the next phase may look these up
       };
       const auto scalarised_runs = [&](const std::vector<double>& positions,
                                        const std::vector<int>& run_budgets,
@@ -495,8 +558,9 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate,
               static_cast<int>(first + k),
               fmt::format("{}{} t={:.3g}", role,
                           names[static_cast<std::size_t>(job.search.scalarization)], positions[k]),
-              positions[k], to_string(job.search.algorithm), run_budgets[k], 0, 0.0, -1, ""});
+              positions[k], to_string(job.search.algorithm), run_budgets[k], 0, 0, 0.0, -1, ""});
         }
+        best_keys.resize(result.runs.size(), {-1, -1});
         for (std::size_t k = 0; k < positions.size(); ++k) {
           Subproblem sub;
           sub.kind = job.search.scalarization;
@@ -518,8 +582,8 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate,
               x0 = e.x;
             }
           }
-          drivers_here.push_back(
-              std::make_unique<RunDriver>(shared, result.runs[first + k], sub, x0));
+          drivers_here.push_back(std::make_unique<RunDriver>(shared, result.runs[first + k],
+                                                             best_keys[first + k], sub, x0));
         }
         run_phase(drivers_here);
       };
@@ -563,15 +627,17 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate,
   result.archive = std::move(shared.archive);
   sort_archive(result.archive);
   result.replayed = shared.replayed;
+  for (const TuningRun& run : result.runs) result.archive_hits += run.answered;
   result.wall_time_exhausted = shared.out_of_time.load();
   result.complete = !(options.cancel && options.cancel->load());
   summarise_front(job, result);
-  // Each run's best point (run-local index) as an archive index.
+  // Each run's best point ((run, index), an earlier run's when it was answered) as an archive
+  // index.
   for (TuningRun& run : result.runs) {
-    const int local = run.id == 0 ? 0 : run.best_evaluation;
+    const EvaluationKey best = best_keys[static_cast<std::size_t>(run.id)];
     run.best_evaluation = -1;
-    for (std::size_t i = 0; i < result.archive.size() && local >= 0; ++i) {
-      if (result.archive[i].run == run.id && result.archive[i].index == local)
+    for (std::size_t i = 0; i < result.archive.size() && best.first >= 0; ++i) {
+      if (result.archive[i].run == best.first && result.archive[i].index == best.second)
         run.best_evaluation = static_cast<int>(i);
     }
   }

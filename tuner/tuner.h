@@ -16,6 +16,14 @@
 //              parallel; the yardstick the NLopt searches must beat.
 // The front is the non-dominated set of the whole feasible archive, not the runs' optima.
 //
+// No evaluation twice: a run asking for a point the archive already holds gets its value
+// without a simulation and without spending budget (TuningRun::answered; not a new archive
+// entry). The same point means the same free gains' values (what a simulation is built from,
+// stored exactly in the checkpoint). What a run may look up is fixed in (run, index) order:
+// the archive as it stood when the run's phase began, and the run's own evaluations; never a
+// concurrent run's, so the answers do not depend on the thread count. The budget stays a hard
+// cap on simulations.
+//
 // Failures (divergence, early abort, broken constraint) get a finite penalty: worse than
 // every feasible value the run has seen (max(1, worst) + 1), plus the unfinished fraction of
 // the simulated time and the relative constraint violation (each capped at 1), so a search
@@ -51,8 +59,9 @@ struct TuningRun {
   std::string role;  ///< "reference", "anchor 0", "anchor 1", "achievement t=0.25", ...
   double t = 0.0;    ///< position along the front (0: objective 0's anchor)
   std::string algorithm;
-  int budget = 0;
-  int evaluations = 0;
+  int budget = 0;            ///< simulations it may spend
+  int evaluations = 0;       ///< simulations it spent (its archive entries)
+  int answered = 0;          ///< points it asked for that the archive answered (no simulation)
   double best_value = 0.0;   ///< of its own scalarised objective
   int best_evaluation = -1;  ///< index into the archive
   std::string message;       ///< how the search ended
@@ -71,7 +80,9 @@ struct TuningResult {
   int most_frugal = -1;                     ///< best objective 1 on the front
   ObjectivePair ideal{}, nadir{};           ///< of the front (objective units)
   int replayed = 0;                         ///< evaluations served from `resumed`
-  bool complete = true;                     ///< false when cancelled before the budget was spent
+  int archive_hits =
+      0;  ///< points asked for again and answered from the archive (the runs' `answered`)
+  bool complete = true;  ///< false when cancelled before the budget was spent
   bool wall_time_exhausted = false;
   double wall_time_s = 0.0;
 };

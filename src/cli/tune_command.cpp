@@ -66,14 +66,15 @@ void print_front(const TuningJob& job, const TuningResult& r) {
   const std::string m0 = to_string(job.objectives[0].metric),
                     m1 = to_string(job.objectives[1].metric);
   fmt::print(
-      "tuning job {} ({}): {} evaluations ({} feasible), {} runs, {:.1f} s\n", job.name,
-      job.controller_type, r.archive.size(),
+      "tuning job {} ({}): {} evaluations ({} feasible, {} more answered from the archive), {} "
+      "runs, {:.1f} s\n",
+      job.name, job.controller_type, r.archive.size(),
       [&] {
         int n = 0;
         for (const Evaluation& e : r.archive) n += e.feasible;
         return n;
       }(),
-      r.runs.size(), r.wall_time_s);
+      r.archive_hits, r.runs.size(), r.wall_time_s);
   fmt::print("front ({} points): {} {} vs {} {}\n", r.front.size(),
              to_string(job.objectives[0].how), m0, to_string(job.objectives[1].how), m1);
   std::string header =
