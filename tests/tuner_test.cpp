@@ -9,9 +9,11 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <map>
 #include <random>
 #include <stdexcept>
 
@@ -397,6 +399,241 @@ TEST(Tuner, InterruptAndResumeEqualsAnUninterruptedRun) {
     }
     EXPECT_EQ(resumed.front, uninterrupted.front) << algorithm;
     EXPECT_EQ(resumed.hypervolume, uninterrupted.hypervolume) << algorithm;
+  }
+}
+
+// --- No evaluation twice, every run starts where it says, a spent budget says so. ---------
+
+// A local search's first point is its start, to the bit, wherever the start lies: on a bound,
+// within a first step (0.1) of one, or inside (BOBYQA used to move the second kind).
+TEST(Search, LocalSearchesStartExactlyAtTheirStart) {
+  const std::vector<std::vector<double>> starts = {
+      {0.01, 0.5, 0.995}, {0.0, 1.0, 0.05}, {0.0999, 0.9001, 0.5}, {1e-9, 1.0 - 1e-9, 0.3}};
+  for (const char* name : {"bobyqa", "cobyla", "sbplx"}) {
+    for (const std::vector<double>& start : starts) {
+      SearchProblem p;
+      p.algorithm = search_algorithm_from_name(name);
+      p.start = start;
+      p.max_evaluations = 40;
+      std::vector<std::vector<double>> asked;
+      p.objective = [&](const std::vector<double>& x) -> std::optional<double> {
+        asked.push_back(x);
+        return sphere(x);
+      };
+      minimize(p);
+      ASSERT_FALSE(asked.empty()) << name;
+      EXPECT_EQ(asked.front(), start) << name << " started at (" << asked.front()[0] << ", "
+                                      << asked.front()[1] << ", " << asked.front()[2] << ")";
+      for (const std::vector<double>& x : asked) {
+        for (const double v : x) {
+          EXPECT_GE(v, 0.0) << name;
+          EXPECT_LE(v, 1.0) << name;
+        }
+      }
+    }
+  }
+}
+
+// Whatever side notices that the budget is spent (NLopt's own count or the adapter's hard
+// cap, which also holds when answered points lift NLopt's limit), the run says
+// MAXEVAL_REACHED; FORCED_STOP is left to an objective that asks to stop.
+TEST(Search, ASpentBudgetIsReportedAsMaxevalReached) {
+  for (const std::string& name : search_algorithm_names()) {
+    for (const bool with_known : {false, true}) {
+      SearchProblem p;
+      p.algorithm = search_algorithm_from_name(name);
+      p.start = {0.9, 0.1, 0.9};
+      p.max_evaluations = 12;
+      p.seed = 5;
+      p.objective = sphere;
+      if (with_known) {
+        // Pretend every point with x0 < 0.5 is known (answered, free).
+        p.known = [](const std::vector<double>& x) -> std::optional<double> {
+          if (x[0] < 0.5) return sphere(x);
+          return std::nullopt;
+        };
+        p.max_answered = 12;
+      }
+      const SearchResult r = minimize(p);
+      const std::string label = name + (with_known ? " with known points" : "");
+      EXPECT_LE(r.evaluations, p.max_evaluations) << label;
+      EXPECT_LE(r.evaluations + r.answered, p.max_evaluations + (with_known ? p.max_answered : 0))
+          << label;
+      EXPECT_NE(r.message, "FORCED_STOP") << label;
+      // The global searches (and the random one) always spend a limit this small: the budget,
+      // or with answered points the limit on points in all (the random search draws exactly
+      // its budget of points, answered or not).
+      const bool budget_spent = r.evaluations == p.max_evaluations;
+      const bool all_spent = r.evaluations + r.answered == p.max_evaluations + p.max_answered;
+      const bool draws_spent = p.algorithm == SearchAlgorithm::kRandom &&
+                               r.evaluations + r.answered == p.max_evaluations;
+      if (is_global(p.algorithm)) {
+        EXPECT_TRUE(budget_spent || (with_known && (all_spent || draws_spent)))
+            << label << ": " << r.evaluations << " evaluations, " << r.answered << " answered";
+      }
+      if (budget_spent || (with_known && all_spent)) {
+        EXPECT_EQ(r.message, "MAXEVAL_REACHED") << label;
+      }
+    }
+  }
+  SearchProblem p;
+  p.algorithm = SearchAlgorithm::kCrs2;
+  p.start = {0.5, 0.5};
+  p.max_evaluations = 50;
+  int calls = 0;
+  p.objective = [&](const std::vector<double>& x) -> std::optional<double> {
+    if (++calls > 10) return std::nullopt;
+    return sphere(x);
+  };
+  EXPECT_EQ(minimize(p).message, "FORCED_STOP");
+}
+
+/// The phase of a run, from its role: the runs of one phase run concurrently and cannot
+/// look up each other's evaluations.
+std::string phase_of(const TuningRun& run) {
+  if (run.role == "reference") return "reference";
+  if (run.role.rfind("anchor", 0) == 0) return "anchors";
+  if (run.role.rfind("gap", 0) == 0) return run.role.substr(0, run.role.find(':'));
+  return "front";
+}
+
+TEST(TunerArchive, RepeatedPointsAreAnsweredWithoutSimulationAndTheBudgetStaysHard) {
+  for (const char* algorithm : {"bobyqa", "crs2", "cobyla", "sbplx"}) {
+    for (const int budget : {40, 200}) {
+      const std::string label = std::string(algorithm) + " " + std::to_string(budget);
+      std::atomic<int> simulations{0};
+      const EvaluateFunction counting = [&](const std::vector<double>& x, int,
+                                            const std::atomic<bool>*) {
+        ++simulations;
+        return std::optional<Evaluation>(zdt1(x));
+      };
+      TuningOptions options;
+      options.threads = 2;
+      const TuningResult r = run_tuning(zdt1_job(algorithm, budget, 5), counting, options);
+      // Each simulation is one archive entry; the budget caps simulations, reference excluded.
+      EXPECT_EQ(simulations.load(), static_cast<int>(r.archive.size())) << label;
+      EXPECT_LE(static_cast<int>(r.archive.size()), budget + 1) << label;
+      int spent = 0, answered = 0;
+      for (const TuningRun& run : r.runs) {
+        answered += run.answered;
+        if (run.id == 0) continue;
+        spent += run.evaluations;
+        EXPECT_LE(run.evaluations, run.budget) << label << " " << run.role;
+        EXPECT_NE(run.message, "FORCED_STOP") << label << " " << run.role;
+        if (run.evaluations == run.budget) {
+          EXPECT_EQ(run.message, "MAXEVAL_REACHED") << label << " " << run.role;
+        }
+      }
+      EXPECT_EQ(spent + 1, static_cast<int>(r.archive.size())) << label;
+      EXPECT_EQ(answered, r.archive_hits) << label;
+      // Every run starts at an archive point (the reference, or the best for its subproblem)
+      // and every such start is answered.
+      EXPECT_GE(r.archive_hits, static_cast<int>(r.runs.size()) - 1) << label;
+      // A point is simulated twice only by two runs of one phase, which cannot see each other.
+      std::map<std::vector<double>, const Evaluation*> first;
+      for (const Evaluation& e : r.archive) {
+        const auto [it, fresh] = first.emplace(e.x, &e);
+        if (fresh) continue;
+        const TuningRun& a = r.runs[static_cast<std::size_t>(it->second->run)];
+        const TuningRun& b = r.runs[static_cast<std::size_t>(e.run)];
+        EXPECT_NE(a.id, b.id) << label << ": run " << a.role << " simulated its own point twice";
+        EXPECT_EQ(phase_of(a), phase_of(b))
+            << label << ": " << b.role << " re-simulated a point of " << a.role;
+      }
+    }
+  }
+}
+
+TEST(TunerArchive, AnswersDoNotDependOnTheThreadCount) {
+  for (const char* algorithm : {"bobyqa", "crs2", "sbplx", "random"}) {
+    TuningOptions one, three;
+    one.threads = 1;
+    three.threads = 3;
+    const TuningJob job = zdt1_job(algorithm, 200, 6);
+    const TuningResult a = run_tuning(job, kZdt1, one);
+    const TuningResult b = run_tuning(job, kZdt1, three);
+    if (std::string(algorithm) != "random") {
+      EXPECT_GT(a.archive_hits, 0) << algorithm;
+    }
+    EXPECT_EQ(a.archive_hits, b.archive_hits) << algorithm;
+    ASSERT_EQ(a.archive.size(), b.archive.size()) << algorithm;
+    for (std::size_t i = 0; i < a.archive.size(); ++i) {
+      EXPECT_EQ(a.archive[i].x, b.archive[i].x) << algorithm << " " << i;
+      EXPECT_EQ(a.archive[i].run, b.archive[i].run) << algorithm << " " << i;
+      EXPECT_EQ(a.archive[i].index, b.archive[i].index) << algorithm << " " << i;
+    }
+    ASSERT_EQ(a.runs.size(), b.runs.size()) << algorithm;
+    for (std::size_t i = 0; i < a.runs.size(); ++i) {
+      EXPECT_EQ(a.runs[i].evaluations, b.runs[i].evaluations) << algorithm << " " << a.runs[i].role;
+      EXPECT_EQ(a.runs[i].answered, b.runs[i].answered) << algorithm << " " << a.runs[i].role;
+      EXPECT_EQ(a.runs[i].best_evaluation, b.runs[i].best_evaluation)
+          << algorithm << " " << a.runs[i].role;
+      EXPECT_EQ(a.runs[i].message, b.runs[i].message) << algorithm << " " << a.runs[i].role;
+    }
+    EXPECT_EQ(a.front, b.front) << algorithm;
+    EXPECT_EQ(a.hypervolume, b.hypervolume) << algorithm;
+  }
+}
+
+TEST(TunerArchive, InterruptAndResumeGiveTheSameAnswers) {
+  for (const char* algorithm : {"bobyqa", "crs2"}) {
+    const TuningJob job = zdt1_job(algorithm, 200, 6);
+    TuningOptions plain;
+    plain.threads = 2;
+    const TuningResult uninterrupted = run_tuning(job, kZdt1, plain);
+    ASSERT_GT(uninterrupted.archive_hits, 0) << algorithm;
+    // Cut in phase 2 (after the anchors' 2 x 200 / 6 evaluations), where runs answer points
+    // of phase 1 and of their own.
+    for (const std::size_t cut : {std::size_t{40}, std::size_t{90}}) {
+      std::atomic<bool> cancel{false};
+      std::vector<Evaluation> checkpoint;
+      TuningOptions first;
+      first.threads = 2;
+      first.cancel = &cancel;
+      first.on_evaluation = [&](const Evaluation& e) {
+        checkpoint.push_back(e);
+        if (checkpoint.size() == cut) cancel = true;
+      };
+      EXPECT_FALSE(run_tuning(job, kZdt1, first).complete) << algorithm;
+      TuningOptions second;
+      second.threads = 2;
+      second.resumed = checkpoint;
+      const TuningResult resumed = run_tuning(job, kZdt1, second);
+      EXPECT_EQ(resumed.replayed, static_cast<int>(checkpoint.size())) << algorithm << " " << cut;
+      EXPECT_EQ(resumed.archive_hits, uninterrupted.archive_hits) << algorithm << " " << cut;
+      ASSERT_EQ(resumed.archive.size(), uninterrupted.archive.size()) << algorithm << " " << cut;
+      for (std::size_t i = 0; i < resumed.archive.size(); ++i)
+        EXPECT_EQ(resumed.archive[i].x, uninterrupted.archive[i].x)
+            << algorithm << " " << cut << " " << i;
+      for (std::size_t i = 0; i < resumed.runs.size(); ++i)
+        EXPECT_EQ(resumed.runs[i].answered, uninterrupted.runs[i].answered)
+            << algorithm << " " << cut;
+      EXPECT_EQ(resumed.hypervolume, uninterrupted.hypervolume) << algorithm << " " << cut;
+    }
+  }
+}
+
+// The anchors start at the reference gains, here within BOBYQA's first step of a bound (as
+// paper 000's eta_p_inv_0 is): their first point is the reference itself, answered, and no
+// anchor re-simulates it.
+TEST(TunerArchive, BobyqaRunsStartAtTheirStatedStart) {
+  TuningJob job = zdt1_job("bobyqa", 60, 3);
+  job.free_gains.set("x0", 0.01);
+  job.free_gains.set("x1", 0.995);
+  TuningOptions options;
+  options.threads = 2;
+  const TuningResult r = run_tuning(job, kZdt1, options);
+  ASSERT_GE(r.reference, 0);
+  const std::vector<double>& reference = r.archive[static_cast<std::size_t>(r.reference)].x;
+  EXPECT_EQ(reference, (std::vector<double>{0.01, 0.995}));
+  for (const TuningRun& run : r.runs) {
+    if (run.id == 0) continue;
+    EXPECT_GE(run.answered, 1) << run.role << ": its start was not asked for";
+  }
+  for (const Evaluation& e : r.archive) {
+    if (e.run != 0) {
+      EXPECT_NE(e.x, reference) << "run " << e.run << " re-simulated the reference";
+    }
   }
 }
 

@@ -52,6 +52,7 @@ struct Context {
   SearchResult* result = nullptr;
   std::exception_ptr error;
   int calls = 0;
+  int answered_limit = 0;     // SearchProblem::max_answered, when points may be answered
   bool budget_spent = false;  // the search asked for more than the budget: forced, but by us
 };
 
@@ -68,7 +69,14 @@ double objective_trampoline(unsigned n, const double* x, double* gradient, void*
   // lies near a bound (minimize): the objective is the unit box's, extended flat.
   for (double& v : c->x) v = std::clamp(v, 0.0, 1.0);
   try {
-    if (c->problem->known && c->result->answered < c->problem->max_answered) {
+    if (c->result->evaluations + c->result->answered >=
+        c->problem->max_evaluations + c->answered_limit) {
+      // NLopt's own limit (MLSL's inner searches can overshoot it).
+      c->budget_spent = true;
+      nlopt_force_stop(c->opt);
+      return std::numeric_limits<double>::max();
+    }
+    if (c->problem->known) {
       if (const std::optional<double> k = c->problem->known(c->x)) {
         ++c->result->answered;
         const double value = std::isfinite(*k) ? *k : std::numeric_limits<double>::max();
@@ -81,7 +89,7 @@ double objective_trampoline(unsigned n, const double* x, double* gradient, void*
     }
     if (c->calls >= c->problem->max_evaluations) {
       // NLopt's maxeval also counts answered points, and MLSL's inner searches can overshoot
-      // the outer one: the budget is hard here.
+      // it: the budget of objective calls is hard here.
       c->budget_spent = true;
       nlopt_force_stop(c->opt);
       return std::numeric_limits<double>::max();
@@ -153,7 +161,7 @@ SearchResult random_search(const SearchProblem& p) {
   for (const std::vector<double>& x :
        random_unit_points(p.seed, p.start.size(), p.max_evaluations)) {
     std::optional<double> f;
-    if (p.known && r.answered < p.max_answered) f = p.known(x);
+    if (p.known) f = p.known(x);
     if (f) {
       ++r.answered;
     } else {
@@ -244,8 +252,8 @@ SearchResult minimize(const SearchProblem& p) {
   nlopt_set_upper_bounds(opt.get(), upper.data());
   nlopt_set_min_objective(opt.get(), objective_trampoline, &context);
   // NLopt counts every call, answered ones too; the budget itself is held in the trampoline.
-  const int answered_limit = p.known ? std::max(0, p.max_answered) : 0;
-  nlopt_set_maxeval(opt.get(), p.max_evaluations + answered_limit);
+  context.answered_limit = p.known ? std::max(0, p.max_answered) : 0;
+  nlopt_set_maxeval(opt.get(), p.max_evaluations + context.answered_limit);
   if (!is_global(p.algorithm)) nlopt_set_xtol_rel(opt.get(), p.x_tolerance);
   if (p.population > 0) {
     nlopt_set_population(opt.get(), static_cast<unsigned>(p.population));

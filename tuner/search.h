@@ -57,8 +57,9 @@ struct SearchProblem {
   int max_evaluations = 100;  ///< budget of objective calls (>= 1), a hard cap
   /// Asked before every objective call; a known value is answered without calling it.
   SearchLookup known;
-  /// Answered points at most (they are free, but a search must end): NLopt's own limit is
-  /// max_evaluations + max_answered calls, and an answered point past it stops the search.
+  /// Answered points are free, but a search must end: it stops after max_evaluations
+  /// objective calls or max_evaluations + max_answered points in all, whichever comes first
+  /// (NLopt's own limit is the second). Only with `known`.
   int max_answered = 0;
   double x_tolerance = 1e-6;  ///< relative x tolerance of local searches on the unit box
   /// CRS2/ISRES/ESCH population; 0: automatic (NLopt's default when the budget is at least
