@@ -264,6 +264,9 @@ TEST_F(TunerResumeTest, SigkillThenResumeEqualsUninterruptedRun) {
   EXPECT_NE(r.output.find("from the checkpoint"), std::string::npos) << r.output;
   EXPECT_EQ(comparable(read_json(path("killed.json"))), comparable(read_json(path("full.json"))));
   EXPECT_FALSE(fs::exists(path("killed.json") + ".checkpoint.jsonl")) << "removed once complete";
+  // The comparison covers points answered from the archive (BOBYQA runs restart from archive
+  // points).
+  EXPECT_GT(read_json(path("full.json"))["archive_hits"].get<int>(), 0);
 }
 
 TEST_F(TunerResumeTest, SigintWritesPartialResultsAndResumes) {
@@ -298,6 +301,23 @@ TEST_F(TunerJobTest, ChosenPointsScenarioRunsAsItIs) {
   // The scenario is the set's first: its knee run reproduces the archive's per-scenario value
   // only through the aggregate, but the reference's gains are the job's.
   EXPECT_EQ(results["points"]["reference"]["gains"]["kp"], 4e6);
+}
+
+// Points answered from the archive, like everything else, do not depend on the thread count:
+// the results documents of 1 and 2 threads agree but for timings.
+TEST_F(TunerResumeTest, ArchiveAnswersAreTheSameOnOneAndTwoThreads) {
+  const std::string job = write("quick.json", quick());
+  ASSERT_EQ(run_feedtune("tune " + job + " -q --jobs 1 -o " + path("one.json")).exit_code, 0);
+  ASSERT_EQ(run_feedtune("tune " + job + " -q --jobs 2 -o " + path("two.json")).exit_code, 0);
+  const nlohmann::json one = read_json(path("one.json"));
+  EXPECT_GT(one["archive_hits"].get<int>(), 0);
+  int answered = 0;
+  for (const auto& run : one["runs"]) {
+    answered += run["answered"].get<int>();
+    EXPECT_NE(run["message"], "FORCED_STOP") << run["role"];
+  }
+  EXPECT_EQ(answered, one["archive_hits"].get<int>());
+  EXPECT_EQ(comparable(one), comparable(read_json(path("two.json"))));
 }
 
 }  // namespace
