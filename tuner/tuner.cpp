@@ -10,6 +10,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <set>
 #include <stdexcept>
 
 namespace feedtune {
@@ -156,7 +157,7 @@ class RunDriver {
     p.algorithm = job.search.algorithm;
     p.local_algorithm = job.search.local_algorithm;
     p.start = start_;
-    p.max_evaluations = record_.budget;
+    p.max_evaluations = record_.budget - next_index_;  // less its shared design (prefetch)
     p.population = job.search.population;
     p.seed = job.seed + static_cast<std::uint64_t>(record_.id);
     p.objective = [this](const std::vector<double>& x) { return objective(x); };
@@ -182,6 +183,33 @@ class RunDriver {
   }
 
   double best_value() const { return best_value_; }
+  int id() const { return record_.id; }
+
+  /// The points BOBYQA will ask for first: its initial interpolation set of 2n + 1 points,
+  /// which depends only on the start and the box (Powell's PRELIM chooses them before any
+  /// value is known). Empty for other algorithms, or when the run's budget does not exceed it.
+  std::vector<std::vector<double>> initial_design() const {
+    if (shared_.job->search.algorithm != SearchAlgorithm::kBobyqa) return {};
+    const int size = 2 * static_cast<int>(start_.size()) + 1;
+    if (record_.budget <= size) return {};
+    std::vector<std::vector<double>> asked;
+    SearchProblem probe;
+    probe.algorithm = SearchAlgorithm::kBobyqa;
+    probe.start = start_;
+    probe.max_evaluations = size;
+    probe.objective = [&asked](const std::vector<double>& x) -> std::optional<double> {
+      asked.push_back(x);
+      return 0.0;
+    };
+    minimize(probe);
+    return asked;
+  }
+  /// The first `count` indices of this run were evaluated before it started (its share of the
+  /// phase's initial designs).
+  void set_prefetched(int count) {
+    next_index_ = count;
+    for (int i = 0; i < count; ++i) unclaimed_.insert(i);
+  }
 
  private:
   /// A point this run may already know: an earlier phase's (Shared::frozen) or its own. Not
@@ -194,7 +222,9 @@ class RunDriver {
       if (it != own_.end()) e = &it->second;
     }
     if (!e) return std::nullopt;
-    ++record_.answered;
+    // The first ask for a point of its own prefetched design is no saving: it was simulated
+    // for this run.
+    if (!(e->run == record_.id && unclaimed_.erase(e->index) > 0)) ++record_.answered;
     return value_of(*e, x);
   }
 
@@ -268,6 +298,7 @@ class RunDriver {
   std::optional<Evaluation> last_;  // the evaluation last asked for, at last_x_
   std::vector<double> last_x_;
   std::map<PointKey, Evaluation> own_;  // its own simulations
+  std::set<int> unclaimed_;             // indices of its prefetched design not yet asked for
 };
 
 void sort_archive(std::vector<Evaluation>& archive) {
@@ -480,7 +511,44 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate,
   result.runs[0].evaluations = reference ? 1 : 0;
   result.runs[0].message = reference ? "evaluated" : "stopped";
 
+  // BOBYQA runs of one phase that share a start (both anchors start at the reference) would
+  // each simulate the same initial design without seeing the other's. The phase's designs are
+  // evaluated first, each new point once, as an evaluation of the first run (in id order)
+  // whose design holds it; then every run finds them in the archive. All of it follows from
+  // the starts, so it is the same on any thread count and on resume.
+  auto prefetch_designs = [&](std::vector<std::unique_ptr<RunDriver>>& drivers) {
+    struct Item {
+      int run, index;
+      std::vector<double> x;
+    };
+    std::vector<Item> items;
+    std::set<PointKey> planned;
+    for (const std::unique_ptr<RunDriver>& d : drivers) {
+      int count = 0;
+      for (const std::vector<double>& x : d->initial_design()) {
+        PointKey k = shared.key(x);
+        if (shared.find_frozen(k) || !planned.insert(std::move(k)).second) continue;
+        items.push_back({d->id(), count++, x});
+      }
+      d->set_prefetched(count);
+    }
+    if (items.empty()) return;
+#pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
+    for (int i = 0; i < static_cast<int>(items.size()); ++i) {
+      const Item& item = items[static_cast<std::size_t>(i)];
+      shared.fetch(item.run, item.index, item.x, 1);
+    }
+    std::vector<Evaluation> sorted;
+    {
+      std::lock_guard<std::mutex> guard(shared.lock);
+      sorted = shared.archive;
+    }
+    sort_archive(sorted);
+    shared.freeze(sorted);
+  };
+
   auto run_phase = [&](std::vector<std::unique_ptr<RunDriver>>& drivers) {
+    prefetch_designs(drivers);
     const int n = static_cast<int>(drivers.size());
     const int outer = std::min(threads, n);
     const int inner = std::max(1, threads / n);

@@ -21,8 +21,9 @@
 // entry). The same point means the same free gains' values (what a simulation is built from,
 // stored exactly in the checkpoint). What a run may look up is fixed in (run, index) order:
 // the archive as it stood when the run's phase began, and the run's own evaluations; never a
-// concurrent run's, so the answers do not depend on the thread count. The budget stays a hard
-// cap on simulations.
+// concurrent run's, so the answers do not depend on the thread count. BOBYQA's initial designs
+// (2n + 1 points fixed by the start) are evaluated before their phase, each point once, so
+// runs sharing a start share them. The budget stays a hard cap on simulations.
 //
 // Failures (divergence, early abort, broken constraint) get a finite penalty: worse than
 // every feasible value the run has seen (max(1, worst) + 1), plus the unfinished fraction of
