@@ -2,9 +2,9 @@
 // NLopt adapter on problems with known minima, and the driver on a two-objective benchmark
 // with a known front (ZDT1), including determinism, failures and interrupt-and-resume.
 
-#include "tuner.h"
 #include "pareto.h"
 #include "search.h"
+#include "tuner.h"
 
 #include <gtest/gtest.h>
 
@@ -21,8 +21,7 @@ namespace feedtune {
 namespace {
 
 TEST(Pareto, NonDominatedSetOfAKnownCloud) {
-  const std::vector<ObjectivePair> p = {{1, 3}, {2, 2}, {3, 1},     {2, 3},
-                                        {3, 3}, {1, 3}, {0.5, NAN}, {4, 0.5}};
+  const std::vector<ObjectivePair> p = {{1, 3}, {2, 2}, {3, 1}, {2, 3}, {3, 3}, {1, 3}, {0.5, NAN}, {4, 0.5}};
   const std::vector<int> front = non_dominated(p);
   // (2,3) and (3,3) are dominated, the second (1,3) duplicates the first, NaN is ignored.
   EXPECT_EQ(front, (std::vector<int>{0, 1, 2, 7}));
@@ -115,9 +114,7 @@ TEST(Search, ConstraintsAreHonouredNatively) {
                      [](const std::vector<double>& x) { return 0.3 - x[1]; }};
     const SearchResult r = minimize(p);
     // COBYLA converges; ISRES (evolutionary) gets within a few hundredths at this budget.
-    EXPECT_NEAR(r.best_x[0] + r.best_x[1], 0.9,
-                p.algorithm == SearchAlgorithm::kCobyla ? 1e-4 : 3e-2)
-        << name << ": " << r.message;
+    EXPECT_NEAR(r.best_x[0] + r.best_x[1], 0.9, p.algorithm == SearchAlgorithm::kCobyla ? 1e-4 : 3e-2) << name << ": " << r.message;
     EXPECT_GE(r.best_x[0], 0.6 - 1e-3) << name;
     EXPECT_GE(r.best_x[1], 0.3 - 1e-3) << name;
   }
@@ -149,8 +146,7 @@ TEST(Search, ObjectiveErrorsAndStopsNeverEscape) {
 }
 
 TEST(Search, RandomSearchIsSeeded) {
-  const auto a = random_unit_points(5, 3, 10), b = random_unit_points(5, 3, 10),
-             c = random_unit_points(6, 3, 10);
+  const auto a = random_unit_points(5, 3, 10), b = random_unit_points(5, 3, 10), c = random_unit_points(6, 3, 10);
   EXPECT_EQ(a, b);
   EXPECT_NE(a, c);
   for (const auto& x : a) {
@@ -218,17 +214,14 @@ TEST(Tuner, EveryScalarisationTracesTheFront) {
     Scalarization kind;
     const char* algorithm;
   };
-  for (const Case c : {Case{Scalarization::kWeightedSum, "bobyqa"},
-                       Case{Scalarization::kEpsilonConstraint, "bobyqa"},
-                       Case{Scalarization::kEpsilonConstraint, "cobyla"},
-                       Case{Scalarization::kAchievement, "sbplx"}}) {
+  for (const Case c : {Case{Scalarization::kWeightedSum, "bobyqa"}, Case{Scalarization::kEpsilonConstraint, "bobyqa"},
+                       Case{Scalarization::kEpsilonConstraint, "cobyla"}, Case{Scalarization::kAchievement, "sbplx"}}) {
     TuningJob job = zdt1_job(c.algorithm, 600, 12);
     job.search.scalarization = c.kind;
     TuningOptions options;
     options.threads = 2;
     const TuningResult r = run_tuning(job, kZdt1, options);
-    const std::string name =
-        scalarization_names()[static_cast<std::size_t>(c.kind)] + "/" + c.algorithm;
+    const std::string name = scalarization_names()[static_cast<std::size_t>(c.kind)] + "/" + c.algorithm;
     // Weighted sums crowd where the front bends least (runs 10-12 all land on (1, 0)), so
     // they get a looser bound; the others place the 12 points evenly along the front.
     const double share = c.kind == Scalarization::kWeightedSum ? 0.95 : 0.97;
@@ -237,16 +230,14 @@ TEST(Tuner, EveryScalarisationTracesTheFront) {
     std::vector<double> ends;
     for (const TuningRun& run : r.runs) {
       const bool interior = run.id >= 3 && run.role.rfind("gap", 0) != 0;  // not the gap runs
-      if (interior && run.best_evaluation >= 0)
-        ends.push_back(r.archive[static_cast<std::size_t>(run.best_evaluation)].objectives[0]);
+      if (interior && run.best_evaluation >= 0) ends.push_back(r.archive[static_cast<std::size_t>(run.best_evaluation)].objectives[0]);
     }
     if (std::getenv("FEEDTUNE_DEBUG_TUNER")) {
       for (const TuningRun& run : r.runs) {
         if (run.best_evaluation < 0) continue;
         const Evaluation& e = r.archive[static_cast<std::size_t>(run.best_evaluation)];
-        std::printf("%s run %d t=%.2f evals %d: x = (%.4f, %.4f) f = (%.4f, %.4f) %s\n",
-                    name.c_str(), run.id, run.t, run.evaluations, e.x[0], e.x[1], e.objectives[0],
-                    e.objectives[1], run.message.c_str());
+        std::printf("%s run %d t=%.2f evals %d: x = (%.4f, %.4f) f = (%.4f, %.4f) %s\n", name.c_str(), run.id, run.t,
+                    run.evaluations, e.x[0], e.x[1], e.objectives[0], e.objectives[1], run.message.c_str());
       }
     }
     ASSERT_EQ(ends.size(), 10u) << name;
@@ -259,12 +250,11 @@ TEST(Tuner, GlobalSearchesBeatRandomSearchAtEqualBudget) {
   TuningOptions options;
   options.threads = 2;
   const double random_hv = run_tuning(zdt1_job("random", 400, 8), kZdt1, options).hypervolume;
-  for (const char* algorithm :
-       {"crs2", "isres", "esch", "mlsl", "direct_l", "bobyqa", "sbplx", "cobyla"}) {
+  for (const char* algorithm : {"crs2", "isres", "esch", "mlsl", "direct_l", "bobyqa", "sbplx", "cobyla"}) {
     const double hv = run_tuning(zdt1_job(algorithm, 400, 8), kZdt1, options).hypervolume;
     EXPECT_GT(hv, random_hv) << algorithm << " " << hv << " vs random " << random_hv;
-    std::printf("zdt1, 400 evaluations: %-9s hypervolume %.5f (random %.5f, true %.5f)\n",
-                algorithm, hv, random_hv, kZdt1TrueHypervolume);
+    std::printf("zdt1, 400 evaluations: %-9s hypervolume %.5f (random %.5f, true %.5f)\n", algorithm, hv, random_hv,
+                kZdt1TrueHypervolume);
   }
 }
 
@@ -283,12 +273,10 @@ TEST(Tuner, UnusedBudgetGoesToGapRuns) {
     const TuningResult with = run_tuning(job, kZdt1, options);
     int gap_runs = 0;
     for (const TuningRun& run : with.runs) gap_runs += run.role.rfind("gap", 0) == 0;
-    std::printf(
-        "zdt1, %s, 400 evaluations: without reuse %zu evaluations, hypervolume %.5f; with reuse "
-        "%zu "
-        "evaluations in %d gap runs, hypervolume %.5f\n",
-        algorithm, without.archive.size() - 1, without.hypervolume, with.archive.size() - 1,
-        gap_runs, with.hypervolume);
+    std::printf("zdt1, %s, 400 evaluations: without reuse %zu evaluations, hypervolume %.5f; with reuse %zu "
+                "evaluations in %d gap runs, hypervolume %.5f\n",
+                algorithm, without.archive.size() - 1, without.hypervolume, with.archive.size() - 1, gap_runs,
+                with.hypervolume);
     EXPECT_LE(with.archive.size(), 401u) << algorithm;
     if (without.archive.size() - 1 < 400 - 2 * (2 * 2 + 2)) {
       // Unused budget beyond two minimal runs: it was used.
@@ -322,8 +310,7 @@ TEST(Tuner, UnusedBudgetGoesToGapRuns) {
     second.resumed = checkpoint;
     TuningOptions one;
     one.threads = 1;
-    for (const TuningResult& again :
-         {run_tuning(job, kZdt1, second), run_tuning(job, kZdt1, one)}) {
+    for (const TuningResult& again : {run_tuning(job, kZdt1, second), run_tuning(job, kZdt1, one)}) {
       ASSERT_EQ(again.archive.size(), with.archive.size()) << algorithm;
       for (std::size_t i = 0; i < with.archive.size(); ++i) {
         EXPECT_EQ(again.archive[i].x, with.archive[i].x) << algorithm << " " << i;
@@ -355,8 +342,7 @@ TEST(Tuner, SameSeedSameArchiveWhateverTheThreadCount) {
 TEST(Tuner, FailuresArePenalisedNotFatal) {
   // Gains with x0 + x1 > 1.2 "diverge" half-way: recorded with a reason, a finite penalty,
   // and the front still found in the feasible part.
-  const EvaluateFunction evaluate = [](const std::vector<double>& x, int,
-                                       const std::atomic<bool>*) {
+  const EvaluateFunction evaluate = [](const std::vector<double>& x, int, const std::atomic<bool>*) {
     Evaluation e = zdt1(x);
     if (x[0] + x[1] > 1.2) {
       e.feasible = false;
