@@ -1,6 +1,7 @@
 // The tuner's mathematics: Pareto sets and hypervolume against hand-computed answers, the
 // NLopt adapter on problems with known minima, and the driver on a two-objective benchmark
-// with a known front (ZDT1), including determinism, failures and interrupt-and-resume.
+// with a known front (ZDT1), including determinism, failures and interrupt-and-resume, and
+// the archive answering repeated points without simulating them.
 
 #include "pareto.h"
 #include "search.h"
