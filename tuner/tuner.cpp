@@ -10,18 +10,20 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <set>
 #include <stdexcept>
 
 namespace feedtune {
 
 const std::vector<std::string>& scalarization_names() {
-  static const std::vector<std::string> names = {"achievement", "weighted_sum", "epsilon_constraint"};
+  static const std::vector<std::string> names = {"achievement", "weighted_sum",
+                                                 "epsilon_constraint"};
   return names;
 }
 
 namespace {
 
-constexpr double kAugmentation = 1e-3;  // rho: breaks ties towards properly non-dominated points
+constexpr double kAugmentation = 1e-3;    // rho: breaks ties towards properly non-dominated points
 constexpr double kEpsilonPenalty = 10.0;  // per unit of normalised epsilon violation (penalty form)
 constexpr double kTiny = 1e-300;
 constexpr int kGapRounds = 4;  // rounds of gap runs at most (each aims at the front so far)
@@ -46,10 +48,13 @@ struct Subproblem {
     const double u0 = norm.u(0, f[0]), u1 = norm.u(1, f[1]);
     if (anchor) return anchor_objective == 0 ? u0 + kAugmentation * u1 : u1 + kAugmentation * u0;
     switch (kind) {
-      case Scalarization::kAchievement: return std::max(u0 - t, u1 - (1.0 - t)) + kAugmentation * (u0 + u1);
-      case Scalarization::kWeightedSum: return (1.0 - t) * u0 + t * u1;
+      case Scalarization::kAchievement:
+        return std::max(u0 - t, u1 - (1.0 - t)) + kAugmentation * (u0 + u1);
+      case Scalarization::kWeightedSum:
+        return (1.0 - t) * u0 + t * u1;
       case Scalarization::kEpsilonConstraint:
-        return u0 + kAugmentation * u1 + (native_epsilon ? 0.0 : kEpsilonPenalty * std::max(0.0, epsilon_gap(f)));
+        return u0 + kAugmentation * u1 +
+               (native_epsilon ? 0.0 : kEpsilonPenalty * std::max(0.0, epsilon_gap(f)));
     }
     return u0;
   }
@@ -58,17 +63,25 @@ struct Subproblem {
 };
 
 using EvaluationKey = std::pair<int, int>;
+/// "The same point": the free gains' values at x, the doubles a simulation is built from and
+/// that the checkpoint and results store (JSON numbers that read back to the same double).
+/// Equal values give the same simulation, so an answer from the archive is exact.
+using PointKey = std::vector<double>;
 
 /// What the runs share: the job, the archive (under a lock), the replay cache, the stop
-/// conditions.
+/// conditions, and the part of the archive every run of the current phase may look up.
 struct Shared {
   const TuningJob* job = nullptr;
   const TuningOptions* options = nullptr;
   const EvaluateFunction* evaluate = nullptr;
+  std::unique_ptr<Evaluator> points;  // x -> PointKey (no simulation)
   std::mutex lock;
   std::vector<Evaluation> archive;
   std::map<EvaluationKey, Evaluation> replay;
   int replayed = 0;
+  /// The archive as it was when the current phase began, first (run, index) of each point.
+  /// Read-only while the phase runs: a lookup cannot depend on which thread finished first.
+  std::map<PointKey, Evaluation> frozen;
   std::chrono::steady_clock::time_point deadline = std::chrono::steady_clock::time_point::max();
   std::atomic<bool> out_of_time{false};
   std::atomic<bool> callback_failed{false};
@@ -82,6 +95,19 @@ struct Shared {
       return true;
     }
     return false;
+  }
+
+  PointKey key(const std::vector<double>& x) const { return points->free_values_at(x); }
+
+  /// Between phases: what every run of the next phase may look up (`sorted` in (run, index)
+  /// order).
+  void freeze(const std::vector<Evaluation>& sorted) {
+    frozen.clear();
+    for (const Evaluation& e : sorted) frozen.emplace(key(e.x), e);
+  }
+  const Evaluation* find_frozen(const PointKey& k) const {
+    const auto it = frozen.find(k);
+    return it == frozen.end() ? nullptr : &it->second;
   }
 
   /// The evaluation (run, index) at x: replayed if the checkpoint has it at the same x, else
@@ -116,8 +142,13 @@ struct Shared {
 /// One search run: its subproblem, its own penalty memory and evaluation counter.
 class RunDriver {
  public:
-  RunDriver(Shared& shared, TuningRun& record, Subproblem subproblem, std::vector<double> start)
-      : shared_(shared), record_(record), sub_(std::move(subproblem)), start_(std::move(start)) {}
+  RunDriver(Shared& shared, TuningRun& record, EvaluationKey& best, Subproblem subproblem,
+            std::vector<double> start)
+      : shared_(shared),
+        record_(record),
+        best_key_(best),
+        sub_(std::move(subproblem)),
+        start_(std::move(start)) {}
 
   void execute(int inner_threads) {
     inner_threads_ = inner_threads;
@@ -126,13 +157,16 @@ class RunDriver {
     p.algorithm = job.search.algorithm;
     p.local_algorithm = job.search.local_algorithm;
     p.start = start_;
-    p.max_evaluations = record_.budget;
+    p.max_evaluations = record_.budget - next_index_;  // less its shared design (prefetch)
     p.population = job.search.population;
     p.seed = job.seed + static_cast<std::uint64_t>(record_.id);
     p.objective = [this](const std::vector<double>& x) { return objective(x); };
+    p.known = [this](const std::vector<double>& x) { return known(x); };
+    p.max_answered = record_.budget;
     if (supports_constraints(p.algorithm)) {
       for (std::size_t j = 0; j < job.constraints.size(); ++j) {
-        p.constraints.push_back([this, j](const std::vector<double>& x) { return constraint(x, static_cast<int>(j)); });
+        p.constraints.push_back(
+            [this, j](const std::vector<double>& x) { return constraint(x, static_cast<int>(j)); });
       }
       if (sub_.native_epsilon) {
         p.constraints.push_back([this](const std::vector<double>& x) { return constraint(x, -1); });
@@ -146,35 +180,85 @@ class RunDriver {
     }
     record_.evaluations = next_index_;
     record_.best_value = best_value_;
-    record_.best_evaluation = best_index_;  // run-local until run_tuning maps it
   }
 
   double best_value() const { return best_value_; }
+  int id() const { return record_.id; }
+
+  /// The points BOBYQA will ask for first: its initial interpolation set of 2n + 1 points,
+  /// which depends only on the start and the box (Powell's PRELIM chooses them before any
+  /// value is known). Empty for other algorithms, or when the run's budget does not exceed it.
+  std::vector<std::vector<double>> initial_design() const {
+    if (shared_.job->search.algorithm != SearchAlgorithm::kBobyqa) return {};
+    const int size = 2 * static_cast<int>(start_.size()) + 1;
+    if (record_.budget <= size) return {};
+    std::vector<std::vector<double>> asked;
+    SearchProblem probe;
+    probe.algorithm = SearchAlgorithm::kBobyqa;
+    probe.start = start_;
+    probe.max_evaluations = size;
+    probe.objective = [&asked](const std::vector<double>& x) -> std::optional<double> {
+      asked.push_back(x);
+      return 0.0;
+    };
+    minimize(probe);
+    return asked;
+  }
+  /// The first `count` indices of this run were evaluated before it started (its share of the
+  /// phase's initial designs).
+  void set_prefetched(int count) {
+    next_index_ = count;
+    for (int i = 0; i < count; ++i) unclaimed_.insert(i);
+  }
 
  private:
+  /// A point this run may already know: an earlier phase's (Shared::frozen) or its own. Not
+  /// a new archive entry; the search gets the value, penalised as if it were simulated now.
+  std::optional<double> known(const std::vector<double>& x) {
+    const PointKey k = shared_.key(x);
+    const Evaluation* e = shared_.find_frozen(k);
+    if (!e) {
+      const auto it = own_.find(k);
+      if (it != own_.end()) e = &it->second;
+    }
+    if (!e) return std::nullopt;
+    // The first ask for a point of its own prefetched design is no saving: it was simulated
+    // for this run.
+    if (!(e->run == record_.id && unclaimed_.erase(e->index) > 0)) ++record_.answered;
+    return value_of(*e, x);
+  }
+
   std::optional<double> objective(const std::vector<double>& x) {
     const std::optional<Evaluation> e = shared_.fetch(record_.id, next_index_, x, inner_threads_);
     if (!e) return std::nullopt;
-    last_ = *e;
-    const double v = scalarised(*e);
+    own_.emplace(shared_.key(x), *e);
+    ++next_index_;
+    return value_of(*e, x);
+  }
+
+  double value_of(const Evaluation& e, const std::vector<double>& x) {
+    last_ = e;
+    last_x_ = x;
+    const double v = scalarised(e);
     // With native constraints an infeasible point can score lower than every feasible one:
     // it is never the run's best.
     const bool native = supports_constraints(shared_.job->search.algorithm);
-    const bool admissible = !native || ((e->feasible || e->status != "constraint") &&
-                                        (!sub_.native_epsilon || !e->feasible || sub_.epsilon_gap(e->objectives) <= 1e-9));
+    const bool admissible =
+        !native ||
+        ((e.feasible || e.status != "constraint") &&
+         (!sub_.native_epsilon || !e.feasible || sub_.epsilon_gap(e.objectives) <= 1e-9));
     if (admissible && v < best_value_) {
       best_value_ = v;
-      best_index_ = next_index_;
+      best_key_ = {e.run, e.index};
     }
-    ++next_index_;
     return v;
   }
 
   // Native constraints (ISRES, COBYLA) are evaluated right after the objective at the same
   // x; the evaluation is looked up, not repeated.
   double constraint(const std::vector<double>& x, int j) {
-    if (!last_ || last_->x != x) {
-      if (!objective(x)) return 0.0;  // stopping: the value no longer matters
+    if (!last_ || last_x_ != x) {
+      if (!known(x) && !objective(x)) return 0.0;  // stopping: the value no longer matters
     }
     const Evaluation& e = *last_;
     const bool simulated = e.status == "feasible" || e.status == "constraint";
@@ -196,26 +280,31 @@ class RunDriver {
     for (std::size_t j = 0; j < e.constraints.size(); ++j) {
       const ConstraintSpec& c = shared_.job->constraints[j];
       const double scale = c.limit != 0.0 ? std::abs(c.limit) : 1.0;
-      if (std::isfinite(e.constraints[j])) penalty += std::min(1.0, std::max(0.0, (e.constraints[j] - c.limit) / scale));
+      if (std::isfinite(e.constraints[j]))
+        penalty += std::min(1.0, std::max(0.0, (e.constraints[j] - c.limit) / scale));
     }
     return penalty;
   }
 
   Shared& shared_;
   TuningRun& record_;
+  EvaluationKey& best_key_;  // (run, index) of its best point, possibly an earlier run's
   Subproblem sub_;
   std::vector<double> start_;
   int inner_threads_ = 1;
-  int next_index_ = 0;
-  int best_index_ = -1;
+  int next_index_ = 0;  // its simulations so far (answered points take no index)
   double worst_feasible_ = -std::numeric_limits<double>::infinity();
   double best_value_ = std::numeric_limits<double>::infinity();
-  std::optional<Evaluation> last_;
+  std::optional<Evaluation> last_;  // the evaluation last asked for, at last_x_
+  std::vector<double> last_x_;
+  std::map<PointKey, Evaluation> own_;  // its own simulations
+  std::set<int> unclaimed_;             // indices of its prefetched design not yet asked for
 };
 
 void sort_archive(std::vector<Evaluation>& archive) {
-  std::sort(archive.begin(), archive.end(),
-            [](const Evaluation& a, const Evaluation& b) { return a.run != b.run ? a.run < b.run : a.index < b.index; });
+  std::sort(archive.begin(), archive.end(), [](const Evaluation& a, const Evaluation& b) {
+    return a.run != b.run ? a.run < b.run : a.index < b.index;
+  });
 }
 
 /// Phase-1 normalisation: relative to the reference gains' objectives (raw units if the
@@ -243,8 +332,10 @@ Normalisation front_normalisation(const TuningJob& job, const std::vector<Evalua
                                   const Normalisation& phase1) {
   Normalisation n = phase1;
   const Evaluation* anchor[2] = {nullptr, nullptr};
-  double best[2] = {std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity()};
-  std::array<double, 2> ideal{std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity()};
+  double best[2] = {std::numeric_limits<double>::infinity(),
+                    std::numeric_limits<double>::infinity()};
+  std::array<double, 2> ideal{std::numeric_limits<double>::infinity(),
+                              std::numeric_limits<double>::infinity()};
   for (const Evaluation& e : archive) {
     if (!e.feasible) continue;
     for (std::size_t a = 0; a < 2; ++a) {
@@ -261,7 +352,8 @@ Normalisation front_normalisation(const TuningJob& job, const std::vector<Evalua
     n.log[k] = job.objectives[k].log_scale;
     const double nadir = n.g(k, anchor[1 - k]->objectives[k]);
     n.lo[k] = ideal[k];
-    n.span[k] = nadir > ideal[k] ? nadir - ideal[k] : (n.log[k] ? 1.0 : std::max(std::abs(ideal[k]), 1e-12));
+    n.span[k] = nadir > ideal[k] ? nadir - ideal[k]
+                                 : (n.log[k] ? 1.0 : std::max(std::abs(ideal[k]), 1e-12));
   }
   return n;
 }
@@ -270,17 +362,22 @@ Normalisation front_normalisation(const TuningJob& job, const std::vector<Evalua
 /// (normalised objectives u): achievement points at (t, 1 - t) from the ideal, so a front point
 /// u is reached at t = (u0 - u1 + 1) / 2; a weighted sum touches the front where its weights
 /// match the gap's slope; an epsilon bound 1 - t = m1 cuts the front at the midpoint's U_1.
-double gap_position(Scalarization kind, const std::array<double, 2>& a, const std::array<double, 2>& b) {
+double gap_position(Scalarization kind, const std::array<double, 2>& a,
+                    const std::array<double, 2>& b) {
   const std::array<double, 2> m{0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])};
   double t = 0.5;
   switch (kind) {
-    case Scalarization::kAchievement: t = 0.5 * (m[0] - m[1] + 1.0); break;
+    case Scalarization::kAchievement:
+      t = 0.5 * (m[0] - m[1] + 1.0);
+      break;
     case Scalarization::kWeightedSum: {
       const double d0 = std::abs(b[0] - a[0]), d1 = std::abs(b[1] - a[1]);
       t = d0 + d1 > 0.0 ? d0 / (d0 + d1) : 0.5;
       break;
     }
-    case Scalarization::kEpsilonConstraint: t = 1.0 - m[1]; break;
+    case Scalarization::kEpsilonConstraint:
+      t = 1.0 - m[1];
+      break;
   }
   return std::clamp(t, 0.0, 1.0);
 }
@@ -291,7 +388,8 @@ double gap_position(Scalarization kind, const std::array<double, 2>& a, const st
 std::vector<double> gap_positions(const std::vector<Evaluation>& archive, const Normalisation& norm,
                                   Scalarization kind, int count) {
   std::vector<ObjectivePair> points;
-  for (const Evaluation& e : archive) points.push_back(e.feasible ? e.objectives : ObjectivePair{NAN, NAN});
+  for (const Evaluation& e : archive)
+    points.push_back(e.feasible ? e.objectives : ObjectivePair{NAN, NAN});
   const std::vector<int> front = non_dominated(points);  // ascending in objective 0
   struct Gap {
     double length, t;
@@ -300,17 +398,20 @@ std::vector<double> gap_positions(const std::vector<Evaluation>& archive, const 
   for (std::size_t i = 0; i + 1 < front.size(); ++i) {
     const ObjectivePair& fa = points[static_cast<std::size_t>(front[i])];
     const ObjectivePair& fb = points[static_cast<std::size_t>(front[i + 1])];
-    const std::array<double, 2> a{norm.u(0, fa[0]), norm.u(1, fa[1])}, b{norm.u(0, fb[0]), norm.u(1, fb[1])};
+    const std::array<double, 2> a{norm.u(0, fa[0]), norm.u(1, fa[1])},
+        b{norm.u(0, fb[0]), norm.u(1, fb[1])};
     const double length = std::hypot(b[0] - a[0], b[1] - a[1]);
     if (std::isfinite(length) && length > 0.0) gaps.push_back({length, gap_position(kind, a, b)});
   }
-  std::stable_sort(gaps.begin(), gaps.end(), [](const Gap& x, const Gap& y) { return x.length > y.length; });
+  std::stable_sort(gaps.begin(), gaps.end(),
+                   [](const Gap& x, const Gap& y) { return x.length > y.length; });
   // Two gaps can ask for the same t (weighted sums see only a gap's slope; epsilon bounds
   // clamp): the run would be the same run twice.
   std::vector<double> t;
   for (const Gap& g : gaps) {
     if (static_cast<int>(t.size()) >= count) break;
-    const bool repeated = std::any_of(t.begin(), t.end(), [&](double u) { return std::abs(u - g.t) < 1e-9; });
+    const bool repeated =
+        std::any_of(t.begin(), t.end(), [&](double u) { return std::abs(u - g.t) < 1e-9; });
     if (!repeated) t.push_back(g.t);
   }
   return t;
@@ -348,13 +449,16 @@ void summarise_front(const TuningJob& job, TuningResult& r) {
       const ObjectivePair& f = r.archive[static_cast<std::size_t>(r.reference)].objectives;
       r.reference_point = {beyond(f[0]), beyond(f[1])};
     } else {
-      ObjectivePair worst{-std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity()};
+      ObjectivePair worst{-std::numeric_limits<double>::infinity(),
+                          -std::numeric_limits<double>::infinity()};
       for (std::size_t i = 0; i < points.size(); ++i) {
         if (!feasible[i]) continue;
         worst[0] = std::max(worst[0], points[i][0]);
         worst[1] = std::max(worst[1], points[i][1]);
       }
-      r.reference_point = std::isfinite(worst[0]) ? ObjectivePair{beyond(worst[0]), beyond(worst[1])} : ObjectivePair{0.0, 0.0};
+      r.reference_point = std::isfinite(worst[0])
+                              ? ObjectivePair{beyond(worst[0]), beyond(worst[1])}
+                              : ObjectivePair{0.0, 0.0};
     }
   }
   r.hypervolume = hypervolume(points, r.reference_point);
@@ -363,8 +467,10 @@ void summarise_front(const TuningJob& job, TuningResult& r) {
   r.most_accurate = r.front.empty() ? -1 : r.front.front();
   r.most_frugal = r.front.empty() ? -1 : r.front.back();
   if (!r.front.empty()) {
-    r.ideal = {points[static_cast<std::size_t>(r.front.front())][0], points[static_cast<std::size_t>(r.front.back())][1]};
-    r.nadir = {points[static_cast<std::size_t>(r.front.back())][0], points[static_cast<std::size_t>(r.front.front())][1]};
+    r.ideal = {points[static_cast<std::size_t>(r.front.front())][0],
+               points[static_cast<std::size_t>(r.front.back())][1]};
+    r.nadir = {points[static_cast<std::size_t>(r.front.back())][0],
+               points[static_cast<std::size_t>(r.front.front())][1]};
   }
 }
 
@@ -377,15 +483,18 @@ TuningResult run_tuning(const TuningJob& job, const TuningOptions& options) {
   return run_tuning(job, evaluate, options);
 }
 
-TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate, const TuningOptions& options) {
+TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate,
+                        const TuningOptions& options) {
   const auto start_time = std::chrono::steady_clock::now();
   if (job.free_gains.size() < 1) throw std::invalid_argument("tuning: no free gains");
   Shared shared;
   shared.job = &job;
   shared.options = &options;
   shared.evaluate = &evaluate;
+  shared.points = std::make_unique<Evaluator>(job);
   std::vector<double> reference_x(static_cast<std::size_t>(job.free_gains.size()));
-  for (int i = 0; i < job.free_gains.size(); ++i) reference_x[static_cast<std::size_t>(i)] = job.free_gains.normalized(i);
+  for (int i = 0; i < job.free_gains.size(); ++i)
+    reference_x[static_cast<std::size_t>(i)] = job.free_gains.normalized(i);
   for (const Evaluation& e : options.resumed) shared.replay[{e.run, e.index}] = e;
   if (job.budget.wall_time_s > 0.0) {
     shared.deadline = start_time + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
@@ -393,14 +502,53 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate, 
   }
   const int threads = std::max(1, options.threads);
   TuningResult result;
+  std::vector<EvaluationKey> best_keys;  // per run: its best point's (run, index)
 
   // Run 0: the reference gains, the set's scenarios in parallel.
-  result.runs.push_back(TuningRun{0, "reference", 0.0, "none", 1, 0, 0.0, -1, ""});
+  result.runs.push_back(TuningRun{0, "reference", 0.0, "none", 1, 0, 0, 0.0, -1, ""});
+  best_keys.push_back({0, 0});
   const std::optional<Evaluation> reference = shared.fetch(0, 0, reference_x, threads);
   result.runs[0].evaluations = reference ? 1 : 0;
   result.runs[0].message = reference ? "evaluated" : "stopped";
 
+  // BOBYQA runs of one phase that share a start (both anchors start at the reference) would
+  // each simulate the same initial design without seeing the other's. The phase's designs are
+  // evaluated first, each new point once, as an evaluation of the first run (in id order)
+  // whose design holds it; then every run finds them in the archive. All of it follows from
+  // the starts, so it is the same on any thread count and on resume.
+  auto prefetch_designs = [&](std::vector<std::unique_ptr<RunDriver>>& drivers) {
+    struct Item {
+      int run, index;
+      std::vector<double> x;
+    };
+    std::vector<Item> items;
+    std::set<PointKey> planned;
+    for (const std::unique_ptr<RunDriver>& d : drivers) {
+      int count = 0;
+      for (const std::vector<double>& x : d->initial_design()) {
+        PointKey k = shared.key(x);
+        if (shared.find_frozen(k) || !planned.insert(std::move(k)).second) continue;
+        items.push_back({d->id(), count++, x});
+      }
+      d->set_prefetched(count);
+    }
+    if (items.empty()) return;
+#pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
+    for (int i = 0; i < static_cast<int>(items.size()); ++i) {
+      const Item& item = items[static_cast<std::size_t>(i)];
+      shared.fetch(item.run, item.index, item.x, 1);
+    }
+    std::vector<Evaluation> sorted;
+    {
+      std::lock_guard<std::mutex> guard(shared.lock);
+      sorted = shared.archive;
+    }
+    sort_archive(sorted);
+    shared.freeze(sorted);
+  };
+
   auto run_phase = [&](std::vector<std::unique_ptr<RunDriver>>& drivers) {
+    prefetch_designs(drivers);
     const int n = static_cast<int>(drivers.size());
     const int outer = std::min(threads, n);
     const int inner = std::max(1, threads / n);
@@ -410,35 +558,49 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate, 
 
   if (reference && !shared.must_stop()) {
     const Normalisation phase1 = reference_normalisation(job, *reference);
-    const int runs = job.search.algorithm == SearchAlgorithm::kRandom ? 1 : std::max(2, job.search.front_points);
+    const int runs =
+        job.search.algorithm == SearchAlgorithm::kRandom ? 1 : std::max(2, job.search.front_points);
     const std::vector<int> budgets = split_budget(job.budget.evaluations, runs);
+    shared.freeze({*reference});
     if (job.search.algorithm == SearchAlgorithm::kRandom) {
-      // Independent samples: evaluated in parallel, numbered in draw order.
-      TuningRun run{1, "random", 0.0, "random", job.budget.evaluations, 0, 0.0, -1, "MAXEVAL_REACHED"};
-      const auto points = random_unit_points(job.seed + 1, static_cast<std::size_t>(job.free_gains.size()),
-                                             job.budget.evaluations);
-      std::atomic<int> done{0};
+      // Independent samples: evaluated in parallel, numbered in draw order. A sample may only
+      // repeat the reference gains (a draw of the other samples is not fixed yet).
+      TuningRun run{1, "random", 0.0, "random", job.budget.evaluations,
+                    0, 0,        0.0, -1,       "MAXEVAL_REACHED"};
+      const auto points = random_unit_points(
+          job.seed + 1, static_cast<std::size_t>(job.free_gains.size()), job.budget.evaluations);
+      std::atomic<int> done{0}, answered{0};
 #pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
       for (int k = 0; k < static_cast<int>(points.size()); ++k) {
-        if (shared.fetch(1, k, points[static_cast<std::size_t>(k)], 1)) ++done;
+        const std::vector<double>& x = points[static_cast<std::size_t>(k)];
+        if (shared.find_frozen(shared.key(x))) {
+          ++answered;
+        } else if (shared.fetch(1, k, x, 1)) {
+          ++done;
+        }
       }
       run.evaluations = done.load();
-      if (run.evaluations < job.budget.evaluations) run.message = "FORCED_STOP";
+      run.answered = answered.load();
+      if (run.evaluations + run.answered < job.budget.evaluations) run.message = "FORCED_STOP";
       result.runs.push_back(run);
+      best_keys.push_back({-1, -1});
     } else {
       std::vector<std::unique_ptr<RunDriver>> drivers;
       for (std::size_t a = 0; a < 2; ++a) {
         const int id = static_cast<int>(a) + 1;
         result.runs.push_back(TuningRun{id, fmt::format("anchor {}", a), a == 0 ? 0.0 : 1.0,
-                                        to_string(job.search.algorithm), budgets[a], 0, 0.0, -1, ""});
+                                        to_string(job.search.algorithm), budgets[a], 0, 0, 0.0, -1,
+                                        ""});
       }
+      best_keys.resize(result.runs.size(), {-1, -1});
       for (std::size_t a = 0; a < 2; ++a) {
         Subproblem sub;
         sub.anchor = true;
         sub.anchor_objective = a;
         sub.t = a == 0 ? 0.0 : 1.0;
         sub.norm = phase1;
-        drivers.push_back(std::make_unique<RunDriver>(shared, result.runs[a + 1], sub, reference_x));
+        drivers.push_back(std::make_unique<RunDriver>(shared, result.runs[a + 1], best_keys[a + 1],
+                                                      sub, reference_x));
       }
       run_phase(drivers);
       drivers.clear();  // they refer into result.runs, which grows below
@@ -451,38 +613,45 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate, 
         std::lock_guard<std::mutex> guard(shared.lock);
         so_far = shared.archive;
         sort_archive(so_far);
+        shared.freeze(so_far);  // every run of the next phase may look these up
       };
-      const auto scalarised_runs = [&](const std::vector<double>& positions, const std::vector<int>& run_budgets,
+      const auto scalarised_runs = [&](const std::vector<double>& positions,
+                                       const std::vector<int>& run_budgets,
                                        const std::string& role) {
         std::vector<std::unique_ptr<RunDriver>> drivers_here;
         const std::size_t first = result.runs.size();
         const auto& names = scalarization_names();
         for (std::size_t k = 0; k < positions.size(); ++k) {
-          result.runs.push_back(TuningRun{static_cast<int>(first + k),
-                                          fmt::format("{}{} t={:.3g}", role,
-                                                      names[static_cast<std::size_t>(job.search.scalarization)],
-                                                      positions[k]),
-                                          positions[k], to_string(job.search.algorithm), run_budgets[k], 0, 0.0, -1,
-                                          ""});
+          result.runs.push_back(TuningRun{
+              static_cast<int>(first + k),
+              fmt::format("{}{} t={:.3g}", role,
+                          names[static_cast<std::size_t>(job.search.scalarization)], positions[k]),
+              positions[k], to_string(job.search.algorithm), run_budgets[k], 0, 0, 0.0, -1, ""});
         }
+        best_keys.resize(result.runs.size(), {-1, -1});
         for (std::size_t k = 0; k < positions.size(); ++k) {
           Subproblem sub;
           sub.kind = job.search.scalarization;
           sub.t = positions[k];
           sub.norm = phase2;
-          sub.native_epsilon = sub.kind == Scalarization::kEpsilonConstraint && supports_constraints(job.search.algorithm);
+          sub.native_epsilon = sub.kind == Scalarization::kEpsilonConstraint &&
+                               supports_constraints(job.search.algorithm);
           // Warm start: the archive point best for this subproblem.
           std::vector<double> x0 = reference_x;
           double best = std::numeric_limits<double>::infinity();
           for (const Evaluation& e : so_far) {
             if (!e.feasible) continue;
-            const double v = sub.value(e.objectives) + (sub.native_epsilon ? kEpsilonPenalty * std::max(0.0, sub.epsilon_gap(e.objectives)) : 0.0);
+            const double v =
+                sub.value(e.objectives) +
+                (sub.native_epsilon ? kEpsilonPenalty * std::max(0.0, sub.epsilon_gap(e.objectives))
+                                    : 0.0);
             if (v < best) {
               best = v;
               x0 = e.x;
             }
           }
-          drivers_here.push_back(std::make_unique<RunDriver>(shared, result.runs[first + k], sub, x0));
+          drivers_here.push_back(std::make_unique<RunDriver>(shared, result.runs[first + k],
+                                                             best_keys[first + k], sub, x0));
         }
         run_phase(drivers_here);
       };
@@ -491,7 +660,8 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate, 
         snapshot();
         phase2 = front_normalisation(job, so_far, phase1);
         std::vector<double> positions;
-        for (int k = 1; k < runs - 1; ++k) positions.push_back(static_cast<double>(k) / static_cast<double>(runs - 1));
+        for (int k = 1; k < runs - 1; ++k)
+          positions.push_back(static_cast<double>(k) / static_cast<double>(runs - 1));
         scalarised_runs(positions, std::vector<int>(budgets.begin() + 2, budgets.end()), "");
       }
 
@@ -500,7 +670,8 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate, 
       // from the archive of the rounds before, so a job stays reproducible and resumable.
       const int dimension = static_cast<int>(job.free_gains.size());
       const int minimum_run = 2 * dimension + 2;  // BOBYQA's interpolation set and a step
-      for (int round = 1; job.search.reuse_budget && round <= kGapRounds && !shared.must_stop(); ++round) {
+      for (int round = 1; job.search.reuse_budget && round <= kGapRounds && !shared.must_stop();
+           ++round) {
         int used = 0;
         for (std::size_t i = 1; i < result.runs.size(); ++i) used += result.runs[i].evaluations;
         const int left = job.budget.evaluations - used;
@@ -508,7 +679,8 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate, 
         if (count < 1) break;
         snapshot();
         if (runs <= 2) phase2 = front_normalisation(job, so_far, phase1);
-        const std::vector<double> positions = gap_positions(so_far, phase2, job.search.scalarization, count);
+        const std::vector<double> positions =
+            gap_positions(so_far, phase2, job.search.scalarization, count);
         if (positions.empty()) break;
         scalarised_runs(positions, split_budget(left, static_cast<int>(positions.size())),
                         fmt::format("gap {}: ", round));
@@ -523,18 +695,22 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate, 
   result.archive = std::move(shared.archive);
   sort_archive(result.archive);
   result.replayed = shared.replayed;
+  for (const TuningRun& run : result.runs) result.archive_hits += run.answered;
   result.wall_time_exhausted = shared.out_of_time.load();
   result.complete = !(options.cancel && options.cancel->load());
   summarise_front(job, result);
-  // Each run's best point (run-local index) as an archive index.
+  // Each run's best point ((run, index), an earlier run's when it was answered) as an archive
+  // index.
   for (TuningRun& run : result.runs) {
-    const int local = run.id == 0 ? 0 : run.best_evaluation;
+    const EvaluationKey best = best_keys[static_cast<std::size_t>(run.id)];
     run.best_evaluation = -1;
-    for (std::size_t i = 0; i < result.archive.size() && local >= 0; ++i) {
-      if (result.archive[i].run == run.id && result.archive[i].index == local) run.best_evaluation = static_cast<int>(i);
+    for (std::size_t i = 0; i < result.archive.size() && best.first >= 0; ++i) {
+      if (result.archive[i].run == best.first && result.archive[i].index == best.second)
+        run.best_evaluation = static_cast<int>(i);
     }
   }
-  result.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
+  result.wall_time_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
   return result;
 }
 

@@ -16,6 +16,15 @@
 //              parallel; the yardstick the NLopt searches must beat.
 // The front is the non-dominated set of the whole feasible archive, not the runs' optima.
 //
+// No evaluation twice: a run asking for a point the archive already holds gets its value
+// without a simulation and without spending budget (TuningRun::answered; not a new archive
+// entry). The same point means the same free gains' values (what a simulation is built from,
+// stored exactly in the checkpoint). What a run may look up is fixed in (run, index) order:
+// the archive as it stood when the run's phase began, and the run's own evaluations; never a
+// concurrent run's, so the answers do not depend on the thread count. BOBYQA's initial designs
+// (2n + 1 points fixed by the start) are evaluated before their phase, each point once, so
+// runs sharing a start share them. The budget stays a hard cap on simulations.
+//
 // Failures (divergence, early abort, broken constraint) get a finite penalty: worse than
 // every feasible value the run has seen (max(1, worst) + 1), plus the unfinished fraction of
 // the simulated time and the relative constraint violation (each capped at 1), so a search
@@ -48,30 +57,33 @@ struct TuningOptions {
 
 struct TuningRun {
   int id = 0;
-  std::string role;        ///< "reference", "anchor 0", "anchor 1", "achievement t=0.25", ...
-  double t = 0.0;          ///< position along the front (0: objective 0's anchor)
+  std::string role;  ///< "reference", "anchor 0", "anchor 1", "achievement t=0.25", ...
+  double t = 0.0;    ///< position along the front (0: objective 0's anchor)
   std::string algorithm;
-  int budget = 0;
-  int evaluations = 0;
-  double best_value = 0.0; ///< of its own scalarised objective
-  int best_evaluation = -1;///< index into the archive
-  std::string message;     ///< how the search ended
+  int budget = 0;            ///< simulations it may spend
+  int evaluations = 0;       ///< simulations it spent (its archive entries)
+  int answered = 0;          ///< points it asked for that the archive answered (no simulation)
+  double best_value = 0.0;   ///< of its own scalarised objective
+  int best_evaluation = -1;  ///< index into the archive
+  std::string message;       ///< how the search ended
 };
 
 struct TuningResult {
   std::vector<Evaluation> archive;  ///< every evaluation, ordered by (run, index)
   std::vector<TuningRun> runs;
-  std::vector<int> front;           ///< archive indices of the non-dominated feasible points, by objective 0
+  std::vector<int> front;  ///< archive indices of the non-dominated feasible points, by objective 0
   ObjectivePair reference_point{};
   double hypervolume = 0.0;
   std::vector<double> hypervolume_history;  ///< after each archive entry
-  int reference = -1;      ///< archive index of the reference gains' evaluation
-  int knee = -1;           ///< archive indices (-1 when the front is empty)
-  int most_accurate = -1;  ///< best objective 0 on the front
-  int most_frugal = -1;    ///< best objective 1 on the front
-  ObjectivePair ideal{}, nadir{};  ///< of the front (objective units)
-  int replayed = 0;        ///< evaluations served from `resumed`
-  bool complete = true;    ///< false when cancelled before the budget was spent
+  int reference = -1;                       ///< archive index of the reference gains' evaluation
+  int knee = -1;                            ///< archive indices (-1 when the front is empty)
+  int most_accurate = -1;                   ///< best objective 0 on the front
+  int most_frugal = -1;                     ///< best objective 1 on the front
+  ObjectivePair ideal{}, nadir{};           ///< of the front (objective units)
+  int replayed = 0;                         ///< evaluations served from `resumed`
+  int archive_hits =
+      0;  ///< points asked for again and answered from the archive (the runs' `answered`)
+  bool complete = true;  ///< false when cancelled before the budget was spent
   bool wall_time_exhausted = false;
   double wall_time_s = 0.0;
 };
@@ -82,9 +94,10 @@ TuningResult run_tuning(const TuningJob& job, const TuningOptions& options);
 /// The same search with another evaluation (test problems with known fronts): it must return
 /// an Evaluation with x, feasibility and objectives set (run and index are filled in here), or
 /// std::nullopt when cancelled. The job supplies everything but the scenario set.
-using EvaluateFunction =
-    std::function<std::optional<Evaluation>(const std::vector<double>& x, int threads, const std::atomic<bool>* cancel)>;
-TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate, const TuningOptions& options);
+using EvaluateFunction = std::function<std::optional<Evaluation>(
+    const std::vector<double>& x, int threads, const std::atomic<bool>* cancel)>;
+TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate,
+                        const TuningOptions& options);
 
 /// The front, hypervolume, history and chosen points of an archive (run_tuning's last step;
 /// also used to report a partial archive).
