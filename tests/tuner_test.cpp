@@ -367,6 +367,27 @@ TEST(Tuner, FailuresArePenalisedNotFatal) {
   EXPECT_GT(r.hypervolume, 0.9 * kZdt1TrueHypervolume);
 }
 
+/// Runs `job` on ZDT1 at 2 threads until `cut` new evaluations, then resumes from what
+/// on_evaluation saw (the checkpoint); `partial` gets the interrupted run, `checkpoint` its size.
+TuningResult interrupted_and_resumed(const TuningJob& job, std::size_t cut, TuningResult& partial,
+                                     std::size_t& checkpoint_size) {
+  std::atomic<bool> cancel{false};
+  std::vector<Evaluation> checkpoint;
+  TuningOptions first;
+  first.threads = 2;
+  first.cancel = &cancel;
+  first.on_evaluation = [&](const Evaluation& e) {
+    checkpoint.push_back(e);
+    if (checkpoint.size() == cut) cancel = true;
+  };
+  partial = run_tuning(job, kZdt1, first);
+  checkpoint_size = checkpoint.size();
+  TuningOptions second;
+  second.threads = 2;
+  second.resumed = checkpoint;
+  return run_tuning(job, kZdt1, second);
+}
+
 TEST(Tuner, InterruptAndResumeEqualsAnUninterruptedRun) {
   for (const char* algorithm : {"crs2", "bobyqa", "random"}) {
     const TuningJob job = zdt1_job(algorithm, 200, 5);
@@ -375,23 +396,11 @@ TEST(Tuner, InterruptAndResumeEqualsAnUninterruptedRun) {
     const TuningResult uninterrupted = run_tuning(job, kZdt1, plain);
 
     // Interrupt after 57 new evaluations; the checkpoint is what on_evaluation saw.
-    std::atomic<bool> cancel{false};
-    std::vector<Evaluation> checkpoint;
-    TuningOptions first;
-    first.threads = 2;
-    first.cancel = &cancel;
-    first.on_evaluation = [&](const Evaluation& e) {
-      checkpoint.push_back(e);
-      if (checkpoint.size() == 57) cancel = true;
-    };
-    const TuningResult partial = run_tuning(job, kZdt1, first);
+    TuningResult partial;
+    std::size_t checkpoint_size = 0;
+    const TuningResult resumed = interrupted_and_resumed(job, 57, partial, checkpoint_size);
     EXPECT_FALSE(partial.complete) << algorithm;
     EXPECT_LT(partial.archive.size(), uninterrupted.archive.size()) << algorithm;
-
-    TuningOptions second;
-    second.threads = 2;
-    second.resumed = checkpoint;
-    const TuningResult resumed = run_tuning(job, kZdt1, second);
     EXPECT_TRUE(resumed.complete);
     EXPECT_GE(resumed.replayed, 57) << algorithm;
     ASSERT_EQ(resumed.archive.size(), uninterrupted.archive.size()) << algorithm;
@@ -591,21 +600,11 @@ TEST(TunerArchive, InterruptAndResumeGiveTheSameAnswers) {
     // Cut in phase 2 (after the anchors' 2 x 200 / 6 evaluations), where runs answer points
     // of phase 1 and of their own.
     for (const std::size_t cut : {std::size_t{40}, std::size_t{90}}) {
-      std::atomic<bool> cancel{false};
-      std::vector<Evaluation> checkpoint;
-      TuningOptions first;
-      first.threads = 2;
-      first.cancel = &cancel;
-      first.on_evaluation = [&](const Evaluation& e) {
-        checkpoint.push_back(e);
-        if (checkpoint.size() == cut) cancel = true;
-      };
-      EXPECT_FALSE(run_tuning(job, kZdt1, first).complete) << algorithm;
-      TuningOptions second;
-      second.threads = 2;
-      second.resumed = checkpoint;
-      const TuningResult resumed = run_tuning(job, kZdt1, second);
-      EXPECT_EQ(resumed.replayed, static_cast<int>(checkpoint.size())) << algorithm << " " << cut;
+      TuningResult partial;
+      std::size_t checkpoint_size = 0;
+      const TuningResult resumed = interrupted_and_resumed(job, cut, partial, checkpoint_size);
+      EXPECT_FALSE(partial.complete) << algorithm;
+      EXPECT_EQ(resumed.replayed, static_cast<int>(checkpoint_size)) << algorithm << " " << cut;
       EXPECT_EQ(resumed.archive_hits, uninterrupted.archive_hits) << algorithm << " " << cut;
       ASSERT_EQ(resumed.archive.size(), uninterrupted.archive.size()) << algorithm << " " << cut;
       for (std::size_t i = 0; i < resumed.archive.size(); ++i)
