@@ -79,6 +79,7 @@ TEST(Pareto, KneeOfAnLShapedFront) {
 
 // A shifted sphere: minimum 0 at (0.3, 0.7, 0.2).
 std::optional<double> sphere(const std::vector<double>& x) {
+  if (x.size() != 3) throw std::invalid_argument("sphere: three coordinates");
   const double c[3] = {0.3, 0.7, 0.2};
   double f = 0.0;
   for (std::size_t i = 0; i < 3; ++i) f += (x[i] - c[i]) * (x[i] - c[i]);
@@ -488,7 +489,7 @@ TEST(Search, ASpentBudgetIsReportedAsMaxevalReached) {
   }
   SearchProblem p;
   p.algorithm = SearchAlgorithm::kCrs2;
-  p.start = {0.5, 0.5};
+  p.start = {0.5, 0.5, 0.5};  // sphere() reads three coordinates
   p.max_evaluations = 50;
   int calls = 0;
   p.objective = [&](const std::vector<double>& x) -> std::optional<double> {
