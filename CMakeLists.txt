@@ -14,6 +14,10 @@ option(FEEDTUNE_SANITIZE "Build with address and undefined-behaviour sanitizers"
 option(FEEDTUNE_BENCHMARKS "Build the Google Benchmark programs" OFF)
 option(FEEDTUNE_FUZZ "Build the libFuzzer targets of tests/fuzz under ASan+UBSan (clang only)" OFF)
 option(FEEDTUNE_TSAN "Build with ThreadSanitizer (clang with libomp: libgomp is not instrumented)" OFF)
+# MPI (README "Running over MPI"): AUTO uses it when CMake finds it, ON requires it, OFF leaves
+# it out. Without it, a process is always a single process.
+set(FEEDTUNE_MPI AUTO CACHE STRING "Distribute batch and tune jobs over MPI ranks: AUTO, ON or OFF")
+set_property(CACHE FEEDTUNE_MPI PROPERTY STRINGS AUTO ON OFF)
 
 if(FEEDTUNE_FUZZ AND NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
   message(FATAL_ERROR "FEEDTUNE_FUZZ needs clang (libFuzzer), not ${CMAKE_CXX_COMPILER_ID}: "
@@ -83,7 +87,7 @@ endif()
 # -R layering).
 set(FEEDTUNE_LAYERS model simulation identification io tuner program)
 set(FEEDTUNE_LAYER_model_FOLDERS core plant trajectory controller disturbance)
-set(FEEDTUNE_LAYER_simulation_FOLDERS sim metrics batch)
+set(FEEDTUNE_LAYER_simulation_FOLDERS sim metrics batch distributed)
 set(FEEDTUNE_LAYER_identification_FOLDERS identification)
 set(FEEDTUNE_LAYER_io_FOLDERS io)
 set(FEEDTUNE_LAYER_tuner_FOLDERS)  # tuner/, outside src/: its headers are included by bare name
@@ -141,6 +145,25 @@ feedtune_stage_layer(simulation FEEDTUNE_SIMULATION_SOURCES)
 add_library(feedtune_simulation STATIC ${FEEDTUNE_SIMULATION_SOURCES})
 target_include_directories(feedtune_simulation PUBLIC ${FEEDTUNE_LAYER_ROOT}/simulation)
 target_link_libraries(feedtune_simulation PUBLIC feedtune_model PRIVATE feedtune_options)
+# cereal (header-only) writes the job results the ranks exchange (src/distributed/wire.cpp).
+find_path(CEREAL_INCLUDE_DIR cereal/cereal.hpp REQUIRED)
+target_include_directories(feedtune_simulation PRIVATE ${CEREAL_INCLUDE_DIR})
+set(FEEDTUNE_HAVE_MPI 0)
+if(NOT FEEDTUNE_MPI STREQUAL "OFF")
+  if(FEEDTUNE_MPI STREQUAL "ON")
+    find_package(MPI REQUIRED COMPONENTS CXX)
+  else()
+    find_package(MPI QUIET COMPONENTS CXX)
+  endif()
+  if(MPI_CXX_FOUND)
+    set(FEEDTUNE_HAVE_MPI 1)
+    target_link_libraries(feedtune_simulation PRIVATE MPI::MPI_CXX)
+  endif()
+endif()
+message(STATUS "feedtune: MPI ${FEEDTUNE_HAVE_MPI} (FEEDTUNE_MPI=${FEEDTUNE_MPI})")
+# Only the cluster's one file sees the setting, so switching it rebuilds one object.
+set_source_files_properties(${CMAKE_SOURCE_DIR}/src/distributed/cluster.cpp PROPERTIES
+  COMPILE_DEFINITIONS "FEEDTUNE_HAVE_MPI=${FEEDTUNE_HAVE_MPI}")
 
 # Identification's headers name the gantry's dynamics (src/plant, model) and Ceres types; it sits
 # on the simulation layer in the stack, though it includes nothing of it.

@@ -13,6 +13,7 @@ PACKAGES=(
   nlohmann-json3-dev     # scenario and results JSON (I/O layer only)
   libcli11-dev           # command-line parsing: header-only, subcommands, typed options
   libfmt-dev             # formatting of tables and messages
+  libcereal-dev          # binary messages between MPI ranks (header-only)
   libgtest-dev libgmock-dev  # unit and system tests
   libbenchmark-dev       # closed-loop cost benchmark
   python3 python3-matplotlib python3-numpy  # reports and plots
@@ -20,6 +21,12 @@ PACKAGES=(
   clang libclang-rt-14-dev  # libFuzzer and the sanitizer runtimes (scripts/fuzz.sh, scripts/tsan.sh)
   libomp-dev             # LLVM's OpenMP runtime and its ThreadSanitizer tool, Archer (scripts/tsan.sh)
 )
+
+# --mpi: Open MPI as well, for `mpirun -n N feedtune batch|tune` and its tests (README "Running
+# over MPI"); the default build and tests do not need it.
+if [ "${1:-}" = "--mpi" ]; then
+  PACKAGES+=(libopenmpi-dev openmpi-bin)
+fi
 
 missing=()
 for p in "${PACKAGES[@]}"; do

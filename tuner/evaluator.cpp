@@ -73,6 +73,17 @@ double scenario_value(Metric metric, const JobResult& r, TrialAggregation how) {
 
 }  // namespace
 
+BatchJob Evaluator::job_at(const std::vector<double>& x, int index) const {
+  // The plant, disturbances and trajectory objects are shared, immutable; the controller is
+  // rebuilt at these gains.
+  BatchJob job = job_.scenario_set.jobs.at(static_cast<std::size_t>(index));
+  job.scenario.trials.learning = learning_at(x, job.scenario.trials.learning);
+  job.scenario.controllers.front().controller =
+      make_controller(job_.controller_type, gains_at(x), job.scenario.nominal->channel_models(),
+                      job.scenario.options.sample_time_s);
+  return job;
+}
+
 std::optional<Evaluation> Evaluator::evaluate(const std::vector<double>& x, int threads,
                                               const std::atomic<bool>* cancel) const {
   const auto start = std::chrono::steady_clock::now();
@@ -80,19 +91,12 @@ std::optional<Evaluation> Evaluator::evaluate(const std::vector<double>& x, int 
   Evaluation e;
   e.x = x;
   e.gains = free_values_at(x);
-  const GainVector gains = gains_at(x);
 
-  // The set's jobs with the controller rebuilt at these gains and the learning law at the
-  // free learning parameters, if any (the plant, disturbances and trajectory objects are
-  // shared, immutable).
-  std::vector<BatchJob> jobs = job_.scenario_set.jobs;
+  std::vector<BatchJob> jobs;
   std::string build_error;
-  for (BatchJob& job : jobs) {
-    job.scenario.trials.learning = learning_at(x, job.scenario.trials.learning);
+  for (int i = 0; i < static_cast<int>(job_.scenario_set.jobs.size()); ++i) {
     try {
-      job.scenario.controllers.front().controller =
-          make_controller(job_.controller_type, gains, job.scenario.nominal->channel_models(),
-                          job.scenario.options.sample_time_s);
+      jobs.push_back(job_at(x, i));
     } catch (const std::exception& ex) {
       build_error = ex.what();
       break;
@@ -110,6 +114,8 @@ std::optional<Evaluation> Evaluator::evaluate(const std::vector<double>& x, int 
   BatchOptions options;
   options.threads = threads;
   options.cancel = cancel;
+  options.distributable = true;  // a worker rebuilds job i from (i, x): job_at
+  options.job_parameters = x;
   options.on_finished = [&](const JobResult& r) { results[static_cast<std::size_t>(r.index)] = r; };
   const BatchSummary summary = run_batch(jobs, {}, options);
   if (summary.cancelled || summary.finished != static_cast<int>(jobs.size())) return std::nullopt;

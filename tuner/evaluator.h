@@ -34,6 +34,11 @@ class Evaluator {
   /// std::nullopt if `cancel` was raised before every scenario finished (nothing is kept).
   std::optional<Evaluation> evaluate(const std::vector<double>& x, int threads,
                                      const std::atomic<bool>* cancel) const;
+  /// Job `index` of the scenario set with the controller built at normalised free gains `x`
+  /// and the learning law at its free parameters: what evaluate() runs, and what an MPI
+  /// worker rebuilds from (index, x) (distributed/cluster.h). Throws when the controller
+  /// rejects the gains.
+  BatchJob job_at(const std::vector<double>& x, int index) const;
   /// The controller's full gain vector at normalised free gains `x`.
   GainVector gains_at(const std::vector<double>& x) const;
   /// `base` with the free learning-law parameters (TuningJob::free_learning) at `x`.

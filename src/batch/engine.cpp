@@ -1,6 +1,7 @@
 #include "batch/engine.h"
 
 #include "core/input_error.h"
+#include "distributed/cluster.h"
 
 #include <fmt/format.h>
 #include <omp.h>
@@ -39,8 +40,26 @@ void check_batch_memory(const std::vector<BatchJob>& jobs, int threads, const st
                   limit / kBytesPerGib));
 }
 
+JobResult run_job(const BatchJob& job) {
+  JobResult result;
+  result.index = job.index;
+  try {
+    ScenarioRun run = run_controller(job.scenario, job.scenario.controllers.front());
+    result.summary = std::move(run.summary);
+    result.trials = std::move(run.trials);
+  } catch (const std::exception& e) {
+    result.failed = true;
+    result.summary.reason = e.what();
+  } catch (...) {
+    result.failed = true;
+    result.summary.reason = "unknown exception";
+  }
+  return result;
+}
+
 BatchSummary run_batch(const std::vector<BatchJob>& jobs, const std::vector<bool>& skip,
                        const BatchOptions& options) {
+  if (options.distributable && cluster::distributes()) return cluster::run_remote(jobs, skip, options);
   std::vector<int> pending;
   for (const BatchJob& job : jobs) {
     if (skip.empty() || !skip[static_cast<std::size_t>(job.index)]) pending.push_back(job.index);
@@ -59,19 +78,7 @@ BatchSummary run_batch(const std::vector<BatchJob>& jobs, const std::vector<bool
       continue;
     }
     const BatchJob& job = jobs[static_cast<std::size_t>(pending[static_cast<std::size_t>(k)])];
-    JobResult result;
-    result.index = job.index;
-    try {
-      ScenarioRun run = run_controller(job.scenario, job.scenario.controllers.front());
-      result.summary = std::move(run.summary);
-      result.trials = std::move(run.trials);
-    } catch (const std::exception& e) {
-      result.failed = true;
-      result.summary.reason = e.what();
-    } catch (...) {
-      result.failed = true;
-      result.summary.reason = "unknown exception";
-    }
+    const JobResult result = run_job(job);
 #pragma omp critical(feedtune_batch_finished)
     {
       try {

@@ -39,6 +39,12 @@ struct BatchOptions {
   std::function<void(const JobResult&)> on_finished;
   /// Checked before each job starts; when set, no new job starts and running ones finish.
   const std::atomic<bool>* cancel = nullptr;
+  /// The jobs may run on the worker ranks of an MPI job (distributed/cluster.h) when this
+  /// process is its rank 0: each worker rebuilds job i from (i, job_parameters) with the job
+  /// factory it serves. False: always in this process (jobs a worker could not rebuild).
+  bool distributable = false;
+  /// What a worker's factory needs beside the job index (the tuner: the normalised gains).
+  std::vector<double> job_parameters;
 };
 
 struct BatchSummary {
@@ -54,7 +60,12 @@ struct BatchSummary {
 /// (run_footprint) exceed the smallest memory_limit_bytes of the jobs, with the estimate.
 void check_batch_memory(const std::vector<BatchJob>& jobs, int threads, const std::string& file);
 
-/// Runs every job whose index is not marked in `skip` (size = jobs.size(), or empty).
+/// Runs one job in this thread; an exception becomes a failed result with its message.
+JobResult run_job(const BatchJob& job);
+
+/// Runs every job whose index is not marked in `skip` (size = jobs.size(), or empty): on the
+/// worker ranks when `options.distributable` and this is rank 0 of an MPI job of several
+/// ranks, else in `options.threads` OpenMP threads. Either way the results are the same.
 BatchSummary run_batch(const std::vector<BatchJob>& jobs, const std::vector<bool>& skip,
                        const BatchOptions& options);
 

@@ -1,5 +1,7 @@
 #include "cli/command_support.h"
 
+#include "distributed/cluster.h"
+
 #include "core/input_error.h"
 #include "io/results_json.h"
 
@@ -7,6 +9,7 @@
 
 #include <charconv>
 #include <cmath>
+#include <csignal>
 #include <filesystem>
 
 namespace feedtune {
@@ -18,9 +21,20 @@ std::string default_results_path(const std::string& name, const std::string& com
 nlohmann::ordered_json command_context(const OutputFiles& out, int threads) {
   nlohmann::ordered_json extra = {{"cli11", CLI11_VERSION}};
   if (threads > 0) extra["threads"] = threads;
+  if (cluster::active()) extra["mpi_ranks"] = cluster::size();  // rank 0 and its workers
   const nlohmann::ordered_json provenance = out.provenance();
   for (auto it = provenance.begin(); it != provenance.end(); ++it) extra[it.key()] = *it;
   return make_context(extra);
+}
+
+InterruptScope::InterruptScope(void (*handler)(int)) {
+  std::signal(SIGINT, handler);
+  if (cluster::active()) std::signal(SIGTERM, handler);
+}
+
+void InterruptScope::end() const {
+  std::signal(SIGINT, SIG_DFL);
+  if (cluster::active()) std::signal(SIGTERM, SIG_DFL);
 }
 
 std::string claim_checkpoint(OutputFiles& out, const std::string& default_results, bool resume,

@@ -41,6 +41,18 @@ const CLI::Validator& at_least_one();
 const CLI::Validator& positive_number();
 const CLI::Validator& non_negative_number();
 
+/// While it lives, SIGINT calls `handler` (which sets the command's interrupt flag), and so does
+/// SIGTERM in an MPI job: mpirun forwards a Ctrl-C to the ranks as SIGTERM
+/// (distributed/cluster.h). end() (or the destructor) restores the default actions.
+class InterruptScope {
+ public:
+  explicit InterruptScope(void (*handler)(int));
+  ~InterruptScope() { end(); }
+  InterruptScope(const InterruptScope&) = delete;
+  InterruptScope& operator=(const InterruptScope&) = delete;
+  void end() const;
+};
+
 /// `feedtune --version`: version and git revision.
 std::string version_text();
 

@@ -11,6 +11,7 @@
 #include "cli/tune_command.h"
 #include "controller/registry.h"
 #include "core/input_error.h"
+#include "distributed/cluster.h"
 #include "io/batch_results.h"
 #include "io/results_json.h"
 #include "io/scenario_json.h"
@@ -129,10 +130,9 @@ int run_simulate(const SimulateArguments& args) {
   if (progress) scenario.options.monitor.samples_done = &samples_done;
   std::vector<ScenarioRun> runs;
   {
-    std::signal(SIGINT, on_sigint);
+    const InterruptScope interrupt(on_sigint);
     ProgressTicker ticker(samples_done, scenario_samples(scenario), "samples", progress);
     runs = run_scenario(scenario);
-    std::signal(SIGINT, SIG_DFL);
   }
   if (!runs.empty() && runs.back().summary.interrupted) {
     fmt::print(stderr, "interrupted: nothing written\n");
@@ -167,6 +167,11 @@ struct BatchArguments {
 
 int run_batch_command(const BatchArguments& args) {
   const Study study = load_study(args.study);
+  if (cluster::is_worker()) {  // rank 0 runs the command; a worker simulates its jobs
+    cluster::serve([&](int index, const std::vector<double>&) { return study.jobs.at(static_cast<std::size_t>(index)); },
+                   args.jobs);
+    return 0;
+  }
   check_batch_memory(study.jobs, args.jobs, args.study);
   OutputFiles out("batch", {args.study}, args.force);
   const std::string default_path = default_results_path(study.name, "batch");
@@ -195,15 +200,16 @@ int run_batch_command(const BatchArguments& args) {
   BatchOptions options;
   options.threads = args.jobs;
   options.cancel = &g_interrupted;
+  options.distributable = true;
   options.on_finished = [&](const JobResult& r) {
     nlohmann::ordered_json record = job_record(study.jobs[static_cast<std::size_t>(r.index)], r);
     checkpoint.append(record);
     records[static_cast<std::size_t>(r.index)] = std::move(record);
     progress.update(++done);
   };
-  std::signal(SIGINT, on_sigint);
+  const InterruptScope interrupt(on_sigint);
   const BatchSummary summary = run_batch(study.jobs, skip, options);
-  std::signal(SIGINT, SIG_DFL);
+  interrupt.end();
   progress.finish();
   if (!summary.callback_error.empty()) throw std::runtime_error(summary.callback_error);
 
@@ -249,6 +255,7 @@ int run_gains(const std::string& type) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  const cluster::Session mpi(argc, argv);  // a no-op unless started as one of several MPI ranks
   CLI::App app{"feedtune: simulate, benchmark and tune motion controllers for feed drives"};
   app.require_subcommand(1);
 
@@ -315,6 +322,7 @@ int main(int argc, char** argv) {
     return kExitInputError;
   }
 
+  if (cluster::is_worker() && !batch->parsed() && !tune->parsed()) return 0;  // rank 0 runs these alone
   try {
     if (simulate->parsed() || trials->parsed()) return run_simulate(sim_args);
     if (gains->parsed()) return run_gains(gains_type);
@@ -323,7 +331,7 @@ int main(int argc, char** argv) {
     if (identify_gantry->parsed()) return run_identify_gantry(identify_gantry_args);
     if (tune->parsed()) return run_tune(tune_args);
   } catch (const InputError& e) {
-    std::cerr << "feedtune: error: " << e.what() << "\n";
+    if (!cluster::is_worker()) std::cerr << "feedtune: error: " << e.what() << "\n";  // once
     return kExitInputError;
   } catch (const std::invalid_argument& e) {
     std::cerr << "feedtune: error: " << e.what() << "\n";

@@ -3,6 +3,7 @@
 #include "batch/engine.h"
 #include "cli/command_support.h"
 #include "core/input_error.h"
+#include "distributed/cluster.h"
 #include "io/checkpoint.h"
 #include "io/results_json.h"
 #include "tune_json.h"
@@ -132,6 +133,12 @@ CLI::App* register_tune(CLI::App& app, TuneArguments& args) {
 
 int run_tune(const TuneArguments& args) {
   TuningJob job = load_tuning_job(args.job);
+  if (cluster::is_worker()) {  // rank 0 runs the search; a worker simulates its scenarios
+    const Evaluator evaluator(job);
+    cluster::serve([&](int index, const std::vector<double>& x) { return evaluator.job_at(x, index); },
+                   args.threads);
+    return 0;
+  }
   check_batch_memory(job.scenario_set.jobs, args.threads, args.job);
   if (!args.algorithm.empty()) {
     job.search.algorithm = search_algorithm_from_name(args.algorithm);
@@ -188,9 +195,9 @@ int run_tune(const TuneArguments& args) {
     progress.update(e);
   };
   g_tune_interrupted = false;
-  std::signal(SIGINT, on_tune_sigint);
+  const InterruptScope interrupt(on_tune_sigint);
   const TuningResult result = run_tuning(job, options);
-  std::signal(SIGINT, SIG_DFL);
+  interrupt.end();
   progress.finish();
 
   std::string points_relative;
