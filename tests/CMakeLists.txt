@@ -9,6 +9,16 @@ target_compile_definitions(feedtune_tests PRIVATE
   FEEDTUNE_BINARY="$<TARGET_FILE:feedtune>"
   FEEDTUNE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_dependencies(feedtune_tests feedtune)
+# The MPI tests (mpi_test.cpp) run mpirun on the binary and on a worker that fails on purpose;
+# without MPI they are skipped, saying so.
+if(FEEDTUNE_HAVE_MPI)
+  add_executable(feedtune_faulty_worker mpi/faulty_worker.cpp)
+  target_include_directories(feedtune_faulty_worker PRIVATE ${FEEDTUNE_LAYER_ROOT}/io)
+  target_link_libraries(feedtune_faulty_worker PRIVATE feedtune_io feedtune_options)
+  add_dependencies(feedtune_tests feedtune_faulty_worker)
+  target_compile_definitions(feedtune_tests PRIVATE FEEDTUNE_MPIEXEC="${MPIEXEC_EXECUTABLE}"
+    FEEDTUNE_FAULTY_WORKER="$<TARGET_FILE:feedtune_faulty_worker>")
+endif()
 gtest_discover_tests(feedtune_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 
 if(FEEDTUNE_BENCHMARKS)
