@@ -24,7 +24,7 @@ WORKERS="${FEEDTUNE_FUZZ_WORKERS:-1}"
 GENERATOR=()
 if command -v ninja >/dev/null 2>&1 && [ ! -f "$BUILD/Makefile" ]; then GENERATOR=(-G Ninja); fi
 cmake -S "$ROOT" -B "$BUILD" "${GENERATOR[@]}" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DCMAKE_CXX_COMPILER="${FEEDTUNE_CLANG:-clang++}" -DFEEDTUNE_FUZZ=ON >/dev/null
+  -DCMAKE_CXX_COMPILER="${FEEDTUNE_CLANG:-clang++}" -DFEEDTUNE_FUZZ=ON -DFEEDTUNE_MPI=OFF >/dev/null
 BUILD_TARGETS=(--target fuzz_targets)
 FEEDTUNE="${FEEDTUNE_BINARY:-}"
 if [ -z "$FEEDTUNE" ]; then

@@ -20,7 +20,7 @@ FILTER+=':Tuner.*'
 GENERATOR=()
 if command -v ninja >/dev/null 2>&1 && [ ! -f "$BUILD/Makefile" ]; then GENERATOR=(-G Ninja); fi
 cmake -S "$ROOT" -B "$BUILD" "${GENERATOR[@]}" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DCMAKE_CXX_COMPILER="$CLANG" -DFEEDTUNE_TSAN=ON >/dev/null
+  -DCMAKE_CXX_COMPILER="$CLANG" -DFEEDTUNE_TSAN=ON -DFEEDTUNE_MPI=OFF >/dev/null  # Open MPI is not instrumented
 cmake --build "$BUILD" -j "${FEEDTUNE_JOBS:-2}" --target feedtune feedtune_tests
 
 # libomp's own synchronisation is not instrumented; Archer, LLVM's OpenMP tool for TSan, tells

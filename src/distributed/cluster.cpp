@@ -117,9 +117,33 @@ std::string receive(const MPI_Status& probed) {
   return bytes;
 }
 
-// How long a thread with nothing to do waits before it polls MPI again: short beside any job
-// (tens of milliseconds at least), long enough that polling costs no measurable CPU.
-constexpr auto kPoll = std::chrono::microseconds(200);
+// How long a thread with nothing to do waits before it polls MPI again: 10 us right after a
+// message (the next one, a result or a task, usually follows soon), doubling while nothing
+// comes, up to 250 us: a message waits at most that long on either end, and an idle rank
+// wakes 4000 times a second, which costs no measurable CPU (scripts/bench_mpi.py). `wake`,
+// when given, ends the wait early (rank 0: a caller queued tasks).
+class Backoff {
+ public:
+  void reset() { wait_ = kFirst; }
+  void wait(std::unique_lock<std::mutex>& lock, std::condition_variable* wake = nullptr) {
+    if (wake) {
+      wake->wait_for(lock, wait_);
+    } else {
+      lock.unlock();
+      std::this_thread::sleep_for(wait_);
+      lock.lock();
+    }
+    wait_ = std::min(2 * wait_, kLongest);
+  }
+
+ private:
+  static constexpr std::chrono::microseconds kFirst{10}, kLongest{250};
+  std::chrono::microseconds wait_ = kFirst;
+};
+
+// Tasks a worker holds beyond its threads, so that a thread finishing a job finds the next
+// one on the worker instead of waiting a round trip to rank 0 for it.
+constexpr int kLookahead = 1;
 
 // ---- rank 0 ----
 
@@ -155,6 +179,7 @@ class Dispatcher {
       queued_.push_back({next_id_++, job.index, call, parameters});
       ++outstanding;
     }
+    queued_wake_.notify_one();
     BatchSummary summary;
     while (outstanding > 0) {
       if ((options.cancel && options.cancel->load()) || !summary.callback_error.empty()) {
@@ -213,6 +238,7 @@ class Dispatcher {
   }
 
   void loop() {
+    Backoff backoff;
     std::unique_lock lock(mutex_);
     while (!stopping_) {
       bool busy = assign_locked();
@@ -227,10 +253,11 @@ class Dispatcher {
         busy = true;
         take_message_locked(status, bytes);
       }
-      if (!busy) {
-        lock.unlock();
-        std::this_thread::sleep_for(kPoll);
-        lock.lock();
+      if (busy) {
+        backoff.reset();
+      } else {
+        backoff.wait(lock, &queued_wake_);
+        if (!queued_.empty()) backoff.reset();
       }
     }
     release_locked();
@@ -275,6 +302,7 @@ class Dispatcher {
   }
 
   std::mutex mutex_;
+  std::condition_variable queued_wake_;  // run() queued tasks: the dispatcher sends them at once
   std::thread thread_;
   bool stopping_ = false;
   bool released_ = false;
@@ -357,10 +385,12 @@ void serve(const JobFactory& factory, int threads) {
     });
   }
   std::string hello;
-  put(hello, static_cast<std::int32_t>(std::max(1, threads)));
+  put(hello, static_cast<std::int32_t>(std::max(1, threads) + kLookahead));
   send(hello, 0, kHello);
+  Backoff backoff;
   std::unique_lock lock(mutex);
   while (!released) {
+    const bool replied = !results.empty();
     while (!results.empty()) {
       const std::string reply = std::move(results.front());
       results.pop_front();
@@ -375,10 +405,9 @@ void serve(const JobFactory& factory, int threads) {
     std::string bytes;
     if (flag) bytes = receive(status);
     lock.lock();
+    if (flag || replied) backoff.reset();
     if (!flag) {
-      lock.unlock();
-      std::this_thread::sleep_for(kPoll);
-      lock.lock();
+      if (!replied && results.empty()) backoff.wait(lock);
     } else if (status.MPI_TAG == kTask) {
       tasks.push_back(std::move(bytes));
       wake.notify_one();
