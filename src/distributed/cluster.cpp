@@ -119,9 +119,9 @@ std::string receive(const MPI_Status& probed) {
 
 // How long a thread with nothing to do waits before it polls MPI again: 10 us right after a
 // message (the next one, a result or a task, usually follows soon), doubling while nothing
-// comes, up to 250 us: a message waits at most that long on either end, and an idle rank
-// wakes 4000 times a second, which costs no measurable CPU (scripts/bench_mpi.py). `wake`,
-// when given, ends the wait early (rank 0: a caller queued tasks).
+// comes, up to 100 us: a message from another rank waits at most that long, and an idle rank
+// wakes 10^4 times a second, about 1% of a core. `wake`, when given, ends the wait early for
+// what this rank's own threads do (rank 0: a caller queued tasks; a worker: a result is ready).
 class Backoff {
  public:
   void reset() { wait_ = kFirst; }
@@ -137,7 +137,7 @@ class Backoff {
   }
 
  private:
-  static constexpr std::chrono::microseconds kFirst{10}, kLongest{250};
+  static constexpr std::chrono::microseconds kFirst{10}, kLongest{100};
   std::chrono::microseconds wait_ = kFirst;
 };
 
@@ -347,7 +347,7 @@ void release_workers() {
 
 void serve(const JobFactory& factory, int threads) {
   std::mutex mutex;
-  std::condition_variable wake;
+  std::condition_variable wake, replied;  // a task for the pool; a result for the main thread
   std::deque<std::string> tasks, results;
   bool released = false;
   int running = 0;  // jobs the pool's threads are simulating
@@ -381,6 +381,7 @@ void serve(const JobFactory& factory, int threads) {
         lock.lock();
         --running;
         results.push_back(std::move(reply));
+        replied.notify_one();  // the main thread sends it at once
       }
     });
   }
@@ -390,7 +391,7 @@ void serve(const JobFactory& factory, int threads) {
   Backoff backoff;
   std::unique_lock lock(mutex);
   while (!released) {
-    const bool replied = !results.empty();
+    const bool sent = !results.empty();
     while (!results.empty()) {
       const std::string reply = std::move(results.front());
       results.pop_front();
@@ -405,9 +406,9 @@ void serve(const JobFactory& factory, int threads) {
     std::string bytes;
     if (flag) bytes = receive(status);
     lock.lock();
-    if (flag || replied) backoff.reset();
+    if (flag || sent) backoff.reset();
     if (!flag) {
-      if (!replied && results.empty()) backoff.wait(lock);
+      if (!sent && results.empty()) backoff.wait(lock, &replied);
     } else if (status.MPI_TAG == kTask) {
       tasks.push_back(std::move(bytes));
       wake.notify_one();
