@@ -241,6 +241,48 @@ TEST_F(MpiTest, SigintWritesPartialResultsThatResume) {
   }
 }
 
+TEST_F(MpiTest, AnInterruptedTuningJobResumesToTheSingleProcessFront) {
+  nlohmann::json job = read_json(kSource + "/scenarios/tune/pd_quick.json");
+  job["budget"]["evaluations"] = 30;
+  job["scenario_set"]["base"]["sample_time_s"] = 5e-5;  // about 0.1 s per evaluation
+  const std::string file = write("slow_tune.json", job);
+  ASSERT_EQ(run_feedtune("tune " + file + " -q --jobs 2 -o " + path("full.json")).exit_code, 0);
+  const std::string out = path("stopped.json");
+  std::vector<std::string> words = mpirun_options();
+  words.insert(words.end(), {"-n", "3", FEEDTUNE_BINARY, "tune", file, "-q", "--jobs", "2", "-o", out});
+  const pid_t pid = start(words, path("stopped.log"));
+  wait_for_lines(out + ".checkpoint.jsonl", 8);
+  const std::vector<pid_t> ranks = children_of(pid);
+  ASSERT_EQ(ranks.size(), 3u);
+  kill(ranks.front(), SIGINT);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 130);
+  EXPECT_EQ(read_json(out)["complete"], false);
+  const auto r = mpirun(2, {"tune", file, "--resume", "--jobs", "1", "-o", out});
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("from the checkpoint"), std::string::npos) << r.output;
+  nlohmann::json resumed = comparable(read_json(out)), full = comparable(read_json(path("full.json")));
+  resumed.erase("replayed_count");
+  full.erase("replayed_count");
+  EXPECT_EQ(resumed, full);
+}
+
+TEST_F(MpiTest, AWorkerThatReadOtherInputEndsTheJobBeforeAnyResult) {
+  const std::string study = write("slow.json", slow_study());
+  nlohmann::json other = slow_study();
+  other["seeds"] = {2};
+  const std::string elsewhere = write("other.json", other);
+  std::vector<std::string> words = mpirun_options();
+  words.insert(words.end(), {"-n", "1", FEEDTUNE_BINARY, "batch", study, "-q", "-o", path("mpi.json"), ":", "-n",
+                             "1", FEEDTUNE_BINARY, "batch", elsewhere, "-q", "-o", path("mpi.json")});
+  const auto r = run_words(words);
+  EXPECT_NE(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("rank 1 read other input than rank 0"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(path("mpi.json")));
+}
+
 TEST_F(MpiTest, AJobThatThrowsOnAWorkerIsARecordedFailure) {
   const std::string study = write("slow.json", slow_study());
   ASSERT_EQ(run_feedtune("batch " + study + " -q --jobs 2 -o " + path("full.json")).exit_code, 0);

@@ -169,7 +169,7 @@ int run_batch_command(const BatchArguments& args) {
   const Study study = load_study(args.study);
   if (cluster::is_worker()) {  // rank 0 runs the command; a worker simulates its jobs
     cluster::serve([&](int index, const std::vector<double>&) { return study.jobs.at(static_cast<std::size_t>(index)); },
-                   args.jobs);
+                   args.jobs, study.jobs);
     return 0;
   }
   check_batch_memory(study.jobs, args.jobs, args.study);

@@ -136,7 +136,7 @@ int run_tune(const TuneArguments& args) {
   if (cluster::is_worker()) {  // rank 0 runs the search; a worker simulates its scenarios
     const Evaluator evaluator(job);
     cluster::serve([&](int index, const std::vector<double>& x) { return evaluator.job_at(x, index); },
-                   args.threads);
+                   args.threads, job.scenario_set.jobs);
     return 0;
   }
   check_batch_memory(job.scenario_set.jobs, args.threads, args.job);

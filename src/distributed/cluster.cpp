@@ -21,6 +21,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <stdexcept>
 #include <thread>
 #endif
@@ -68,14 +69,14 @@ Session::~Session() = default;
 BatchSummary run_remote(const std::vector<BatchJob>&, const std::vector<bool>&, const BatchOptions&) {
   std::abort();  // distributes() is false: run_batch never gets here
 }
-void serve(const JobFactory&, int) { std::abort(); }
+void serve(const JobFactory&, int, const std::vector<BatchJob>&) { std::abort(); }
 void release_workers() {}
 
 #else
 
 namespace {
 
-// Message tags. Payloads: kHello int32 slots; kTask int64 id, int32 job, doubles parameters;
+// Message tags. Payloads: kHello int32 slots, uint64 input digest; kTask int64 id, int32 job, doubles parameters;
 // kResult int64 id, then wire::encode(JobResult); kRelease empty.
 constexpr int kHello = 1;
 constexpr int kTask = 2;
@@ -145,6 +146,29 @@ class Backoff {
 // one on the worker instead of waiting a round trip to rank 0 for it.
 constexpr int kLookahead = 1;
 
+// FNV-1a over the jobs' scenario documents, in order: equal on every rank that read the same
+// input with the same build.
+std::uint64_t digest(const std::vector<BatchJob>& jobs) {
+  std::uint64_t h = 14695981039346656037ull;
+  for (const BatchJob& job : jobs) {
+    for (const char c : job.document + '\x1e') {
+      h ^= static_cast<unsigned char>(c);
+      h *= 1099511628211ull;
+    }
+  }
+  return h;
+}
+
+[[noreturn]] void refuse_input(int worker) {
+  std::fprintf(stderr,
+               "feedtune: error: rank %d read other input than rank 0 (its jobs' scenarios differ): "
+               "every rank must see the same files (a shared folder, or the same copies on every "
+               "node) and run the same feedtune build\n",
+               worker);
+  MPI_Abort(MPI_COMM_WORLD, 2);
+  std::abort();
+}
+
 // ---- rank 0 ----
 
 struct Call {  // one run_remote call, shared with the tasks it queued
@@ -172,8 +196,15 @@ class Dispatcher {
     auto call = std::make_shared<Call>();
     auto parameters = std::make_shared<const std::vector<double>>(options.job_parameters);
     int outstanding = 0;
+    const std::uint64_t input = digest(jobs);
     std::unique_lock lock(mutex_);
     start_locked();
+    if (!input_) input_ = input;
+    if (*input_ != input) fail("run_remote called on jobs of another input");
+    for (int w = 1; w < g_size; ++w) {
+      if (worker_input_[static_cast<std::size_t>(w)] && *worker_input_[static_cast<std::size_t>(w)] != input)
+        refuse_input(w);
+    }
     for (const BatchJob& job : jobs) {
       if (!skip.empty() && skip[static_cast<std::size_t>(job.index)]) continue;
       queued_.push_back({next_id_++, job.index, call, parameters});
@@ -223,6 +254,7 @@ class Dispatcher {
   void start_locked() {
     if (thread_.joinable() || released_) return;
     slots_.assign(static_cast<std::size_t>(g_size), 0);
+    worker_input_.assign(static_cast<std::size_t>(g_size), std::nullopt);
     thread_ = std::thread([this] { loop(); });
   }
 
@@ -286,7 +318,10 @@ class Dispatcher {
   void take_message_locked(const MPI_Status& status, const std::string& bytes) {
     std::size_t at = 0;
     if (status.MPI_TAG == kHello) {
-      slots_[static_cast<std::size_t>(status.MPI_SOURCE)] += take<std::int32_t>(bytes, at);
+      const auto w = static_cast<std::size_t>(status.MPI_SOURCE);
+      slots_[w] += take<std::int32_t>(bytes, at);
+      worker_input_[w] = take<std::uint64_t>(bytes, at);
+      if (input_ && *worker_input_[w] != *input_) refuse_input(status.MPI_SOURCE);
       return;
     }
     if (status.MPI_TAG != kResult) fail(fmt::format("unexpected message tag {}", status.MPI_TAG));
@@ -310,6 +345,8 @@ class Dispatcher {
   std::deque<Task> queued_;
   std::map<std::int64_t, std::pair<int, Task>> in_flight_;  // id -> (worker, task)
   std::vector<int> slots_;  // free slots per rank (0 for rank 0)
+  std::optional<std::uint64_t> input_;                     // digest of the jobs distributed
+  std::vector<std::optional<std::uint64_t>> worker_input_;  // each worker's, from its hello
 };
 
 }  // namespace
@@ -345,7 +382,7 @@ void release_workers() {
   if (distributes()) Dispatcher::instance().release();
 }
 
-void serve(const JobFactory& factory, int threads) {
+void serve(const JobFactory& factory, int threads, const std::vector<BatchJob>& jobs) {
   std::mutex mutex;
   std::condition_variable wake, replied;  // a task for the pool; a result for the main thread
   std::deque<std::string> tasks, results;
@@ -387,6 +424,7 @@ void serve(const JobFactory& factory, int threads) {
   }
   std::string hello;
   put(hello, static_cast<std::int32_t>(std::max(1, threads) + kLookahead));
+  put(hello, digest(jobs));
   send(hello, 0, kHello);
   Backoff backoff;
   std::unique_lock lock(mutex);

@@ -58,7 +58,11 @@ using JobFactory = std::function<BatchJob(int index, const std::vector<double>& 
 
 /// A worker's life: offers `threads` slots to rank 0, runs the jobs it is sent (a factory that
 /// throws gives a failed result with its message) until rank 0 releases the workers.
-void serve(const JobFactory& factory, int threads);
+/// `jobs` are the worker's own reading of the input (the study's jobs, the tuning set's): their
+/// scenario documents' digest must equal that of the jobs rank 0 distributes, else the job ends
+/// (exit 2) naming the rank, since a node that read another version of a file would give other
+/// results.
+void serve(const JobFactory& factory, int threads, const std::vector<BatchJob>& jobs);
 
 /// Rank 0: ends the workers' serve(). Idempotent; the Session's destructor calls it.
 void release_workers();

@@ -25,6 +25,6 @@ int main(int argc, char** argv) {
         }
         return study.jobs.at(static_cast<std::size_t>(index));
       },
-      1);
+      1, study.jobs);
   return 0;
 }
