@@ -167,7 +167,9 @@ int run_tune(const TuneArguments& args) {
   JsonlCheckpoint checkpoint(claim_checkpoint(out, default_path, args.resume, args.restart),
                              "job_fingerprint", job.fingerprint, args.resume, {{"job", job.name}});
   TuningOptions options;
-  options.threads = args.threads;
+  // Over MPI the scenarios go to the workers: rank 0 runs as many searches at once as the
+  // workers have threads (the results do not depend on it), so a phase keeps them all busy.
+  options.threads = cluster::active() ? args.threads * (cluster::size() - 1) : args.threads;
   options.cancel = &g_tune_interrupted;
   for (const nlohmann::ordered_json& line : checkpoint.resumed()) {
     try {
