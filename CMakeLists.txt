@@ -87,7 +87,7 @@ endif()
 # -R layering).
 set(FEEDTUNE_LAYERS model simulation identification io tuner program)
 set(FEEDTUNE_LAYER_model_FOLDERS core plant trajectory controller disturbance)
-set(FEEDTUNE_LAYER_simulation_FOLDERS sim metrics batch distributed)
+set(FEEDTUNE_LAYER_simulation_FOLDERS sim metrics batch distributed analysis)
 set(FEEDTUNE_LAYER_identification_FOLDERS identification)
 set(FEEDTUNE_LAYER_io_FOLDERS io)
 set(FEEDTUNE_LAYER_tuner_FOLDERS)  # tuner/, outside src/: its headers are included by bare name

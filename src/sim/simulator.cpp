@@ -97,6 +97,14 @@ std::string validate(const SimulationOptions& o, const Plant& truth, const Contr
     return fmt::format("controller knows {} channels, the {} plant has {}",
                        controller.nominal().axis_count(), truth.model(), channels);
   }
+  for (std::size_t a = 0; a < o.command_excitation.size(); ++a) {
+    if (!o.command_excitation[a]) continue;
+    if (static_cast<int>(a) >= channels) return fmt::format("command excitation on channel {} of {}", a, channels);
+    const std::int64_t samples = sample_count(run_duration(o, trajectory), o.sample_time_s);
+    if (static_cast<std::int64_t>(o.command_excitation[a]->size()) < samples + 1)
+      return fmt::format("command excitation of channel {} has {} samples, the run {}", a,
+                         o.command_excitation[a]->size(), samples + 1);
+  }
   if (!o.initial_offset_m.empty() && static_cast<int>(o.initial_offset_m.size()) != channels) {
     return fmt::format("initial offset has {} entries for {} channels", o.initial_offset_m.size(),
                        channels);
@@ -300,6 +308,9 @@ SimulationSummary simulate(const Plant& truth, const DisturbanceSet& disturbance
       input.force_limit_n = limit;
       if (k == 0) controller.initialize(cstate, input);
       controller.compute(cstate, input, std::span<double>(force.data(), channels));
+      for (std::size_t a = 0; a < channels; ++a) {
+        if (o.command_excitation[a]) force[a] += (*o.command_excitation[a])[static_cast<std::size_t>(k)];
+      }
       bool command_finite = true;
       for (std::size_t a = 0; a < channels; ++a) {
         command_finite = command_finite && std::isfinite(force[a]);

@@ -61,6 +61,10 @@ struct SimulationOptions {
   MetricsOptions metrics;
   std::vector<double> initial_offset_m;  ///< q(0) - q_ref(0) per axis [m]; empty: all zero
   std::uint64_t seed = 1;        ///< sensor noise engine
+  /// Added to a channel's computed command at every sample k, before the delay and the limit
+  /// [N] (the frequency response's excitation, analysis/frequency_response.h); at least one
+  /// value per sample (0..n). Null: nothing added.
+  std::array<const std::vector<double>*, kMaxAxes> command_excitation{};
   int log_every = 0;             ///< keep every n-th sample in the time series; 0: no log
   /// Bound of the memory the run keeps in proportion to its length [bytes] (run_footprint()).
   double memory_limit_bytes = kDefaultMemoryLimitBytes;

@@ -1,0 +1,299 @@
+#include "analysis/frequency_response.h"
+
+#include "plant/feed_drive_plant.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <set>
+#include <stdexcept>
+
+namespace feedtune {
+
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+constexpr double kDeg = 180.0 / kPi;
+
+// Phase of each point [deg], unwrapped along the frequency axis.
+std::vector<double> unwrapped_phase_deg(const std::vector<Complex>& values) {
+  std::vector<double> phase(values.size());
+  double offset = 0.0;
+  for (std::size_t i = 0; i < values.size(); ++i) {
+    const double p = std::arg(values[i]) * kDeg;
+    if (i > 0) {
+      const double previous = phase[i - 1] - offset;
+      if (p - previous > 180.0) offset -= 360.0;
+      if (p - previous < -180.0) offset += 360.0;
+    }
+    phase[i] = p + offset;
+  }
+  return phase;
+}
+
+// The point at fraction s between frequencies a and b, in log frequency.
+double log_between(double a, double b, double s) { return std::exp(std::log(a) + s * (std::log(b) - std::log(a))); }
+
+}  // namespace
+
+LoopMargins loop_margins(const LoopResponse& r) {
+  LoopMargins m;
+  const std::vector<double>& f = r.frequency_hz;
+  const std::vector<Complex>& l = r.open_loop;
+  if (f.size() != l.size() || f.empty()) return m;
+  const std::vector<double> phase = unwrapped_phase_deg(l);
+  std::vector<double> gain_db(l.size());
+  for (std::size_t i = 0; i < l.size(); ++i) gain_db[i] = 20.0 * std::log10(std::abs(l[i]));
+  for (std::size_t i = 0; i + 1 < l.size(); ++i) {
+    // |L| = 1 crossings: phase margins.
+    if ((gain_db[i] > 0.0) != (gain_db[i + 1] > 0.0)) {
+      const double s = gain_db[i] / (gain_db[i] - gain_db[i + 1]);
+      double pm = 180.0 + phase[i] + s * (phase[i + 1] - phase[i]);
+      pm = std::remainder(pm, 360.0);  // into [-180, 180]
+      if (pm < m.phase_margin_deg) {
+        m.phase_margin_deg = pm;
+        m.gain_crossover_hz = log_between(f[i], f[i + 1], s);
+      }
+    }
+    // Phase crossings of -180 + 360 k: gain margins.
+    const double a = std::floor((phase[i] + 180.0) / 360.0), b = std::floor((phase[i + 1] + 180.0) / 360.0);
+    if (a != b) {
+      const double level = 360.0 * std::max(a, b) - 180.0;
+      const double s = (level - phase[i]) / (phase[i + 1] - phase[i]);
+      const double gm = -(gain_db[i] + s * (gain_db[i + 1] - gain_db[i]));
+      if (gm < m.gain_margin_db) {
+        m.gain_margin_db = gm;
+        m.phase_crossover_hz = log_between(f[i], f[i + 1], s);
+      }
+    }
+  }
+  for (std::size_t i = 0; i < l.size(); ++i) {
+    const double d = std::abs(1.0 + l[i]);
+    if (!(d >= m.modulus_margin)) {
+      m.modulus_margin = d;
+      m.modulus_frequency_hz = f[i];
+    }
+  }
+  const std::vector<Complex>& t = r.complementary;
+  const double band = 20.0 * std::log10(1.0 / std::sqrt(2.0));
+  for (std::size_t i = 1; i < t.size() && i < f.size(); ++i) {
+    const double a = 20.0 * std::log10(std::abs(t[i - 1])), b = 20.0 * std::log10(std::abs(t[i]));
+    if (a >= band && b < band) {
+      m.bandwidth_hz = log_between(f[i - 1], f[i], (a - band) / (a - b));
+      break;
+    }
+  }
+  return m;
+}
+
+LoopResponse response_from_open_loop(std::vector<double> frequency_hz, std::vector<Complex> open_loop,
+                                     const std::vector<Complex>& plant) {
+  LoopResponse r;
+  r.frequency_hz = std::move(frequency_hz);
+  r.open_loop = std::move(open_loop);
+  for (std::size_t i = 0; i < r.open_loop.size(); ++i) {
+    const Complex s = 1.0 / (1.0 + r.open_loop[i]);
+    r.sensitivity.push_back(s);
+    r.complementary.push_back(r.open_loop[i] * s);
+    if (i < plant.size()) r.process_sensitivity.push_back(plant[i] * s);
+  }
+  return r;
+}
+
+AnalyticResponse analytic_response(const Scenario& scenario, const Controller& controller, int channel,
+                                   double velocity_m_s, const std::vector<double>& frequency_hz) {
+  AnalyticResponse out;
+  const auto* plant = dynamic_cast<const FeedDrivePlant*>(scenario.truth.get());
+  if (!plant) {
+    out.reason = fmt::format("the analytic response is for the feed drive; this plant is the {}", scenario.truth->model());
+    return out;
+  }
+  if (controller.type() != "pd" && controller.type() != "pid") {
+    out.reason = fmt::format("the analytic response is for the linear controllers pd and pid, not {}", controller.type());
+    return out;
+  }
+  const SensorModel& sensor = scenario.options.sensor;
+  if (sensor.kind == SensorKind::kObserver) {
+    out.reason = "the observer sensor is not modelled analytically (the measured response covers it)";
+    return out;
+  }
+  const FeedDrive& drive = plant->drive();
+  const AxisParameters& p = drive.axes.at(static_cast<std::size_t>(channel));
+  // Friction linearised at the operating velocity: c + L f'(v0).
+  double slope = 0.0;
+  if (drive.friction.shape == FrictionShape::kSmooth) {
+    const double th = std::tanh(velocity_m_s / drive.friction.velocity_scale);
+    slope = p.coulomb * (1.0 - th * th) / drive.friction.velocity_scale;
+  } else if (velocity_m_s == 0.0) {
+    out.reason = "sign-shaped Coulomb friction has no linearisation at rest";
+    return out;
+  }
+  const double c = p.viscous + slope, m = p.mass;
+  const double ts = scenario.options.sample_time_s;
+  // Exact zero-order-hold discretisation of q'' = (w - c q') / m (a = c / m > 0).
+  const double a = c / m, ea = std::exp(-a * ts), g = (1.0 - ea) / a;
+  const double ad01 = g, ad11 = ea;                     // Ad = [[1, g], [0, e^-aT]]
+  const double bd0 = (ts - g) / (a * m), bd1 = g / m;  // Bd
+  const GainVector& gains = controller.gains();
+  const double kp = gains.value(gains.index("kp")), kd = gains.value(gains.index("kd"));
+  const double ki = controller.type() == "pid" ? gains.value(gains.index("ki")) : 0.0;
+  const double alpha = 1.0 - std::exp(-2.0 * kPi * sensor.velocity_filter_hz * ts);
+  const int delay = scenario.options.actuator.computation_delay ? 1 : 0;
+
+  std::vector<Complex> open_loop, plant_response;
+  for (const double f : frequency_hz) {
+    const Complex z = std::polar(1.0, 2.0 * kPi * f * ts), zi = 1.0 / z;
+    // (zI - Ad)^-1 Bd for the upper-triangular Ad.
+    const Complex v = bd1 / (z - ad11);
+    const Complex q = (bd0 + ad01 * v) / (z - 1.0);
+    const Complex velocity = sensor.kind == SensorKind::kIdeal
+                                 ? v
+                                 : q * (alpha * (1.0 - zi) / ts) / (1.0 - (1.0 - alpha) * zi);
+    const Complex integral = ts / (1.0 - zi);
+    const Complex zd = std::pow(zi, delay);
+    open_loop.push_back(zd * ((kp + ki * integral) * q + kd * velocity));
+    plant_response.push_back(zd * q);
+  }
+  out.available = true;
+  out.response = response_from_open_loop(frequency_hz, std::move(open_loop), plant_response);
+  return out;
+}
+
+std::vector<int> excitation_harmonics(const ExcitationOptions& o, double sample_time_s) {
+  const double f0 = 1.0 / (o.period_samples * sample_time_s);
+  const double top = o.max_hz > 0.0 ? o.max_hz : 0.4 / sample_time_s;
+  const int first = std::max(1, static_cast<int>(std::ceil(o.min_hz / f0)));
+  const int last = std::min(o.period_samples / 2 - 1, static_cast<int>(std::floor(top / f0)));
+  std::set<int> lines;
+  if (last < first) return {};
+  for (int i = 0; i < o.lines; ++i) {
+    const double s = o.lines == 1 ? 0.0 : static_cast<double>(i) / (o.lines - 1);
+    lines.insert(static_cast<int>(std::lround(first * std::pow(static_cast<double>(last) / first, s))));
+  }
+  return {lines.begin(), lines.end()};
+}
+
+namespace {
+
+// Every channel at one constant velocity: the operating point of the measurement.
+class ConstantVelocity final : public Trajectory {
+ public:
+  ConstantVelocity(double velocity, double duration) : velocity_(velocity), duration_(duration) {}
+  std::string_view name() const override { return "constant_velocity"; }
+  double duration() const override { return duration_; }
+  PathSample evaluate(double t) const override {
+    PathSample s;
+    t = std::clamp(t, 0.0, duration_);
+    s.position = Eigen::Vector2d::Constant(velocity_ * t);
+    s.velocity = Eigen::Vector2d::Constant(velocity_);
+    return s;
+  }
+
+ private:
+  double velocity_, duration_;
+};
+
+const std::vector<double>& column(const TimeSeries& log, const std::string& name, std::vector<double>& buffer) {
+  const auto it = std::find(log.columns.begin(), log.columns.end(), name);
+  if (it == log.columns.end()) throw std::logic_error("the run's log has no column " + name);
+  const auto c = static_cast<std::size_t>(it - log.columns.begin());
+  const std::size_t width = log.columns.size();
+  buffer.resize(static_cast<std::size_t>(log.rows()));
+  for (std::size_t r = 0; r < buffer.size(); ++r) buffer[r] = log.values[r * width + c];
+  return buffer;
+}
+
+}  // namespace
+
+MeasuredResponse measure_response(const Scenario& scenario, const ScenarioController& controller, int channel,
+                                  const ExcitationOptions& o) {
+  if (o.period_samples < 16 || o.periods < 1 || o.settle_periods < 0 || !(o.amplitude_n > 0.0))
+    throw std::invalid_argument("excitation: period >= 16 samples, periods >= 1, settle periods >= 0, amplitude > 0");
+  const double ts = scenario.options.sample_time_s;
+  const std::vector<int> harmonics = excitation_harmonics(o, ts);
+  if (harmonics.empty()) throw std::invalid_argument("excitation: no harmonic between the frequency bounds");
+  const auto n_period = static_cast<std::size_t>(o.period_samples);
+  const std::size_t start = n_period * static_cast<std::size_t>(o.settle_periods);
+  const std::size_t samples = n_period * static_cast<std::size_t>(o.settle_periods + o.periods);
+
+  // Schroeder phases keep the multisine's crest factor low for a given RMS.
+  const double line_amplitude = o.amplitude_n * std::sqrt(2.0 / static_cast<double>(harmonics.size()));
+  std::vector<double> excitation(samples + 1, 0.0);
+  for (std::size_t k = 0; k <= samples; ++k) {
+    double d = 0.0;
+    for (std::size_t i = 0; i < harmonics.size(); ++i) {
+      const double phase = -kPi * static_cast<double>(i * (i + 1)) / static_cast<double>(harmonics.size());
+      d += line_amplitude * std::sin(2.0 * kPi * harmonics[i] * static_cast<double>(k % n_period) /
+                                         static_cast<double>(n_period) + phase);
+    }
+    excitation[k] = d;
+  }
+
+  SimulationOptions options = scenario.options;
+  options.duration_s = static_cast<double>(samples) * ts;
+  options.log_every = 1;
+  options.metrics.contour = false;
+  options.initial_offset_m.clear();
+  options.monitor = RunMonitor{};
+  options.command_excitation = {};
+  options.command_excitation[static_cast<std::size_t>(channel)] = &excitation;
+  const ConstantVelocity trajectory(o.velocity_m_s, options.duration_s);
+  const SimulationSummary run =
+      simulate(*scenario.truth, DisturbanceSet{}, trajectory, *controller.controller, options);
+
+  MeasuredResponse out;
+  out.status = run.status;
+  out.reason = run.reason;
+  if (run.status != RunStatus::kCompleted || run.log.rows() < static_cast<std::int64_t>(samples)) return out;
+  const std::string name = scenario.truth->channel_name(channel);
+  std::vector<double> ref, pos, vel, force, command;
+  column(run.log, "ref_" + name, ref);
+  column(run.log, "pos_" + name, pos);
+  column(run.log, "vel_" + name, vel);
+  column(run.log, "force_" + name, force);
+  column(run.log, "command_" + name, command);
+  out.min_velocity_m_s = out.max_velocity_m_s = vel[start];
+  for (std::size_t k = start; k < samples; ++k) {
+    out.min_velocity_m_s = std::min(out.min_velocity_m_s, vel[k]);
+    out.max_velocity_m_s = std::max(out.max_velocity_m_s, vel[k]);
+    out.max_applied_force_n = std::max(out.max_applied_force_n, std::abs(force[k]));
+    out.saturated = out.saturated || force[k] != command[k];
+  }
+  out.reversed = o.velocity_m_s != 0.0 && (out.min_velocity_m_s * o.velocity_m_s <= 0.0 ||
+                                           out.max_velocity_m_s * o.velocity_m_s <= 0.0);
+  if (out.reversed)
+    out.reason = "the excitation reversed the axis: Coulomb friction was crossed, lower the amplitude or raise the velocity";
+  if (out.saturated) out.reason = "the force limit clipped the command: lower the amplitude";
+
+  const int delay = options.actuator.computation_delay ? 1 : 0;
+  const double n = static_cast<double>(n_period);
+  std::vector<double> frequency;
+  std::vector<Complex> ps, s_values;
+  for (const int h : harmonics) {
+    Complex e_sum = 0.0, w_sum = 0.0, d_sum = 0.0;
+    for (std::size_t k = start; k < samples; ++k) {
+      const Complex basis = std::polar(1.0, -2.0 * kPi * h * static_cast<double>(k % n_period) / n);
+      e_sum += (ref[k] - pos[k]) * basis;
+      w_sum += force[k] * basis;
+      d_sum += excitation[k] * basis;
+    }
+    const double f = h / (n * ts);
+    const Complex z = std::polar(1.0, 2.0 * kPi * f * ts);
+    frequency.push_back(f);
+    ps.push_back(-e_sum / d_sum);  // the position's deviation is minus the tracking error
+    s_values.push_back(w_sum / d_sum * std::pow(z, delay));
+  }
+  LoopResponse& r = out.response;
+  r.frequency_hz = frequency;
+  r.process_sensitivity = ps;
+  for (const Complex s : s_values) {
+    r.sensitivity.push_back(s);
+    r.complementary.push_back(1.0 - s);
+    r.open_loop.push_back((1.0 - s) / s);
+  }
+  return out;
+}
+
+}  // namespace feedtune

@@ -1,0 +1,112 @@
+#pragma once
+// Frequency response of a channel's closed loop, two ways that must agree for linear loops:
+//
+//   measured  on the simulated sampled-data loop, nonlinear plant and all: a multisine force
+//             (Schroeder phases, harmonics of one period of N samples) is added to the
+//             channel's command before the delay and the limit, around an operating point
+//             (every channel at a constant velocity, past Coulomb friction; or at rest), and
+//             the steady-state periods give, at each excited line, the process sensitivity
+//             PS = position / added force, S = applied force / added force (times z^delay),
+//             T = 1 - S and L = T / S. It works for every controller: for the sliding-mode
+//             ones it is a describing function at the stated amplitude.
+//   analytic  for PD and PID (with feedforward, which L does not see) on a feed-drive axis
+//             linearised at the operating point (m q'' + (c + L f'(v0)) q' = force), in
+//             discrete time: the exact zero-order-hold plant, the computation delay z^-1 when
+//             on, and the sensor (ideal: the true velocity; realistic: the encoder's backward
+//             difference through its first-order low-pass; the observer is not modelled).
+//
+// All transfer functions are of one channel with the others held by their own loops (the
+// feed drive's axes are decoupled).
+
+#include "sim/scenario.h"
+
+#include <complex>
+#include <limits>
+#include <string>
+#include <vector>
+
+namespace feedtune {
+
+using Complex = std::complex<double>;
+
+struct LoopResponse {
+  std::vector<double> frequency_hz;
+  std::vector<Complex> process_sensitivity;  ///< PS: position per force added to the command [m/N]
+  std::vector<Complex> sensitivity;          ///< S = 1 / (1 + L)
+  std::vector<Complex> complementary;        ///< T = L / (1 + L)
+  std::vector<Complex> open_loop;            ///< L
+};
+
+/// Stability margins read off a frequency response (frequencies increasing).
+struct LoopMargins {
+  static constexpr double kInf = std::numeric_limits<double>::infinity();
+  static constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  /// -20 log10 |L| where the phase of L crosses -180 degrees (the lowest such margin);
+  /// infinite when it never does within the response.
+  double gain_margin_db = kInf;
+  double phase_crossover_hz = kNaN;
+  /// 180 + angle L where |L| crosses 1 (the lowest over crossings); infinite when it never does.
+  double phase_margin_deg = kInf;
+  double gain_crossover_hz = kNaN;
+  /// min |1 + L| = 1 / max |S| over the response, and where.
+  double modulus_margin = kNaN;
+  double modulus_frequency_hz = kNaN;
+  /// The lowest frequency where |T| falls below 1/sqrt(2) (-3 dB); NaN if it never does.
+  double bandwidth_hz = kNaN;
+};
+
+/// Margins of `open_loop` (and the bandwidth of `complementary`) at the response's frequencies,
+/// crossings located by linear interpolation in log frequency between neighbouring points.
+LoopMargins loop_margins(const LoopResponse& response);
+
+/// The response from L alone: S, T and, with `plant` (position per command force, same
+/// frequencies), PS = plant x S. Without it, PS is left empty.
+LoopResponse response_from_open_loop(std::vector<double> frequency_hz, std::vector<Complex> open_loop,
+                                     const std::vector<Complex>& plant = {});
+
+struct AnalyticResponse {
+  bool available = false;
+  std::string reason;  ///< why not, when not available
+  LoopResponse response;
+};
+
+/// The analytic response of `channel` under `controller` on the scenario's true plant at the
+/// operating velocity `velocity_m_s` (module comment). Not available (with the reason) for
+/// other controllers, other plants than the feed drive, or the observer sensor.
+AnalyticResponse analytic_response(const Scenario& scenario, const Controller& controller, int channel,
+                                   double velocity_m_s, const std::vector<double>& frequency_hz);
+
+struct ExcitationOptions {
+  double amplitude_n = 20.0;     ///< RMS of the multisine [N]
+  double velocity_m_s = 0.01;    ///< operating point: every channel's constant velocity (0: at rest)
+  int period_samples = 1 << 14;  ///< N: one period of the multisine; lines are its harmonics
+  int settle_periods = 1;        ///< simulated before the analysis (transients)
+  int periods = 2;               ///< analysed (averaged)
+  int lines = 40;                ///< excited harmonics, log-spaced (fewer when they coincide)
+  double min_hz = 1.0;
+  double max_hz = 0.0;           ///< 0: 40% of the sample rate
+};
+
+struct MeasuredResponse {
+  LoopResponse response;
+  RunStatus status = RunStatus::kCompleted;
+  std::string reason;            ///< of a run that did not complete; or why the result is doubtful
+  double min_velocity_m_s = 0.0; ///< of the excited channel over the analysed periods
+  double max_velocity_m_s = 0.0;
+  /// The excited channel's velocity changed sign in the analysed periods while the operating
+  /// point is a motion: Coulomb friction was crossed and the response is not the linear one.
+  bool reversed = false;
+  double max_applied_force_n = 0.0;
+  bool saturated = false;        ///< the force limit clipped the command
+};
+
+/// The excitation's harmonics (indices into one period) for the options and sample time.
+std::vector<int> excitation_harmonics(const ExcitationOptions& options, double sample_time_s);
+
+/// Measures `channel`'s response under `controller` (module comment) on the scenario's true
+/// plant, without its disturbances (they are not part of the loop). Throws InputError-free
+/// std::invalid_argument on options that cannot be simulated.
+MeasuredResponse measure_response(const Scenario& scenario, const ScenarioController& controller, int channel,
+                                  const ExcitationOptions& options);
+
+}  // namespace feedtune

@@ -1,0 +1,140 @@
+// Frequency response of the closed loop (analysis/frequency_response.h): margins of a textbook
+// loop with known answers, and the measured response of the simulated loop against the
+// analytic one for PD and PID on the feed drive.
+
+#include "analysis/frequency_response.h"
+#include "io/scenario_json.h"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <numbers>
+
+namespace feedtune {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+// L(s) = 2 / (s (s + 1) (s + 2)) at s = j 2 pi f.
+Complex textbook(double f) {
+  const Complex s(0.0, 2.0 * kPi * f);
+  return 2.0 / (s * (s + 1.0) * (s + 2.0));
+}
+
+// Root of g on [a, b] by bisection (g(a), g(b) of opposite signs).
+template <class G>
+double bisect(G g, double a, double b) {
+  for (int i = 0; i < 200; ++i) {
+    const double m = 0.5 * (a + b);
+    ((g(a) > 0) == (g(m) > 0) ? a : b) = m;
+  }
+  return 0.5 * (a + b);
+}
+
+TEST(LoopMargins, ATextbookLoopHasItsKnownMargins) {
+  std::vector<double> f;
+  std::vector<Complex> l;
+  for (int i = 0; i <= 4000; ++i) {
+    f.push_back(1e-3 * std::pow(10.0, 4.0 * i / 4000.0));  // 1 mHz .. 10 Hz
+    l.push_back(textbook(f.back()));
+  }
+  const LoopMargins m = loop_margins(response_from_open_loop(f, l));
+  // Phase -180 deg at w = sqrt(2), where |L| = 1/3: gain margin 20 log10 3.
+  EXPECT_NEAR(m.gain_margin_db, 20.0 * std::log10(3.0), 1e-3);
+  EXPECT_NEAR(m.phase_crossover_hz, std::sqrt(2.0) / (2.0 * kPi), 1e-4);
+  // |L| = 1 where w sqrt(w^2 + 1) sqrt(w^2 + 4) = 2; the margin is 90 - atan w - atan w/2.
+  const double wc = bisect([](double w) { return w * std::sqrt(w * w + 1.0) * std::sqrt(w * w + 4.0) - 2.0; }, 0.1, 2.0);
+  EXPECT_NEAR(m.gain_crossover_hz, wc / (2.0 * kPi), 1e-4);
+  EXPECT_NEAR(m.phase_margin_deg, 90.0 - (std::atan(wc) + std::atan(wc / 2.0)) * 180.0 / kPi, 0.01);
+  // |T| = 1/sqrt(2): |L|^2 = |1 + L|^2 / 2.
+  const double wb = bisect([](double w) {
+    const Complex lw = textbook(w / (2.0 * kPi));
+    return std::norm(lw / (1.0 + lw)) - 0.5;
+  }, 0.5, 3.0);
+  EXPECT_NEAR(m.bandwidth_hz, wb / (2.0 * kPi), 1e-4);
+  // Modulus margin against a ten times denser search.
+  double smallest = 1e9;
+  for (int i = 0; i <= 40000; ++i) smallest = std::min(smallest, std::abs(1.0 + textbook(1e-3 * std::pow(10.0, 4.0 * i / 40000.0))));
+  EXPECT_NEAR(m.modulus_margin, smallest, 1e-4);
+  EXPECT_GT(m.modulus_margin, 0.3);
+  EXPECT_LT(m.modulus_margin, 0.6);
+}
+
+TEST(LoopMargins, ALoopThatNeverCrossesHasInfiniteMargins) {
+  const std::vector<double> f = {1.0, 2.0, 4.0};
+  const LoopMargins m = loop_margins(response_from_open_loop(f, {Complex(0.5, 0.0), Complex(0.4, 0.0), Complex(0.3, 0.0)}));
+  EXPECT_TRUE(std::isinf(m.gain_margin_db));
+  EXPECT_TRUE(std::isinf(m.phase_margin_deg));
+}
+
+Scenario feed_drive_scenario(const std::string& type, const std::string& sensor, bool delay) {
+  nlohmann::json sensor_block = {{"kind", sensor}};
+  if (sensor == "realistic") sensor_block["encoder_resolution_m"] = 5e-7;
+  nlohmann::json doc = {
+      {"name", "frequency"},
+      {"sample_time_s", 1e-4},
+      {"trajectory", {{"kind", "circle"}}},
+      {"sensor", sensor_block},
+      {"actuator", {{"computation_delay", delay}}},
+      {"controllers", {{{"name", type}, {"type", type}}}}};
+  return parse_scenario(doc, "test", ".");
+}
+
+// The measured response of the simulated loop against the analytic one, line by line.
+void expect_agreement(const Scenario& scenario, double up_to_hz, double gain_db, double phase_deg,
+                      double amplitude_n = 20.0, int periods = 2) {
+  ExcitationOptions options;
+  options.period_samples = 1 << 13;
+  options.amplitude_n = amplitude_n;
+  options.periods = periods;
+  options.velocity_m_s = 0.05;
+  const MeasuredResponse measured = measure_response(scenario, scenario.controllers.front(), 0, options);
+  ASSERT_EQ(measured.status, RunStatus::kCompleted) << measured.reason;
+  EXPECT_FALSE(measured.reversed) << measured.reason;
+  EXPECT_FALSE(measured.saturated);
+  const AnalyticResponse analytic = analytic_response(scenario, *scenario.controllers.front().controller, 0,
+                                                      options.velocity_m_s, measured.response.frequency_hz);
+  ASSERT_TRUE(analytic.available) << analytic.reason;
+  int compared = 0;
+  for (std::size_t i = 0; i < measured.response.frequency_hz.size(); ++i) {
+    const double f = measured.response.frequency_hz[i];
+    if (f > up_to_hz) break;
+    const auto pairs = {std::pair{measured.response.sensitivity[i], analytic.response.sensitivity[i]},
+                        std::pair{measured.response.complementary[i], analytic.response.complementary[i]},
+                        std::pair{measured.response.process_sensitivity[i], analytic.response.process_sensitivity[i]},
+                        std::pair{measured.response.open_loop[i], analytic.response.open_loop[i]}};
+    int k = 0;
+    for (const auto& [m, a] : pairs) {
+      EXPECT_NEAR(20.0 * std::log10(std::abs(m) / std::abs(a)), 0.0, gain_db) << "at " << f << " Hz, function " << k;
+      EXPECT_NEAR(std::remainder(std::arg(m / a) * 180.0 / kPi, 360.0), 0.0, phase_deg) << "at " << f << " Hz, function " << k;
+      ++k;
+    }
+    ++compared;
+  }
+  EXPECT_GE(compared, 25);
+}
+
+// Ideal sensor: the loop is linear at constant velocity, so the two agree to the integrator's
+// accuracy over the whole band up to 40% of the sample rate.
+TEST(FrequencyResponse, MeasuredEqualsAnalyticForPdWithAnIdealSensor) {
+  expect_agreement(feed_drive_scenario("pd", "ideal", false), 4000.0, 0.05, 0.5);
+}
+
+TEST(FrequencyResponse, MeasuredEqualsAnalyticForPidWithDelayAndAnEncoder) {
+  // The 0.5 um encoder's quantisation is noise on the measured lines that more periods do not
+  // average away: the 0.5 dB and 5 degrees hold while the position's response to each
+  // line stays well above a count. At 300 N RMS (40 lines) that is up to about 750 Hz (20 N:
+  // 180 Hz); the test states 600 Hz.
+  expect_agreement(feed_drive_scenario("pid", "realistic", true), 600.0, 0.5, 5.0, 300.0, 2);
+}
+
+TEST(FrequencyResponse, TheAnalyticResponseSaysWhenItDoesNotApply) {
+  const Scenario scenario = feed_drive_scenario("artsm", "ideal", false);
+  const AnalyticResponse r = analytic_response(scenario, *scenario.controllers.front().controller, 0, 0.01, {10.0});
+  EXPECT_FALSE(r.available);
+  EXPECT_NE(r.reason.find("artsm"), std::string::npos) << r.reason;
+}
+
+}  // namespace
+}  // namespace feedtune
