@@ -64,7 +64,7 @@ TEST_F(TunerJobTest, BadFieldsAreNamed) {
       {[](nlohmann::json& j) { j["free_gains"][0]["upper"] = 1e12; }, "/free_gains/0/lower", "admissible range"},
       {[](nlohmann::json& j) { j["free_gains"] = nlohmann::json::array(); }, "/free_gains", "at least one"},
       {[](nlohmann::json& j) { j["free_gains"][1] = "kp"; }, "/free_gains/1", "once"},
-      {[](nlohmann::json& j) { j["objectives"].erase(1); }, "/objectives", "exactly two"},
+      {[](nlohmann::json& j) { j["objectives"].erase(1); }, "/objectives", "2 or 3"},
       {[](nlohmann::json& j) { j["objectives"][0]["metric"] = "contour"; }, "/objectives/0/metric", "expected one of"},
       {[](nlohmann::json& j) { j["objectives"][1]["aggregate"] = "median"; }, "/objectives/1/aggregate", "percentile"},
       {[](nlohmann::json& j) { j["constraints"][0].erase("max"); }, "/constraints/0/max", ""},
@@ -74,7 +74,7 @@ TEST_F(TunerJobTest, BadFieldsAreNamed) {
       {[](nlohmann::json& j) { j["scenario_set"]["plants"][1]["disturbances"][0]["mass"] = "x"; }, "/disturbances", ""},
       {[](nlohmann::json& j) { j["controller"]["type"] = "lqr"; }, "/controller/type", "expected one of"},
       {[](nlohmann::json& j) { j["controller"]["gains"] = {{"kp", -1.0}}; }, "/controller/gains/kp", ""},
-      {[](nlohmann::json& j) { j["hypervolume"] = {{"reference_point", {1.0}}}; }, "/hypervolume/reference_point", "two"},
+      {[](nlohmann::json& j) { j["hypervolume"] = {{"reference_point", {1.0}}}; }, "/hypervolume/reference_point", "2 numbers"},
       {[](nlohmann::json& j) { j["seeed"] = 3; }, "/seeed", ""},
   };
   for (const Case& c : cases) {
@@ -164,8 +164,10 @@ TEST_F(TunerJobTest, Paper000TunerBeatsRandomSearchAndDominatesTable3) {
   job.search.algorithm = SearchAlgorithm::kRandom;
   const TuningResult random = run_tuning(job, options);
   EXPECT_GT(tuned.hypervolume, random.hypervolume);
-  std::printf("paper 000, 60 evaluations: hypervolume %.6g (tuner) vs %.6g (random)\n", tuned.hypervolume,
-              random.hypervolume);
+  EXPECT_GT(tuned.hypervolume_raw, random.hypervolume_raw);
+  std::printf("paper 000, 60 evaluations: hypervolume %.6g (tuner) vs %.6g (random) in the declared scale, %.6g vs "
+              "%.6g raw\n",
+              tuned.hypervolume, random.hypervolume, tuned.hypervolume_raw, random.hypervolume_raw);
 
   const Evaluation& table3 = tuned.archive[static_cast<std::size_t>(tuned.reference)];
   ASSERT_TRUE(table3.feasible) << table3.reason;

@@ -5,6 +5,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -15,7 +16,8 @@ Evaluator::Evaluator(const TuningJob& job) : job_(job) {}
 
 std::vector<double> Evaluator::reference_x() const {
   std::vector<double> x(static_cast<std::size_t>(job_.free_gains.size()));
-  for (int i = 0; i < job_.free_gains.size(); ++i) x[static_cast<std::size_t>(i)] = job_.free_gains.normalized(i);
+  for (int i = 0; i < job_.free_gains.size(); ++i)
+    x[static_cast<std::size_t>(i)] = job_.free_gains.normalized(i);
   return x;
 }
 
@@ -61,7 +63,8 @@ namespace {
 // A scenario's value of a metric: its headline (last trial), or folded over its learning
 // trials as the job asks (every trial completed, or the evaluation is infeasible already).
 double scenario_value(Metric metric, const JobResult& r, TrialAggregation how) {
-  if (r.trials.empty() || how == TrialAggregation::kLast) return metric_value(metric, r.summary.metrics);
+  if (r.trials.empty() || how == TrialAggregation::kLast)
+    return metric_value(metric, r.summary.metrics);
   double sum = 0.0, worst = -std::numeric_limits<double>::infinity();
   for (const SimulationSummary& t : r.trials) {
     const double v = metric_value(metric, t.metrics);
@@ -101,7 +104,7 @@ std::optional<Evaluation> Evaluator::evaluate(const std::vector<double>& x, int 
   if (!build_error.empty()) {
     e.status = "failed";
     e.reason = fmt::format("the controller rejects these gains: {}", build_error);
-    e.objectives = {kNaN, kNaN};
+    e.objectives.assign(job_.objectives.size(), kNaN);
     e.constraints.assign(job_.constraints.size(), kNaN);
     return e;
   }
@@ -119,8 +122,9 @@ std::optional<Evaluation> Evaluator::evaluate(const std::vector<double>& x, int 
   double completed = 0.0;
   for (std::size_t i = 0; i < jobs.size(); ++i) {
     const JobResult& r = results[i];
-    const double duration = jobs[i].scenario.options.duration_s > 0.0 ? jobs[i].scenario.options.duration_s
-                                                                      : jobs[i].scenario.trajectory->duration();
+    const double duration = jobs[i].scenario.options.duration_s > 0.0
+                                ? jobs[i].scenario.options.duration_s
+                                : jobs[i].scenario.trajectory->duration();
     completed += r.failed ? 0.0 : std::min(1.0, r.summary.end_time_s / duration);
     if (!e.status.empty()) continue;
     if (r.failed) {
@@ -132,11 +136,12 @@ std::optional<Evaluation> Evaluator::evaluate(const std::vector<double>& x, int 
     } else {
       continue;
     }
-    e.reason = fmt::format("scenario {} ({}): {}", i, jobs[i].scenario.description, r.summary.reason);
+    e.reason =
+        fmt::format("scenario {} ({}): {}", i, jobs[i].scenario.description, r.summary.reason);
   }
   e.completed_fraction = completed / static_cast<double>(jobs.size());
   if (!e.status.empty()) {
-    e.objectives = {kNaN, kNaN};
+    e.objectives.assign(job_.objectives.size(), kNaN);
     e.constraints.assign(job_.constraints.size(), kNaN);
   } else {
     const auto trial_value = [&](Metric metric, const JobResult& r) {
@@ -148,18 +153,21 @@ std::optional<Evaluation> Evaluator::evaluate(const std::vector<double>& x, int 
       for (const JobResult& r : results) values.push_back(trial_value(metric, r));
       return aggregate(how, std::move(values));
     };
-    for (std::size_t k = 0; k < 2; ++k) e.objectives[k] = fold(job_.objectives[k].metric, job_.objectives[k].how);
+    e.objectives.clear();
+    for (const ObjectiveSpec& o : job_.objectives) e.objectives.push_back(fold(o.metric, o.how));
     for (const ConstraintSpec& c : job_.constraints) e.constraints.push_back(fold(c.metric, c.how));
     e.status = "feasible";
     for (std::size_t j = 0; j < job_.constraints.size(); ++j) {
       const ConstraintSpec& c = job_.constraints[j];
       if (!(e.constraints[j] <= c.limit)) {
         e.status = "constraint";
-        e.reason = fmt::format("{} {} = {:.6g} > {:.6g}", to_string(c.how), to_string(c.metric), e.constraints[j], c.limit);
+        e.reason = fmt::format("{} {} = {:.6g} > {:.6g}", to_string(c.how), to_string(c.metric),
+                               e.constraints[j], c.limit);
         break;
       }
     }
-    if (e.status == "feasible" && !(std::isfinite(e.objectives[0]) && std::isfinite(e.objectives[1]))) {
+    if (e.status == "feasible" && !std::all_of(e.objectives.begin(), e.objectives.end(),
+                                               [](double v) { return std::isfinite(v); })) {
       e.status = "failed";
       e.reason = "an objective is not finite";
     }

@@ -1,6 +1,6 @@
 #pragma once
 // Evaluation of one gain vector: the tuned controller over the whole scenario set, folded to
-// the two objectives and the constraint values, with feasibility and its reason.
+// the job's objectives (2 or 3) and the constraint values, with feasibility and its reason.
 
 #include "tuning_job.h"
 
@@ -12,19 +12,19 @@
 namespace feedtune {
 
 struct Evaluation {
-  int run = 0;     ///< which search run asked for it (0: the reference gains)
-  int index = 0;   ///< its position in that run
+  int run = 0;                ///< which search run asked for it (0: the reference gains)
+  int index = 0;              ///< its position in that run
   std::vector<double> x;      ///< the free gains, normalised to [0, 1]
   std::vector<double> gains;  ///< the free gains' values
   bool feasible = false;
   /// "feasible", "constraint" (simulated, a constraint broken), "diverged", "out_of_bounds"
   /// (early abort: a bound of the scenario's abort block) or "failed" (the simulation threw).
   std::string status;
-  std::string reason;                ///< empty when feasible
-  ObjectivePair objectives{};        ///< NaN unless every scenario completed
-  std::vector<double> constraints;   ///< folded value per job constraint (NaN as objectives)
-  double completed_fraction = 0.0;   ///< mean over the set of simulated time / duration
-  double wall_time_s = 0.0;          ///< timing only
+  std::string reason;               ///< empty when feasible
+  ObjectiveVector objectives;       ///< one per job objective; NaN unless every scenario completed
+  std::vector<double> constraints;  ///< folded value per job constraint (NaN as objectives)
+  double completed_fraction = 0.0;  ///< mean over the set of simulated time / duration
+  double wall_time_s = 0.0;         ///< timing only
 };
 
 class Evaluator {

@@ -8,6 +8,7 @@
 
 #include "metrics/metric_registry.h"
 
+#include <cstddef>
 #include <string>
 #include <vector>
 
@@ -24,13 +25,23 @@ std::string to_string(const Aggregate& aggregate);
 /// Folds values (linear-interpolation percentile, numpy's default). Empty: NaN.
 double aggregate(const Aggregate& how, std::vector<double> values);
 
-/// One objective: a metric folded over the scenario set, minimised. `log_scale` makes the
-/// scalarised subproblems see log(value): for metrics spanning decades (contour error).
+/// One objective: a metric folded over the scenario set, minimised. `log_scale` (declared
+/// "scale": "log") makes the scalarised subproblems, the hypervolume and the knee see the
+/// value's logarithm: for metrics spanning decades (contour error).
 struct ObjectiveSpec {
   Metric metric = Metric::kRmsContourErrorUm;
   Aggregate how;
   bool log_scale = false;
 };
+
+/// A tuning job has 2 or 3 objectives.
+inline constexpr std::size_t kMinObjectives = 2;
+inline constexpr std::size_t kMaxObjectives = 3;
+
+/// The value in the objective's declared scale, where the hypervolume and the knee are
+/// measured: log10(value) for a log objective (NaN when value <= 0: no logarithm), the value
+/// itself for a linear one.
+double declared_scale(const ObjectiveSpec& objective, double value);
 
 /// An inequality: the folded metric must not exceed `limit`.
 struct ConstraintSpec {

@@ -146,25 +146,34 @@ TuningJob load_tuning_job(const std::string& path) {
     apply_gains(job.reference_gains, fixed, controller.pointer("gains"), path);
     controller.finish();
 
-    // Objectives (two), constraints.
+    // Objectives (two or three), constraints.
     const std::vector<std::pair<const char*, bool>> default_objectives = {
         {"rms_contour_error_um", true}, {"energy_net_j", false}};
     if (r.has("objectives")) {
       const nlohmann::json& list = r.array("objectives");
-      if (list.size() != 2)
-        r.fail("objectives", "expected exactly two objectives (the front is two-dimensional)");
-      for (std::size_t k = 0; k < 2; ++k) {
+      if (list.size() < kMinObjectives || list.size() > kMaxObjectives)
+        r.fail("objectives", fmt::format("expected 2 or 3 objectives (the front is two- or "
+                                         "three-dimensional), got {}",
+                                         list.size()));
+      job.objectives.assign(list.size(), ObjectiveSpec{});
+      for (std::size_t k = 0; k < list.size(); ++k) {
         JsonReader o(list[k], fmt::format("/objectives/{}", k), path);
         read_metric(o, job.objectives[k], "mean");
         job.objectives[k].log_scale = o.string("scale", "linear", {"linear", "log"}) == "log";
         o.finish();
       }
       // The same objective twice has no trade-off to show: its front is one point.
-      if (job.objectives[0].metric == job.objectives[1].metric &&
-          to_string(job.objectives[0].how) == to_string(job.objectives[1].how)) {
-        throw InputError(
-            path, "/objectives/1", to_string(job.objectives[1].metric),
-            "the same objective twice (metric and aggregation): the two objectives must differ");
+      for (std::size_t k = 1; k < job.objectives.size(); ++k) {
+        for (std::size_t j = 0; j < k; ++j) {
+          if (job.objectives[j].metric == job.objectives[k].metric &&
+              to_string(job.objectives[j].how) == to_string(job.objectives[k].how)) {
+            throw InputError(path, fmt::format("/objectives/{}", k),
+                             to_string(job.objectives[k].metric),
+                             fmt::format("the same objective twice (metric and aggregation, as "
+                                         "/objectives/{}): the objectives must differ",
+                                         j));
+          }
+        }
       }
     } else {
       for (std::size_t k = 0; k < 2; ++k) {
@@ -207,6 +216,13 @@ TuningJob load_tuning_job(const std::string& path) {
           static_cast<int>(s.integer("front_points", job.search.front_points, 2));
       job.search.population = static_cast<int>(s.integer("population", 0, 0));
       job.search.reuse_budget = s.boolean("reuse_budget", true);
+      if (job.objectives.size() > 2 &&
+          job.search.scalarization == Scalarization::kEpsilonConstraint)
+        s.fail("scalarization",
+               "epsilon_constraint bounds one objective against one other: with 3 objectives "
+               "use achievement or weighted_sum");
+      if (job.objectives.size() > 2 && job.search.front_points < 3)
+        s.fail("front_points", "expected at least 3 with 3 objectives (one anchor each)");
       s.finish();
     } else {
       job.search.algorithm = SearchAlgorithm::kBobyqa;
@@ -220,9 +236,22 @@ TuningJob load_tuning_job(const std::string& path) {
       JsonReader h = r.object("hypervolume");
       if (h.has("reference_point")) {
         const std::vector<double> p = h.numbers("reference_point");
-        if (p.size() != 2 || !(p[0] > 0.0) || !(p[1] > 0.0))
-          h.fail("reference_point", "expected two positive numbers, one per objective");
-        job.reference_point = ObjectivePair{p[0], p[1]};
+        if (p.size() != job.objectives.size())
+          h.fail("reference_point",
+                 fmt::format("expected {} numbers, one per objective", job.objectives.size()));
+        for (std::size_t k = 0; k < p.size(); ++k) {
+          // The hypervolume is measured in the declared scale: a log objective's reference
+          // needs a logarithm; a linear one may have any sign (energy excess below zero).
+          if (job.objectives[k].log_scale && !(p[k] > 0.0)) {
+            throw InputError(path, fmt::format("{}/{}", h.pointer("reference_point"), k),
+                             fmt::format("{}", p[k]),
+                             fmt::format("objective {} ({}) has \"scale\": \"log\": its "
+                                         "reference must be > 0 (the hypervolume takes its "
+                                         "log10)",
+                                         k, to_string(job.objectives[k].metric)));
+          }
+        }
+        job.reference_point = p;
       }
       job.reference_point_factor =
           h.number("reference_factor", job.reference_point_factor, NumberRule::kPositive);
@@ -368,6 +397,16 @@ TuningJob load_tuning_job(const std::string& path) {
   });
 }
 
+namespace {
+
+nlohmann::ordered_json objectives_json(const ObjectiveVector& f) {
+  nlohmann::ordered_json out = nlohmann::ordered_json::array();
+  for (const double v : f) out.push_back(number_or_null(v));
+  return out;
+}
+
+}  // namespace
+
 nlohmann::ordered_json evaluation_to_json(const TuningJob& job, const Evaluation& e) {
   nlohmann::ordered_json gains = nlohmann::ordered_json::object();
   for (std::size_t i = 0; i < e.gains.size(); ++i)
@@ -380,7 +419,7 @@ nlohmann::ordered_json evaluation_to_json(const TuningJob& job, const Evaluation
           {"gains", gains},
           {"status", e.status},
           {"reason", e.reason},
-          {"objectives", {number_or_null(e.objectives[0]), number_or_null(e.objectives[1])}},
+          {"objectives", objectives_json(e.objectives)},
           {"constraints", constraints},
           {"completed_fraction", e.completed_fraction},
           {"wall_time_s", e.wall_time_s}};
@@ -398,7 +437,9 @@ Evaluation evaluation_from_json(const nlohmann::ordered_json& j) {
     e.reason = j.at("reason").get<std::string>();
     e.feasible = e.status == "feasible";
     const auto& o = j.at("objectives");
-    e.objectives = {number_from(o.at(0)), number_from(o.at(1))};
+    if (!o.is_array() || o.size() < kMinObjectives || o.size() > kMaxObjectives)
+      throw std::invalid_argument("expected 2 or 3 objectives");
+    for (const auto& v : o) e.objectives.push_back(number_from(v));
     for (const auto& c : j.at("constraints")) e.constraints.push_back(number_from(c));
     e.completed_fraction = j.at("completed_fraction").get<double>();
     e.wall_time_s = j.at("wall_time_s").get<double>();
@@ -427,11 +468,10 @@ nlohmann::ordered_json point_json(const TuningJob& job, const TuningResult& r, i
   if (index < 0) return nullptr;
   const Evaluation& e = r.archive[static_cast<std::size_t>(index)];
   const Evaluator evaluator(job);
-  nlohmann::ordered_json point = {
-      {"evaluation", index},
-      {"objectives", {number_or_null(e.objectives[0]), number_or_null(e.objectives[1])}},
-      {"status", e.status},
-      {"gains", all_gains_json(evaluator.gains_at(e.x))}};
+  nlohmann::ordered_json point = {{"evaluation", index},
+                                  {"objectives", objectives_json(e.objectives)},
+                                  {"status", e.status},
+                                  {"gains", all_gains_json(evaluator.gains_at(e.x))}};
   if (nlohmann::ordered_json l = free_learning_json(job, e.x); !l.empty()) point["learning"] = l;
   return point;
 }
@@ -467,16 +507,18 @@ nlohmann::ordered_json tuning_results_json(const TuningJob& job, const TuningRes
     scenarios.push_back({{"index", j.index}, {"labels", j.scenario.description}});
   nlohmann::ordered_json runs = nlohmann::ordered_json::array();
   for (const TuningRun& run : r.runs) {
-    runs.push_back({{"id", run.id},
-                    {"role", run.role},
-                    {"t", run.t},
-                    {"algorithm", run.algorithm},
-                    {"budget", run.budget},
-                    {"evaluations", run.evaluations},
-                    {"answered", run.answered},
-                    {"best_value", number_or_null(run.best_value)},
-                    {"best_evaluation", run.best_evaluation},
-                    {"message", run.message}});
+    nlohmann::ordered_json one = {{"id", run.id},
+                                  {"role", run.role},
+                                  {"t", run.t},
+                                  {"algorithm", run.algorithm},
+                                  {"budget", run.budget},
+                                  {"evaluations", run.evaluations},
+                                  {"answered", run.answered},
+                                  {"best_value", number_or_null(run.best_value)},
+                                  {"best_evaluation", run.best_evaluation},
+                                  {"message", run.message}};
+    if (job.objectives.size() > 2 && !run.position.empty()) one["position"] = run.position;
+    runs.push_back(one);
   }
   nlohmann::ordered_json evaluations = nlohmann::ordered_json::array();
   int feasible = 0;
@@ -487,57 +529,66 @@ nlohmann::ordered_json tuning_results_json(const TuningJob& job, const TuningRes
   double evaluated_time = 0.0;
   for (const Evaluation& e : r.archive) evaluated_time += e.wall_time_s;
   const int fresh = static_cast<int>(r.archive.size()) - r.replayed;
-  return {{"schema_version", kResultsSchemaVersion},
-          {"kind", "tune"},
-          {"context", context},
-          {"job",
-           {{"name", job.name},
-            {"description", job.description},
-            {"file", job.source_file},
-            {"fingerprint", job.fingerprint},
-            {"controller", job.controller_type},
-            {"reference_gains", all_gains_json(job.reference_gains)},
-            {"free_gains", free},
-            {"objectives", objectives},
-            {"constraints", constraints},
-            {"budget",
-             {{"evaluations", job.budget.evaluations}, {"wall_time_s", job.budget.wall_time_s}}},
-            {"search",
-             {{"algorithm", to_string(job.search.algorithm)},
-              {"local_algorithm", to_string(job.search.local_algorithm)},
-              {"scalarization",
-               scalarization_names()[static_cast<std::size_t>(job.search.scalarization)]},
-              {"front_points", job.search.front_points},
-              {"population", job.search.population},
-              {"reuse_budget", job.search.reuse_budget}}},
-            {"seed", job.seed},
-            {"trials", to_string(job.trials)},
-            {"scenario_set",
-             {{"name", job.scenario_set.name},
-              {"file", job.scenario_set.source_file},
-              {"scenarios", scenarios}}}}},
-          {"complete", r.complete},
-          {"wall_time_exhausted", r.wall_time_exhausted},
-          {"wall_time_s", r.wall_time_s},
-          {"evaluations_count", r.archive.size()},
-          {"feasible_count", feasible},
-          {"replayed_count", r.replayed},
-          {"archive_hits", r.archive_hits},
-          {"evaluations_per_s", r.wall_time_s > 0.0 && fresh > 0 ? fresh / r.wall_time_s : 0.0},
-          {"mean_evaluation_s",
-           r.archive.empty() ? 0.0 : evaluated_time / static_cast<double>(r.archive.size())},
-          {"reference_point", {r.reference_point[0], r.reference_point[1]}},
-          {"hypervolume", r.hypervolume},
-          {"hypervolume_history", r.hypervolume_history},
-          {"front", r.front},
-          {"points",
-           {{"reference", point_json(job, r, r.reference)},
-            {"knee", point_json(job, r, r.knee)},
-            {"most_accurate", point_json(job, r, r.most_accurate)},
-            {"most_frugal", point_json(job, r, r.most_frugal)}}},
-          {"points_scenario_file", points_file},
-          {"runs", runs},
-          {"evaluations", evaluations}};
+  nlohmann::ordered_json doc = {
+      {"schema_version", kResultsSchemaVersion},
+      {"kind", "tune"},
+      {"context", context},
+      {"job",
+       {{"name", job.name},
+        {"description", job.description},
+        {"file", job.source_file},
+        {"fingerprint", job.fingerprint},
+        {"controller", job.controller_type},
+        {"reference_gains", all_gains_json(job.reference_gains)},
+        {"free_gains", free},
+        {"objectives", objectives},
+        {"constraints", constraints},
+        {"budget",
+         {{"evaluations", job.budget.evaluations}, {"wall_time_s", job.budget.wall_time_s}}},
+        {"search",
+         {{"algorithm", to_string(job.search.algorithm)},
+          {"local_algorithm", to_string(job.search.local_algorithm)},
+          {"scalarization",
+           scalarization_names()[static_cast<std::size_t>(job.search.scalarization)]},
+          {"front_points", job.search.front_points},
+          {"population", job.search.population},
+          {"reuse_budget", job.search.reuse_budget}}},
+        {"seed", job.seed},
+        {"trials", to_string(job.trials)},
+        {"scenario_set",
+         {{"name", job.scenario_set.name},
+          {"file", job.scenario_set.source_file},
+          {"scenarios", scenarios}}}}},
+      {"complete", r.complete},
+      {"wall_time_exhausted", r.wall_time_exhausted},
+      {"wall_time_s", r.wall_time_s},
+      {"evaluations_count", r.archive.size()},
+      {"feasible_count", feasible},
+      {"replayed_count", r.replayed},
+      {"archive_hits", r.archive_hits},
+      {"evaluations_per_s", r.wall_time_s > 0.0 && fresh > 0 ? fresh / r.wall_time_s : 0.0},
+      {"mean_evaluation_s",
+       r.archive.empty() ? 0.0 : evaluated_time / static_cast<double>(r.archive.size())},
+      {"reference_point", objectives_json(r.reference_point)},
+      {"reference_point_scaled", objectives_json(r.scaled_reference_point)},
+      {"hypervolume", r.hypervolume},
+      {"hypervolume_raw", r.hypervolume_raw},
+      {"hypervolume_history", r.hypervolume_history},
+      {"front", r.front},
+      {"points",
+       {{"reference", point_json(job, r, r.reference)},
+        {"knee", point_json(job, r, r.knee)},
+        {"most_accurate", point_json(job, r, r.most_accurate)},
+        {"most_frugal", point_json(job, r, r.most_frugal)}}},
+      {"points_scenario_file", points_file},
+      {"runs", runs},
+      {"evaluations", evaluations}};
+  // Three objectives: the third's best front point beside the first two's.
+  if (job.objectives.size() > 2) {
+    doc["points"]["best_objective_2"] =
+        point_json(job, r, r.best_of.size() > 2 ? r.best_of[2] : -1);
+  }
+  return doc;
 }
 
 nlohmann::json chosen_points_scenario(const TuningJob& job, const TuningResult& r) {

@@ -3,8 +3,10 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
+#include <cstddef>
 #include <exception>
 #include <limits>
 #include <map>
@@ -28,38 +30,74 @@ constexpr double kEpsilonPenalty = 10.0;  // per unit of normalised epsilon viol
 constexpr double kTiny = 1e-300;
 constexpr int kGapRounds = 4;  // rounds of gap runs at most (each aims at the front so far)
 
-/// U_k = (g(f_k) - lo_k) / span_k with g = log for log-scaled objectives.
+/// U_k = (g(f_k) - lo_k) / span_k with g = log for log-scaled objectives (the natural log:
+/// only differences of g matter here, and the search's numbers stay those of two objectives).
 struct Normalisation {
-  std::array<double, 2> lo{0.0, 0.0}, span{1.0, 1.0};
-  std::array<bool, 2> log{false, false};
+  std::vector<double> lo, span;
+  std::vector<char> log;
+  explicit Normalisation(std::size_t objectives = 2)
+      : lo(objectives, 0.0), span(objectives, 1.0), log(objectives, 0) {}
+  std::size_t size() const { return lo.size(); }
   double g(std::size_t k, double f) const { return log[k] ? std::log(std::max(f, kTiny)) : f; }
   double u(std::size_t k, double f) const { return (g(k, f) - lo[k]) / span[k]; }
 };
+
+/// u_a + rho x the sum of the other normalised objectives: anchor a's objective.
+double anchored(const std::vector<double>& u, std::size_t a) {
+  double others = 0.0;
+  for (std::size_t k = 0; k < u.size(); ++k) {
+    if (k != a) others += u[k];
+  }
+  return u[a] + kAugmentation * others;
+}
 
 struct Subproblem {
   bool anchor = false;
   std::size_t anchor_objective = 0;
   Scalarization kind = Scalarization::kAchievement;
-  double t = 0.0;
-  bool native_epsilon = false;  // the epsilon bound goes to NLopt as a constraint
+  double t = 0.0;                // two objectives: position = (t, 1 - t)
+  std::vector<double> position;  // r on the simplex (achievement)
+  std::vector<double> weights;   // weighted sum: (1 - r_k) / (N - 1)
+  bool native_epsilon = false;   // the epsilon bound goes to NLopt as a constraint
   Normalisation norm;
 
-  double value(const ObjectivePair& f) const {
-    const double u0 = norm.u(0, f[0]), u1 = norm.u(1, f[1]);
-    if (anchor) return anchor_objective == 0 ? u0 + kAugmentation * u1 : u1 + kAugmentation * u0;
+  /// Position r and the weighted sum's weights; two objectives: r = (t, 1 - t), w = (1 - t, t).
+  void place(const std::vector<double>& r) {
+    position = r;
+    weights.clear();
+    if (r.size() == 2) {
+      weights = {1.0 - t, t};
+      return;
+    }
+    for (const double rk : r) weights.push_back((1.0 - rk) / static_cast<double>(r.size() - 1));
+  }
+
+  double value(const ObjectiveVector& f) const {
+    std::vector<double> u(f.size());
+    for (std::size_t k = 0; k < f.size(); ++k) u[k] = norm.u(k, f[k]);
+    if (anchor) return anchored(u, anchor_objective);
     switch (kind) {
-      case Scalarization::kAchievement:
-        return std::max(u0 - t, u1 - (1.0 - t)) + kAugmentation * (u0 + u1);
-      case Scalarization::kWeightedSum:
-        return (1.0 - t) * u0 + t * u1;
-      case Scalarization::kEpsilonConstraint:
-        return u0 + kAugmentation * u1 +
+      case Scalarization::kAchievement: {
+        double worst = u[0] - position[0], sum = u[0];
+        for (std::size_t k = 1; k < u.size(); ++k) {
+          worst = std::max(worst, u[k] - position[k]);
+          sum += u[k];
+        }
+        return worst + kAugmentation * sum;
+      }
+      case Scalarization::kWeightedSum: {
+        double sum = weights[0] * u[0];
+        for (std::size_t k = 1; k < u.size(); ++k) sum += weights[k] * u[k];
+        return sum;
+      }
+      case Scalarization::kEpsilonConstraint:  // two objectives only (load_tuning_job)
+        return u[0] + kAugmentation * u[1] +
                (native_epsilon ? 0.0 : kEpsilonPenalty * std::max(0.0, epsilon_gap(f)));
     }
-    return u0;
+    return u[0];
   }
   /// U_1 - epsilon: <= 0 when the epsilon bound holds.
-  double epsilon_gap(const ObjectivePair& f) const { return norm.u(1, f[1]) - (1.0 - t); }
+  double epsilon_gap(const ObjectiveVector& f) const { return norm.u(1, f[1]) - (1.0 - t); }
 };
 
 using EvaluationKey = std::pair<int, int>;
@@ -310,8 +348,8 @@ void sort_archive(std::vector<Evaluation>& archive) {
 /// Phase-1 normalisation: relative to the reference gains' objectives (raw units if the
 /// reference is infeasible).
 Normalisation reference_normalisation(const TuningJob& job, const Evaluation& reference) {
-  Normalisation n;
-  for (std::size_t k = 0; k < 2; ++k) {
+  Normalisation n(job.objectives.size());
+  for (std::size_t k = 0; k < n.size(); ++k) {
     n.log[k] = job.objectives[k].log_scale;
     if (reference.feasible && reference.objectives[k] > 0.0) {
       n.lo[k] = n.g(k, reference.objectives[k]);
@@ -324,33 +362,38 @@ Normalisation reference_normalisation(const TuningJob& job, const Evaluation& re
   return n;
 }
 
-/// Phase-2 normalisation: ideal = the archive's best of each objective (0), nadir = the other
-/// objective at each anchor's optimum (1). The anchors' optima, not the front's extremes: a
-/// point better by 1e-17 in one objective and far worse in the other is non-dominated, and
-/// would stretch the nadir; the anchors' augmented objectives rule it out.
+/// Phase-2 normalisation: ideal = the archive's best of each objective (0), nadir = the worst
+/// of each objective at the other anchors' optima (1; two objectives: the other anchor's). The
+/// anchors' optima, not the front's extremes: a point better by 1e-17 in one objective and far
+/// worse in the other is non-dominated, and would stretch the nadir; the anchors' augmented
+/// objectives rule it out.
 Normalisation front_normalisation(const TuningJob& job, const std::vector<Evaluation>& archive,
                                   const Normalisation& phase1) {
   Normalisation n = phase1;
-  const Evaluation* anchor[2] = {nullptr, nullptr};
-  double best[2] = {std::numeric_limits<double>::infinity(),
-                    std::numeric_limits<double>::infinity()};
-  std::array<double, 2> ideal{std::numeric_limits<double>::infinity(),
-                              std::numeric_limits<double>::infinity()};
+  const std::size_t count = phase1.size();
+  std::vector<const Evaluation*> anchor(count, nullptr);
+  std::vector<double> best(count, std::numeric_limits<double>::infinity());
+  std::vector<double> ideal(count, std::numeric_limits<double>::infinity());
+  std::vector<double> u(count);
   for (const Evaluation& e : archive) {
     if (!e.feasible) continue;
-    for (std::size_t a = 0; a < 2; ++a) {
-      const double u_a = phase1.u(a, e.objectives[a]), u_b = phase1.u(1 - a, e.objectives[1 - a]);
-      if (u_a + kAugmentation * u_b < best[a]) {
-        best[a] = u_a + kAugmentation * u_b;
+    for (std::size_t k = 0; k < count; ++k) u[k] = phase1.u(k, e.objectives[k]);
+    for (std::size_t a = 0; a < count; ++a) {
+      const double v = anchored(u, a);
+      if (v < best[a]) {
+        best[a] = v;
         anchor[a] = &e;
       }
       ideal[a] = std::min(ideal[a], phase1.g(a, e.objectives[a]));
     }
   }
-  if (!anchor[0] || !anchor[1]) return n;
-  for (std::size_t k = 0; k < 2; ++k) {
+  if (std::find(anchor.begin(), anchor.end(), nullptr) != anchor.end()) return n;
+  for (std::size_t k = 0; k < count; ++k) {
     n.log[k] = job.objectives[k].log_scale;
-    const double nadir = n.g(k, anchor[1 - k]->objectives[k]);
+    double nadir = -std::numeric_limits<double>::infinity();
+    for (std::size_t a = 0; a < count; ++a) {
+      if (a != k) nadir = std::max(nadir, n.g(k, anchor[a]->objectives[k]));
+    }
     n.lo[k] = ideal[k];
     n.span[k] = nadir > ideal[k] ? nadir - ideal[k]
                                  : (n.log[k] ? 1.0 : std::max(std::abs(ideal[k]), 1e-12));
@@ -387,17 +430,17 @@ double gap_position(Scalarization kind, const std::array<double, 2>& a,
 /// first (ties in front order, so the choice is reproducible).
 std::vector<double> gap_positions(const std::vector<Evaluation>& archive, const Normalisation& norm,
                                   Scalarization kind, int count) {
-  std::vector<ObjectivePair> points;
+  std::vector<ObjectiveVector> points;
   for (const Evaluation& e : archive)
-    points.push_back(e.feasible ? e.objectives : ObjectivePair{NAN, NAN});
+    points.push_back(e.feasible ? e.objectives : ObjectiveVector(2, NAN));
   const std::vector<int> front = non_dominated(points);  // ascending in objective 0
   struct Gap {
     double length, t;
   };
   std::vector<Gap> gaps;
   for (std::size_t i = 0; i + 1 < front.size(); ++i) {
-    const ObjectivePair& fa = points[static_cast<std::size_t>(front[i])];
-    const ObjectivePair& fb = points[static_cast<std::size_t>(front[i + 1])];
+    const ObjectiveVector& fa = points[static_cast<std::size_t>(front[i])];
+    const ObjectiveVector& fb = points[static_cast<std::size_t>(front[i + 1])];
     const std::array<double, 2> a{norm.u(0, fa[0]), norm.u(1, fa[1])},
         b{norm.u(0, fb[0]), norm.u(1, fb[1])};
     const double length = std::hypot(b[0] - a[0], b[1] - a[1]);
@@ -417,6 +460,21 @@ std::vector<double> gap_positions(const std::vector<Evaluation>& archive, const 
   return t;
 }
 
+/// Three objectives: the positions of phase 2, the regular grid r = (i, j, h - i - j) / h on
+/// the triangle, vertices included, for the largest h >= 1 whose (h + 1)(h + 2) / 2 points are
+/// at most `points`; none when `points` < 3.
+std::vector<std::vector<double>> simplex_grid(int points) {
+  int h = 0;
+  while ((h + 2) * (h + 3) / 2 <= points) ++h;
+  std::vector<std::vector<double>> grid;
+  if (h == 0) return grid;
+  const double d = static_cast<double>(h);
+  for (int i = h; i >= 0; --i) {
+    for (int j = h - i; j >= 0; --j) grid.push_back({i / d, j / d, (h - i - j) / d});
+  }
+  return grid;
+}
+
 std::vector<int> split_budget(int total, int runs) {
   std::vector<int> b(static_cast<std::size_t>(runs), total / runs);
   for (int i = 0; i < total % runs; ++i) ++b[static_cast<std::size_t>(i)];
@@ -427,51 +485,83 @@ std::vector<int> split_budget(int total, int runs) {
 }  // namespace
 
 void summarise_front(const TuningJob& job, TuningResult& r) {
-  std::vector<ObjectivePair> points;
+  const std::size_t n = job.objectives.size();
+  std::vector<ObjectiveVector> points, scaled;  // objective units; declared scale
   std::vector<bool> feasible;
   r.reference = -1;
   for (std::size_t i = 0; i < r.archive.size(); ++i) {
     const Evaluation& e = r.archive[i];
-    points.push_back(e.feasible ? e.objectives : ObjectivePair{NAN, NAN});
+    points.push_back(e.feasible ? e.objectives : ObjectiveVector(n, NAN));
+    ObjectiveVector s(n);
+    for (std::size_t k = 0; k < n; ++k) s[k] = declared_scale(job.objectives[k], points.back()[k]);
+    scaled.push_back(s);
     feasible.push_back(e.feasible);
     if (e.run == 0 && e.index == 0) r.reference = static_cast<int>(i);
   }
   r.front = non_dominated(points);
-  // Reference point: the job's, else factor x the reference gains' objectives, else factor x
-  // the worst feasible value of each objective.
+  // Reference point: the job's, else the reference gains' objectives moved out by the factor,
+  // else the worst feasible value of each objective moved out by it.
+  r.reference_point.assign(n, 0.0);
+  r.scaled_reference_point.assign(n, 0.0);
   if (job.reference_point) {
     r.reference_point = *job.reference_point;
+    for (std::size_t k = 0; k < n; ++k)
+      r.scaled_reference_point[k] = declared_scale(job.objectives[k], r.reference_point[k]);
   } else {
-    // f + (factor - 1) |f|: factor x f for positive objectives, still beyond f for negative
-    // ones (energy excess can be below zero).
-    auto beyond = [&](double f) { return f + (job.reference_point_factor - 1.0) * std::abs(f); };
+    ObjectiveVector base(n, -std::numeric_limits<double>::infinity());
     if (r.reference >= 0 && r.archive[static_cast<std::size_t>(r.reference)].feasible) {
-      const ObjectivePair& f = r.archive[static_cast<std::size_t>(r.reference)].objectives;
-      r.reference_point = {beyond(f[0]), beyond(f[1])};
+      base = r.archive[static_cast<std::size_t>(r.reference)].objectives;
     } else {
-      ObjectivePair worst{-std::numeric_limits<double>::infinity(),
-                          -std::numeric_limits<double>::infinity()};
       for (std::size_t i = 0; i < points.size(); ++i) {
         if (!feasible[i]) continue;
-        worst[0] = std::max(worst[0], points[i][0]);
-        worst[1] = std::max(worst[1], points[i][1]);
+        for (std::size_t k = 0; k < n; ++k) base[k] = std::max(base[k], points[i][k]);
       }
-      r.reference_point = std::isfinite(worst[0])
-                              ? ObjectivePair{beyond(worst[0]), beyond(worst[1])}
-                              : ObjectivePair{0.0, 0.0};
+    }
+    if (std::isfinite(base[0])) {
+      for (std::size_t k = 0; k < n; ++k) {
+        // f + (factor - 1) |f|: factor x f for positive objectives, still beyond f for
+        // negative ones (energy excess can be below zero). In the declared scale, a log
+        // objective's reference is log10 f + log10 factor (factor x f in objective units).
+        const double f = base[k];
+        r.reference_point[k] = f + (job.reference_point_factor - 1.0) * std::abs(f);
+        r.scaled_reference_point[k] =
+            job.objectives[k].log_scale
+                ? declared_scale(job.objectives[k], f) + std::log10(job.reference_point_factor)
+                : r.reference_point[k];
+      }
     }
   }
-  r.hypervolume = hypervolume(points, r.reference_point);
-  r.hypervolume_history = hypervolume_history(points, feasible, r.reference_point);
-  r.knee = knee_point(points, r.front);
-  r.most_accurate = r.front.empty() ? -1 : r.front.front();
-  r.most_frugal = r.front.empty() ? -1 : r.front.back();
-  if (!r.front.empty()) {
-    r.ideal = {points[static_cast<std::size_t>(r.front.front())][0],
-               points[static_cast<std::size_t>(r.front.back())][1]};
-    r.nadir = {points[static_cast<std::size_t>(r.front.back())][0],
-               points[static_cast<std::size_t>(r.front.front())][1]};
+  r.hypervolume = hypervolume(scaled, r.scaled_reference_point);
+  r.hypervolume_raw = hypervolume(points, r.reference_point);
+  r.hypervolume_history = hypervolume_history(scaled, feasible, r.scaled_reference_point);
+  // The knee in the declared scale, among the front points that have one (a log objective's
+  // value <= 0 has none).
+  std::vector<int> scaled_front;
+  for (const int i : r.front) {
+    const ObjectiveVector& s = scaled[static_cast<std::size_t>(i)];
+    if (std::all_of(s.begin(), s.end(), [](double v) { return std::isfinite(v); }))
+      scaled_front.push_back(i);
   }
+  r.knee = knee_point(scaled, scaled_front);
+  // Each objective's best on the front, the first in front order on a tie (two objectives:
+  // the front's two ends).
+  r.best_of.assign(n, -1);
+  r.ideal.assign(n, NAN);
+  r.nadir.assign(n, NAN);
+  for (std::size_t k = 0; k < n && !r.front.empty(); ++k) {
+    r.ideal[k] = std::numeric_limits<double>::infinity();
+    r.nadir[k] = -std::numeric_limits<double>::infinity();
+    for (const int i : r.front) {
+      const double v = points[static_cast<std::size_t>(i)][k];
+      if (v < r.ideal[k]) {
+        r.ideal[k] = v;
+        r.best_of[k] = i;
+      }
+      r.nadir[k] = std::max(r.nadir[k], v);
+    }
+  }
+  r.most_accurate = r.best_of[0];
+  r.most_frugal = r.best_of[1];
 }
 
 TuningResult run_tuning(const TuningJob& job, const TuningOptions& options) {
@@ -487,6 +577,11 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate,
                         const TuningOptions& options) {
   const auto start_time = std::chrono::steady_clock::now();
   if (job.free_gains.size() < 1) throw std::invalid_argument("tuning: no free gains");
+  const std::size_t objectives = job.objectives.size();
+  if (objectives < kMinObjectives || objectives > kMaxObjectives)
+    throw std::invalid_argument("tuning: 2 or 3 objectives");
+  if (objectives != 2 && job.search.scalarization == Scalarization::kEpsilonConstraint)
+    throw std::invalid_argument("tuning: epsilon_constraint needs two objectives");
   Shared shared;
   shared.job = &job;
   shared.options = &options;
@@ -505,7 +600,7 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate,
   std::vector<EvaluationKey> best_keys;  // per run: its best point's (run, index)
 
   // Run 0: the reference gains, the set's scenarios in parallel.
-  result.runs.push_back(TuningRun{0, "reference", 0.0, "none", 1, 0, 0, 0.0, -1, ""});
+  result.runs.push_back(TuningRun{0, "reference", 0.0, "none", 1, 0, 0, 0.0, -1, "", {}});
   best_keys.push_back({0, 0});
   const std::optional<Evaluation> reference = shared.fetch(0, 0, reference_x, threads);
   result.runs[0].evaluations = reference ? 1 : 0;
@@ -558,15 +653,20 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate,
 
   if (reference && !shared.must_stop()) {
     const Normalisation phase1 = reference_normalisation(job, *reference);
-    const int runs =
-        job.search.algorithm == SearchAlgorithm::kRandom ? 1 : std::max(2, job.search.front_points);
+    // Three objectives: the anchors and the grid on the triangle (simplex_grid).
+    const std::vector<std::vector<double>> grid = objectives == 2
+                                                      ? std::vector<std::vector<double>>{}
+                                                      : simplex_grid(job.search.front_points - 3);
+    const int runs = job.search.algorithm == SearchAlgorithm::kRandom ? 1
+                     : objectives == 2 ? std::max(2, job.search.front_points)
+                                       : 3 + static_cast<int>(grid.size());
     const std::vector<int> budgets = split_budget(job.budget.evaluations, runs);
     shared.freeze({*reference});
     if (job.search.algorithm == SearchAlgorithm::kRandom) {
       // Independent samples: evaluated in parallel, numbered in draw order. A sample may only
       // repeat the reference gains (a draw of the other samples is not fixed yet).
-      TuningRun run{1, "random", 0.0, "random", job.budget.evaluations,
-                    0, 0,        0.0, -1,       "MAXEVAL_REACHED"};
+      TuningRun run{1,  "random",          0.0, "random", job.budget.evaluations, 0, 0, 0.0,
+                    -1, "MAXEVAL_REACHED", {}};
       const auto points = random_unit_points(
           job.seed + 1, static_cast<std::size_t>(job.free_gains.size()), job.budget.evaluations);
       std::atomic<int> done{0}, answered{0};
@@ -586,14 +686,22 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate,
       best_keys.push_back({-1, -1});
     } else {
       std::vector<std::unique_ptr<RunDriver>> drivers;
-      for (std::size_t a = 0; a < 2; ++a) {
+      for (std::size_t a = 0; a < objectives; ++a) {
         const int id = static_cast<int>(a) + 1;
-        result.runs.push_back(TuningRun{id, fmt::format("anchor {}", a), a == 0 ? 0.0 : 1.0,
-                                        to_string(job.search.algorithm), budgets[a], 0, 0, 0.0, -1,
-                                        ""});
+        result.runs.push_back(TuningRun{id,
+                                        fmt::format("anchor {}", a),
+                                        a == 0 ? 0.0 : 1.0,
+                                        to_string(job.search.algorithm),
+                                        budgets[a],
+                                        0,
+                                        0,
+                                        0.0,
+                                        -1,
+                                        "",
+                                        {}});
       }
       best_keys.resize(result.runs.size(), {-1, -1});
-      for (std::size_t a = 0; a < 2; ++a) {
+      for (std::size_t a = 0; a < objectives; ++a) {
         Subproblem sub;
         sub.anchor = true;
         sub.anchor_objective = a;
@@ -605,8 +713,8 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate,
       run_phase(drivers);
       drivers.clear();  // they refer into result.runs, which grows below
 
-      // Scalarised runs at positions t, warm-started from the archive point best for each,
-      // in parallel; `role` names them.
+      // Scalarised runs at positions on the simplex (two objectives: t, for r = (t, 1 - t)),
+      // warm-started from the archive point best for each, in parallel; `role` names them.
       std::vector<Evaluation> so_far;
       Normalisation phase2 = phase1;
       const auto snapshot = [&] {
@@ -615,24 +723,38 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate,
         sort_archive(so_far);
         shared.freeze(so_far);  // every run of the next phase may look these up
       };
-      const auto scalarised_runs = [&](const std::vector<double>& positions,
+      const auto simplex_position = [&](double t) { return std::vector<double>{t, 1.0 - t}; };
+      const auto scalarised_runs = [&](const std::vector<std::vector<double>>& positions,
                                        const std::vector<int>& run_budgets,
                                        const std::string& role) {
         std::vector<std::unique_ptr<RunDriver>> drivers_here;
         const std::size_t first = result.runs.size();
         const auto& names = scalarization_names();
         for (std::size_t k = 0; k < positions.size(); ++k) {
-          result.runs.push_back(TuningRun{
+          const std::vector<double>& r = positions[k];
+          const std::string where = r.size() == 2 ? fmt::format("t={:.3g}", r[0])
+                                                  : fmt::format("r=({:.3g})", fmt::join(r, ", "));
+          TuningRun run{
               static_cast<int>(first + k),
-              fmt::format("{}{} t={:.3g}", role,
-                          names[static_cast<std::size_t>(job.search.scalarization)], positions[k]),
-              positions[k], to_string(job.search.algorithm), run_budgets[k], 0, 0, 0.0, -1, ""});
+              fmt::format("{}{} {}", role,
+                          names[static_cast<std::size_t>(job.search.scalarization)], where),
+              r.size() == 2 ? r[0] : 0.0,
+              to_string(job.search.algorithm),
+              run_budgets[k],
+              0,
+              0,
+              0.0,
+              -1,
+              "",
+              r};
+          result.runs.push_back(run);
         }
         best_keys.resize(result.runs.size(), {-1, -1});
         for (std::size_t k = 0; k < positions.size(); ++k) {
           Subproblem sub;
           sub.kind = job.search.scalarization;
-          sub.t = positions[k];
+          sub.t = positions[k][0];
+          sub.place(positions[k]);
           sub.norm = phase2;
           sub.native_epsilon = sub.kind == Scalarization::kEpsilonConstraint &&
                                supports_constraints(job.search.algorithm);
@@ -656,13 +778,17 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate,
         run_phase(drivers_here);
       };
 
-      if (!shared.must_stop() && runs > 2) {
+      if (!shared.must_stop() && runs > static_cast<int>(objectives)) {
         snapshot();
         phase2 = front_normalisation(job, so_far, phase1);
-        std::vector<double> positions;
-        for (int k = 1; k < runs - 1; ++k)
-          positions.push_back(static_cast<double>(k) / static_cast<double>(runs - 1));
-        scalarised_runs(positions, std::vector<int>(budgets.begin() + 2, budgets.end()), "");
+        std::vector<std::vector<double>> positions = grid;
+        for (int k = 1; objectives == 2 && k < runs - 1; ++k)
+          positions.push_back(
+              simplex_position(static_cast<double>(k) / static_cast<double>(runs - 1)));
+        scalarised_runs(positions,
+                        std::vector<int>(budgets.begin() + static_cast<std::ptrdiff_t>(objectives),
+                                         budgets.end()),
+                        "");
       }
 
       // Gap runs: what the runs left unused (local searches that converged early), in rounds
@@ -670,7 +796,9 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate,
       // from the archive of the rounds before, so a job stays reproducible and resumable.
       const int dimension = static_cast<int>(job.free_gains.size());
       const int minimum_run = 2 * dimension + 2;  // BOBYQA's interpolation set and a step
-      for (int round = 1; job.search.reuse_budget && round <= kGapRounds && !shared.must_stop();
+      // Two objectives only: a 3-D front has no order of neighbours to find its gaps by.
+      for (int round = 1;
+           objectives == 2 && job.search.reuse_budget && round <= kGapRounds && !shared.must_stop();
            ++round) {
         int used = 0;
         for (std::size_t i = 1; i < result.runs.size(); ++i) used += result.runs[i].evaluations;
@@ -679,8 +807,9 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate,
         if (count < 1) break;
         snapshot();
         if (runs <= 2) phase2 = front_normalisation(job, so_far, phase1);
-        const std::vector<double> positions =
-            gap_positions(so_far, phase2, job.search.scalarization, count);
+        std::vector<std::vector<double>> positions;
+        for (const double t : gap_positions(so_far, phase2, job.search.scalarization, count))
+          positions.push_back(simplex_position(t));
         if (positions.empty()) break;
         scalarised_runs(positions, split_budget(left, static_cast<int>(positions.size())),
                         fmt::format("gap {}: ", round));

@@ -1,20 +1,35 @@
 #pragma once
 // The tuning driver: a family of scalarised problems, one NLopt run each, over one archive.
+// A job has N = 2 or 3 objectives.
 //
 //   run 0      the reference gains (the job's starting point), once
-//   phase 1    two anchor runs, in parallel: minimise objective 0 (resp. 1), normalised by the
-//              reference values, plus 1e-3 x the other (so a weakly dominated optimum loses)
-//   phase 2    front_points - 2 runs, in parallel: each minimises the job's scalarisation at a
-//              position t in (0, 1) along the front, in objectives normalised to [0, 1] by the
-//              phase-1 archive (ideal = best of each objective, nadir = the front's worst).
-//              Each starts from the archive point that is best for its own subproblem.
-//   gap runs   (search.reuse_budget) what the runs left unused (a local search stops at its
-//              tolerance), in up to 4 rounds of at most max(1, front_points - 2) runs, each
-//              of at least 2n + 2 evaluations: scalarised runs aimed at the largest gaps
-//              between neighbours of the front so far, started like phase 2's.
+//   phase 1    N anchor runs, in parallel: anchor k minimises objective k, normalised by the
+//              reference values, plus 1e-3 x the sum of the others (so a weakly dominated
+//              optimum loses)
+//   phase 2    the other subproblems, in parallel: each minimises the job's scalarisation at a
+//              position r on the simplex (tuning_job.h), in objectives normalised to [0, 1] by
+//              the phase-1 archive (ideal = best of each objective, nadir = the worst value of
+//              each objective at the other anchors' optima). Two objectives: front_points - 2
+//              positions r = (t, 1 - t), t = k / (front_points - 1) (the anchors sit at the
+//              simplex's two vertices). Three: the regular grid r = (i, j, h - i - j) / h on
+//              the triangle, vertices included, for the largest h >= 1 with
+//              3 + (h + 1)(h + 2) / 2 <= front_points (none below 6): front_points 6 gives
+//              h = 1 (the 3 vertices: r = (1, 0, 0) balances objectives 1 and 2), 9 gives
+//              h = 2 (6 points), 13 gives h = 3 (10). Each starts from the archive point that
+//              is best for its own subproblem.
+//   gap runs   (search.reuse_budget, two objectives; with three they are off) what the runs
+//              left unused (a local search stops at its tolerance), in up to 4 rounds of at
+//              most max(1, front_points - 2) runs, each of at least 2n + 2 evaluations:
+//              scalarised runs aimed at the largest gaps between neighbours of the front so
+//              far, started like phase 2's.
 //   random     (algorithm "random") all evaluations are independent uniform samples, in
 //              parallel; the yardstick the NLopt searches must beat.
 // The front is the non-dominated set of the whole feasible archive, not the runs' optima.
+//
+// Hypervolume: in the objectives' declared scale (`hypervolume`: log10 of a log objective,
+// a linear one as is), against the reference point in that scale; `hypervolume_raw` is the
+// same front in objective units against the reference point in objective units. The history
+// and the knee are in the declared scale too.
 //
 // No evaluation twice: a run asking for a point the archive already holds gets its value
 // without a simulation and without spending budget (TuningRun::answered; not a new archive
@@ -58,7 +73,7 @@ struct TuningOptions {
 struct TuningRun {
   int id = 0;
   std::string role;  ///< "reference", "anchor 0", "anchor 1", "achievement t=0.25", ...
-  double t = 0.0;    ///< position along the front (0: objective 0's anchor)
+  double t = 0.0;    ///< position along the front (0: objective 0's anchor); two objectives
   std::string algorithm;
   int budget = 0;            ///< simulations it may spend
   int evaluations = 0;       ///< simulations it spent (its archive entries)
@@ -66,20 +81,26 @@ struct TuningRun {
   double best_value = 0.0;   ///< of its own scalarised objective
   int best_evaluation = -1;  ///< index into the archive
   std::string message;       ///< how the search ended
+  /// The scalarised subproblem's position r on the simplex (tuning_job.h): (t, 1 - t) with
+  /// two objectives; empty for the reference, the anchors and random runs.
+  std::vector<double> position;
 };
 
 struct TuningResult {
   std::vector<Evaluation> archive;  ///< every evaluation, ordered by (run, index)
   std::vector<TuningRun> runs;
   std::vector<int> front;  ///< archive indices of the non-dominated feasible points, by objective 0
-  ObjectivePair reference_point{};
-  double hypervolume = 0.0;
-  std::vector<double> hypervolume_history;  ///< after each archive entry
+  ObjectiveVector reference_point;          ///< in objective units
+  ObjectiveVector scaled_reference_point;   ///< in the declared scale (log10 for log objectives)
+  double hypervolume = 0.0;                 ///< in the declared scale
+  double hypervolume_raw = 0.0;             ///< in objective units, against reference_point
+  std::vector<double> hypervolume_history;  ///< after each archive entry, declared scale
   int reference = -1;                       ///< archive index of the reference gains' evaluation
   int knee = -1;                            ///< archive indices (-1 when the front is empty)
   int most_accurate = -1;                   ///< best objective 0 on the front
   int most_frugal = -1;                     ///< best objective 1 on the front
-  ObjectivePair ideal{}, nadir{};           ///< of the front (objective units)
+  std::vector<int> best_of;                 ///< per objective: the front's best (-1: empty)
+  ObjectiveVector ideal, nadir;             ///< of the front (objective units)
   int replayed = 0;                         ///< evaluations served from `resumed`
   int archive_hits =
       0;  ///< points asked for again and answered from the archive (the runs' `answered`)

@@ -1,7 +1,7 @@
 #pragma once
 // A tuning job as domain objects (the JSON file format is read by tune_json.h; see
 // tuner/README.md): which controller, which gains are free and how they are searched, the
-// scenario set, the two objectives, constraints, budget, search strategy and seed.
+// scenario set, the objectives (2 or 3), constraints, budget, search strategy and seed.
 
 #include "batch/study.h"
 #include "core/gain_vector.h"
@@ -11,7 +11,6 @@
 
 #include "sim/learning.h"
 
-#include <array>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -20,10 +19,13 @@
 namespace feedtune {
 
 /// How each point of the front is asked for (one NLopt run per point; see tuner.h).
+/// Each subproblem has a position r on the simplex (r_k >= 0, sum r_k = 1; two objectives:
+/// r = (t, 1 - t)); a small r_k favours objective k.
 enum class Scalarization {
-  kAchievement,        ///< min max_i (U_i - r_i) + rho sum U_i, r on the line between the anchors
-  kWeightedSum,        ///< min (1 - t) U_0 + t U_1 (finds only the convex part of a front)
-  kEpsilonConstraint,  ///< min U_0 subject to U_1 <= 1 - t
+  kAchievement,        ///< min max_k (U_k - r_k) + rho sum U_k
+  kWeightedSum,        ///< min sum_k w_k U_k, w_k = (1 - r_k) / (N - 1): 2-D (1 - t) U_0 + t U_1
+                       ///< (finds only the convex part of a front)
+  kEpsilonConstraint,  ///< min U_0 subject to U_1 <= 1 - t (two objectives only)
 };
 /// achievement, weighted_sum, epsilon_constraint
 const std::vector<std::string>& scalarization_names();
@@ -32,8 +34,10 @@ struct TuningSearch {
   SearchAlgorithm algorithm = SearchAlgorithm::kCrs2;
   SearchAlgorithm local_algorithm = SearchAlgorithm::kBobyqa;  ///< MLSL's local search
   Scalarization scalarization = Scalarization::kAchievement;
-  int front_points = 6;  ///< scalarised subproblems (the two anchors included), >= 2
-  int population = 0;    ///< 0: automatic (search.h)
+  /// Scalarised subproblems, the anchors included: >= 2 with two objectives; with three
+  /// (>= 3), the 3 anchors and the finest regular grid on the triangle that fits (tuner.h).
+  int front_points = 6;
+  int population = 0;  ///< 0: automatic (search.h)
   /// Evaluations the runs leave unused (a local search that converged early) go to further
   /// runs aimed at the largest gaps of the front (tuner.h, "gap runs").
   bool reuse_budget = true;
@@ -69,7 +73,8 @@ struct TuningJob {
   std::vector<std::optional<LearningParameter>> free_learning;
   /// One job per scenario of the set, each with the tuned controller at the reference gains.
   Study scenario_set;
-  std::array<ObjectiveSpec, 2> objectives{};
+  /// 2 or 3 (kMinObjectives, kMaxObjectives); two default ones when built in code.
+  std::vector<ObjectiveSpec> objectives = std::vector<ObjectiveSpec>(2);
   std::vector<ConstraintSpec> constraints;
   TuningBudget budget;
   TuningSearch search;
@@ -77,9 +82,12 @@ struct TuningJob {
   /// How a learning scenario's trials fold into its value of a metric (before the set's
   /// aggregate): the last trial, the mean over trials, or the worst (largest) trial.
   TrialAggregation trials = TrialAggregation::kLast;
-  /// Hypervolume reference point in objective units; when absent, each reference-gain
-  /// objective f moved out to f + (reference_point_factor - 1) |f| (factor x f when f > 0).
-  std::optional<ObjectivePair> reference_point;
+  /// Hypervolume reference point in objective units (a log objective's > 0, a linear one's of
+  /// any sign); when absent, each reference-gain objective f moved out by the factor in its
+  /// declared scale: f + (reference_point_factor - 1) |f| for a linear objective, and
+  /// factor x f (log10 f + log10 factor) for a log one. The hypervolume is measured against
+  /// it in the declared scale (tuner.h).
+  std::optional<ObjectiveVector> reference_point;
   double reference_point_factor = 2.0;
 };
 

@@ -58,13 +58,17 @@ class TuneProgress {
   int total_, done_, already_;
   int feasible_ = 0;
   bool enabled_;
-  std::vector<ObjectivePair> points_;
+  std::vector<ObjectiveVector> points_;
   std::chrono::steady_clock::time_point start_;
 };
 
 void print_front(const TuningJob& job, const TuningResult& r) {
-  const std::string m0 = to_string(job.objectives[0].metric),
-                    m1 = to_string(job.objectives[1].metric);
+  std::vector<std::string> metrics, described, scales;
+  for (const ObjectiveSpec& o : job.objectives) {
+    metrics.push_back(to_string(o.metric));
+    described.push_back(fmt::format("{} {}", to_string(o.how), metrics.back()));
+    scales.push_back(o.log_scale ? fmt::format("log10 {}", metrics.back()) : metrics.back());
+  }
   fmt::print(
       "tuning job {} ({}): {} evaluations ({} feasible, {} more answered from the archive), {} "
       "runs, {:.1f} s\n",
@@ -75,18 +79,17 @@ void print_front(const TuningJob& job, const TuningResult& r) {
         return n;
       }(),
       r.archive_hits, r.runs.size(), r.wall_time_s);
-  fmt::print("front ({} points): {} {} vs {} {}\n", r.front.size(),
-             to_string(job.objectives[0].how), m0, to_string(job.objectives[1].how), m1);
-  std::string header =
-      fmt::format("  {:>5} {:>14} {:>14}", "eval", m0.substr(0, 14), m1.substr(0, 14));
+  fmt::print("front ({} points): {}\n", r.front.size(), fmt::join(described, " vs "));
+  std::string header = fmt::format("  {:>5}", "eval");
+  for (const std::string& m : metrics) header += fmt::format(" {:>14}", m.substr(0, 14));
   for (const GainSpec& s : job.free_gains.specs())
     header += fmt::format(" {:>11}", s.name.substr(0, 11));
   fmt::print("{}\n", header);
   auto row = [&](const char* tag, int i) {
     if (i < 0) return;
     const Evaluation& e = r.archive[static_cast<std::size_t>(i)];
-    std::string line =
-        fmt::format("{:<2}{:>5} {:>14.6g} {:>14.6g}", tag, i, e.objectives[0], e.objectives[1]);
+    std::string line = fmt::format("{:<2}{:>5}", tag, i);
+    for (const double f : e.objectives) line += fmt::format(" {:>14.6g}", f);
     for (const double g : e.gains) line += fmt::format(" {:>11.4g}", g);
     fmt::print("{}\n", line);
   };
@@ -104,15 +107,19 @@ void print_front(const TuningJob& job, const TuningResult& r) {
                               r.archive[static_cast<std::size_t>(r.reference)].objectives);
   }
   fmt::print("front points dominating the reference gains: {}\n", dominating);
-  fmt::print("hypervolume {:.6g} (reference point {:.6g}, {:.6g})\n", r.hypervolume,
-             r.reference_point[0], r.reference_point[1]);
+  fmt::print(
+      "hypervolume {:.6g} in the declared scale ({}; reference point {:.6g}); raw {:.6g} "
+      "in objective units (reference point {:.6g})\n",
+      r.hypervolume, fmt::join(scales, " x "), fmt::join(r.scaled_reference_point, ", "),
+      r.hypervolume_raw, fmt::join(r.reference_point, ", "));
 }
 
 }  // namespace
 
 CLI::App* register_tune(CLI::App& app, TuneArguments& args) {
   CLI::App* tune = app.add_subcommand(
-      "tune", "Tune a controller's gains: Pareto front of contour error vs energy");
+      "tune",
+      "Tune a controller's gains: Pareto front of 2 or 3 objectives (contour error, energy, ...)");
   tune->add_option("job", args.job, "Tuning job JSON file (tuner/README.md)")->required();
   add_output_option(tune, args.output, "results/<job name>_tune.json");
   tune->add_option("--jobs", args.threads, "Threads")->check(at_least_one());
