@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <csignal>
 #include <filesystem>
@@ -76,6 +77,21 @@ TEST_F(TunerJobTest, BadFieldsAreNamed) {
       {[](nlohmann::json& j) { j["controller"]["gains"] = {{"kp", -1.0}}; }, "/controller/gains/kp", ""},
       {[](nlohmann::json& j) { j["hypervolume"] = {{"reference_point", {1.0}}}; }, "/hypervolume/reference_point", "2 numbers"},
       {[](nlohmann::json& j) { j["seeed"] = 3; }, "/seeed", ""},
+      {[](nlohmann::json& j) {
+         for (const char* m : {"peak_force_n", "rms_error_um"}) j["objectives"].push_back({{"metric", m}});
+       },
+       "/objectives", "2 or 3"},
+      {[](nlohmann::json& j) { j["objectives"].push_back(j["objectives"][0]); }, "/objectives/2", "same objective twice"},
+      {[](nlohmann::json& j) {
+         j["objectives"].push_back({{"metric", "peak_force_n"}});
+         j["search"]["scalarization"] = "epsilon_constraint";
+       },
+       "/search/scalarization", "3 objectives"},
+      // Objective 0 is declared log: its reference needs a logarithm (value and rule named).
+      {[](nlohmann::json& j) { j["hypervolume"] = {{"reference_point", {-2.0, 100.0}}}; }, "/hypervolume/reference_point/0",
+       "-2"},
+      {[](nlohmann::json& j) { j["hypervolume"] = {{"reference_point", {0.0, 100.0}}}; }, "/hypervolume/reference_point/0",
+       "must be > 0"},
   };
   for (const Case& c : cases) {
     nlohmann::json job = quick();
@@ -91,6 +107,40 @@ TEST_F(TunerJobTest, BadFieldsAreNamed) {
   const CommandResult r = run_feedtune("tune " + write("bad.json", bad) + " -q -o " + path("out.json"));
   EXPECT_EQ(r.exit_code, 2) << r.output;
   EXPECT_FALSE(fs::exists(path("out.json")));
+}
+
+// A linear objective's reference may have any sign (energy excess below zero): it loads and
+// bounds the hypervolume as given; a log objective's non-positive reference is refused through
+// the binary, naming the pointer, value and rule, with nothing written.
+TEST_F(TunerJobTest, HypervolumeReferencesOfEitherSign) {
+  nlohmann::json job = quick();
+  job["objectives"][1] = {{"metric", "energy_excess_j"}, {"aggregate", "worst"}};
+  job["hypervolume"] = {{"reference_point", {50.0, -1.5}}};
+  const TuningJob j = load_tuning_job(write("negative.json", job));
+  ASSERT_TRUE(j.reference_point.has_value());
+  EXPECT_EQ(*j.reference_point, (ObjectiveVector{50.0, -1.5}));
+
+  job["hypervolume"] = {{"reference_point", {-50.0, -1.5}}};
+  const std::string bad = write("bad.json", job);
+  const auto before = testing::snapshot(dir_);
+  const CommandResult r = run_feedtune("tune " + bad + " -q -o " + path("out.json"));
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  for (const char* needle : {"bad.json", "/hypervolume/reference_point/0", "-50", "log", "> 0"})
+    EXPECT_NE(r.output.find(needle), std::string::npos) << needle << " in " << r.output;
+  EXPECT_EQ(testing::snapshot(dir_), before) << "a file was created, changed or removed";
+}
+
+// A checkpoint line as the two-objective tuner wrote it before objectives became a vector
+// still reads back (the checkpoint format is unchanged for two objectives).
+TEST_F(TunerJobTest, TwoObjectiveCheckpointRecordsStillRead) {
+  const nlohmann::ordered_json line = nlohmann::ordered_json::parse(
+      R"({"run":2,"index":5,"x":[0.25,0.5],"gains":{"kp":1e6,"kd":300.0},"status":"feasible","reason":"",)"
+      R"("objectives":[12.5,131.25],"constraints":[0.0],"completed_fraction":1.0,"wall_time_s":0.02})");
+  const Evaluation e = evaluation_from_json(line);
+  EXPECT_EQ(e.objectives, (ObjectiveVector{12.5, 131.25}));
+  EXPECT_TRUE(e.feasible);
+  EXPECT_EQ(e.run, 2);
+  EXPECT_EQ(e.index, 5);
 }
 
 TEST_F(TunerJobTest, ConstraintsTightenTheAbortBounds) {
@@ -284,6 +334,49 @@ TEST_F(TunerResumeTest, ForeignCheckpointIsRefused) {
   const CommandResult r = run_feedtune("tune " + job_file() + " -q --resume -o " + out);
   EXPECT_EQ(r.exit_code, 2) << r.output;
   EXPECT_NE(r.output.find("another version"), std::string::npos) << r.output;
+}
+
+// The shipped three-objective job through the binary: three objectives per point, a
+// non-dominated front in 3-D, a positive 3-D hypervolume, runs at positions on the simplex.
+TEST_F(TunerJobTest, ThreeObjectiveJobRunsThroughTheBinary) {
+  const CommandResult r = run_feedtune(
+      "tune " + kSource + "/scenarios/tune/three_objectives.json --jobs 2 -o " + path("t3.json"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("in the declared scale"), std::string::npos) << r.output;
+  const nlohmann::json results = read_json(path("t3.json"));
+  ASSERT_EQ(results["job"]["objectives"].size(), 3u);
+  std::vector<ObjectiveVector> feasible;
+  for (const auto& e : results["evaluations"]) {
+    ASSERT_EQ(e["objectives"].size(), 3u) << e.dump();
+    if (e["status"] == "feasible") feasible.push_back(e["objectives"].get<ObjectiveVector>());
+  }
+  EXPECT_GT(results["hypervolume"].get<double>(), 0.0);
+  EXPECT_GT(results["hypervolume_raw"].get<double>(), 0.0);
+  EXPECT_EQ(results["reference_point"].size(), 3u);
+  const std::vector<int> front = results["front"].get<std::vector<int>>();
+  ASSERT_GE(front.size(), 3u);
+  std::vector<ObjectiveVector> points;
+  for (const int i : front)
+    points.push_back(
+        results["evaluations"][static_cast<std::size_t>(i)]["objectives"].get<ObjectiveVector>());
+  // No front point dominates another, and every feasible evaluation is matched or dominated by one.
+  for (const ObjectiveVector& a : points) {
+    for (const ObjectiveVector& b : points) EXPECT_FALSE(dominates(a, b));
+  }
+  for (const ObjectiveVector& f : feasible) {
+    const bool covered = std::any_of(points.begin(), points.end(), [&](const ObjectiveVector& p) {
+      return p == f || dominates(p, f);
+    });
+    EXPECT_TRUE(covered);
+  }
+  int anchors = 0, placed = 0;
+  for (const auto& run : results["runs"]) {
+    anchors += run["role"].get<std::string>().rfind("anchor", 0) == 0;
+    placed += run.contains("position") && run["position"].size() == 3;
+  }
+  EXPECT_EQ(anchors, 3);
+  EXPECT_EQ(placed, 6) << "front_points 9: the 6 points of the h = 2 grid on the triangle";
+  EXPECT_FALSE(results["points"]["best_objective_2"].is_null());
 }
 
 TEST_F(TunerJobTest, ChosenPointsScenarioRunsAsItIs) {

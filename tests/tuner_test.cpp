@@ -163,6 +163,13 @@ TEST(Search, RandomSearchIsSeeded) {
 // x1 = 0, front f1 = 1 - sqrt(f0) on [0, 1]. Against (1.1, 1.1) the true hypervolume is
 // int_0^1 (1.1 - 1 + sqrt(f)) df + 0.1 x 1.1 = 0.1 + 2/3 + 0.11.
 constexpr double kZdt1TrueHypervolume = 0.1 + 2.0 / 3.0 + 0.11;
+// Three objectives (DTLZ2, BOBYQA, 600 evaluations over 13 subproblems): the share of the true
+// hypervolume the front must reach. Measured 82% with achievement (printed): 13 points of a
+// 3-D front leave more of its volume uncovered than 13 of a 2-D one, and the max of an
+// achievement function slows BOBYQA down near its optimum. Weighted sums (69%) reach only
+// the corners of a front as concave as this one, and what the runs pass on the way.
+constexpr double kDtlz2ShareOfTheTrueHypervolume = 0.75;
+constexpr double kDtlz2WeightedSumShare = 0.6;
 
 Evaluation zdt1(const std::vector<double>& x) {
   Evaluation e;
@@ -366,6 +373,126 @@ TEST(Tuner, FailuresArePenalisedNotFatal) {
   EXPECT_FALSE(r.front.empty());
   for (const TuningRun& run : r.runs) EXPECT_TRUE(std::isfinite(run.best_value)) << run.role;
   EXPECT_GT(r.hypervolume, 0.9 * kZdt1TrueHypervolume);
+}
+
+// --- Three objectives. -----------------------------------------------------------------
+
+// DTLZ2 with three variables: x0, x1 place a point on the front, x2 is its distance
+// (g = (x2 - 0.5)^2). The front is the unit sphere's positive octant; against (1.1, 1.1, 1.1)
+// its hypervolume is 1.1^3 - pi / 6.
+const double kDtlz2TrueHypervolume = 1.1 * 1.1 * 1.1 - std::acos(-1.0) / 6.0;
+
+const EvaluateFunction kDtlz2 = [](const std::vector<double>& x, int, const std::atomic<bool>*) {
+  Evaluation e;
+  e.x = x;
+  e.gains = x;
+  const double half_pi = std::acos(-1.0) / 2.0, g = (x[2] - 0.5) * (x[2] - 0.5);
+  e.objectives = {(1.0 + g) * std::cos(x[0] * half_pi) * std::cos(x[1] * half_pi),
+                  (1.0 + g) * std::cos(x[0] * half_pi) * std::sin(x[1] * half_pi),
+                  (1.0 + g) * std::sin(x[0] * half_pi)};
+  e.feasible = true;
+  e.status = "feasible";
+  e.completed_fraction = 1.0;
+  return std::optional<Evaluation>(e);
+};
+
+TuningJob dtlz2_job(const std::string& algorithm, int evaluations, int front_points) {
+  TuningJob job;
+  job.name = "dtlz2";
+  job.objectives.resize(3);
+  job.free_gains = GainVector({GainSpec{"x0", 0.3, 0.0, 1.0, GainScale::kLinear, "", ""},
+                               GainSpec{"x1", 0.6, 0.0, 1.0, GainScale::kLinear, "", ""},
+                               GainSpec{"x2", 0.9, 0.0, 1.0, GainScale::kLinear, "", ""}});
+  job.search.algorithm = search_algorithm_from_name(algorithm);
+  job.search.front_points = front_points;
+  job.budget.evaluations = evaluations;
+  job.reference_point = ObjectiveVector{1.1, 1.1, 1.1};
+  job.seed = 2;
+  return job;
+}
+
+TEST(Tuner, ThreeObjectivesTraceTheDtlz2Front) {
+  // 13 subproblems: 3 anchors and the h = 3 grid's 10 positions; 600 evaluations.
+  TuningOptions options;
+  options.threads = 2;
+  for (const Scalarization kind : {Scalarization::kAchievement, Scalarization::kWeightedSum}) {
+    TuningJob job = dtlz2_job("bobyqa", 600, 13);
+    job.search.scalarization = kind;
+    const TuningResult r = run_tuning(job, kDtlz2, options);
+    const std::string name = scalarization_names()[static_cast<std::size_t>(kind)];
+    std::printf(
+        "dtlz2, 3 objectives, %s, 600 evaluations: hypervolume %.5f (true %.5f), front %zu "
+        "points\n",
+        name.c_str(), r.hypervolume, kDtlz2TrueHypervolume, r.front.size());
+    EXPECT_LE(r.archive.size(), 601u) << name;
+    EXPECT_LE(r.hypervolume, kDtlz2TrueHypervolume + 1e-12) << name;
+    const double share = kind == Scalarization::kAchievement ? kDtlz2ShareOfTheTrueHypervolume
+                                                             : kDtlz2WeightedSumShare;
+    EXPECT_GT(r.hypervolume, share * kDtlz2TrueHypervolume) << name;
+    ASSERT_EQ(r.runs.size(), 1u + 3u + 10u) << name << ": no gap runs with three objectives";
+    for (std::size_t i = 4; i < r.runs.size(); ++i) {
+      const std::vector<double>& p = r.runs[i].position;
+      ASSERT_EQ(p.size(), 3u) << r.runs[i].role;
+      EXPECT_NEAR(p[0] + p[1] + p[2], 1.0, 1e-12) << r.runs[i].role;
+    }
+    // Each objective's best front point, and the front is non-dominated in 3-D.
+    ASSERT_EQ(r.best_of.size(), 3u);
+    for (std::size_t k = 0; k < 3; ++k) {
+      EXPECT_LT(r.archive[static_cast<std::size_t>(r.best_of[k])].objectives[k], 0.05)
+          << name << " " << k;
+    }
+    for (const int a : r.front) {
+      for (const int b : r.front) {
+        EXPECT_FALSE(dominates(r.archive[static_cast<std::size_t>(a)].objectives,
+                               r.archive[static_cast<std::size_t>(b)].objectives));
+      }
+    }
+  }
+}
+
+TEST(Tuner, ThreeObjectivesAreThreadIndependentAndResumable) {
+  for (const char* algorithm : {"bobyqa", "crs2"}) {
+    const TuningJob job = dtlz2_job(algorithm, 180, 9);
+    TuningOptions one, two;
+    one.threads = 1;
+    two.threads = 2;
+    const TuningResult a = run_tuning(job, kDtlz2, one);
+    const TuningResult b = run_tuning(job, kDtlz2, two);
+    ASSERT_EQ(a.archive.size(), b.archive.size()) << algorithm;
+    for (std::size_t i = 0; i < a.archive.size(); ++i)
+      EXPECT_EQ(a.archive[i].x, b.archive[i].x) << algorithm << " " << i;
+    EXPECT_EQ(a.front, b.front) << algorithm;
+    EXPECT_EQ(a.hypervolume, b.hypervolume) << algorithm;
+
+    std::atomic<bool> cancel{false};
+    std::vector<Evaluation> checkpoint;
+    TuningOptions first;
+    first.threads = 2;
+    first.cancel = &cancel;
+    first.on_evaluation = [&](const Evaluation& e) {
+      checkpoint.push_back(e);
+      if (checkpoint.size() == 77) cancel = true;  // inside the grid's phase
+    };
+    EXPECT_FALSE(run_tuning(job, kDtlz2, first).complete) << algorithm;
+    TuningOptions second;
+    second.threads = 2;
+    second.resumed = checkpoint;
+    const TuningResult resumed = run_tuning(job, kDtlz2, second);
+    ASSERT_EQ(resumed.archive.size(), b.archive.size()) << algorithm;
+    for (std::size_t i = 0; i < b.archive.size(); ++i)
+      EXPECT_EQ(resumed.archive[i].x, b.archive[i].x) << algorithm << " " << i;
+    EXPECT_EQ(resumed.hypervolume, b.hypervolume) << algorithm;
+    EXPECT_EQ(resumed.knee, b.knee) << algorithm;
+  }
+}
+
+TEST(Tuner, EpsilonConstraintNeedsTwoObjectives) {
+  TuningJob job = dtlz2_job("bobyqa", 60, 6);
+  job.search.scalarization = Scalarization::kEpsilonConstraint;
+  EXPECT_THROW(run_tuning(job, kDtlz2, TuningOptions{}), std::invalid_argument);
+  job.objectives.resize(4);
+  job.search.scalarization = Scalarization::kAchievement;
+  EXPECT_THROW(run_tuning(job, kDtlz2, TuningOptions{}), std::invalid_argument);
 }
 
 /// Runs `job` on ZDT1 at 2 threads until `cut` new evaluations, then resumes from what

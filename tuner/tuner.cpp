@@ -394,6 +394,17 @@ Normalisation front_normalisation(const TuningJob& job, const std::vector<Evalua
     for (std::size_t a = 0; a < count; ++a) {
       if (a != k) nadir = std::max(nadir, n.g(k, anchor[a]->objectives[k]));
     }
+    // Three objectives: the anchors' optima can all sit at objective k's best (on DTLZ2 each
+    // anchor ties between two corners, and the first ones found may both have f_k = 0); the
+    // span would collapse and every subproblem chase objective k alone. Then the nadir is the
+    // worst value of k on the archive's front.
+    if (count > 2 && !(nadir > ideal[k])) {
+      std::vector<ObjectiveVector> points;
+      for (const Evaluation& e : archive)
+        points.push_back(e.feasible ? e.objectives : ObjectiveVector(count, NAN));
+      for (const int i : non_dominated(points))
+        nadir = std::max(nadir, n.g(k, points[static_cast<std::size_t>(i)][k]));
+    }
     n.lo[k] = ideal[k];
     n.span[k] = nadir > ideal[k] ? nadir - ideal[k]
                                  : (n.log[k] ? 1.0 : std::max(std::abs(ideal[k]), 1e-12));

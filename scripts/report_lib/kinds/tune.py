@@ -1,5 +1,6 @@
 """Report of `feedtune tune` results: the Pareto front of the two objectives with the knee, the
-reference gains and the extreme points marked, the hypervolume after each evaluation, the free
+reference gains and the extreme points marked (three objectives: the three pairwise projections,
+front points coloured by the objective left out), the hypervolume after each evaluation, the free
 gains along the front, each run's best values, the job, the runs, and the failures by status
 (README, "Reports"; the writer is tuner/tune_json.cpp, tuning_results_json).
 
@@ -27,6 +28,11 @@ FEASIBLE = "feasible"
 # Point names of /points, in the order shown, with their labels.
 POINTS = (("reference", "reference gains"), ("knee", "knee"), ("most_accurate", "most accurate"),
           ("most_frugal", "most frugal"))
+# With three objectives the results also name the third's best front point.
+POINT_OBJECTIVE_2 = ("best_objective_2", "best objective 2")
+OBJECTIVE_COUNTS = (2, 3)
+# The three-objective figure's legend sits above its three panels, in this many columns.
+LEGEND_COLUMNS = 4
 # Metric name suffix -> unit (the toolkit's metric names end in their unit).
 UNIT_SUFFIXES = (("_um", "µm"), ("_j", "J"), ("_s", "s"), ("_n", "N"))
 EXAMPLE_REASONS = 3
@@ -80,7 +86,7 @@ class Evaluation:
     gains: dict          # free gain name -> value
     status: str
     reason: str
-    objectives: tuple    # (f0, f1), NaN when not simulated to the end
+    objectives: tuple    # (f0, f1[, f2]), NaN when not simulated to the end
     constraints: list
     completed_fraction: float
     wall_time_s: float
@@ -115,6 +121,7 @@ class Run:
     best_value: float
     best_evaluation: int
     message: str
+    position: tuple = ()  # three objectives: the subproblem's place on the triangle
 
 
 @dataclass
@@ -138,13 +145,19 @@ class Model:
     reference_gains: dict
     summary: dict
     reference_point: tuple
-    hypervolume: float
+    hypervolume: float       # in the objectives' declared scale (log10 of log objectives)
+    hypervolume_raw: float   # in objective units; NaN in results that predate it
     hypervolume_history: list
     front: list          # evaluation numbers, by objective 0
     points: dict         # name -> Point or None
     points_scenario: object
     runs: list
     evaluations: list
+
+    @property
+    def point_names(self):
+        """(name, label) of the chosen points the results hold."""
+        return POINTS + ((POINT_OBJECTIVE_2,) if len(self.objectives) == 3 else ())
 
     @property
     def input_files(self):
@@ -195,8 +208,8 @@ def _read_job(root):
     for o in job.get("objectives", "array").items():
         o.expect("object")
         objectives.append(Objective(o.text("metric"), o.text("aggregate"), o.text("scale", "linear")))
-    if len(objectives) != 2:
-        raise job.child("objectives").error(f"{len(objectives)} objectives: a tuning front has exactly 2")
+    if len(objectives) not in OBJECTIVE_COUNTS:
+        raise job.child("objectives").error(f"{len(objectives)} objectives: a tuning front has 2 or 3")
     constraints = []
     for c in job.get("constraints", "array").items():
         c.expect("object")
@@ -223,7 +236,7 @@ def _read_job(root):
     return info, free, objectives, constraints, _gain_values(job.get("reference_gains", "object"))
 
 
-def _read_evaluation(number, node, free, run_ids):
+def _read_evaluation(number, node, free, run_ids, count):
     node.expect("object")
     run = node.get("run", "integer")
     if run.value not in run_ids:
@@ -233,7 +246,7 @@ def _read_evaluation(number, node, free, run_ids):
     return Evaluation(number, run.value, node.get("index", "integer").value,
                       _numbers(node.get("x", "array"), len(free), "normalised gains for the free gains"),
                       gains, node.text("status"), node.text("reason", ""),
-                      tuple(_numbers(node.get("objectives", "array"), 2, "objectives")),
+                      tuple(_numbers(node.get("objectives", "array"), count, "objectives")),
                       _numbers(node.get("constraints", "array")), node.num("completed_fraction"),
                       node.opt_num("wall_time_s"))
 
@@ -245,10 +258,10 @@ def _evaluation_index(node, count):
     return node.value
 
 
-def _read_points(root, evaluations):
+def _read_points(root, evaluations, count):
     block = root.get("points", "object")
     points = {}
-    for name, label in POINTS:
+    for name, label in POINTS + ((POINT_OBJECTIVE_2,) if count == 3 else ()):
         node = block.opt(name, "object")
         if node is None:
             if name not in block.value:
@@ -256,7 +269,8 @@ def _read_points(root, evaluations):
             points[name] = None
             continue
         index = _evaluation_index(node.get("evaluation", "integer"), len(evaluations))
-        points[name] = Point(name, label, index, tuple(_numbers(node.get("objectives", "array"), 2, "objectives")),
+        points[name] = Point(name, label, index,
+                             tuple(_numbers(node.get("objectives", "array"), count, "objectives")),
                              node.text("status"), _gain_values(node.get("gains", "object")))
     return points
 
@@ -283,11 +297,13 @@ def read(root, results_path, options):
     runs = []
     for r in root.get("runs", "array").items():
         r.expect("object")
+        position = r.opt("position", "array")
         runs.append(Run(r.get("id", "integer").value, r.text("role"), r.opt_num("t"), r.text("algorithm"),
                         r.get("budget", "integer").value, r.get("evaluations", "integer").value,
-                        r.num("best_value"), r.get("best_evaluation", "integer").value, r.text("message", "")))
+                        r.num("best_value"), r.get("best_evaluation", "integer").value, r.text("message", ""),
+                        tuple(_numbers(position, len(objectives), "coordinates")) if position is not None else ()))
     run_ids = {r.id for r in runs}
-    evaluations = [_read_evaluation(i, e, free, run_ids)
+    evaluations = [_read_evaluation(i, e, free, run_ids, len(objectives))
                    for i, e in enumerate(root.get("evaluations", "array").items())]
     history_node = root.get("hypervolume_history", "array")
     history = [_number(v) for v in history_node.items()]
@@ -319,8 +335,9 @@ def read(root, results_path, options):
         "mean_evaluation_s": root.opt_num("mean_evaluation_s"),
     }
     return Model(results_path, root.value["schema_version"], common.context_pairs(root), job, free, objectives,
-                 constraints, reference_gains, summary, tuple(_numbers(ref_node, 2, "coordinates")),
-                 root.num("hypervolume"), history, front, _read_points(root, evaluations),
+                 constraints, reference_gains, summary, tuple(_numbers(ref_node, len(objectives), "coordinates")),
+                 root.num("hypervolume"), root.opt_num("hypervolume_raw"), history, front,
+                 _read_points(root, evaluations, len(objectives)),
                  _read_points_scenario(root, results_path), runs, evaluations)
 
 
@@ -350,11 +367,88 @@ def _status_counts(evaluations):
     return counts
 
 
+def _scaled_unit(objective):
+    """The objective's unit in its declared scale, where the hypervolume is measured."""
+    unit = objective.unit or "1"
+    return f"log10 {unit}" if objective.scale == "log" else unit
+
+
+def _reference_text(model, digits=4):
+    return "(" + ", ".join(f"{v:.{digits}g}" for v in model.reference_point) + ")"
+
+
+def _projections_figure(model, out_dir, page):
+    """Three objectives: the pairwise projections of objective space, every feasible evaluation
+    grey, the front points coloured by the objective each panel leaves out, the chosen points
+    marked."""
+    from .. import plots
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import LogNorm, Normalize
+    drawn = [e for e in model.evaluations if e.has_objectives]
+    if not drawn:
+        return False
+    front = [model.evaluations[i] for i in model.front]
+    feasible = [e for e in drawn if e.feasible]
+    infeasible = [e for e in drawn if not e.feasible]
+    objectives = model.objectives
+    pairs = ((0, 1, 2), (0, 2, 1), (1, 2, 0))
+    fig, axes = plt.subplots(1, 3, figsize=(plots.WIDTH_IN * 1.5, 5.6))
+    for ax, (i, j, c) in zip(axes, pairs):
+        xs = [e.objectives[i] for e in drawn]
+        ys = [e.objectives[j] for e in drawn]
+        logx, logy = _log_axis(objectives[i], xs), _log_axis(objectives[j], ys)
+        if feasible:
+            ax.scatter([e.objectives[i] for e in feasible], [e.objectives[j] for e in feasible], s=10,
+                       color="#c7c7c7", zorder=1, label=f"feasible evaluations ({len(feasible)})")
+        if infeasible:
+            ax.scatter([e.objectives[i] for e in infeasible], [e.objectives[j] for e in infeasible], s=14,
+                       marker="x", color="#8c8c8c", zorder=1, label=f"infeasible, drawn ({len(infeasible)})")
+        if front:
+            values = [e.objectives[c] for e in front]
+            log_colour = _log_axis(objectives[c], values)
+            lo, hi = min(values), max(values)
+            norm = LogNorm(lo, hi) if log_colour and hi > lo else Normalize(lo, hi if hi > lo else lo + 1.0)
+            sc = ax.scatter([e.objectives[i] for e in front], [e.objectives[j] for e in front], c=values,
+                            cmap="viridis", norm=norm, s=24, edgecolors="black", linewidths=0.4, zorder=3,
+                            label=f"front ({len(front)} points)")
+            bar = fig.colorbar(sc, ax=ax, orientation="horizontal", pad=0.16, fraction=0.05)
+            bar.set_label(objectives[c].axis_label + (" (log)" if log_colour else ""), fontsize=8)
+        for name, label in model.point_names:
+            p = model.points[name]
+            if p is None or not all(math.isfinite(v) for v in p.objectives):
+                continue
+            style = dict(plots.MARK_STYLES.get(name, {"marker": "s", "color": "#ff7f0e", "markersize": 8}))
+            ax.plot([p.objectives[i]], [p.objectives[j]], linestyle="none", markeredgecolor="black",
+                    markeredgewidth=0.8, zorder=5, label=f"{label} (eval {p.evaluation})", **style)
+        if logx:
+            ax.set_xscale("log")
+        if logy:
+            ax.set_yscale("log")
+        ax.set_xlabel(objectives[i].axis_label + (" (log)" if logx else ""))
+        ax.set_ylabel(objectives[j].axis_label + (" (log)" if logy else ""))
+        ax.set_title(f"objective {i} vs {j}, colour: objective {c}", loc="left", fontsize=9)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.suptitle(f"{model.job['name']}: three objectives, pairwise projections", x=0.01, y=0.99, ha="left")
+    fig.legend(handles, labels, loc="upper left", bbox_to_anchor=(0.01, 0.95), fontsize=7.5,
+               ncol=min(len(labels), LEGEND_COLUMNS))
+    fig.tight_layout(rect=(0, 0, 1, 0.88))
+    name = "tune_front.png"
+    plots._save(fig, os.path.join(out_dir, name))
+    page.figure(name, "Three objectives, all minimised, seen as the three pairwise projections of objective "
+                      "space: every feasible evaluation grey (constraint breakers as crosses), the front points "
+                      "(non-dominated in all three objectives, so many lie above others in a projection) "
+                      "coloured by the objective the panel leaves out. Marked: the reference gains, the knee, "
+                      "and each objective's best front point. Log axes and colour scales for log objectives.")
+    return True
+
+
 def _front_figure(model, out_dir, page):
     from .. import plots
     drawn = [e for e in model.evaluations if e.has_objectives]
     if not drawn:
         return False
+    if len(model.objectives) == 3:
+        return _projections_figure(model, out_dir, page)
     colours = _run_colours(model)
     groups = []
     for r in model.runs:
@@ -414,10 +508,12 @@ def _hypervolume_figure(model, out_dir, page):
     name = "tune_hypervolume.png"
     plots.step_history(os.path.join(out_dir, name), "hypervolume after each evaluation",
                        np.arange(len(history)), history, "evaluation (archive order: by run, then within the run)",
-                       f"hypervolume [{model.objectives[0].unit or '1'} × {model.objectives[1].unit or '1'}]",
+                       "hypervolume [" + " × ".join(_scaled_unit(o) for o in model.objectives) + "]",
                        spans, f"final {model.hypervolume:.6g}")
-    page.figure(name, "Hypervolume (area dominated by the feasible evaluations so far, bounded by the "
-                      f"reference point ({model.reference_point[0]:.4g}, {model.reference_point[1]:.4g})) "
+    what = "area" if len(model.objectives) == 2 else "volume"
+    page.figure(name, f"Hypervolume ({what} dominated by the feasible evaluations so far, bounded by the "
+                      f"reference point {_reference_text(model)}, measured in the objectives' declared scale: "
+                      "log10 of a log objective) "
                       "after each evaluation, in archive order; the bands are the runs. Runs of one phase "
                       "run in parallel, so archive order is not wall-clock order. A curve that is still "
                       "rising at the end says a larger budget would improve the front.")
@@ -447,8 +543,10 @@ def _gains_figure(model, out_dir, page):
     name = "tune_front_gains.png"
     plots.gains_along_front(os.path.join(out_dir, name), "free gains along the Pareto front",
                             o0.axis_label + (" (log)" if logx else ""), logx, f0, panels, normalised, marks)
-    page.figure(name, f"Each free gain of the front points against {o0.label} (left: most accurate; along the "
-                      f"front {model.objectives[1].label} falls as it rises), with the reference gain (dashed) "
+    along = (f"along the front {model.objectives[1].label} falls as it rises" if len(model.objectives) == 2
+             else "with three objectives the others need not fall as it rises")
+    page.figure(name, f"Each free gain of the front points against {o0.label} (left: most accurate; {along}), "
+                      "with the reference gain (dashed) "
                       "and the bounds (dotted); log axes for log-scaled gains. The last panel has every gain "
                       "normalised to its bounds (0 lower, 1 upper, in the gain's scale): a gain pinned at "
                       "0 or 1 says the bound, not the trade-off, decides it.")
@@ -534,7 +632,8 @@ def _job_section(model, page):
     page.table(["", "metric", "aggregate over the scenarios", "unit", "scale"],
                [[f"objective {k}", o.metric, o.aggregate, o.unit, o.scale] for k, o in enumerate(model.objectives)]
                + [["constraint", f"{m} ≤ {limit:.6g}", a, metric_unit(m), ""] for m, a, limit in model.constraints])
-    page.paragraph("Both objectives are minimised. An evaluation is feasible when every scenario of the set "
+    page.paragraph(("Both" if len(model.objectives) == 2 else "All three")
+                   + " objectives are minimised. An evaluation is feasible when every scenario of the set "
                    "runs to the end and every constraint holds.", "meta")
     if job["scenarios"]:
         page.open_details(f"scenario set {job['scenario_set']}: {len(job['scenarios'])} scenarios")
@@ -544,7 +643,7 @@ def _job_section(model, page):
 
 def _marks_of(model):
     marks = {}
-    for name, label in POINTS:
+    for name, label in model.point_names:
         p = model.points[name]
         if p is not None:
             marks.setdefault(p.evaluation, []).append(label)
@@ -552,22 +651,27 @@ def _marks_of(model):
 
 
 def _dominates(a, b):
-    return a[0] <= b[0] and a[1] <= b[1] and (a[0] < b[0] or a[1] < b[1])
+    return all(x <= y for x, y in zip(a, b)) and any(x < y for x, y in zip(a, b))
 
 
 def _front_section(model, out_dir, page):
     page.heading("Pareto front", 2, "front")
-    o0, o1 = model.objectives
+    objectives = model.objectives
+    o0 = objectives[0]
     ref = model.points["reference"]
     if model.front:
+        reference = ", ".join(f"{v:.6g} {o.unit}".rstrip() for v, o in zip(model.reference_point, objectives))
+        raw = (f", {model.hypervolume_raw:.6g} in objective units" if math.isfinite(model.hypervolume_raw)
+               else "")
         text = (f"{len(model.front)} front points out of {len(model.evaluations)} evaluations "
                 f"({sum(e.feasible for e in model.evaluations)} feasible); hypervolume {model.hypervolume:.6g} "
-                f"against the reference point ({model.reference_point[0]:.6g} {o0.unit}, "
-                f"{model.reference_point[1]:.6g} {o1.unit}).")
+                f"in the objectives' declared scale (log10 of a log objective){raw}, "
+                f"against the reference point ({reference}).")
         if ref is not None and all(math.isfinite(v) for v in ref.objectives):
             better = sum(_dominates(model.evaluations[i].objectives, ref.objectives) for i in model.front)
+            every = "both objectives" if len(objectives) == 2 else "no objective worse, one better"
             text += (f" {better} of the {len(model.front)} front points "
-                     f"{'dominates' if better == 1 else 'dominate'} the reference gains (better in both objectives).")
+                     f"{'dominates' if better == 1 else 'dominate'} the reference gains ({every}).")
         page.paragraph(text)
     else:
         page.note(f"The front is empty: none of the {len(model.evaluations)} evaluations is feasible, so there "
@@ -581,18 +685,24 @@ def _front_section(model, out_dir, page):
     for i in model.front:
         e = model.evaluations[i]
         rows.append([i, ", ".join(marks.get(i, [])), _run_label(model.run_by_id[e.run]),
-                     Num(e.objectives[0], GAIN_DIGITS), Num(e.objectives[1], GAIN_DIGITS),
+                     *[Num(f, GAIN_DIGITS) for f in e.objectives],
                      *[Num(e.gains[g.name], GAIN_DIGITS) for g in model.free_gains]])
     page.heading("Front points", 3)
-    page.table(["evaluation", "marked", "run", o0.axis_label, o1.axis_label,
+    page.table(["evaluation", "marked", "run", *[o.axis_label for o in objectives],
                 *[f"{g.name} [{g.unit}]" if g.unit else g.name for g in model.free_gains]], rows)
-    page.paragraph(f"Sorted by {o0.label}. The knee is the front point farthest from the line through the two "
-                   "extreme points, after scaling each objective to [0, 1] over the front.", "meta")
+    if len(objectives) == 2:
+        page.paragraph(f"Sorted by {o0.label}. The knee is the front point farthest from the line through the two "
+                       "extreme points, after scaling each objective to [0, 1] over the front (in its declared "
+                       "scale).", "meta")
+    else:
+        page.paragraph(f"Sorted by {o0.label}. The knee is the front point with the smallest sum of objectives "
+                       "scaled to [0, 1] over the front (in their declared scale): the farthest below the plane "
+                       "through the three extremes of the scaled box.", "meta")
 
 
 def _points_section(model, out_dir, page):
     page.heading("Chosen points", 2, "points")
-    shown = [(name, label, model.points[name]) for name, label in POINTS]
+    shown = [(name, label, model.points[name]) for name, label in model.point_names]
     if all(p is None for _, _, p in shown):
         page.note("The results have no chosen points: the front is empty and the reference gains were not "
                   "evaluated.")
@@ -603,21 +713,23 @@ def _points_section(model, out_dir, page):
                 if k not in names:
                     names.append(k)
         free = {g.name for g in model.free_gains}
-        o0, o1 = model.objectives
+        objectives = model.objectives
         rows, bad = [], []
         for _, label, p in shown:
             if p is None:
-                rows.append([label, "none", "", "", "", *[""] * len(names)])
+                rows.append([label, "none", "", *[""] * len(objectives), *[""] * len(names)])
                 continue
             if p.status != FEASIBLE:
                 bad.append(len(rows))
-            rows.append([label, p.evaluation, p.status, Num(p.objectives[0], GAIN_DIGITS),
-                         Num(p.objectives[1], GAIN_DIGITS), *[Num(p.gains.get(k, math.nan), GAIN_DIGITS) for k in names]])
-        page.table(["point", "evaluation", "status", o0.axis_label, o1.axis_label,
+            rows.append([label, p.evaluation, p.status, *[Num(f, GAIN_DIGITS) for f in p.objectives],
+                         *[Num(p.gains.get(k, math.nan), GAIN_DIGITS) for k in names]])
+        page.table(["point", "evaluation", "status", *[o.axis_label for o in objectives],
                     *[k + (" (free)" if k in free else "") for k in names]], rows, bad)
         page.paragraph("Every gain of the controller (the free ones tuned, the others at the reference). "
-                       "Most accurate: the front's best " + o0.label + "; most frugal: its best " + o1.label + ".",
-                       "meta")
+                       "Most accurate: the front's best " + objectives[0].label + "; most frugal: its best "
+                       + objectives[1].label
+                       + ("; best objective 2: its best " + objectives[2].label if len(objectives) == 3 else "")
+                       + ".", "meta")
     s = model.points_scenario
     page.heading("Run the chosen points", 3)
     if s is None:
@@ -652,14 +764,28 @@ def _runs_section(model, out_dir, options, page):
         if made and not ok:
             bad.append(len(rows))
         scalarised = r.algorithm not in UNSCALARISED_ALGORITHMS
-        rows.append([r.id, r.role, Num(r.t if scalarised else math.nan), r.algorithm, r.budget, r.evaluations,
+        three = len(model.objectives) == 3
+        if three:
+            where = "(" + ", ".join(f"{v:.3g}" for v in r.position) + ")" if r.position else ""
+        else:
+            where = Num(r.t if scalarised else math.nan)
+        rows.append([r.id, r.role, where, r.algorithm, r.budget, r.evaluations,
                      f"{ok} / {made}", Num(r.best_value if scalarised and r.best_evaluation >= 0 else math.nan),
                      r.best_evaluation if r.best_evaluation >= 0 else "none", r.message])
-    page.table(["run", "role", "t along the front", "algorithm", "budget", "evaluations", "feasible / in results",
+    three = len(model.objectives) == 3
+    page.table(["run", "role", "position r on the triangle" if three else "t along the front", "algorithm",
+                "budget", "evaluations", "feasible / in results",
                 "best scalarised value", "best evaluation", "how it ended"], rows, bad)
-    page.paragraph("Run 0 evaluates the reference gains; the two anchors minimise one objective each; the other "
-                   "runs minimise the job's scalarisation at position t along the front (0: objective 0's "
-                   "anchor). Best scalarised value: of the run's own problem, not comparable across runs.", "meta")
+    if three:
+        page.paragraph("Run 0 evaluates the reference gains; the three anchors minimise one objective each; the "
+                       "other runs minimise the job's scalarisation at a position r on the triangle r0 + r1 + r2 "
+                       "= 1 (a small r_k favours objective k). Best scalarised value: of the run's own problem, "
+                       "not comparable across runs.", "meta")
+    else:
+        page.paragraph("Run 0 evaluates the reference gains; the two anchors minimise one objective each; the other "
+                       "runs minimise the job's scalarisation at position t along the front (0: objective 0's "
+                       "anchor). Best scalarised value: of the run's own problem, not comparable across runs.",
+                       "meta")
 
 
 def _failures_section(model, page):
@@ -693,15 +819,14 @@ def _failures_section(model, page):
 def _evaluations_table(model, page):
     page.heading("Evaluations", 2, "evaluations")
     page.open_details(f"all {len(model.evaluations)} evaluations")
-    o0, o1 = model.objectives
     rows, bad = [], []
     for e in model.evaluations:
         if not e.feasible:
             bad.append(len(rows))
-        rows.append([e.number, e.run, e.index, e.status, Num(e.objectives[0], GAIN_DIGITS),
-                     Num(e.objectives[1], GAIN_DIGITS), *[Num(e.gains[g.name], GAIN_DIGITS) for g in model.free_gains],
+        rows.append([e.number, e.run, e.index, e.status, *[Num(f, GAIN_DIGITS) for f in e.objectives],
+                     *[Num(e.gains[g.name], GAIN_DIGITS) for g in model.free_gains],
                      Num(e.completed_fraction), Num(e.wall_time_s), e.reason])
-    page.table(["evaluation", "run", "index in run", "status", o0.axis_label, o1.axis_label,
+    page.table(["evaluation", "run", "index in run", "status", *[o.axis_label for o in model.objectives],
                 *[g.name for g in model.free_gains], "completed fraction", "wall time s", "reason"], rows, bad)
     page.close_details()
 
@@ -715,7 +840,7 @@ def write(model, out_dir, options):
     if not _hypervolume_figure(model, out_dir, page):
         if any(e.feasible for e in model.evaluations):
             page.note("The hypervolume stayed 0: no feasible evaluation is better than the reference point "
-                      f"({model.reference_point[0]:.6g}, {model.reference_point[1]:.6g}) in both objectives.")
+                      f"{_reference_text(model, 6)} in every objective.")
         else:
             page.note("The hypervolume stayed 0: no evaluation is feasible.")
     page.heading("Gains along the front", 2, "gains")
