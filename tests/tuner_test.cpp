@@ -486,6 +486,22 @@ TEST(Tuner, ThreeObjectivesAreThreadIndependentAndResumable) {
   }
 }
 
+TEST(Tuner, AnEvaluationWithTheWrongNumberOfObjectivesFails) {
+  // ZDT1's two objectives for a three-objective job: every evaluation is a failure with its
+  // reason, none a front point.
+  TuningJob job = zdt1_job("bobyqa", 30, 3);
+  job.objectives.resize(3);
+  const TuningResult r = run_tuning(job, kZdt1, TuningOptions{});
+  ASSERT_FALSE(r.archive.empty());
+  for (const Evaluation& e : r.archive) {
+    EXPECT_EQ(e.status, "failed");
+    EXPECT_NE(e.reason.find("returned 2 objectives, the job has 3"), std::string::npos) << e.reason;
+    EXPECT_EQ(e.objectives.size(), 3u);
+  }
+  EXPECT_TRUE(r.front.empty());
+  EXPECT_EQ(r.hypervolume, 0.0);
+}
+
 TEST(Tuner, EpsilonConstraintNeedsTwoObjectives) {
   TuningJob job = dtlz2_job("bobyqa", 60, 6);
   job.search.scalarization = Scalarization::kEpsilonConstraint;

@@ -166,6 +166,16 @@ struct Shared {
     if (!e) return std::nullopt;
     e->run = run;
     e->index = index;
+    const std::size_t count = job->objectives.size();
+    if (e->objectives.size() != count) {
+      // An evaluation function that returns another number of objectives than the job has
+      // cannot be compared with the rest: a failed evaluation, not a crash in a parallel loop.
+      e->reason = fmt::format("the evaluation returned {} objectives, the job has {}",
+                              e->objectives.size(), count);
+      e->objectives.assign(count, NAN);
+      e->feasible = false;
+      e->status = "failed";
+    }
     std::lock_guard<std::mutex> guard(lock);
     archive.push_back(*e);
     try {
