@@ -163,12 +163,12 @@ TEST(Search, RandomSearchIsSeeded) {
 // x1 = 0, front f1 = 1 - sqrt(f0) on [0, 1]. Against (1.1, 1.1) the true hypervolume is
 // int_0^1 (1.1 - 1 + sqrt(f)) df + 0.1 x 1.1 = 0.1 + 2/3 + 0.11.
 constexpr double kZdt1TrueHypervolume = 0.1 + 2.0 / 3.0 + 0.11;
-// Three objectives (DTLZ2, BOBYQA, 600 evaluations over 13 subproblems): the share of the true
-// hypervolume the front must reach. Measured 82% with achievement (printed): 13 points of a
-// 3-D front leave more of its volume uncovered than 13 of a 2-D one, and the max of an
-// achievement function slows BOBYQA down near its optimum. Weighted sums (69%) reach only
-// the corners of a front as concave as this one, and what the runs pass on the way.
-constexpr double kDtlz2ShareOfTheTrueHypervolume = 0.75;
+// Three objectives (DTLZ2, BOBYQA, 600 evaluations over 13 subproblems and gap runs): the share
+// of the true hypervolume the front must reach. Measured 87% with achievement (printed): 13
+// points of a 3-D front leave more of its volume uncovered than 13 of a 2-D one, and the max
+// of an achievement function slows BOBYQA down near its optimum. Weighted sums (69%) reach
+// only the corners of a front as concave as this one, and what the runs pass on the way.
+constexpr double kDtlz2ShareOfTheTrueHypervolume = 0.8;
 constexpr double kDtlz2WeightedSumShare = 0.6;
 
 Evaluation zdt1(const std::vector<double>& x) {
@@ -429,11 +429,18 @@ TEST(Tuner, ThreeObjectivesTraceTheDtlz2Front) {
     const double share = kind == Scalarization::kAchievement ? kDtlz2ShareOfTheTrueHypervolume
                                                              : kDtlz2WeightedSumShare;
     EXPECT_GT(r.hypervolume, share * kDtlz2TrueHypervolume) << name;
-    ASSERT_EQ(r.runs.size(), 1u + 3u + 10u) << name << ": no gap runs with three objectives";
+    // The reference, 3 anchors, the 10 grid positions, then gap runs for what BOBYQA left.
+    ASSERT_GE(r.runs.size(), 1u + 3u + 10u) << name;
     for (std::size_t i = 4; i < r.runs.size(); ++i) {
       const std::vector<double>& p = r.runs[i].position;
       ASSERT_EQ(p.size(), 3u) << r.runs[i].role;
       EXPECT_NEAR(p[0] + p[1] + p[2], 1.0, 1e-12) << r.runs[i].role;
+      for (const double v : p) EXPECT_GE(v, 0.0) << r.runs[i].role;
+      EXPECT_EQ(r.runs[i].role.rfind("gap", 0) == 0, i >= 14) << r.runs[i].role;
+    }
+    if (kind == Scalarization::kAchievement) {
+      EXPECT_GT(r.runs.size(), 14u)
+          << "BOBYQA converges early: its unused evaluations go to gap runs";
     }
     // Each objective's best front point, and the front is non-dominated in 3-D.
     ASSERT_EQ(r.best_of.size(), 3u);
@@ -451,8 +458,13 @@ TEST(Tuner, ThreeObjectivesTraceTheDtlz2Front) {
 }
 
 TEST(Tuner, ThreeObjectivesAreThreadIndependentAndResumable) {
-  for (const char* algorithm : {"bobyqa", "crs2"}) {
-    const TuningJob job = dtlz2_job(algorithm, 180, 9);
+  struct Case {
+    const char* algorithm;
+    int evaluations, front_points;
+  };
+  for (const Case c : {Case{"bobyqa", 600, 13}, Case{"crs2", 180, 9}}) {
+    const char* algorithm = c.algorithm;
+    const TuningJob job = dtlz2_job(algorithm, c.evaluations, c.front_points);
     TuningOptions one, two;
     one.threads = 1;
     two.threads = 2;
@@ -463,6 +475,15 @@ TEST(Tuner, ThreeObjectivesAreThreadIndependentAndResumable) {
       EXPECT_EQ(a.archive[i].x, b.archive[i].x) << algorithm << " " << i;
     EXPECT_EQ(a.front, b.front) << algorithm;
     EXPECT_EQ(a.hypervolume, b.hypervolume) << algorithm;
+    // Cut inside the first gap round when there is one (BOBYQA), else inside the grid's phase.
+    std::size_t cut = 77;
+    for (const TuningRun& run : b.runs) {
+      if (run.role.rfind("gap 1:", 0) != 0) continue;
+      cut = 3;
+      for (const Evaluation& e : b.archive) cut += e.run < run.id ? 1 : 0;
+      break;
+    }
+    ASSERT_LT(cut, b.archive.size()) << algorithm;
 
     std::atomic<bool> cancel{false};
     std::vector<Evaluation> checkpoint;
@@ -471,7 +492,7 @@ TEST(Tuner, ThreeObjectivesAreThreadIndependentAndResumable) {
     first.cancel = &cancel;
     first.on_evaluation = [&](const Evaluation& e) {
       checkpoint.push_back(e);
-      if (checkpoint.size() == 77) cancel = true;  // inside the grid's phase
+      if (checkpoint.size() == cut) cancel = true;
     };
     EXPECT_FALSE(run_tuning(job, kDtlz2, first).complete) << algorithm;
     TuningOptions second;

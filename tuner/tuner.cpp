@@ -405,15 +405,13 @@ Normalisation front_normalisation(const TuningJob& job, const std::vector<Evalua
       if (a != k) nadir = std::max(nadir, n.g(k, anchor[a]->objectives[k]));
     }
     // Three objectives: the anchors' optima can all sit at objective k's best (on DTLZ2 each
-    // anchor ties between two corners, and the first ones found may both have f_k = 0); the
-    // span would collapse and every subproblem chase objective k alone. Then the nadir is the
-    // worst value of k on the archive's front.
+    // anchor ties between two corners, and the ones found may all have f_k = 0); the span
+    // would collapse and every subproblem chase objective k alone. Then the nadir is the
+    // worst feasible value of k in the archive (the front's worst can be as close to the best).
     if (count > 2 && !(nadir > ideal[k])) {
-      std::vector<ObjectiveVector> points;
-      for (const Evaluation& e : archive)
-        points.push_back(e.feasible ? e.objectives : ObjectiveVector(count, NAN));
-      for (const int i : non_dominated(points))
-        nadir = std::max(nadir, n.g(k, points[static_cast<std::size_t>(i)][k]));
+      for (const Evaluation& e : archive) {
+        if (e.feasible) nadir = std::max(nadir, n.g(k, e.objectives[k]));
+      }
     }
     n.lo[k] = ideal[k];
     n.span[k] = nadir > ideal[k] ? nadir - ideal[k]
@@ -494,6 +492,71 @@ std::vector<std::vector<double>> simplex_grid(int points) {
     for (int j = h - i; j >= 0; --j) grid.push_back({i / d, j / d, (h - i - j) / d});
   }
   return grid;
+}
+
+/// Three objectives: positions aimed at the largest gaps of the feasible front of `archive`,
+/// in the phase-2 normalised objectives u. A gap is a front point and its nearest front
+/// neighbour, as long as the distance between them; the largest first (ties in front order).
+/// The run aims at the pair's midpoint m: achievement moves along the diagonal from its
+/// position r, so r = m + (1 - sum m) / 3 (m moved onto the plane sum r = 1 along the
+/// diagonal), negative coordinates set to 0 and r scaled back to sum 1. At most `count`, none
+/// repeated.
+std::vector<std::vector<double>> gap_positions_3d(const std::vector<Evaluation>& archive,
+                                                  const Normalisation& norm, int count) {
+  const std::size_t n = norm.size();
+  std::vector<ObjectiveVector> points;
+  for (const Evaluation& e : archive)
+    points.push_back(e.feasible ? e.objectives : ObjectiveVector(n, NAN));
+  std::vector<std::vector<double>> u;
+  for (const int i : non_dominated(points)) {
+    std::vector<double> v(n);
+    for (std::size_t k = 0; k < n; ++k) v[k] = norm.u(k, points[static_cast<std::size_t>(i)][k]);
+    if (std::all_of(v.begin(), v.end(), [](double x) { return std::isfinite(x); })) u.push_back(v);
+  }
+  struct Gap {
+    double length;
+    std::vector<double> r;
+  };
+  std::vector<Gap> gaps;
+  for (std::size_t i = 0; i < u.size(); ++i) {
+    double nearest = std::numeric_limits<double>::infinity();
+    std::size_t j_best = i;
+    for (std::size_t j = 0; j < u.size(); ++j) {
+      if (j == i) continue;
+      double d = 0.0;
+      for (std::size_t k = 0; k < n; ++k) d += (u[i][k] - u[j][k]) * (u[i][k] - u[j][k]);
+      if (d < nearest) {
+        nearest = d;
+        j_best = j;
+      }
+    }
+    if (j_best == i || !(nearest > 0.0)) continue;
+    std::vector<double> r(n);
+    double sum_m = 0.0;
+    for (std::size_t k = 0; k < n; ++k) sum_m += 0.5 * (u[i][k] + u[j_best][k]);
+    double sum_r = 0.0;
+    for (std::size_t k = 0; k < n; ++k) {
+      r[k] = std::max(0.0, 0.5 * (u[i][k] + u[j_best][k]) + (1.0 - sum_m) / static_cast<double>(n));
+      sum_r += r[k];
+    }
+    if (!(sum_r > 0.0)) continue;
+    for (double& v : r) v /= sum_r;
+    gaps.push_back({std::sqrt(nearest), r});
+  }
+  std::stable_sort(gaps.begin(), gaps.end(),
+                   [](const Gap& x, const Gap& y) { return x.length > y.length; });
+  // A point and its nearest neighbour are often each other's: the same gap twice.
+  std::vector<std::vector<double>> positions;
+  for (const Gap& g : gaps) {
+    if (static_cast<int>(positions.size()) >= count) break;
+    const bool repeated = std::any_of(positions.begin(), positions.end(), [&](const auto& p) {
+      double d = 0.0;
+      for (std::size_t k = 0; k < n; ++k) d += std::abs(p[k] - g.r[k]);
+      return d < 1e-9;
+    });
+    if (!repeated) positions.push_back(g.r);
+  }
+  return positions;
 }
 
 std::vector<int> split_budget(int total, int runs) {
@@ -817,20 +880,23 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate,
       // from the archive of the rounds before, so a job stays reproducible and resumable.
       const int dimension = static_cast<int>(job.free_gains.size());
       const int minimum_run = 2 * dimension + 2;  // BOBYQA's interpolation set and a step
-      // Two objectives only: a 3-D front has no order of neighbours to find its gaps by.
-      for (int round = 1;
-           objectives == 2 && job.search.reuse_budget && round <= kGapRounds && !shared.must_stop();
+      const int anchors = static_cast<int>(objectives);
+      for (int round = 1; job.search.reuse_budget && round <= kGapRounds && !shared.must_stop();
            ++round) {
         int used = 0;
         for (std::size_t i = 1; i < result.runs.size(); ++i) used += result.runs[i].evaluations;
         const int left = job.budget.evaluations - used;
-        const int count = std::min(std::max(1, runs - 2), left / minimum_run);
+        const int count = std::min(std::max(1, runs - anchors), left / minimum_run);
         if (count < 1) break;
         snapshot();
-        if (runs <= 2) phase2 = front_normalisation(job, so_far, phase1);
+        if (runs <= anchors) phase2 = front_normalisation(job, so_far, phase1);
         std::vector<std::vector<double>> positions;
-        for (const double t : gap_positions(so_far, phase2, job.search.scalarization, count))
-          positions.push_back(simplex_position(t));
+        if (objectives == 2) {
+          for (const double t : gap_positions(so_far, phase2, job.search.scalarization, count))
+            positions.push_back(simplex_position(t));
+        } else {
+          positions = gap_positions_3d(so_far, phase2, count);
+        }
         if (positions.empty()) break;
         scalarised_runs(positions, split_budget(left, static_cast<int>(positions.size())),
                         fmt::format("gap {}: ", round));

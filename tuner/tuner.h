@@ -9,7 +9,8 @@
 //   phase 2    the other subproblems, in parallel: each minimises the job's scalarisation at a
 //              position r on the simplex (tuning_job.h), in objectives normalised to [0, 1] by
 //              the phase-1 archive (ideal = best of each objective, nadir = the worst value of
-//              each objective at the other anchors' optima). Two objectives: front_points - 2
+//              each objective at the other anchors' optima; three objectives, when those are
+//              all at its best: its worst feasible value). Two objectives: front_points - 2
 //              positions r = (t, 1 - t), t = k / (front_points - 1) (the anchors sit at the
 //              simplex's two vertices). Three: the regular grid r = (i, j, h - i - j) / h on
 //              the triangle, vertices included, for the largest h >= 1 with
@@ -17,11 +18,12 @@
 //              h = 1 (the 3 vertices: r = (1, 0, 0) balances objectives 1 and 2), 9 gives
 //              h = 2 (6 points), 13 gives h = 3 (10). Each starts from the archive point that
 //              is best for its own subproblem.
-//   gap runs   (search.reuse_budget, two objectives; with three they are off) what the runs
-//              left unused (a local search stops at its tolerance), in up to 4 rounds of at
-//              most max(1, front_points - 2) runs, each of at least 2n + 2 evaluations:
-//              scalarised runs aimed at the largest gaps between neighbours of the front so
-//              far, started like phase 2's.
+//   gap runs   (search.reuse_budget) what the runs left unused (a local search stops at its
+//              tolerance), in up to 4 rounds of at most max(1, phase-2 runs) runs, each of at
+//              least 2n + 2 evaluations: scalarised runs aimed at the largest gaps of the front
+//              so far, started like phase 2's. Two objectives: gaps between neighbours along the
+//              front. Three: each front point and its nearest front neighbour (normalised
+//              objectives), the farthest apart first, the run aimed at their midpoint.
 //   random     (algorithm "random") all evaluations are independent uniform samples, in
 //              parallel; the yardstick the NLopt searches must beat.
 // The front is the non-dominated set of the whole feasible archive, not the runs' optima.
