@@ -372,7 +372,8 @@ TEST_F(TunerJobTest, ThreeObjectiveJobRunsThroughTheBinary) {
   int anchors = 0, placed = 0;
   for (const auto& run : results["runs"]) {
     anchors += run["role"].get<std::string>().rfind("anchor", 0) == 0;
-    placed += run.contains("position") && run["position"].size() == 3;
+    placed += run["role"].get<std::string>().rfind("gap", 0) != 0 && run.contains("position") &&
+              run["position"].size() == 3;
   }
   EXPECT_EQ(anchors, 3);
   EXPECT_EQ(placed, 6) << "front_points 9: the 6 points of the h = 2 grid on the triangle";
@@ -382,7 +383,8 @@ TEST_F(TunerJobTest, ThreeObjectiveJobRunsThroughTheBinary) {
 TEST_F(TunerJobTest, ChosenPointsScenarioRunsAsItIs) {
   nlohmann::json job = quick();
   job["budget"]["evaluations"] = 12;
-  const CommandResult r = run_feedtune("tune " + write("job.json", job) + " -q -o " + path("t.json"));
+  const CommandResult r =
+      run_feedtune("tune " + write("job.json", job) + " -q -o " + path("t.json"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const nlohmann::json results = read_json(path("t.json"));
   EXPECT_EQ(results["kind"], "tune");
