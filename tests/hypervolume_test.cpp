@@ -126,6 +126,8 @@ TEST(Pareto, HypervolumeOfAKnown3DSet) {
   // a 2 x 1 x 1 box; pairwise overlaps are 1 x 1 x 1, the triple overlap 1 x 1 x 1:
   // 3 x 2 - 3 x 1 + 1 = 4. The origin alone dominates the whole 8.
   EXPECT_DOUBLE_EQ(hypervolume({{0, 1, 1}, {1, 0, 1}, {1, 1, 0}}, {2, 2, 2}), 4.0);
+  // The brute force that the random sets are checked against gives it too.
+  EXPECT_DOUBLE_EQ(brute_force_hypervolume({{0, 1, 1}, {1, 0, 1}, {1, 1, 0}}, {2, 2, 2}), 4.0);
   EXPECT_DOUBLE_EQ(hypervolume({{0, 0, 0}, {1, 1, 1}}, {2, 2, 2}), 8.0);
   // A point on the reference's face (not strictly inside) adds nothing.
   EXPECT_DOUBLE_EQ(hypervolume({{0, 0, 2}}, {2, 2, 2}), 0.0);
@@ -154,7 +156,8 @@ TEST(Pareto, HistoryIn3DEndsAtTheTotal) {
 }
 
 TEST(Pareto, KneeIn3DHasTheSmallestSumOfScaledObjectives) {
-  // Scaled over the front, (0.2, 0.2, 0.2) sums to 0.6 x (1 / span) below the three extremes.
+  // Scaled to [0, 1] over the front (every span is 1): the extremes sum to 2, (0.2, 0.2, 0.2) to
+  // 0.6.
   const std::vector<ObjectiveVector> p = {{0, 1, 1}, {1, 0, 1}, {1, 1, 0}, {0.2, 0.2, 0.2}};
   EXPECT_EQ(knee_point(p, non_dominated(p)), 3);
 }
@@ -190,6 +193,36 @@ TEST(TunerHypervolume, DeclaredScaleHypervolumeOfAKnownFront) {
   // Raw: front (0.1, 6), (1, 2) against (20, 8): strips 0.9 x 2 + 19 x 6.
   EXPECT_NEAR(r.hypervolume_raw, 0.9 * 2.0 + 19.0 * 6.0, 1e-12);
   EXPECT_NEAR(r.hypervolume_history.back(), r.hypervolume, 1e-12);
+}
+
+TEST(TunerHypervolume, TheFactorIsAppliedInTheDeclaredScale) {
+  // Factor 3: the log objective's reference is log10 f + log10 3, the linear one's f + 2 |f|.
+  TuningJob job;
+  job.objectives[0].log_scale = true;
+  job.reference_point_factor = 3.0;
+  TuningResult r;
+  r.archive = {evaluation(0, 0, {0.01, -2.0}), evaluation(1, 0, {0.001, -3.0})};
+  summarise_front(job, r);
+  EXPECT_NEAR(r.scaled_reference_point[0], std::log10(0.01) + std::log10(3.0), 1e-15);
+  EXPECT_DOUBLE_EQ(r.scaled_reference_point[1], 2.0);
+  EXPECT_NEAR(r.reference_point[0], 0.03, 1e-15);
+  // (log10 0.001, -3) dominates the reference gains: box (log10 0.03 + 3) x (2 + 3).
+  EXPECT_NEAR(r.hypervolume, (std::log10(0.03) + 3.0) * 5.0, 1e-12);
+}
+
+TEST(TunerHypervolume, ALogObjectiveAtZeroHasNoDeclaredValue) {
+  // A log objective's 0 has no logarithm: the point is on the front (nothing beats it) and in
+  // the raw hypervolume, but not in the declared-scale one, and it cannot be the knee.
+  TuningJob job;
+  job.objectives[0].log_scale = true;
+  TuningResult r;
+  r.archive = {evaluation(0, 0, {10, 4}), evaluation(1, 0, {0.0, 3}), evaluation(1, 1, {1, 2})};
+  summarise_front(job, r);
+  EXPECT_EQ(r.front, (std::vector<int>{1, 2}));
+  EXPECT_EQ(r.knee, 2);
+  // Declared: (0, 2) alone against (log10 20, 8). Raw: (0, 3) and (1, 2) against (20, 8).
+  EXPECT_NEAR(r.hypervolume, std::log10(20.0) * 6.0, 1e-12);
+  EXPECT_NEAR(r.hypervolume_raw, 1.0 * 5.0 + 19.0 * 6.0, 1e-12);
 }
 
 TEST(TunerHypervolume, ANegativeReferenceIsUsedAsGiven) {
