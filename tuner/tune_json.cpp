@@ -599,10 +599,11 @@ nlohmann::json chosen_points_scenario(const TuningJob& job, const TuningResult& 
                   job.controller_type, job.scenario_set.jobs.front().scenario.description);
   nlohmann::json controllers = nlohmann::json::array();
   const Evaluator evaluator(job);
-  const std::vector<std::pair<const char*, int>> chosen = {{"reference", r.reference},
-                                                           {"knee", r.knee},
-                                                           {"most_accurate", r.most_accurate},
-                                                           {"most_frugal", r.most_frugal}};
+  std::vector<std::pair<const char*, int>> chosen = {{"reference", r.reference},
+                                                     {"knee", r.knee},
+                                                     {"most_accurate", r.most_accurate},
+                                                     {"most_frugal", r.most_frugal}};
+  if (r.best_of.size() > 2) chosen.emplace_back("best_objective_2", r.best_of[2]);
   for (const auto& [name, index] : chosen) {
     if (index < 0) continue;
     const GainVector g = evaluator.gains_at(r.archive[static_cast<std::size_t>(index)].x);

@@ -26,7 +26,8 @@ nlohmann::ordered_json tuning_results_json(const TuningJob& job, const TuningRes
                                            const nlohmann::ordered_json& context, const std::string& points_file);
 
 /// A scenario file that compares the chosen points (reference, knee, most accurate, most
-/// frugal) on the set's first scenario: `feedtune simulate` runs it as it is.
+/// frugal; with three objectives the best of objective 2 too) on the set's first scenario:
+/// `feedtune simulate` runs it as it is.
 nlohmann::json chosen_points_scenario(const TuningJob& job, const TuningResult& result);
 
 }  // namespace feedtune
