@@ -379,9 +379,9 @@ TEST_F(TunerJobTest, ThreeObjectiveJobRunsThroughTheBinary) {
   EXPECT_EQ(placed, 6) << "front_points 9: the 6 points of the h = 2 grid on the triangle";
   EXPECT_FALSE(results["points"]["best_objective_2"].is_null());
   // The chosen points' scenario carries the third objective's best as a fifth controller.
-  const nlohmann::json points = read_json(path(results["points_scenario_file"].get<std::string>()));
-  ASSERT_EQ(points["controllers"].size(), 5u);
-  EXPECT_EQ(points["controllers"][4]["name"], "best_objective_2");
+  const nlohmann::json chosen = read_json(path(results["points_scenario_file"].get<std::string>()));
+  ASSERT_EQ(chosen["controllers"].size(), 5u);
+  EXPECT_EQ(chosen["controllers"][4]["name"], "best_objective_2");
 }
 
 TEST_F(TunerJobTest, ChosenPointsScenarioRunsAsItIs) {
