@@ -3,7 +3,7 @@
 
 Runs scenarios/tune/paper000_artsm.json with each algorithm at each budget (same seed, same
 hypervolume reference point: twice Table 3's contour error, Table 3's energy + 0.2 J), then
-prints the hypervolume, the front size, how many front points dominate Table 3's gains and
+prints the hypervolume in raw units (the results' hypervolume_raw), the front size, how many front points dominate Table 3's gains and
 the best of each objective, and the evaluation rate. Usage:
 
     python3 scripts/paper000_tuning.py [--binary build/feedtune] [--jobs 2]
@@ -47,7 +47,7 @@ def main():
             reference = ref
             front = [ev[i]["objectives"] for i in r["front"]]
             dom = sum(dominates(f, ref) for f in front)
-            print(f"{algorithm:<9} {budget:>5} {r['hypervolume']:>12.5g} {len(front):>5} {dom:>8} "
+            print(f"{algorithm:<9} {budget:>5} {r.get('hypervolume_raw', r['hypervolume']):>12.5g} {len(front):>5} {dom:>8} "
                   f"{min(f[0] for f in front):>15.4g} {min(f[1] for f in front):>13.6g} "
                   f"{r['evaluations_per_s']:>6.2f}")
     print(f"Table 3 gains (reference): contour {reference[0]:.4g} um, energy {reference[1]:.6g} J")

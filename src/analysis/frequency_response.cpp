@@ -63,9 +63,12 @@ LoopMargins loop_margins(const LoopResponse& r) {
       const double level = 360.0 * std::max(a, b) - 180.0;
       const double s = (level - phase[i]) / (phase[i + 1] - phase[i]);
       const double gm = -(gain_db[i] + s * (gain_db[i + 1] - gain_db[i]));
-      if (gm < m.gain_margin_db) {
+      if (gm >= 0.0 && gm < m.gain_margin_db) {
         m.gain_margin_db = gm;
         m.phase_crossover_hz = log_between(f[i], f[i + 1], s);
+      } else if (gm < 0.0 && -gm < m.gain_reduction_margin_db) {
+        m.gain_reduction_margin_db = -gm;
+        m.reduction_crossover_hz = log_between(f[i], f[i + 1], s);
       }
     }
   }

@@ -41,10 +41,14 @@ struct LoopResponse {
 struct LoopMargins {
   static constexpr double kInf = std::numeric_limits<double>::infinity();
   static constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-  /// -20 log10 |L| where the phase of L crosses -180 degrees (the lowest such margin);
-  /// infinite when it never does within the response.
+  /// -20 log10 |L| where the phase of L crosses -180 degrees with |L| < 1: how far the gain may
+  /// rise (the lowest over such crossings); infinite when there is none within the response.
   double gain_margin_db = kInf;
   double phase_crossover_hz = kNaN;
+  /// 20 log10 |L| where the phase crosses -180 degrees with |L| > 1 (an integrator's low
+  /// frequencies): how far the gain may fall; infinite when there is none.
+  double gain_reduction_margin_db = kInf;
+  double reduction_crossover_hz = kNaN;
   /// 180 + angle L where |L| crosses 1 (the lowest over crossings); infinite when it never does.
   double phase_margin_deg = kInf;
   double gain_crossover_hz = kNaN;

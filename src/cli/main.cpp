@@ -5,6 +5,7 @@
 // 130 interrupted (partial results and checkpoint kept), 1 any other failure (I/O, internal).
 
 #include "cli/command_support.h"
+#include "cli/frequency_command.h"
 #include "cli/identify_command.h"
 #include "cli/identify_gantry_command.h"
 #include "cli/progress.h"
@@ -308,6 +309,9 @@ int main(int argc, char** argv) {
   TuneArguments tune_args;
   CLI::App* tune = register_tune(app, tune_args);
 
+  FrequencyArguments frequency_args;
+  CLI::App* frequency = register_frequency(app, frequency_args);
+
   std::string gains_type;
   CLI::App* gains = app.add_subcommand("gains", "List a controller type's gains and bounds");
   gains->add_option("type", gains_type, "Controller type")->required();
@@ -330,6 +334,7 @@ int main(int argc, char** argv) {
     if (identify->parsed()) return run_identify(identify_args);
     if (identify_gantry->parsed()) return run_identify_gantry(identify_gantry_args);
     if (tune->parsed()) return run_tune(tune_args);
+    if (frequency->parsed()) return run_frequency(frequency_args);
   } catch (const InputError& e) {
     if (!cluster::is_worker()) std::cerr << "feedtune: error: " << e.what() << "\n";  // once
     return kExitInputError;
