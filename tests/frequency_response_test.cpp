@@ -3,12 +3,14 @@
 // analytic one for PD and PID on the feed drive.
 
 #include "analysis/frequency_response.h"
+#include "cli_support.h"
 #include "io/scenario_json.h"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
 #include <cmath>
+#include <filesystem>
 #include <numbers>
 
 namespace feedtune {
@@ -134,6 +136,42 @@ TEST(FrequencyResponse, TheAnalyticResponseSaysWhenItDoesNotApply) {
   const AnalyticResponse r = analytic_response(scenario, *scenario.controllers.front().controller, 0, 0.01, {10.0});
   EXPECT_FALSE(r.available);
   EXPECT_NE(r.reason.find("artsm"), std::string::npos) << r.reason;
+}
+
+// Through the binary: every controller and channel of a shipped scenario, margins measured
+// and computed side by side; a band without harmonics is refused before anything is written.
+TEST(FrequencyCli, WritesMeasuredAndAnalyticMarginsThatAgree) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / "feedtune_frequency_cli";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string out = (dir / "f.json").string();
+  const std::string scenario = std::string(FEEDTUNE_SOURCE_DIR) + "/scenarios/circle.json";
+  const auto r = testing::run_feedtune("frequency " + scenario + " -o " + out);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("measured: GM"), std::string::npos) << r.output;
+  const nlohmann::json doc = testing::read_json(out);
+  EXPECT_EQ(doc["kind"], "frequency");
+  ASSERT_EQ(doc["loops"].size(), 4u);  // pd and pid on x and y
+  for (const auto& loop : doc["loops"]) {
+    EXPECT_EQ(loop["measured"]["status"], "completed");
+    EXPECT_FALSE(loop["measured"]["reversed"].get<bool>());
+    ASSERT_TRUE(loop["analytic"]["available"].get<bool>()) << loop["analytic"]["reason"];
+    const auto& m = loop["measured"]["margins"];
+    const auto& a = loop["analytic"]["margins"];
+    EXPECT_NEAR(m["phase_margin_deg"].get<double>(), a["phase_margin_deg"].get<double>(), 0.5);
+    EXPECT_NEAR(m["bandwidth_hz"].get<double>() / a["bandwidth_hz"].get<double>(), 1.0, 0.02);
+    EXPECT_NEAR(m["modulus_margin"].get<double>(), a["modulus_margin"].get<double>(), 0.02);
+    EXPECT_EQ(loop["measured"]["response"]["frequency_hz"].size(),
+              loop["measured"]["response"]["open_loop"]["magnitude_db"].size());
+  }
+  const std::string refused = (dir / "g.json").string();
+  const auto bad = testing::run_feedtune("frequency " + scenario + " --min-hz 4500 -o " + refused);
+  EXPECT_EQ(bad.exit_code, 2) << bad.output;
+  EXPECT_NE(bad.output.find("--min-hz"), std::string::npos) << bad.output;
+  EXPECT_NE(bad.output.find("4500"), std::string::npos) << bad.output;
+  EXPECT_FALSE(fs::exists(refused));
+  fs::remove_all(dir);
 }
 
 }  // namespace
