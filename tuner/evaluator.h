@@ -11,6 +11,8 @@
 
 namespace feedtune {
 
+class JobPool;  // batch/job_pool.h
+
 struct Evaluation {
   int run = 0;                ///< which search run asked for it (0: the reference gains)
   int index = 0;              ///< its position in that run
@@ -29,7 +31,9 @@ struct Evaluation {
 
 class Evaluator {
  public:
-  explicit Evaluator(const TuningJob& job);
+  /// With a `pool`, evaluate() runs the set's scenarios on its threads, shared with other
+  /// evaluations running at the same time (batch/job_pool.h), and ignores its `threads`.
+  explicit Evaluator(const TuningJob& job, JobPool* pool = nullptr);
   /// Simulates the set at normalised free gains `x`, `threads` scenarios at a time. Returns
   /// std::nullopt if `cancel` was raised before every scenario finished (nothing is kept).
   std::optional<Evaluation> evaluate(const std::vector<double>& x, int threads,
@@ -50,6 +54,7 @@ class Evaluator {
 
  private:
   const TuningJob& job_;
+  JobPool* pool_;
 };
 
 }  // namespace feedtune
