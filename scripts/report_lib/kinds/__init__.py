@@ -12,9 +12,9 @@ A reporter is a module with
 To report a new kind, add kinds/<kind>.py with those four names and list it in REPORTERS.
 """
 
-from . import batch, identify, identify_gantry, simulate, trials, tune
+from . import batch, frequency, identify, identify_gantry, simulate, trials, tune
 
-REPORTERS = {m.KIND: m for m in (simulate, batch, trials, identify, identify_gantry, tune)}
+REPORTERS = {m.KIND: m for m in (simulate, batch, trials, identify, identify_gantry, tune, frequency)}
 
 
 def reporter_for(root, schema_version):
