@@ -8,7 +8,9 @@ the plant from two short logs of scenarios/identification/pd_butterfly_20khz.jso
 estimation, one held out), by identifying
 the gantry from two short trial logs of scenarios/identification/gantry_circle_c1.json, and by tuning
 scenarios/tune/pd_quick.json on a smaller budget (and a variant of it whose evaluations mostly
-stop early or break a constraint). Results of the removed `feedtune trials` stack (kind "trials",
+stop early or break a constraint), and by measuring the frequency response of
+scenarios/circle.json (PD and PID: measured and analytic) and of scenarios/paper000_butterfly.json
+(the sliding-mode controllers: measured only). Results of the removed `feedtune trials` stack (kind "trials",
 which no feedtune writes any more) come from a fixture in its schema, tests/report/data/.
 Environment:
   FEEDTUNE_BINARY        the feedtune program (CTest passes it; default build/feedtune)
@@ -69,6 +71,12 @@ TUNE_FAILING_CHANGES = {
 }
 TUNE_FAILING_ABORT_M = 2e-4
 TUNE_FAILING_CONSTRAINT = {"metric": "max_contour_error_um", "aggregate": "mean", "max": 100.0}
+# Frequency responses (`feedtune frequency`, default excitation, under a second each): the linear
+# controllers, which have an analytic response too, and the sliding-mode ones, which have none.
+FREQUENCY_SCENARIOS = {"frequency": "circle.json", "frequency_smc": "paper000_butterfly.json"}
+FREQUENCY_FIGURES = ("bode", "ps", "nyquist")
+MARGIN_KEYS = ("gain_margin_db", "phase_crossover_hz", "gain_reduction_margin_db", "reduction_crossover_hz",
+               "phase_margin_deg", "gain_crossover_hz", "modulus_margin", "modulus_frequency_hz", "bandwidth_hz")
 # A blank or single-colour image has 1 or 2 colours; a plot with anti-aliased text, lines and
 # a colour bar has hundreds. Anything below this is a figure that failed to draw.
 MIN_DISTINCT_COLOURS = 16
@@ -228,6 +236,11 @@ def setUpModule():
     RESULTS["tune_failing"] = os.path.join(WORK, "tune_failing", "results.json")
     feedtune("tune", failing, "-q", "--jobs", "2", "--evaluations", str(TUNE_EVALUATIONS),
              "-o", RESULTS["tune_failing"])
+    # Frequency responses of the linear and of the sliding-mode controllers.
+    for name, scenario in FREQUENCY_SCENARIOS.items():
+        RESULTS[name] = os.path.join(WORK, "frequency", f"{name}.json")
+        os.makedirs(os.path.dirname(RESULTS[name]), exist_ok=True)
+        feedtune("frequency", os.path.join(SCENARIOS, scenario), "-q", "-o", RESULTS[name])
 
 
 def tearDownModule():
@@ -372,6 +385,19 @@ def expected_tune_images(results):
         names.add("tune_front_gains.png")
     if any(e["status"] == "feasible" for e in evaluations):
         names.add("tune_runs.png")
+    return names
+
+
+def expected_frequency_images(results):
+    """The figures a frequency report must have: per loop with a response to draw (a measured
+    one with points, or an analytic one), its Bode plot of S, T and L, of PS, and its Nyquist plot."""
+    with open(results, encoding="utf-8") as f:
+        doc = json.load(f)
+    names = set()
+    for loop in doc["loops"]:
+        if loop["measured"]["response"]["frequency_hz"] or loop["analytic"]["available"]:
+            stem = f"{loop['controller']}_{loop['channel']}"  # the shipped names are file-name safe
+            names |= {f"{stem}_{k}.png" for k in FREQUENCY_FIGURES}
     return names
 
 
@@ -944,6 +970,94 @@ class TuneReportTest(ReportFolderChecks, unittest.TestCase):
         self.assert_on_page("<td>diverged</td>", text)
 
 
+class FrequencyReportTest(ReportFolderChecks, unittest.TestCase):
+    def load(self, name):
+        with open(RESULTS[name], encoding="utf-8") as f:
+            return json.load(f)
+
+    def assert_margins_on_page(self, margins, text, what):
+        """Every margin and crossover frequency the results hold is in a numeric cell of the
+        page (4 significant digits, as the table shows them)."""
+        cells = numeric_cells(text)
+        for key in MARGIN_KEYS:
+            v = margins[key]
+            if v is not None:
+                self.assertIn(float(f"{v:.4g}"), cells, f"{what} {key} {v!r}")
+
+    def test_linear_controllers_measured_and_analytic(self):
+        doc = self.load("frequency")
+        expected = expected_frequency_images(RESULTS["frequency"])
+        self.assertEqual(expected, {f"{c}_{a}_{k}.png" for c in ("pd", "pid") for a in ("x", "y")
+                                    for k in FREQUENCY_FIGURES})
+        out = report_of("frequency")
+        self.check_folder(out, expected)
+        text, _ = page_links(out)
+        for loop in doc["loops"]:
+            self.assertTrue(loop["analytic"]["available"], loop["controller"])
+            what = f"{loop['controller']} {loop['channel']}"
+            self.assert_margins_on_page(loop["measured"]["margins"], text, what + " measured")
+            self.assert_margins_on_page(loop["analytic"]["margins"], text, what + " analytic")
+        # PID's integrator: the phase crosses -180 degrees where |L| > 1, a gain-reduction margin.
+        self.assertTrue(any(lp["measured"]["margins"]["gain_reduction_margin_db"] is not None
+                            for lp in doc["loops"] if lp["type"] == "pid"))
+        # Results before provenance: the margins table, then the figures, then the scenario.
+        self.assertLess(text.index('id="margins"'), text.index("_bode.png"))
+        self.assertLess(text.index("_nyquist.png"), text.index('id="context"'))
+        self.assertEqual(text.count("<td>measured</td>"), len(doc["loops"]))
+        self.assertEqual(text.count("<td>analytic</td>"), len(doc["loops"]))
+        self.assertNotIn('<tr class="bad">', text, "every measurement completed, none doubtful")
+
+    def test_sliding_mode_controllers_measured_only(self):
+        doc = self.load("frequency_smc")
+        out = report_of("frequency_smc")
+        self.check_folder(out, expected_frequency_images(RESULTS["frequency_smc"]))
+        text, _ = page_links(out)
+        for loop in doc["loops"]:
+            self.assertFalse(loop["analytic"]["available"])
+            self.assert_on_page(html.escape(f"not available: {loop['analytic']['reason']}"), text)
+            self.assert_margins_on_page(loop["measured"]["margins"], text, loop["controller"])
+        # Its loops cross the phase -180 degrees above the gain crossover: a gain margin to mark.
+        self.assertTrue(any(lp["measured"]["margins"]["gain_margin_db"] is not None for lp in doc["loops"]))
+
+    def test_doubtful_and_failed_measurements_are_flagged(self):
+        reason = "the excitation reversed the axis: Coulomb friction was crossed (test)"
+
+        def change(doc):
+            loops = doc["loops"]
+            loops[0]["measured"].update(reversed=True, reason=reason)
+            loops[1]["measured"].update(saturated=True, reason="the force limit clipped the command (test)")
+            # A measurement that diverged has no response and no margins; the analytic stays drawn.
+            loops[2]["measured"].update(status="diverged", reason="diverged at t = 0.1 s (test)",
+                                        margins={k: None for k in MARGIN_KEYS})
+            r = loops[2]["measured"]["response"]
+            r["frequency_hz"] = []
+            for fn in ("process_sensitivity", "sensitivity", "complementary_sensitivity", "open_loop"):
+                r[fn] = {p: [] for p in ("magnitude_db", "phase_deg", "real", "imag")}
+        results, _, text = self.report_changed_copy("frequency", "frequency_doubtful", change,
+                                                    expected_frequency_images)
+        self.assertEqual(len(expected_frequency_images(results)), 4 * len(FREQUENCY_FIGURES))
+        self.assertEqual(text.count('<tr class="bad">'), 3)
+        self.assert_on_page(html.escape(f"reversed: {reason}"), text)
+        self.assert_on_page("saturated: ", text)
+        self.assert_on_page("not completed (diverged)", text)
+        self.assert_on_page("Doubtful measurements", text)
+
+    def test_nothing_to_draw_says_so(self):
+        # A sliding-mode loop (no analytic response) whose measurement diverged: a note, no figures.
+        def change(doc):
+            m = doc["loops"][0]["measured"]
+            m.update(status="diverged", reason="diverged at t = 0.2 s (test)", margins={k: None for k in MARGIN_KEYS})
+            m["response"] = {"frequency_hz": [], **{fn: {p: [] for p in ("magnitude_db", "phase_deg", "real", "imag")}
+                             for fn in ("process_sensitivity", "sensitivity", "complementary_sensitivity",
+                                        "open_loop")}}
+        results, out, text = self.report_changed_copy("frequency_smc", "frequency_nothing", change,
+                                                      expected_frequency_images)
+        loop = self.load("frequency_smc")["loops"][0]
+        stem = f"{loop['controller']}_{loop['channel']}"
+        self.assertFalse(any(n.startswith(stem + "_") for n in expected_frequency_images(results)))
+        self.assert_on_page("No response to draw", text)
+
+
 class BadInputTest(unittest.TestCase):
     def variant(self, name, change, source="paper000"):
         """A copy of a results file (beside the original, so its logs resolve) changed by `change`."""
@@ -1170,6 +1284,43 @@ class BadInputTest(unittest.TestCase):
                         d[key] = value(d[key]) if callable(value) else value
                 self.assert_refused(self.variant(name, change, "identify_gantry"), *needles)
 
+    def test_malformed_frequency(self):
+        # (variant name, where, key, value (None: delete), what the message must name).
+        measured = ("loops", 0, "measured")
+        response = (*measured, "response")
+        cases = [
+            ("fr_v99", (), "schema_version", 99, ("/schema_version", "99")),
+            ("fr_noloops", (), "loops", None, ("missing key 'loops'",)),
+            ("fr_nopm", (*measured, "margins"), "phase_margin_deg", None,
+             ("/loops/0/measured/margins", "missing key 'phase_margin_deg'")),
+            ("fr_pm", (*measured, "margins"), "phase_margin_deg", "60", ("/loops/0/measured/margins/phase_margin_deg",
+                                                                         "must be a number")),
+            ("fr_available", ("loops", 1, "analytic"), "available", "yes",
+             ("/loops/1/analytic/available", "must be true or false")),
+            ("fr_status", measured, "status", 0, ("/loops/0/measured/status", "must be a string")),
+            ("fr_noS", response, "sensitivity", None, ("/loops/0/measured/response", "missing key 'sensitivity'")),
+            ("fr_real", (*response, "open_loop"), "real", lambda v: v[:-1],
+             ("/loops/0/measured/response/open_loop/real", "one per frequency")),
+            ("fr_phase", (*response, "open_loop", "phase_deg"), 3, "x",
+             ("/loops/0/measured/response/open_loop/phase_deg/3", "must be a number")),
+            ("fr_freq", (*response, "frequency_hz"), 0, 0.0,
+             ("/loops/0/measured/response/frequency_hz", "positive")),
+            ("fr_order", (*response, "frequency_hz"), 1, 0.5,
+             ("/loops/0/measured/response/frequency_hz", "increasing")),
+            ("fr_noanalytic", ("loops", 0, "analytic"), "response", None,
+             ("/loops/0/analytic", "missing key 'response'")),
+        ]
+        for name, where, key, value, needles in cases:
+            with self.subTest(name):
+                def change(d):
+                    for k in where:
+                        d = d[k]
+                    if value is None:
+                        del d[key]
+                    else:
+                        d[key] = value(d[key]) if callable(value) else value
+                self.assert_refused(self.variant(name, change, "frequency"), *needles)
+
     def sidecar_variant(self, source, name, edit):
         """A copy of the results' validation log beside it, its lines changed by edit(lines),
         and a variant of the results that names it."""
@@ -1291,6 +1442,9 @@ class BrowserTest(unittest.TestCase):
 
     def test_tune_page(self):
         self.check_page("tune")
+
+    def test_frequency_page(self):
+        self.check_page("frequency")
 
     def test_the_probe_sees_a_broken_image(self):
         # Negative control: without it, an empty probe result would pass the checks above.

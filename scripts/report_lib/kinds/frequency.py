@@ -287,7 +287,15 @@ def _margin_text(margins, key, freq, label, unit):
     v, f = margins.get(key, math.nan), margins.get(freq, math.nan)
     if not math.isfinite(v):
         return f"{label} –"
-    return f"{label} {v:.3g}{' ' + unit if unit else ''} at {f:.4g} Hz"
+    space = "" if unit in ("", "°") else " "
+    return f"{label} {v:.3g}{space}{unit} at {f:.4g} Hz"
+
+
+def _label(ax, f0, y, text, f_right):
+    """Text beside a margin's arrow at f0: on its right, or its left near the axis' right end."""
+    left = f0 > f_right
+    ax.annotate(text, (f0, y), xytext=(-4 if left else 4, 0), textcoords="offset points", va="center",
+                ha="right" if left else "left", fontsize=8)
 
 
 def _bode_loop(plots, path, title, loop):
@@ -305,6 +313,9 @@ def _bode_loop(plots, path, title, loop):
     lm = response.functions["open_loop"]["magnitude_db"]
     lp = response.functions["open_loop"]["phase_deg"]
     notes = []
+    # Labels flip to the left of their arrow in the last third of the decades drawn.
+    f_all = np.concatenate([r.frequency_hz for r in (loop.measured, loop.analytic) if r is not None])
+    f_right = float(np.exp(np.log(f_all.min()) + 2.0 / 3.0 * np.log(f_all.max() / f_all.min())))
 
     # Gain margin: from |L| at the phase crossover up to 0 dB.
     f_pc, gm = m["phase_crossover_hz"], m["gain_margin_db"]
@@ -313,8 +324,7 @@ def _bode_loop(plots, path, title, loop):
         for ax in axs[:, 1]:
             ax.axvline(f_pc, **MARK_STYLE)
         axs[0, 1].annotate("", (f_pc, 0.0), (f_pc, mag), arrowprops=ARROW_STYLE)
-        axs[0, 1].annotate(f"GM {gm:.3g} dB", (f_pc, mag / 2), xytext=(4, 0), textcoords="offset points",
-                           va="center", fontsize=8)
+        _label(axs[0, 1], f_pc, mag / 2, f"GM {gm:.3g} dB", f_right)
         axs[1, 1].plot([f_pc], [_at(f, lp, f_pc)], marker="s", color="black", markersize=4, linestyle="none")
     # Gain-reduction margin: from 0 dB up to |L| where the phase crosses -180 degrees with |L| > 1.
     f_rc, grm = m["reduction_crossover_hz"], m["gain_reduction_margin_db"]
@@ -323,8 +333,7 @@ def _bode_loop(plots, path, title, loop):
         for ax in axs[:, 1]:
             ax.axvline(f_rc, **MARK_STYLE)
         axs[0, 1].annotate("", (f_rc, 0.0), (f_rc, mag), arrowprops=ARROW_STYLE)
-        axs[0, 1].annotate(f"gain-reduction margin {grm:.3g} dB", (f_rc, mag / 2), xytext=(4, 0),
-                           textcoords="offset points", va="center", fontsize=8)
+        _label(axs[0, 1], f_rc, mag / 2, f"gain-reduction margin {grm:.3g} dB", f_right)
         axs[1, 1].plot([f_rc], [_at(f, lp, f_rc)], marker="s", color="black", markersize=4, linestyle="none")
     # Phase margin: from the -180 degree level (of the unwrapped phase's branch) up to the phase
     # of L at the gain crossover.
@@ -336,8 +345,7 @@ def _bode_loop(plots, path, title, loop):
             ax.axvline(f_gc, **MARK_STYLE)
         axs[1, 1].axhline(level, **LEVEL_STYLE)
         axs[1, 1].annotate("", (f_gc, phase), (f_gc, level), arrowprops=ARROW_STYLE)
-        axs[1, 1].annotate(f"PM {pm:.3g}°", (f_gc, (phase + level) / 2), xytext=(4, 0),
-                           textcoords="offset points", va="center", fontsize=8)
+        _label(axs[1, 1], f_gc, (phase + level) / 2, f"PM {pm:.3g}°", f_right)
         axs[0, 1].plot([f_gc], [0.0], marker="s", color="black", markersize=4, linestyle="none")
     axs[0, 1].axhline(0.0, **LEVEL_STYLE)
     # Peak of |S| (1 / modulus margin) and the bandwidth on |T|.
