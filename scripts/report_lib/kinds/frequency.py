@@ -76,7 +76,7 @@ class Loop:
 
     @property
     def drawn(self):
-        return not self.measured.empty or self.analytic is not None
+        return not self.measured.empty or (self.analytic is not None and not self.analytic.empty)
 
 
 @dataclass
@@ -212,8 +212,9 @@ def write(model, out_dir, options):
         stem = common.file_stem(f"{loop.controller}_{loop.channel}", taken)
         page.heading(f"{name} ({loop.type})", 2, stem)
         if not loop.drawn:
-            page.note(f"No response to draw: the measurement did not complete ({_status_text(loop)}) and "
-                      f"there is no analytic response ({loop.analytic_reason}).")
+            why = f" ({loop.analytic_reason})" if loop.analytic_reason else ""
+            page.note(f"No response to draw: the measurement has no points ({_status_text(loop)}) and "
+                      f"there is no analytic one{why}.")
             continue
         source = "measured (markers)" + (", analytic (lines)" if loop.analytic is not None else
                                          f"; no analytic response: {loop.analytic_reason}")
@@ -278,7 +279,8 @@ def _draw(ax, loop, key, part, colour, label):
 def _marked(loop):
     """The response and margins the marks are drawn on: the measured ones (the machine's), the
     analytic ones when nothing was measured."""
-    if not loop.measured.empty:
+    measured_l = loop.measured.functions["open_loop"]["magnitude_db"]
+    if np.any(np.isfinite(measured_l)) or loop.analytic is None or loop.analytic.empty:
         return "measured", loop.measured, loop.measured_margins
     return "analytic", loop.analytic, loop.analytic_margins
 
@@ -414,15 +416,17 @@ def _nyquist(plots, path, title, loop):
         fn = loop.analytic.functions["open_loop"]
         ax.plot(fn["real"], fn["imag"], color="black", label="L analytic", **ANALYTIC_STYLE)
     off = 0
-    if not loop.measured.empty:
-        fn = loop.measured.functions["open_loop"]
+    fn = loop.measured.functions["open_loop"]
+    if np.any(np.isfinite(fn["real"]) & np.isfinite(fn["imag"])):
         re, im, f = fn["real"], fn["imag"], loop.measured.frequency_hz
         ok = np.isfinite(re) & np.isfinite(im)
         inside = ok & (np.abs(re + 1.0) <= h) & (np.abs(im) <= h)
         off = int((ok & ~inside).sum())
+        # A thin line through the measured points in frequency order shows the path's direction.
+        ax.plot(re[ok], im[ok], color="#aaaaaa", linewidth=0.6, zorder=2)
+        spread = f[ok].max() > f[ok].min()
         points = ax.scatter(re[ok], im[ok], c=f[ok], cmap="viridis", s=18, zorder=3,
-                            norm=LogNorm(f[ok].min(), f[ok].max()) if ok.sum() > 1 and f[ok].max() > f[ok].min() else None,
-                            label="L measured")
+                            norm=LogNorm(f[ok].min(), f[ok].max()) if spread else None, label="L measured")
         bar = fig.colorbar(points, ax=ax, fraction=0.046, pad=0.03)
         bar.set_label("frequency [Hz] (measured)")
     for label, margins, style in (("measured", loop.measured_margins, "--"),
