@@ -177,7 +177,7 @@ def write(model, out_dir, options):
         page.note("The results file has no loops.")
     else:
         header = ["controller", "type", "channel", "response"]
-        for key, freq, label, unit in MARGINS:
+        for _, _, label, unit in MARGINS:
             header += [f"{label} [{unit}]" if unit else label, "at [Hz]"]
         header += ["bandwidth [Hz]", "status"]
         rows, bad = [], []
@@ -223,13 +223,11 @@ def write(model, out_dir, options):
                     f"{name}: Bode plots of S and T (left) and of the open loop L (right), {source}. On L, "
                     "the gain margin (GM) is marked at the phase crossover and the phase margin (PM) at the "
                     "gain crossover; on S, its peak 1 / modulus margin; on T, the bandwidth.")
-        _bode_process(plots, os.path.join(out_dir, f"{stem}_ps.png"),
-                                     f"{name}: process sensitivity PS", loop)
+        _bode_process(plots, os.path.join(out_dir, f"{stem}_ps.png"), f"{name}: process sensitivity PS", loop)
         page.figure(f"{stem}_ps.png", f"{name}: process sensitivity PS (position per force added to the "
                                       f"command, dB re 1 m/N), {source}: the loop's compliance to a force "
                                       "disturbance.")
-        _nyquist(plots, os.path.join(out_dir, f"{stem}_nyquist.png"), f"{name}: Nyquist plot of L",
-                                loop)
+        _nyquist(plots, os.path.join(out_dir, f"{stem}_nyquist.png"), f"{name}: Nyquist plot of L", loop)
         page.figure(f"{stem}_nyquist.png",
                     f"{name}: Nyquist plot of L, {source}, zoomed on the −1 point (±{NYQUIST_HALF_WIDTH:g} "
                     "around it; points further out are off the axes), with the modulus-margin circle "
