@@ -1154,7 +1154,7 @@ class BadInputTest(unittest.TestCase):
         def change(d):
             d["kind"] = "banana"
         self.assert_refused(self.variant("banana", change), "/kind", "unknown results kind",
-                            "batch, identify, identify_gantry, simulate, trials, tune")
+                            "batch, frequency, identify, identify_gantry, simulate, trials, tune")
 
     def test_simulate_results_labelled_tune(self):
         # The kind decides the reader: simulate results that say "tune" miss the tune fields.
