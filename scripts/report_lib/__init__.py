@@ -7,7 +7,7 @@ Layout:
                  per-sample energy, decimation for plotting
   plots.py       the figures (matplotlib, Agg backend)
   page.py        the HTML page (self-contained: inline CSS, no script, relative image paths)
-  kinds/         one module per results "kind" (simulate, batch, trials, identify, tune); kinds/__init__.py
+  kinds/         one module per results "kind" (simulate, batch, trials, identify, identify_gantry, tune, frequency); kinds/__init__.py
                  dispatches; kinds/learning.py draws learning trials for simulate and trials
   cli.py         argument parsing, schema check, writing the output folder
 """
