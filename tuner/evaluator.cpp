@@ -12,7 +12,7 @@
 
 namespace feedtune {
 
-Evaluator::Evaluator(const TuningJob& job, JobPool* pool) : job_(job), pool_(pool) {}
+Evaluator::Evaluator(const TuningJob& job) : job_(job) {}
 
 std::vector<double> Evaluator::reference_x() const {
   std::vector<double> x(static_cast<std::size_t>(job_.free_gains.size()));
@@ -117,7 +117,6 @@ std::optional<Evaluation> Evaluator::evaluate(const std::vector<double>& x, int 
   BatchOptions options;
   options.threads = threads;
   options.cancel = cancel;
-  options.pool = pool_;
   options.distributable = true;  // a worker rebuilds job i from (i, x): job_at
   options.job_parameters = x;
   options.on_finished = [&](const JobResult& r) { results[static_cast<std::size_t>(r.index)] = r; };

@@ -11,8 +11,6 @@
 
 namespace feedtune {
 
-class JobPool;  // batch/job_pool.h
-
 struct Evaluation {
   int run = 0;                ///< which search run asked for it (0: the reference gains)
   int index = 0;              ///< its position in that run
@@ -31,9 +29,7 @@ struct Evaluation {
 
 class Evaluator {
  public:
-  /// With a `pool`, evaluate() runs the set's scenarios on its threads, shared with other
-  /// evaluations running at the same time (batch/job_pool.h), and ignores its `threads`.
-  explicit Evaluator(const TuningJob& job, JobPool* pool = nullptr);
+  explicit Evaluator(const TuningJob& job);
   /// Simulates the set at normalised free gains `x`, `threads` scenarios at a time. Returns
   /// std::nullopt if `cancel` was raised before every scenario finished (nothing is kept).
   std::optional<Evaluation> evaluate(const std::vector<double>& x, int threads,
@@ -54,7 +50,6 @@ class Evaluator {
 
  private:
   const TuningJob& job_;
-  JobPool* pool_;
 };
 
 }  // namespace feedtune

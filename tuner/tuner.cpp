@@ -1,8 +1,5 @@
 #include "tuner.h"
 
-#include "batch/job_pool.h"
-#include "distributed/cluster.h"
-
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -651,26 +648,13 @@ void summarise_front(const TuningJob& job, TuningResult& r) {
   r.most_frugal = r.best_of[1];
 }
 
-namespace {
-// Searches (or initial designs, or random samples) asking for evaluations at once when their
-// scenarios run on a shared pool or on MPI workers: every search of a phase (front_points is
-// far below it); the threads mostly wait.
-constexpr int kMaxRunsAtOnce = 64;
-}  // namespace
-
 TuningResult run_tuning(const TuningJob& job, const TuningOptions& options) {
-  // Every search of a phase at once, their scenarios on one pool of `threads` (over MPI the
-  // scenarios go to the workers' one queue instead, and `threads` is already their count).
-  std::optional<JobPool> pool;
-  TuningOptions all_at_once = options;
-  if (!cluster::distributes() && options.threads > 1) pool.emplace(options.threads);
-  if (all_at_once.runs_at_once == 0 && (pool || cluster::distributes())) all_at_once.runs_at_once = kMaxRunsAtOnce;
-  const Evaluator evaluator(job, pool ? &*pool : nullptr);
+  const Evaluator evaluator(job);
   const EvaluateFunction evaluate = [&evaluator](const std::vector<double>& x, int threads,
                                                  const std::atomic<bool>* cancel) {
     return evaluator.evaluate(x, threads, cancel);
   };
-  return run_tuning(job, evaluate, all_at_once);
+  return run_tuning(job, evaluate, options);
 }
 
 TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate,
@@ -696,9 +680,6 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate,
                                        std::chrono::duration<double>(job.budget.wall_time_s));
   }
   const int threads = std::max(1, options.threads);
-  // Threads that ask for evaluations at once: the searches of a phase, the initial designs,
-  // the random samples.
-  const int callers = options.runs_at_once > 0 ? options.runs_at_once : threads;
   TuningResult result;
   std::vector<EvaluationKey> best_keys;  // per run: its best point's (run, index)
 
@@ -731,7 +712,7 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate,
       d->set_prefetched(count);
     }
     if (items.empty()) return;
-#pragma omp parallel for schedule(dynamic, 1) num_threads(std::min(callers, static_cast<int>(items.size())))
+#pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
     for (int i = 0; i < static_cast<int>(items.size()); ++i) {
       const Item& item = items[static_cast<std::size_t>(i)];
       shared.fetch(item.run, item.index, item.x, 1);
@@ -748,7 +729,7 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate,
   auto run_phase = [&](std::vector<std::unique_ptr<RunDriver>>& drivers) {
     prefetch_designs(drivers);
     const int n = static_cast<int>(drivers.size());
-    const int outer = std::min(callers, n);
+    const int outer = std::min(threads, n);
     const int inner = std::max(1, threads / n);
 #pragma omp parallel for schedule(dynamic, 1) num_threads(outer)
     for (int i = 0; i < n; ++i) drivers[static_cast<std::size_t>(i)]->execute(inner);
@@ -773,7 +754,7 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate,
       const auto points = random_unit_points(
           job.seed + 1, static_cast<std::size_t>(job.free_gains.size()), job.budget.evaluations);
       std::atomic<int> done{0}, answered{0};
-#pragma omp parallel for schedule(dynamic, 1) num_threads(std::min(callers, std::max(1, job.budget.evaluations)))
+#pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
       for (int k = 0; k < static_cast<int>(points.size()); ++k) {
         const std::vector<double>& x = points[static_cast<std::size_t>(k)];
         if (shared.find_frozen(shared.key(x))) {

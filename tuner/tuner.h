@@ -65,10 +65,6 @@ namespace feedtune {
 
 struct TuningOptions {
   int threads = 1;
-  /// Searches of a phase run at once (0: `threads`, each with threads / runs of its own for
-  /// its scenarios). run_tuning with the job's Evaluator sets it to every search of a phase,
-  /// their scenarios sharing `threads` through one job pool (batch/job_pool.h).
-  int runs_at_once = 0;
   const std::atomic<bool>* cancel = nullptr;
   /// Called once per new evaluation (not for replayed ones), serialised.
   std::function<void(const Evaluation&)> on_evaluation;

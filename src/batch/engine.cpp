@@ -1,7 +1,5 @@
 #include "batch/engine.h"
 
-#include "batch/job_pool.h"
-
 #include "core/input_error.h"
 #include "distributed/cluster.h"
 
@@ -62,7 +60,6 @@ JobResult run_job(const BatchJob& job) {
 BatchSummary run_batch(const std::vector<BatchJob>& jobs, const std::vector<bool>& skip,
                        const BatchOptions& options) {
   if (options.distributable && cluster::distributes()) return cluster::run_remote(jobs, skip, options);
-  if (options.pool) return options.pool->run(jobs, skip, options);
   std::vector<int> pending;
   for (const BatchJob& job : jobs) {
     if (skip.empty() || !skip[static_cast<std::size_t>(job.index)]) pending.push_back(job.index);

@@ -17,8 +17,6 @@
 
 namespace feedtune {
 
-class JobPool;
-
 /// One cell of a study: a scenario with exactly one controller, and the factor labels that
 /// placed it in the study (for example {"plants", "heavy"}).
 struct BatchJob {
@@ -47,9 +45,6 @@ struct BatchOptions {
   bool distributable = false;
   /// What a worker's factory needs beside the job index (the tuner: the normalised gains).
   std::vector<double> job_parameters;
-  /// Run on these threads, shared with concurrent calls (batch/job_pool.h), instead of
-  /// `threads` of this call's own. Null: this call's own.
-  JobPool* pool = nullptr;
 };
 
 struct BatchSummary {
