@@ -42,6 +42,11 @@ RunMetrics known_run() {
   x.control_total_variation_n = 10.0;
   x.peak_force_n = 30.0;
   x.saturation_time_s = 0.01;
+  x.chatter_band_power_n2 = 2.0;
+  x.has_step = true;
+  x.step.overshoot_percent = 4.0;
+  x.step.settling_time_2pct_s = 0.05;
+  x.step.settling_time_band_s = 0.07;
   y.channel = "y";
   y.tracking = {3e-6, 4e-6, 4e-6};
   y.convergence_time_s = 0.3;
@@ -52,9 +57,17 @@ RunMetrics known_run() {
   y.control_total_variation_n = 5.0;
   y.peak_force_n = 20.0;
   y.saturation_time_s = 0.0;
+  y.chatter_band_power_n2 = 3.0;
+  // y does not move: its relative step figures are undefined and the fold skips them.
+  y.has_step = true;
+  y.step.overshoot_percent = NAN;
+  y.step.settling_time_2pct_s = NAN;
+  y.step.settling_time_band_s = 0.02;
   m.axes = {x, y};
   m.has_contour = true;
   m.contour.exact = {0.5e-6, 1e-6, 2e-6};
+  m.has_ballbar = true;
+  m.ballbar.circularity_m = 3e-6;
   return m;
 }
 
@@ -88,6 +101,16 @@ double expected(Metric metric) {
       return 30.0;
     case Metric::kControlTotalVariationN:
       return 15.0;  // summed
+    case Metric::kChatterBandPowerN2:
+      return 3.0;  // worst channel
+    case Metric::kOvershootPercent:
+      return 4.0;  // the moving channel (y's NaN skipped)
+    case Metric::kSettlingTimeS:
+      return 0.05;
+    case Metric::kSettlingTimeBandS:
+      return 0.07;
+    case Metric::kCircularityUm:
+      return 3.0;
   }
   return NAN;
 }
@@ -108,12 +131,16 @@ TEST(MetricRegistry, NamesAndRecordKeysAreUniqueAndTheEnumIndexesTheRegistry) {
     for (const char c : suffix)
       lower_suffix += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
     EXPECT_TRUE(std::string(m.name).ends_with(lower_suffix)) << m.name << " unit " << m.unit;
-    EXPECT_EQ(m.fold == ChannelFold::kContour, needs_contour(m.metric)) << m.name;
-    EXPECT_EQ(m.fold == ChannelFold::kContour, m.channel_key == nullptr) << m.name;
-    EXPECT_EQ(m.fold == ChannelFold::kContour, m.contour_value != nullptr) << m.name;
+    const bool run_level = m.fold == ChannelFold::kContour || m.fold == ChannelFold::kBallbar;
+    EXPECT_EQ(run_level, needs_contour(m.metric)) << m.name;
+    EXPECT_EQ(run_level, m.channel_key == nullptr) << m.name;
+    EXPECT_EQ(run_level, m.run_value != nullptr) << m.name;
     EXPECT_EQ(m.block == RecordBlock::kNone, m.block_key == nullptr) << m.name;
     if (m.fold == ChannelFold::kContour) {
       EXPECT_EQ(m.block, RecordBlock::kContour) << m.name;
+    }
+    if (m.fold == ChannelFold::kBallbar) {
+      EXPECT_EQ(m.block, RecordBlock::kBallbar) << m.name;
     }
     if (m.channel_key) {
       EXPECT_TRUE(channel_keys.insert(m.channel_key).second) << m.channel_key;
@@ -139,13 +166,14 @@ TEST(MetricRegistry, EveryTunerMetricNameIsInTheRegistry) {
   ASSERT_NE(to, std::string::npos);
   const std::string paragraph = text.substr(from, to - from);
   std::vector<std::string> documented;
-  // Every `name` in backticks made of lower-case letters and underscores.
+  // Every `name` in backticks made of lower-case letters, digits and underscores.
   for (std::size_t open = paragraph.find('`'); open != std::string::npos;) {
     const std::size_t close = paragraph.find('`', open + 1);
     if (close == std::string::npos) break;
     const std::string word = paragraph.substr(open + 1, close - open - 1);
-    const bool is_name = !word.empty() && word.find_first_not_of("abcdefghijklmnopqrstuvwxyz_") ==
-                                              std::string::npos;
+    const bool is_name =
+        !word.empty() &&
+        word.find_first_not_of("abcdefghijklmnopqrstuvwxyz_0123456789") == std::string::npos;
     if (is_name) documented.push_back(word);
     open = paragraph.find('`', close + 1);
   }
@@ -181,6 +209,7 @@ TEST(MetricRegistry, AKnownRunGivesTheExpectedValuesFromTheRunAndFromItsRecord) 
 TEST(MetricRegistry, ContourMetricsAreAbsentWithoutAContourAndEverythingWithoutMetrics) {
   RunMetrics run = known_run();
   run.has_contour = false;
+  run.has_ballbar = false;
   const nlohmann::ordered_json json = metrics_to_json(run);
   for (const Metric metric : all_metrics()) {
     EXPECT_EQ(std::isnan(metric_value(metric, run)), needs_contour(metric)) << to_string(metric);
@@ -191,6 +220,19 @@ TEST(MetricRegistry, ContourMetricsAreAbsentWithoutAContourAndEverythingWithoutM
   }
   for (const double v : headline(nlohmann::ordered_json{{"metrics", nullptr}}))
     EXPECT_TRUE(std::isnan(v));
+}
+
+// A run that is no point-to-point move has no step figures: NaN from the run and from its
+// record alike (a tuning job on such a scenario sees no number, not a perfect 0).
+TEST(MetricRegistry, StepMetricsAreAbsentWithoutAMove) {
+  RunMetrics run = known_run();
+  for (AxisMetrics& a : run.axes) a.has_step = false;
+  const nlohmann::ordered_json json = metrics_to_json(run);
+  for (const Metric metric :
+       {Metric::kOvershootPercent, Metric::kSettlingTimeS, Metric::kSettlingTimeBandS}) {
+    EXPECT_TRUE(std::isnan(metric_value(metric, run))) << to_string(metric);
+    EXPECT_TRUE(std::isnan(metric_from_json(json, metric))) << to_string(metric);
+  }
 }
 
 }  // namespace

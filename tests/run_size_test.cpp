@@ -43,11 +43,14 @@ TEST(RunSize, FootprintCountsEveryPerSampleBuffer) {
   const TrajectoryPtr path = testing::butterfly();
   SimulationOptions o;
   o.duration_s = 1.0;
-  // 1e4 samples + 1 instants x (|e| of 2 axes, the time, |contour error|) x 8 bytes.
-  EXPECT_DOUBLE_EQ(run_footprint(o, *path, 2, 3).metrics_bytes, 10001.0 * 4 * 8);
+  // 1e4 samples + 1 instants x (e and force of 2 axes, the time, contour error) x 8 bytes.
+  EXPECT_DOUBLE_EQ(run_footprint(o, *path, 2, 3).metrics_bytes, 10001.0 * 6 * 8);
   EXPECT_DOUBLE_EQ(run_footprint(o, *path, 2, 3).log_bytes(), 0.0);
   o.metrics.contour = false;
-  EXPECT_DOUBLE_EQ(run_footprint(o, *path, 2, 3).metrics_bytes, 10001.0 * 3 * 8);
+  EXPECT_DOUBLE_EQ(run_footprint(o, *path, 2, 3).metrics_bytes, 10001.0 * 5 * 8);
+  // A circle adds the ballbar's radial deviation.
+  EXPECT_DOUBLE_EQ(run_footprint(o, *make_circle(CircleOptions{}), 2, 3).metrics_bytes,
+                   10001.0 * 6 * 8);
   o.log_every = 10;
   const RunFootprint f = run_footprint(o, *path, 2, 3);
   EXPECT_DOUBLE_EQ(f.log_rows, 1002.0);
@@ -162,14 +165,14 @@ class RunSizeCli : public testing::ScratchDirTest {
 };
 
 // The issue's two durations, in every command that runs simulations: the 429,496.8 s circle
-// breaks the memory bound (128 GiB), the 1e7 s one the sample-count bound (1e11 samples).
+// breaks the memory bound (224 GiB), the 1e7 s one the sample-count bound (1e11 samples).
 TEST_F(RunSizeCli, LongRunsAreRefusedBeforeWorkInEveryCommand) {
   const std::vector<std::pair<std::string, std::vector<std::string>>> durations = {
       {"429496.8",
-       {"/trajectory/duration_s", "429496.8", "4.295e+09 samples", "128 GiB", "bound of 2 GiB",
+       {"/trajectory/duration_s", "429496.8", "4.295e+09 samples", "224 GiB", "bound of 2 GiB",
         "shorten the duration", "raise sample_time_s", "memory_limit_gib"}},
       {"1e7",
-       {"/trajectory/duration_s", "1e+11 samples", "2.91 TiB", "bound of 1e+10 samples",
+       {"/trajectory/duration_s", "1e+11 samples", "5.09 TiB", "bound of 1e+10 samples",
         "shorten the duration", "raise sample_time_s"}},
   };
   for (const auto& [duration, parts] : durations) {
@@ -190,7 +193,7 @@ TEST_F(RunSizeCli, LongRunsAreRefusedBeforeWorkInEveryCommand) {
 // The duration is named where the file sets it: at the top level, or the butterfly's period.
 TEST_F(RunSizeCli, RefusalNamesTheFieldThatSetsTheDuration) {
   write("top.json", circle(R"(, "duration_s": 1e6)", R"("duration_s": 429496.8, )"));
-  expect_refused("simulate top.json", {"top.json", "/duration_s: got 429496.8", "128 GiB"});
+  expect_refused("simulate top.json", {"top.json", "/duration_s: got 429496.8", "224 GiB"});
   write("b.json", R"({"sample_time_s": 1e-4, "trajectory": {"kind": "butterfly", "period_s": 2e6},
                       "controllers": [{"type": "pd"}]})");
   expect_refused("simulate b.json",
@@ -218,12 +221,12 @@ TEST_F(RunSizeCli, TooShortASampleTimeGetsTheMinimum) {
 // A run that fits but whose log does not names --log-every; a larger --log-every or a higher
 // bound lets it run. The bound is lowered to a fraction of a MiB so nothing large is made.
 TEST_F(RunSizeCli, ALogBeyondTheBoundNamesLogEvery) {
-  // 1 s at 10 kHz: 320 KB of metrics, under the 0.0005 GiB (524 KiB) bound; a log of every
+  // 1 s at 10 kHz: 560 KB of metrics, under the 0.0006 GiB (629 KiB) bound; a log of every
   // sample adds 1e4 rows x 12 columns x (8 + 24) bytes = 3.8 MB.
-  write("s.json", circle(R"(, "duration_s": 1.0)", R"("memory_limit_gib": 0.0005, )"));
+  write("s.json", circle(R"(, "duration_s": 1.0)", R"("memory_limit_gib": 0.0006, )"));
   expect_refused(
       "simulate s.json --log run.csv",
-      {"s.json", "--log-every: got 1", "more than the bound of 524 KiB", "a larger --log-every"});
+      {"s.json", "--log-every: got 1", "more than the bound of 629 KiB", "a larger --log-every"});
   const testing::CommandResult r =
       run_here("simulate s.json --log run.csv --log-every 100 -q -o ok.json");
   EXPECT_EQ(r.exit_code, 0) << r.output;
@@ -234,8 +237,8 @@ TEST_F(RunSizeCli, ALogBeyondTheBoundNamesLogEvery) {
 
 // Jobs checked alone fit; --jobs N runs N at once, and their sum is bounded too.
 TEST_F(RunSizeCli, ConcurrentJobsAreBoundedTogether) {
-  // Each 1 s job keeps 320 KB; the bound 0.0004 GiB (419 KB) admits one at a time.
-  write("st.json", study(R"(, "duration_s": 1.0)", R"("memory_limit_gib": 0.0004, )"));
+  // Each 1 s job keeps 560 KB; the bound 0.0006 GiB (629 KiB) admits one at a time.
+  write("st.json", study(R"(, "duration_s": 1.0)", R"("memory_limit_gib": 0.0006, )"));
   expect_refused("batch st.json --jobs 2",
                  {"st.json", "--jobs: got 2", "2 jobs at once", "fewer --jobs"});
   const testing::CommandResult r = run_here("batch st.json --jobs 1 -q -o ok.json");

@@ -31,10 +31,32 @@ void serialize(Archive& ar, PlantEnergy& e) {
   ar(e.stored_change, e.internal_dissipation);
 }
 template <class Archive>
+void serialize(Archive& ar, StepMetrics& s) {
+  ar(s.move_m, s.rise_time_s, s.overshoot_percent, s.settling_time_2pct_s, s.settling_time_band_s,
+     s.steady_state_error_m, s.max_following_error_m);
+}
+template <class Archive>
 void serialize(Archive& ar, AxisMetrics& m) {
   ar(m.channel, m.tracking, m.convergence_time_s, m.convergence_band_m, m.energy,
      m.control_total_variation_n, m.control_hf_energy_n2s, m.peak_force_n, m.saturation_time_s,
-     m.signals);
+     m.chatter_band_power_n2, m.has_step, m.step, m.signals);
+}
+template <class Archive>
+void serialize(Archive& ar, Spectrum& s) {
+  ar(s.frequency_hz, s.density);
+}
+template <class Archive>
+void serialize(Archive& ar, NamedSpectrum& s) {
+  ar(s.signal, s.channel, s.unit, s.spectrum);
+}
+template <class Archive>
+void serialize(Archive& ar, ReversalSpike& s) {
+  ar(s.time_s, s.angle_deg, s.axis, s.peak_m, s.duration_s);
+}
+template <class Archive>
+void serialize(Archive& ar, BallbarMetrics& b) {
+  ar(b.circularity_m, b.min_radial_m, b.max_radial_m, b.mean_radial_m, b.spikes, b.angle_deg,
+     b.radial_m);
 }
 template <class Archive>
 void serialize(Archive& ar, ContourMetrics& m) {
@@ -42,7 +64,8 @@ void serialize(Archive& ar, ContourMetrics& m) {
 }
 template <class Archive>
 void serialize(Archive& ar, RunMetrics& m) {
-  ar(m.samples, m.duration_s, m.axes, m.has_contour, m.contour, m.plant_energy);
+  ar(m.samples, m.duration_s, m.axes, m.has_contour, m.contour, m.plant_energy, m.spectra,
+     m.has_ballbar, m.ballbar);
 }
 template <class Archive>
 void serialize(Archive& ar, TimeSeries& t) {

@@ -51,6 +51,8 @@ const char* block_name(RecordBlock block) {
       return "contour";
     case RecordBlock::kTotal:
       return "total";
+    case RecordBlock::kBallbar:
+      return "ballbar";
     case RecordBlock::kNone:
       break;
   }
@@ -133,6 +135,17 @@ nlohmann::ordered_json metrics_to_json(const RunMetrics& m) {
     j["control_hf_energy_n2s"] = a.control_hf_energy_n2s;
     put(Metric::kPeakForceN);
     put(Metric::kSaturationTimeS);
+    put(Metric::kChatterBandPowerN2);
+    if (a.has_step) {
+      const StepMetrics& s = a.step;
+      j["move_um"] = s.move_m * kMicrometresPerMetre;
+      j["rise_time_s"] = s.rise_time_s;
+      put(Metric::kOvershootPercent);
+      put(Metric::kSettlingTimeS);
+      put(Metric::kSettlingTimeBandS);
+      j["steady_state_error_um"] = s.steady_state_error_m * kMicrometresPerMetre;
+      j["max_following_error_um"] = s.max_following_error_m * kMicrometresPerMetre;
+    }
     nlohmann::ordered_json signals = nlohmann::ordered_json::object();
     for (const SignalStats& s : a.signals) {
       signals[s.name] = {{"rms", s.rms}, {"max_abs", s.max_abs}, {"final", s.final_value}};
@@ -147,6 +160,23 @@ nlohmann::ordered_json metrics_to_json(const RunMetrics& m) {
     c["tangential_approximation"] = contour_error_json(m.contour.tangential);
     c["circular_approximation"] = contour_error_json(m.contour.circular);
     out[block_name(RecordBlock::kContour)] = c;
+  }
+  if (m.has_ballbar) {
+    const BallbarMetrics& b = m.ballbar;
+    nlohmann::ordered_json spikes = nlohmann::ordered_json::array();
+    for (const ReversalSpike& s : b.spikes) {
+      spikes.push_back({{"time_s", s.time_s},
+                        {"angle_deg", s.angle_deg},
+                        {"reversing_axis", s.axis},
+                        {"peak_um", s.peak_m * kMicrometresPerMetre},
+                        {"duration_s", s.duration_s}});
+    }
+    out[block_name(RecordBlock::kBallbar)] = {
+        {block_key(Metric::kCircularityUm), b.circularity_m * kMicrometresPerMetre},
+        {"min_radial_deviation_um", b.min_radial_m * kMicrometresPerMetre},
+        {"max_radial_deviation_um", b.max_radial_m * kMicrometresPerMetre},
+        {"mean_radial_deviation_um", b.mean_radial_m * kMicrometresPerMetre},
+        {"reversal_spikes", spikes}};
   }
   double ideal = 0.0;
   for (const AxisMetrics& a : m.axes) ideal += a.energy.ideal;
@@ -192,13 +222,36 @@ double metric_from_json(const nlohmann::ordered_json& metrics, Metric metric) {
         folded = channels == 0 ? v * v : folded + v * v;
         break;
       case ChannelFold::kContour:
-        break;  // contour metrics have a block
+      case ChannelFold::kBallbar:
+        break;  // run-level metrics have a block
     }
     ++channels;
   }
   if (info.fold == ChannelFold::kRms && channels > 0)
     folded = std::sqrt(folded / static_cast<double>(channels));
   return folded;
+}
+
+nlohmann::ordered_json spectra_json(const RunMetrics& m) {
+  nlohmann::ordered_json out = nlohmann::ordered_json::array();
+  for (const NamedSpectrum& s : m.spectra) {
+    const bool per_channel = s.channel >= 0 && static_cast<std::size_t>(s.channel) < m.axes.size();
+    const auto c = static_cast<std::size_t>(s.channel);
+    nlohmann::ordered_json j = {{"signal", s.signal}};
+    if (per_channel)
+      j["axis"] = m.axes[c].channel.empty() ? std::string(axis_name(c)) : m.axes[c].channel;
+    j["unit"] = s.unit;
+    j["frequency_hz"] = s.spectrum.frequency_hz;
+    j["density"] = s.spectrum.density;
+    out.push_back(std::move(j));
+  }
+  return out;
+}
+
+nlohmann::ordered_json ballbar_polar_json(const RunMetrics& m) {
+  nlohmann::ordered_json dr = nlohmann::ordered_json::array();
+  for (const double r : m.ballbar.radial_m) dr.push_back(r * kMicrometresPerMetre);
+  return {{"angle_deg", m.ballbar.angle_deg}, {"radial_deviation_um", dr}};
 }
 
 nlohmann::ordered_json learning_json(const LearningOptions& l) {
@@ -238,7 +291,10 @@ nlohmann::ordered_json simulation_results_json(const Scenario& scenario, const s
                                    {"end_time_s", run.summary.end_time_s},
                                    {"seed", scenario.options.seed},
                                    {"wall_time_s", run.summary.wall_time_s},
-                                   {"metrics", metrics_to_json(run.summary.metrics)}};
+                                   {"metrics", metrics_to_json(run.summary.metrics)},
+                                   {"spectra", spectra_json(run.summary.metrics)}};
+    if (run.summary.metrics.has_ballbar)
+      jrun["ballbar_polar"] = ballbar_polar_json(run.summary.metrics);
     if (!run.trials.empty()) {
       jrun["learning"] = scenario.controllers[i].learning;
       jrun["trials"] = trials_to_json(run.trials);

@@ -35,6 +35,13 @@ nlohmann::ordered_json metrics_to_json(const RunMetrics& metrics);
 /// the number is absent (null metrics, no contour block).
 double metric_from_json(const nlohmann::ordered_json& metrics, Metric metric);
 
+/// The run's spectra (RunMetrics::spectra) for the `simulate` results: per entry the signal,
+/// its axis (none for the contour error), the density's unit and the decimated bins.
+nlohmann::ordered_json spectra_json(const RunMetrics& metrics);
+
+/// The ballbar's polar view for the `simulate` results: angle [deg] and radial deviation [um].
+nlohmann::ordered_json ballbar_polar_json(const RunMetrics& metrics);
+
 /// Learning trials of one run: per trial (1-based) its status, reason and metrics.
 nlohmann::ordered_json trials_to_json(const std::vector<SimulationSummary>& trials);
 

@@ -96,8 +96,16 @@ TrajectoryPtr read_trajectory(JsonReader r, const std::string& base_dir) {
 
 namespace {
 TrajectoryPtr read_trajectory_unchecked(JsonReader& r, const std::string& base_dir) {
-  const std::string kind =
-      r.required_string("kind", {"butterfly", "circle", "heart", "cardioid", "csv"});
+  const std::string kind = r.required_string(
+      "kind", {"butterfly", "circle", "heart", "cardioid", "step", "s_curve", "csv"});
+  // A point [m] or a per-axis limit given as [x, y] (a one-axis machine reads x).
+  const auto pair = [&r](const std::string& key, const Eigen::Vector2d& fallback, bool positive) {
+    if (!r.has(key)) return fallback;
+    const std::vector<double> v = r.numbers(key);
+    if (v.size() != 2) r.fail(key, "expected two numbers, [x, y]");
+    if (positive && !(v[0] > 0.0 && v[1] > 0.0)) r.fail(key, "expected numbers > 0");
+    return Eigen::Vector2d(v[0], v[1]);
+  };
   TrajectoryPtr t;
   if (kind == "butterfly") {
     ButterflyOptions o;
@@ -110,7 +118,25 @@ TrajectoryPtr read_trajectory_unchecked(JsonReader& r, const std::string& base_d
     o.frequency_hz = r.number("frequency_hz", o.frequency_hz, NumberRule::kPositive);
     o.duration_s = r.number("duration_s", o.duration_s, NumberRule::kPositive);
     o.ramp_in_s = r.number("ramp_in_s", o.ramp_in_s, NumberRule::kNonNegative);
+    o.clockwise = r.string("direction", "cw", {"cw", "ccw"}) == "cw";
     t = make_circle(o);
+  } else if (kind == "step") {
+    StepOptions o;
+    o.size_m = pair("size_m", o.size_m, false);
+    o.time_s = r.number("time_s", o.time_s, NumberRule::kNonNegative);
+    o.duration_s = r.number("duration_s", o.duration_s, NumberRule::kPositive);
+    t = make_step(o);
+  } else if (kind == "s_curve") {
+    SCurveOptions o;
+    o.from_m = pair("from_m", o.from_m, false);
+    o.to_m = pair("to_m", o.to_m, false);
+    o.max_velocity_m_per_s = pair("max_velocity_m_per_s", o.max_velocity_m_per_s, true);
+    o.max_acceleration_m_per_s2 =
+        pair("max_acceleration_m_per_s2", o.max_acceleration_m_per_s2, true);
+    o.max_jerk_m_per_s3 = pair("max_jerk_m_per_s3", o.max_jerk_m_per_s3, true);
+    o.start_time_s = r.number("start_time_s", o.start_time_s, NumberRule::kNonNegative);
+    o.hold_s = r.number("hold_s", o.hold_s, NumberRule::kNonNegative);
+    t = make_s_curve(o);
   } else if (kind == "heart") {
     HeartOptions o;
     o.period_s = r.number("period_s", o.period_s, NumberRule::kPositive);
@@ -346,6 +372,12 @@ Scenario parse_scenario(const nlohmann::json& document, const std::string& file,
     if (o.metrics.steady_state_fraction > 1.0) m.fail("steady_state_fraction", "must be in (0, 1]");
     o.metrics.chatter_cutoff_hz =
         m.number("chatter_cutoff_hz", o.metrics.chatter_cutoff_hz, NumberRule::kPositive);
+    if (m.has("settle_band_um"))
+      o.metrics.settle_band_m = m.number("settle_band_um", 0.0, NumberRule::kPositive) * 1e-6;
+    o.metrics.ballbar_window_deg =
+        m.number("ballbar_window_deg", o.metrics.ballbar_window_deg, NumberRule::kPositive);
+    if (o.metrics.ballbar_window_deg > 45.0)
+      m.fail("ballbar_window_deg", "must be <= 45 (half the angle between quadrant crossings)");
     m.finish();
   }
   o.initial_offset_m = r.numbers("initial_offset_m");

@@ -13,6 +13,7 @@ namespace feedtune {
 namespace {
 
 constexpr double kUmPerM = 1e6;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 std::vector<MetricInfo> build_registry() {
   using F = ChannelFold;
@@ -20,13 +21,13 @@ std::vector<MetricInfo> build_registry() {
   // clang-format off
   std::vector<MetricInfo> r = {
       {Metric::kRmsContourErrorUm, "rms_contour_error_um", "um", F::kContour, kUmPerM,
-       nullptr, [](const ContourMetrics& c) { return c.exact.rms; },
+       nullptr, [](const RunMetrics& m) { return m.contour.exact.rms; },
        nullptr, B::kContour, "rms_contour_error_um", true},
       {Metric::kMaxContourErrorUm, "max_contour_error_um", "um", F::kContour, kUmPerM,
-       nullptr, [](const ContourMetrics& c) { return c.exact.max_abs; },
+       nullptr, [](const RunMetrics& m) { return m.contour.exact.max_abs; },
        nullptr, B::kContour, "max_abs_contour_error_um", true},
       {Metric::kMeanContourErrorUm, "mean_contour_error_um", "um", F::kContour, kUmPerM,
-       nullptr, [](const ContourMetrics& c) { return c.exact.mean_abs; },
+       nullptr, [](const RunMetrics& m) { return m.contour.exact.mean_abs; },
        nullptr, B::kContour, "mean_abs_contour_error_um", false},
       {Metric::kMeanAbsErrorUm, "mean_abs_error_um", "um", F::kWorst, kUmPerM,
        [](const AxisMetrics& a) { return a.tracking.mean_abs; }, nullptr,
@@ -62,6 +63,21 @@ std::vector<MetricInfo> build_registry() {
       {Metric::kControlTotalVariationN, "control_total_variation_n", "N", F::kSum, 1.0,
        [](const AxisMetrics& a) { return a.control_total_variation_n; }, nullptr,
        "control_total_variation_n", B::kNone, nullptr, false},
+      {Metric::kChatterBandPowerN2, "chatter_band_power_n2", "N2", F::kWorst, 1.0,
+       [](const AxisMetrics& a) { return a.chatter_band_power_n2; }, nullptr,
+       "chatter_band_power_n2", B::kNone, nullptr, false},
+      {Metric::kOvershootPercent, "overshoot_percent", "percent", F::kWorst, 1.0,
+       [](const AxisMetrics& a) { return a.has_step ? a.step.overshoot_percent : kNaN; }, nullptr,
+       "overshoot_percent", B::kNone, nullptr, false},
+      {Metric::kSettlingTimeS, "settling_time_s", "s", F::kWorst, 1.0,
+       [](const AxisMetrics& a) { return a.has_step ? a.step.settling_time_2pct_s : kNaN; }, nullptr,
+       "settling_time_2pct_s", B::kNone, nullptr, false},
+      {Metric::kSettlingTimeBandS, "settling_time_band_s", "s", F::kWorst, 1.0,
+       [](const AxisMetrics& a) { return a.has_step ? a.step.settling_time_band_s : kNaN; }, nullptr,
+       "settling_time_band_s", B::kNone, nullptr, false},
+      {Metric::kCircularityUm, "circularity_um", "um", F::kBallbar, kUmPerM,
+       nullptr, [](const RunMetrics& m) { return m.ballbar.circularity_m; },
+       nullptr, B::kBallbar, "circularity_um", false},
   };
   // clang-format on
   for (std::size_t i = 0; i < r.size(); ++i) {
@@ -103,19 +119,28 @@ const std::string& to_string(Metric metric) {
   return metric_names()[static_cast<std::size_t>(metric)];
 }
 
-bool needs_contour(Metric metric) { return metric_info(metric).fold == ChannelFold::kContour; }
+bool needs_contour(Metric metric) {
+  const ChannelFold fold = metric_info(metric).fold;
+  return fold == ChannelFold::kContour || fold == ChannelFold::kBallbar;
+}
 
 double metric_value(Metric metric, const RunMetrics& m) {
   const MetricInfo& info = metric_info(metric);
   switch (info.fold) {
     case ChannelFold::kContour:
-      return m.has_contour ? info.contour_value(m.contour) * info.scale
-                           : std::numeric_limits<double>::quiet_NaN();
+      return m.has_contour ? info.run_value(m) * info.scale : kNaN;
+    case ChannelFold::kBallbar:
+      return m.has_ballbar ? info.run_value(m) * info.scale : kNaN;
     case ChannelFold::kWorst: {
+      // As a record's fold (metric_from_json): channels without the number are skipped.
       double worst = 0.0;
-      for (const AxisMetrics& a : m.axes)
-        worst = std::max(worst, info.channel_value(a) * info.scale);
-      return worst;
+      std::size_t counted = 0;
+      for (const AxisMetrics& a : m.axes) {
+        const double v = info.channel_value(a) * info.scale;
+        if (std::isnan(v)) continue;
+        worst = counted++ == 0 ? std::max(0.0, v) : std::max(worst, v);
+      }
+      return counted == 0 && !m.axes.empty() ? kNaN : worst;
     }
     case ChannelFold::kSum: {
       double sum = 0.0;

@@ -34,11 +34,17 @@ enum class Metric {
   kSaturationTimeS,
   kPeakForceN,
   kControlTotalVariationN,
+  kChatterBandPowerN2,
+  kOvershootPercent,
+  kSettlingTimeS,
+  kSettlingTimeBandS,
+  kCircularityUm,
 };
 
 /// How a metric folds one number per channel into one per run.
 enum class ChannelFold {
   kContour,  ///< not per channel: the contour block's value (needs a planar plant)
+  kBallbar,  ///< not per channel: the ballbar block's value (a circle on a planar plant)
   kWorst,    ///< the largest channel
   kSum,      ///< summed over the channels
   kRms,      ///< sqrt(mean over the channels of the square)
@@ -49,20 +55,23 @@ enum class RecordBlock {
   kNone,     ///< no run-level key: fold the per-channel key over "axes"
   kContour,  ///< "contour"
   kTotal,    ///< "total"
+  kBallbar,  ///< "ballbar"
 };
 
 struct MetricInfo {
   Metric metric;
   const char* name;  ///< the name in tuning jobs, batch stats, tables and CSV columns
-  const char* unit;  ///< "um", "J", "s" or "N" (the name's suffix says the same)
+  const char* unit;  ///< "um", "J", "s", "N", "N2" or "percent" (the name's suffix, lower case)
   ChannelFold fold;
   /// Metric unit per SI unit (1e6 for um): applied after the fold, so the fold sees SI values.
   double scale;
-  /// The per-channel value in SI units [m, J, s, N] (null for kContour).
+  /// The per-channel value in SI units [m, J, s, N, N^2, %] (null for kContour, kBallbar);
+  /// NaN where the channel has none (the step figures of a run that is no move).
   double (*channel_value)(const AxisMetrics&);
-  /// The run-level value from the contour block in SI units [m] (only for kContour).
-  double (*contour_value)(const ContourMetrics&);
-  const char* channel_key;  ///< per-channel key in a record's "axes" entries (null for kContour)
+  /// The run-level value in SI units [m] (only for kContour and kBallbar).
+  double (*run_value)(const RunMetrics&);
+  /// Per-channel key in a record's "axes" entries (null for kContour, kBallbar).
+  const char* channel_key;
   RecordBlock block;
   const char* block_key;  ///< key in `block` (null for RecordBlock::kNone)
   bool batch_headline;    ///< a column of batch groups, the CSV and (some) the table
@@ -77,11 +86,12 @@ const std::vector<std::string>& metric_names();
 /// Throws std::invalid_argument naming the known metrics.
 Metric metric_from_name(const std::string& name);
 const std::string& to_string(Metric metric);
-/// Whether the metric needs the contour error (two-axis scenarios).
+/// Whether the metric needs a planar machine (the contour error or the ballbar view).
 bool needs_contour(Metric metric);
 
-/// The metric's value for one run (NaN if the run has no contour and the metric needs one; a
-/// fold over no channels is 0).
+/// The metric's value for one run (NaN if the run has no contour or ballbar block and the
+/// metric needs one; a fold over no channels is 0; a worst-channel fold skips NaN channels and
+/// is NaN when every channel is).
 double metric_value(Metric metric, const RunMetrics& metrics);
 
 /// The batch headline metrics, in registry order.

@@ -8,6 +8,7 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <optional>
 #include <stdexcept>
 
 namespace feedtune {
@@ -33,9 +34,11 @@ RunFootprint run_footprint(const SimulationOptions& o, const Trajectory& traject
                            int controller_signals, int plant_states) {
   RunFootprint f;
   f.samples = std::round(run_duration(o, trajectory) / o.sample_time_s);
-  // MetricsRecorder: |e| per axis and the sample time at every sample, |contour error| too
-  // when it is computed.
-  const int per_sample = axes + 1 + (o.metrics.contour && axes >= 2 ? 1 : 0);
+  // MetricsRecorder: the signed e and the applied force per axis and the sample time at every
+  // sample, the contour error too when it is computed, and the ballbar's radial deviation on a
+  // circle.
+  const int per_sample = 2 * axes + 1 + (o.metrics.contour && axes >= 2 ? 1 : 0) +
+                         (trajectory.circle() && axes >= 2 ? 1 : 0);
   f.metrics_bytes = (f.samples + 1.0) * per_sample * kBytesPerValue;
   if (o.log_every > 0) {
     f.log_rows = std::floor(f.samples / o.log_every) + 2.0;
@@ -141,8 +144,8 @@ SimulationSummary simulate(const Plant& truth, const DisturbanceSet& disturbance
   const std::int64_t n = sample_count(run_duration(o, trajectory), o.sample_time_s);
   const double ts = o.sample_time_s;
   const bool planar = truth.planar();
-  // The end-effector point is needed only when the contour error is recorded.
-  const bool records_contour = planar && o.metrics.contour;
+  // The end-effector point is needed only when the contour error or the ballbar is recorded.
+  const bool records_point = planar && (o.metrics.contour || trajectory.circle().has_value());
   const std::string channel_kind = truth.model() == "gantry" ? "carriage " : "axis ";
   const auto channel_label = [&](int i) { return channel_kind + truth.channel_name(i); };
 
@@ -151,6 +154,21 @@ SimulationSummary simulate(const Plant& truth, const DisturbanceSet& disturbance
   const int n_signals = static_cast<int>(signal_names.size());
   const std::vector<std::string> state_names = truth.state_names();
   MetricsRecorder recorder(o.metrics, trajectory, axes, n + 1, ts, signal_names, planar);
+  if (const std::optional<PointToPointMove> move = trajectory.move()) {
+    // The step metrics see channels: map the move's end points through the plant.
+    std::array<AxisReference, kMaxAxes> from{}, to{};
+    PathSample at;
+    at.position = move->start;
+    truth.channel_references(at, from.data());
+    at.position = move->end;
+    truth.channel_references(at, to.data());
+    std::array<double, kMaxAxes> start{}, end{};
+    for (std::size_t a = 0; a < channels; ++a) {
+      start[a] = from[a].position;
+      end[a] = to[a].position;
+    }
+    recorder.set_move(start.data(), end.data());
+  }
   SensorState sensor(o.sensor, ts, o.seed, controller.nominal());
 
   // Learning: the offset on each channel's reference, its rate and its acceleration (central
@@ -261,7 +279,7 @@ SimulationSummary simulate(const Plant& truth, const DisturbanceSet& disturbance
     }
     const double contour =
         recorder.record_position(t, sample, ref.data(), position.data(),
-                                 records_contour ? truth.contour_point(x) : Eigen::Vector2d::Zero());
+                                 records_point ? truth.contour_point(x) : Eigen::Vector2d::Zero());
     if (std::abs(contour) > o.abort.max_contour_error_m) {
       summary.status = RunStatus::kOutOfBounds;
       summary.reason = fmt::format("contour error {:.4g} m exceeds the bound {:.4g} m at t = {:.6g} s",

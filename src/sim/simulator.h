@@ -99,7 +99,7 @@ struct SimulationSummary {
 /// before the first sample (MetricsRecorder's per-sample errors and times, the log).
 struct RunFootprint {
   double samples = 0.0;        ///< sample intervals round(duration / Ts), as a double
-  double metrics_bytes = 0.0;  ///< (samples + 1) x (axes + 1 + contour) x 8 [bytes]
+  double metrics_bytes = 0.0;  ///< (samples + 1) x (2 axes + 1 + contour + circle) x 8 [bytes]
   double log_rows = 0.0;       ///< samples / log_every + 2 (0 without a log)
   double log_columns = 0.0;    ///< t, 6 per channel, contour error, signals per channel, state
   double log_bytes() const { return log_rows * log_columns * kBytesPerValue; }

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <stdexcept>
 #include <string>
@@ -154,7 +155,15 @@ class Circle final : public Trajectory {
     jet.dq = radius * Vector2d(c, -s);
     jet.d2q = radius * Vector2d(-s, -c);
     jet.d3q = radius * Vector2d(-c, s);
+    if (!options_.clockwise) {
+      for (Vector2d* v : {&jet.q, &jet.dq, &jet.d2q, &jet.d3q}) v->x() = -v->x();
+    }
     return compose(jet, law);
+  }
+
+  std::optional<CircleGeometry> circle() const override {
+    return CircleGeometry{Vector2d(0.0, -options_.radius_m), options_.radius_m, options_.ramp_in_s,
+                          1.0 / options_.frequency_hz};
   }
 
  private:
@@ -279,6 +288,128 @@ class Cardioid final : public Trajectory {
   double duration_;  // D [s]
 };
 
+// ---------------------------------------------------------------------------------------
+// Step
+
+class Step final : public Trajectory {
+ public:
+  explicit Step(const StepOptions& options) : options_(options) {}
+
+  std::string_view name() const override { return "step"; }
+  double duration() const override { return options_.duration_s; }
+
+  PathSample evaluate(double t) const override {
+    PathSample sample;
+    if (t >= options_.time_s) sample.position = options_.size_m;
+    return sample;
+  }
+
+  std::optional<PointToPointMove> move() const override {
+    return PointToPointMove{Vector2d::Zero(), options_.size_m, options_.time_s, options_.time_s};
+  }
+
+ private:
+  StepOptions options_;
+};
+
+// ---------------------------------------------------------------------------------------
+// S-curve
+
+class SCurve final : public Trajectory {
+ public:
+  explicit SCurve(const SCurveOptions& options) : options_(options) {
+    const Vector2d delta = options.to_m - options.from_m;
+    length_ = delta.norm();
+    direction_ = delta / length_;
+    double v = std::numeric_limits<double>::infinity();
+    double a = v, j = v;
+    for (int i = 0; i < 2; ++i) {
+      const double u = std::abs(direction_[i]);
+      if (u == 0.0) continue;
+      v = std::min(v, options.max_velocity_m_per_s[i] / u);
+      a = std::min(a, options.max_acceleration_m_per_s2[i] / u);
+      j = std::min(j, options.max_jerk_m_per_s3[i] / u);
+    }
+    // Accelerating from rest to v and back takes v (2 Tj + Ta) of path: the peak velocity is
+    // V if the move is long enough, else the v < V whose ramps cover the length (bisection:
+    // the distance is increasing in v).
+    const auto ramps = [&](double peak_v, double* tj, double* ta) {
+      if (peak_v * j >= a * a) {
+        *tj = a / j;
+        *ta = peak_v / a - *tj;
+      } else {
+        *tj = std::sqrt(peak_v / j);
+        *ta = 0.0;
+      }
+      return peak_v * (2.0 * *tj + *ta);
+    };
+    double tj = 0.0, ta = 0.0;
+    double peak = v;
+    if (ramps(v, &tj, &ta) > length_) {
+      double lo = 0.0, hi = v;
+      for (int it = 0; it < 200; ++it) {
+        const double mid = 0.5 * (lo + hi);
+        (ramps(mid, &tj, &ta) > length_ ? hi : lo) = mid;
+      }
+      peak = lo;
+    }
+    const double covered = ramps(peak, &tj, &ta);
+    const double tv = std::max(0.0, (length_ - covered) / peak);
+    const double durations[7] = {tj, ta, tj, tv, tj, ta, tj};
+    const double jerks[7] = {j, 0.0, -j, 0.0, -j, 0.0, j};
+    // The state at each segment's start, integrated exactly (cubic in time).
+    double t = options.start_time_s, p = 0.0, vel = 0.0, acc = 0.0;
+    for (int k = 0; k < 7; ++k) {
+      segments_[k] = {t, durations[k], jerks[k], p, vel, acc};
+      const double d = durations[k], jk = jerks[k];
+      p += vel * d + acc * d * d / 2.0 + jk * d * d * d / 6.0;
+      vel += acc * d + jk * d * d / 2.0;
+      acc += jk * d;
+      t += d;
+    }
+    move_end_ = t;
+  }
+
+  std::string_view name() const override { return "s_curve"; }
+  double duration() const override { return move_end_ + options_.hold_s; }
+
+  PathSample evaluate(double t) const override {
+    double s = 0.0, ds = 0.0, d2s = 0.0, d3s = 0.0;
+    if (t >= move_end_) {
+      s = length_;
+    } else if (t > options_.start_time_s) {
+      int k = 6;
+      while (k > 0 && t < segments_[k].t0) --k;
+      const Segment& g = segments_[k];
+      const double tau = t - g.t0;
+      s = g.p0 + g.v0 * tau + g.a0 * tau * tau / 2.0 + g.jerk * tau * tau * tau / 6.0;
+      ds = g.v0 + g.a0 * tau + g.jerk * tau * tau / 2.0;
+      d2s = g.a0 + g.jerk * tau;
+      d3s = g.jerk;
+    }
+    PathSample sample;
+    sample.position = options_.from_m + direction_ * s;
+    sample.velocity = direction_ * ds;
+    sample.acceleration = direction_ * d2s;
+    sample.jerk = direction_ * d3s;
+    return sample;
+  }
+
+  std::optional<PointToPointMove> move() const override {
+    return PointToPointMove{options_.from_m, options_.to_m, options_.start_time_s, move_end_};
+  }
+
+ private:
+  struct Segment {
+    double t0, duration, jerk, p0, v0, a0;
+  };
+  SCurveOptions options_;
+  double length_ = 0.0;
+  Vector2d direction_ = Vector2d::Zero();
+  Segment segments_[7] = {};
+  double move_end_ = 0.0;
+};
+
 }  // namespace
 
 TrajectoryPtr make_butterfly(const ButterflyOptions& options) {
@@ -301,6 +432,37 @@ TrajectoryPtr make_circle(const CircleOptions& options) {
                                 std::to_string(options.duration_s) + ")");
   }
   return std::make_shared<const Circle>(options);
+}
+
+TrajectoryPtr make_step(const StepOptions& options) {
+  if (!options.size_m.allFinite()) throw std::invalid_argument("step size_m must be finite");
+  if (!(std::isfinite(options.time_s) && options.time_s >= 0.0))
+    throw std::invalid_argument("step time_s must be finite and >= 0, got " +
+                                std::to_string(options.time_s));
+  if (!(std::isfinite(options.duration_s) && options.duration_s > options.time_s))
+    throw std::invalid_argument("step duration_s (" + std::to_string(options.duration_s) +
+                                ") must be finite and exceed time_s (" +
+                                std::to_string(options.time_s) + ")");
+  return std::make_shared<const Step>(options);
+}
+
+TrajectoryPtr make_s_curve(const SCurveOptions& options) {
+  for (int i = 0; i < 2; ++i) {
+    require_positive(options.max_velocity_m_per_s[i], "s_curve max_velocity_m_per_s");
+    require_positive(options.max_acceleration_m_per_s2[i], "s_curve max_acceleration_m_per_s2");
+    require_positive(options.max_jerk_m_per_s3[i], "s_curve max_jerk_m_per_s3");
+  }
+  if (!options.from_m.allFinite() || !options.to_m.allFinite())
+    throw std::invalid_argument("s_curve from_m and to_m must be finite");
+  if (options.from_m == options.to_m)
+    throw std::invalid_argument("s_curve from_m and to_m must differ");
+  for (const auto& [value, what] : {std::pair{options.start_time_s, "s_curve start_time_s"},
+                                    std::pair{options.hold_s, "s_curve hold_s"}}) {
+    if (!(std::isfinite(value) && value >= 0.0))
+      throw std::invalid_argument(std::string(what) + " must be finite and >= 0, got " +
+                                  std::to_string(value));
+  }
+  return std::make_shared<const SCurve>(options);
 }
 
 TrajectoryPtr make_heart(const HeartOptions& options) {

@@ -28,11 +28,15 @@ TrajectoryPtr make_butterfly(const ButterflyOptions& options);
 /// circle covers f (duration - Tr/2) turns. The default is no ramp, as in paper 001.
 /// Throws std::invalid_argument unless R, f, duration are finite and positive and
 /// 0 <= Tr <= duration.
+/// The circle starts at its top, (0, 0), with its centre at (0, -R); `clockwise` (the default,
+/// paper 001's) first moves along +x, counter-clockwise mirrors x (x = -R sin(...)).
+/// It reports its geometry (Trajectory::circle) for the ballbar metrics.
 struct CircleOptions {
   double radius_m = 0.02;     ///< R [m]
   double frequency_hz = 1.0;  ///< f [Hz]
   double duration_s = 1.0;    ///< [s]
   double ramp_in_s = 0.0;     ///< Tr [s]; 0 means no ramp (velocity step at t = 0)
+  bool clockwise = true;      ///< the direction of travel
 };
 TrajectoryPtr make_circle(const CircleOptions& options);
 
@@ -78,6 +82,37 @@ struct CardioidOptions {
   std::optional<double> duration_s{};  ///< D [s]; unset means one period
 };
 TrajectoryPtr make_cardioid(const CardioidOptions& options);
+
+/// A position step for linear analysis: r(t) = 0 before time_s, size_m from time_s on (velocity,
+/// acceleration and jerk are zero: the feedforward sees no motion). A point-to-point move
+/// (Trajectory::move) with t_start = t_end = time_s.
+/// Throws std::invalid_argument unless the sizes are finite, time_s >= 0 and duration_s > time_s.
+struct StepOptions {
+  Eigen::Vector2d size_m = Eigen::Vector2d(1e-3, 0.0);  ///< [m] per axis
+  double time_s = 0.01;                                 ///< [s]
+  double duration_s = 0.5;                              ///< [s]
+};
+TrajectoryPtr make_step(const StepOptions& options);
+
+/// A seven-segment jerk-limited point-to-point move along the straight line from `from_m` to
+/// `to_m`: jerk +J, 0, -J, cruise, -J, 0, +J on the path length s, the axes synchronised
+/// (x_i = from_i + u_i s with u the unit direction). The path limits are the tightest of the
+/// axes': V = min_i v_i / |u_i| (likewise A, J), so the axis that needs longest sets the time,
+/// the other follows scaled by u, and no axis exceeds its own limits. When the move is too
+/// short to reach V (or A) the peak velocity (acceleration) is lowered, keeping J. The move
+/// starts at start_time_s and is followed by hold_s at rest (duration = start + move + hold).
+/// Throws std::invalid_argument unless the limits are finite and positive, the points finite
+/// and distinct, and the times finite and >= 0.
+struct SCurveOptions {
+  Eigen::Vector2d from_m = Eigen::Vector2d::Zero();                       ///< [m]
+  Eigen::Vector2d to_m = Eigen::Vector2d(0.01, 0.0);                      ///< [m]
+  Eigen::Vector2d max_velocity_m_per_s = Eigen::Vector2d(0.1, 0.1);       ///< per axis [m/s]
+  Eigen::Vector2d max_acceleration_m_per_s2 = Eigen::Vector2d(2.0, 2.0);  ///< per axis [m/s^2]
+  Eigen::Vector2d max_jerk_m_per_s3 = Eigen::Vector2d(100.0, 100.0);      ///< per axis [m/s^3]
+  double start_time_s = 0.01;  ///< rest before the move [s]
+  double hold_s = 0.2;         ///< rest after the move [s]
+};
+TrajectoryPtr make_s_curve(const SCurveOptions& options);
 
 /// The corrected implicit function of the heart curve (paper 001 prints it with a typo), f = 0 on the curve.
 /// Only meaningful for scale = 1.
