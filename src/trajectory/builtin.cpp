@@ -388,7 +388,8 @@ class SCurve final : public Trajectory {
       d3s = g.jerk;
     }
     PathSample sample;
-    sample.position = options_.from_m + direction_ * s;
+    // At rest at the end exactly (from + u L differs from `to` by rounding).
+    sample.position = t >= move_end_ ? options_.to_m : Vector2d(options_.from_m + direction_ * s);
     sample.velocity = direction_ * ds;
     sample.acceleration = direction_ * d2s;
     sample.jerk = direction_ * d3s;

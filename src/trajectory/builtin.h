@@ -98,7 +98,9 @@ TrajectoryPtr make_step(const StepOptions& options);
 /// `to_m`: jerk +J, 0, -J, cruise, -J, 0, +J on the path length s, the axes synchronised
 /// (x_i = from_i + u_i s with u the unit direction). The path limits are the tightest of the
 /// axes': V = min_i v_i / |u_i| (likewise A, J), so the axis that needs longest sets the time,
-/// the other follows scaled by u, and no axis exceeds its own limits. When the move is too
+/// the other follows scaled by u, and no axis exceeds its own limits. (When one axis binds the
+/// velocity and the other the acceleration or jerk, the move takes longer than either axis
+/// would alone: the straight line is kept.) When the move is too
 /// short to reach V (or A) the peak velocity (acceleration) is lowered, keeping J. The move
 /// starts at start_time_s and is followed by hold_s at rest (duration = start + move + hold).
 /// Throws std::invalid_argument unless the limits are finite and positive, the points finite
