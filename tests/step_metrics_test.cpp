@@ -1,6 +1,7 @@
 // Step and S-curve trajectories (src/trajectory/builtin.h) and the step metrics of the
 // recorder (src/metrics/metrics.h) against a textbook second-order response.
 
+#include "cli_support.h"
 #include "metrics/metrics.h"
 #include "trajectory/builtin.h"
 
@@ -249,6 +250,86 @@ TEST(StepMetrics, AnUnsettledRunHasNoSettlingTime) {
   EXPECT_TRUE(std::isnan(m.axes[0].step.settling_time_band_s));
   EXPECT_TRUE(std::isnan(m.axes[0].step.rise_time_s));  // never reaches 90%
   EXPECT_DOUBLE_EQ(m.axes[0].step.steady_state_error_m, 0.5e-3);
+}
+
+// ---- through the binary ----
+
+class MotionCli : public testing::ScratchDirTest {
+ protected:
+  MotionCli() : ScratchDirTest("feedtune_motion_") {}
+  testing::CommandResult run_here(const std::string& args) const {
+    return testing::run_feedtune(
+        "-c 'cd \"" + dir_.string() + "\" && exec " FEEDTUNE_BINARY " " + args + "'", "sh");
+  }
+  /// Exit 2, a message naming every part, and no file created or changed.
+  void expect_refused(const std::string& args, const std::vector<std::string>& parts) const {
+    const auto before = testing::snapshot(dir_);
+    const testing::CommandResult r = run_here(args);
+    EXPECT_EQ(r.exit_code, 2) << args << "\n" << r.output;
+    for (const std::string& p : parts)
+      EXPECT_NE(r.output.find(p), std::string::npos) << p << " in\n" << r.output;
+    EXPECT_EQ(testing::snapshot(dir_), before) << args;
+  }
+  static std::string scenario(const std::string& trajectory, const std::string& metrics = "{}") {
+    return R"({"sample_time_s": 1e-4, "trajectory": )" + trajectory + R"(, "metrics": )" + metrics +
+           R"(, "controllers": [{"type": "pd"}]})";
+  }
+};
+
+// Each new key's rule, with the file, the pointer, the value and the rule in the message.
+TEST_F(MotionCli, BadMotionAndMetricOptionsAreRefusedNamingTheField) {
+  const std::vector<std::pair<std::string, std::vector<std::string>>> cases = {
+      {scenario(R"({"kind": "step", "size_m": [0.001, 0, 2]})"),
+       {"/trajectory/size_m", "expected two numbers"}},
+      {scenario(R"({"kind": "step", "time_s": 0.6})"),
+       {"/trajectory", "duration_s", "exceed time_s"}},
+      {scenario(R"({"kind": "s_curve", "to_m": [0, 0]})"), {"/trajectory", "must differ"}},
+      {scenario(R"({"kind": "s_curve", "max_jerk_m_per_s3": [100, -1]})"),
+       {"/trajectory/max_jerk_m_per_s3", "expected numbers > 0"}},
+      {scenario(R"({"kind": "circle", "direction": "up"})"),
+       {"/trajectory/direction", "\"up\"", "cw", "ccw"}},
+      {scenario(R"({"kind": "circle"})", R"({"ballbar_window_deg": 60})"),
+       {"/metrics/ballbar_window_deg", "60", "must be <= 45"}},
+      {scenario(R"({"kind": "circle"})", R"({"settle_band_um": -1})"),
+       {"/metrics/settle_band_um", "-1"}},
+  };
+  for (const auto& [text, parts] : cases) {
+    write("m.json", text);
+    std::vector<std::string> all = parts;
+    all.push_back("m.json");
+    expect_refused("simulate m.json -o out.json", all);
+  }
+}
+
+// The shipped motion scenarios run and write their blocks: step figures on the moving axis,
+// spectra of every run, the ballbar on the circle.
+TEST_F(MotionCli, ShippedMotionScenariosWriteTheirFigures) {
+  const std::string root = std::string(FEEDTUNE_SOURCE_DIR) + "/scenarios/";
+  for (const char* name : {"step_pd", "s_curve_artsm", "ballbar_circle"}) {
+    const testing::CommandResult r =
+        run_here(std::string("simulate ") + root + name + ".json -q -o " + name + ".out.json");
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    const nlohmann::json j = testing::read_json(path(std::string(name) + ".out.json"));
+    for (const auto& run : j.at("runs")) {
+      EXPECT_EQ(run.at("status"), "completed") << name;
+      const auto& x = run.at("metrics").at("axes").at(0);
+      EXPECT_GE(x.at("chatter_band_power_n2").get<double>(), 0.0);
+      ASSERT_FALSE(run.at("spectra").empty());
+      for (const auto& s : run.at("spectra")) {
+        EXPECT_LE(s.at("frequency_hz").size(), kSpectrumBins);
+        EXPECT_EQ(s.at("frequency_hz").size(), s.at("density").size());
+      }
+      const bool circle = std::string(name) == "ballbar_circle";
+      EXPECT_EQ(run.at("metrics").contains("ballbar"), circle) << name;
+      EXPECT_EQ(run.contains("ballbar_polar"), circle) << name;
+      EXPECT_EQ(x.contains("overshoot_percent"), !circle) << name;
+      if (circle) {
+        EXPECT_EQ(run.at("metrics").at("ballbar").at("reversal_spikes").size(), 4u);
+      } else {
+        EXPECT_GT(x.at("rise_time_s").get<double>(), 0.0) << name;
+      }
+    }
+  }
 }
 
 }  // namespace
