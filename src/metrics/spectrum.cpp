@@ -32,6 +32,8 @@ Spectrum welch_psd(const double* signal, std::size_t samples, std::size_t stride
   std::vector<double> segment(m);
   std::vector<std::complex<double>> transform;
   Eigen::FFT<double> fft;
+  // A real signal: only the bins 0 .. m/2 are needed (the rest mirror them).
+  fft.SetFlag(Eigen::FFT<double>::HalfSpectrum);
   std::size_t segments = 0;
   for (std::size_t start = 0; start + m <= n; start += step) {
     for (std::size_t i = 0; i < m; ++i) segment[i] = signal[(start + i) * stride] * window[i];
