@@ -218,6 +218,7 @@ TEST(StepMetrics, ASecondOrderResponseGivesTheTextbookFigures) {
     // estimate -ln(0.02 sqrt(1 - zeta^2)) / (zeta wn).
     const double settle = last_exit(unit, 0.02, 0.9);
     EXPECT_NEAR(s.settling_time_2pct_s, settle, kTs) << zeta;
+    EXPECT_TRUE(s.settled_2pct && s.settled_band) << zeta;
     EXPECT_LE(s.settling_time_2pct_s, -std::log(0.02 * root) / (zeta * wn) + kTs) << zeta;
     const double settle_band = last_exit(unit, options.settle_band_m / kStep, 0.9);
     EXPECT_NEAR(s.settling_time_band_s, settle_band, kTs) << zeta;
@@ -231,7 +232,8 @@ TEST(StepMetrics, ASecondOrderResponseGivesTheTextbookFigures) {
   }
 }
 
-// Not settled by the end of the run: the settling time is NaN, not the run's length.
+// Not settled by the end of the run: the settling time is the time observed after the move (a
+// lower bound, so it never reads better than a run that settles late) and settled is false.
 TEST(StepMetrics, AnUnsettledRunHasNoSettlingTime) {
   StepOptions so;
   so.size_m = {1e-3, 0.0};
@@ -246,8 +248,10 @@ TEST(StepMetrics, AnUnsettledRunHasNoSettlingTime) {
     recorder.record_position(t, path->evaluate(t), ref, q, Eigen::Vector2d::Zero());
   }
   const RunMetrics m = recorder.finish(0.1);
-  EXPECT_TRUE(std::isnan(m.axes[0].step.settling_time_2pct_s));
-  EXPECT_TRUE(std::isnan(m.axes[0].step.settling_time_band_s));
+  EXPECT_DOUBLE_EQ(m.axes[0].step.settling_time_2pct_s, 0.1 - so.time_s);
+  EXPECT_DOUBLE_EQ(m.axes[0].step.settling_time_band_s, 0.1 - so.time_s);
+  EXPECT_FALSE(m.axes[0].step.settled_2pct);
+  EXPECT_FALSE(m.axes[0].step.settled_band);
   EXPECT_TRUE(std::isnan(m.axes[0].step.rise_time_s));  // never reaches 90%
   EXPECT_DOUBLE_EQ(m.axes[0].step.steady_state_error_m, 0.5e-3);
 }

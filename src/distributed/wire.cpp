@@ -33,7 +33,7 @@ void serialize(Archive& ar, PlantEnergy& e) {
 template <class Archive>
 void serialize(Archive& ar, StepMetrics& s) {
   ar(s.move_m, s.rise_time_s, s.overshoot_percent, s.settling_time_2pct_s, s.settling_time_band_s,
-     s.steady_state_error_m, s.max_following_error_m);
+     s.settled_2pct, s.settled_band, s.steady_state_error_m, s.max_following_error_m);
 }
 template <class Archive>
 void serialize(Archive& ar, AxisMetrics& m) {

@@ -143,6 +143,8 @@ nlohmann::ordered_json metrics_to_json(const RunMetrics& m) {
       put(Metric::kOvershootPercent);
       put(Metric::kSettlingTimeS);
       put(Metric::kSettlingTimeBandS);
+      j["settled_2pct"] = s.settled_2pct;
+      j["settled_band"] = s.settled_band;
       j["steady_state_error_um"] = s.steady_state_error_m * kMicrometresPerMetre;
       j["max_following_error_um"] = s.max_following_error_m * kMicrometresPerMetre;
     }

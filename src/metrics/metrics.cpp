@@ -292,9 +292,10 @@ void MetricsRecorder::finish_spectra(RunMetrics& m) const {
 
 void MetricsRecorder::finish_step(RunMetrics& m) const {
   const double t_last = times_.empty() ? 0.0 : times_.back();
-  const auto settling = [&](double last_out) {
-    if (last_out >= t_last && samples_ > 0) return kNaN;  // not settled by the end of the run
-    return std::max(0.0, last_out + sample_time_ - move_->t_end);
+  // Outside the band at the last sample: not settled, and the time observed is a lower bound.
+  const auto settling = [&](double last_out, bool* settled) {
+    *settled = !(last_out >= t_last && samples_ > 0);
+    return std::max(0.0, (*settled ? last_out + sample_time_ : t_last) - move_->t_end);
   };
   for (std::size_t a = 0; a < m.axes.size(); ++a) {
     StepMetrics& s = m.axes[a].step;
@@ -303,8 +304,8 @@ void MetricsRecorder::finish_step(RunMetrics& m) const {
     const bool moves = s.move_m != 0.0;
     s.rise_time_s = moves ? rise90_[a] - rise10_[a] : kNaN;
     s.overshoot_percent = moves ? overshoot_[a] : kNaN;
-    s.settling_time_2pct_s = moves ? settling(last_out_2pct_[a]) : kNaN;
-    s.settling_time_band_s = settling(last_out_band_[a]);
+    s.settling_time_2pct_s = moves ? settling(last_out_2pct_[a], &s.settled_2pct) : kNaN;
+    s.settling_time_band_s = settling(last_out_band_[a], &s.settled_band);
     s.steady_state_error_m = last_e_[a];
     s.max_following_error_m = following_[a];
   }

@@ -41,9 +41,13 @@ struct StepMetrics {
   double rise_time_s = 0.0;        ///< 10% to 90% of the move, linearly interpolated [s]
   double overshoot_percent = 0.0;  ///< peak beyond the end, in the move's direction, % of |move|
   /// Time after the reference comes to rest (t_end) until the position stays within 2% of
-  /// |move| of the end [s]; 0 if it never leaves the band after t_end.
+  /// |move| of the end [s]; 0 if it never leaves the band after t_end. Still outside at the
+  /// run's last sample: the time from t_end to the run's end (a lower bound, so a worse run never
+  /// reads better) and settled_2pct false.
   double settling_time_2pct_s = 0.0;
-  double settling_time_band_s = 0.0;   ///< the same for the absolute band settle_band_m [s]
+  double settling_time_band_s = 0.0;  ///< the same for the absolute band settle_band_m [s]
+  bool settled_2pct = true;
+  bool settled_band = true;
   double steady_state_error_m = 0.0;   ///< e = reference - position at the last sample [m]
   double max_following_error_m = 0.0;  ///< max |e| over [t_start, t_end] [m]
 };
