@@ -299,6 +299,13 @@ def expected_simulate_images(results):
     with open(results, encoding="utf-8") as f:
         doc = json.load(f)
     names = {"summary_metrics.png"}
+    for r in doc["runs"]:
+        # Spectra and the ballbar view come from the results alone, logged or not.
+        if any(any(f > 0 and d is not None and d > 0 for f, d in zip(sp["frequency_hz"], sp["density"]))
+               for sp in r.get("spectra", [])):
+            names.add(f"{r['controller']}_spectra.png")
+        if len(r.get("ballbar_polar", {}).get("angle_deg", [])) > 1:
+            names.add(f"{r['controller']}_ballbar.png")
     logged = [r for r in doc["runs"] if r.get("log_file")]
     if sum(log_rows(results, r) >= 2 for r in logged) > 1:
         names |= {"compare_errors.png", "compare_energy.png"}
@@ -495,10 +502,13 @@ class SimulateWithoutLogTest(ReportFolderChecks, unittest.TestCase):
         out = os.path.join(WORK, "reports", "nolog")
         r = make_report(RESULTS["nolog"], out)
         self.assertEqual(r.returncode, 0, r.stderr)
-        self.check_folder(out, {"summary_metrics.png"})
+        # The figures drawn from the results alone: the headline metrics and each run's spectra.
+        expected = expected_simulate_images(RESULTS["nolog"])
+        self.assertTrue(any(n.endswith("_spectra.png") for n in expected))
+        self.check_folder(out, expected)
         text, _ = page_links(out)
         self.assert_on_page("--log", text)
-        self.assert_on_page("metric tables only", text)
+        self.assert_on_page("metric tables and the figures drawn from the results", text)
 
 
 class SimulateEdgeCasesTest(ReportFolderChecks, unittest.TestCase):

@@ -2,7 +2,8 @@
 "gantry"): metric tables for every run, and for each run that was logged (`--log`, the run
 record's "log_file", "log_every" and, with trials, "logged_trial") its time series, energy,
 controller signals and the path coloured by contour error (on the gantry the end effector's,
-from the log's true state, and the yaw over time). A scenario with learning trials (runs with
+from the log's true state, and the yaw over time). Every run with spectra (feedtune writes them
+since issue 18) gets its power spectral densities, and a circle run its ballbar polar view. A scenario with learning trials (runs with
 a "trials" array) also gets the learning curves and per-trial tables of kinds/learning.py."""
 
 import math
@@ -48,6 +49,7 @@ CONTOUR_KEYS = ("mean_abs_contour_error_um", "rms_contour_error_um", "max_abs_co
 
 # matplotlib's default colours: x and the gantry's x1 first, y second, x2 fifth.
 AXIS_COLORS = {"x": "#1f77b4", "y": "#ff7f0e", "x1": "#1f77b4", "x2": "#9467bd"}
+CONTOUR_COLOR = "#2ca02c"  # the contour error's spectrum beside the axes' (matplotlib's third)
 
 
 @dataclass
@@ -78,6 +80,9 @@ class Run:
     logged_trial: int = 0       # 1-based trial of the log; 0: no trials (the run is the log)
     logged_axes: list = field(default_factory=list)  # metrics per axis of the logged run or trial
     logged_total: dict = None   # its total
+    spectra: list = field(default_factory=list)  # (signal, axis, unit, frequency_hz, density)
+    polar: tuple = None         # ballbar (angle_deg, radial_deviation_um) arrays
+    ballbar: dict = None        # circularity_um and the reversal spikes
 
 
 @dataclass
@@ -158,6 +163,7 @@ def _read_run(node, results_dir, taken):
             run.trials.append(trial)
             trial_parts.append(parts)
     run.logged_axes, run.logged_total = axes, total
+    _read_analysis(node, metrics, run)
     log_file = node.opt("log_file", "string")
     if log_file is not None:
         every = node.opt("log_every", "integer")
@@ -177,6 +183,37 @@ def _read_run(node, results_dir, taken):
             raise log_file.error(f"log '{path}' has {len(run.log.axes)} axis(es), the run's metrics "
                                  f"{len(axes)}: the log belongs to another run")
     return run
+
+
+def _numbers(node):
+    """An array of numbers (null, the writer's non-finite value, read as NaN) as a float array."""
+    values = []
+    for item in node.items():
+        values.append(math.nan if item.value is None else float(item.expect("number").value))
+    return np.asarray(values, dtype=float)
+
+
+def _read_analysis(node, metrics, run):
+    """The run's spectra, ballbar block and polar view, when the results carry them."""
+    spectra = node.opt("spectra", "array")
+    if spectra is not None:
+        for s in spectra.items():
+            f, d = _numbers(s.get("frequency_hz", "array")), _numbers(s.get("density", "array"))
+            if len(f) != len(d):
+                raise s.error(f"frequency_hz has {len(f)} values, density {len(d)}: they must pair up")
+            run.spectra.append((s.text("signal"), s.text("axis", ""), s.text("unit", ""), f, d))
+    polar = node.opt("ballbar_polar", "object")
+    if polar is not None:
+        angle, dr = _numbers(polar.get("angle_deg", "array")), _numbers(polar.get("radial_deviation_um", "array"))
+        if len(angle) != len(dr):
+            raise polar.error(f"angle_deg has {len(angle)} values, radial_deviation_um {len(dr)}")
+        run.polar = (angle, dr)
+    b = metrics.opt("ballbar", "object") if metrics is not None else None
+    if b is not None:
+        spikes = b.opt("reversal_spikes", "array")
+        run.ballbar = {"circularity_um": b.opt_num("circularity_um"),
+                       "spikes": [(sp.opt_num("angle_deg"), sp.opt_num("peak_um"), sp.opt_num("duration_s"))
+                                  for sp in (spikes.items() if spikes is not None else [])]}
 
 
 def read(root, results_path, options):
@@ -316,6 +353,61 @@ def _run_figures(run, out_dir, options, contour_colours, page):
                           f"positions x1 − x2 [µm], which the yaw makes.{tail}")
 
 
+def _analysis_figures(run, out_dir, page):
+    """Spectra (log-log) and the ballbar's polar view of one run, from its results alone."""
+    from .. import plots
+    import matplotlib.pyplot as plt
+    drawn = [s for s in run.spectra if np.any((s[3] > 0) & (s[4] > 0))]
+    if drawn:
+        groups = [("error", [s for s in drawn if s[0] != "force"], "PSD [µm²/Hz]", M_TO_UM ** 2),
+                  ("force", [s for s in drawn if s[0] == "force"], "PSD [N²/Hz]", 1.0)]
+        groups = [g for g in groups if g[1]]
+        fig, axs = plt.subplots(len(groups), 1, figsize=(9, 3.2 * len(groups)), squeeze=False)
+        for ax, (_, series, ylabel, scale) in zip(axs[:, 0], groups):
+            for signal, axis, _, f, d in series:
+                keep = (f > 0) & (d > 0)
+                label = f"{signal.replace('_', ' ')} {axis}".strip()
+                colour = AXIS_COLORS.get(axis) if axis else CONTOUR_COLOR
+                ax.loglog(f[keep], d[keep] * scale, label=label, color=colour, linewidth=1.0)
+            ax.set_ylabel(ylabel)
+            ax.grid(True, which="both", alpha=0.3)
+            ax.legend(fontsize="small")
+        axs[-1, 0].set_xlabel("frequency [Hz]")
+        fig.suptitle(f"{run.name}: power spectral densities (Welch)")
+        fig.tight_layout()
+        name = f"{run.stem}_spectra.png"
+        plots._save(fig, os.path.join(out_dir, name))
+        page.figure(name, "Welch power spectral densities (Hann, 50% overlap, one-sided) of the tracking "
+                          "error per axis, the contour error and the applied force, log-spaced bins. "
+                          "chatter_band_power_n2 in the tables is the force PSD's integral above the "
+                          "scenario's chatter_cutoff_hz.")
+    if run.polar is not None and len(run.polar[0]) > 1 and np.any(np.isfinite(run.polar[1])):
+        angle, dr = run.polar
+        span = float(np.nanmax(np.abs(dr))) or 1.0
+        # Magnified: the nominal circle at radius 1, the deviation scaled so the largest is 0.4.
+        gain = 0.4 / span
+        fig = plt.figure(figsize=(6, 6))
+        ax = fig.add_subplot(projection="polar")
+        th = np.radians(angle)
+        order = np.argsort(th)
+        ax.plot(np.linspace(0, 2 * np.pi, 361), np.ones(361), color="0.6", linewidth=0.8, label="nominal")
+        ax.plot(th[order], 1.0 + gain * dr[order], color=AXIS_COLORS["x"], linewidth=1.2, label="measured")
+        ax.set_ylim(0, 1.5)
+        ax.set_yticks([1.0 - gain * span, 1.0, 1.0 + gain * span])
+        ax.set_yticklabels([f"{-span:.3g} µm", "0", f"+{span:.3g} µm"], fontsize="small")
+        circ = run.ballbar["circularity_um"] if run.ballbar else math.nan
+        ax.set_title(f"{run.name}: radial deviation, circularity {circ:.3g} µm")
+        ax.legend(loc="lower right", fontsize="small")
+        name = f"{run.stem}_ballbar.png"
+        plots._save(fig, os.path.join(out_dir, name))
+        page.figure(name, "Ballbar view: radial deviation of the true point from the circle after the ramp-in, "
+                          "magnified about the nominal circle (radius 1); circularity = max - min; the "
+                          "reversal spikes at the quadrants are in the table below.")
+        if run.ballbar and run.ballbar["spikes"]:
+            page.table(["angle °", "peak µm", "duration s"],
+                       [[Num(a), Num(p), Num(d)] for a, p, d in run.ballbar["spikes"]])
+
+
 def _comparison_figures(runs, out_dir, options, page):
     from .. import plots
     from ..plots import Line, Panel
@@ -434,7 +526,8 @@ def write(model, out_dir, options):
         page.note("The results file has no runs.")
         return page
     if not any(r.log is not None for r in runs):
-        page.note("No run has a time-series log, so this report shows metric tables only. For plots "
+        page.note("No run has a time-series log, so this report shows metric tables and the figures "
+                  "drawn from the results (spectra, ballbar) only. For plots "
                   "over time and the path coloured by contour error, simulate with a log: "
                   "feedtune simulate SCENARIO.json -o OUT.json --log run.csv --log-every 10")
     plots.metric_panels(os.path.join(out_dir, "summary_metrics.png"), "headline metrics by controller",
@@ -478,6 +571,7 @@ def write(model, out_dir, options):
                         if r.logged_trial != len(r.trials) else "")) if r.logged_trial else ""
             page.paragraph(f"Log: {r.log_file} ({len(r.log)} rows, {every}{trial}).", "meta")
             _run_figures(r, out_dir, options, contour_colours, page)
+        _analysis_figures(r, out_dir, page)
         if r.gains:
             page.open_details(f"gains of {r.name} ({len(r.gains)})")
             page.table(["gain", "value"], [[k, Num(v)] for k, v in r.gains])
