@@ -3,8 +3,9 @@
 // group, table and CSV column, and the names the results JSON writes them under.
 //
 // A run-level metric is one number per run. It is either read from the contour block (two-axis
-// runs only) or folded over the run's channels from one number per channel: the worst
-// (largest) channel, the sum over the channels, or the RMS over the channels.
+// runs only) or the ballbar block (circles on a planar machine), or folded over the run's
+// channels from one number per channel: the worst (largest) channel, the sum over the
+// channels, or the RMS over the channels.
 //
 // Every metric also knows where its number sits in a results record (io/results_json.h), so a
 // record read back from a file or a checkpoint gives the same value as the run it was written

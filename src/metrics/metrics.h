@@ -1,5 +1,6 @@
 #pragma once
-// Run metrics (definitions: results/README.md): tracking, contour, energy, convergence, chattering.
+// Run metrics (definitions: results/README.md): tracking, contour, energy, convergence,
+// chattering, spectra, step figures (point-to-point trajectories), ballbar view (circles).
 //
 // MetricsRecorder is fed by the simulator at every sample and finished once; it keeps
 // preallocated buffers only (no allocation per sample).
