@@ -96,7 +96,8 @@ TEST(Ballbar, ASpikeAtAQuadrantIsFoundWithItsSizeAndDuration) {
   constexpr double kLag = 0.002;  // [s] the spike follows the reversal
   for (const bool clockwise : {true, false}) {
     const TrajectoryPtr path = make_circle(circle_options(clockwise));
-    for (const auto& [height, width] : {std::pair{4e-6, 0.004}, std::pair{-2e-6, 0.008}}) {
+    for (const auto& spike : {std::pair{4e-6, 0.004}, std::pair{-2e-6, 0.008}}) {
+      const double height = spike.first, width = spike.second;  // clang 14 cannot capture bindings
       const RunMetrics m = ballbar_of(path, [&](double t, double) {
         const double d = t - kCrossing - kLag;
         return height * std::exp(-4.0 * std::log(2.0) * d * d / (width * width));
