@@ -457,6 +457,27 @@ TEST(Tuner, ThreeObjectivesTraceTheDtlz2Front) {
   }
 }
 
+/// Runs `job` on `evaluate` (ZDT1 unless given) at 2 threads until `cut` new evaluations, then resumes from what
+/// on_evaluation saw (the checkpoint); `partial` gets the interrupted run, `checkpoint` its size.
+TuningResult interrupted_and_resumed(const TuningJob& job, std::size_t cut, TuningResult& partial,
+                                     std::size_t& checkpoint_size, const EvaluateFunction& evaluate = kZdt1) {
+  std::atomic<bool> cancel{false};
+  std::vector<Evaluation> checkpoint;
+  TuningOptions first;
+  first.threads = 2;
+  first.cancel = &cancel;
+  first.on_evaluation = [&](const Evaluation& e) {
+    checkpoint.push_back(e);
+    if (checkpoint.size() == cut) cancel = true;
+  };
+  partial = run_tuning(job, evaluate, first);
+  checkpoint_size = checkpoint.size();
+  TuningOptions second;
+  second.threads = 2;
+  second.resumed = checkpoint;
+  return run_tuning(job, evaluate, second);
+}
+
 TEST(Tuner, ThreeObjectivesAreThreadIndependentAndResumable) {
   struct Case {
     const char* algorithm;
@@ -485,20 +506,10 @@ TEST(Tuner, ThreeObjectivesAreThreadIndependentAndResumable) {
     }
     ASSERT_LT(cut, b.archive.size()) << algorithm;
 
-    std::atomic<bool> cancel{false};
-    std::vector<Evaluation> checkpoint;
-    TuningOptions first;
-    first.threads = 2;
-    first.cancel = &cancel;
-    first.on_evaluation = [&](const Evaluation& e) {
-      checkpoint.push_back(e);
-      if (checkpoint.size() == cut) cancel = true;
-    };
-    EXPECT_FALSE(run_tuning(job, kDtlz2, first).complete) << algorithm;
-    TuningOptions second;
-    second.threads = 2;
-    second.resumed = checkpoint;
-    const TuningResult resumed = run_tuning(job, kDtlz2, second);
+    TuningResult partial;
+    std::size_t checkpoint_size = 0;
+    const TuningResult resumed = interrupted_and_resumed(job, cut, partial, checkpoint_size, kDtlz2);
+    EXPECT_FALSE(partial.complete) << algorithm;
     ASSERT_EQ(resumed.archive.size(), b.archive.size()) << algorithm;
     for (std::size_t i = 0; i < b.archive.size(); ++i)
       EXPECT_EQ(resumed.archive[i].x, b.archive[i].x) << algorithm << " " << i;
@@ -530,27 +541,6 @@ TEST(Tuner, EpsilonConstraintNeedsTwoObjectives) {
   job.objectives.resize(4);
   job.search.scalarization = Scalarization::kAchievement;
   EXPECT_THROW(run_tuning(job, kDtlz2, TuningOptions{}), std::invalid_argument);
-}
-
-/// Runs `job` on ZDT1 at 2 threads until `cut` new evaluations, then resumes from what
-/// on_evaluation saw (the checkpoint); `partial` gets the interrupted run, `checkpoint` its size.
-TuningResult interrupted_and_resumed(const TuningJob& job, std::size_t cut, TuningResult& partial,
-                                     std::size_t& checkpoint_size) {
-  std::atomic<bool> cancel{false};
-  std::vector<Evaluation> checkpoint;
-  TuningOptions first;
-  first.threads = 2;
-  first.cancel = &cancel;
-  first.on_evaluation = [&](const Evaluation& e) {
-    checkpoint.push_back(e);
-    if (checkpoint.size() == cut) cancel = true;
-  };
-  partial = run_tuning(job, kZdt1, first);
-  checkpoint_size = checkpoint.size();
-  TuningOptions second;
-  second.threads = 2;
-  second.resumed = checkpoint;
-  return run_tuning(job, kZdt1, second);
 }
 
 TEST(Tuner, InterruptAndResumeEqualsAnUninterruptedRun) {
