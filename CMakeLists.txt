@@ -14,6 +14,7 @@ option(FEEDTUNE_SANITIZE "Build with address and undefined-behaviour sanitizers"
 option(FEEDTUNE_BENCHMARKS "Build the Google Benchmark programs" OFF)
 option(FEEDTUNE_FUZZ "Build the libFuzzer targets of tests/fuzz under ASan+UBSan (clang only)" OFF)
 option(FEEDTUNE_TSAN "Build with ThreadSanitizer (clang with libomp: libgomp is not instrumented)" OFF)
+option(FEEDTUNE_PCH "Precompile the library headers most objects parse (Eigen, fmt, json, Ceres, GoogleTest)" ON)
 # MPI (README "Running over MPI"): AUTO uses it when CMake finds it, ON requires it, OFF leaves
 # it out. Without it, a process is always a single process.
 set(FEEDTUNE_MPI AUTO CACHE STRING "Distribute batch and tune jobs over MPI ranks: AUTO, ON or OFF")
@@ -68,6 +69,21 @@ if(FEEDTUNE_TSAN)
   target_compile_options(feedtune_options INTERFACE -fsanitize=thread -fno-omit-frame-pointer -g)
   target_link_options(feedtune_options INTERFACE -fsanitize=thread)
 endif()
+
+# Parsing Eigen, fmt, nlohmann-json, Ceres and GoogleTest is most of the cost of an object (an
+# empty file that includes json.hpp alone takes 4.4 s at -O2), paid again in each of ~100
+# objects and in each of the four CI builds. Each target precompiles the headers its layer may
+# see (a layer below io gets no json, one below identification no Ceres), so the layers' rule
+# holds. FEEDTUNE_PCH=OFF builds without (to find a missing #include: the prefix header hides one).
+set(FEEDTUNE_PCH_MODEL <algorithm> <cmath> <limits> <stdexcept> <string> <vector> <Eigen/Dense>
+    <fmt/format.h>)
+set(FEEDTUNE_PCH_IDENTIFICATION ${FEEDTUNE_PCH_MODEL} <ceres/ceres.h>)
+set(FEEDTUNE_PCH_IO ${FEEDTUNE_PCH_IDENTIFICATION} <nlohmann/json.hpp>)
+function(feedtune_precompile target)
+  if(FEEDTUNE_PCH)
+    target_precompile_headers(${target} PRIVATE ${ARGN})
+  endif()
+endfunction()
 
 # Git revision for the results' context block, taken at configure time.
 execute_process(COMMAND git rev-parse --short=12 HEAD
@@ -140,11 +156,13 @@ add_library(feedtune_model STATIC ${FEEDTUNE_MODEL_SOURCES})
 target_include_directories(feedtune_model PUBLIC ${FEEDTUNE_LAYER_ROOT}/model)
 target_link_libraries(feedtune_model PUBLIC Eigen3::Eigen fmt::fmt OpenMP::OpenMP_CXX
   PRIVATE feedtune_options)
+feedtune_precompile(feedtune_model ${FEEDTUNE_PCH_MODEL})
 
 feedtune_stage_layer(simulation FEEDTUNE_SIMULATION_SOURCES)
 add_library(feedtune_simulation STATIC ${FEEDTUNE_SIMULATION_SOURCES})
 target_include_directories(feedtune_simulation PUBLIC ${FEEDTUNE_LAYER_ROOT}/simulation)
 target_link_libraries(feedtune_simulation PUBLIC feedtune_model PRIVATE feedtune_options)
+feedtune_precompile(feedtune_simulation ${FEEDTUNE_PCH_MODEL})
 # cereal (header-only) writes the job results the ranks exchange (src/distributed/wire.cpp).
 find_path(CEREAL_INCLUDE_DIR cereal/cereal.hpp REQUIRED)
 target_include_directories(feedtune_simulation PRIVATE ${CEREAL_INCLUDE_DIR})
@@ -172,6 +190,7 @@ add_library(feedtune_identification STATIC ${FEEDTUNE_IDENTIFICATION_SOURCES})
 target_include_directories(feedtune_identification PUBLIC ${FEEDTUNE_LAYER_ROOT}/identification)
 target_link_libraries(feedtune_identification PUBLIC feedtune_simulation Ceres::ceres
   PRIVATE feedtune_options)
+feedtune_precompile(feedtune_identification ${FEEDTUNE_PCH_IDENTIFICATION})
 # CHOLMOD, under Ceres' sparse solvers, prints through SuiteSparse_config's printf hook, which
 # the identification routes (src/identification/solver_logging.cpp).
 find_path(SUITESPARSE_CONFIG_INCLUDE_DIR SuiteSparse_config.h PATH_SUFFIXES suitesparse REQUIRED)
@@ -185,6 +204,7 @@ add_library(feedtune_io STATIC ${FEEDTUNE_IO_SOURCES})
 target_include_directories(feedtune_io PUBLIC ${FEEDTUNE_LAYER_ROOT}/io)
 target_link_libraries(feedtune_io PUBLIC feedtune_identification nlohmann_json::nlohmann_json
   PRIVATE feedtune_options)
+feedtune_precompile(feedtune_io ${FEEDTUNE_PCH_IO})
 # Only the results' context block reads these: defined on that one file, so a new revision at
 # reconfigure time rebuilds one object, not the library.
 set_source_files_properties(${CMAKE_SOURCE_DIR}/src/io/results_json.cpp PROPERTIES COMPILE_DEFINITIONS
@@ -197,11 +217,13 @@ add_library(feedtune_tuner STATIC ${FEEDTUNE_TUNER_SOURCES})
 target_include_directories(feedtune_tuner PUBLIC ${CMAKE_SOURCE_DIR}/tuner)
 target_link_libraries(feedtune_tuner PUBLIC feedtune_simulation nlohmann_json::nlohmann_json
   PRIVATE feedtune_io NLopt::nlopt feedtune_options)
+feedtune_precompile(feedtune_tuner ${FEEDTUNE_PCH_IO})
 
 feedtune_stage_layer(program FEEDTUNE_CLI_SOURCES)
 add_executable(feedtune ${FEEDTUNE_CLI_SOURCES})
 target_include_directories(feedtune PRIVATE ${FEEDTUNE_LAYER_ROOT}/program)
 target_link_libraries(feedtune PRIVATE feedtune_tuner feedtune_io CLI11::CLI11 feedtune_options)
+feedtune_precompile(feedtune ${FEEDTUNE_PCH_IO})
 
 enable_testing()
 add_subdirectory(tests)

@@ -5,6 +5,7 @@ include(GoogleTest)
 file(GLOB FEEDTUNE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 add_executable(feedtune_tests ${FEEDTUNE_TEST_SOURCES})
 target_link_libraries(feedtune_tests PRIVATE feedtune_tuner feedtune_io Ceres::ceres GTest::gtest GTest::gtest_main feedtune_options)
+feedtune_precompile(feedtune_tests ${FEEDTUNE_PCH_IO} <filesystem> <gtest/gtest.h>)
 target_compile_definitions(feedtune_tests PRIVATE
   FEEDTUNE_BINARY="$<TARGET_FILE:feedtune>"
   FEEDTUNE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -70,7 +70,8 @@ TEST(LoopMargins, ALoopThatNeverCrossesHasInfiniteMargins) {
   EXPECT_TRUE(std::isinf(m.phase_margin_deg));
 }
 
-Scenario feed_drive_scenario(const std::string& type, const std::string& sensor, bool delay) {
+// `gain_scale` multiplies the loop gains kp, kd and ki (so L) of the type's defaults.
+Scenario feed_drive_scenario(const std::string& type, const std::string& sensor, bool delay, double gain_scale = 1.0) {
   nlohmann::json sensor_block = {{"kind", sensor}};
   if (sensor == "realistic") sensor_block["encoder_resolution_m"] = 5e-7;
   nlohmann::json doc = {
@@ -80,7 +81,104 @@ Scenario feed_drive_scenario(const std::string& type, const std::string& sensor,
       {"sensor", sensor_block},
       {"actuator", {{"computation_delay", delay}}},
       {"controllers", {{{"name", type}, {"type", type}}}}};
+  if (gain_scale != 1.0) {
+    const Scenario defaults = parse_scenario(doc, "test", ".");
+    const GainVector& g = defaults.controllers.front().controller->gains();
+    nlohmann::json gains = nlohmann::json::object();
+    for (const char* name : {"kp", "kd", "ki"}) {
+      if (g.index(name) >= 0) gains[name] = g.value(g.index(name)) * gain_scale;
+    }
+    doc["controllers"][0]["gains"] = gains;
+  }
   return parse_scenario(doc, "test", ".");
+}
+
+// The dense response's largest |S|, in dB, over 1 mHz to Nyquist.
+double dense_sensitivity_peak_db(const Scenario& scenario) {
+  std::vector<double> f;
+  const double nyquist = 0.5 / scenario.options.sample_time_s;
+  constexpr int kPoints = 200000;
+  for (int i = 0; i <= kPoints; ++i) f.push_back(1e-3 * std::pow(nyquist / 1e-3, static_cast<double>(i) / kPoints));
+  const AnalyticResponse r = analytic_response(scenario, *scenario.controllers.front().controller, 0, 0.01, f);
+  double peak = 0.0;
+  for (const Complex s : r.response.sensitivity) peak = std::max(peak, std::abs(s));
+  return 20.0 * std::log10(peak);
+}
+
+struct LoopCase {
+  const char* type;
+  const char* sensor;
+  bool delay;
+};
+constexpr LoopCase kLoopCases[] = {{"pd", "ideal", false}, {"pd", "realistic", true}, {"pid", "ideal", true},
+                                   {"pid", "realistic", true}};
+
+// The peak the tuner reads is the dense response's, found to far below a grid step.
+TEST(LoopFigures, TheSensitivityPeakIsTheDenseResponsesLargestSensitivity) {
+  for (const LoopCase& c : kLoopCases) {
+    const Scenario scenario = feed_drive_scenario(c.type, c.sensor, c.delay);
+    const SensitivityPeak peak = sensitivity_peak(scenario, *scenario.controllers.front().controller, 0, 0.01);
+    ASSERT_TRUE(peak.available) << peak.reason;
+    EXPECT_TRUE(peak.closed_loop_stable);
+    // 200001 log-spaced points from 1 mHz to 5 kHz are 7.7e-5 decades apart: the dense peak
+    // is within 1e-4 dB of the true one, and never above it.
+    const double dense = dense_sensitivity_peak_db(scenario);
+    EXPECT_GE(peak.peak_db, dense - 1e-9) << c.type << " " << c.sensor;
+    EXPECT_NEAR(peak.peak_db, dense, 1e-4) << c.type << " " << c.sensor;
+    EXPECT_GT(peak.peak_db, 0.0);  // Bode's sensitivity integral: max |S| >= 1
+  }
+}
+
+// The state map's eigenvalues are the closed loop's poles: 1 + L vanishes at each.
+TEST(LoopFigures, TheClosedLoopPolesAreTheZerosOfOnePlusL) {
+  for (const LoopCase& c : kLoopCases) {
+    const Scenario scenario = feed_drive_scenario(c.type, c.sensor, c.delay);
+    const Controller& controller = *scenario.controllers.front().controller;
+    int checked = 0;
+    for (const Complex p : analytic_closed_loop_poles(scenario, controller, 0, 0.01)) {
+      if (std::abs(p) < 1e-9) continue;  // a pure delay state: L has its pole there too
+      const Complex l = analytic_open_loop_at(scenario, controller, 0, 0.01, p);
+      if (!std::isfinite(std::abs(l)) || std::abs(l) > 1e12) continue;  // a pole of L cancelled by the loop
+      // One Newton step from p to the zero of 1 + L (L' by central differences): the zero is
+      // within 1e-6 of the eigenvalue. The state map mixes metres and newtons (entries from
+      // 1e-9 to 1e7), so its eigenvalues carry errors of a few 1e-8; a wrong loop (a delay
+      // or a filter state too many) moves the poles by 1e-2 or more. (|1 + L| alone is no fair
+      // measure: the poles near z = 1 sit beside L's own pole there, where L is steep.)
+      constexpr double kH = 1e-7;
+      const Complex slope = (analytic_open_loop_at(scenario, controller, 0, 0.01, p + kH) -
+                             analytic_open_loop_at(scenario, controller, 0, 0.01, p - kH)) /
+                            (2.0 * kH);
+      EXPECT_LT(std::abs((1.0 + l) / slope), 1e-6) << c.type << " " << c.sensor << " pole " << p;
+      ++checked;
+    }
+    EXPECT_GE(checked, 2) << c.type << " " << c.sensor;
+  }
+}
+
+// The Nyquist criterion and the poles agree: scaling the loop gain by the gain margin is the
+// edge of stability, found on the frequency response and on the state map alike.
+TEST(LoopFigures, StabilityEndsWhereTheGainMarginSaysItDoes) {
+  for (const LoopCase& c : {LoopCase{"pd", "realistic", true}, LoopCase{"pid", "realistic", true}}) {
+    const Scenario nominal = feed_drive_scenario(c.type, c.sensor, c.delay);
+    std::vector<double> f;
+    for (int i = 0; i <= 20000; ++i) f.push_back(1e-1 * std::pow(5e4, i / 20000.0));  // 0.1 Hz .. 5 kHz
+    const AnalyticResponse r = analytic_response(nominal, *nominal.controllers.front().controller, 0, 0.01, f);
+    ASSERT_TRUE(r.closed_loop_stable);
+    const LoopMargins m = loop_margins(r.response);
+    ASSERT_TRUE(std::isfinite(m.gain_margin_db)) << c.type;
+    const double edge = std::pow(10.0, m.gain_margin_db / 20.0);
+    for (const double factor : {0.97, 1.03}) {
+      const Scenario scaled = feed_drive_scenario(c.type, c.sensor, c.delay, edge * factor);
+      const SensitivityPeak peak = sensitivity_peak(scaled, *scaled.controllers.front().controller, 0, 0.01);
+      ASSERT_TRUE(peak.available) << peak.reason;
+      EXPECT_EQ(peak.closed_loop_stable, factor < 1.0) << c.type << " at " << factor << " x the gain margin";
+      if (factor > 1.0) {
+        EXPECT_TRUE(std::isinf(peak.peak_db));
+      } else {
+        EXPECT_GT(peak.peak_db, 20.0);  // near the edge |S| is large
+      }
+    }
+  }
 }
 
 // The measured response of the simulated loop against the analytic one, line by line.

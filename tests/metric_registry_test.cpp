@@ -47,6 +47,9 @@ RunMetrics known_run() {
   x.step.overshoot_percent = 4.0;
   x.step.settling_time_2pct_s = 0.05;
   x.step.settling_time_band_s = 0.07;
+  x.has_loop = true;
+  x.closed_loop_stable = true;
+  x.sensitivity_peak_db = 4.5;
   y.channel = "y";
   y.tracking = {3e-6, 4e-6, 4e-6};
   y.convergence_time_s = 0.3;
@@ -63,6 +66,9 @@ RunMetrics known_run() {
   y.step.overshoot_percent = NAN;
   y.step.settling_time_2pct_s = NAN;
   y.step.settling_time_band_s = 0.02;
+  y.has_loop = true;
+  y.closed_loop_stable = true;
+  y.sensitivity_peak_db = 5.5;
   m.axes = {x, y};
   m.has_contour = true;
   m.contour.exact = {0.5e-6, 1e-6, 2e-6};
@@ -111,6 +117,8 @@ double expected(Metric metric) {
       return 0.07;
     case Metric::kCircularityUm:
       return 3.0;
+    case Metric::kSensitivityPeakDb:
+      return 5.5;  // worst channel
   }
   return NAN;
 }

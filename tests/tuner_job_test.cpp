@@ -4,6 +4,7 @@
 // then resumed equals an uninterrupted run.
 
 #include "cli_support.h"
+#include "analysis/frequency_response.h"
 #include "core/input_error.h"
 #include "tune_json.h"
 
@@ -92,6 +93,18 @@ TEST_F(TunerJobTest, BadFieldsAreNamed) {
        "-2"},
       {[](nlohmann::json& j) { j["hypervolume"] = {{"reference_point", {0.0, 100.0}}}; }, "/hypervolume/reference_point/0",
        "must be > 0"},
+      // A metric some scenario of the set cannot give, as an objective or a constraint: the
+      // scenario and the reason are named (here: a circle is no move; the observer sensor has
+      // no analytic loop).
+      {[](nlohmann::json& j) { j["objectives"][1]["metric"] = "overshoot_percent"; }, "/objectives/1/metric",
+       "scenario 0 of the set"},
+      {[](nlohmann::json& j) { j["constraints"][0]["metric"] = "settling_time_s"; }, "/constraints/0/metric",
+       "point-to-point move"},
+      {[](nlohmann::json& j) {
+         j["scenario_set"]["base"]["sensor"] = {{"kind", "observer"}};
+         j["constraints"].push_back({{"metric", "sensitivity_peak_db"}, {"max", 6.0}});
+       },
+       "/constraints/1/metric", "observer"},
   };
   for (const Case& c : cases) {
     nlohmann::json job = quick();
@@ -183,6 +196,43 @@ TEST_F(TunerJobTest, FailedGainsAreRecordedWithTheirReason) {
   EXPECT_NE(reference.reason.find("scenario 0"), std::string::npos) << reference.reason;
   EXPECT_LT(reference.completed_fraction, 1.0);
   EXPECT_FALSE(r.front.empty()) << "the search climbs out of the failing region";
+}
+
+// A bound on the analytic loop's sensitivity peak (modulus margin 1 / 10^(3.5 / 20) = 0.67):
+// every evaluation's value is the worst channel over both plants, recomputed here from the
+// analysis for the reference gains, and the bound decides feasibility.
+TEST_F(TunerJobTest, ASensitivityPeakBoundDecidesFeasibility) {
+  nlohmann::json job = quick();
+  constexpr double kBoundDb = 3.5;
+  job["constraints"].push_back({{"metric", "sensitivity_peak_db"}, {"max", kBoundDb}});
+  job["budget"]["evaluations"] = 16;
+  const TuningJob loaded = load_tuning_job(write("job.json", job));
+  const TuningResult r = run_tuning(loaded, TuningOptions{});
+  const Evaluation& reference = r.archive[static_cast<std::size_t>(r.reference)];
+  double worst = 0.0;
+  for (const BatchJob& j : loaded.scenario_set.jobs) {
+    for (int c = 0; c < j.scenario.truth->channels(); ++c) {
+      const SensitivityPeak peak = sensitivity_peak(j.scenario, *j.scenario.controllers.front().controller, c,
+                                                    ExcitationOptions{}.velocity_m_s);
+      ASSERT_TRUE(peak.available) << peak.reason;
+      worst = std::max(worst, peak.peak_db);
+    }
+  }
+  ASSERT_EQ(reference.constraints.size(), 2u);
+  EXPECT_DOUBLE_EQ(reference.constraints[1], worst);
+  int feasible = 0, bounded = 0;
+  for (const Evaluation& e : r.archive) {
+    if (e.status == "feasible") {
+      ++feasible;
+      EXPECT_LE(e.constraints[1], kBoundDb);
+    }
+    if (e.status == "constraint" && e.reason.find("sensitivity_peak_db") != std::string::npos) {
+      ++bounded;
+      EXPECT_GT(e.constraints[1], kBoundDb);
+    }
+  }
+  EXPECT_GT(feasible, 0);
+  EXPECT_GT(bounded, 0) << "the bound is active on this job";
 }
 
 TEST_F(TunerJobTest, AnIdentifiedPlantAndItsUncertaintySetAreAScenarioSet) {

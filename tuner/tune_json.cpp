@@ -1,5 +1,6 @@
 #include "tune_json.h"
 
+#include "batch/metric_availability.h"
 #include "controller/registry.h"
 #include "io/json_reader.h"
 #include "io/results_json.h"
@@ -149,7 +150,8 @@ TuningJob load_tuning_job(const std::string& path) {
     // Objectives (two or three), constraints.
     const std::vector<std::pair<const char*, bool>> default_objectives = {
         {"rms_contour_error_um", true}, {"energy_net_j", false}};
-    if (r.has("objectives")) {
+    const bool objectives_given = r.has("objectives");
+    if (objectives_given) {
       const nlohmann::json& list = r.array("objectives");
       if (list.size() < kMinObjectives || list.size() > kMaxObjectives)
         r.fail("objectives", fmt::format("expected 2 or 3 objectives (the front is two- or "
@@ -369,17 +371,21 @@ TuningJob load_tuning_job(const std::string& path) {
     job.free_gains = GainVector(specs);
     r.finish();
 
-    for (const ObjectiveSpec& o : job.objectives) {
-      if (!needs_contour(o.metric)) continue;
+    // A metric some scenario of the set cannot give would fail every evaluation: refuse it here.
+    const auto check_available = [&](Metric metric, const std::string& pointer) {
       for (const BatchJob& j : job.scenario_set.jobs) {
-        if (!j.scenario.nominal->planar()) {
-          throw InputError(path, "/objectives", to_string(o.metric),
-                           fmt::format("contour metrics need a planar machine; scenario {} has {} "
-                                       "channel(s)",
-                                       j.index, j.scenario.nominal->channels()));
-        }
+        const std::string reason = metric_unavailable_reason(metric, j.scenario);
+        if (!reason.empty())
+          throw InputError(path, pointer, to_string(metric),
+                           fmt::format("scenario {} of the set ({}) cannot give it: {}", j.index,
+                                       j.scenario.description, reason));
       }
-    }
+    };
+    for (std::size_t k = 0; k < job.objectives.size(); ++k)
+      check_available(job.objectives[k].metric,
+                      objectives_given ? fmt::format("/objectives/{}/metric", k) : "/objectives");
+    for (std::size_t k = 0; k < job.constraints.size(); ++k)
+      check_available(job.constraints[k].metric, fmt::format("/constraints/{}/metric", k));
     // A run past a worst-case bound is infeasible whatever follows: stop it there.
     for (const ConstraintSpec& c : job.constraints) {
       if (c.how.kind != Aggregate::Kind::kWorst) continue;

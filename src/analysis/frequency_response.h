@@ -65,43 +65,80 @@ LoopMargins loop_margins(const LoopResponse& response);
 
 /// The response from L alone: S, T and, with `plant` (position per command force, same
 /// frequencies), PS = plant x S. Without it, PS is left empty.
-LoopResponse response_from_open_loop(std::vector<double> frequency_hz, std::vector<Complex> open_loop,
+LoopResponse response_from_open_loop(std::vector<double> frequency_hz,
+                                     std::vector<Complex> open_loop,
                                      const std::vector<Complex>& plant = {});
 
 struct AnalyticResponse {
   bool available = false;
   std::string reason;  ///< why not, when not available
   LoopResponse response;
+  /// The largest |pole| of the linearised closed loop (regulating to zero); stable below 1.
+  /// Margins read off an unstable loop's response mean nothing.
+  double spectral_radius = LoopMargins::kNaN;
+  bool closed_loop_stable = false;
 };
 
 /// The analytic response of `channel` under `controller` on the scenario's true plant at the
 /// operating velocity `velocity_m_s` (module comment). Not available (with the reason) for
 /// other controllers, other plants than the feed drive, or the observer sensor.
-AnalyticResponse analytic_response(const Scenario& scenario, const Controller& controller, int channel,
-                                   double velocity_m_s, const std::vector<double>& frequency_hz);
+AnalyticResponse analytic_response(const Scenario& scenario, const Controller& controller,
+                                   int channel, double velocity_m_s,
+                                   const std::vector<double>& frequency_hz);
+
+/// L(z) of the analytic model at any complex z (its poles and zeros are checked against the
+/// closed-loop poles in tests). Throws std::invalid_argument where the model does not apply.
+Complex analytic_open_loop_at(const Scenario& scenario, const Controller& controller, int channel,
+                              double velocity_m_s, Complex z);
+/// The closed-loop poles of the analytic model: the eigenvalues of its one-sample state map
+/// (position, velocity, the encoder filter's two states, the integral, the delayed force).
+/// Throws std::invalid_argument where the model does not apply.
+std::vector<Complex> analytic_closed_loop_poles(const Scenario& scenario,
+                                                const Controller& controller, int channel,
+                                                double velocity_m_s);
+
+/// The peak of |S| over frequency (1 mHz to Nyquist), the inverse of the modulus margin:
+/// 20 log10 max|S| = -20 log10 min|1 + L|. The textbook robustness bound, modulus margin at
+/// least 0.5, is a peak of at most 6.02 dB.
+struct SensitivityPeak {
+  bool available = false;
+  std::string reason;  ///< why not available, or why infinite
+  bool closed_loop_stable = false;
+  double peak_db = LoopMargins::kNaN;       ///< +inf when the closed loop is unstable
+  double frequency_hz = LoopMargins::kNaN;  ///< where the peak is
+};
+SensitivityPeak sensitivity_peak(const Scenario& scenario, const Controller& controller,
+                                 int channel, double velocity_m_s);
+
+/// Writes each channel's sensitivity peak into the run's metrics (the headline and every trial)
+/// when the analytic model applies to the controller (linear, on the feed drive), linearised at
+/// the frequency command's default operating velocity (ExcitationOptions::velocity_m_s). The
+/// batch engine and `simulate` call it, so every results record carries the figure.
+void add_loop_figures(const Scenario& scenario, const ScenarioController& controller,
+                      ScenarioRun& run);
 
 struct ExcitationOptions {
-  double amplitude_n = 20.0;     ///< RMS of the multisine [N]
-  double velocity_m_s = 0.01;    ///< operating point: every channel's constant velocity (0: at rest)
+  double amplitude_n = 20.0;   ///< RMS of the multisine [N]
+  double velocity_m_s = 0.01;  ///< operating point: every channel's constant velocity (0: at rest)
   int period_samples = 1 << 14;  ///< N: one period of the multisine; lines are its harmonics
   int settle_periods = 1;        ///< simulated before the analysis (transients)
   int periods = 2;               ///< analysed (averaged)
   int lines = 40;                ///< excited harmonics, log-spaced (fewer when they coincide)
   double min_hz = 1.0;
-  double max_hz = 0.0;           ///< 0: 40% of the sample rate
+  double max_hz = 0.0;  ///< 0: 40% of the sample rate
 };
 
 struct MeasuredResponse {
   LoopResponse response;
   RunStatus status = RunStatus::kCompleted;
-  std::string reason;            ///< of a run that did not complete; or why the result is doubtful
-  double min_velocity_m_s = 0.0; ///< of the excited channel over the analysed periods
+  std::string reason;             ///< of a run that did not complete; or why the result is doubtful
+  double min_velocity_m_s = 0.0;  ///< of the excited channel over the analysed periods
   double max_velocity_m_s = 0.0;
   /// The excited channel's velocity changed sign in the analysed periods while the operating
   /// point is a motion: Coulomb friction was crossed and the response is not the linear one.
   bool reversed = false;
   double max_applied_force_n = 0.0;
-  bool saturated = false;        ///< the force limit clipped the command
+  bool saturated = false;  ///< the force limit clipped the command
 };
 
 /// The excitation's harmonics (indices into one period) for the options and sample time.
@@ -110,7 +147,7 @@ std::vector<int> excitation_harmonics(const ExcitationOptions& options, double s
 /// Measures `channel`'s response under `controller` (module comment) on the scenario's true
 /// plant, without its disturbances (they are not part of the loop). Throws InputError-free
 /// std::invalid_argument on options that cannot be simulated.
-MeasuredResponse measure_response(const Scenario& scenario, const ScenarioController& controller, int channel,
-                                  const ExcitationOptions& options);
+MeasuredResponse measure_response(const Scenario& scenario, const ScenarioController& controller,
+                                  int channel, const ExcitationOptions& options);
 
 }  // namespace feedtune

@@ -1,5 +1,6 @@
 #include "batch/engine.h"
 
+#include "analysis/frequency_response.h"
 #include "core/input_error.h"
 #include "distributed/cluster.h"
 
@@ -45,6 +46,7 @@ JobResult run_job(const BatchJob& job) {
   result.index = job.index;
   try {
     ScenarioRun run = run_controller(job.scenario, job.scenario.controllers.front());
+    add_loop_figures(job.scenario, job.scenario.controllers.front(), run);
     result.summary = std::move(run.summary);
     result.trials = std::move(run.trials);
   } catch (const std::exception& e) {
@@ -59,7 +61,8 @@ JobResult run_job(const BatchJob& job) {
 
 BatchSummary run_batch(const std::vector<BatchJob>& jobs, const std::vector<bool>& skip,
                        const BatchOptions& options) {
-  if (options.distributable && cluster::distributes()) return cluster::run_remote(jobs, skip, options);
+  if (options.distributable && cluster::distributes())
+    return cluster::run_remote(jobs, skip, options);
   std::vector<int> pending;
   for (const BatchJob& job : jobs) {
     if (skip.empty() || !skip[static_cast<std::size_t>(job.index)]) pending.push_back(job.index);

@@ -4,6 +4,7 @@
 // 3 an identification whose fit failed (results written with their status, no plant block),
 // 130 interrupted (partial results and checkpoint kept), 1 any other failure (I/O, internal).
 
+#include "analysis/frequency_response.h"
 #include "cli/command_support.h"
 #include "cli/frequency_command.h"
 #include "cli/identify_command.h"
@@ -66,9 +67,11 @@ void print_summary(const Scenario& scenario, const std::vector<ScenarioRun>& run
     for (std::size_t t = 0; t < run.trials.size(); ++t) {
       const RunMetrics& tm = run.trials[t].metrics;
       std::string row = fmt::format("{:<14} trial {:>3}", "", t + 1);
-      for (const AxisMetrics& a : tm.axes) row += fmt::format("  rms {} {:.4g} um", a.channel, a.tracking.rms * 1e6);
+      for (const AxisMetrics& a : tm.axes)
+        row += fmt::format("  rms {} {:.4g} um", a.channel, a.tracking.rms * 1e6);
       if (tm.has_contour) row += fmt::format("  contour {:.4g} um", tm.contour.exact.rms * 1e6);
-      if (run.trials[t].status != RunStatus::kCompleted) row += fmt::format("  {}", to_string(run.trials[t].status));
+      if (run.trials[t].status != RunStatus::kCompleted)
+        row += fmt::format("  {}", to_string(run.trials[t].status));
       fmt::print("{}\n", row);
     }
   }
@@ -135,6 +138,8 @@ int run_simulate(const SimulateArguments& args) {
     ProgressTicker ticker(samples_done, scenario_samples(scenario), "samples", progress);
     runs = run_scenario(scenario);
   }
+  for (std::size_t i = 0; i < runs.size(); ++i)
+    add_loop_figures(scenario, scenario.controllers[i], runs[i]);
   if (!runs.empty() && runs.back().summary.interrupted) {
     fmt::print(stderr, "interrupted: nothing written\n");
     return kExitInterrupted;
@@ -169,8 +174,11 @@ struct BatchArguments {
 int run_batch_command(const BatchArguments& args) {
   const Study study = load_study(args.study);
   if (cluster::is_worker()) {  // rank 0 runs the command; a worker simulates its jobs
-    cluster::serve([&](int index, const std::vector<double>&) { return study.jobs.at(static_cast<std::size_t>(index)); },
-                   args.jobs, study.jobs);
+    cluster::serve(
+        [&](int index, const std::vector<double>&) {
+          return study.jobs.at(static_cast<std::size_t>(index));
+        },
+        args.jobs, study.jobs);
     return 0;
   }
   check_batch_memory(study.jobs, args.jobs, args.study);
@@ -271,8 +279,7 @@ int main(int argc, char** argv) {
   for (CLI::App* command : {simulate, trials}) {
     command->add_option("scenario", sim_args.scenario, "Scenario JSON file")->required();
     add_output_option(command, sim_args.output, "results/<scenario name>_simulate.json");
-    command->add_option("--log", sim_args.log,
-                        "Write a CSV time series (one file per controller)");
+    command->add_option("--log", sim_args.log, "Write a CSV time series (one file per controller)");
     command->add_option("--log-every", sim_args.log_every, "Keep every n-th sample in the log")
         ->check(at_least_one());
     command
@@ -326,7 +333,8 @@ int main(int argc, char** argv) {
     return kExitInputError;
   }
 
-  if (cluster::is_worker() && !batch->parsed() && !tune->parsed()) return 0;  // rank 0 runs these alone
+  if (cluster::is_worker() && !batch->parsed() && !tune->parsed())
+    return 0;  // rank 0 runs these alone
   try {
     if (simulate->parsed() || trials->parsed()) return run_simulate(sim_args);
     if (gains->parsed()) return run_gains(gains_type);

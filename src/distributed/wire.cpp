@@ -39,7 +39,8 @@ template <class Archive>
 void serialize(Archive& ar, AxisMetrics& m) {
   ar(m.channel, m.tracking, m.convergence_time_s, m.convergence_band_m, m.energy,
      m.control_total_variation_n, m.control_hf_energy_n2s, m.peak_force_n, m.saturation_time_s,
-     m.chatter_band_power_n2, m.has_step, m.step, m.signals);
+     m.chatter_band_power_n2, m.has_step, m.step, m.has_loop, m.closed_loop_stable,
+     m.sensitivity_peak_db, m.sensitivity_peak_hz, m.signals);
 }
 template <class Archive>
 void serialize(Archive& ar, Spectrum& s) {

@@ -10,10 +10,13 @@ namespace feedtune {
 namespace {
 
 // A finite number, or null (no crossing, no value): JSON has no infinity.
-nlohmann::ordered_json number(double v) { return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json(); }
+nlohmann::ordered_json number(double v) {
+  return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json();
+}
 
 nlohmann::ordered_json function_json(const std::vector<Complex>& values) {
-  nlohmann::ordered_json magnitude = nlohmann::ordered_json::array(), phase = nlohmann::ordered_json::array(),
+  nlohmann::ordered_json magnitude = nlohmann::ordered_json::array(),
+                         phase = nlohmann::ordered_json::array(),
                          re = nlohmann::ordered_json::array(), im = nlohmann::ordered_json::array();
   double offset = 0.0, previous = 0.0;
   for (std::size_t i = 0; i < values.size(); ++i) {
@@ -69,8 +72,12 @@ nlohmann::ordered_json frequency_results_json(const Scenario& scenario, const Ex
         {"max_applied_force_n", m.max_applied_force_n},
         {"margins", margins_json(a.measured_margins)},
         {"response", response_json(m.response)}};
-    nlohmann::ordered_json analytic = {{"available", a.analytic.available}, {"reason", a.analytic.reason}};
+    nlohmann::ordered_json analytic = {{"available", a.analytic.available},
+                                       {"reason", a.analytic.reason}};
     if (a.analytic.available) {
+      // Margins of an unstable closed loop are read off a response that does not exist.
+      analytic["closed_loop_stable"] = a.analytic.closed_loop_stable;
+      analytic["spectral_radius"] = a.analytic.spectral_radius;
       analytic["margins"] = margins_json(a.analytic_margins);
       analytic["response"] = response_json(a.analytic.response);
     }
@@ -83,9 +90,12 @@ nlohmann::ordered_json frequency_results_json(const Scenario& scenario, const Ex
   return {{"schema_version", kResultsSchemaVersion},
           {"kind", "frequency"},
           {"context", context},
-          {"scenario", {{"name", scenario.name}, {"description", scenario.description}, {"plant", scenario.truth->model()},
-                        {"sample_time_s", scenario.options.sample_time_s},
-                        {"computation_delay", scenario.options.actuator.computation_delay}}},
+          {"scenario",
+           {{"name", scenario.name},
+            {"description", scenario.description},
+            {"plant", scenario.truth->model()},
+            {"sample_time_s", scenario.options.sample_time_s},
+            {"computation_delay", scenario.options.actuator.computation_delay}}},
           {"excitation",
            {{"kind", "multisine on the command (Schroeder phases)"},
             {"amplitude_rms_n", x.amplitude_n},

@@ -148,6 +148,12 @@ nlohmann::ordered_json metrics_to_json(const RunMetrics& m) {
       j["steady_state_error_um"] = s.steady_state_error_m * kMicrometresPerMetre;
       j["max_following_error_um"] = s.max_following_error_m * kMicrometresPerMetre;
     }
+    if (a.has_loop) {
+      j["closed_loop_stable"] = a.closed_loop_stable;
+      put(Metric::kSensitivityPeakDb);  // null when unstable (infinite)
+      j["sensitivity_peak_hz"] = a.sensitivity_peak_hz;
+      j["modulus_margin"] = std::pow(10.0, -a.sensitivity_peak_db / 20.0);
+    }
     nlohmann::ordered_json signals = nlohmann::ordered_json::object();
     for (const SignalStats& s : a.signals) {
       signals[s.name] = {{"rms", s.rms}, {"max_abs", s.max_abs}, {"final", s.final_value}};

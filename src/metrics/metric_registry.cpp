@@ -78,6 +78,10 @@ std::vector<MetricInfo> build_registry() {
       {Metric::kCircularityUm, "circularity_um", "um", F::kBallbar, kUmPerM,
        nullptr, [](const RunMetrics& m) { return m.ballbar.circularity_m; },
        nullptr, B::kBallbar, "circularity_um", false},
+      // The worst channel's peak sensitivity: a bound of 6.02 dB is a modulus margin of 0.5.
+      {Metric::kSensitivityPeakDb, "sensitivity_peak_db", "dB", F::kWorst, 1.0,
+       [](const AxisMetrics& a) { return a.has_loop ? a.sensitivity_peak_db : kNaN; }, nullptr,
+       "sensitivity_peak_db", B::kNone, nullptr, false},
   };
   // clang-format on
   for (std::size_t i = 0; i < r.size(); ++i) {

@@ -40,6 +40,7 @@ enum class Metric {
   kSettlingTimeS,
   kSettlingTimeBandS,
   kCircularityUm,
+  kSensitivityPeakDb,
 };
 
 /// How a metric folds one number per channel into one per run.
@@ -62,7 +63,7 @@ enum class RecordBlock {
 struct MetricInfo {
   Metric metric;
   const char* name;  ///< the name in tuning jobs, batch stats, tables and CSV columns
-  const char* unit;  ///< "um", "J", "s", "N", "N2" or "percent" (the name's suffix, lower case)
+  const char* unit;  ///< "um", "J", "s", "N", "N2", "percent" or "dB" (the name's suffix, lower case)
   ChannelFold fold;
   /// Metric unit per SI unit (1e6 for um): applied after the fold, so the fold sees SI values.
   double scale;

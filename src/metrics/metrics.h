@@ -112,6 +112,12 @@ struct AxisMetrics {
   double chatter_band_power_n2 = 0.0;
   bool has_step = false;  ///< the trajectory is a point-to-point move
   StepMetrics step;
+  /// A linear controller on the feed drive: its analytic loop's figures at the frequency
+  /// command's operating point (analysis/frequency_response.h, added by add_loop_figures).
+  bool has_loop = false;
+  bool closed_loop_stable = false;
+  double sensitivity_peak_db = 0.0;  ///< 20 log10 max|S| = -20 log10 (modulus margin); +inf unstable
+  double sensitivity_peak_hz = 0.0;
   std::vector<SignalStats> signals;
 };
 
