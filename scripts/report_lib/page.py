@@ -1,7 +1,12 @@
 """The report's HTML page: one self-contained file (inline CSS, no script, no fonts or
 resources from the network) that references its images by relative path, so the folder
-opens in any browser from disk and can be moved or zipped whole."""
+opens in any browser from disk and can be moved or zipped whole.
 
+Every page reads results first: the figures and tables a user came for, then, last, the
+provenance (inputs, file digests, versions, command line, context), which a kind writes inside
+`with page.provenance(...)` wherever its code has it at hand."""
+
+import contextlib
 import html
 import math
 
@@ -66,12 +71,30 @@ class Page:
         self.images = []   # file names the page references, in order
         self.files = []    # other files of the folder the page links to
         self.sections = []  # (anchor, title) for the contents list
+        # The provenance section's parts and contents entries: rendered after everything else.
+        self._end_parts = []
+        self._end_sections = []
 
-    def heading(self, text, level=2, anchor=None):
+    def heading(self, text, level=2, anchor=None, css_class=None):
         if level == 2 and anchor:
             self.sections.append((anchor, text))
         attr = f' id="{html.escape(anchor)}"' if anchor else ""
+        if css_class:
+            attr += f' class="{html.escape(css_class)}"'
         self.parts.append(f"<h{level}{attr}>{html.escape(text)}</h{level}>")
+
+    @contextlib.contextmanager
+    def provenance(self, title, anchor="context"):
+        """The page's provenance section (what the results came from: files, versions, options,
+        context): what is written inside the `with` block goes to the end of the page, after the
+        results, under an h2 of class "provenance", whatever the order of the calls."""
+        parts, sections = self.parts, self.sections
+        self.parts, self.sections = self._end_parts, self._end_sections
+        try:
+            self.heading(title, 2, anchor, css_class="provenance")
+            yield self
+        finally:
+            self.parts, self.sections = parts, sections
 
     def paragraph(self, text, css_class=None):
         attr = f' class="{css_class}"' if css_class else ""
@@ -128,9 +151,10 @@ class Page:
 
     def render(self, subtitle=""):
         nav = ""
-        if len(self.sections) > 1:
+        sections = self.sections + self._end_sections
+        if len(sections) > 1:
             items = "".join(f'<li><a href="#{html.escape(a)}">{html.escape(t)}</a></li>'
-                            for a, t in self.sections)
+                            for a, t in sections)
             nav = f"<nav><ul>{items}</ul></nav>"
         sub = f'<p class="meta">{html.escape(subtitle)}</p>' if subtitle else ""
         return ("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
@@ -139,5 +163,5 @@ class Page:
                 # An empty icon: browsers would otherwise ask for favicon.ico next to the page.
                 "<link rel=\"icon\" href=\"data:,\">\n"
                 f"<title>{html.escape(self.title)}</title>\n<style>{CSS}</style>\n</head>\n<body>\n"
-                f"<h1>{html.escape(self.title)}</h1>\n{sub}\n{nav}\n" + "\n".join(self.parts) +
+                f"<h1>{html.escape(self.title)}</h1>\n{sub}\n{nav}\n" + "\n".join(self.parts + self._end_parts) +
                 "\n</body>\n</html>\n")

@@ -71,24 +71,58 @@ class Panel:
     logy: bool = False
 
 
-def _save(fig, path):
-    fig.savefig(path, format="png", dpi=DPI)
+# The start-up column beside the whole run (time_series' zoom): its width, and the PNG text
+# chunk that records its time axis as drawn (x limits in s, "t0 t1"), for a reader to check.
+ZOOM_WIDTH_IN = 3.6
+ZOOM_WIDTH_RATIO = 0.42
+ZOOM_TEXT_KEY = "feedtune:startup_window_s"
+
+
+def _save(fig, path, metadata=None):
+    fig.savefig(path, format="png", dpi=DPI, metadata=metadata)
     plt.close(fig)
 
 
-def time_series(path, title, panels, max_points, xlabel="time [s]", integer_x=False):
+def _plot_line(ax, line, logy, max_points, window=None):
+    t, y = line.t, np.abs(line.y) if logy else line.y
+    if window is not None:
+        # The samples inside the window and one either side, so the line reaches its edges.
+        inside = np.flatnonzero((t >= window[0]) & (t <= window[1]))
+        if inside.size == 0:
+            return
+        keep = slice(max(inside[0] - 1, 0), min(inside[-1] + 2, len(t)))
+        t, y = t[keep], y[keep]
+    idx = envelope_indices(y, max_points)
+    if logy:
+        y = np.where(y > 0, y, np.nan)
+    ax.plot(t[idx], y[idx], label=line.label, **{"linewidth": 1.0, **line.style})
+
+
+def time_series(path, title, panels, max_points, xlabel="time [s]", integer_x=False, zoom=None):
     """Stacked panels sharing the time axis (or trial number: integer_x); each line decimated
-    to about max_points."""
-    fig, axs = plt.subplots(len(panels), 1, sharex=True, squeeze=False,
-                            figsize=(WIDTH_IN, 0.9 + PANEL_HEIGHT_IN * len(panels)))
+    to about max_points. zoom: None, or a window (t0, t1) [s] drawn in a column beside the
+    panels, each panel again over t0..t1 only with its y axis fitted to that stretch (the
+    start-up transient next to the whole run); the PNG's text chunk ZOOM_TEXT_KEY records that
+    column's time axis as drawn."""
+    columns = 2 if zoom is not None else 1
+    fig, axs = plt.subplots(len(panels), columns, sharex="col", squeeze=False,
+                            figsize=(WIDTH_IN + (ZOOM_WIDTH_IN if zoom is not None else 0.0),
+                                     0.9 + PANEL_HEIGHT_IN * len(panels)),
+                            gridspec_kw={"width_ratios": [1.0, ZOOM_WIDTH_RATIO]} if zoom is not None else None)
+    metadata = None
+    if zoom is not None:
+        for i, (ax, panel) in enumerate(zip(axs[:, 1], panels)):
+            for line in panel.lines:
+                _plot_line(ax, line, panel.logy, max_points, zoom)
+            if panel.logy:
+                ax.set_yscale("log")
+            ax.set_xlim(*zoom)
+            if i == 0:
+                ax.set_title(f"start-up, {zoom[0]:.3g} to {zoom[1]:.3g} s", loc="left")
+        axs[-1, 1].set_xlabel(xlabel)
     for ax, panel in zip(axs[:, 0], panels):
         for line in panel.lines:
-            y = np.abs(line.y) if panel.logy else line.y
-            idx = envelope_indices(y, max_points)
-            style = {"linewidth": 1.0, **line.style}
-            if panel.logy:
-                y = np.where(y > 0, y, np.nan)
-            ax.plot(line.t[idx], y[idx], label=line.label, **style)
+            _plot_line(ax, line, panel.logy, max_points)
         if panel.logy:
             ax.set_yscale("log")
         ax.set_ylabel(panel.ylabel)
@@ -103,7 +137,10 @@ def time_series(path, title, panels, max_points, xlabel="time [s]", integer_x=Fa
         axs[-1, 0].xaxis.set_major_locator(MaxNLocator(integer=True))
     fig.suptitle(title, x=0.01, ha="left", fontsize=11)
     fig.tight_layout()
-    _save(fig, path)
+    if zoom is not None:
+        x0, x1 = axs[-1, 1].get_xlim()
+        metadata = {ZOOM_TEXT_KEY: f"{x0!r} {x1!r}"}
+    _save(fig, path, metadata)
 
 
 @dataclass

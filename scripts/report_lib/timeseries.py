@@ -171,6 +171,36 @@ def load_log(path, log_every, where):
     return TimeSeries(path, header, data, axes, signals, log_every, states)
 
 
+# The start-up view beside each whole-run error plot. It runs from the log's first sample to
+# STARTUP_FACTOR times the run's convergence time (the latest of its channels' and its contour
+# error's, results/README.md "Convergence time"), clamped to at least STARTUP_MIN_FRACTION of
+# the logged run and STARTUP_MIN_SAMPLES logged intervals and to at most STARTUP_MAX_FRACTION
+# of it. Twice the convergence time shows the approach and as long a stretch inside the band;
+# the floors keep a visible transient when the run starts converged (convergence time 0) or
+# converges within a few logged rows; the ceiling keeps it a zoom when the run converges late
+# (or never: no convergence time), and wins over the floors on a very short log.
+STARTUP_FACTOR = 2.0
+STARTUP_MIN_FRACTION = 0.01
+STARTUP_MIN_SAMPLES = 50
+STARTUP_MAX_FRACTION = 0.25
+STARTUP_RULE = (f"from the start to {STARTUP_FACTOR:g} × the run's convergence time (the latest of its "
+                f"channels' and its contour error's), at least {STARTUP_MIN_FRACTION:.0%} of the logged run "
+                f"and {STARTUP_MIN_SAMPLES} logged samples, at most {STARTUP_MAX_FRACTION:.0%} of it")
+
+
+def startup_window(t, convergence_times_s):
+    """The start-up view's time window (t0, t1) [s] over the logged times t (non-decreasing, at
+    least 2) for a run whose convergence times [s, from t = 0] are convergence_times_s (NaN:
+    not reported), by the rule above."""
+    t0, span = float(t[0]), float(t[-1] - t[0])
+    step = span / (len(t) - 1)
+    finite = [c for c in convergence_times_s if math.isfinite(c)]
+    high = STARTUP_MAX_FRACTION * span
+    low = min(max(STARTUP_MIN_FRACTION * span, STARTUP_MIN_SAMPLES * step), high)
+    length = high if not finite else min(max(STARTUP_FACTOR * max(finite) - t0, low), high)
+    return t0, t0 + length
+
+
 def envelope_indices(y, max_points):
     """Indices of at most ~max_points samples that keep y's envelope: the first and last sample
     and the minimum and maximum of each of max_points/2 equal buckets (so chattering and

@@ -121,12 +121,12 @@ def write(model, out_dir, options):
     study = model.study
     page = Page(f"feedtune report: {study['name']} (batch)")
 
-    page.heading("Study and context", 2, "context")
-    page.keyvalues([("results file", model.results_path), ("kind", "batch"),
-                    ("schema_version", model.schema_version), ("study file", study["file"]),
-                    ("fingerprint", study["fingerprint"]), ("factors", ", ".join(study["factors"])),
-                    ("group factors", ", ".join(study["group_factors"])), ("jobs", study["jobs"]),
-                    ("finished jobs", model.finished_jobs), ("complete", model.complete), *model.context])
+    with page.provenance("Study and context"):
+        page.keyvalues([("results file", model.results_path), ("kind", "batch"),
+                        ("schema_version", model.schema_version), ("study file", study["file"]),
+                        ("fingerprint", study["fingerprint"]), ("factors", ", ".join(study["factors"])),
+                        ("group factors", ", ".join(study["group_factors"])), ("jobs", study["jobs"]),
+                        ("finished jobs", model.finished_jobs), ("complete", model.complete), *model.context])
     if not model.complete:
         page.note(f"The study was interrupted: {model.finished_jobs} of {study['jobs']} jobs finished. "
                   "The statistics cover the finished jobs only; feedtune batch --resume completes it.")

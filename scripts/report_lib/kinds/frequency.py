@@ -233,12 +233,13 @@ def write(model, out_dir, options):
                     "around it; points further out are off the axes), with the modulus-margin circle "
                     "(radius min |1 + L|) around −1 and the unit circle (|L| = 1, where the PM is read).")
 
-    page.heading("Scenario, excitation and context", 2, "context")
-    if sc["description"]:
-        page.paragraph(sc["description"])
-    page.keyvalues([("results file", model.results_path), ("kind", KIND), ("schema_version", model.schema_version),
-                    ("plant", sc["plant"]), ("sample time Ts [s]", sc["sample_time_s"]),
-                    ("computation delay", sc["computation_delay"]), *model.excitation, *model.context])
+    with page.provenance("Scenario, excitation and context"):
+        if sc["description"]:
+            page.paragraph(sc["description"])
+        page.keyvalues([("results file", model.results_path), ("kind", KIND),
+                        ("schema_version", model.schema_version), ("plant", sc["plant"]),
+                        ("sample time Ts [s]", sc["sample_time_s"]), ("computation delay", sc["computation_delay"]),
+                        *model.excitation, *model.context])
     return page
 
 

@@ -575,24 +575,25 @@ def logs_table(page, logs):
 
 
 def start_page(model, kind, pairs, after=()):
-    """The page with its context section (the results and estimators, the kind's pairs, the
-    options of the estimators that ran, the after pairs, the results' context), the logs and
-    the notes."""
+    """The page with the identifier's notes first and its provenance section, shown last (the
+    results and estimators, the kind's pairs, the options of the estimators that ran, the after
+    pairs, the results' context, the logs)."""
     first = os.path.splitext(os.path.basename(model.logs[0].file))[0] or "identification"
     page = Page(f"feedtune report: {first} ({kind})")
     # The options of an estimator that did not run are left out.
     ran = {e.name for e in model.estimators}
     shown = {k: v for k, v in model.options.items()
              if not (k.startswith("simulation error") and "simulation_error" not in ran)}
-    page.heading("Identification and context", 2, "context")
-    page.keyvalues([("results file", model.results_path), ("kind", kind), ("schema_version", model.schema_version),
-                    ("estimators", ", ".join(e.label for e in model.estimators)), *pairs, *shown.items(),
-                    *after, *model.context])
-    page.heading("Logs", 3)
-    logs_table(page, model.logs)
     if model.notes:
         page.heading("Notes", 3)
         page.bullets(model.notes)
+    with page.provenance("Identification and context"):
+        page.keyvalues([("results file", model.results_path), ("kind", kind),
+                        ("schema_version", model.schema_version),
+                        ("estimators", ", ".join(e.label for e in model.estimators)), *pairs, *shown.items(),
+                        *after, *model.context])
+        page.heading("Logs", 3)
+        logs_table(page, model.logs)
     return page
 
 

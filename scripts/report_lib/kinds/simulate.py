@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..page import Num, Page
+from .. import timeseries
 from ..timeseries import load_log
 from . import common, learning
 
@@ -79,6 +80,7 @@ class Run:
     trials: list = field(default_factory=list)  # learning.Trial, with "trials" > 1
     logged_trial: int = 0       # 1-based trial of the log; 0: no trials (the run is the log)
     logged_axes: list = field(default_factory=list)  # metrics per axis of the logged run or trial
+    logged_contour: dict = None  # its contour metrics
     logged_total: dict = None   # its total
     spectra: list = field(default_factory=list)  # (signal, axis, unit, frequency_hz, density)
     polar: tuple = None         # ballbar (angle_deg, radial_deviation_um) arrays
@@ -136,7 +138,7 @@ def _read_trial(node):
     trial = learning.Trial(node.get("trial", "integer").value, node.text("status"), node.text("reason", ""),
                            {a.name: {k: a.values[k] for k, _, _ in learning.CHANNEL_KEYS} for a in axes},
                            {a.name: a.signals for a in axes}, learning.trial_values(contour, axes, total))
-    return trial, (axes, total)
+    return trial, (axes, contour, total)
 
 
 def _read_run(node, results_dir, taken):
@@ -162,7 +164,7 @@ def _read_run(node, results_dir, taken):
             trial, parts = _read_trial(t)
             run.trials.append(trial)
             trial_parts.append(parts)
-    run.logged_axes, run.logged_total = axes, total
+    run.logged_axes, run.logged_contour, run.logged_total = axes, contour, total
     _read_analysis(node, metrics, run)
     log_file = node.opt("log_file", "string")
     if log_file is not None:
@@ -176,7 +178,7 @@ def _read_run(node, results_dir, taken):
             run.logged_trial = logged.value
             # The log's trial may not be the last (feedtune simulate --log-trial): its checks
             # compare with that trial's metrics, not the headline's.
-            run.logged_axes, run.logged_total = trial_parts[logged.value - 1]
+            run.logged_axes, run.logged_contour, run.logged_total = trial_parts[logged.value - 1]
         path = os.path.join(results_dir, log_file.value)
         run.log = load_log(path, run.log_every, log_file)
         if axes and len(run.log.axes) != len(axes):
@@ -238,6 +240,20 @@ def read(root, results_path, options):
 # Figures
 
 
+def startup_window(run):
+    """The start-up view's window (t0, t1) [s] of a logged run (timeseries.STARTUP_RULE), from
+    the convergence times of the logged run or trial."""
+    times = [a.values["convergence_time_s"] for a in run.logged_axes]
+    if run.logged_contour is not None:
+        times.append(run.logged_contour["convergence_time_s"])
+    return timeseries.startup_window(run.log.t, times)
+
+
+def _startup_caption(window):
+    return (f" Right: the start-up, t = {window[0]:.4g} to {window[1]:.4g} s ({timeseries.STARTUP_RULE}), "
+            "its own y scale.")
+
+
 def _run_figures(run, out_dir, options, contour_colours, page):
     from .. import plots
     from ..plots import Line, Panel
@@ -263,10 +279,11 @@ def _run_figures(run, out_dir, options, contour_colours, page):
     if ts.has_contour:
         panels.append(Panel("contour [µm]", [Line(ts.t, ts.contour * M_TO_UM, "signed contour error",
                                                   {"color": plots.COLORS[2]})]))
-    plots.time_series(os.path.join(out_dir, name), f"{run.name}: tracking error", panels, mp)
+    window = startup_window(run)
+    plots.time_series(os.path.join(out_dir, name), f"{run.name}: tracking error", panels, mp, zoom=window)
     page.figure(name, "Tracking error e = q_ref - q per axis [µm] at the logged samples"
                 + ("; the exact contour error (distance to the path, positive to the left of the "
-                   "direction of travel) [µm]." if ts.has_contour else "."))
+                   "direction of travel) [µm]." if ts.has_contour else ".") + _startup_caption(window))
 
     name = f"{stem}_force.png"
     panels = []
@@ -422,10 +439,13 @@ def _comparison_figures(runs, out_dir, options, page):
         panels.append(Panel("|contour| [µm]", [Line(r.log.t, r.log.contour * M_TO_UM, r.name,
                                                     {"color": colours[r.name]}) for r in with_contour],
                             logy=True))
+    windows = [startup_window(r) for r in logged]
+    window = (min(w[0] for w in windows), max(w[1] for w in windows))
     plots.time_series(os.path.join(out_dir, "compare_errors.png"), "tracking and contour error by controller",
-                      panels, mp)
+                      panels, mp, zoom=window)
     page.figure("compare_errors.png", "Magnitude of the tracking error per axis and of the contour error "
-                                      "[µm], log scale, one line per controller.")
+                                      "[µm], log scale, one line per controller." + _startup_caption(window)
+                + " The window is the widest of the controllers' own.")
     lines = [Line(r.log.t, sum(r.log.mechanical_work(a) for a in r.log.axes), r.name, {"color": colours[r.name]})
              for r in logged]
     plots.time_series(os.path.join(out_dir, "compare_energy.png"), "cumulative mechanical work by controller",
@@ -512,14 +532,14 @@ def write(model, out_dir, options):
     runs = model.runs
     logged = [r for r in runs if r.log is not None and r.log.plottable]
 
-    page.heading("Scenario and context", 2, "context")
-    if sc["description"]:
-        page.paragraph(sc["description"])
-    page.keyvalues([("results file", model.results_path), ("kind", "simulate"),
-                    ("schema_version", model.schema_version), ("scenario file", sc["file"]),
-                    ("plant", sc["plant"]), ("trajectory", sc["trajectory"]),
-                    ("sample time Ts [s]", sc["sample_time_s"]), ("RK4 substeps", sc["substeps"]),
-                    ("trials", sc["trials"]), *model.context])
+    with page.provenance("Scenario and context"):
+        if sc["description"]:
+            page.paragraph(sc["description"])
+        page.keyvalues([("results file", model.results_path), ("kind", "simulate"),
+                        ("schema_version", model.schema_version), ("scenario file", sc["file"]),
+                        ("plant", sc["plant"]), ("trajectory", sc["trajectory"]),
+                        ("sample time Ts [s]", sc["sample_time_s"]), ("RK4 substeps", sc["substeps"]),
+                        ("trials", sc["trials"]), *model.context])
 
     page.heading("Summary", 2, "summary")
     if not runs:

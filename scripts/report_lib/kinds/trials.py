@@ -67,13 +67,13 @@ def read(root, results_path, options):
 def write(model, out_dir, options):
     sc = model.scenario
     page = Page(f"feedtune report: {sc['name']} (trials)")
-    page.heading("Scenario and context", 2, "context")
-    if sc["description"]:
-        page.paragraph(sc["description"])
-    page.keyvalues([("results file", model.results_path), ("kind", "trials"),
-                    ("schema_version", model.schema_version), ("plant", "gantry"), ("scenario file", sc["file"]),
-                    ("trajectory", sc["trajectory"]), ("sample time Ts [s]", sc["sample_time_s"]),
-                    ("trials", sc["trials"]), ("learning", sc["learning"]), *model.context])
+    with page.provenance("Scenario and context"):
+        if sc["description"]:
+            page.paragraph(sc["description"])
+        page.keyvalues([("results file", model.results_path), ("kind", "trials"),
+                        ("schema_version", model.schema_version), ("plant", "gantry"), ("scenario file", sc["file"]),
+                        ("trajectory", sc["trajectory"]), ("sample time Ts [s]", sc["sample_time_s"]),
+                        ("trials", sc["trials"]), ("learning", sc["learning"]), *model.context])
     page.note("These are results of the removed `feedtune trials` stack (paper 001's gantry): per-trial "
               "metrics only, no time series. Rerun the scenario with `feedtune simulate SCENARIO.json --log "
               "run.csv` for the gantry's path, yaw and time series.")

@@ -591,27 +591,9 @@ def _runs_figure(model, out_dir, options, page):
 # Page
 
 
-def _job_section(model, page):
+def _job_notes(model, page):
+    """What the reader must know before reading the front: an interrupted or timed-out job."""
     job, s = model.job, model.summary
-    page.heading("Tuning job and context", 2, "context")
-    if job["description"]:
-        page.paragraph(job["description"])
-    search = job["algorithm"] + (f" (local search {job['local_algorithm']})"
-                                 if job["algorithm"] == MULTISTART and job["local_algorithm"] else "")
-    budget = f"{job['budget_evaluations']} evaluations" + (
-        f", {job['budget_wall_time_s']:g} s wall time" if job["budget_wall_time_s"] > 0 else "")
-    page.keyvalues([("results file", model.results_path), ("kind", "tune"), ("schema_version", model.schema_version),
-                    ("job", job["name"]), ("job file", job["file"]), ("fingerprint", job["fingerprint"]),
-                    ("controller", job["controller"]), ("algorithm", search),
-                    ("scalarisation", job["scalarization"]), ("front points (runs along the front)", job["front_points"]),
-                    ("population", job["population"] if job["algorithm"] in POPULATION_ALGORITHMS else None),
-                    ("budget", budget), ("seed", job["seed"]),
-                    ("scenario set", f"{job['scenario_set']} ({len(job['scenarios'])} scenarios)"),
-                    ("complete", s["complete"]), ("wall time [s]", s["wall_time_s"]),
-                    ("evaluations", s["evaluations_count"]), ("feasible evaluations", s["feasible_count"]),
-                    ("replayed from a checkpoint", s["replayed_count"]),
-                    ("evaluations per second", s["evaluations_per_s"]),
-                    ("mean evaluation time [s]", s["mean_evaluation_s"]), *model.context])
     if not s["complete"]:
         page.note(f"The tuning was interrupted before its budget was spent: {len(model.evaluations)} of "
                   f"{job['budget_evaluations']} budgeted evaluations are in the results. The front, the "
@@ -620,25 +602,49 @@ def _job_section(model, page):
     if s["wall_time_exhausted"]:
         page.note("The wall-time budget ran out: the runs stopped at machine-dependent points, so a rerun "
                   "does not reproduce these evaluations exactly.")
-    page.heading("Free gains", 3)
-    page.table(["gain", "unit", "lower", "upper", "scale", "reference"],
-               [[g.name, g.unit, Num(g.lower), Num(g.upper), g.scale, Num(g.reference, GAIN_DIGITS)]
-                for g in model.free_gains])
-    fixed = [(k, v) for k, v in model.reference_gains.items() if k not in {g.name for g in model.free_gains}]
-    if fixed:
-        page.paragraph("Fixed at the reference: " + ", ".join(f"{k} = {v:.{GAIN_DIGITS}g}" for k, v in fixed) + ".",
-                       "meta")
-    page.heading("Objectives and constraints", 3)
-    page.table(["", "metric", "aggregate over the scenarios", "unit", "scale"],
-               [[f"objective {k}", o.metric, o.aggregate, o.unit, o.scale] for k, o in enumerate(model.objectives)]
-               + [["constraint", f"{m} ≤ {limit:.6g}", a, metric_unit(m), ""] for m, a, limit in model.constraints])
-    page.paragraph(("Both" if len(model.objectives) == 2 else "All three")
-                   + " objectives are minimised. An evaluation is feasible when every scenario of the set "
-                   "runs to the end and every constraint holds.", "meta")
-    if job["scenarios"]:
-        page.open_details(f"scenario set {job['scenario_set']}: {len(job['scenarios'])} scenarios")
-        page.table(["index", "labels"], [[i, labels] for i, labels in job["scenarios"]])
-        page.close_details()
+
+
+def _job_section(model, page):
+    """The job's definition and context: the page's provenance section (shown last)."""
+    job, s = model.job, model.summary
+    with page.provenance("Tuning job and context"):
+        if job["description"]:
+            page.paragraph(job["description"])
+        search = job["algorithm"] + (f" (local search {job['local_algorithm']})"
+                                     if job["algorithm"] == MULTISTART and job["local_algorithm"] else "")
+        budget = f"{job['budget_evaluations']} evaluations" + (
+            f", {job['budget_wall_time_s']:g} s wall time" if job["budget_wall_time_s"] > 0 else "")
+        page.keyvalues([("results file", model.results_path), ("kind", "tune"), ("schema_version", model.schema_version),
+                        ("job", job["name"]), ("job file", job["file"]), ("fingerprint", job["fingerprint"]),
+                        ("controller", job["controller"]), ("algorithm", search),
+                        ("scalarisation", job["scalarization"]), ("front points (runs along the front)", job["front_points"]),
+                        ("population", job["population"] if job["algorithm"] in POPULATION_ALGORITHMS else None),
+                        ("budget", budget), ("seed", job["seed"]),
+                        ("scenario set", f"{job['scenario_set']} ({len(job['scenarios'])} scenarios)"),
+                        ("complete", s["complete"]), ("wall time [s]", s["wall_time_s"]),
+                        ("evaluations", s["evaluations_count"]), ("feasible evaluations", s["feasible_count"]),
+                        ("replayed from a checkpoint", s["replayed_count"]),
+                        ("evaluations per second", s["evaluations_per_s"]),
+                        ("mean evaluation time [s]", s["mean_evaluation_s"]), *model.context])
+        page.heading("Free gains", 3)
+        page.table(["gain", "unit", "lower", "upper", "scale", "reference"],
+                   [[g.name, g.unit, Num(g.lower), Num(g.upper), g.scale, Num(g.reference, GAIN_DIGITS)]
+                    for g in model.free_gains])
+        fixed = [(k, v) for k, v in model.reference_gains.items() if k not in {g.name for g in model.free_gains}]
+        if fixed:
+            page.paragraph("Fixed at the reference: " + ", ".join(f"{k} = {v:.{GAIN_DIGITS}g}" for k, v in fixed) + ".",
+                           "meta")
+        page.heading("Objectives and constraints", 3)
+        page.table(["", "metric", "aggregate over the scenarios", "unit", "scale"],
+                   [[f"objective {k}", o.metric, o.aggregate, o.unit, o.scale] for k, o in enumerate(model.objectives)]
+                   + [["constraint", f"{m} ≤ {limit:.6g}", a, metric_unit(m), ""] for m, a, limit in model.constraints])
+        page.paragraph(("Both" if len(model.objectives) == 2 else "All three")
+                       + " objectives are minimised. An evaluation is feasible when every scenario of the set "
+                       "runs to the end and every constraint holds.", "meta")
+        if job["scenarios"]:
+            page.open_details(f"scenario set {job['scenario_set']}: {len(job['scenarios'])} scenarios")
+            page.table(["index", "labels"], [[i, labels] for i, labels in job["scenarios"]])
+            page.close_details()
 
 
 def _marks_of(model):
@@ -833,6 +839,7 @@ def _evaluations_table(model, page):
 
 def write(model, out_dir, options):
     page = Page(f"feedtune report: {model.job['name']} (tune)")
+    _job_notes(model, page)
     _job_section(model, page)
     _front_section(model, out_dir, page)
     _points_section(model, out_dir, page)
