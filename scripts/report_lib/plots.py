@@ -254,6 +254,78 @@ def grouped_bars(path, title, categories, hues, means, ylabel, worst=None, p90=N
     _save(fig, path)
 
 
+# A range plot's y axis is logarithmic when its values are positive and span more than this
+# ratio (a controller that barely follows a heavy plant beside one that does).
+RANGE_LOG_SPREAD = 30.0
+
+
+@dataclass
+class RangePanel:
+    """One metric of range_plot: values[h][c] the job values of hue h in category c (empty:
+    no completed job there)."""
+    ylabel: str
+    values: list
+
+
+def range_plot(path, title, categories, hues, panels, bad_counts, xlabel="", hue_title=""):
+    """Per metric a panel, per category c and hue h a vertical range from the smallest to the
+    largest job value with every job as a dot, the median as a bar and the worst (largest) as
+    ▼; bad_counts[h][c] jobs that did not complete are written under the range in red (they
+    have no value), "n/a" where no job completed."""
+    n_c, n_h = len(categories), len(hues)
+    fig, axs = plt.subplots(len(panels), 1, sharex=True, squeeze=False,
+                            figsize=(min(16.0, max(WIDTH_IN, 1.1 * n_c * max(1, n_h) + 2)),
+                                     0.9 + 2.5 * len(panels)))
+    width = 0.8 / max(1, n_h)
+    x = np.arange(n_c)
+    for ax, panel in zip(axs[:, 0], panels):
+        finite = np.array([v for row in panel.values for vals in row for v in vals if np.isfinite(v)])
+        logy = finite.size > 0 and finite.min() > 0 and finite.max() / finite.min() > RANGE_LOG_SPREAD
+        labelled = set()  # legend entries drawn (once each, at the first range drawn)
+        for h, hue in enumerate(hues):
+            colour = COLORS[h % len(COLORS)]
+            for c in range(n_c):
+                pos = x[c] - 0.4 + width * (h + 0.5)
+                vals = np.asarray([v for v in panel.values[h][c] if np.isfinite(v)], dtype=float)
+                bad = bad_counts[h][c]
+                if vals.size:
+                    def label(name, kind="hue"):
+                        if (kind, name) in labelled:
+                            return None
+                        labelled.add((kind, name))
+                        return name
+                    ax.vlines(pos, vals.min(), vals.max(), color=colour, linewidth=6, alpha=0.35, zorder=2,
+                              label=label(hue))
+                    ax.plot(np.full(vals.size, pos), vals, linestyle="none", marker="o", markersize=3,
+                            color=colour, zorder=3)
+                    ax.plot([pos], [np.median(vals)], linestyle="none", marker="_", markersize=14,
+                            markeredgewidth=2, color="black", zorder=4, label=label("median", "mark"))
+                    ax.plot([pos], [vals.max()], linestyle="none", marker="v", markersize=5, color="black",
+                            zorder=4, label=label("worst", "mark"))
+                if bad or not vals.size:
+                    text = f"{bad} ✗" if bad else ""
+                    if not vals.size:
+                        text = (text + " n/a").strip()
+                    ax.annotate(text, (pos, 0.02), xycoords=("data", "axes fraction"), ha="center",
+                                va="bottom", fontsize=7, color="#d62728" if bad else "#666")
+        if logy:
+            ax.set_yscale("log")
+        ax.set_ylabel(panel.ylabel)
+        ax.grid(axis="x", visible=False)
+        ax.set_xlim(-0.6, n_c - 0.4)
+    handles, names = axs[0, 0].get_legend_handles_labels()
+    order = sorted(range(len(names)), key=lambda i: names[i] in ("median", "worst"))  # the hues first
+    axs[0, 0].legend([handles[i] for i in order], [names[i] for i in order], loc="upper left",
+                     bbox_to_anchor=(1.0, 1.0), title=hue_title or None)
+    axs[-1, 0].set_xticks(x)
+    axs[-1, 0].set_xticklabels(categories, rotation=20 if n_c > 4 else 0, ha="right" if n_c > 4 else "center")
+    if xlabel:
+        axs[-1, 0].set_xlabel(xlabel)
+    fig.suptitle(title, x=0.01, ha="left", fontsize=11)
+    fig.tight_layout()
+    _save(fig, path)
+
+
 def metric_panels(path, title, names, metrics, columns=4):
     """Small multiples: one panel per metric (label, unit, values per name), one bar per name."""
     rows = -(-len(metrics) // columns)

@@ -1,10 +1,14 @@
-"""Report of `feedtune batch` results: the study's groups (controller x trajectory x the other
+"""Report of `feedtune batch` results: robustness per plant first (per controller x plant x
+disturbance set, the spread and worst case of the key metrics over the other factors, and the
+jobs that did not complete), then the study's groups (controller x trajectory x the other
 group factors, statistics over plants and seeds) as tables and bar charts of the headline
 metrics, the status of every group, and a table of every job."""
 
 import math
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+
+import numpy as np
 
 from ..page import Num, Page
 from . import common
@@ -16,6 +20,21 @@ HUE_FACTOR = "controllers"
 # Axis labels for the study factors (scenarios/README.md, "Studies").
 FACTOR_NOUNS = {"plants": "plant", "disturbances": "disturbance set", "trajectories": "trajectory",
                 "sensors": "sensor", "controllers": "controller", "seeds": "seed"}
+# Robustness per plant: one cell per combination of these factors (those the study has), the
+# spread over its other factors (trajectories, sensors, seeds). Key metrics, (key, label,
+# unit), larger worse: the contour error, the tracking error, the energy and the chattering
+# (the force's power above the scenario's chatter_cutoff_hz, results/README.md "Spectra").
+ROBUSTNESS_FACTORS = ("controllers", "plants", "disturbances")
+ROBUSTNESS_METRICS = (
+    ("rms_contour_error_um", "RMS contour error", "µm"),
+    ("max_abs_error_um", "max |e| (worst axis)", "µm"),
+    ("energy_net_j", "net energy (sum of axes)", "J"),
+    ("chatter_band_power_n2", "chattering band power (worst axis)", "N²"),
+)
+ROBUSTNESS_SHORT = {"rms_contour_error_um": "contour rms µm", "max_abs_error_um": "max |e| µm",
+                    "energy_net_j": "net energy J", "chatter_band_power_n2": "chatter N²"}
+COMPLETED = "completed"
+NOT_COMPLETED = ("diverged", "out_of_bounds", "failed")
 
 
 @dataclass
@@ -36,6 +55,25 @@ class Job:
     reason: str
     end_time_s: float
     headline: dict
+    values: dict = field(default_factory=dict)  # ROBUSTNESS_METRICS
+
+
+@dataclass
+class Cell:
+    """Robustness per plant: the jobs of one combination of ROBUSTNESS_FACTORS."""
+    labels: dict
+    jobs: list     # Job
+    statuses: dict
+
+    def values(self, key):
+        """(values, jobs) of the completed jobs with a finite `key` (the others have no metrics
+        to trust)."""
+        done = [j for j in self.jobs if j.status == COMPLETED and math.isfinite(j.values[key])]
+        return [j.values[key] for j in done], done
+
+    @property
+    def bad(self):
+        return sum(n for s, n in self.statuses.items() if s != COMPLETED)
 
 
 @dataclass
@@ -79,9 +117,12 @@ def read(root, results_path, options):
             jobs.append(None)
             continue
         j.expect("object")
+        metrics = j.opt("metrics", "object")
+        head = common.headline(metrics)
         jobs.append(Job(j.get("index", "integer").value, _labels(j), j.text("controller"), j.text("status"),
-                        j.text("reason", ""), j.opt_num("end_time_s"),
-                        common.headline(j.opt("metrics", "object"))))
+                        j.text("reason", ""), j.opt_num("end_time_s"), head,
+                        {k: head[k] if k in head else common.worst_axis(metrics, k)
+                         for k, _, _ in ROBUSTNESS_METRICS}))
     return Model(results_path, root.value["schema_version"], common.context_pairs(root), study,
                  root.get("complete", "bool").value, root.get("finished_jobs", "integer").value, groups, jobs)
 
@@ -116,6 +157,90 @@ def _layout(model):
     return categories, hues, category, hue, category_factors, constant
 
 
+def robustness_cells(model):
+    """(cell factors, spread factors, cells): the jobs that ran, by their labels of the
+    ROBUSTNESS_FACTORS the study has, in job order; the spread factors are the study's others
+    (a job not run, null in an interrupted study, has no labels and is in no cell)."""
+    factors = [f for f in ROBUSTNESS_FACTORS if f in model.study["factors"]]
+    spread = [f for f in model.study["factors"] if f not in factors]
+    cells = {}
+    for j in model.jobs:
+        if j is None:
+            continue
+        key = tuple(j.labels.get(f, "") for f in factors)
+        cell = cells.setdefault(key, Cell(dict(zip(factors, key)), [], {}))
+        cell.jobs.append(j)
+        cell.statuses[j.status] = cell.statuses.get(j.status, 0) + 1
+    return factors, spread, list(cells.values())
+
+
+def _robustness_section(model, out_dir, page):
+    from .. import plots
+    page.heading("Robustness per plant", 2, "robustness")
+    factors, spread, cells = robustness_cells(model)
+    if not cells:
+        page.note("No job has run: there is nothing to show per plant.")
+        return
+    ran = [j for j in model.jobs if j is not None]
+    varying = [f for f in factors if len({c.labels[f] for c in cells}) > 1]
+    spread = [f for f in spread if len({j.labels.get(f, "") for j in ran}) > 1]
+    category_factors = [f for f in factors if f != HUE_FACTOR and f in varying]
+
+    def category(c):
+        return " / ".join(c.labels[f] for f in category_factors) or "all"
+
+    def hue(c):
+        return c.labels.get(HUE_FACTOR, "all")
+
+    categories, hues = [], []
+    for c in cells:
+        if category(c) not in categories:
+            categories.append(category(c))
+        if hue(c) not in hues:
+            hues.append(hue(c))
+    by_cell = {(category(c), hue(c)): c for c in cells}
+    over = " × ".join(FACTOR_NOUNS.get(f, f) for f in spread) or "nothing else (one job each)"
+    page.paragraph(
+        "One cell per " + " × ".join(FACTOR_NOUNS.get(f, f) for f in factors) + " (" + str(len(cells))
+        + " cells): the smallest, median and worst (largest) value of each key metric over the cell's "
+        f"completed jobs, which differ in {over}. Jobs that did not complete (diverged, out_of_bounds, "
+        "failed) are counted, not in the statistics; highlighted rows have some.", "meta")
+    drawn = [m for m in ROBUSTNESS_METRICS if any(c.values(m[0])[0] for c in cells)]
+    if drawn:
+        panels = [plots.RangePanel(f"{label} [{unit}]",
+                                   [[by_cell[(cat, h)].values(key)[0] if (cat, h) in by_cell else []
+                                     for cat in categories] for h in hues])
+                  for key, label, unit in drawn]
+        bad = [[by_cell[(cat, h)].bad if (cat, h) in by_cell else 0 for cat in categories] for h in hues]
+        plots.range_plot(os.path.join(out_dir, "batch_robustness.png"), "robustness per plant", categories,
+                         hues, panels, bad, xlabel=" / ".join(FACTOR_NOUNS.get(f, f) for f in category_factors),
+                         hue_title="controller" if HUE_FACTOR in varying else "")
+        page.figure("batch_robustness.png",
+                    "Per " + (" / ".join(FACTOR_NOUNS.get(f, f) for f in category_factors) or "cell")
+                    + " and controller (colour): the range of each key metric over the cell's completed jobs "
+                    "(every job a dot), the median (—) and the worst (▼); ✗ counts the jobs that did not "
+                    "complete, n/a where none did. " + ", ".join(f"{label} [{unit}]" for _, label, unit in drawn)
+                    + f"; a panel is on a log scale when its values span more than {plots.RANGE_LOG_SPREAD:g}×.")
+    rows, bad_rows = [], []
+    for c in cells:
+        if c.bad:
+            bad_rows.append(len(rows))
+        row = [*[c.labels[f] for f in factors], f"{c.statuses.get(COMPLETED, 0)} / {len(c.jobs)}",
+               *[c.statuses.get(s, 0) for s in NOT_COMPLETED]]
+        worst_job = ""
+        for key, _, _ in ROBUSTNESS_METRICS:
+            vals, done = c.values(key)
+            row += [Num(min(vals)), Num(float(np.median(vals))), Num(max(vals))] if vals else [Num(math.nan)] * 3
+            if key == ROBUSTNESS_METRICS[0][0] and vals:
+                j = done[int(np.argmax(vals))]
+                worst_job = f"job {j.index}" + (": " + " / ".join(j.labels.get(f, "") for f in spread)
+                                                if spread else "")
+        rows.append(row + [worst_job])
+    page.table([*[FACTOR_NOUNS.get(f, f) for f in factors], "completed / jobs", *NOT_COMPLETED,
+                *[f"{ROBUSTNESS_SHORT[k]} {stat}" for k, _, _ in ROBUSTNESS_METRICS for stat in ("min", "median", "worst")],
+                f"worst {ROBUSTNESS_METRICS[0][1]} at"], rows, bad_rows)
+
+
 def write(model, out_dir, options):
     from .. import plots  # matplotlib, imported only to draw (bad input is refused faster)
     study = model.study
@@ -133,6 +258,8 @@ def write(model, out_dir, options):
     page.note("Batch results carry no time series (only each job's metrics), so this report has tables "
               "and bar charts. Each job's record holds its whole scenario document: save jobs[i].scenario "
               "to a file and run feedtune simulate on it with --log for that job's time series.")
+
+    _robustness_section(model, out_dir, page)
 
     page.heading("Groups compared", 2, "groups")
     if not model.groups:

@@ -66,6 +66,12 @@ def _max(values):
     return max(finite) if finite else math.nan
 
 
+def worst_axis(metrics, key):
+    """The largest of the channels' `key` in a metrics node (NaN: none has it)."""
+    axes = metrics.opt("axes", "array") if metrics is not None else None
+    return _max([a.expect("object").opt_num(key) for a in axes.items()]) if axes is not None else math.nan
+
+
 def headline(metrics):
     """The headline metrics of one run's metrics node (NaN where absent), as the batch
     engine computes them for its groups."""
@@ -76,10 +82,8 @@ def headline(metrics):
     if contour is not None:
         h["rms_contour_error_um"] = contour.opt_num("rms_contour_error_um")
         h["max_contour_error_um"] = contour.opt_num("max_abs_contour_error_um")
-    axes = metrics.opt("axes", "array")
-    axes = axes.items() if axes is not None else []
     for key in ("mean_abs_error_um", "max_abs_error_um", "convergence_time_s", "saturation_time_s"):
-        h[key] = _max([a.expect("object").opt_num(key) for a in axes])
+        h[key] = worst_axis(metrics, key)
     total = metrics.opt("total", "object")
     if total is not None:
         h["energy_net_j"] = total.opt_num("energy_net_j")
