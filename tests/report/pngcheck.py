@@ -95,3 +95,20 @@ def check_png(path, enough_colours=None):
             break
         prev = line
     return width, height, len(colours)
+
+
+def text_chunks(path):
+    """The PNG's uncompressed text chunks (tEXt: Latin-1 keyword, NUL, Latin-1 text) as a dict;
+    the report writes a figure's facts there for a test to check (e.g. a zoomed time axis)."""
+    with open(path, "rb") as f:
+        data = f.read()
+    if not data.startswith(SIGNATURE):
+        raise PngError("no PNG signature")
+    texts = {}
+    for ctype, body in _chunks(data):
+        if ctype == b"tEXt":
+            key, sep, value = body.partition(b"\0")
+            if not sep:
+                raise PngError("a tEXt chunk without its NUL separator")
+            texts[key.decode("latin-1")] = value.decode("latin-1")
+    return texts

@@ -2,7 +2,8 @@
 
 The results are made here, by running the feedtune binary on shipped scenarios cut short
 (scenarios/paper000_butterfly.json and default.json at 0.5 s), on a study trimmed to 8
-short jobs (scenarios/studies/baseline_matrix.json), on 3 short gantry learning trials
+short jobs (scenarios/studies/baseline_matrix.json) and the gantry's study trimmed to 8 jobs of
+one short trial (scenarios/studies/gantry_matrix.json), on 3 short gantry learning trials
 (scenarios/gantry/paper001_circle.json through `feedtune simulate`, logged), by identifying
 the plant from two short logs of scenarios/identification/pd_butterfly_20khz.json (one
 estimation, one held out), by identifying
@@ -23,6 +24,7 @@ Run: python3 -m unittest discover -s tests/report -v   (or ctest -R report)
 import html.parser
 import importlib.util
 import json
+import math
 import os
 import re
 import shutil
@@ -42,6 +44,17 @@ SCENARIOS = os.path.join(SOURCE_DIR, "scenarios")
 SCENARIO_DURATION_S = 0.5   # short runs: the report's code paths, not the physics, are tested
 LOG_EVERY = 10
 STUDY_DURATION_S = 0.3
+# The gantry study cut to 2 disturbance sets x 2 trajectories x 2 controllers (PD and C1) of one
+# trial: each controller x disturbance set has 2 jobs (the trajectories) to spread over.
+GANTRY_STUDY_CONTROLLERS = ("pd", "C1")
+GANTRY_STUDY_TRAJECTORIES = 2
+# Robustness per plant (kinds/batch.py): the cell factors and the key metrics, (key, where): a
+# headline metric of the run's contour or total, or the largest over the channels ("axes").
+ROBUSTNESS_FACTORS = ("controllers", "plants", "disturbances")
+ROBUSTNESS_METRICS = (("rms_contour_error_um", "contour"), ("max_abs_error_um", "axes"),
+                      ("energy_net_j", "total"), ("chatter_band_power_n2", "axes"))
+# The start-up view's x limits come back from matplotlib as set; the PNG text holds their repr.
+STARTUP_WINDOW_TOLERANCE_S = 1e-12
 TRIALS = 3
 # Results in the schema of the removed `feedtune trials` (kind "trials"): the report still reads them.
 OLD_TRIALS_FIXTURE = os.path.join(HERE, "data", "trials_schema1.json")
@@ -191,6 +204,16 @@ def setUpModule():
     st = write_json(os.path.join(WORK, "batch", "study.json"), study)
     RESULTS["batch"] = os.path.join(WORK, "batch", "results.json")
     feedtune("batch", st, "-q", "--jobs", "2", "-o", RESULTS["batch"])
+    with open(os.path.join(SCENARIOS, "studies", "gantry_matrix.json"), encoding="utf-8") as f:
+        study = json.load(f)
+    study["base"]["trials"] = 1
+    study["controllers"] = [c for c in study["controllers"] if c["name"] in GANTRY_STUDY_CONTROLLERS]
+    study["trajectories"] = study["trajectories"][:GANTRY_STUDY_TRAJECTORIES]
+    for t in study["trajectories"]:
+        t["trajectory"]["duration_s"] = STUDY_DURATION_S
+    st = write_json(os.path.join(WORK, "batch_gantry", "study.json"), study)
+    RESULTS["batch_gantry"] = os.path.join(WORK, "batch_gantry", "results.json")
+    feedtune("batch", st, "-q", "--jobs", "2", "-o", RESULTS["batch_gantry"])
     # Identification from a simulator log, validated on a held-out one; results in a subfolder,
     # so the validation log's path is relative to them, not to the logs.
     with open(os.path.join(SCENARIOS, "identification", "pd_butterfly_20khz.json"), encoding="utf-8") as f:
@@ -409,10 +432,60 @@ def expected_frequency_images(results):
 
 
 def expected_batch_images(results):
+    """The group bar charts, the status chart, and the robustness range plot when a completed
+    job has a key metric."""
     with open(results, encoding="utf-8") as f:
         doc = json.load(f)
     metrics = {m for g in doc["groups"] for m in g["stats"]}
-    return {f"batch_{m}.png" for m in metrics} | {"batch_status.png"}
+    names = {f"batch_{m}.png" for m in metrics} | {"batch_status.png"}
+    if any(robustness_values(j) for j in doc["jobs"] if j is not None and j["status"] == "completed"):
+        names.add("batch_robustness.png")
+    return names
+
+
+def robustness_values(job):
+    """A batch job's key metrics that it has ({key: value}), read from its metrics record."""
+    m = job.get("metrics") or {}
+    values = {}
+    for key, where in ROBUSTNESS_METRICS:
+        if where == "axes":
+            v = [a[key] for a in m.get("axes", []) if a.get(key) is not None]
+            if v:
+                values[key] = max(v)
+        elif where == "contour" and (m.get("contour") or {}).get(key) is not None:
+            values[key] = m["contour"][key]
+        elif where == "total" and (m.get("total") or {}).get(key) is not None:
+            values[key] = m["total"][key]
+    return values
+
+
+def robustness_cells(doc):
+    """{(controller, plant, disturbance set): [jobs]} of the jobs that ran."""
+    cells = {}
+    for j in doc["jobs"]:
+        if j is not None:
+            cells.setdefault(tuple(j["labels"][f] for f in ROBUSTNESS_FACTORS), []).append(j)
+    return cells
+
+
+def expected_startup_window(results, run_record):
+    """The start-up view's window (t0, t1) [s] of a logged run by the rule of README "Reports"
+    (its numbers from report_lib.timeseries), from the log's times and the logged run's or
+    trial's convergence times."""
+    sys.path.insert(0, os.path.join(SOURCE_DIR, "scripts"))
+    from report_lib import timeseries as ts
+    path = os.path.join(os.path.dirname(results), run_record["log_file"])
+    with open(path, encoding="utf-8") as f:
+        t = [float(line.split(",", 1)[0]) for line in f.readlines()[1:]]
+    trials = run_record.get("trials") or []
+    metrics = trials[run_record.get("logged_trial", 1) - 1]["metrics"] if trials else run_record["metrics"]
+    times = [a["convergence_time_s"] for a in metrics["axes"]] + [(metrics.get("contour") or {}).get("convergence_time_s")]
+    times = [c for c in times if c is not None]
+    span = t[-1] - t[0]
+    longest = ts.STARTUP_MAX_FRACTION * span
+    shortest = min(max(ts.STARTUP_MIN_FRACTION * span, ts.STARTUP_MIN_SAMPLES * span / (len(t) - 1)), longest)
+    length = longest if not times else min(max(ts.STARTUP_FACTOR * max(times) - t[0], shortest), longest)
+    return t[0], t[0] + length
 
 
 class ReportFolderChecks:
@@ -444,6 +517,18 @@ class ReportFolderChecks:
                 self.assertTrue(os.path.isfile(path), f"the page references {url}, which does not exist")
         for anchor in re.findall(r'href="#([^"]+)"', text):
             self.assertTrue(f'id="{anchor}"' in text, f"link to a missing section #{anchor}")
+        self.assert_results_before_provenance(text)
+
+    def assert_results_before_provenance(self, text):
+        """The page's sections: results first, the one provenance section (inputs, versions,
+        context) last, and the contents list in the same order."""
+        sections = re.findall(r'<h2 id="([^"]+)"( class="provenance")?>', text)
+        self.assertEqual(len(sections), text.count("<h2"), "every section has an anchor")
+        self.assertGreaterEqual(len(sections), 2, "a results section and the provenance section")
+        self.assertEqual([bool(p) for _, p in sections], [False] * (len(sections) - 1) + [True],
+                         f"sections in page order (the provenance last): {[a for a, _ in sections]}")
+        nav = re.findall(r'<li><a href="#([^"]+)">', text)
+        self.assertEqual(nav, [a for a, _ in sections], "the contents list in page order")
 
     def report_changed_copy(self, source, name, change, expected_images):
         """A copy of RESULTS[source] changed by change(doc), beside the original (so the files
@@ -497,6 +582,33 @@ class SimulateReportTest(ReportFolderChecks, unittest.TestCase):
         self.assertNotIn("pd_controller_signals.png", expected)  # PD has no signals
         self.assertIn("pid_controller_signals.png", expected)
         self.check_folder(report_of("default"), expected)
+
+    def test_startup_view_beside_each_error_plot(self):
+        # Every logged run's tracking-error figure, and the comparison of the controllers, has a
+        # start-up column whose time axis is the documented window (recorded in the PNG as
+        # drawn), stated in the caption, and shorter than the run (a zoom, not the whole run).
+        for name in ("paper000", "default", "gantry"):
+            results, folder = RESULTS[name], report_of(name)
+            with open(results, encoding="utf-8") as f:
+                doc = json.load(f)
+            text, _ = page_links(folder)
+            windows = []
+            for run_record in doc["runs"]:
+                with self.subTest(results=name, controller=run_record["controller"]):
+                    t0, t1 = expected_startup_window(results, run_record)
+                    windows.append((t0, t1))
+                    self.assertLess(t1, run_record["end_time_s"])
+                    self.assertGreater(t1, t0)
+                    drawn = pngcheck.text_chunks(os.path.join(folder, f"{run_record['controller']}_tracking_error.png"))
+                    x0, x1 = (float(v) for v in drawn["feedtune:startup_window_s"].split())
+                    self.assertAlmostEqual(x0, t0, delta=STARTUP_WINDOW_TOLERANCE_S)
+                    self.assertAlmostEqual(x1, t1, delta=STARTUP_WINDOW_TOLERANCE_S)
+                    self.assert_on_page(f"the start-up, t = {t0:.4g} to {t1:.4g} s", text)
+            if len(windows) > 1:
+                drawn = pngcheck.text_chunks(os.path.join(folder, "compare_errors.png"))
+                x0, x1 = (float(v) for v in drawn["feedtune:startup_window_s"].split())
+                self.assertAlmostEqual(x0, min(w[0] for w in windows), delta=STARTUP_WINDOW_TOLERANCE_S)
+                self.assertAlmostEqual(x1, max(w[1] for w in windows), delta=STARTUP_WINDOW_TOLERANCE_S)
 
     def test_energy_is_mechanical_work_and_says_so(self):
         text, _ = page_links(report_of("paper000"))
@@ -589,6 +701,77 @@ class BatchReportTest(ReportFolderChecks, unittest.TestCase):
             self.assert_on_page(f"<td>{controller}</td>", text)
         for trajectory in ("circle", "heart"):
             self.assert_on_page(f"<td>{trajectory}</td>", text)
+
+    def check_robustness(self, results, folder):
+        """The robustness table has a row per controller x plant x disturbance set with its job
+        counts by status and the min, median and worst of each key metric over its completed
+        jobs, worked out here from the jobs."""
+        with open(results, encoding="utf-8") as f:
+            doc = json.load(f)
+        text, _ = page_links(folder)
+        start, end = text.index('id="robustness"'), text.index('id="groups"')
+        section = text[start:end]
+        cells = robustness_cells(doc)
+        rows = re.findall(r"<tr(?: class=\"bad\")?>(.*?)</tr>", section)[1:]
+        self.assertEqual(len(rows), len(cells), "one row per controller x plant x disturbance set")
+        for (controller, plant, disturbances), jobs in cells.items():
+            with self.subTest(cell=(controller, plant, disturbances)):
+                lead = f"<td>{controller}</td><td>{plant}</td><td>{disturbances}</td>"
+                row = next((r for r in rows if r.startswith(lead)), None)
+                self.assertIsNotNone(row, f"no row for {lead}")
+                done = [j for j in jobs if j["status"] == "completed"]
+                counts = [len([j for j in jobs if j["status"] == s]) for s in ("diverged", "out_of_bounds", "failed")]
+                self.assertIn(f"<td>{len(done)} / {len(jobs)}</td>" + "".join(f'<td class="num">{n}</td>' for n in counts),
+                              row)
+                for key, _ in ROBUSTNESS_METRICS:
+                    values = sorted(robustness_values(j)[key] for j in done if key in robustness_values(j))
+                    if not values:  # no completed job has it: a dash for min, median and worst
+                        self.assertIn('<td class="num">–</td>' * 3, row, key)
+                        continue
+                    n = len(values)
+                    median = values[n // 2] if n % 2 else (values[n // 2 - 1] + values[n // 2]) / 2
+                    spread = "".join(f'<td class="num">{v:.4g}</td>' for v in (values[0], median, values[-1]))
+                    self.assertIn(spread, row, f"{key}: min, median, worst")
+        self.assert_on_page('<img src="batch_robustness.png"', section)
+
+    def test_robustness_per_plant(self):
+        out = report_of("batch")
+        with open(RESULTS["batch"], encoding="utf-8") as f:
+            doc = json.load(f)
+        # The trimmed study: a cell per controller x plant (2 each), each over the 2 trajectories.
+        cells = robustness_cells(doc)
+        self.assertEqual(len(cells), 4)
+        self.assertEqual(len({k[1] for k in cells}), 2)
+        self.assertTrue(all(len(jobs) == 2 for jobs in cells.values()))
+        self.check_robustness(RESULTS["batch"], out)
+
+    def test_robustness_on_the_gantry(self):
+        out = report_of("batch_gantry")
+        self.check_folder(out, expected_batch_images(RESULTS["batch_gantry"]))
+        with open(RESULTS["batch_gantry"], encoding="utf-8") as f:
+            doc = json.load(f)
+        self.assertEqual(len(robustness_cells(doc)), 2 * len(GANTRY_STUDY_CONTROLLERS))
+        self.check_robustness(RESULTS["batch_gantry"], out)
+
+    def test_robustness_counts_jobs_that_did_not_complete(self):
+        # Of the 4 cells (2 jobs each): one out of bounds in both jobs (no statistics: dashes), one
+        # with a diverged job, one with a failed job, and the last job not run (an interrupted
+        # study: in no cell). They are counted in their cells, left out of the statistics.
+        def change(doc):
+            cells = list(robustness_cells(doc).values())
+            for j in cells[0]:
+                j["status"] = "out_of_bounds"
+            cells[1][0]["status"] = "diverged"
+            cells[2][1]["status"] = "failed"
+            doc["jobs"][doc["jobs"].index(cells[3][1])] = None
+            doc["complete"] = False
+            doc["finished_jobs"] -= 1
+        results, out, text = self.report_changed_copy("batch", "batch_robustness_failures", change,
+                                                      expected_batch_images)
+        with open(results, encoding="utf-8") as f:
+            doc = json.load(f)
+        self.assertEqual(sorted(len(jobs) for jobs in robustness_cells(doc).values()), [1, 2, 2, 2])
+        self.check_robustness(results, out)
 
     def test_interrupted_study_with_an_infeasible_group(self):
         with open(RESULTS["batch"], encoding="utf-8") as f:
@@ -1438,6 +1621,9 @@ class BrowserTest(unittest.TestCase):
     def test_batch_page(self):
         self.check_page("batch")
 
+    def test_gantry_batch_page(self):
+        self.check_page("batch_gantry")
+
     def test_trials_page(self):
         self.check_page("trials")
 
@@ -1474,6 +1660,45 @@ class LibraryTest(unittest.TestCase):
             if importlib.util.find_spec(module) is None:
                 raise AssertionError(f"no module {module} in {sys.executable}: run the tests with Debian's "
                                      "python3 (python3-numpy, python3-matplotlib: bash scripts/install-deps.sh)")
+
+    def test_startup_window_rule(self):
+        # STARTUP_FACTOR x the latest convergence time, clamped to [max(1% of the run, 50 logged
+        # intervals), 25% of the run], the ceiling winning on a short log; from the log's start.
+        import numpy as np
+        from report_lib import timeseries as ts
+        t = np.linspace(0.0, 10.0, 10_001)   # 10 s logged every 1 ms: the floor is 1% (0.1 s)
+        cases = [([0.3, 0.1], 0.6),              # within the clamps: twice the latest
+                 ([0.0, 0.0], 0.1),              # converged from the start: the 1% floor
+                 ([6.0], 2.5),                   # late: the 25% ceiling
+                 ([math.nan, math.nan], 2.5),    # no convergence time: the ceiling
+                 ([math.nan, 0.2], 0.4)]         # the finite ones only
+        for times, end in cases:
+            with self.subTest(times=times):
+                start, stop = ts.startup_window(t, times)
+                self.assertEqual(start, 0.0)
+                self.assertAlmostEqual(stop, end, places=12)
+        coarse = np.linspace(0.0, 10.0, 201)  # logged every 50 ms: 50 intervals (2.5 s) is the floor
+        self.assertAlmostEqual(ts.startup_window(coarse, [0.0])[1], 2.5, places=12)
+        short = np.linspace(0.0, 1.0, 21)      # 20 intervals: the floor would pass the ceiling
+        self.assertAlmostEqual(ts.startup_window(short, [0.0])[1], 0.25, places=12)
+        shifted = t + 1.0                      # a log from t = 1 s: the window starts there
+        self.assertEqual(ts.startup_window(shifted, [0.0])[0], 1.0)
+        self.assertAlmostEqual(ts.startup_window(shifted, [1.3])[1], 1.0 + 1.6, places=12)
+
+    def test_provenance_renders_last(self):
+        # Written first, shown last: the provenance block and its contents entry follow the results.
+        from report_lib.page import Page
+        page = Page("t")
+        with page.provenance("Inputs", "context"):
+            page.paragraph("digest abc")
+        page.heading("Results", 2, "results")
+        page.paragraph("value 42")
+        html_text = page.render()
+        self.assertLess(html_text.index("value 42"), html_text.index("digest abc"))
+        self.assertLess(html_text.index('href="#results"'), html_text.index('href="#context"'))
+        self.assertIn('<h2 id="context" class="provenance">Inputs</h2>', html_text)
+        page.paragraph("after")  # the page writes into the results again after the block
+        self.assertLess(page.render().index("after"), page.render().index("digest abc"))
 
     def test_envelope_decimation_keeps_extremes(self):
         import numpy as np
