@@ -1,7 +1,8 @@
 """Report of `feedtune simulate` results, on either plant (scenario.plant "feed_drive" or
 "gantry"): metric tables for every run, and for each run that was logged (`--log`, the run
 record's "log_file", "log_every" and, with trials, "logged_trial") its time series, energy,
-controller signals and the path coloured by contour error (on the gantry the end effector's,
+controller signals and the path coloured by contour error, each error plot with its start-up
+zoomed beside it (timeseries.STARTUP_RULE) (on the gantry the end effector's path,
 from the log's true state, and the yaw over time). Every run with spectra (feedtune writes them
 since issue 18) gets its power spectral densities, and a circle run its ballbar polar view. A scenario with learning trials (runs with
 a "trials" array) also gets the learning curves and per-trial tables of kinds/learning.py."""
