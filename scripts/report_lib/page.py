@@ -64,6 +64,15 @@ class Num:
         self.digits = digits
 
 
+class Nums:
+    """A right-aligned table cell of several numbers (e.g. min / median / worst), each to
+    `digits` significant digits, joined by " / "."""
+
+    def __init__(self, values, digits=4):
+        self.values = values
+        self.digits = digits
+
+
 class Page:
     def __init__(self, title):
         self.title = title
@@ -109,13 +118,16 @@ class Page:
         self.parts.append(f'<table class="kv">{rows}</table>')
 
     def table(self, headers, rows, bad_rows=()):
-        """rows: lists of str / Num / number cells; bad_rows: indices to highlight."""
+        """rows: lists of str / Num / Nums / number cells; bad_rows: indices to highlight."""
         head = "".join(f"<th>{html.escape(h)}</th>" for h in headers)
         body = []
         for i, row in enumerate(rows):
             cells = []
             for cell in row:
-                if isinstance(cell, Num) or (isinstance(cell, (int, float)) and not isinstance(cell, bool)):
+                if isinstance(cell, Nums):
+                    text = " / ".join(fmt(v, cell.digits) for v in cell.values)
+                    cells.append(f'<td class="num">{html.escape(text)}</td>')
+                elif isinstance(cell, Num) or (isinstance(cell, (int, float)) and not isinstance(cell, bool)):
                     v, digits = (cell.value, cell.digits) if isinstance(cell, Num) else (cell, 4)
                     cells.append(f'<td class="num">{html.escape(fmt(v, digits))}</td>')
                 else:

@@ -479,7 +479,8 @@ def expected_startup_window(results, run_record):
         t = [float(line.split(",", 1)[0]) for line in f.readlines()[1:]]
     trials = run_record.get("trials") or []
     metrics = trials[run_record.get("logged_trial", 1) - 1]["metrics"] if trials else run_record["metrics"]
-    times = [a["convergence_time_s"] for a in metrics["axes"]] + [(metrics.get("contour") or {}).get("convergence_time_s")]
+    times = [a["convergence_time_s"] for a in metrics["axes"]]
+    times.append((metrics.get("contour") or {}).get("convergence_time_s"))
     times = [c for c in times if c is not None]
     span = t[-1] - t[0]
     longest = ts.STARTUP_MAX_FRACTION * span
@@ -720,18 +721,21 @@ class BatchReportTest(ReportFolderChecks, unittest.TestCase):
                 row = next((r for r in rows if r.startswith(lead)), None)
                 self.assertIsNotNone(row, f"no row for {lead}")
                 done = [j for j in jobs if j["status"] == "completed"]
-                counts = [len([j for j in jobs if j["status"] == s]) for s in ("diverged", "out_of_bounds", "failed")]
-                self.assertIn(f"<td>{len(done)} / {len(jobs)}</td>" + "".join(f'<td class="num">{n}</td>' for n in counts),
-                              row)
+                others = {}
+                for j in jobs:
+                    if j["status"] != "completed":
+                        others[j["status"]] = others.get(j["status"], 0) + 1
+                text = ", ".join(f"{n} {s}" for s, n in others.items()) or "none"
+                self.assertIn(f"<td>{len(done)} / {len(jobs)}</td><td>{text}</td>", row)
                 for key, _ in ROBUSTNESS_METRICS:
                     values = sorted(robustness_values(j)[key] for j in done if key in robustness_values(j))
                     if not values:  # no completed job has it: a dash for min, median and worst
-                        self.assertIn('<td class="num">–</td>' * 3, row, key)
+                        self.assertIn('<td class="num">– / – / –</td>', row, key)
                         continue
                     n = len(values)
                     median = values[n // 2] if n % 2 else (values[n // 2 - 1] + values[n // 2]) / 2
-                    spread = "".join(f'<td class="num">{v:.4g}</td>' for v in (values[0], median, values[-1]))
-                    self.assertIn(spread, row, f"{key}: min, median, worst")
+                    spread = " / ".join(f"{v:.4g}" for v in (values[0], median, values[-1]))
+                    self.assertIn(f'<td class="num">{spread}</td>', row, f"{key}: min, median, worst")
         self.assert_on_page('<img src="batch_robustness.png"', section)
 
     def test_robustness_per_plant(self):

@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..page import Num, Page
+from ..page import Num, Nums, Page
 from . import common
 
 KIND = "batch"
@@ -34,7 +34,6 @@ ROBUSTNESS_METRICS = (
 ROBUSTNESS_SHORT = {"rms_contour_error_um": "contour rms µm", "max_abs_error_um": "max |e| µm",
                     "energy_net_j": "net energy J", "chatter_band_power_n2": "chatter N²"}
 COMPLETED = "completed"
-NOT_COMPLETED = ("diverged", "out_of_bounds", "failed")
 
 
 @dataclass
@@ -225,20 +224,21 @@ def _robustness_section(model, out_dir, page):
     for c in cells:
         if c.bad:
             bad_rows.append(len(rows))
+        others = [f"{n} {s}" for s, n in c.statuses.items() if s != COMPLETED]
         row = [*[c.labels[f] for f in factors], f"{c.statuses.get(COMPLETED, 0)} / {len(c.jobs)}",
-               *[c.statuses.get(s, 0) for s in NOT_COMPLETED]]
+               ", ".join(others) or "none"]
         worst_job = ""
         for key, _, _ in ROBUSTNESS_METRICS:
             vals, done = c.values(key)
-            row += [Num(min(vals)), Num(float(np.median(vals))), Num(max(vals))] if vals else [Num(math.nan)] * 3
+            row.append(Nums([min(vals), float(np.median(vals)), max(vals)] if vals else [math.nan] * 3))
             if key == ROBUSTNESS_METRICS[0][0] and vals:
                 j = done[int(np.argmax(vals))]
                 worst_job = f"job {j.index}" + (": " + " / ".join(j.labels.get(f, "") for f in spread)
                                                 if spread else "")
         rows.append(row + [worst_job])
-    page.table([*[FACTOR_NOUNS.get(f, f) for f in factors], "completed / jobs", *NOT_COMPLETED,
-                *[f"{ROBUSTNESS_SHORT[k]} {stat}" for k, _, _ in ROBUSTNESS_METRICS for stat in ("min", "median", "worst")],
-                f"worst {ROBUSTNESS_METRICS[0][1]} at"], rows, bad_rows)
+    page.table([*[FACTOR_NOUNS.get(f, f) for f in factors], "completed / jobs", "did not complete",
+                *[f"{ROBUSTNESS_SHORT[k]}: min / median / worst" for k, _, _ in ROBUSTNESS_METRICS],
+                "worst contour rms at"], rows, bad_rows)
 
 
 def write(model, out_dir, options):
