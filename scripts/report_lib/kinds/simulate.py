@@ -1,9 +1,9 @@
 """Report of `feedtune simulate` results, on either plant (scenario.plant "feed_drive" or
 "gantry"): metric tables for every run, and for each run that was logged (`--log`, the run
 record's "log_file", "log_every" and, with trials, "logged_trial") its time series, energy,
-controller signals and the path coloured by contour error, each error plot with its start-up
-zoomed beside it (timeseries.STARTUP_RULE) (on the gantry the end effector's path,
-from the log's true state, and the yaw over time). Every run with spectra (feedtune writes them
+controller signals and the path coloured by contour error (on the gantry the end effector's,
+from the log's true state, and the yaw over time), each error plot with its start-up zoomed
+beside it (timeseries.STARTUP_RULE). Every run with spectra (feedtune writes them
 since issue 18) gets its power spectral densities, and a circle run its ballbar polar view. A scenario with learning trials (runs with
 a "trials" array) also gets the learning curves and per-trial tables of kinds/learning.py."""
 
@@ -250,7 +250,14 @@ def startup_window(run):
     return timeseries.startup_window(run.log.t, times)
 
 
+def _zoom(window):
+    """The window to draw, None when it is empty (a log whose rows all have one time)."""
+    return window if window[1] > window[0] else None
+
+
 def _startup_caption(window):
+    if _zoom(window) is None:
+        return ""
     return (f" Right: the start-up, t = {window[0]:.4g} to {window[1]:.4g} s ({timeseries.STARTUP_RULE}), "
             "its own y scale.")
 
@@ -281,7 +288,8 @@ def _run_figures(run, out_dir, options, contour_colours, page):
         panels.append(Panel("contour [µm]", [Line(ts.t, ts.contour * M_TO_UM, "signed contour error",
                                                   {"color": plots.COLORS[2]})]))
     window = startup_window(run)
-    plots.time_series(os.path.join(out_dir, name), f"{run.name}: tracking error", panels, mp, zoom=window)
+    plots.time_series(os.path.join(out_dir, name), f"{run.name}: tracking error", panels, mp,
+                      zoom=_zoom(window))
     page.figure(name, "Tracking error e = q_ref - q per axis [µm] at the logged samples"
                 + ("; the exact contour error (distance to the path, positive to the left of the "
                    "direction of travel) [µm]." if ts.has_contour else ".") + _startup_caption(window))
@@ -443,10 +451,10 @@ def _comparison_figures(runs, out_dir, options, page):
     windows = [startup_window(r) for r in logged]
     window = (min(w[0] for w in windows), max(w[1] for w in windows))
     plots.time_series(os.path.join(out_dir, "compare_errors.png"), "tracking and contour error by controller",
-                      panels, mp, zoom=window)
+                      panels, mp, zoom=_zoom(window))
     page.figure("compare_errors.png", "Magnitude of the tracking error per axis and of the contour error "
                                       "[µm], log scale, one line per controller." + _startup_caption(window)
-                + " The window is the widest of the controllers' own.")
+                + (" The window is the widest of the controllers' own." if _zoom(window) else ""))
     lines = [Line(r.log.t, sum(r.log.mechanical_work(a) for a in r.log.axes), r.name, {"color": colours[r.name]})
              for r in logged]
     plots.time_series(os.path.join(out_dir, "compare_energy.png"), "cumulative mechanical work by controller",
