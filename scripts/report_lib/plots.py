@@ -71,24 +71,58 @@ class Panel:
     logy: bool = False
 
 
-def _save(fig, path):
-    fig.savefig(path, format="png", dpi=DPI)
+# The start-up column beside the whole run (time_series' zoom): its width, and the PNG text
+# chunk that records its time axis as drawn (x limits in s, "t0 t1"), for a reader to check.
+ZOOM_WIDTH_IN = 3.6
+ZOOM_WIDTH_RATIO = 0.42
+ZOOM_TEXT_KEY = "feedtune:startup_window_s"
+
+
+def _save(fig, path, metadata=None):
+    fig.savefig(path, format="png", dpi=DPI, metadata=metadata)
     plt.close(fig)
 
 
-def time_series(path, title, panels, max_points, xlabel="time [s]", integer_x=False):
+def _plot_line(ax, line, logy, max_points, window=None):
+    t, y = line.t, np.abs(line.y) if logy else line.y
+    if window is not None:
+        # The samples inside the window and one either side, so the line reaches its edges.
+        inside = np.flatnonzero((t >= window[0]) & (t <= window[1]))
+        if inside.size == 0:
+            return
+        keep = slice(max(inside[0] - 1, 0), min(inside[-1] + 2, len(t)))
+        t, y = t[keep], y[keep]
+    idx = envelope_indices(y, max_points)
+    if logy:
+        y = np.where(y > 0, y, np.nan)
+    ax.plot(t[idx], y[idx], label=line.label, **{"linewidth": 1.0, **line.style})
+
+
+def time_series(path, title, panels, max_points, xlabel="time [s]", integer_x=False, zoom=None):
     """Stacked panels sharing the time axis (or trial number: integer_x); each line decimated
-    to about max_points."""
-    fig, axs = plt.subplots(len(panels), 1, sharex=True, squeeze=False,
-                            figsize=(WIDTH_IN, 0.9 + PANEL_HEIGHT_IN * len(panels)))
+    to about max_points. zoom: None, or a window (t0, t1) [s] drawn in a column beside the
+    panels, each panel again over t0..t1 only with its y axis fitted to that stretch (the
+    start-up transient next to the whole run); the PNG's text chunk ZOOM_TEXT_KEY records that
+    column's time axis as drawn."""
+    columns = 2 if zoom is not None else 1
+    fig, axs = plt.subplots(len(panels), columns, sharex="col", squeeze=False,
+                            figsize=(WIDTH_IN + (ZOOM_WIDTH_IN if zoom is not None else 0.0),
+                                     0.9 + PANEL_HEIGHT_IN * len(panels)),
+                            gridspec_kw={"width_ratios": [1.0, ZOOM_WIDTH_RATIO]} if zoom is not None else None)
+    metadata = None
+    if zoom is not None:
+        for i, (ax, panel) in enumerate(zip(axs[:, 1], panels)):
+            for line in panel.lines:
+                _plot_line(ax, line, panel.logy, max_points, zoom)
+            if panel.logy:
+                ax.set_yscale("log")
+            ax.set_xlim(*zoom)
+            if i == 0:
+                ax.set_title(f"start-up, {zoom[0]:.3g} to {zoom[1]:.3g} s", loc="left")
+        axs[-1, 1].set_xlabel(xlabel)
     for ax, panel in zip(axs[:, 0], panels):
         for line in panel.lines:
-            y = np.abs(line.y) if panel.logy else line.y
-            idx = envelope_indices(y, max_points)
-            style = {"linewidth": 1.0, **line.style}
-            if panel.logy:
-                y = np.where(y > 0, y, np.nan)
-            ax.plot(line.t[idx], y[idx], label=line.label, **style)
+            _plot_line(ax, line, panel.logy, max_points)
         if panel.logy:
             ax.set_yscale("log")
         ax.set_ylabel(panel.ylabel)
@@ -103,7 +137,10 @@ def time_series(path, title, panels, max_points, xlabel="time [s]", integer_x=Fa
         axs[-1, 0].xaxis.set_major_locator(MaxNLocator(integer=True))
     fig.suptitle(title, x=0.01, ha="left", fontsize=11)
     fig.tight_layout()
-    _save(fig, path)
+    if zoom is not None:
+        x0, x1 = axs[-1, 1].get_xlim()
+        metadata = {ZOOM_TEXT_KEY: f"{x0!r} {x1!r}"}
+    _save(fig, path, metadata)
 
 
 @dataclass
@@ -213,6 +250,78 @@ def grouped_bars(path, title, categories, hues, means, ylabel, worst=None, p90=N
     if missing_note:
         ax.text(0.0, -0.22 if n_c > 4 else -0.14, missing_note, transform=ax.transAxes,
                 fontsize=7.5, color="#444")
+    fig.tight_layout()
+    _save(fig, path)
+
+
+# A range plot's y axis is logarithmic when its values are positive and span more than this
+# ratio (a controller that barely follows a heavy plant beside one that does).
+RANGE_LOG_SPREAD = 30.0
+
+
+@dataclass
+class RangePanel:
+    """One metric of range_plot: values[h][c] the job values of hue h in category c (empty:
+    no completed job there)."""
+    ylabel: str
+    values: list
+
+
+def range_plot(path, title, categories, hues, panels, bad_counts, xlabel="", hue_title=""):
+    """Per metric a panel, per category c and hue h a vertical range from the smallest to the
+    largest job value with every job as a dot, the median as a bar and the worst (largest) as
+    ▼; bad_counts[h][c] jobs that did not complete are written under the range in red (they
+    have no value), "n/a" where no job completed."""
+    n_c, n_h = len(categories), len(hues)
+    fig, axs = plt.subplots(len(panels), 1, sharex=True, squeeze=False,
+                            figsize=(min(16.0, max(WIDTH_IN, 1.1 * n_c * max(1, n_h) + 2)),
+                                     0.9 + 2.5 * len(panels)))
+    width = 0.8 / max(1, n_h)
+    x = np.arange(n_c)
+    for ax, panel in zip(axs[:, 0], panels):
+        finite = np.array([v for row in panel.values for vals in row for v in vals if np.isfinite(v)])
+        logy = finite.size > 0 and finite.min() > 0 and finite.max() / finite.min() > RANGE_LOG_SPREAD
+        labelled = set()  # legend entries drawn (once each, at the first range drawn)
+        for h, hue in enumerate(hues):
+            colour = COLORS[h % len(COLORS)]
+            for c in range(n_c):
+                pos = x[c] - 0.4 + width * (h + 0.5)
+                vals = np.asarray([v for v in panel.values[h][c] if np.isfinite(v)], dtype=float)
+                bad = bad_counts[h][c]
+                if vals.size:
+                    def label(name, kind="hue"):
+                        if (kind, name) in labelled:
+                            return None
+                        labelled.add((kind, name))
+                        return name
+                    ax.vlines(pos, vals.min(), vals.max(), color=colour, linewidth=6, alpha=0.35, zorder=2,
+                              label=label(hue))
+                    ax.plot(np.full(vals.size, pos), vals, linestyle="none", marker="o", markersize=3,
+                            color=colour, zorder=3)
+                    ax.plot([pos], [np.median(vals)], linestyle="none", marker="_", markersize=14,
+                            markeredgewidth=2, color="black", zorder=4, label=label("median", "mark"))
+                    ax.plot([pos], [vals.max()], linestyle="none", marker="v", markersize=5, color="black",
+                            zorder=4, label=label("worst", "mark"))
+                if bad or not vals.size:
+                    text = f"{bad} ✗" if bad else ""
+                    if not vals.size:
+                        text = (text + " n/a").strip()
+                    ax.annotate(text, (pos, 0.02), xycoords=("data", "axes fraction"), ha="center",
+                                va="bottom", fontsize=7, color="#d62728" if bad else "#666")
+        if logy:
+            ax.set_yscale("log")
+        ax.set_ylabel(panel.ylabel)
+        ax.grid(axis="x", visible=False)
+        ax.set_xlim(-0.6, n_c - 0.4)
+    handles, names = axs[0, 0].get_legend_handles_labels()
+    order = sorted(range(len(names)), key=lambda i: names[i] in ("median", "worst"))  # the hues first
+    axs[0, 0].legend([handles[i] for i in order], [names[i] for i in order], loc="upper left",
+                     bbox_to_anchor=(1.0, 1.0), title=hue_title or None)
+    axs[-1, 0].set_xticks(x)
+    axs[-1, 0].set_xticklabels(categories, rotation=20 if n_c > 4 else 0, ha="right" if n_c > 4 else "center")
+    if xlabel:
+        axs[-1, 0].set_xlabel(xlabel)
+    fig.suptitle(title, x=0.01, ha="left", fontsize=11)
     fig.tight_layout()
     _save(fig, path)
 
