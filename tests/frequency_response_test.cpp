@@ -5,6 +5,7 @@
 #include "analysis/frequency_response.h"
 #include "cli_support.h"
 #include "io/scenario_json.h"
+#include "sim/learning.h"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -46,18 +47,23 @@ TEST(LoopMargins, ATextbookLoopHasItsKnownMargins) {
   EXPECT_NEAR(m.gain_margin_db, 20.0 * std::log10(3.0), 1e-3);
   EXPECT_NEAR(m.phase_crossover_hz, std::sqrt(2.0) / (2.0 * kPi), 1e-4);
   // |L| = 1 where w sqrt(w^2 + 1) sqrt(w^2 + 4) = 2; the margin is 90 - atan w - atan w/2.
-  const double wc = bisect([](double w) { return w * std::sqrt(w * w + 1.0) * std::sqrt(w * w + 4.0) - 2.0; }, 0.1, 2.0);
+  const double wc = bisect(
+      [](double w) { return w * std::sqrt(w * w + 1.0) * std::sqrt(w * w + 4.0) - 2.0; }, 0.1, 2.0);
   EXPECT_NEAR(m.gain_crossover_hz, wc / (2.0 * kPi), 1e-4);
   EXPECT_NEAR(m.phase_margin_deg, 90.0 - (std::atan(wc) + std::atan(wc / 2.0)) * 180.0 / kPi, 0.01);
   // |T| = 1/sqrt(2): |L|^2 = |1 + L|^2 / 2.
-  const double wb = bisect([](double w) {
-    const Complex lw = textbook(w / (2.0 * kPi));
-    return std::norm(lw / (1.0 + lw)) - 0.5;
-  }, 0.5, 3.0);
+  const double wb = bisect(
+      [](double w) {
+        const Complex lw = textbook(w / (2.0 * kPi));
+        return std::norm(lw / (1.0 + lw)) - 0.5;
+      },
+      0.5, 3.0);
   EXPECT_NEAR(m.bandwidth_hz, wb / (2.0 * kPi), 1e-4);
   // Modulus margin against a ten times denser search.
   double smallest = 1e9;
-  for (int i = 0; i <= 40000; ++i) smallest = std::min(smallest, std::abs(1.0 + textbook(1e-3 * std::pow(10.0, 4.0 * i / 40000.0))));
+  for (int i = 0; i <= 40000; ++i)
+    smallest =
+        std::min(smallest, std::abs(1.0 + textbook(1e-3 * std::pow(10.0, 4.0 * i / 40000.0))));
   EXPECT_NEAR(m.modulus_margin, smallest, 1e-4);
   EXPECT_GT(m.modulus_margin, 0.3);
   EXPECT_LT(m.modulus_margin, 0.6);
@@ -65,22 +71,23 @@ TEST(LoopMargins, ATextbookLoopHasItsKnownMargins) {
 
 TEST(LoopMargins, ALoopThatNeverCrossesHasInfiniteMargins) {
   const std::vector<double> f = {1.0, 2.0, 4.0};
-  const LoopMargins m = loop_margins(response_from_open_loop(f, {Complex(0.5, 0.0), Complex(0.4, 0.0), Complex(0.3, 0.0)}));
+  const LoopMargins m = loop_margins(
+      response_from_open_loop(f, {Complex(0.5, 0.0), Complex(0.4, 0.0), Complex(0.3, 0.0)}));
   EXPECT_TRUE(std::isinf(m.gain_margin_db));
   EXPECT_TRUE(std::isinf(m.phase_margin_deg));
 }
 
 // `gain_scale` multiplies the loop gains kp, kd and ki (so L) of the type's defaults.
-Scenario feed_drive_scenario(const std::string& type, const std::string& sensor, bool delay, double gain_scale = 1.0) {
+Scenario feed_drive_scenario(const std::string& type, const std::string& sensor, bool delay,
+                             double gain_scale = 1.0) {
   nlohmann::json sensor_block = {{"kind", sensor}};
   if (sensor == "realistic") sensor_block["encoder_resolution_m"] = 5e-7;
-  nlohmann::json doc = {
-      {"name", "frequency"},
-      {"sample_time_s", 1e-4},
-      {"trajectory", {{"kind", "circle"}}},
-      {"sensor", sensor_block},
-      {"actuator", {{"computation_delay", delay}}},
-      {"controllers", {{{"name", type}, {"type", type}}}}};
+  nlohmann::json doc = {{"name", "frequency"},
+                        {"sample_time_s", 1e-4},
+                        {"trajectory", {{"kind", "circle"}}},
+                        {"sensor", sensor_block},
+                        {"actuator", {{"computation_delay", delay}}},
+                        {"controllers", {{{"name", type}, {"type", type}}}}};
   if (gain_scale != 1.0) {
     const Scenario defaults = parse_scenario(doc, "test", ".");
     const GainVector& g = defaults.controllers.front().controller->gains();
@@ -98,8 +105,10 @@ double dense_sensitivity_peak_db(const Scenario& scenario) {
   std::vector<double> f;
   const double nyquist = 0.5 / scenario.options.sample_time_s;
   constexpr int kPoints = 200000;
-  for (int i = 0; i <= kPoints; ++i) f.push_back(1e-3 * std::pow(nyquist / 1e-3, static_cast<double>(i) / kPoints));
-  const AnalyticResponse r = analytic_response(scenario, *scenario.controllers.front().controller, 0, 0.01, f);
+  for (int i = 0; i <= kPoints; ++i)
+    f.push_back(1e-3 * std::pow(nyquist / 1e-3, static_cast<double>(i) / kPoints));
+  const AnalyticResponse r =
+      analytic_response(scenario, *scenario.controllers.front().controller, 0, 0.01, f);
   double peak = 0.0;
   for (const Complex s : r.response.sensitivity) peak = std::max(peak, std::abs(s));
   return 20.0 * std::log10(peak);
@@ -110,14 +119,17 @@ struct LoopCase {
   const char* sensor;
   bool delay;
 };
-constexpr LoopCase kLoopCases[] = {{"pd", "ideal", false}, {"pd", "realistic", true}, {"pid", "ideal", true},
+constexpr LoopCase kLoopCases[] = {{"pd", "ideal", false},
+                                   {"pd", "realistic", true},
+                                   {"pid", "ideal", true},
                                    {"pid", "realistic", true}};
 
 // The peak the tuner reads is the dense response's, found to far below a grid step.
 TEST(LoopFigures, TheSensitivityPeakIsTheDenseResponsesLargestSensitivity) {
   for (const LoopCase& c : kLoopCases) {
     const Scenario scenario = feed_drive_scenario(c.type, c.sensor, c.delay);
-    const SensitivityPeak peak = sensitivity_peak(scenario, *scenario.controllers.front().controller, 0, 0.01);
+    const SensitivityPeak peak =
+        sensitivity_peak(scenario, *scenario.controllers.front().controller, 0, 0.01);
     ASSERT_TRUE(peak.available) << peak.reason;
     EXPECT_TRUE(peak.closed_loop_stable);
     // 200001 log-spaced points from 1 mHz to 5 kHz are 7.7e-5 decades apart: the dense peak
@@ -138,7 +150,8 @@ TEST(LoopFigures, TheClosedLoopPolesAreTheZerosOfOnePlusL) {
     for (const Complex p : analytic_closed_loop_poles(scenario, controller, 0, 0.01)) {
       if (std::abs(p) < 1e-9) continue;  // a pure delay state: L has its pole there too
       const Complex l = analytic_open_loop_at(scenario, controller, 0, 0.01, p);
-      if (!std::isfinite(std::abs(l)) || std::abs(l) > 1e12) continue;  // a pole of L cancelled by the loop
+      if (!std::isfinite(std::abs(l)) || std::abs(l) > 1e12)
+        continue;  // a pole of L cancelled by the loop
       // One Newton step from p to the zero of 1 + L (L' by central differences): the zero is
       // within 1e-6 of the eigenvalue. The state map mixes metres and newtons (entries from
       // 1e-9 to 1e7), so its eigenvalues carry errors of a few 1e-8; a wrong loop (a delay
@@ -158,20 +171,25 @@ TEST(LoopFigures, TheClosedLoopPolesAreTheZerosOfOnePlusL) {
 // The Nyquist criterion and the poles agree: scaling the loop gain by the gain margin is the
 // edge of stability, found on the frequency response and on the state map alike.
 TEST(LoopFigures, StabilityEndsWhereTheGainMarginSaysItDoes) {
-  for (const LoopCase& c : {LoopCase{"pd", "realistic", true}, LoopCase{"pid", "realistic", true}}) {
+  for (const LoopCase& c :
+       {LoopCase{"pd", "realistic", true}, LoopCase{"pid", "realistic", true}}) {
     const Scenario nominal = feed_drive_scenario(c.type, c.sensor, c.delay);
     std::vector<double> f;
-    for (int i = 0; i <= 20000; ++i) f.push_back(1e-1 * std::pow(5e4, i / 20000.0));  // 0.1 Hz .. 5 kHz
-    const AnalyticResponse r = analytic_response(nominal, *nominal.controllers.front().controller, 0, 0.01, f);
+    for (int i = 0; i <= 20000; ++i)
+      f.push_back(1e-1 * std::pow(5e4, i / 20000.0));  // 0.1 Hz .. 5 kHz
+    const AnalyticResponse r =
+        analytic_response(nominal, *nominal.controllers.front().controller, 0, 0.01, f);
     ASSERT_TRUE(r.closed_loop_stable);
     const LoopMargins m = loop_margins(r.response);
     ASSERT_TRUE(std::isfinite(m.gain_margin_db)) << c.type;
     const double edge = std::pow(10.0, m.gain_margin_db / 20.0);
     for (const double factor : {0.97, 1.03}) {
       const Scenario scaled = feed_drive_scenario(c.type, c.sensor, c.delay, edge * factor);
-      const SensitivityPeak peak = sensitivity_peak(scaled, *scaled.controllers.front().controller, 0, 0.01);
+      const SensitivityPeak peak =
+          sensitivity_peak(scaled, *scaled.controllers.front().controller, 0, 0.01);
       ASSERT_TRUE(peak.available) << peak.reason;
-      EXPECT_EQ(peak.closed_loop_stable, factor < 1.0) << c.type << " at " << factor << " x the gain margin";
+      EXPECT_EQ(peak.closed_loop_stable, factor < 1.0)
+          << c.type << " at " << factor << " x the gain margin";
       if (factor > 1.0) {
         EXPECT_TRUE(std::isinf(peak.peak_db));
       } else {
@@ -189,25 +207,31 @@ void expect_agreement(const Scenario& scenario, double up_to_hz, double gain_db,
   options.amplitude_n = amplitude_n;
   options.periods = periods;
   options.velocity_m_s = 0.05;
-  const MeasuredResponse measured = measure_response(scenario, scenario.controllers.front(), 0, options);
+  const MeasuredResponse measured =
+      measure_response(scenario, scenario.controllers.front(), 0, options);
   ASSERT_EQ(measured.status, RunStatus::kCompleted) << measured.reason;
   EXPECT_FALSE(measured.reversed) << measured.reason;
   EXPECT_FALSE(measured.saturated);
-  const AnalyticResponse analytic = analytic_response(scenario, *scenario.controllers.front().controller, 0,
-                                                      options.velocity_m_s, measured.response.frequency_hz);
+  const AnalyticResponse analytic =
+      analytic_response(scenario, *scenario.controllers.front().controller, 0, options.velocity_m_s,
+                        measured.response.frequency_hz);
   ASSERT_TRUE(analytic.available) << analytic.reason;
   int compared = 0;
   for (std::size_t i = 0; i < measured.response.frequency_hz.size(); ++i) {
     const double f = measured.response.frequency_hz[i];
     if (f > up_to_hz) break;
-    const auto pairs = {std::pair{measured.response.sensitivity[i], analytic.response.sensitivity[i]},
-                        std::pair{measured.response.complementary[i], analytic.response.complementary[i]},
-                        std::pair{measured.response.process_sensitivity[i], analytic.response.process_sensitivity[i]},
-                        std::pair{measured.response.open_loop[i], analytic.response.open_loop[i]}};
+    const auto pairs = {
+        std::pair{measured.response.sensitivity[i], analytic.response.sensitivity[i]},
+        std::pair{measured.response.complementary[i], analytic.response.complementary[i]},
+        std::pair{measured.response.process_sensitivity[i],
+                  analytic.response.process_sensitivity[i]},
+        std::pair{measured.response.open_loop[i], analytic.response.open_loop[i]}};
     int k = 0;
     for (const auto& [m, a] : pairs) {
-      EXPECT_NEAR(20.0 * std::log10(std::abs(m) / std::abs(a)), 0.0, gain_db) << "at " << f << " Hz, function " << k;
-      EXPECT_NEAR(std::remainder(std::arg(m / a) * 180.0 / kPi, 360.0), 0.0, phase_deg) << "at " << f << " Hz, function " << k;
+      EXPECT_NEAR(20.0 * std::log10(std::abs(m) / std::abs(a)), 0.0, gain_db)
+          << "at " << f << " Hz, function " << k;
+      EXPECT_NEAR(std::remainder(std::arg(m / a) * 180.0 / kPi, 360.0), 0.0, phase_deg)
+          << "at " << f << " Hz, function " << k;
       ++k;
     }
     ++compared;
@@ -231,9 +255,91 @@ TEST(FrequencyResponse, MeasuredEqualsAnalyticForPidWithDelayAndAnEncoder) {
 
 TEST(FrequencyResponse, TheAnalyticResponseSaysWhenItDoesNotApply) {
   const Scenario scenario = feed_drive_scenario("artsm", "ideal", false);
-  const AnalyticResponse r = analytic_response(scenario, *scenario.controllers.front().controller, 0, 0.01, {10.0});
+  const AnalyticResponse r =
+      analytic_response(scenario, *scenario.controllers.front().controller, 0, 0.01, {10.0});
   EXPECT_FALSE(r.available);
   EXPECT_NE(r.reason.find("artsm"), std::string::npos) << r.reason;
+}
+
+// One trial's tracking error e = ref - pos of the first channel, from the log of `trial`.
+std::vector<double> trial_error(const Scenario& scenario, int trial) {
+  TrialPlan plan = scenario.trials;
+  plan.log_trial = trial;
+  SimulationOptions options = scenario.options;
+  options.log_every = 1;
+  const TrialRuns runs = run_trials(*scenario.truth, scenario.disturbances, *scenario.trajectory,
+                                    *scenario.controllers.front().controller, options, plan, true);
+  const TimeSeries& log = runs.trials.at(static_cast<std::size_t>(trial - 1)).log;
+  const auto column = [&](const std::string& name) {
+    return static_cast<std::size_t>(std::find(log.columns.begin(), log.columns.end(), name) -
+                                    log.columns.begin());
+  };
+  const std::size_t ref = column("ref_x"), pos = column("pos_x"), width = log.columns.size();
+  std::vector<double> e;
+  for (std::int64_t r = 0; r < log.rows(); ++r) {
+    const auto row = static_cast<std::size_t>(r) * width;
+    e.push_back(log.values[row + ref] - log.values[row + pos]);
+  }
+  return e;
+}
+
+// The learning law's per-trial map, measured on the simulated trials of a linear axis (no
+// Coulomb friction) against the analytic factor: a sinusoidal force disturbance puts a line
+// into trial 1's error, and trial 2's line is (1 - Q + factor) times it, read by a DFT over
+// whole periods in the middle of the trial (away from the start transient and the ends the
+// analysis leaves out).
+TEST(LearningResponse, TheMeasuredTrialToTrialRatioIsTheAnalyticOne) {
+  struct Case {
+    const char* sensor;
+    bool delay;
+    double frequency_hz;
+  };
+  for (const Case& c :
+       {Case{"ideal", false, 12.0}, Case{"ideal", true, 30.0}, Case{"realistic", true, 60.0}}) {
+    nlohmann::json sensor = {{"kind", c.sensor}};
+    if (std::string(c.sensor) == "realistic") sensor["encoder_resolution_m"] = 1e-9;
+    const nlohmann::json doc = {
+        {"name", "learning"},
+        {"sample_time_s", 1e-4},
+        {"plant", {{"axes", {{{"coulomb_n", 0.0}}}}}},
+        {"trajectory", {{"kind", "circle"}, {"duration_s", 2.0}}},
+        {"disturbances",
+         {{{"kind", "sinusoid"}, {"amplitude_n", 200.0}, {"frequency_hz", c.frequency_hz}}}},
+        {"sensor", sensor},
+        {"actuator", {{"computation_delay", c.delay}}},
+        {"trials", 2},
+        {"learning", {{"gain", 0.8}, {"lead_samples", 5}, {"q_cutoff_hz", 80.0}}},
+        {"controllers", {{{"name", "pd"}, {"type", "pd"}}}}};
+    const Scenario scenario = parse_scenario(doc, "test", ".");
+    const LearningResponse analytic =
+        learning_response(scenario, scenario.controllers.front(), 0, 0.01, {c.frequency_hz});
+    ASSERT_TRUE(analytic.available) << analytic.reason;
+    const Complex predicted = analytic.residual[0] + analytic.factor[0];
+    const std::vector<double> e1 = trial_error(scenario, 1), e2 = trial_error(scenario, 2);
+    const double ts = scenario.options.sample_time_s;
+    const auto line = [&](const std::vector<double>& e) {
+      // 0.5 s to 1.5 s: whole periods of every tested frequency.
+      Complex sum = 0.0;
+      for (std::size_t k = 5000; k < 15000; ++k)
+        sum += e[k] * std::polar(1.0, -2.0 * kPi * c.frequency_hz * static_cast<double>(k) * ts);
+      return sum;
+    };
+    const Complex measured = line(e2) / line(e1);
+    // Seen: agreement to 1e-6 (the disturbance's line dominates trial 1's error in the bin;
+    // the circle's own error and the encoder's nanometre steps hardly leak into it).
+    EXPECT_LT(std::abs(measured - predicted), 1e-3)
+        << c.sensor << " delay " << c.delay << " at " << c.frequency_hz << " Hz: measured "
+        << measured << ", analytic " << predicted;
+    EXPECT_GT(std::abs(1.0 - predicted), 0.1)
+        << "a line the learning changes, so the test can fail";
+  }
+}
+
+TEST(LearningResponse, SaysWhenItDoesNotApply) {
+  const Scenario single = feed_drive_scenario("pd", "ideal", false);
+  const LearningResponse r = learning_response(single, single.controllers.front(), 0, 0.01, {10.0});
+  EXPECT_FALSE(r.available);
+  EXPECT_NE(r.reason.find("trials"), std::string::npos) << r.reason;
 }
 
 // Through the binary: every controller and channel of a shipped scenario, margins measured
@@ -262,6 +368,21 @@ TEST(FrequencyCli, WritesMeasuredAndAnalyticMarginsThatAgree) {
     EXPECT_NEAR(m["modulus_margin"].get<double>(), a["modulus_margin"].get<double>(), 0.02);
     EXPECT_EQ(loop["measured"]["response"]["frequency_hz"].size(),
               loop["measured"]["response"]["open_loop"]["magnitude_db"].size());
+  }
+  // A learning scenario: the learning block beside the loop that learns, a reason elsewhere.
+  const std::string learning_out = (dir / "l.json").string();
+  const auto l = testing::run_feedtune("frequency " + std::string(FEEDTUNE_SOURCE_DIR) +
+                                       "/scenarios/learning_pd.json -o " + learning_out);
+  ASSERT_EQ(l.exit_code, 0) << l.output;
+  EXPECT_NE(l.output.find("learning: largest per-trial factor"), std::string::npos) << l.output;
+  for (const auto& loop : testing::read_json(learning_out)["loops"]) {
+    const bool learns = loop["controller"] == "pd_learning";
+    EXPECT_EQ(loop["learning"]["available"].get<bool>(), learns) << loop["learning"]["reason"];
+    if (learns) {
+      EXPECT_TRUE(loop["learning"]["monotonic"].get<bool>());
+      EXPECT_LT(loop["learning"]["max_factor"].get<double>(), 1.0);
+      EXPECT_EQ(loop["learning"]["factor"]["magnitude_db"].size(), loop["learning"]["frequency_hz"].size());
+    }
   }
   const std::string refused = (dir / "g.json").string();
   const auto bad = testing::run_feedtune("frequency " + scenario + " --min-hz 4500 -o " + refused);

@@ -123,6 +123,8 @@ struct LinearLoop {
   double alpha = 0.0;  // the encoder's velocity low-pass: vf += alpha (dq / ts - vf)
   bool ideal_sensor = true;
   int delay = 0;  // samples between the computed and the applied force (0 or 1)
+  // The model feedforward's nominal mass and linearised friction: m^ a_ref + c^ v_ref.
+  double nominal_mass = 0.0, nominal_damping = 0.0;
 
   // L(z), and the plant's position per applied command force P(z) z^-delay into `plant`.
   Complex open_loop(Complex z, Complex* plant = nullptr) const {
@@ -136,6 +138,20 @@ struct LinearLoop {
     const Complex zd = std::pow(zi, delay);
     if (plant) *plant = zd * q;
     return zd * ((kp + ki * integral) * q + kd * velocity);
+  }
+
+  // G(z): the measured position per reference offset w, through the feedforward (which sees
+  // w's central-difference rate and acceleration, as the learning trials give them) and the
+  // feedback (w's position and rate against the measurement): G = z^-d P (kp + ki I +
+  // (kd + c^) D1 + m^ D2) / (1 + L).
+  Complex offset_to_position(Complex z) const {
+    Complex plant = 0.0;
+    const Complex l = open_loop(z, &plant);
+    const Complex zi = 1.0 / z;
+    const Complex d1 = (z - zi) / (2.0 * ts), d2 = (z - 2.0 + zi) / (ts * ts);
+    const Complex integral = ts / (1.0 - zi);
+    return plant * (kp + ki * integral + (kd + nominal_damping) * d1 + nominal_mass * d2) /
+           (1.0 + l);
   }
 
   // The regulator's state map over one sample (reference zero), states
@@ -181,17 +197,22 @@ std::optional<LinearLoop> linear_loop(const Scenario& scenario, const Controller
   }
   const FeedDrive& drive = plant->drive();
   const AxisParameters& p = drive.axes.at(static_cast<std::size_t>(channel));
-  // Friction linearised at the operating velocity: c + L f'(v0).
-  double slope = 0.0;
-  if (drive.friction.shape == FrictionShape::kSmooth) {
-    const double th = std::tanh(velocity_m_s / drive.friction.velocity_scale);
-    slope = p.coulomb * (1.0 - th * th) / drive.friction.velocity_scale;
-  } else if (velocity_m_s == 0.0) {
+  if (drive.friction.shape == FrictionShape::kSign && velocity_m_s == 0.0) {
     reason = "sign-shaped Coulomb friction has no linearisation at rest";
     return std::nullopt;
   }
+  // Friction linearised at the operating velocity: c + L f'(v0) (sign-shaped: flat off zero).
+  const auto damping = [&](const AxisParameters& axis, const FrictionModel& friction) {
+    if (friction.shape != FrictionShape::kSmooth) return axis.viscous;
+    const double th = std::tanh(velocity_m_s / friction.velocity_scale);
+    return axis.viscous + axis.coulomb * (1.0 - th * th) / friction.velocity_scale;
+  };
   LinearLoop loop;
-  const double c = p.viscous + slope, m = p.mass;
+  const double c = damping(p, drive.friction), m = p.mass;
+  const FeedDrive& nominal = controller.nominal();
+  const AxisParameters& n = nominal.axes.at(static_cast<std::size_t>(channel));
+  loop.nominal_mass = n.mass;
+  loop.nominal_damping = damping(n, nominal.friction);
   loop.ts = scenario.options.sample_time_s;
   // Exact zero-order-hold discretisation of q'' = (w - c q') / m (a = c / m > 0).
   const double a = c / m, ea = std::exp(-a * loop.ts), g = (1.0 - ea) / a;
@@ -314,6 +335,44 @@ SensitivityPeak sensitivity_peak(const Scenario& scenario, const Controller& con
   out.peak_db = 20.0 * std::log10(top);
   out.frequency_hz =
       std::exp(top == best_value ? lo + (hi - lo) * best / kGrid : (fc > fd ? c : d));
+  return out;
+}
+
+LearningResponse learning_response(const Scenario& scenario, const ScenarioController& controller,
+                                   int channel, double velocity_m_s,
+                                   const std::vector<double>& frequency_hz) {
+  LearningResponse out;
+  if (scenario.trials.trials < 2 || !controller.learning) {
+    out.reason = "the controller does not learn over trials (trials < 2 or \"learning\": false)";
+    return out;
+  }
+  const LearningOptions& law = scenario.trials.learning;
+  if (law.law != LearningOptions::Law::kStandard) {
+    out.reason =
+        "only the standard learning law is analysed (as_published diverges by construction)";
+    return out;
+  }
+  const std::optional<LinearLoop> loop =
+      linear_loop(scenario, *controller.controller, channel, velocity_m_s, out.reason);
+  if (!loop) return out;
+  out.available = true;
+  // The Q filter run forward and backward: |H|^2 of the bilinear, pre-warped Butterworth.
+  const double warped_cutoff = std::tan(kPi * law.q_cutoff_hz * loop->ts);
+  out.max_factor = 0.0;
+  for (const double f : frequency_hz) {
+    const Complex z = std::polar(1.0, 2.0 * kPi * f * loop->ts);
+    const double q = 1.0 / (1.0 + std::pow(std::tan(kPi * f * loop->ts) / warped_cutoff, 4.0));
+    const Complex lead = std::pow(z, law.lead_samples);
+    const Complex factor = q * (1.0 - law.gain * lead * loop->offset_to_position(z));
+    out.frequency_hz.push_back(f);
+    out.factor.push_back(factor);
+    out.residual.push_back(1.0 - q);
+    if (std::abs(factor) > out.max_factor) {
+      out.max_factor = std::abs(factor);
+      out.max_factor_hz = f;
+    }
+  }
+  out.monotonic = out.max_factor < 1.0;
   return out;
 }
 

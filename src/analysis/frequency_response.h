@@ -110,6 +110,29 @@ struct SensitivityPeak {
 SensitivityPeak sensitivity_peak(const Scenario& scenario, const Controller& controller,
                                  int channel, double velocity_m_s);
 
+/// The standard learning law's trial-to-trial map on the analytic loop (sim/learning.h;
+/// Bristow, Tharayil and Alleyne 2006). With G the measured position per reference offset
+/// (feedforward and feedback, the loop of analytic_response), Q the zero-phase filter and the
+/// lead z^lead, the error of trial k + 1 is
+///   e_{k+1} = (1 - Q) e_1 + Q (1 - gamma z^lead G) e_k,
+/// so each frequency's error shrinks by `factor` = Q (1 - gamma z^lead G) per trial, the
+/// learning converges monotonically where |factor| < 1 at every frequency, and what it cannot
+/// remove is the (1 - Q) share of the first trial's error, about (1 - Q) / (1 - factor) of it.
+/// The trial's ends (the lead's repeated last samples, the filter's padding) are not modelled.
+struct LearningResponse {
+  bool available = false;
+  std::string reason;  ///< why not: no learning, another law, or no analytic loop
+  std::vector<double> frequency_hz;
+  std::vector<Complex> factor;            ///< Q (1 - gamma z^lead G)
+  std::vector<double> residual;           ///< 1 - Q
+  double max_factor = LoopMargins::kNaN;  ///< the largest |factor| over the frequencies
+  double max_factor_hz = LoopMargins::kNaN;
+  bool monotonic = false;  ///< max_factor < 1
+};
+LearningResponse learning_response(const Scenario& scenario, const ScenarioController& controller,
+                                   int channel, double velocity_m_s,
+                                   const std::vector<double>& frequency_hz);
+
 /// Writes each channel's sensitivity peak into the run's metrics (the headline and every trial)
 /// when the analytic model applies to the controller (linear, on the feed drive), linearised at
 /// the frequency command's default operating velocity (ExcitationOptions::velocity_m_s). The

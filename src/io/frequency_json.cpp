@@ -81,11 +81,24 @@ nlohmann::ordered_json frequency_results_json(const Scenario& scenario, const Ex
       analytic["margins"] = margins_json(a.analytic_margins);
       analytic["response"] = response_json(a.analytic.response);
     }
+    const LearningResponse& l = a.learning;
+    nlohmann::ordered_json learning = {{"available", l.available}, {"reason", l.reason}};
+    if (l.available) {
+      nlohmann::ordered_json residual = nlohmann::ordered_json::array();
+      for (const double v : l.residual) residual.push_back(number(v));
+      learning["monotonic"] = l.monotonic;
+      learning["max_factor"] = number(l.max_factor);
+      learning["max_factor_hz"] = number(l.max_factor_hz);
+      learning["frequency_hz"] = l.frequency_hz;
+      learning["factor"] = function_json(l.factor);
+      learning["residual"] = residual;
+    }
     loops.push_back({{"controller", a.controller},
                      {"type", a.type},
                      {"channel", a.channel},
                      {"measured", measured},
-                     {"analytic", analytic}});
+                     {"analytic", analytic},
+                     {"learning", learning}});
   }
   return {{"schema_version", kResultsSchemaVersion},
           {"kind", "frequency"},

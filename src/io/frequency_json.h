@@ -19,6 +19,7 @@ struct ChannelAnalysis {
   LoopMargins measured_margins;
   AnalyticResponse analytic;
   LoopMargins analytic_margins;
+  LearningResponse learning;  ///< the learning law's trial-to-trial map (scenarios with trials)
 };
 
 nlohmann::ordered_json frequency_results_json(const Scenario& scenario, const ExcitationOptions& excitation,

@@ -274,6 +274,9 @@ Study parse_study(const nlohmann::json& root, const StudySource& source) {
     }
     const std::string where = fmt::format("{} (job {}: {})", path, job.index, label);
     job.scenario = parse_scenario(doc, where, base_dir);
+    // A batch or tuning record keeps the chattering figure, not the PSDs (the job's document,
+    // rerun by `simulate`, still gives them).
+    job.scenario.options.metrics.spectra = false;
     job.document = doc.dump();
     study.jobs.push_back(std::move(job));
   }

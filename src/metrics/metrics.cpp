@@ -68,7 +68,8 @@ MetricsRecorder::MetricsRecorder(const MetricsOptions& options, const Trajectory
   signal_sum_sq_.assign(ns, 0.0);
   signal_max_.assign(ns, 0.0);
   signal_last_.assign(ns, 0.0);
-  chatter_alpha_ = 1.0 - std::exp(-2.0 * std::numbers::pi * options_.chatter_cutoff_hz * sample_time);
+  chatter_alpha_ =
+      1.0 - std::exp(-2.0 * std::numbers::pi * options_.chatter_cutoff_hz * sample_time);
 }
 
 double MetricsRecorder::record_position(double t, const PathSample& r,
@@ -88,11 +89,11 @@ double MetricsRecorder::record_position(double t, const PathSample& r,
   }
   double signed_contour = 0.0;
   if (contour_) {
-    // Start at the current reference point (results/README.md, "Metric definitions"): each sample's search is
-    // independent, so a cusp (the heart curve has two, where the path stops and folds back)
-    // cannot carry a wrong branch into the following samples.
-    const ContourPoint cp = contour_error(path_, p, std::clamp(t, 0.0, path_.duration()),
-                                          options_.contour_search);
+    // Start at the current reference point (results/README.md, "Metric definitions"): each sample's
+    // search is independent, so a cusp (the heart curve has two, where the path stops and folds
+    // back) cannot carry a wrong branch into the following samples.
+    const ContourPoint cp =
+        contour_error(path_, p, std::clamp(t, 0.0, path_.duration()), options_.contour_search);
     signed_contour = cp.signed_distance;
     const double values[3] = {std::abs(cp.signed_distance),
                               std::abs(contour_error_tangential(r, p)),
@@ -253,7 +254,8 @@ RunMetrics MetricsRecorder::finish(double duration) {
   if (contour_) {
     m.has_contour = true;
     m.contour.exact = stats(contour_sum_abs_[0], contour_sum_sq_[0], contour_max_[0], samples_);
-    m.contour.tangential = stats(contour_sum_abs_[1], contour_sum_sq_[1], contour_max_[1], samples_);
+    m.contour.tangential =
+        stats(contour_sum_abs_[1], contour_sum_sq_[1], contour_max_[1], samples_);
     m.contour.circular = stats(contour_sum_abs_[2], contour_sum_sq_[2], contour_max_[2], samples_);
     m.contour.convergence_time_s =
         convergence_time(times_, contour_error_, 1, 0, options_.convergence_band_factor,
@@ -273,11 +275,11 @@ void MetricsRecorder::finish_spectra(RunMetrics& m) const {
     const std::size_t count = buffer.size() / stride;
     return welch_psd(buffer.data() + offset, count, stride, fs, default_segment_length(count));
   };
-  for (std::size_t a = 0; a < n_axes; ++a) {
+  for (std::size_t a = 0; a < n_axes && options_.spectra; ++a) {
     m.spectra.push_back(NamedSpectrum{"tracking_error", static_cast<int>(a), "m^2/Hz",
                                       decimate_log(spectrum_of(error_, n_axes, a), kSpectrumBins)});
   }
-  if (contour_) {
+  if (contour_ && options_.spectra) {
     m.spectra.push_back(
         NamedSpectrum{"contour_error", -1, "m^2/Hz",
                       decimate_log(spectrum_of(contour_error_, 1, 0), kSpectrumBins)});
@@ -285,8 +287,9 @@ void MetricsRecorder::finish_spectra(RunMetrics& m) const {
   for (std::size_t a = 0; a < n_axes; ++a) {
     const Spectrum force = spectrum_of(force_, n_axes, a);
     m.axes[a].chatter_band_power_n2 = band_power_above(force, options_.chatter_cutoff_hz);
-    m.spectra.push_back(
-        NamedSpectrum{"force", static_cast<int>(a), "N^2/Hz", decimate_log(force, kSpectrumBins)});
+    if (options_.spectra)
+      m.spectra.push_back(NamedSpectrum{"force", static_cast<int>(a), "N^2/Hz",
+                                        decimate_log(force, kSpectrumBins)});
   }
 }
 

@@ -29,6 +29,10 @@ struct MetricsOptions {
   /// first-order low-pass at this cutoff [Hz].
   /// The same cutoff bounds the chattering band of the force PSD (chatter_band_power_n2).
   double chatter_cutoff_hz = 200.0;
+  /// Keep the run's PSDs (RunMetrics::spectra, what `simulate` writes). Off, only the force
+  /// PSDs behind chatter_band_power_n2 are computed and none is kept: batch and tune records
+  /// carry that figure alone, and the other PSDs cost about 7% of a run.
+  bool spectra = true;
   /// Step metrics: the absolute settling band [m] (the 2% band is relative to the move).
   double settle_band_m = 5e-6;
   /// Ballbar: half-width of the window around each quadrant crossing [degrees of the turn].

@@ -86,7 +86,8 @@ TUNE_FAILING_ABORT_M = 2e-4
 TUNE_FAILING_CONSTRAINT = {"metric": "max_contour_error_um", "aggregate": "mean", "max": 100.0}
 # Frequency responses (`feedtune frequency`, default excitation, under a second each): the linear
 # controllers, which have an analytic response too, and the sliding-mode ones, which have none.
-FREQUENCY_SCENARIOS = {"frequency": "circle.json", "frequency_smc": "paper000_butterfly.json"}
+FREQUENCY_SCENARIOS = {"frequency": "circle.json", "frequency_smc": "paper000_butterfly.json",
+                       "frequency_learning": "learning_pd.json"}
 FREQUENCY_FIGURES = ("bode", "ps", "nyquist")
 MARGIN_KEYS = ("gain_margin_db", "phase_crossover_hz", "gain_reduction_margin_db", "reduction_crossover_hz",
                "phase_margin_deg", "gain_crossover_hz", "modulus_margin", "modulus_frequency_hz", "bandwidth_hz")
@@ -428,6 +429,8 @@ def expected_frequency_images(results):
         if loop["measured"]["response"]["frequency_hz"] or loop["analytic"]["available"]:
             stem = f"{loop['controller']}_{loop['channel']}"  # the shipped names are file-name safe
             names |= {f"{stem}_{k}.png" for k in FREQUENCY_FIGURES}
+            if loop.get("learning", {}).get("available"):
+                names.add(f"{stem}_learning.png")
     return names
 
 
@@ -1215,6 +1218,24 @@ class FrequencyReportTest(ReportFolderChecks, unittest.TestCase):
             self.assert_margins_on_page(loop["measured"]["margins"], text, loop["controller"])
         # Its loops cross the phase -180 degrees above the gain crossover: a gain margin to mark.
         self.assertTrue(any(lp["measured"]["margins"]["gain_margin_db"] is not None for lp in doc["loops"]))
+
+    def test_learning_factor_beside_the_loop_of_a_learning_controller(self):
+        # learning_pd.json: PD learning over trials beside PD without; only the first has the
+        # learning figure, whose largest factor and verdict the caption states.
+        doc = self.load("frequency_learning")
+        out = report_of("frequency_learning")
+        expected = expected_frequency_images(RESULTS["frequency_learning"])
+        self.assertEqual({n for n in expected if n.endswith("_learning.png")},
+                         {"pd_learning_x_learning.png", "pd_learning_y_learning.png"})
+        self.check_folder(out, expected)
+        text, _ = page_links(out)
+        for loop in doc["loops"]:
+            learning = loop["learning"]
+            self.assertEqual(learning["available"], loop["controller"] == "pd_learning", learning["reason"])
+            if learning["available"]:
+                self.assertTrue(learning["monotonic"])
+                self.assert_on_page(f"largest factor {learning['max_factor']:.3g}", text)
+        self.assertIn("converges monotonically", text)
 
     def test_doubtful_and_failed_measurements_are_flagged(self):
         reason = "the excitation reversed the axis: Coulomb friction was crossed (test)"

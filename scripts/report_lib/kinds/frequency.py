@@ -69,6 +69,7 @@ class Loop:
     analytic_reason: str
     analytic_margins: dict   # empty when not available
     analytic: Response       # None when not available
+    learning: dict = None    # the learning law's per-trial map (frequency_hz, factor, residual, ...) or None
 
     @property
     def doubtful(self):
@@ -118,6 +119,39 @@ def _response(node):
     return Response(f, functions)
 
 
+def _learning(loop_node):
+    """The learning block when the loop learns over trials (absent in older results): the
+    frequencies, |factor| (from its dB magnitude) and 1 - Q, or None."""
+    if not loop_node.has("learning"):
+        return None
+    node = loop_node.get("learning", "object")
+    if not node.get("available", "bool").value:
+        return None
+    f = _numbers(node, "frequency_hz")
+    factor = node.get("factor", "object")
+    magnitude = 10.0 ** (_numbers(factor, "magnitude_db", len(f)) / 20.0)
+    return {"frequency_hz": f, "factor": magnitude, "residual": _numbers(node, "residual", len(f)),
+            "max_factor": node.num("max_factor"), "max_factor_hz": node.num("max_factor_hz"),
+            "monotonic": node.get("monotonic", "bool").value}
+
+
+def _learning_plot(plots, path, title, learning):
+    """|Q (1 - gamma z^lead G)| per trial and 1 - Q over frequency, with the convergence bound 1."""
+    plt = plots.plt
+    fig, ax = plt.subplots(figsize=(plots.WIDTH_IN, 3.6))
+    f = learning["frequency_hz"]
+    ax.plot(f, learning["factor"], color=plots.COLORS[0], label="|factor| per trial")
+    ax.plot(f, learning["residual"], color=plots.COLORS[2], linestyle="--", label="1 − Q (not learned)")
+    ax.axhline(1.0, color=MODULUS_COLOUR, linewidth=0.9, label="1: monotonic convergence bound")
+    ax.set_xscale("log")
+    ax.set_xlabel("frequency [Hz]")
+    ax.set_ylabel("ratio")
+    ax.legend(loc="best", fontsize=7)
+    ax.set_title(title, loc="left")
+    fig.tight_layout()
+    plots._save(fig, path)
+
+
 def _margins(node):
     node.expect("object")
     return {k: node.num(k) for k in MARGIN_KEYS}
@@ -146,7 +180,8 @@ def read(root, results_path, options):
             m.get("saturated", "bool").value, _margins(m.get("margins", "object")),
             _response(m.get("response", "object")), available, a.get("reason", "string").value,
             _margins(a.get("margins", "object")) if available else {},
-            _response(a.get("response", "object")) if available else None))
+            _response(a.get("response", "object")) if available else None,
+            _learning(node)))
     return Model(results_path, root.value["schema_version"], common.context_pairs(root), scenario, excitation,
                  loops)
 
@@ -232,6 +267,17 @@ def write(model, out_dir, options):
                     f"{name}: Nyquist plot of L, {source}, zoomed on the −1 point (±{NYQUIST_HALF_WIDTH:g} "
                     "around it; points further out are off the axes), with the modulus-margin circle "
                     "(radius min |1 + L|) around −1 and the unit circle (|L| = 1, where the PM is read).")
+        if loop.learning is not None:
+            lr = loop.learning
+            _learning_plot(plots, os.path.join(out_dir, f"{stem}_learning.png"),
+                           f"{name}: learning over trials", lr)
+            verdict = ("below 1 everywhere: the error converges monotonically" if lr["monotonic"] else
+                       "above 1 somewhere: errors at those frequencies grow from trial to trial")
+            page.figure(f"{stem}_learning.png",
+                        f"{name}: the learning law's per-trial factor |Q (1 − γ z^lead G)| (each frequency's "
+                        f"error is multiplied by it from one trial to the next, on the analytic loop) and the "
+                        f"share 1 − Q it leaves; largest factor {lr['max_factor']:.3g} at "
+                        f"{lr['max_factor_hz']:.4g} Hz, {verdict}.")
 
     with page.provenance("Scenario, excitation and context"):
         if sc["description"]:
