@@ -31,7 +31,7 @@ struct MetricsOptions {
   double chatter_cutoff_hz = 200.0;
   /// Keep the run's PSDs (RunMetrics::spectra, what `simulate` writes). Off, only the force
   /// PSDs behind chatter_band_power_n2 are computed and none is kept: batch and tune records
-  /// carry that figure alone, and the other PSDs cost about 7% of a run.
+  /// carry that figure alone, and the other PSDs cost about 5% of a batch job.
   bool spectra = true;
   /// Step metrics: the absolute settling band [m] (the 2% band is relative to the move).
   double settle_band_m = 5e-6;
