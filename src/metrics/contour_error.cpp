@@ -1,6 +1,7 @@
 #include "metrics/contour_error.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <initializer_list>
 #include <limits>
@@ -43,8 +44,7 @@ struct DistanceProbe {
   double jerk = 0.0;
 };
 
-DistanceProbe probe(const Trajectory& path, const Vector2d& p, double t) {
-  const PathSample sample = path.evaluate(t);
+DistanceProbe probe_of(const PathSample& sample, const Vector2d& p, double t) {
   const Vector2d offset = p - sample.position;
   DistanceProbe result;
   result.t = t;
@@ -56,6 +56,10 @@ DistanceProbe probe(const Trajectory& path, const Vector2d& p, double t) {
   result.acceleration = sample.acceleration.norm();
   result.jerk = sample.jerk.norm();
   return result;
+}
+
+DistanceProbe probe(const Trajectory& path, const Vector2d& p, double t) {
+  return probe_of(path.evaluate(t), p, t);
 }
 
 /// The rounding noise of a computed path point. Evaluating r(t) takes a few dozen roundings
@@ -224,6 +228,214 @@ ContourPoint contour_error(const Trajectory& path, const Eigen::Vector2d& p, dou
     tangent = chord_direction(path, nearest.t, arriving, options.window_s);
   }
   return {std::copysign(offset.norm(), cross(tangent, offset)), nearest.t};
+}
+
+// ---------------------------------------------------------------------------------------
+// ContourTracker
+
+namespace {
+
+/// The model error accepted for a tracked foot [m]: 1e-3 of the 1e-9 m agreement promised,
+/// so the model, the rounding and the exact search's own tolerance fit inside it together.
+constexpr double kModelTolerance = 1e-12;
+/// Newton on the model stops when its step is below this [s]: |v| times it is < 1e-15 m at
+/// the paths' speeds, and it is still above the rounding of t (~1e-16 s at t ~ 10 s).
+constexpr double kModelStep = 1e-14;
+constexpr int kModelIterations = 12;
+/// A foot this far outside the verified interval [s] still counts as inside: even a kink of
+/// the path there (a velocity jump of 1 m/s) moves it by at most 1e-12 m... that is the
+/// model tolerance again.
+constexpr double kSliver = 1e-12;
+/// Strong convexity demanded at the foot: d2 >= kConvexity |v|^2, i.e. p at most half the
+/// radius of curvature away, so that Newton from the reference time stays in its basin.
+constexpr double kConvexity = 0.5;
+/// Newton's first step from the reference time must land at most this fraction of the way
+/// back from the foot (plus kBranchSlack for rounding) for the foot to count as its answer.
+constexpr double kBranchContraction = 0.5;
+constexpr double kBranchSlack = 1e-12;  // [s]
+
+/// A known sample of the path (its jet) at path time t.
+struct Jet {
+  double t = 0.0;
+  const PathSample* sample = nullptr;
+};
+
+/// The cubic Taylor model of the path about a jet, at offset s = t - jet.t.
+struct ModelPoint {
+  Vector2d position;
+  Vector2d velocity;
+  Vector2d acceleration;
+};
+
+ModelPoint model_at(const PathSample& j, double s) {
+  return {j.position + s * (j.velocity + s * (0.5 * j.acceleration + s * (j.jerk / 6.0))),
+          j.velocity + s * (j.acceleration + s * (0.5 * j.jerk)), j.acceleration + s * j.jerk};
+}
+
+enum class ModelOutcome { kAccepted, kElsewhere, kDoubt };
+
+struct ModelFoot {
+  ModelOutcome outcome = ModelOutcome::kDoubt;
+  ContourFallback doubt = ContourFallback::kNone;
+  double t = 0.0;                       ///< the model's foot [s]
+  Vector2d offset = Vector2d::Zero();   ///< p - T(t)
+  Vector2d tangent = Vector2d::Zero();  ///< T'(t)
+};
+
+/// Newton on |p - T(t)|^2 / 2 for the model T about `a`, from t_start, confined to [lo, hi].
+/// Accepted when its foot lies in the interval between a and b (to kSliver) and T matches b
+/// well enough there; kElsewhere (with the foot to evaluate next) when it lies outside or
+/// the model is not good enough; kDoubt when the tracking cannot be trusted.
+ModelFoot model_foot(const Jet& a, const Jet& b, const Vector2d& p, double t_start, double lo,
+                     double hi) {
+  ModelFoot out;
+  const PathSample& ja = *a.sample;
+  double s = std::clamp(t_start, lo, hi) - a.t;
+  bool converged = false;
+  for (int iteration = 0; iteration < kModelIterations; ++iteration) {
+    const ModelPoint m = model_at(ja, s);
+    const Vector2d offset = p - m.position;
+    const double d1 = -offset.dot(m.velocity);
+    const double d2 = m.velocity.squaredNorm() - offset.dot(m.acceleration);
+    if (!(d2 > 0.0)) {
+      out.doubt = ContourFallback::kCurvature;
+      return out;
+    }
+    const double next = std::clamp(a.t + (s - d1 / d2), lo, hi) - a.t;
+    const double step = next - s;
+    s = next;
+    if (std::abs(step) <= kModelStep) {
+      converged = true;
+      break;
+    }
+  }
+  if (!converged) {
+    out.doubt = ContourFallback::kNotConverged;
+    return out;
+  }
+  const ModelPoint m = model_at(ja, s);
+  out.t = a.t + s;
+  out.offset = p - m.position;
+  out.tangent = m.velocity;
+  const double speed2 = m.velocity.squaredNorm();
+  const double d2 = speed2 - out.offset.dot(m.acceleration);
+  if (!(speed2 > 0.0 && d2 >= kConvexity * speed2)) {
+    out.doubt = ContourFallback::kCurvature;
+    return out;
+  }
+  if (!(out.t > lo && out.t < hi)) {
+    out.doubt = ContourFallback::kWindow;
+    return out;
+  }
+  out.outcome = ModelOutcome::kElsewhere;
+  if (out.t < std::min(a.t, b.t) - kSliver || out.t > std::max(a.t, b.t) + kSliver) return out;
+  // The model's error on the interval, from its mismatch with the other end: position, and
+  // velocity times the interval (which is 4x the position's on a smooth path, and catches a
+  // knot whose position terms happen to cancel).
+  const double h = b.t - a.t;
+  const ModelPoint at_b = model_at(ja, h);
+  const double mismatch = std::max((at_b.position - b.sample->position).norm(),
+                                   (at_b.velocity - b.sample->velocity).norm() * std::abs(h));
+  const double noise =
+      kNoiseRoundings * kEpsilon * (p.norm() + ja.position.norm()) + kPositionResolution;
+  if (2.0 * mismatch + noise <= kModelTolerance) out.outcome = ModelOutcome::kAccepted;
+  return out;
+}
+
+}  // namespace
+
+ContourTracker::ContourTracker(const Trajectory& path, const ContourErrorOptions& options)
+    : path_(&path), options_(options) {}
+
+void ContourTracker::reset() {
+  has_previous_ = false;
+  has_lag_ = false;
+}
+
+void ContourTracker::remember(double t, const PathSample& reference) {
+  has_previous_ = true;
+  previous_time_ = t;
+  previous_sample_ = reference;
+}
+
+ContourPoint ContourTracker::fall_back(const Eigen::Vector2d& p, double t,
+                                       const PathSample& reference, ContourFallback reason) {
+  ++stats_.exact;
+  last_fallback_ = reason;
+  const ContourPoint exact = contour_error(*path_, p, t, options_);
+  has_lag_ = std::isfinite(exact.signed_distance);
+  lag_ = exact.path_time - t;
+  remember(t, reference);
+  return exact;
+}
+
+ContourPoint ContourTracker::next(const Eigen::Vector2d& p, double t_ref) {
+  return next(p, t_ref, path_->evaluate(t_ref));
+}
+
+ContourPoint ContourTracker::next(const Eigen::Vector2d& p, double t_ref,
+                                  const PathSample& reference) {
+  ++stats_.samples;
+  if (!std::isfinite(t_ref)) {
+    ++stats_.exact;
+    last_fallback_ = ContourFallback::kNonFinite;
+    return contour_error(*path_, p, t_ref, options_);  // throws, as it documents
+  }
+  const double duration = path_->duration();
+  const double t = std::clamp(t_ref, 0.0, duration);
+  if (!p.allFinite()) return fall_back(p, t, reference, ContourFallback::kNonFinite);
+  if (!has_previous_) return fall_back(p, t, reference, ContourFallback::kFirstSample);
+
+  const double window = options_.window_s;
+  const double lo = std::max(0.0, t - window);
+  const double hi = std::min(duration, t + window);
+  // The inner half of the window: a foot beyond it is left to the exact search.
+  const double inner_lo = std::max(lo, t - 0.5 * window);
+  const double inner_hi = std::min(hi, t + 0.5 * window);
+  const double predicted = has_lag_ ? t + lag_ : t;
+  const double max_jump = 0.25 * window;
+
+  // Newton from t_ref, as contour_error() starts: it must not fail at once.
+  const DistanceProbe at_reference = probe_of(reference, p, t);
+  if (!(at_reference.d2phi > 0.0)) return fall_back(p, t, reference, ContourFallback::kCurvature);
+  const double first_step = std::clamp(t - at_reference.dphi / at_reference.d2phi, lo, hi);
+
+  std::array<PathSample, kMaxEvaluations> evaluated;
+  Jet a{t, &reference};
+  Jet b{previous_time_, &previous_sample_};
+  double start = predicted;
+  for (int evaluations = 0;; ++evaluations) {
+    const ModelFoot foot = model_foot(a, b, p, start, inner_lo, inner_hi);
+    if (foot.outcome == ModelOutcome::kDoubt) return fall_back(p, t, reference, foot.doubt);
+    if (foot.t <= inner_lo || foot.t >= inner_hi) {
+      return fall_back(p, t, reference, ContourFallback::kWindow);
+    }
+    if (std::abs(foot.t - predicted) > max_jump) {
+      return fall_back(p, t, reference, ContourFallback::kJump);
+    }
+    if (foot.outcome == ModelOutcome::kAccepted) {
+      if (std::abs(first_step - foot.t) >
+          kBranchContraction * std::abs(t - foot.t) + kBranchSlack) {
+        return fall_back(p, t, reference, ContourFallback::kBranch);
+      }
+      ++(evaluations == 0 ? stats_.modelled : stats_.refined);
+      last_fallback_ = ContourFallback::kNone;
+      has_lag_ = true;
+      lag_ = foot.t - t;
+      remember(t, reference);
+      return {std::copysign(foot.offset.norm(), cross(foot.tangent, foot.offset)), foot.t};
+    }
+    if (evaluations == kMaxEvaluations) {
+      return fall_back(p, t, reference, ContourFallback::kNotConverged);
+    }
+    // The foot lies outside the interval the model is verified on: look there.
+    PathSample& sample = evaluated[static_cast<std::size_t>(evaluations)];
+    sample = path_->evaluate(foot.t);
+    ++stats_.evaluations;
+    b = a;
+    a = Jet{foot.t, &sample};
+    start = foot.t;
+  }
 }
 
 double contour_error_tangential(const PathSample& reference, const Eigen::Vector2d& p) {

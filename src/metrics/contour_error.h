@@ -4,6 +4,8 @@
 
 #include "trajectory/trajectory.h"
 
+#include <cstdint>
+
 namespace feedtune {
 
 struct ContourErrorOptions {
@@ -44,6 +46,97 @@ struct ContourPoint {
 /// (a diverged simulation) gives a NaN distance.
 ContourPoint contour_error(const Trajectory& path, const Eigen::Vector2d& p, double t_guess,
                            const ContourErrorOptions& options = {});
+
+/// Why a ContourTracker step fell back to contour_error() (kNone: it did not).
+enum class ContourFallback {
+  kNone,
+  kFirstSample,   ///< no previous reference sample yet (first sample, after reset())
+  kNonFinite,     ///< p or t_ref not finite (contour_error() gives NaN or throws)
+  kCurvature,     ///< |p - r(t)|^2 not strongly convex at the reference or the foot: the
+                  ///< path stands still (butterfly ends, cusps) or p is beyond a centre of
+                  ///< curvature
+  kWindow,        ///< the foot reached the window around the reference time, or left its
+                  ///< inner half
+  kJump,          ///< the foot moved more than a quarter window from the predicted one
+  kBranch,        ///< Newton from the reference time would not head for the tracked foot
+  kNotConverged,  ///< no certified foot after kMaxEvaluations path evaluations
+};
+
+/// What a ContourTracker did over its calls (for tests and the benchmark).
+struct ContourTrackerStats {
+  std::int64_t samples = 0;      ///< calls of next()
+  std::int64_t modelled = 0;     ///< answered from the reference samples alone
+  std::int64_t refined = 0;      ///< answered after 1 to kMaxEvaluations path evaluations
+  std::int64_t exact = 0;        ///< fell back to contour_error()
+  std::int64_t evaluations = 0;  ///< path evaluations of the tracking (the fallback's excluded)
+};
+
+/// Incremental exact contour error along one run: the same answer as
+///   contour_error(path, p, t_ref, options)
+/// (to about 1e-12 m, far inside the 1e-9 m the tests demand), at a fraction of its cost.
+///
+/// How: r(t) near a path time t_a where its jet (r, v, a, j) is known is the cubic Taylor
+/// model T(t). The reference sample of this call (t_ref, free: the simulator evaluates it
+/// anyway) and of the previous call bound a short interval; T from one end reproduces the
+/// other end's position and velocity to within the model's error on the whole interval
+/// (its mismatch, doubled, bounds it: the error grows like (t - t_a)^4 on a smooth path,
+/// and monotonically from a knot of a piecewise cubic such as a user path's spline). Newton
+/// on |p - T(t)|^2, started at the previous foot advanced by the elapsed reference time,
+/// gives the foot. It is accepted, with no path evaluation, when it lies in the interval,
+/// the model error there is below 1e-12 m, and the guards below hold. A foot outside (a lag
+/// or lead over one sample) is refined by evaluating the path at the model's foot and
+/// repeating with that jet (at most kMaxEvaluations times).
+///
+/// Why it equals contour_error(): that function is Newton from t_ref confined to the window,
+/// its local minimum the answer, and a scan of the window only when Newton fails. The
+/// tracker accepts a foot only where Newton from t_ref must converge to it: |p - r|^2 is
+/// convex at t_ref (Newton does not fail at once), strongly convex at the foot
+/// (d2 >= |v|^2 / 2: p nearer than half the radius of curvature), Newton's first step from
+/// t_ref lands at most half as far from the foot as t_ref, and the foot is inside the inner
+/// half of the window (so no window end and no other branch, the self-intersection
+/// guarantee). Everywhere else, or for a jump of the foot of more than a quarter window, a
+/// first sample, or non-finite input, it calls contour_error() (ContourFallback says why).
+///
+/// Contract: `reference` must be path.evaluate(t_ref) (not checked: it is what makes the
+/// model exact), t_ref non-decreasing over calls is the efficient case (any order is
+/// correct). Allocates nothing.
+class ContourTracker {
+ public:
+  /// Path evaluations a step may spend before it falls back.
+  static constexpr int kMaxEvaluations = 3;
+
+  /// Invalid options throw std::invalid_argument at the first next() (the first sample is
+  /// always contour_error()'s).
+  explicit ContourTracker(const Trajectory& path, const ContourErrorOptions& options = {});
+
+  /// The contour point of p for the reference at t_ref (clamped to the path) whose sample
+  /// `reference` = path.evaluate(t_ref) is given.
+  ContourPoint next(const Eigen::Vector2d& p, double t_ref, const PathSample& reference);
+  /// The same, evaluating the reference itself (one evaluation more per call).
+  ContourPoint next(const Eigen::Vector2d& p, double t_ref);
+
+  /// Forgets the previous sample: the next call is a first sample again.
+  void reset();
+
+  const ContourTrackerStats& stats() const { return stats_; }
+  /// Why the last call fell back (kNone if it did not).
+  ContourFallback last_fallback() const { return last_fallback_; }
+
+ private:
+  ContourPoint fall_back(const Eigen::Vector2d& p, double t, const PathSample& reference,
+                         ContourFallback reason);
+  void remember(double t, const PathSample& reference);
+
+  const Trajectory* path_;
+  ContourErrorOptions options_;
+  bool has_previous_ = false;
+  double previous_time_ = 0.0;  ///< clamped reference time of the previous call [s]
+  PathSample previous_sample_;
+  bool has_lag_ = false;
+  double lag_ = 0.0;  ///< previous foot time - previous reference time [s]
+  ContourTrackerStats stats_;
+  ContourFallback last_fallback_ = ContourFallback::kNone;
+};
 
 /// Tangential approximation: component of the tracking error (p - r) normal to the
 /// reference velocity at the same instant [m], signed as above. An extra metric only.

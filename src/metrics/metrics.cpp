@@ -33,7 +33,8 @@ MetricsRecorder::MetricsRecorder(const MetricsOptions& options, const Trajectory
       contour_(options.contour && planar),
       planar_(planar),
       sample_time_(sample_time),
-      signal_names_(std::move(signal_names)) {
+      signal_names_(std::move(signal_names)),
+      contour_tracker_(path, options.contour_search) {
   const auto n = static_cast<std::size_t>(axes);
   const auto samples = static_cast<std::size_t>(max_samples);
   error_.reserve(samples * n);
@@ -88,11 +89,12 @@ double MetricsRecorder::record_position(double t, const PathSample& r,
   }
   double signed_contour = 0.0;
   if (contour_) {
-    // Start at the current reference point (results/README.md, "Metric definitions"): each sample's search is
-    // independent, so a cusp (the heart curve has two, where the path stops and folds back)
-    // cannot carry a wrong branch into the following samples.
-    const ContourPoint cp = contour_error(path_, p, std::clamp(t, 0.0, path_.duration()),
-                                          options_.contour_search);
+    // The exact local search started at the current reference point (results/README.md,
+    // "Metric definitions"), tracked from sample to sample: the tracker answers what that
+    // search answers and falls back to it wherever it is in doubt, so a cusp (the heart curve
+    // has two, where the path stops and folds back) cannot carry a wrong branch into the
+    // following samples.
+    const ContourPoint cp = contour_tracker_.next(p, t, r);
     signed_contour = cp.signed_distance;
     const double values[3] = {std::abs(cp.signed_distance),
                               std::abs(contour_error_tangential(r, p)),

@@ -150,7 +150,8 @@ class MetricsRecorder {
 
   /// Tracking error of the channels (reference against true position) and contour error of
   /// the end-effector point `point` against the path at a sample instant. Returns the exact
-  /// signed contour error [m] (0 when contour is off).
+  /// signed contour error [m] (0 when contour is off). `path_sample` must be the path's
+  /// evaluate(t): the contour tracker builds on it.
   double record_position(double t, const PathSample& path_sample, const AxisReference* reference,
                          const double* position, const Eigen::Vector2d& point);
   /// Control quantities of the sample interval starting at this sample.
@@ -199,6 +200,7 @@ class MetricsRecorder {
   std::vector<double> last_applied_, lowpass_, tv_, hf_, peak_, saturated_time_;
   std::vector<double> signal_sum_sq_, signal_max_, signal_last_;
   double chatter_alpha_ = 1.0;
+  ContourTracker contour_tracker_;  // the exact contour error, incrementally
 };
 
 /// Convergence time of a sampled |e| sequence (see MetricsOptions).

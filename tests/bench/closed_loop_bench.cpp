@@ -24,6 +24,12 @@
 //   framework/gantry_<type>   simulate() on the gantry, for every registered type
 //   framework_contour/...     the same with the exact contour error on (kContourControllers),
 //                             so the difference is what the contour search costs
+//   contour/exact, contour/tracked  the contour metric alone over a recorded run (the
+//                             butterfly case with artsm, its contour points and reference
+//                             samples recorded once): contour_error() at every sample, and
+//                             ContourTracker::next() given the reference sample the simulator
+//                             has anyway; per axis-step, with their ratio and the issue's
+//                             30 ns target
 // Target (issue): framework costs at most 1.3 x flat for every controller type, both plants.
 // Every type has a flat loop of its own on each machine except so_rtsm and artsm on the
 // gantry, which are measured against flat_gantry/pd and against flat_gantry/pd plus the
@@ -44,6 +50,7 @@
 
 #include "controller/registry.h"
 #include "disturbance/disturbance.h"
+#include "metrics/contour_error.h"
 #include "plant/feed_drive.h"
 #include "plant/gantry_plant.h"
 #include "sim/simulator.h"
@@ -1197,6 +1204,85 @@ void flat_benchmark(benchmark::State& state, const std::string& name, const std:
 }
 
 // ---------------------------------------------------------------------------------------
+// The contour metric alone, over a recorded run
+
+/// A closed-loop run's contour points and reference samples, recorded once.
+struct RecordedRun {
+  TrajectoryPtr path;
+  std::vector<double> times;
+  std::vector<PathSample> references;
+  std::vector<Eigen::Vector2d> points;
+  ContourErrorOptions options;
+  double channel_steps = 0.0;  ///< samples x axes (the unit of the other benchmarks)
+  std::string failure;
+};
+
+/// The controller whose run the contour benchmarks replay: the issue's proposed law.
+constexpr const char* kContourRunController = "artsm";
+
+const RecordedRun& recorded_run() {
+  static const RecordedRun run = [] {
+    RecordedRun r;
+    ClosedLoopCase c = make_case(kContourRunController, true, g_duration_s);
+    c.options.log_every = 1;
+    const SimulationSummary s = c.run();
+    if (s.status != RunStatus::kCompleted) {
+      r.failure = "simulate() stopped early: " + s.reason;
+      return r;
+    }
+    const auto column = [&](const std::string& name) {
+      return static_cast<std::size_t>(std::find(s.log.columns.begin(), s.log.columns.end(), name) -
+                                      s.log.columns.begin());
+    };
+    const std::size_t width = s.log.columns.size(), t = column("t"), x = column("pos_x"),
+                      y = column("pos_y");
+    r.path = c.path;
+    r.options = c.options.metrics.contour_search;
+    for (std::int64_t row = 0; row < s.log.rows(); ++row) {
+      const double* v = s.log.values.data() + static_cast<std::size_t>(row) * width;
+      r.times.push_back(v[t]);
+      r.references.push_back(c.path->evaluate(v[t]));
+      r.points.emplace_back(v[x], v[y]);
+    }
+    r.channel_steps = static_cast<double>(r.times.size()) * c.truth.axis_count();
+    return r;
+  }();
+  return run;
+}
+
+/// contour/exact (tracked false) or contour/tracked: one iteration replays the whole run.
+void contour_benchmark(benchmark::State& state, bool tracked) {
+  const RecordedRun& r = recorded_run();
+  if (!r.failure.empty()) {
+    state.SkipWithError(r.failure.c_str());
+    return;
+  }
+  const Trajectory& path = *r.path;
+  const std::size_t n = r.times.size();
+  const long long allocations = time_runs(state, [&] {
+    double sum = 0.0;
+    if (tracked) {
+      ContourTracker tracker(path, r.options);
+      for (std::size_t k = 0; k < n; ++k) {
+        sum += tracker.next(r.points[k], r.times[k], r.references[k]).signed_distance;
+      }
+    } else {
+      for (std::size_t k = 0; k < n; ++k) {
+        sum += contour_error(path, r.points[k], std::clamp(r.times[k], 0.0, path.duration()),
+                             r.options)
+                   .signed_distance;
+      }
+    }
+    return sum;
+  });
+  if (allocations != 0) {
+    state.SkipWithError("the contour metric allocated");
+    return;
+  }
+  set_counters(state, r.channel_steps, allocations);
+}
+
+// ---------------------------------------------------------------------------------------
 // Reporting: the console table as usual, and the per-axis-step times kept for the summary.
 
 struct Measured {
@@ -1244,7 +1330,8 @@ class CollectingReporter final : public benchmark::ConsoleReporter {
   std::map<std::string, Measured> measured_;
 };
 
-constexpr double kTargetRatio = 1.3;  // the issue's bound on framework / flat
+constexpr double kTargetRatio = 1.3;       // the issue's bound on framework / flat
+constexpr double kContourTargetNs = 30.0;  // the issue's bound on the contour error per axis-step
 
 /// Prints medians, ratios and allocation counts; returns false if a benchmark failed.
 bool print_summary(const std::map<std::string, Measured>& measured) {
@@ -1361,6 +1448,32 @@ bool print_summary(const std::map<std::string, Measured>& measured) {
                                                   : check.failure.c_str();
     std::printf("  %-26s %lld vs %lld: %s\n", name.c_str(), check.short_run, check.long_run,
                 verdict);
+  }
+  if (const Measured* exact = get("contour/exact"), *tracked = get("contour/tracked");
+      exact && tracked) {
+    const RecordedRun& r = recorded_run();
+    ContourTracker tracker(*r.path, r.options);
+    double worst = 0.0;
+    for (std::size_t k = 0; k < r.times.size(); ++k) {
+      const double t = std::clamp(r.times[k], 0.0, r.path->duration());
+      worst = std::max(
+          worst, std::abs(tracker.next(r.points[k], r.times[k], r.references[k]).signed_distance -
+                          contour_error(*r.path, r.points[k], t, r.options).signed_distance));
+    }
+    const ContourTrackerStats& st = tracker.stats();
+    const double samples = static_cast<double>(st.samples);
+    std::printf(
+        "== contour metric alone over a recorded %s run (%zu samples): exact %.1f ns, tracked "
+        "%.1f ns per axis-step, exact / tracked = %.2f; tracked target <= %.0f ns: %s\n"
+        "   tracked: %.1f%% of the samples from the reference samples alone, %.1f%% refined, "
+        "%.2f%% exact search; %.3f path evaluations per sample; max |tracked - exact| %.3g m\n",
+        kContourRunController, r.times.size(), ns(exact->best()), ns(tracked->best()),
+        exact->best() / tracked->best(), kContourTargetNs,
+        ns(tracked->best()) <= kContourTargetNs ? "met" : "NOT met",
+        100.0 * static_cast<double>(st.modelled) / samples,
+        100.0 * static_cast<double>(st.refined) / samples,
+        100.0 * static_cast<double>(st.exact) / samples,
+        static_cast<double>(st.evaluations) / samples, worst);
   }
   return ok;
 }
@@ -1482,6 +1595,12 @@ int main(int argc, char** argv) {
         }
       }
     }
+  }
+
+  for (const bool tracked : {false, true}) {
+    benchmark::RegisterBenchmark(tracked ? "contour/tracked" : "contour/exact",
+                                 [tracked](benchmark::State& s) { contour_benchmark(s, tracked); })
+        ->Unit(benchmark::kMillisecond);
   }
 
   CollectingReporter reporter;
