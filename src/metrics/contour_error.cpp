@@ -249,10 +249,16 @@ constexpr double kSliver = 1e-12;
 /// Strong convexity demanded at the foot: d2 >= kConvexity |v|^2, i.e. p at most half the
 /// radius of curvature away, so that Newton from the reference time stays in its basin.
 constexpr double kConvexity = 0.5;
-/// Newton's first step from the reference time must land at most this fraction of the way
-/// back from the foot (plus kBranchSlack for rounding) for the foot to count as its answer.
-constexpr double kBranchContraction = 0.5;
-constexpr double kBranchSlack = 1e-12;  // [s]
+/// Newton from the reference time, replayed on the models of the kept samples, must come
+/// this close to the tracked foot [s] (where the foot's strong convexity takes over) for the
+/// foot to count as its answer.
+constexpr double kBranchMatch = 1e-9;
+/// Model solves per tracked step: a bracket from the kept samples, then at most
+/// kMaxEvaluations evaluations of the path, each followed by a solve.
+constexpr int kMaxRounds = 2 + ContourTracker::kMaxEvaluations + 1;
+/// A sample evaluated ahead of a leading point lies this many sample intervals beyond
+/// twice its lead: later calls reuse it while their feet stay below it.
+constexpr double kAheadIntervals = 8.0;
 
 /// A known sample of the path (its jet) at path time t.
 struct Jet {
@@ -348,14 +354,16 @@ ContourTracker::ContourTracker(const Trajectory& path, const ContourErrorOptions
     : path_(&path), options_(options) {}
 
 void ContourTracker::reset() {
-  has_previous_ = false;
+  history_size_ = 0;
   has_lag_ = false;
+  has_ahead_ = false;
 }
 
 void ContourTracker::remember(double t, const PathSample& reference) {
-  has_previous_ = true;
-  previous_time_ = t;
-  previous_sample_ = reference;
+  history_head_ = (history_head_ + 1) % kHistory;
+  history_samples_[static_cast<std::size_t>(history_head_)] = reference;
+  history_times_[static_cast<std::size_t>(history_head_)] = t;
+  history_size_ = std::min(history_size_ + 1, kHistory);
 }
 
 ContourPoint ContourTracker::fall_back(const Eigen::Vector2d& p, double t,
@@ -384,7 +392,7 @@ ContourPoint ContourTracker::next(const Eigen::Vector2d& p, double t_ref,
   const double duration = path_->duration();
   const double t = std::clamp(t_ref, 0.0, duration);
   if (!p.allFinite()) return fall_back(p, t, reference, ContourFallback::kNonFinite);
-  if (!has_previous_) return fall_back(p, t, reference, ContourFallback::kFirstSample);
+  if (history_size_ == 0) return fall_back(p, t, reference, ContourFallback::kFirstSample);
 
   const double window = options_.window_s;
   const double lo = std::max(0.0, t - window);
@@ -395,16 +403,53 @@ ContourPoint ContourTracker::next(const Eigen::Vector2d& p, double t_ref,
   const double predicted = has_lag_ ? t + lag_ : t;
   const double max_jump = 0.25 * window;
 
-  // Newton from t_ref, as contour_error() starts: it must not fail at once.
+  // Newton from t_ref, as contour_error() starts: it must not fail at once,
+  // and, as at the foot, the distance must be strongly convex there (which a path standing
+  // still at the reference, v = 0, is not).
+  // The path standing still at the reference on the scale of a sample interval (its speed
+  // below what its acceleration adds over one) is left to the exact search too.
   const DistanceProbe at_reference = probe_of(reference, p, t);
-  if (!(at_reference.d2phi > 0.0)) return fall_back(p, t, reference, ContourFallback::kCurvature);
-  const double first_step = std::clamp(t - at_reference.dphi / at_reference.d2phi, lo, hi);
+  const double reference_speed2 = reference.velocity.squaredNorm();
+  const double sample_interval =
+      std::abs(t - history_times_[static_cast<std::size_t>(history_head_)]);
+  if (!(reference_speed2 > 0.0 && at_reference.d2phi >= kConvexity * reference_speed2 &&
+        at_reference.speed > at_reference.acceleration * sample_interval)) {
+    return fall_back(p, t, reference, ContourFallback::kCurvature);
+  }
+
+  // Two consecutive known reference samples around `at` (the nearer first), if any.
+  const auto bracket = [&](double at, Jet& near, Jet& far) {
+    if (at > t + kSliver) {
+      if (!(has_ahead_ && ahead_time_ >= at)) return false;
+      const Jet ahead{ahead_time_, &ahead_sample_};
+      const Jet here{t, &reference};
+      const bool ahead_nearer = ahead_time_ - at < at - t;
+      near = ahead_nearer ? ahead : here;
+      far = ahead_nearer ? here : ahead;
+      return true;
+    }
+    Jet newer{t, &reference};
+    for (int j = 0; j < history_size_; ++j) {
+      const auto i = static_cast<std::size_t>(history_index(j));
+      const Jet older{history_times_[i], &history_samples_[i]};
+      if (older.t <= at) {
+        const bool older_nearer = at - older.t < newer.t - at;
+        near = older_nearer ? older : newer;
+        far = older_nearer ? newer : older;
+        return true;
+      }
+      newer = older;
+    }
+    return false;
+  };
 
   std::array<PathSample, kMaxEvaluations> evaluated;
+  const auto newest = static_cast<std::size_t>(history_head_);
   Jet a{t, &reference};
-  Jet b{previous_time_, &previous_sample_};
+  Jet b{history_times_[newest], &history_samples_[newest]};
   double start = predicted;
-  for (int evaluations = 0;; ++evaluations) {
+  int evaluations = 0;
+  for (int round = 0; round < kMaxRounds; ++round) {
     const ModelFoot foot = model_foot(a, b, p, start, inner_lo, inner_hi);
     if (foot.outcome == ModelOutcome::kDoubt) return fall_back(p, t, reference, foot.doubt);
     if (foot.t <= inner_lo || foot.t >= inner_hi) {
@@ -414,10 +459,46 @@ ContourPoint ContourTracker::next(const Eigen::Vector2d& p, double t_ref,
       return fall_back(p, t, reference, ContourFallback::kJump);
     }
     if (foot.outcome == ModelOutcome::kAccepted) {
-      if (std::abs(first_step - foot.t) >
-          kBranchContraction * std::abs(t - foot.t) + kBranchSlack) {
-        return fall_back(p, t, reference, ContourFallback::kBranch);
+      // The path standing still at the foot on the scale of a sample is left to the exact
+      // search, as at the reference.
+      const PathSample& at_foot = *a.sample;
+      const ModelPoint m = model_at(at_foot, foot.t - a.t);
+      if (!(m.velocity.norm() > m.acceleration.norm() * sample_interval)) {
+        return fall_back(p, t, reference, ContourFallback::kCurvature);
       }
+      // contour_error()'s Newton from t_ref (newton_search()), replayed step for step on the
+      // models, with its tests: it must stop at this foot, not fail, not stop elsewhere (as
+      // it does where the path barely moves and a step moves it less than the rounding).
+      double x = t;
+      bool reached = false;
+      for (int iteration = 0; iteration < options_.max_iterations; ++iteration) {
+        Jet near = a, far = a;
+        bracket(x, near, far);
+        const PathSample& jet = *near.sample;
+        const ModelPoint at_x = model_at(jet, x - near.t);
+        const Vector2d offset = p - at_x.position;
+        const double d2 = at_x.velocity.squaredNorm() - offset.dot(at_x.acceleration);
+        if (!(d2 > 0.0)) break;
+        const double next = std::clamp(x + offset.dot(at_x.velocity) / d2, lo, hi);
+        const double step = std::abs(next - x);
+        const double path_move =
+            step * (at_x.velocity.norm() +
+                    step * (0.5 * at_x.acceleration.norm() + step * jet.jerk.norm() / 6.0));
+        const double noise =
+            kNoiseRoundings * kEpsilon * (p.norm() + at_x.position.norm()) + kPositionResolution;
+        if (step <= options_.tolerance_s || path_move <= noise) {
+          reached = std::abs(x - foot.t) <= kBranchMatch;
+          break;
+        }
+        const ModelPoint at_next = model_at(jet, next - near.t);
+        const double phi = 0.5 * offset.squaredNorm();
+        if (!(0.5 * (p - at_next.position).squaredNorm() <=
+              phi + noise * (std::sqrt(2.0 * phi) + noise))) {
+          break;
+        }
+        x = next;
+      }
+      if (!reached) return fall_back(p, t, reference, ContourFallback::kBranch);
       ++(evaluations == 0 ? stats_.modelled : stats_.refined);
       last_fallback_ = ContourFallback::kNone;
       has_lag_ = true;
@@ -425,17 +506,39 @@ ContourPoint ContourTracker::next(const Eigen::Vector2d& p, double t_ref,
       remember(t, reference);
       return {std::copysign(foot.offset.norm(), cross(foot.tangent, foot.offset)), foot.t};
     }
-    if (evaluations == kMaxEvaluations) {
-      return fall_back(p, t, reference, ContourFallback::kNotConverged);
+    start = foot.t;
+    // The foot lies outside the interval the model is verified on: two kept reference
+    // samples around it, else the path evaluated there.
+    Jet near, far;
+    if (evaluations == 0 && bracket(foot.t, near, far) &&
+        !(near.sample == a.sample && far.sample == b.sample)) {
+      a = near;
+      b = far;
+      continue;
     }
-    // The foot lies outside the interval the model is verified on: look there.
+    if (evaluations == kMaxEvaluations) break;
+    if (evaluations == 0 && foot.t > t && !(has_ahead_ && ahead_time_ >= foot.t)) {
+      // A lead: a sample beyond the foot, by the lead again plus a few sample intervals, so
+      // that it brackets the feet of the next calls too.
+      ahead_time_ = std::min(duration, foot.t + (foot.t - t) + kAheadIntervals * sample_interval);
+      ahead_sample_ = path_->evaluate(ahead_time_);
+      has_ahead_ = true;
+      ++stats_.evaluations;
+      ++evaluations;
+      if (bracket(foot.t, near, far)) {
+        a = near;
+        b = far;
+        continue;
+      }
+    }
     PathSample& sample = evaluated[static_cast<std::size_t>(evaluations)];
     sample = path_->evaluate(foot.t);
     ++stats_.evaluations;
+    ++evaluations;
     b = a;
     a = Jet{foot.t, &sample};
-    start = foot.t;
   }
+  return fall_back(p, t, reference, ContourFallback::kNotConverged);
 }
 
 double contour_error_tangential(const PathSample& reference, const Eigen::Vector2d& p) {

@@ -4,6 +4,7 @@
 
 #include "trajectory/trajectory.h"
 
+#include <array>
 #include <cstdint>
 
 namespace feedtune {
@@ -77,7 +78,7 @@ struct ContourTrackerStats {
 ///
 /// How: r(t) near a path time t_a where its jet (r, v, a, j) is known is the cubic Taylor
 /// model T(t). The reference sample of this call (t_ref, free: the simulator evaluates it
-/// anyway) and of the previous call bound a short interval; T from one end reproduces the
+/// anyway) and of the previous calls bound short intervals; T from one end reproduces the
 /// other end's position and velocity to within the model's error on the whole interval
 /// (its mismatch, doubled, bounds it: the error grows like (t - t_a)^4 on a smooth path,
 /// and monotonically from a knot of a piecewise cubic such as a user path's spline). Newton
@@ -90,16 +91,21 @@ struct ContourTrackerStats {
 /// Why it equals contour_error(): that function is Newton from t_ref confined to the window,
 /// its local minimum the answer, and a scan of the window only when Newton fails. The
 /// tracker accepts a foot only where Newton from t_ref must converge to it: |p - r|^2 is
-/// convex at t_ref (Newton does not fail at once), strongly convex at the foot
-/// (d2 >= |v|^2 / 2: p nearer than half the radius of curvature), Newton's first step from
-/// t_ref lands at most half as far from the foot as t_ref, and the foot is inside the inner
-/// half of the window (so no window end and no other branch, the self-intersection
-/// guarantee). Everywhere else, or for a jump of the foot of more than a quarter window, a
-/// first sample, or non-finite input, it calls contour_error() (ContourFallback says why).
+/// strongly convex at t_ref and at the foot (d2 >= |v|^2 / 2: p nearer than half the radius
+/// of curvature), the path moves at both (its speed above what its acceleration adds over a
+/// sample interval: no standstill, no cusp), contour_error()'s Newton iteration from t_ref,
+/// replayed on the models of the kept samples, reaches the foot (to 1e-9 s, inside its
+/// strongly convex basin), and the foot is inside the inner half of the window (so no window end
+/// and no other branch, the self-intersection guarantee). Everywhere else, or for a jump of the
+/// foot of more than a quarter window, a first sample, or non-finite input, it calls
+/// contour_error() (ContourFallback says why).
 ///
 /// Contract: `reference` must be path.evaluate(t_ref) (not checked: it is what makes the
 /// model exact), t_ref non-decreasing over calls is the efficient case (any order is
-/// correct). Allocates nothing.
+/// correct). The reference samples of the last kHistory calls are kept, so a foot up to that
+/// many samples behind the reference is bracketed by two of them; for a point ahead of the
+/// reference, one path sample a little beyond its foot is evaluated and kept for the next
+/// calls. Allocates nothing.
 class ContourTracker {
  public:
   /// Path evaluations a step may spend before it falls back.
@@ -129,9 +135,20 @@ class ContourTracker {
 
   const Trajectory* path_;
   ContourErrorOptions options_;
-  bool has_previous_ = false;
-  double previous_time_ = 0.0;  ///< clamped reference time of the previous call [s]
-  PathSample previous_sample_;
+  /// Reference samples of the previous calls kept (a ring, newest at history_head_): the
+  /// foot of a point lagging up to this many samples is bracketed without evaluating the path.
+  static constexpr int kHistory = 64;
+  /// The j-th newest kept reference sample (0: the previous call's) and its clamped time.
+  int history_index(int j) const { return (history_head_ - j + kHistory) % kHistory; }
+  std::array<PathSample, kHistory> history_samples_{};
+  std::array<double, kHistory> history_times_{};
+  int history_head_ = 0;
+  int history_size_ = 0;
+  /// A path sample ahead of the reference, evaluated for a point that leads it and kept for
+  /// the following calls (their feet lie between the reference and it).
+  bool has_ahead_ = false;
+  double ahead_time_ = 0.0;
+  PathSample ahead_sample_;
   bool has_lag_ = false;
   double lag_ = 0.0;  ///< previous foot time - previous reference time [s]
   ContourTrackerStats stats_;
