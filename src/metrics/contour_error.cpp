@@ -443,11 +443,17 @@ ContourPoint ContourTracker::next(const Eigen::Vector2d& p, double t_ref,
     return false;
   };
 
-  std::array<PathSample, kMaxEvaluations> evaluated;
   const auto newest = static_cast<std::size_t>(history_head_);
   Jet a{t, &reference};
   Jet b{history_times_[newest], &history_samples_[newest]};
   double start = predicted;
+  {
+    Jet near, far;
+    if (bracket(predicted, near, far)) {
+      a = near;
+      b = far;
+    }
+  }
   int evaluations = 0;
   for (int round = 0; round < kMaxRounds; ++round) {
     const ModelFoot foot = model_foot(a, b, p, start, inner_lo, inner_hi);
@@ -469,6 +475,7 @@ ContourPoint ContourTracker::next(const Eigen::Vector2d& p, double t_ref,
       // contour_error()'s Newton from t_ref (newton_search()), replayed step for step on the
       // models, with its tests: it must stop at this foot, not fail, not stop elsewhere (as
       // it does where the path barely moves and a step moves it less than the rounding).
+      const double p_norm = p.norm();
       double x = t;
       bool reached = false;
       for (int iteration = 0; iteration < options_.max_iterations; ++iteration) {
@@ -481,12 +488,16 @@ ContourPoint ContourTracker::next(const Eigen::Vector2d& p, double t_ref,
         if (!(d2 > 0.0)) break;
         const double next = std::clamp(x + offset.dot(at_x.velocity) / d2, lo, hi);
         const double step = std::abs(next - x);
+        if (step <= options_.tolerance_s) {
+          reached = std::abs(x - foot.t) <= kBranchMatch;
+          break;
+        }
         const double path_move =
             step * (at_x.velocity.norm() +
                     step * (0.5 * at_x.acceleration.norm() + step * jet.jerk.norm() / 6.0));
         const double noise =
-            kNoiseRoundings * kEpsilon * (p.norm() + at_x.position.norm()) + kPositionResolution;
-        if (step <= options_.tolerance_s || path_move <= noise) {
+            kNoiseRoundings * kEpsilon * (p_norm + at_x.position.norm()) + kPositionResolution;
+        if (path_move <= noise) {
           reached = std::abs(x - foot.t) <= kBranchMatch;
           break;
         }
@@ -531,7 +542,7 @@ ContourPoint ContourTracker::next(const Eigen::Vector2d& p, double t_ref,
         continue;
       }
     }
-    PathSample& sample = evaluated[static_cast<std::size_t>(evaluations)];
+    PathSample& sample = evaluated_[static_cast<std::size_t>(evaluations)];
     sample = path_->evaluate(foot.t);
     ++stats_.evaluations;
     ++evaluations;

@@ -146,6 +146,7 @@ class ContourTracker {
   int history_size_ = 0;
   /// A path sample ahead of the reference, evaluated for a point that leads it and kept for
   /// the following calls (their feet lie between the reference and it).
+  std::array<PathSample, kMaxEvaluations> evaluated_{};  ///< scratch of one call
   bool has_ahead_ = false;
   double ahead_time_ = 0.0;
   PathSample ahead_sample_;
