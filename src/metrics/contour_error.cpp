@@ -1,6 +1,7 @@
 #include "metrics/contour_error.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <initializer_list>
 #include <limits>
@@ -43,8 +44,7 @@ struct DistanceProbe {
   double jerk = 0.0;
 };
 
-DistanceProbe probe(const Trajectory& path, const Vector2d& p, double t) {
-  const PathSample sample = path.evaluate(t);
+DistanceProbe probe_of(const PathSample& sample, const Vector2d& p, double t) {
   const Vector2d offset = p - sample.position;
   DistanceProbe result;
   result.t = t;
@@ -56,6 +56,10 @@ DistanceProbe probe(const Trajectory& path, const Vector2d& p, double t) {
   result.acceleration = sample.acceleration.norm();
   result.jerk = sample.jerk.norm();
   return result;
+}
+
+DistanceProbe probe(const Trajectory& path, const Vector2d& p, double t) {
+  return probe_of(path.evaluate(t), p, t);
 }
 
 /// The rounding noise of a computed path point. Evaluating r(t) takes a few dozen roundings
@@ -224,6 +228,328 @@ ContourPoint contour_error(const Trajectory& path, const Eigen::Vector2d& p, dou
     tangent = chord_direction(path, nearest.t, arriving, options.window_s);
   }
   return {std::copysign(offset.norm(), cross(tangent, offset)), nearest.t};
+}
+
+// ---------------------------------------------------------------------------------------
+// ContourTracker
+
+namespace {
+
+/// The model error accepted for a tracked foot [m]: 1e-3 of the 1e-9 m agreement promised,
+/// so the model, the rounding and the exact search's own tolerance fit inside it together.
+constexpr double kModelTolerance = 1e-12;
+/// Newton on the model stops when its step is below this [s]: |v| times it is < 1e-15 m at
+/// the paths' speeds, and it is still above the rounding of t (~1e-16 s at t ~ 10 s).
+constexpr double kModelStep = 1e-14;
+constexpr int kModelIterations = 12;
+/// A foot this far outside the verified interval [s] still counts as inside: even a kink of
+/// the path there (a velocity jump of 1 m/s) moves it by at most 1e-12 m... that is the
+/// model tolerance again.
+constexpr double kSliver = 1e-12;
+/// Strong convexity demanded at the foot: d2 >= kConvexity |v|^2, i.e. p at most half the
+/// radius of curvature away, so that Newton from the reference time stays in its basin.
+constexpr double kConvexity = 0.5;
+/// Newton from the reference time, replayed on the models of the kept samples, must come
+/// this close to the tracked foot [s] (where the foot's strong convexity takes over) for the
+/// foot to count as its answer.
+constexpr double kBranchMatch = 1e-9;
+/// Model solves per tracked step: a bracket from the kept samples, then at most
+/// kMaxEvaluations evaluations of the path, each followed by a solve.
+constexpr int kMaxRounds = 2 + ContourTracker::kMaxEvaluations + 1;
+/// A sample evaluated ahead of a leading point lies this many sample intervals beyond
+/// twice its lead: later calls reuse it while their feet stay below it.
+constexpr double kAheadIntervals = 8.0;
+
+/// A known sample of the path (its jet) at path time t.
+struct Jet {
+  double t = 0.0;
+  const PathSample* sample = nullptr;
+};
+
+/// The cubic Taylor model of the path about a jet, at offset s = t - jet.t.
+struct ModelPoint {
+  Vector2d position;
+  Vector2d velocity;
+  Vector2d acceleration;
+};
+
+ModelPoint model_at(const PathSample& j, double s) {
+  return {j.position + s * (j.velocity + s * (0.5 * j.acceleration + s * (j.jerk / 6.0))),
+          j.velocity + s * (j.acceleration + s * (0.5 * j.jerk)), j.acceleration + s * j.jerk};
+}
+
+enum class ModelOutcome { kAccepted, kElsewhere, kDoubt };
+
+struct ModelFoot {
+  ModelOutcome outcome = ModelOutcome::kDoubt;
+  ContourFallback doubt = ContourFallback::kNone;
+  double t = 0.0;                       ///< the model's foot [s]
+  Vector2d offset = Vector2d::Zero();   ///< p - T(t)
+  Vector2d tangent = Vector2d::Zero();  ///< T'(t)
+};
+
+/// Newton on |p - T(t)|^2 / 2 for the model T about `a`, from t_start, confined to [lo, hi].
+/// Accepted when its foot lies in the interval between a and b (to kSliver) and T matches b
+/// well enough there; kElsewhere (with the foot to evaluate next) when it lies outside or
+/// the model is not good enough; kDoubt when the tracking cannot be trusted.
+ModelFoot model_foot(const Jet& a, const Jet& b, const Vector2d& p, double t_start, double lo,
+                     double hi) {
+  ModelFoot out;
+  const PathSample& ja = *a.sample;
+  double s = std::clamp(t_start, lo, hi) - a.t;
+  bool converged = false;
+  for (int iteration = 0; iteration < kModelIterations; ++iteration) {
+    const ModelPoint m = model_at(ja, s);
+    const Vector2d offset = p - m.position;
+    const double d1 = -offset.dot(m.velocity);
+    const double d2 = m.velocity.squaredNorm() - offset.dot(m.acceleration);
+    if (!(d2 > 0.0)) {
+      out.doubt = ContourFallback::kCurvature;
+      return out;
+    }
+    const double next = std::clamp(a.t + (s - d1 / d2), lo, hi) - a.t;
+    const double step = next - s;
+    s = next;
+    if (std::abs(step) <= kModelStep) {
+      converged = true;
+      break;
+    }
+  }
+  if (!converged) {
+    out.doubt = ContourFallback::kNotConverged;
+    return out;
+  }
+  const ModelPoint m = model_at(ja, s);
+  out.t = a.t + s;
+  out.offset = p - m.position;
+  out.tangent = m.velocity;
+  const double speed2 = m.velocity.squaredNorm();
+  const double d2 = speed2 - out.offset.dot(m.acceleration);
+  if (!(speed2 > 0.0 && d2 >= kConvexity * speed2)) {
+    out.doubt = ContourFallback::kCurvature;
+    return out;
+  }
+  if (!(out.t > lo && out.t < hi)) {
+    out.doubt = ContourFallback::kWindow;
+    return out;
+  }
+  out.outcome = ModelOutcome::kElsewhere;
+  if (out.t < std::min(a.t, b.t) - kSliver || out.t > std::max(a.t, b.t) + kSliver) return out;
+  // The model's error on the interval, from its mismatch with the other end: position, and
+  // velocity times the interval (which is 4x the position's on a smooth path, and catches a
+  // knot whose position terms happen to cancel).
+  const double h = b.t - a.t;
+  const ModelPoint at_b = model_at(ja, h);
+  const double mismatch = std::max((at_b.position - b.sample->position).norm(),
+                                   (at_b.velocity - b.sample->velocity).norm() * std::abs(h));
+  const double noise =
+      kNoiseRoundings * kEpsilon * (p.norm() + ja.position.norm()) + kPositionResolution;
+  if (2.0 * mismatch + noise <= kModelTolerance) out.outcome = ModelOutcome::kAccepted;
+  return out;
+}
+
+}  // namespace
+
+ContourTracker::ContourTracker(const Trajectory& path, const ContourErrorOptions& options)
+    : path_(&path), options_(options) {}
+
+void ContourTracker::reset() {
+  history_size_ = 0;
+  has_lag_ = false;
+  has_ahead_ = false;
+}
+
+void ContourTracker::remember(double t, const PathSample& reference) {
+  history_head_ = (history_head_ + 1) % kHistory;
+  history_samples_[static_cast<std::size_t>(history_head_)] = reference;
+  history_times_[static_cast<std::size_t>(history_head_)] = t;
+  history_size_ = std::min(history_size_ + 1, kHistory);
+}
+
+ContourPoint ContourTracker::fall_back(const Eigen::Vector2d& p, double t,
+                                       const PathSample& reference, ContourFallback reason) {
+  ++stats_.exact;
+  last_fallback_ = reason;
+  const ContourPoint exact = contour_error(*path_, p, t, options_);
+  has_lag_ = std::isfinite(exact.signed_distance);
+  lag_ = exact.path_time - t;
+  remember(t, reference);
+  return exact;
+}
+
+ContourPoint ContourTracker::next(const Eigen::Vector2d& p, double t_ref) {
+  return next(p, t_ref, path_->evaluate(t_ref));
+}
+
+ContourPoint ContourTracker::next(const Eigen::Vector2d& p, double t_ref,
+                                  const PathSample& reference) {
+  ++stats_.samples;
+  if (!std::isfinite(t_ref)) {
+    ++stats_.exact;
+    last_fallback_ = ContourFallback::kNonFinite;
+    return contour_error(*path_, p, t_ref, options_);  // throws, as it documents
+  }
+  const double duration = path_->duration();
+  const double t = std::clamp(t_ref, 0.0, duration);
+  if (!p.allFinite()) return fall_back(p, t, reference, ContourFallback::kNonFinite);
+  if (history_size_ == 0) return fall_back(p, t, reference, ContourFallback::kFirstSample);
+
+  const double window = options_.window_s;
+  const double lo = std::max(0.0, t - window);
+  const double hi = std::min(duration, t + window);
+  // The inner half of the window: a foot beyond it is left to the exact search.
+  const double inner_lo = std::max(lo, t - 0.5 * window);
+  const double inner_hi = std::min(hi, t + 0.5 * window);
+  const double predicted = has_lag_ ? t + lag_ : t;
+  const double max_jump = 0.25 * window;
+
+  // Newton from t_ref, as contour_error() starts: it must not fail at once,
+  // and, as at the foot, the distance must be strongly convex there (which a path standing
+  // still at the reference, v = 0, is not).
+  // The path standing still at the reference on the scale of a sample interval (its speed
+  // below what its acceleration adds over one) is left to the exact search too.
+  const DistanceProbe at_reference = probe_of(reference, p, t);
+  const double reference_speed2 = reference.velocity.squaredNorm();
+  const double sample_interval =
+      std::abs(t - history_times_[static_cast<std::size_t>(history_head_)]);
+  if (!(reference_speed2 > 0.0 && at_reference.d2phi >= kConvexity * reference_speed2 &&
+        at_reference.speed > at_reference.acceleration * sample_interval)) {
+    return fall_back(p, t, reference, ContourFallback::kCurvature);
+  }
+
+  // Two consecutive known reference samples around `at` (the nearer first), if any.
+  const auto bracket = [&](double at, Jet& near, Jet& far) {
+    if (at > t + kSliver) {
+      if (!(has_ahead_ && ahead_time_ >= at)) return false;
+      const Jet ahead{ahead_time_, &ahead_sample_};
+      const Jet here{t, &reference};
+      const bool ahead_nearer = ahead_time_ - at < at - t;
+      near = ahead_nearer ? ahead : here;
+      far = ahead_nearer ? here : ahead;
+      return true;
+    }
+    Jet newer{t, &reference};
+    for (int j = 0; j < history_size_; ++j) {
+      const auto i = static_cast<std::size_t>(history_index(j));
+      const Jet older{history_times_[i], &history_samples_[i]};
+      if (older.t <= at) {
+        const bool older_nearer = at - older.t < newer.t - at;
+        near = older_nearer ? older : newer;
+        far = older_nearer ? newer : older;
+        return true;
+      }
+      newer = older;
+    }
+    return false;
+  };
+
+  const auto newest = static_cast<std::size_t>(history_head_);
+  Jet a{t, &reference};
+  Jet b{history_times_[newest], &history_samples_[newest]};
+  double start = predicted;
+  {
+    Jet near, far;
+    if (bracket(predicted, near, far)) {
+      a = near;
+      b = far;
+    }
+  }
+  int evaluations = 0;
+  for (int round = 0; round < kMaxRounds; ++round) {
+    const ModelFoot foot = model_foot(a, b, p, start, inner_lo, inner_hi);
+    if (foot.outcome == ModelOutcome::kDoubt) return fall_back(p, t, reference, foot.doubt);
+    if (foot.t <= inner_lo || foot.t >= inner_hi) {
+      return fall_back(p, t, reference, ContourFallback::kWindow);
+    }
+    if (std::abs(foot.t - predicted) > max_jump) {
+      return fall_back(p, t, reference, ContourFallback::kJump);
+    }
+    if (foot.outcome == ModelOutcome::kAccepted) {
+      // The path standing still at the foot on the scale of a sample is left to the exact
+      // search, as at the reference.
+      const PathSample& at_foot = *a.sample;
+      const ModelPoint m = model_at(at_foot, foot.t - a.t);
+      if (!(m.velocity.norm() > m.acceleration.norm() * sample_interval)) {
+        return fall_back(p, t, reference, ContourFallback::kCurvature);
+      }
+      // contour_error()'s Newton from t_ref (newton_search()), replayed step for step on the
+      // models, with its tests: it must stop at this foot, not fail, not stop elsewhere (as
+      // it does where the path barely moves and a step moves it less than the rounding).
+      const double p_norm = p.norm();
+      double x = t;
+      bool reached = false;
+      for (int iteration = 0; iteration < options_.max_iterations; ++iteration) {
+        Jet near = a, far = a;
+        bracket(x, near, far);
+        const PathSample& jet = *near.sample;
+        const ModelPoint at_x = model_at(jet, x - near.t);
+        const Vector2d offset = p - at_x.position;
+        const double d2 = at_x.velocity.squaredNorm() - offset.dot(at_x.acceleration);
+        if (!(d2 > 0.0)) break;
+        const double next = std::clamp(x + offset.dot(at_x.velocity) / d2, lo, hi);
+        const double step = std::abs(next - x);
+        if (step <= options_.tolerance_s) {
+          reached = std::abs(x - foot.t) <= kBranchMatch;
+          break;
+        }
+        const double path_move =
+            step * (at_x.velocity.norm() +
+                    step * (0.5 * at_x.acceleration.norm() + step * jet.jerk.norm() / 6.0));
+        const double noise =
+            kNoiseRoundings * kEpsilon * (p_norm + at_x.position.norm()) + kPositionResolution;
+        if (path_move <= noise) {
+          reached = std::abs(x - foot.t) <= kBranchMatch;
+          break;
+        }
+        const ModelPoint at_next = model_at(jet, next - near.t);
+        const double phi = 0.5 * offset.squaredNorm();
+        if (!(0.5 * (p - at_next.position).squaredNorm() <=
+              phi + noise * (std::sqrt(2.0 * phi) + noise))) {
+          break;
+        }
+        x = next;
+      }
+      if (!reached) return fall_back(p, t, reference, ContourFallback::kBranch);
+      ++(evaluations == 0 ? stats_.modelled : stats_.refined);
+      last_fallback_ = ContourFallback::kNone;
+      has_lag_ = true;
+      lag_ = foot.t - t;
+      remember(t, reference);
+      return {std::copysign(foot.offset.norm(), cross(foot.tangent, foot.offset)), foot.t};
+    }
+    start = foot.t;
+    // The foot lies outside the interval the model is verified on: two kept reference
+    // samples around it, else the path evaluated there.
+    Jet near, far;
+    if (evaluations == 0 && bracket(foot.t, near, far) &&
+        !(near.sample == a.sample && far.sample == b.sample)) {
+      a = near;
+      b = far;
+      continue;
+    }
+    if (evaluations == kMaxEvaluations) break;
+    if (evaluations == 0 && foot.t > t && !(has_ahead_ && ahead_time_ >= foot.t)) {
+      // A lead: a sample beyond the foot, by the lead again plus a few sample intervals, so
+      // that it brackets the feet of the next calls too.
+      ahead_time_ = std::min(duration, foot.t + (foot.t - t) + kAheadIntervals * sample_interval);
+      ahead_sample_ = path_->evaluate(ahead_time_);
+      has_ahead_ = true;
+      ++stats_.evaluations;
+      ++evaluations;
+      if (bracket(foot.t, near, far)) {
+        a = near;
+        b = far;
+        continue;
+      }
+    }
+    PathSample& sample = evaluated_[static_cast<std::size_t>(evaluations)];
+    sample = path_->evaluate(foot.t);
+    ++stats_.evaluations;
+    ++evaluations;
+    b = a;
+    a = Jet{foot.t, &sample};
+  }
+  return fall_back(p, t, reference, ContourFallback::kNotConverged);
 }
 
 double contour_error_tangential(const PathSample& reference, const Eigen::Vector2d& p) {
