@@ -10,6 +10,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <chrono>
 #include <condition_variable>
 #include <csignal>
@@ -60,13 +61,16 @@ bool is_worker() { return g_active && g_rank > 0; }
 Session::Session(int&, char**&) {
   if (launched_ranks() > 1) {
     // Every rank would run the whole command and write the same files: refuse loudly.
-    std::fputs("feedtune: error: started as one of several MPI ranks, but this build has no MPI "
-               "(configure with MPI installed: README \"Running over MPI\")\n", stderr);
+    std::fputs(
+        "feedtune: error: started as one of several MPI ranks, but this build has no MPI "
+        "(configure with MPI installed: README \"Running over MPI\")\n",
+        stderr);
     std::exit(2);
   }
 }
 Session::~Session() = default;
-BatchSummary run_remote(const std::vector<BatchJob>&, const std::vector<bool>&, const BatchOptions&) {
+BatchSummary run_remote(const std::vector<BatchJob>&, const std::vector<bool>&,
+                        const BatchOptions&) {
   std::abort();  // distributes() is false: run_batch never gets here
 }
 void serve(const JobFactory&, int, const std::vector<BatchJob>&) { std::abort(); }
@@ -76,12 +80,13 @@ void release_workers() {}
 
 namespace {
 
-// Message tags. Payloads: kHello int32 slots, uint64 input digest; kTask int64 id, int32 job, doubles parameters;
-// kResult int64 id, then wire::encode(JobResult); kRelease empty.
+// Message tags. Payloads: kHello int32 slots, uint64 input digest; kTask int64 id, int32 job,
+// doubles parameters; kResult int64 id, then wire::encode(JobResult); kRelease and kReleased empty.
 constexpr int kHello = 1;
 constexpr int kTask = 2;
 constexpr int kResult = 3;
 constexpr int kRelease = 4;
+constexpr int kReleased = 5;  // a worker's answer to kRelease: it sends nothing more
 
 // Breaking MPI's contract (a lost message, a failed call) leaves no result to report.
 [[noreturn]] void fail(const std::string& what) {
@@ -104,7 +109,8 @@ T take(const std::string& bytes, std::size_t& at) {
 }
 
 void send(const std::string& bytes, int to, int tag) {
-  if (bytes.size() > static_cast<std::size_t>(std::numeric_limits<int>::max())) fail("a message over 2 GiB");
+  if (bytes.size() > static_cast<std::size_t>(std::numeric_limits<int>::max()))
+    fail("a message over 2 GiB");
   MPI_Send(bytes.data(), static_cast<int>(bytes.size()), MPI_BYTE, to, tag, MPI_COMM_WORLD);
 }
 
@@ -114,7 +120,8 @@ std::string receive(const MPI_Status& probed) {
   MPI_Get_count(&probed, MPI_BYTE, &count);
   std::string bytes(static_cast<std::size_t>(count), '\0');
   MPI_Status status;
-  MPI_Recv(bytes.data(), count, MPI_BYTE, probed.MPI_SOURCE, probed.MPI_TAG, MPI_COMM_WORLD, &status);
+  MPI_Recv(bytes.data(), count, MPI_BYTE, probed.MPI_SOURCE, probed.MPI_TAG, MPI_COMM_WORLD,
+           &status);
   return bytes;
 }
 
@@ -160,11 +167,12 @@ std::uint64_t digest(const std::vector<BatchJob>& jobs) {
 }
 
 [[noreturn]] void refuse_input(int worker) {
-  std::fprintf(stderr,
-               "feedtune: error: rank %d read other input than rank 0 (its jobs' scenarios differ): "
-               "every rank must see the same files (a shared folder, or the same copies on every "
-               "node) and run the same feedtune build\n",
-               worker);
+  std::fprintf(
+      stderr,
+      "feedtune: error: rank %d read other input than rank 0 (its jobs' scenarios differ): "
+      "every rank must see the same files (a shared folder, or the same copies on every "
+      "node) and run the same feedtune build\n",
+      worker);
   MPI_Abort(MPI_COMM_WORLD, 2);
   std::abort();
 }
@@ -181,7 +189,7 @@ struct Task {
   std::int64_t id = 0;
   int job = 0;
   std::shared_ptr<Call> call;
-  std::shared_ptr<const std::vector<double>> parameters;
+  std::shared_ptr<const std::vector<double> > parameters;
 };
 
 class Dispatcher {
@@ -194,7 +202,7 @@ class Dispatcher {
   BatchSummary run(const std::vector<BatchJob>& jobs, const std::vector<bool>& skip,
                    const BatchOptions& options) {
     auto call = std::make_shared<Call>();
-    auto parameters = std::make_shared<const std::vector<double>>(options.job_parameters);
+    auto parameters = std::make_shared<const std::vector<double> >(options.job_parameters);
     int outstanding = 0;
     const std::uint64_t input = digest(jobs);
     std::unique_lock lock(mutex_);
@@ -202,7 +210,8 @@ class Dispatcher {
     if (!input_) input_ = input;
     if (*input_ != input) fail("run_remote called on jobs of another input");
     for (int w = 1; w < g_size; ++w) {
-      if (worker_input_[static_cast<std::size_t>(w)] && *worker_input_[static_cast<std::size_t>(w)] != input)
+      if (worker_input_[static_cast<std::size_t>(w)] &&
+          *worker_input_[static_cast<std::size_t>(w)] != input)
         refuse_input(w);
     }
     for (const BatchJob& job : jobs) {
@@ -264,9 +273,23 @@ class Dispatcher {
     std::erase_if(queued_, [&](const Task& t) { return t.call == call; });
   }
 
+  // Tells every worker to leave, then receives (and drops) what the workers that said hello
+  // send until each has answered: after an interrupt a worker may be blocked sending a result
+  // too large for MPI's eager protocol, which no one would receive; it would never see the
+  // release, and every rank's MPI_Finalize would wait for it. A worker that had not said hello
+  // has no task, so nothing large to send: its hello and answer are small and need no wait.
   void release_locked() {
     for (int w = 1; w < g_size; ++w) send({}, w, kRelease);
     released_ = true;
+    std::vector<bool> awaited(static_cast<std::size_t>(g_size), false);
+    for (std::size_t w = 1; w < worker_input_.size() && w < awaited.size(); ++w)
+      awaited[w] = worker_input_[w].has_value();
+    while (std::find(awaited.begin(), awaited.end(), true) != awaited.end()) {
+      MPI_Status status;
+      MPI_Probe(MPI_ANY_SOURCE, MPI_ANY_TAG, MPI_COMM_WORLD, &status);
+      receive(status);
+      if (status.MPI_TAG == kReleased) awaited[static_cast<std::size_t>(status.MPI_SOURCE)] = false;
+    }
   }
 
   void loop() {
@@ -327,7 +350,8 @@ class Dispatcher {
     if (status.MPI_TAG != kResult) fail(fmt::format("unexpected message tag {}", status.MPI_TAG));
     const auto id = take<std::int64_t>(bytes, at);
     const auto it = in_flight_.find(id);
-    if (it == in_flight_.end()) fail(fmt::format("a result for task {}, which is not in flight", id));
+    if (it == in_flight_.end())
+      fail(fmt::format("a result for task {}, which is not in flight", id));
     ++slots_[static_cast<std::size_t>(it->second.first)];
     const std::shared_ptr<Call> call = it->second.second.call;
     in_flight_.erase(it);
@@ -343,10 +367,10 @@ class Dispatcher {
   bool released_ = false;
   std::int64_t next_id_ = 0;
   std::deque<Task> queued_;
-  std::map<std::int64_t, std::pair<int, Task>> in_flight_;  // id -> (worker, task)
-  std::vector<int> slots_;  // free slots per rank (0 for rank 0)
-  std::optional<std::uint64_t> input_;                     // digest of the jobs distributed
-  std::vector<std::optional<std::uint64_t>> worker_input_;  // each worker's, from its hello
+  std::map<std::int64_t, std::pair<int, Task> > in_flight_;  // id -> (worker, task)
+  std::vector<int> slots_;                                   // free slots per rank (0 for rank 0)
+  std::optional<std::uint64_t> input_;                       // digest of the jobs distributed
+  std::vector<std::optional<std::uint64_t> > worker_input_;  // each worker's, from its hello
 };
 
 }  // namespace
@@ -358,7 +382,8 @@ Session::Session(int& argc, char**& argv) {
   g_initialised = true;
   MPI_Comm_rank(MPI_COMM_WORLD, &g_rank);
   MPI_Comm_size(MPI_COMM_WORLD, &g_size);
-  if (provided < MPI_THREAD_SERIALIZED) fail("the MPI library does not offer MPI_THREAD_SERIALIZED");
+  if (provided < MPI_THREAD_SERIALIZED)
+    fail("the MPI library does not offer MPI_THREAD_SERIALIZED");
   g_active = g_size > 1;
   if (g_rank > 0) {
     // Rank 0 decides when the job ends (module comment); mpirun's SIGKILL still ends a worker.
@@ -459,6 +484,7 @@ void serve(const JobFactory& factory, int threads, const std::vector<BatchJob>& 
   const bool simulating = running > 0;
   wake.notify_all();
   lock.unlock();
+  send({}, 0, kReleased);  // after every send above completed: rank 0 waits for this
   if (simulating) {
     // Rank 0 was interrupted and no longer waits for these jobs: leave without them.
     MPI_Finalize();

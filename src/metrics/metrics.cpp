@@ -28,7 +28,6 @@ MetricsRecorder::MetricsRecorder(const MetricsOptions& options, const Trajectory
                                  std::int64_t max_samples, double sample_time,
                                  std::vector<std::string> signal_names, bool planar)
     : options_(options),
-      path_(path),
       axes_(axes),
       contour_(options.contour && planar),
       planar_(planar),

@@ -180,7 +180,6 @@ class MetricsRecorder {
   void finish_ballbar(RunMetrics& m) const;
 
   MetricsOptions options_;
-  const Trajectory& path_;
   int axes_;
   bool contour_;
   bool planar_;
