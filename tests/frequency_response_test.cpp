@@ -375,13 +375,15 @@ TEST(FrequencyCli, WritesMeasuredAndAnalyticMarginsThatAgree) {
                                        "/scenarios/learning_pd.json -o " + learning_out);
   ASSERT_EQ(l.exit_code, 0) << l.output;
   EXPECT_NE(l.output.find("learning: largest per-trial factor"), std::string::npos) << l.output;
-  for (const auto& loop : testing::read_json(learning_out)["loops"]) {
+  const nlohmann::json learning_doc = testing::read_json(learning_out);  // outlives the loop
+  for (const auto& loop : learning_doc["loops"]) {
     const bool learns = loop["controller"] == "pd_learning";
     EXPECT_EQ(loop["learning"]["available"].get<bool>(), learns) << loop["learning"]["reason"];
     if (learns) {
       EXPECT_TRUE(loop["learning"]["monotonic"].get<bool>());
       EXPECT_LT(loop["learning"]["max_factor"].get<double>(), 1.0);
-      EXPECT_EQ(loop["learning"]["factor"]["magnitude_db"].size(), loop["learning"]["frequency_hz"].size());
+      EXPECT_EQ(loop["learning"]["factor"]["magnitude_db"].size(),
+                loop["learning"]["frequency_hz"].size());
     }
   }
   const std::string refused = (dir / "g.json").string();
