@@ -36,7 +36,7 @@ const std::string kSource = FEEDTUNE_SOURCE_DIR;
 
 // The results without what depends on time, load or the output's name: the context block and
 // every timing field, at any depth.
-nlohmann::json comparable(nlohmann::json j) {
+[[maybe_unused]] nlohmann::json comparable(nlohmann::json j) {  // unused without MPI
   if (j.is_object()) {
     for (const char* key : {"context", "wall_time_s", "evaluations_per_s", "mean_evaluation_s",
                             "points_scenario_file"}) {
