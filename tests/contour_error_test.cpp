@@ -3,6 +3,8 @@
 #include "metrics/contour_error.h"
 #include "trajectory/builtin.h"
 
+#include "test_support.h"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -138,40 +140,12 @@ TEST(ContourErrorButterfly, StartAndEndAtTheOriginAreNotConfused) {
               kDistanceTolerance);
 }
 
-/// Times at which the butterfly passes through P = (0, -A (e - 2)), the pole of its polar form
-/// x + i (y + A (e - 2)) = A r(u) e^{i (pi/2 - u)}: every zero of r(u) = e^{cos u} - 2 cos 4u
-/// maps to P, so P is a point where several branches of the path cross. Found as the minima of
-/// |r(t) - P| on a fine grid, refined by bisection on d/dt |r(t) - P|^2 = 2 (r - P) . v.
-std::vector<double> pole_passes(const Trajectory& path, const Vector2d& pole) {
-  const auto slope = [&](double t) {
-    const PathSample s = path.evaluate(t);
-    return (s.position - pole).dot(s.velocity);
-  };
-  const auto distance = [&](double t) { return (path.evaluate(t).position - pole).norm(); };
-  std::vector<double> passes;
-  constexpr int kGrid = 20000;
-  const double step = path.duration() / kGrid;
-  for (int i = 1; i < kGrid; ++i) {
-    const double t = step * i;
-    if (!(slope(t - step) < 0.0 && slope(t + step) > 0.0)) continue;
-    if (distance(t) > distance(t - step) || distance(t) > distance(t + step)) continue;
-    double left = t - step;
-    double right = t + step;
-    for (int k = 0; k < 100; ++k) {
-      const double mid = 0.5 * (left + right);
-      (slope(mid) < 0.0 ? left : right) = mid;
-    }
-    const double pass = 0.5 * (left + right);
-    if (distance(pass) < 1e-12) passes.push_back(pass);
-  }
-  return passes;
-}
 
 TEST(ContourErrorButterfly, PointNearASelfIntersectionStaysOnItsOwnBranch) {
   const TrajectoryPtr path = make_butterfly({});
   const double amplitude = ButterflyOptions{}.amplitude_m;
   const Vector2d pole(0.0, -amplitude * (std::numbers::e - 2.0));
-  const std::vector<double> passes = pole_passes(*path, pole);
+  const std::vector<double> passes = testing::pole_passes(*path, pole);
   // Six branches cross at the pole (measured t = 3.363, 3.882, 4.708, 5.292, 6.118, 6.637 s).
   ASSERT_EQ(passes.size(), 6u);
 

@@ -7,6 +7,8 @@
 #include "sim/simulator.h"
 #include "trajectory/builtin.h"
 
+#include "test_support.h"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -166,38 +168,11 @@ TEST(ContourTrackerScenarios, EqualsTheExactSearchOnEverySampleOfEveryShippedSce
 // ---------------------------------------------------------------------------------------
 // Self-intersections, cusps, standstills, jumps
 
-/// Times at which the butterfly passes through P = (0, -A (e - 2)), where six branches
-/// cross: the minima of |r(t) - P| on a fine grid, refined by bisection on
-/// d/dt |r(t) - P|^2 = 2 (r - P) . v.
-std::vector<double> pole_passes(const Trajectory& path, const Vector2d& pole) {
-  const auto slope = [&](double t) {
-    const PathSample s = path.evaluate(t);
-    return (s.position - pole).dot(s.velocity);
-  };
-  const auto distance = [&](double t) { return (path.evaluate(t).position - pole).norm(); };
-  std::vector<double> passes;
-  constexpr int kGrid = 20000;
-  const double step = path.duration() / kGrid;
-  for (int i = 1; i < kGrid; ++i) {
-    const double t = step * i;
-    if (!(slope(t - step) < 0.0 && slope(t + step) > 0.0)) continue;
-    if (distance(t) > distance(t - step) || distance(t) > distance(t + step)) continue;
-    double left = t - step;
-    double right = t + step;
-    for (int k = 0; k < 100; ++k) {
-      const double mid = 0.5 * (left + right);
-      (slope(mid) < 0.0 ? left : right) = mid;
-    }
-    const double pass = 0.5 * (left + right);
-    if (distance(pass) < 1e-12) passes.push_back(pass);
-  }
-  return passes;
-}
 
 TEST(ContourTracker, KeepsTheBranchAtTheButterflysSelfIntersections) {
   const TrajectoryPtr path = make_butterfly({});
   const Vector2d pole(0.0, -ButterflyOptions{}.amplitude_m * (std::numbers::e - 2.0));
-  const std::vector<double> passes = pole_passes(*path, pole);
+  const std::vector<double> passes = testing::pole_passes(*path, pole);
   ASSERT_EQ(passes.size(), 6u);
   constexpr double kTs = 1e-4;  // [s]
   for (const double lag : {0.0, 2e-4, -1e-4, 3e-3}) {
@@ -311,7 +286,7 @@ TEST(ContourTracker, AJumpOfThePointGivesTheExactAnswerNotATrackedBranch) {
   // there, and on the samples after it.
   const TrajectoryPtr path = make_butterfly({});
   const Vector2d pole(0.0, -ButterflyOptions{}.amplitude_m * (std::numbers::e - 2.0));
-  const std::vector<double> passes = pole_passes(*path, pole);
+  const std::vector<double> passes = testing::pole_passes(*path, pole);
   ASSERT_EQ(passes.size(), 6u);
   constexpr double kTs = 1e-4;
   int fell_back = 0, jumps = 0;

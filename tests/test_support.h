@@ -7,8 +7,11 @@
 #include "sim/simulator.h"
 #include "trajectory/builtin.h"
 
+#include <Eigen/Core>
+
 #include <map>
 #include <string>
+#include <vector>
 
 namespace feedtune::testing {
 
@@ -20,5 +23,34 @@ inline ControllerPtr controller(const std::string& type, const FeedDrive& nomina
 }
 
 inline TrajectoryPtr butterfly() { return make_butterfly(ButterflyOptions{}); }
+
+/// Times at which the butterfly passes through P = (0, -A (e - 2)), the pole of its polar form
+/// x + i (y + A (e - 2)) = A r(u) e^{i (pi/2 - u)}: every zero of r(u) = e^{cos u} - 2 cos 4u
+/// maps to P, so P is a point where several branches of the path cross. Found as the minima of
+/// |r(t) - P| on a fine grid, refined by bisection on d/dt |r(t) - P|^2 = 2 (r - P) . v.
+inline std::vector<double> pole_passes(const Trajectory& path, const Eigen::Vector2d& pole) {
+  const auto slope = [&](double t) {
+    const PathSample s = path.evaluate(t);
+    return (s.position - pole).dot(s.velocity);
+  };
+  const auto distance = [&](double t) { return (path.evaluate(t).position - pole).norm(); };
+  std::vector<double> passes;
+  constexpr int kGrid = 20000;
+  const double step = path.duration() / kGrid;
+  for (int i = 1; i < kGrid; ++i) {
+    const double t = step * i;
+    if (!(slope(t - step) < 0.0 && slope(t + step) > 0.0)) continue;
+    if (distance(t) > distance(t - step) || distance(t) > distance(t + step)) continue;
+    double left = t - step;
+    double right = t + step;
+    for (int k = 0; k < 100; ++k) {
+      const double mid = 0.5 * (left + right);
+      (slope(mid) < 0.0 ? left : right) = mid;
+    }
+    const double pass = 0.5 * (left + right);
+    if (distance(pass) < 1e-12) passes.push_back(pass);
+  }
+  return passes;
+}
 
 }  // namespace feedtune::testing
