@@ -19,15 +19,6 @@ namespace {
 
 using Eigen::Vector2d;
 
-/// Unit normal to the left of the direction of travel. Where the path is at rest, the
-/// direction of travel is that of the first non-zero derivative (acceleration, then jerk).
-Vector2d left_normal(const PathSample& s) {
-  Vector2d direction = s.velocity;
-  if (direction.squaredNorm() == 0.0) direction = s.acceleration;
-  if (direction.squaredNorm() == 0.0) direction = s.jerk;
-  direction.normalize();
-  return Vector2d(-direction.y(), direction.x());
-}
 
 /// Unit vector from the centre (0, -R) of paper 001's circle to the path point.
 Vector2d outward(const Vector2d& position, double radius) {
@@ -101,7 +92,7 @@ TEST(ContourErrorButterfly, TracksAConstantNormalOffsetAlongTheWholePath) {
     for (int i = 0; i <= kSamples; ++i) {
       const double t = path->duration() * static_cast<double>(i) / kSamples;
       const PathSample s = path->evaluate(t);
-      const Vector2d p = s.position + side * kOffset * left_normal(s);
+      const Vector2d p = s.position + side * kOffset * testing::left_normal(s);
       const ContourPoint found = contour_error(*path, p, t + kReferenceLead);
       EXPECT_NEAR(found.signed_distance, side * kOffset, kDistanceTolerance) << "t = " << t;
       EXPECT_LE((path->evaluate(found.path_time).position - s.position).norm(), kFootTolerance)
@@ -159,7 +150,7 @@ TEST(ContourErrorButterfly, PointNearASelfIntersectionStaysOnItsOwnBranch) {
   constexpr double kOffset = 2e-6;  // [m] off the pole, along the normal of one branch
   for (const double pass : passes) {
     const PathSample own = path->evaluate(pass);
-    const Vector2d p = pole + kOffset * left_normal(own);
+    const Vector2d p = pole + kOffset * testing::left_normal(own);
 
     // A global search over the whole path finds another branch nearer than ours: a point off
     // a crossing is nearer the crossing branch, by the factor |cos| of the crossing angle.
@@ -266,7 +257,7 @@ TEST(ContourErrorCardioid, NormalOffsetIsTheSignedDistanceAwayFromTheCusp) {
       if (s.position.norm() < cusp_radius) continue;
       ++tested;
       for (const double side : {1.0, -1.0}) {
-        const Vector2d p = s.position + side * kOffset * left_normal(s);
+        const Vector2d p = s.position + side * kOffset * testing::left_normal(s);
         const ContourPoint found = contour_error(*path, p, t + kReferenceLead);
         EXPECT_NEAR(found.signed_distance, side * kOffset, kDistanceTolerance)
             << "D = " << path->duration() << ", t = " << t << ", side " << side;
@@ -478,7 +469,7 @@ TEST(ContourErrorApproximation, AgreesWithTheExactValueOnTheButterflyToSecondOrd
   for (int i = 1; i < 1000; ++i) {
     const double t = path->duration() * static_cast<double>(i) / 1000.0;
     const PathSample behind = path->evaluate(t - kLag);
-    const Vector2d p = behind.position + kOffset * left_normal(behind);
+    const Vector2d p = behind.position + kOffset * testing::left_normal(behind);
     const PathSample reference = path->evaluate(t);
     const double exact = contour_error(*path, p, t).signed_distance;
     ASSERT_NEAR(exact, kOffset, 1e-12) << "t = " << t;

@@ -46,14 +46,6 @@ double worst_difference(const Trajectory& path, const std::vector<double>& times
   return worst;
 }
 
-/// Unit normal to the left of the direction of travel (v, else a, else j).
-Vector2d left_normal(const PathSample& s) {
-  Vector2d direction = s.velocity;
-  if (direction.squaredNorm() == 0.0) direction = s.acceleration;
-  if (direction.squaredNorm() == 0.0) direction = s.jerk;
-  direction.normalize();
-  return Vector2d(-direction.y(), direction.x());
-}
 
 /// A tracking-like motion: the point lags the reference by `lag` [s] and sits `offset` [m]
 /// off the path along the normal there, sampled every `ts` over the whole path.
@@ -66,7 +58,7 @@ void lagging_motion(const Trajectory& path, double ts, double lag, double offset
     const double t = ts * k;
     const PathSample s = path.evaluate(t - lag);
     times.push_back(t);
-    points.push_back(s.position + offset * left_normal(s));
+    points.push_back(s.position + offset * testing::left_normal(s));
   }
 }
 
@@ -188,12 +180,12 @@ TEST(ContourTracker, KeepsTheBranchAtTheButterflysSelfIntersections) {
         ContourTracker local(*path);
         for (double t = pass - 0.05; t < pass + lag; t += kTs) {
           const PathSample s = path->evaluate(t - lag);
-          local.next(s.position + offset * left_normal(s), t, path->evaluate(t));
+          local.next(s.position + offset * testing::left_normal(s), t, path->evaluate(t));
         }
         const double t = pass + lag;
         const PathSample own = path->evaluate(pass);
         const ContourPoint found =
-            local.next(own.position + offset * left_normal(own), t, path->evaluate(t));
+            local.next(own.position + offset * testing::left_normal(own), t, path->evaluate(t));
         EXPECT_NEAR(found.path_time, pass, 1e-6) << "pass " << pass << ", lag " << lag;
         EXPECT_NEAR(found.signed_distance, offset, 1e-12) << "pass " << pass << ", lag " << lag;
       }
@@ -228,7 +220,7 @@ TEST(ContourTracker, FallsBackAtTheCardioidsCuspAndTheButterflysStandstills) {
       for (int k = 0; k <= n; ++k) {
         const double t = kTs * k;
         const PathSample s = c.path->evaluate(t - 1e-4);
-        const Vector2d p = s.position + offset * left_normal(s);
+        const Vector2d p = s.position + offset * testing::left_normal(s);
         const ContourPoint tracked = tracker.next(p, t, c.path->evaluate(t));
         const ContourPoint exact = contour_error(*c.path, p, t);
         worst = std::max(worst, std::abs(tracked.signed_distance - exact.signed_distance));
@@ -294,7 +286,7 @@ TEST(ContourTracker, AJumpOfThePointGivesTheExactAnswerNotATrackedBranch) {
     const double other = passes[(i + 1) % passes.size()];
     const PathSample other_branch = path->evaluate(other);
     const std::vector<Vector2d> targets = {
-        pole + 2e-6 * left_normal(other_branch),                   // another branch's side
+        pole + 2e-6 * testing::left_normal(other_branch),                   // another branch's side
         path->evaluate(passes[i] + 0.2).position,                  // far along the window
         path->evaluate(passes[i]).position + Vector2d(0.01, 0.0),  // 1 cm off
         Vector2d(0.05, 0.05),                                      // nowhere near
@@ -306,7 +298,7 @@ TEST(ContourTracker, AJumpOfThePointGivesTheExactAnswerNotATrackedBranch) {
       for (double t = passes[i] - 0.02; t < passes[i] + 0.02; t += kTs) {
         const PathSample s = path->evaluate(t - 1e-4);
         times.push_back(t);
-        points.push_back(s.position + 1e-6 * left_normal(s));
+        points.push_back(s.position + 1e-6 * testing::left_normal(s));
       }
       const std::size_t jump = times.size() / 2;
       points[jump] = target;

@@ -53,4 +53,14 @@ inline std::vector<double> pole_passes(const Trajectory& path, const Eigen::Vect
   return passes;
 }
 
+/// Unit normal to the left of the direction of travel. Where the path is at rest, the
+/// direction of travel is that of the first non-zero derivative (acceleration, then jerk).
+inline Eigen::Vector2d left_normal(const PathSample& s) {
+  Eigen::Vector2d direction = s.velocity;
+  if (direction.squaredNorm() == 0.0) direction = s.acceleration;
+  if (direction.squaredNorm() == 0.0) direction = s.jerk;
+  direction.normalize();
+  return Eigen::Vector2d(-direction.y(), direction.x());
+}
+
 }  // namespace feedtune::testing
