@@ -15,7 +15,7 @@ CLANG="${FEEDTUNE_CLANG:-clang++}"
 FILTER='BatchTest.ResultsDoNotDependOnThreadCount:BatchTest.ResumeAfterSigkillEqualsUninterruptedRun'
 FILTER+=':CliTest.EveryShippedStudyRuns'
 FILTER+=':TunerJobTest.ThreadCountDoesNotChangeTheResult:TunerResumeTest.*'
-FILTER+=':Tuner.*'
+FILTER+=':Tuner.*:TunerPopulation.*'  # the population algorithms' parallel batches (pagmo)
 
 GENERATOR=()
 if command -v ninja >/dev/null 2>&1 && [ ! -f "$BUILD/Makefile" ]; then GENERATOR=(-G Ninja); fi
