@@ -41,6 +41,7 @@ find_package(fmt REQUIRED)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(Ceres REQUIRED)
 find_package(NLopt REQUIRED)
+find_package(Pagmo REQUIRED)  # tuner/population_search.cpp only (NSGA-II, MOEA/D, NSPSO)
 
 set(FEEDTUNE_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wsign-conversion
     -Wnon-virtual-dtor -Wold-style-cast -Woverloaded-virtual)
@@ -216,7 +217,7 @@ file(GLOB FEEDTUNE_TUNER_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tuner/*.c
 add_library(feedtune_tuner STATIC ${FEEDTUNE_TUNER_SOURCES})
 target_include_directories(feedtune_tuner PUBLIC ${CMAKE_SOURCE_DIR}/tuner)
 target_link_libraries(feedtune_tuner PUBLIC feedtune_simulation nlohmann_json::nlohmann_json
-  PRIVATE feedtune_io NLopt::nlopt feedtune_options)
+  PRIVATE feedtune_io NLopt::nlopt Pagmo::pagmo feedtune_options)
 feedtune_precompile(feedtune_tuner ${FEEDTUNE_PCH_IO})
 
 feedtune_stage_layer(program FEEDTUNE_CLI_SOURCES)

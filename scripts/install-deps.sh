@@ -10,6 +10,7 @@ PACKAGES=(
   libsuitesparse-dev libgoogle-glog-dev  # under Ceres: CHOLMOD and glog, whose messages identification routes
   libnlopt-cxx-dev       # gain tuning (tuner/search.cpp uses its C API, libnlopt-dev)
   libnlopt-dev
+  libpagmo-dev           # multi-objective populations: NSGA-II, MOEA/D, NSPSO (tuner/population_search.cpp)
   nlohmann-json3-dev     # scenario and results JSON (I/O layer only)
   libcli11-dev           # command-line parsing: header-only, subcommands, typed options
   libfmt-dev             # formatting of tables and messages

@@ -72,6 +72,20 @@ TEST_F(TunerJobTest, BadFieldsAreNamed) {
       {[](nlohmann::json& j) { j["constraints"][0].erase("max"); }, "/constraints/0/max", ""},
       {[](nlohmann::json& j) { j["search"]["algorithm"] = "pso"; }, "/search/algorithm", "crs2"},
       {[](nlohmann::json& j) { j["budget"]["evaluations"] = 2; }, "/budget", "front point"},
+      // Population algorithms: pagmo's size rules, and a budget of two populations at least.
+      {[](nlohmann::json& j) { j["search"] = {{"algorithm", "nsga2"}, {"population", 10}}; }, "/search/population",
+       "multiple of 4"},
+      {[](nlohmann::json& j) { j["search"] = {{"algorithm", "nsga2"}, {"population", 4}}; }, "/search/population",
+       "at least 8"},
+      {[](nlohmann::json& j) { j["search"] = {{"algorithm", "moead"}, {"population", 3}}; }, "/search/population",
+       "at least 4"},
+      {[](nlohmann::json& j) { j["search"] = {{"algorithm", "nspso"}, {"population", 24}}; }, "/budget",
+       "at least 2 populations (48 evaluations"},
+      {[](nlohmann::json& j) {
+         j["search"] = {{"algorithm", "nsga2"}};
+         j["budget"]["evaluations"] = 12;
+       },
+       "/budget", "population of 8"},
       {[](nlohmann::json& j) { j["scenario_set"]["controllers"] = {{{"type", "pd"}}}; }, "/scenario_set/controllers", "tuned"},
       {[](nlohmann::json& j) { j["scenario_set"]["plants"][1]["disturbances"][0]["mass"] = "x"; }, "/disturbances", ""},
       {[](nlohmann::json& j) { j["controller"]["type"] = "lqr"; }, "/controller/type", "expected one of"},
@@ -469,6 +483,35 @@ TEST_F(TunerResumeTest, ArchiveAnswersAreTheSameOnOneAndTwoThreads) {
   }
   EXPECT_EQ(answered, one["archive_hits"].get<int>());
   EXPECT_EQ(comparable(one), comparable(read_json(path("two.json"))));
+}
+
+// A population algorithm through the binary: `--algorithm nsga2` on the quick job runs one
+// population run (24 evaluations: 8 members, the reference and 7 drawn, then 2 generations),
+// within the budget; an override that leaves too few evaluations for it is refused, naming the
+// option, its value and the rule, with nothing written.
+TEST_F(TunerJobTest, Nsga2RunsThroughTheBinary) {
+  nlohmann::json job = quick();
+  job["budget"]["evaluations"] = 24;
+  const std::string file = write("job.json", job);
+  const CommandResult r = run_feedtune("tune " + file + " -q --jobs 2 --algorithm nsga2 -o " + path("n.json"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const nlohmann::json results = read_json(path("n.json"));
+  EXPECT_EQ(results["job"]["search"]["algorithm"], "nsga2");
+  ASSERT_GE(results["runs"].size(), 2u);
+  EXPECT_EQ(results["runs"][1]["algorithm"], "nsga2");
+  EXPECT_EQ(results["runs"][1]["role"], "population: 8 x 2 generations");
+  EXPECT_EQ(results["runs"][1]["evaluations"], 23);
+  EXPECT_GE(results["runs"][1]["answered"].get<int>(), 1) << "the reference gains, in the first population";
+  EXPECT_LE(results["evaluations"].size(), 25u);
+  EXPECT_FALSE(results["front"].empty());
+
+  const auto before = testing::snapshot(dir_);
+  const CommandResult bad =
+      run_feedtune("tune " + file + " -q --algorithm nsga2 --evaluations 10 -o " + path("bad.json"));
+  EXPECT_EQ(bad.exit_code, 2) << bad.output;
+  for (const char* needle : {"--evaluations", "10", "nsga2", "2 populations"})
+    EXPECT_NE(bad.output.find(needle), std::string::npos) << needle << " in " << bad.output;
+  EXPECT_EQ(testing::snapshot(dir_), before) << "a file was created, changed or removed";
 }
 
 }  // namespace

@@ -88,7 +88,7 @@ std::optional<double> sphere(const std::vector<double>& x) {
 
 TEST(Search, EveryAlgorithmFindsTheMinimumOfASphere) {
   for (const std::string& name : search_algorithm_names()) {
-    if (name == "random") continue;
+    if (name == "random" || is_population(search_algorithm_from_name(name))) continue;
     SearchProblem p;
     p.algorithm = search_algorithm_from_name(name);
     p.start = {0.9, 0.1, 0.9};
@@ -604,6 +604,7 @@ TEST(Search, LocalSearchesStartExactlyAtTheirStart) {
 // MAXEVAL_REACHED; FORCED_STOP is left to an objective that asks to stop.
 TEST(Search, ASpentBudgetIsReportedAsMaxevalReached) {
   for (const std::string& name : search_algorithm_names()) {
+    if (is_population(search_algorithm_from_name(name))) continue;  // not minimize()'s
     for (const bool with_known : {false, true}) {
       SearchProblem p;
       p.algorithm = search_algorithm_from_name(name);
@@ -796,6 +797,242 @@ TEST(TunerArchive, BobyqaRunsStartAtTheirStatedStart) {
     }
   }
 }
+
+// --- Population algorithms (pagmo2: NSGA-II, MOEA/D, NSPSO). ------------------------------
+
+namespace population {
+
+// ZDT2 with two variables: f0 = x0, g = 1 + 9 x1, f1 = g (1 - (f0 / g)^2); front f1 = 1 - f0^2
+// (concave). Against (1.1, 1.1): int_0^1 (0.1 + f^2) df + 0.1 x 1.1 = 0.1 + 1/3 + 0.11.
+constexpr double kZdt2TrueHypervolume = 0.1 + 1.0 / 3.0 + 0.11;
+
+const EvaluateFunction kZdt2 = [](const std::vector<double>& x, int, const std::atomic<bool>*) {
+  Evaluation e = zdt1(x);
+  const double g = 1.0 + 9.0 * x[1];
+  e.objectives[1] = g * (1.0 - (x[0] / g) * (x[0] / g));
+  return std::optional<Evaluation>(e);
+};
+
+const std::vector<std::string> kAlgorithms = {"nsga2", "moead", "nspso"};
+
+/// The population run of a population job's result (run 1).
+const TuningRun& population_run(const TuningResult& r) {
+  EXPECT_GE(r.runs.size(), 2u);
+  return r.runs.at(1);
+}
+
+void expect_same_archive(const TuningResult& a, const TuningResult& b, const std::string& label) {
+  ASSERT_EQ(a.archive.size(), b.archive.size()) << label;
+  for (std::size_t i = 0; i < a.archive.size(); ++i) {
+    EXPECT_EQ(a.archive[i].x, b.archive[i].x) << label << " " << i;
+    EXPECT_EQ(a.archive[i].run, b.archive[i].run) << label << " " << i;
+    EXPECT_EQ(a.archive[i].index, b.archive[i].index) << label << " " << i;
+  }
+  ASSERT_EQ(a.runs.size(), b.runs.size()) << label;
+  for (std::size_t i = 0; i < a.runs.size(); ++i) {
+    EXPECT_EQ(a.runs[i].evaluations, b.runs[i].evaluations) << label << " " << a.runs[i].role;
+    EXPECT_EQ(a.runs[i].answered, b.runs[i].answered) << label << " " << a.runs[i].role;
+    EXPECT_EQ(a.runs[i].message, b.runs[i].message) << label << " " << a.runs[i].role;
+  }
+  EXPECT_EQ(a.front, b.front) << label;
+  EXPECT_EQ(a.hypervolume, b.hypervolume) << label;
+}
+
+TEST(TunerPopulation, SameSeedSameArchiveWhateverTheThreadCount) {
+  for (const std::string& algorithm : kAlgorithms) {
+    for (const int budget : {120, 600}) {
+      const TuningJob job = zdt1_job(algorithm, budget, 6);
+      TuningOptions one, two;
+      one.threads = 1;
+      two.threads = 2;
+      expect_same_archive(run_tuning(job, kZdt1, one), run_tuning(job, kZdt1, two),
+                          algorithm + " " + std::to_string(budget));
+    }
+  }
+}
+
+TEST(TunerPopulation, InterruptAndResumeEqualsAnUninterruptedRun) {
+  for (const std::string& algorithm : kAlgorithms) {
+    const TuningJob job = zdt1_job(algorithm, 200, 6);
+    TuningOptions plain;
+    plain.threads = 2;
+    const TuningResult uninterrupted = run_tuning(job, kZdt1, plain);
+    // Cut inside a generation (the population is 16 at 200 evaluations, 15 drawn at first),
+    // and inside the initial population.
+    for (const std::size_t cut : {std::size_t{5}, std::size_t{57}}) {
+      TuningResult partial;
+      std::size_t checkpoint_size = 0;
+      const TuningResult resumed = interrupted_and_resumed(job, cut, partial, checkpoint_size);
+      const std::string label = algorithm + " cut " + std::to_string(cut);
+      EXPECT_FALSE(partial.complete) << label;
+      EXPECT_LT(partial.archive.size(), uninterrupted.archive.size()) << label;
+      EXPECT_TRUE(resumed.complete) << label;
+      EXPECT_EQ(resumed.replayed, static_cast<int>(checkpoint_size)) << label;
+      EXPECT_GE(resumed.replayed, static_cast<int>(cut)) << label;
+      expect_same_archive(resumed, uninterrupted, label);
+    }
+  }
+}
+
+TEST(TunerPopulation, TheBudgetIsAHardCap) {
+  for (const std::string& algorithm : kAlgorithms) {
+    for (const int budget : {16, 41, 120, 600}) {
+      for (const bool reuse : {false, true}) {
+        const std::string label = algorithm + " " + std::to_string(budget) + (reuse ? " reuse" : "");
+        std::atomic<int> simulations{0};
+        const EvaluateFunction counting = [&](const std::vector<double>& x, int,
+                                              const std::atomic<bool>*) {
+          ++simulations;
+          return std::optional<Evaluation>(zdt1(x));
+        };
+        TuningJob job = zdt1_job(algorithm, budget, 6);
+        job.search.reuse_budget = reuse;
+        TuningOptions options;
+        options.threads = 2;
+        const TuningResult r = run_tuning(job, counting, options);
+        EXPECT_EQ(simulations.load(), static_cast<int>(r.archive.size())) << label;
+        EXPECT_LE(static_cast<int>(r.archive.size()), budget + 1) << label;
+        const TuningRun& run = population_run(r);
+        EXPECT_LE(run.evaluations, run.budget) << label;
+        EXPECT_EQ(run.budget, budget) << label;
+        EXPECT_NE(run.message, "FORCED_STOP") << label;
+        EXPECT_EQ(run.message.rfind("not run", 0), std::string::npos) << label << ": " << run.message;
+        // The generations spend the budget but for less than one population (and what the
+        // archive answered); the gap runs, when on, take what is left if a run fits.
+        const int dimension = 2, minimum_run = 2 * dimension + 2;
+        int spent = 0;
+        for (const TuningRun& each : r.runs) spent += each.id == 0 ? 0 : each.evaluations;
+        EXPECT_EQ(spent + 1, static_cast<int>(r.archive.size())) << label;
+        if (reuse) {
+          EXPECT_LT(budget - spent, minimum_run + run.answered) << label;
+        } else {
+          EXPECT_EQ(r.runs.size(), 2u) << label;
+        }
+        int answered = 0;
+        for (const TuningRun& each : r.runs) answered += each.answered;
+        EXPECT_EQ(answered, r.archive_hits) << label;
+      }
+    }
+  }
+}
+
+TEST(TunerPopulation, TheReferenceGainsAreInTheFirstPopulation) {
+  for (const std::string& algorithm : kAlgorithms) {
+    // Stopped right after the first population's drawn members (population 12 at 120
+    // evaluations: the reference and 11 drawn): the reference was asked for in that batch
+    // and answered from the archive, never simulated again.
+    TuningJob job = zdt1_job(algorithm, 120, 6);
+    job.free_gains.set("x0", 0.0);  // on the Pareto set: f = (0, 1)
+    job.free_gains.set("x1", 0.0);
+    std::atomic<bool> cancel{false};
+    TuningOptions options;
+    options.threads = 2;
+    options.cancel = &cancel;
+    int seen = 0;
+    options.on_evaluation = [&](const Evaluation&) {
+      if (++seen == 12) cancel = true;
+    };
+    const TuningResult partial = run_tuning(job, kZdt1, options);
+    ASSERT_EQ(partial.archive.size(), 12u) << algorithm;
+    EXPECT_EQ(population_run(partial).answered, 1) << algorithm;
+    const TuningResult r = run_tuning(job, kZdt1, TuningOptions{});
+    const std::vector<double> reference = {0.0, 0.0};
+    for (const Evaluation& e : r.archive) {
+      if (e.run != 0) {
+        EXPECT_NE(e.x, reference) << algorithm << ": the reference re-simulated";
+      }
+    }
+    // The reference is ZDT1's front's end f0 = 0: no one dominates it, it stays on the front.
+    EXPECT_NE(std::find(r.front.begin(), r.front.end(), r.reference), r.front.end()) << algorithm;
+  }
+}
+
+// Measured (printed below), at 600 evaluations with the automatic population (24), seed 3:
+// see the table in tuner/README.md. Each must reach the stated share of the true hypervolume
+// (the measured share less a margin for a change of pagmo's random streams).
+struct FrontCase {
+  const char* algorithm;
+  const char* problem;
+  int evaluations;
+  double share;
+};
+
+TEST(TunerPopulation, KnownFrontsAreApproached) {
+  const std::vector<FrontCase> cases = {
+      {"nsga2", "zdt1", 600, 0.95}, {"moead", "zdt1", 600, 0.95}, {"nspso", "zdt1", 600, 0.95},
+      {"nsga2", "zdt2", 600, 0.95}, {"nsga2", "zdt1", 120, 0.85},
+  };
+  for (const FrontCase& c : cases) {
+    const bool zdt2 = std::string(c.problem) == "zdt2";
+    TuningOptions options;
+    options.threads = 2;
+    const TuningResult r = run_tuning(zdt1_job(c.algorithm, c.evaluations, 6), zdt2 ? kZdt2 : kZdt1, options);
+    const double truth = zdt2 ? kZdt2TrueHypervolume : kZdt1TrueHypervolume;
+    std::printf("%s, %s, %d evaluations: hypervolume %.5f = %.4f of the true %.5f (%s)\n", c.problem,
+                c.algorithm, c.evaluations, r.hypervolume, r.hypervolume / truth, truth,
+                population_run(r).role.c_str());
+    EXPECT_GT(r.hypervolume, c.share * truth) << c.problem << " " << c.algorithm << " " << c.evaluations;
+    EXPECT_LE(r.hypervolume, truth + 1e-12) << c.problem << " " << c.algorithm;
+  }
+}
+
+TEST(TunerPopulation, ThreeObjectivesRunAndResume) {
+  for (const std::string& algorithm : kAlgorithms) {
+    const TuningJob job = dtlz2_job(algorithm, 180, 9);
+    TuningOptions one, two;
+    one.threads = 1;
+    two.threads = 2;
+    const TuningResult a = run_tuning(job, kDtlz2, one);
+    expect_same_archive(a, run_tuning(job, kDtlz2, two), algorithm + " dtlz2");
+    EXPECT_LE(a.archive.size(), 181u) << algorithm;
+    EXPECT_GT(a.hypervolume, 0.5 * kDtlz2TrueHypervolume) << algorithm;
+    TuningResult partial;
+    std::size_t checkpoint_size = 0;
+    expect_same_archive(interrupted_and_resumed(job, 50, partial, checkpoint_size, kDtlz2), a,
+                        algorithm + " dtlz2 resumed");
+  }
+}
+
+/// Threads of this process (Linux: /proc/self/task).
+int thread_count() {
+  std::FILE* f = std::fopen("/proc/self/status", "r");
+  if (!f) return -1;
+  char line[256];
+  int threads = -1;
+  while (std::fgets(line, sizeof line, f)) {
+    if (std::sscanf(line, "Threads: %d", &threads) == 1) break;
+  }
+  std::fclose(f);
+  return threads;
+}
+
+// pagmo links TBB, whose workers would run beside the tuner's OpenMP threads, unbounded by
+// --jobs. pagmo starts them only for thread_bfe, islands and archipelagos, which the tuner
+// does not use: after an OpenMP run has made its team, a population run adds no thread.
+TEST(TunerPopulation, StartsNoThreadsOfItsOwn) {
+  if (thread_count() < 0) GTEST_SKIP() << "no /proc/self/status";
+  TuningOptions options;
+  options.threads = 2;
+  run_tuning(zdt1_job("random", 40, 6), kZdt1, options);  // OpenMP's team of 2
+  const int before = thread_count();
+  for (const std::string& algorithm : kAlgorithms) {
+    run_tuning(zdt1_job(algorithm, 120, 6), kZdt1, options);
+    EXPECT_EQ(thread_count(), before) << algorithm;
+  }
+}
+
+TEST(Search, PopulationAlgorithmsAreNotForMinimize) {
+  for (const std::string& algorithm : kAlgorithms) {
+    SearchProblem p;
+    p.algorithm = search_algorithm_from_name(algorithm);
+    p.start = {0.5, 0.5, 0.5};
+    p.objective = sphere;
+    EXPECT_TRUE(is_population(p.algorithm));
+    EXPECT_THROW(minimize(p), std::invalid_argument) << algorithm;
+  }
+}
+
+}  // namespace population
 
 }  // namespace
 }  // namespace feedtune

@@ -16,8 +16,8 @@ namespace feedtune {
 
 namespace {
 
-const std::vector<std::string> kNames = {"crs2",   "isres", "direct_l", "esch",  "mlsl",
-                                         "bobyqa", "sbplx", "cobyla",   "random"};
+const std::vector<std::string> kNames = {"crs2",  "isres",  "direct_l", "esch",  "mlsl",  "bobyqa",
+                                         "sbplx", "cobyla", "random",   "nsga2", "moead", "nspso"};
 
 nlopt_algorithm nlopt_id(SearchAlgorithm a) {
   switch (a) {
@@ -38,9 +38,12 @@ nlopt_algorithm nlopt_id(SearchAlgorithm a) {
     case SearchAlgorithm::kCobyla:
       return NLOPT_LN_COBYLA;
     case SearchAlgorithm::kRandom:
+    case SearchAlgorithm::kNsga2:
+    case SearchAlgorithm::kMoead:
+    case SearchAlgorithm::kNspso:
       break;
   }
-  throw std::logic_error("random search is not an NLopt algorithm");
+  throw std::logic_error("not an NLopt algorithm");
 }
 
 // The state NLopt's C callbacks reach through their void*. Exceptions must not unwind
@@ -211,6 +214,11 @@ bool is_global(SearchAlgorithm a) {
          a == SearchAlgorithm::kMlsl || a == SearchAlgorithm::kRandom;
 }
 
+bool is_population(SearchAlgorithm a) {
+  return a == SearchAlgorithm::kNsga2 || a == SearchAlgorithm::kMoead ||
+         a == SearchAlgorithm::kNspso;
+}
+
 bool supports_constraints(SearchAlgorithm a) {
   return a == SearchAlgorithm::kIsres || a == SearchAlgorithm::kCobyla;
 }
@@ -220,6 +228,10 @@ SearchResult minimize(const SearchProblem& p) {
   if (p.max_evaluations < 1)
     throw std::invalid_argument("search: the budget must be at least one evaluation");
   if (p.algorithm == SearchAlgorithm::kRandom) return random_search(p);
+  if (is_population(p.algorithm))
+    throw std::invalid_argument(
+        fmt::format("search: {} is a multi-objective population algorithm (the tuner runs it)",
+                    to_string(p.algorithm)));
 
   const auto n = static_cast<unsigned>(p.start.size());
   SearchResult result;

@@ -30,16 +30,23 @@ enum class SearchAlgorithm {
   kSbplx,    ///< LN_SBPLX: subplex, a Nelder-Mead variant (local)
   kCobyla,   ///< LN_COBYLA: linear approximations, handles constraints (local)
   kRandom,   ///< uniform random samples (yardstick, not NLopt)
+  // Multi-objective population algorithms (pagmo2): the tuner runs them on the whole front
+  // (tuner/population_search.h), never through minimize().
+  kNsga2,  ///< NSGA-II: non-dominated sorting genetic algorithm
+  kMoead,  ///< MOEA/D-DE: decomposition into neighbouring Tchebycheff subproblems
+  kNspso,  ///< NSPSO: non-dominated sorting particle swarm
 };
 
 /// Names as written in job files: crs2, isres, direct_l, esch, mlsl, bobyqa, sbplx, cobyla,
-/// random. (Plain Nelder-Mead is left out: on the unit box it collapses onto the bounds;
-/// sbplx is its robust form.)
+/// random, nsga2, moead, nspso. (Plain Nelder-Mead is left out: on the unit box it collapses onto
+/// the bounds; sbplx is its robust form.)
 const std::vector<std::string>& search_algorithm_names();
 /// Throws std::invalid_argument naming the known algorithms.
 SearchAlgorithm search_algorithm_from_name(const std::string& name);
 const std::string& to_string(SearchAlgorithm algorithm);
 bool is_global(SearchAlgorithm algorithm);
+/// nsga2, moead, nspso: multi-objective, run by the tuner on a population (minimize() refuses).
+bool is_population(SearchAlgorithm algorithm);
 /// Whether NLopt handles inequality constraints natively for this algorithm.
 bool supports_constraints(SearchAlgorithm algorithm);
 

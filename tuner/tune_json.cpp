@@ -1,5 +1,7 @@
 #include "tune_json.h"
 
+#include "population_search.h"
+
 #include "batch/metric_availability.h"
 #include "controller/registry.h"
 #include "io/json_reader.h"
@@ -225,6 +227,15 @@ TuningJob load_tuning_job(const std::string& path) {
                "use achievement or weighted_sum");
       if (job.objectives.size() > 2 && job.search.front_points < 3)
         s.fail("front_points", "expected at least 3 with 3 objectives (one anchor each)");
+      // A population algorithm's size rule (any budget), then the budget it needs.
+      if (const std::string why = population_rule_violation(
+              job.search.algorithm, job.search.population, std::numeric_limits<int>::max());
+          !why.empty())
+        s.fail("population", why);
+      if (const std::string why = population_rule_violation(
+              job.search.algorithm, job.search.population, job.budget.evaluations);
+          !why.empty())
+        r.fail("budget", why);
       s.finish();
     } else {
       job.search.algorithm = SearchAlgorithm::kBobyqa;

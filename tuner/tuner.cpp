@@ -1,5 +1,7 @@
 #include "tuner.h"
 
+#include "population_search.h"
+
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -100,6 +102,12 @@ struct Subproblem {
   double epsilon_gap(const ObjectiveVector& f) const { return norm.u(1, f[1]) - (1.0 - t); }
 };
 
+/// The NLopt algorithm of the scalarised runs: the job's, or with a population algorithm its
+/// local one (the gap runs after the population run).
+SearchAlgorithm run_algorithm(const TuningJob& job) {
+  return is_population(job.search.algorithm) ? job.search.local_algorithm : job.search.algorithm;
+}
+
 using EvaluationKey = std::pair<int, int>;
 /// "The same point": the free gains' values at x, the doubles a simulation is built from and
 /// that the checkpoint and results store (JSON numbers that read back to the same double).
@@ -196,13 +204,14 @@ class RunDriver {
         record_(record),
         best_key_(best),
         sub_(std::move(subproblem)),
-        start_(std::move(start)) {}
+        start_(std::move(start)),
+        algorithm_(run_algorithm(*shared.job)) {}
 
   void execute(int inner_threads) {
     inner_threads_ = inner_threads;
     const TuningJob& job = *shared_.job;
     SearchProblem p;
-    p.algorithm = job.search.algorithm;
+    p.algorithm = algorithm_;
     p.local_algorithm = job.search.local_algorithm;
     p.start = start_;
     p.max_evaluations = record_.budget - next_index_;  // less its shared design (prefetch)
@@ -237,7 +246,7 @@ class RunDriver {
   /// which depends only on the start and the box (Powell's PRELIM chooses them before any
   /// value is known). Empty for other algorithms, or when the run's budget does not exceed it.
   std::vector<std::vector<double>> initial_design() const {
-    if (shared_.job->search.algorithm != SearchAlgorithm::kBobyqa) return {};
+    if (algorithm_ != SearchAlgorithm::kBobyqa) return {};
     const int size = 2 * static_cast<int>(start_.size()) + 1;
     if (record_.budget <= size) return {};
     std::vector<std::vector<double>> asked;
@@ -290,7 +299,7 @@ class RunDriver {
     const double v = scalarised(e);
     // With native constraints an infeasible point can score lower than every feasible one:
     // it is never the run's best.
-    const bool native = supports_constraints(shared_.job->search.algorithm);
+    const bool native = supports_constraints(algorithm_);
     const bool admissible =
         !native ||
         ((e.feasible || e.status != "constraint") &&
@@ -318,7 +327,7 @@ class RunDriver {
   }
 
   double scalarised(const Evaluation& e) {
-    const bool native = supports_constraints(shared_.job->search.algorithm);
+    const bool native = supports_constraints(algorithm_);
     if (e.feasible || (native && e.status == "constraint")) {
       const double v = sub_.value(e.objectives);
       if (e.feasible) worst_feasible_ = std::max(worst_feasible_, v);
@@ -339,6 +348,7 @@ class RunDriver {
   EvaluationKey& best_key_;  // (run, index) of its best point, possibly an earlier run's
   Subproblem sub_;
   std::vector<double> start_;
+  SearchAlgorithm algorithm_;
   int inner_threads_ = 1;
   int next_index_ = 0;  // its simulations so far (answered points take no index)
   double worst_feasible_ = -std::numeric_limits<double>::infinity();
@@ -354,6 +364,155 @@ void sort_archive(std::vector<Evaluation>& archive) {
     return a.run != b.run ? a.run < b.run : a.index < b.index;
   });
 }
+
+/// The population run (nsga2, moead, nspso): one pagmo evolution of the whole front
+/// (population_search.h) over the archive. Its fitness is the declared-scale objectives (log10
+/// of a log objective), a failure's the penalty below in every objective. Points the archive
+/// holds (the phase's frozen part and the run's own) are answered without a simulation; the
+/// new points of a batch are numbered in batch order and simulated in parallel, so the
+/// archive is the same on any thread count and replays by (run, index) on resume. The budget
+/// is a hard cap: a batch that would exceed it stops the run.
+class PopulationDriver {
+ public:
+  PopulationDriver(Shared& shared, TuningRun& record, int threads)
+      : shared_(shared),
+        record_(record),
+        threads_(threads),
+        worst_(shared.job->objectives.size(), -std::numeric_limits<double>::infinity()) {}
+
+  /// `seeds`: the reference gains first, then the archive's best points; the rest of the
+  /// initial population is drawn from the run's seed.
+  void execute(const std::vector<std::vector<double>>& seeds) {
+    const TuningJob& job = *shared_.job;
+    const int size = job.search.population > 0
+                         ? job.search.population
+                         : automatic_population_size(job.search.algorithm, record_.budget);
+    PopulationProblem p;
+    p.algorithm = job.search.algorithm;
+    p.objectives = job.objectives.size();
+    p.seed = job.seed + static_cast<std::uint64_t>(record_.id);
+    for (const std::vector<double>& x : seeds) {
+      if (static_cast<int>(p.initial.size()) < size) p.initial.push_back(x);
+    }
+    const int drawn = size - static_cast<int>(p.initial.size());
+    for (std::vector<double>& x :
+         random_unit_points(p.seed, static_cast<std::size_t>(job.free_gains.size()), drawn))
+      p.initial.push_back(std::move(x));
+    // Generations from what the initial population leaves (its drawn members are new points;
+    // the seeds are the archive's). Points answered on the way are left to the gap runs.
+    p.generations = std::max(0, (record_.budget - drawn) / size);
+    p.evaluate = [this](const std::vector<std::vector<double>>& points) { return batch(points); };
+    const PopulationResult r = evolve_population(p);
+    record_.evaluations = next_index_ + partial_;
+    record_.message = r.message;
+    if (budget_spent_ || record_.evaluations == record_.budget) record_.message = "MAXEVAL_REACHED";
+    record_.role = fmt::format("population: {} x {} generations", size, p.generations);
+  }
+
+ private:
+  std::optional<std::vector<ObjectiveVector>> batch(const std::vector<std::vector<double>>& xs) {
+    struct Item {
+      std::size_t slot;
+      int index;
+    };
+    std::vector<const Evaluation*> found(xs.size(), nullptr);
+    std::vector<Item> items;
+    std::map<PointKey, std::size_t> pending;  // a point new in this batch -> its item
+    std::vector<std::ptrdiff_t> copy_of(xs.size(), -1);
+    for (std::size_t i = 0; i < xs.size(); ++i) {
+      PointKey k = shared_.key(xs[i]);
+      if (const Evaluation* e = shared_.find_frozen(k)) {
+        found[i] = e;
+      } else if (const auto it = own_.find(k); it != own_.end()) {
+        found[i] = &it->second;
+      } else if (const auto p = pending.find(k); p != pending.end()) {
+        copy_of[i] = static_cast<std::ptrdiff_t>(p->second);
+      } else {
+        pending.emplace(std::move(k), items.size());
+        items.push_back({i, next_index_ + static_cast<int>(items.size())});
+      }
+    }
+    if (next_index_ + static_cast<int>(items.size()) > record_.budget) {
+      budget_spent_ = true;
+      return std::nullopt;
+    }
+    const int n = static_cast<int>(items.size());
+    std::vector<std::optional<Evaluation>> fresh(items.size());
+    if (n > 0) {
+      const int outer = std::min(threads_, n);
+      const int inner = std::max(1, threads_ / n);
+#pragma omp parallel for schedule(dynamic, 1) num_threads(outer)
+      for (int j = 0; j < n; ++j) {
+        const Item& item = items[static_cast<std::size_t>(j)];
+        fresh[static_cast<std::size_t>(j)] =
+            shared_.fetch(record_.id, item.index, xs[item.slot], inner);
+      }
+    }
+    // A stop (cancel, wall time) after part of the batch: the evaluated part stays in the
+    // archive (a resume replays it), the run ends.
+    if (std::any_of(fresh.begin(), fresh.end(), [](const auto& e) { return !e.has_value(); })) {
+      partial_ = static_cast<int>(
+          std::count_if(fresh.begin(), fresh.end(), [](const auto& e) { return e.has_value(); }));
+      return std::nullopt;
+    }
+    next_index_ += n;
+    std::vector<char> simulated(xs.size(), 0);
+    for (std::size_t j = 0; j < items.size(); ++j) {
+      const auto it = own_.emplace(shared_.key(xs[items[j].slot]), *fresh[j]).first;
+      found[items[j].slot] = &it->second;
+      simulated[items[j].slot] = 1;
+    }
+    std::vector<ObjectiveVector> fitness(xs.size());
+    for (std::size_t i = 0; i < xs.size(); ++i) {
+      // Answered: known before this batch, or a repeat of a point new in it.
+      if (found[i] == nullptr) {
+        found[i] = found[items[static_cast<std::size_t>(copy_of[i])].slot];
+        ++record_.answered;
+      } else if (!simulated[i]) {
+        ++record_.answered;
+      }
+      fitness[i] = fitness_of(*found[i]);
+    }
+    return fitness;
+  }
+
+  /// Declared-scale objectives; a failure (or a log objective without a logarithm) gets the
+  /// tuner's penalty in every objective: worse than every feasible value the run has seen
+  /// (max(1, worst) + 1), plus the unfinished fraction and the relative constraint violations
+  /// (each capped at 1), as the scalarised runs' penalty.
+  ObjectiveVector fitness_of(const Evaluation& e) {
+    const TuningJob& job = *shared_.job;
+    const std::size_t count = job.objectives.size();
+    ObjectiveVector f(count, NAN);
+    bool finite = e.feasible;
+    for (std::size_t k = 0; k < count && finite; ++k) {
+      f[k] = declared_scale(job.objectives[k], e.objectives[k]);
+      finite = std::isfinite(f[k]);
+    }
+    if (finite) {
+      for (std::size_t k = 0; k < count; ++k) worst_[k] = std::max(worst_[k], f[k]);
+      return f;
+    }
+    double extra = 1.0 + (1.0 - e.completed_fraction);
+    for (std::size_t j = 0; j < e.constraints.size() && j < job.constraints.size(); ++j) {
+      const ConstraintSpec& c = job.constraints[j];
+      const double scale = c.limit != 0.0 ? std::abs(c.limit) : 1.0;
+      if (std::isfinite(e.constraints[j]))
+        extra += std::min(1.0, std::max(0.0, (e.constraints[j] - c.limit) / scale));
+    }
+    for (std::size_t k = 0; k < count; ++k) f[k] = std::max(1.0, worst_[k]) + extra;
+    return f;
+  }
+
+  Shared& shared_;
+  TuningRun& record_;
+  int threads_;
+  int next_index_ = 0;  // its simulations so far
+  int partial_ = 0;     // simulations of a batch cut short by a stop
+  bool budget_spent_ = false;
+  ObjectiveVector worst_;               // per objective: the worst feasible value seen
+  std::map<PointKey, Evaluation> own_;  // its own simulations
+};
 
 /// Phase-1 normalisation: relative to the reference gains' objectives (raw units if the
 /// reference is infeasible).
@@ -769,8 +928,9 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate,
       result.runs.push_back(run);
       best_keys.push_back({-1, -1});
     } else {
+      const bool population = is_population(job.search.algorithm);
       std::vector<std::unique_ptr<RunDriver>> drivers;
-      for (std::size_t a = 0; a < objectives; ++a) {
+      for (std::size_t a = 0; a < objectives && !population; ++a) {
         const int id = static_cast<int>(a) + 1;
         result.runs.push_back(TuningRun{id,
                                         fmt::format("anchor {}", a),
@@ -785,7 +945,7 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate,
                                         {}});
       }
       best_keys.resize(result.runs.size(), {-1, -1});
-      for (std::size_t a = 0; a < objectives; ++a) {
+      for (std::size_t a = 0; a < objectives && !population; ++a) {
         Subproblem sub;
         sub.anchor = true;
         sub.anchor_objective = a;
@@ -794,7 +954,7 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate,
         drivers.push_back(std::make_unique<RunDriver>(shared, result.runs[a + 1], best_keys[a + 1],
                                                       sub, reference_x));
       }
-      run_phase(drivers);
+      if (!population) run_phase(drivers);
       drivers.clear();  // they refer into result.runs, which grows below
 
       // Scalarised runs at positions on the simplex (two objectives: t, for r = (t, 1 - t)),
@@ -823,7 +983,7 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate,
               fmt::format("{}{} {}", role,
                           names[static_cast<std::size_t>(job.search.scalarization)], where),
               r.size() == 2 ? r[0] : 0.0,
-              to_string(job.search.algorithm),
+              to_string(run_algorithm(job)),
               run_budgets[k],
               0,
               0,
@@ -841,7 +1001,7 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate,
           sub.place(positions[k]);
           sub.norm = phase2;
           sub.native_epsilon = sub.kind == Scalarization::kEpsilonConstraint &&
-                               supports_constraints(job.search.algorithm);
+                               supports_constraints(run_algorithm(job));
           // Warm start: the archive point best for this subproblem.
           std::vector<double> x0 = reference_x;
           double best = std::numeric_limits<double>::infinity();
@@ -862,7 +1022,34 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate,
         run_phase(drivers_here);
       };
 
-      if (!shared.must_stop() && runs > static_cast<int>(objectives)) {
+      if (population) {
+        // One population run over the whole budget (the reference excluded), seeded with the
+        // reference gains and the archive's front (on a fresh job: the reference alone).
+        result.runs.push_back(TuningRun{1,
+                                        "population",
+                                        0.0,
+                                        to_string(job.search.algorithm),
+                                        job.budget.evaluations,
+                                        0,
+                                        0,
+                                        0.0,
+                                        -1,
+                                        "",
+                                        {}});
+        best_keys.push_back({-1, -1});
+        snapshot();
+        std::vector<std::vector<double>> seeds{reference_x};
+        std::vector<ObjectiveVector> points;
+        for (const Evaluation& e : so_far)
+          points.push_back(e.feasible ? e.objectives : ObjectiveVector(objectives, NAN));
+        for (const int i : non_dominated(points)) {
+          const std::vector<double>& x = so_far[static_cast<std::size_t>(i)].x;
+          if (shared.key(x) != shared.key(reference_x)) seeds.push_back(x);
+        }
+        PopulationDriver(shared, result.runs.back(), threads).execute(seeds);
+      }
+
+      if (!population && !shared.must_stop() && runs > static_cast<int>(objectives)) {
         snapshot();
         phase2 = front_normalisation(job, so_far, phase1);
         std::vector<std::vector<double>> positions = grid;
@@ -889,7 +1076,7 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate,
         const int count = std::min(std::max(1, runs - anchors), left / minimum_run);
         if (count < 1) break;
         snapshot();
-        if (runs <= anchors) phase2 = front_normalisation(job, so_far, phase1);
+        if (runs <= anchors || population) phase2 = front_normalisation(job, so_far, phase1);
         std::vector<std::vector<double>> positions;
         if (objectives == 2) {
           for (const double t : gap_positions(so_far, phase2, job.search.scalarization, count))

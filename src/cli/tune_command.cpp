@@ -6,6 +6,7 @@
 #include "distributed/cluster.h"
 #include "io/checkpoint.h"
 #include "io/results_json.h"
+#include "population_search.h"
 #include "tune_json.h"
 
 #include <fmt/format.h>
@@ -142,8 +143,9 @@ int run_tune(const TuneArguments& args) {
   TuningJob job = load_tuning_job(args.job);
   if (cluster::is_worker()) {  // rank 0 runs the search; a worker simulates its scenarios
     const Evaluator evaluator(job);
-    cluster::serve([&](int index, const std::vector<double>& x) { return evaluator.job_at(x, index); },
-                   args.threads, job.scenario_set.jobs);
+    cluster::serve(
+        [&](int index, const std::vector<double>& x) { return evaluator.job_at(x, index); },
+        args.threads, job.scenario_set.jobs);
     return 0;
   }
   check_batch_memory(job.scenario_set.jobs, args.threads, args.job);
@@ -160,6 +162,14 @@ int run_tune(const TuneArguments& args) {
     }
     job.budget.evaluations = args.evaluations;
     job.fingerprint += fmt::format("-e{}", args.evaluations);
+  }
+  if (const std::string why = population_rule_violation(job.search.algorithm, job.search.population,
+                                                        job.budget.evaluations);
+      !why.empty()) {
+    // The job file passed its own check: an override made the combination impossible.
+    const bool budget = args.evaluations > 0;
+    throw InputError("command line", budget ? "--evaluations" : "--algorithm",
+                     budget ? std::to_string(args.evaluations) : args.algorithm, why);
   }
   OutputFiles out("tune", {args.job}, args.force);
   const std::string default_path = default_results_path(job.name, "tune");
