@@ -486,8 +486,8 @@ TEST_F(TunerResumeTest, ArchiveAnswersAreTheSameOnOneAndTwoThreads) {
 }
 
 // A population algorithm through the binary: `--algorithm nsga2` on the quick job runs one
-// population run (24 evaluations: 8 members, the reference and 7 drawn, then 2 generations),
-// within the budget; an override that leaves too few evaluations for it is refused, naming the
+// population run (24 evaluations: 8 members, the reference and 7 drawn, then 2 generations of
+// 8), within the budget; an override that leaves too few evaluations for it is refused, naming the
 // option, its value and the rule, with nothing written.
 TEST_F(TunerJobTest, Nsga2RunsThroughTheBinary) {
   nlohmann::json job = quick();
@@ -500,8 +500,11 @@ TEST_F(TunerJobTest, Nsga2RunsThroughTheBinary) {
   ASSERT_GE(results["runs"].size(), 2u);
   EXPECT_EQ(results["runs"][1]["algorithm"], "nsga2");
   EXPECT_EQ(results["runs"][1]["role"], "population: 8 x 2 generations");
-  EXPECT_EQ(results["runs"][1]["evaluations"], 23);
-  EXPECT_GE(results["runs"][1]["answered"].get<int>(), 1) << "the reference gains, in the first population";
+  // 24 points asked for (8 + 2 x 8): the reference gains and repeats (an offspring that neither
+  // crossover nor mutation changed) answered from the archive, the rest simulated.
+  const int simulated = results["runs"][1]["evaluations"].get<int>(), answered = results["runs"][1]["answered"].get<int>();
+  EXPECT_EQ(simulated + answered, 24);
+  EXPECT_GE(answered, 1) << "the reference gains, in the first population";
   EXPECT_LE(results["evaluations"].size(), 25u);
   EXPECT_FALSE(results["front"].empty());
 
