@@ -8,3 +8,8 @@ target_link_libraries(closed_loop_bench PRIVATE feedtune_simulation benchmark::b
 target_compile_definitions(closed_loop_bench PRIVATE
   FEEDTUNE_GIT_REVISION="${FEEDTUNE_GIT_REVISION}"
   FEEDTUNE_BUILD_TYPE="${CMAKE_BUILD_TYPE}")
+
+# Tuner quality (issue 16): fronts of every algorithm on ZDT1-3 and DTLZ2 (and shipped jobs
+# with --job), 5 seeds; tuner/README.md "Population algorithms" quotes it.
+add_executable(tuner_quality_bench tuner_quality_bench.cpp)
+target_link_libraries(tuner_quality_bench PRIVATE feedtune_tuner feedtune_io feedtune_options)
