@@ -86,6 +86,13 @@ TEST_F(TunerJobTest, BadFieldsAreNamed) {
          j["budget"]["evaluations"] = 12;
        },
        "/budget", "population of 8"},
+      {[](nlohmann::json& j) { j["search"] = {{"algorithm", "nsga2"}, {"population_share", 1.5}}; },
+       "/search/population_share", "(0, 1]"},
+      // The population run gets half of the 40 evaluations: 20, less than 2 populations of 12.
+      {[](nlohmann::json& j) {
+         j["search"] = {{"algorithm", "moead"}, {"population", 12}, {"population_share", 0.5}};
+       },
+       "/budget", "got 20"},
       {[](nlohmann::json& j) { j["scenario_set"]["controllers"] = {{{"type", "pd"}}}; }, "/scenario_set/controllers", "tuned"},
       {[](nlohmann::json& j) { j["scenario_set"]["plants"][1]["disturbances"][0]["mass"] = "x"; }, "/disturbances", ""},
       {[](nlohmann::json& j) { j["controller"]["type"] = "lqr"; }, "/controller/type", "expected one of"},

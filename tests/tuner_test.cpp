@@ -916,6 +916,36 @@ TEST(TunerPopulation, TheBudgetIsAHardCap) {
   }
 }
 
+// population_share: the population run gets its share of the budget, the gap runs (BOBYQA,
+// the local algorithm) the rest; still a hard cap, still thread independent and resumable.
+TEST(TunerPopulation, AShareOfTheBudgetThenGapRuns) {
+  for (const std::string& algorithm : kAlgorithms) {
+    TuningJob job = zdt1_job(algorithm, 300, 6);
+    job.search.population_share = 0.5;
+    TuningOptions two;
+    two.threads = 2;
+    const TuningResult r = run_tuning(job, kZdt1, two);
+    EXPECT_EQ(population_run(r).budget, 150) << algorithm;
+    EXPECT_LE(population_run(r).evaluations, 150) << algorithm;
+    EXPECT_LE(r.archive.size(), 301u) << algorithm;
+    int gap_runs = 0;
+    for (const TuningRun& run : r.runs) {
+      if (run.role.rfind("gap", 0) != 0) continue;
+      ++gap_runs;
+      EXPECT_EQ(run.algorithm, "bobyqa") << algorithm << " " << run.role;
+    }
+    EXPECT_GT(gap_runs, 0) << algorithm;
+    EXPECT_GT(r.archive.size(), 151u) << algorithm << ": the gap runs spent the other half";
+    TuningOptions one;
+    one.threads = 1;
+    expect_same_archive(r, run_tuning(job, kZdt1, one), algorithm + " share 1 thread");
+    TuningResult partial;
+    std::size_t checkpoint_size = 0;
+    expect_same_archive(interrupted_and_resumed(job, 170, partial, checkpoint_size), r,
+                        algorithm + " share resumed in the gap runs");
+  }
+}
+
 TEST(TunerPopulation, TheReferenceGainsAreInTheFirstPopulation) {
   for (const std::string& algorithm : kAlgorithms) {
     // Stopped right after the first population's drawn members (population 12 at 120

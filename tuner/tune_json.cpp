@@ -220,6 +220,9 @@ TuningJob load_tuning_job(const std::string& path) {
           static_cast<int>(s.integer("front_points", job.search.front_points, 2));
       job.search.population = static_cast<int>(s.integer("population", 0, 0));
       job.search.reuse_budget = s.boolean("reuse_budget", true);
+      job.search.population_share = s.number("population_share", 1.0, NumberRule::kPositive);
+      if (job.search.population_share > 1.0)
+        s.fail("population_share", "expected a share of the budget in (0, 1]");
       if (job.objectives.size() > 2 &&
           job.search.scalarization == Scalarization::kEpsilonConstraint)
         s.fail("scalarization",
@@ -232,8 +235,9 @@ TuningJob load_tuning_job(const std::string& path) {
               job.search.algorithm, job.search.population, std::numeric_limits<int>::max());
           !why.empty())
         s.fail("population", why);
-      if (const std::string why = population_rule_violation(
-              job.search.algorithm, job.search.population, job.budget.evaluations);
+      if (const std::string why =
+              population_rule_violation(job.search.algorithm, job.search.population,
+                                        population_budget(job.search, job.budget.evaluations));
           !why.empty())
         r.fail("budget", why);
       s.finish();
@@ -569,6 +573,7 @@ nlohmann::ordered_json tuning_results_json(const TuningJob& job, const TuningRes
            scalarization_names()[static_cast<std::size_t>(job.search.scalarization)]},
           {"front_points", job.search.front_points},
           {"population", job.search.population},
+          {"population_share", job.search.population_share},
           {"reuse_budget", job.search.reuse_budget}}},
         {"seed", job.seed},
         {"trials", to_string(job.trials)},

@@ -11,6 +11,8 @@
 
 #include "sim/learning.h"
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -41,7 +43,17 @@ struct TuningSearch {
   /// Evaluations the runs leave unused (a local search that converged early) go to further
   /// runs aimed at the largest gaps of the front (tuner.h, "gap runs").
   bool reuse_budget = true;
+  /// Population algorithms: the share of the budget the population run gets, (0, 1]; the rest
+  /// (and what the archive saved) goes to the gap runs with `local_algorithm` when
+  /// reuse_budget is on (a hybrid: a global population phase, then local refinement aimed at
+  /// the front's widest gaps).
+  double population_share = 1.0;
 };
+
+/// The population run's budget: population_share of the job's evaluations, at least 1.
+inline int population_budget(const TuningSearch& search, int evaluations) {
+  return std::max(1, static_cast<int>(std::lround(search.population_share * evaluations)));
+}
 
 struct TuningBudget {
   int evaluations = 120;     ///< evaluations of the scenario set, the reference gains excluded

@@ -163,8 +163,9 @@ int run_tune(const TuneArguments& args) {
     job.budget.evaluations = args.evaluations;
     job.fingerprint += fmt::format("-e{}", args.evaluations);
   }
-  if (const std::string why = population_rule_violation(job.search.algorithm, job.search.population,
-                                                        job.budget.evaluations);
+  if (const std::string why =
+          population_rule_violation(job.search.algorithm, job.search.population,
+                                    population_budget(job.search, job.budget.evaluations));
       !why.empty()) {
     // The job file passed its own check: an override made the combination impossible.
     const bool budget = args.evaluations > 0;

@@ -10,8 +10,11 @@
 // hidden test mode in the job file would let a user tune ZDT1, and the simulations would cost
 // minutes where the benchmark needs milliseconds.
 //
+// An algorithm written A@S runs population algorithm A on the share S of the budget, then gap
+// runs (search.population_share).
 // Usage: tuner_quality_bench [--seeds 5] [--budgets 120,600] [--threads 2]
-//          [--algorithms crs2,bobyqa,random,nsga2,moead,nspso] [--problems zdt1,zdt2,zdt3,dtlz2]
+//          [--algorithms crs2,bobyqa,random,nsga2,moead,nspso,nspso@0.5]
+//          [--problems zdt1,zdt2,zdt3,dtlz2]
 //          [--job scenarios/tune/default.json ...]
 // Built with -DFEEDTUNE_BENCHMARKS=ON (target tuner_quality_bench).
 
@@ -100,13 +103,20 @@ Problem dtlz2() {
     double g = 0.0;
     for (std::size_t i = 2; i < x.size(); ++i) g += (x[i] - 0.5) * (x[i] - 0.5);
     const double a = x[0] * kPi / 2.0, b = x[1] * kPi / 2.0;
-    return std::optional<Evaluation>(point_at(x, {(1.0 + g) * std::cos(a) * std::cos(b),
-                                                  (1.0 + g) * std::cos(a) * std::sin(b),
-                                                  (1.0 + g) * std::sin(a)}));
+    return std::optional<Evaluation>(
+        point_at(x, {(1.0 + g) * std::cos(a) * std::cos(b), (1.0 + g) * std::cos(a) * std::sin(b),
+                     (1.0 + g) * std::sin(a)}));
   };
   p.reference = {1.1, 1.1, 1.1};
   p.true_hypervolume = 1.1 * 1.1 * 1.1 - kPi / 6.0;  // the unit sphere's octant cut out
   return p;
+}
+
+/// "nsga2", or "nsga2@0.5": a population algorithm on half the budget, then gap runs.
+void set_algorithm(TuningJob& job, const std::string& spec) {
+  const std::size_t at = spec.find('@');
+  job.search.algorithm = search_algorithm_from_name(spec.substr(0, at));
+  if (at != std::string::npos) job.search.population_share = std::atof(spec.c_str() + at + 1);
 }
 
 TuningJob test_job(const Problem& p, const std::string& algorithm, int budget, int seed) {
@@ -117,7 +127,7 @@ TuningJob test_job(const Problem& p, const std::string& algorithm, int budget, i
     gains.push_back(GainSpec{"x" + std::to_string(i), 0.5, 0.0, 1.0, GainScale::kLinear, "", ""});
   job.free_gains = GainVector(gains);
   job.objectives.resize(p.objectives);
-  job.search.algorithm = search_algorithm_from_name(algorithm);
+  set_algorithm(job, algorithm);
   job.search.front_points = p.objectives == 2 ? 6 : 9;
   job.budget.evaluations = budget;
   job.reference_point = p.reference;
@@ -221,7 +231,7 @@ int main(int argc, char** argv) {
           TuningResult r;
           if (p.job) {
             TuningJob job = *p.job;
-            job.search.algorithm = search_algorithm_from_name(algorithm);
+            set_algorithm(job, algorithm);
             job.budget.evaluations = budget;
             job.seed = static_cast<std::uint64_t>(seed);
             r = run_tuning(job, options);
@@ -265,8 +275,8 @@ int main(int argc, char** argv) {
         const double ratio = five != cells.end() ? m / mean(five->second.hv) : NAN;
         std::printf("%6d %-8s %9.4f %9.4f %9.4f %7.3f %9.3f %9.3f %8.1f %8.1f %9.4f\n", budget,
                     algorithm.c_str(), m / scale, worst / scale, best / scale,
-                    m != 0.0 ? (best - worst) / m : 0.0, c_an, c_na, cell.answered,
-                    cell.simulated, ratio);
+                    m != 0.0 ? (best - worst) / m : 0.0, c_an, c_na, cell.answered, cell.simulated,
+                    ratio);
       }
     }
   }
