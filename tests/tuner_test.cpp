@@ -4,6 +4,7 @@
 // the archive answering repeated points without simulating them.
 
 #include "pareto.h"
+#include "population_search.h"
 #include "search.h"
 #include "tuner.h"
 
@@ -857,8 +858,8 @@ TEST(TunerPopulation, InterruptAndResumeEqualsAnUninterruptedRun) {
     TuningOptions plain;
     plain.threads = 2;
     const TuningResult uninterrupted = run_tuning(job, kZdt1, plain);
-    // Cut inside a generation (the population is 16 at 200 evaluations, 15 drawn at first),
-    // and inside the initial population.
+    // Cut inside the initial population, and inside a generation (16 members at 200
+    // evaluations, NSPSO 14).
     for (const std::size_t cut : {std::size_t{5}, std::size_t{57}}) {
       TuningResult partial;
       std::size_t checkpoint_size = 0;
@@ -948,10 +949,11 @@ TEST(TunerPopulation, AShareOfTheBudgetThenGapRuns) {
 
 TEST(TunerPopulation, TheReferenceGainsAreInTheFirstPopulation) {
   for (const std::string& algorithm : kAlgorithms) {
-    // Stopped right after the first population's drawn members (population 12 at 120
-    // evaluations: the reference and 11 drawn): the reference was asked for in that batch
-    // and answered from the archive, never simulated again.
+    // Stopped right after the first population's drawn members (at 120 evaluations 16, NSPSO
+    // 11: the reference and the rest drawn): the reference was asked for in that batch and
+    // answered from the archive, never simulated again.
     TuningJob job = zdt1_job(algorithm, 120, 6);
+    const int size = automatic_population_size(job.search.algorithm, 120);
     job.free_gains.set("x0", 0.0);  // on the Pareto set: f = (0, 1)
     job.free_gains.set("x1", 0.0);
     std::atomic<bool> cancel{false};
@@ -960,10 +962,10 @@ TEST(TunerPopulation, TheReferenceGainsAreInTheFirstPopulation) {
     options.cancel = &cancel;
     int seen = 0;
     options.on_evaluation = [&](const Evaluation&) {
-      if (++seen == 12) cancel = true;
+      if (++seen == size) cancel = true;  // the reference, then the drawn members
     };
     const TuningResult partial = run_tuning(job, kZdt1, options);
-    ASSERT_EQ(partial.archive.size(), 12u) << algorithm;
+    ASSERT_EQ(partial.archive.size(), static_cast<std::size_t>(size)) << algorithm;
     EXPECT_EQ(population_run(partial).answered, 1) << algorithm;
     const TuningResult r = run_tuning(job, kZdt1, TuningOptions{});
     const std::vector<double> reference = {0.0, 0.0};
@@ -977,9 +979,11 @@ TEST(TunerPopulation, TheReferenceGainsAreInTheFirstPopulation) {
   }
 }
 
-// Measured (printed below), at 600 evaluations with the automatic population (24), seed 3:
-// see the table in tuner/README.md. Each must reach the stated share of the true hypervolume
-// (the measured share less a margin for a change of pagmo's random streams).
+// ZDT1 and ZDT2 with two variables, seed 3, the automatic population (printed below). Measured
+// shares of the true hypervolume: at 600 evaluations ZDT1 0.9941 (NSGA-II), 0.9954 (MOEA/D),
+// 0.9969 (NSPSO), ZDT2 0.9895 (NSGA-II); at 120 ZDT1 0.8929 (NSGA-II, 16 x 6 generations). Each
+// must reach the stated share: the measured one less a margin for another pagmo release's
+// random streams.
 struct FrontCase {
   const char* algorithm;
   const char* problem;

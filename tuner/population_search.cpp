@@ -95,6 +95,8 @@ constexpr double kNsga2EtaM = 20.0;
 // default of 20 exceeds the populations of small budgets.
 constexpr int kMoeadNeighbourhoodDivisor = 5;
 
+constexpr int kMeasuredPopulation = 16;
+
 unsigned pagmo_seed(std::uint64_t seed) {
   return static_cast<unsigned>((seed ^ (seed >> 32)) & 0xffffffffu);
 }
@@ -174,6 +176,11 @@ PopulationResult evolve_population(const PopulationProblem& p) {
 
 int automatic_population_size(SearchAlgorithm algorithm, int budget) {
   const int root = static_cast<int>(std::lround(std::sqrt(std::max(budget, 1))));
+  // NSGA-II and MOEA/D: 16 members once the budget holds 6 generations of them (the best of
+  // 8-20 at 120 evaluations and of 16-40 at 600 on ZDT1-3 and DTLZ2, tuner/README.md); NSPSO
+  // varies little with its size: about sqrt(budget).
+  if (algorithm != SearchAlgorithm::kNspso && budget >= 6 * kMeasuredPopulation)
+    return kMeasuredPopulation;
   if (algorithm == SearchAlgorithm::kNsga2) {
     const int quarter = std::max(2, static_cast<int>(std::lround(root / 4.0)));
     return std::max(8, std::min(4 * quarter, 4 * (budget / 8)));

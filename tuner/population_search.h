@@ -46,8 +46,9 @@ struct PopulationResult {
 PopulationResult evolve_population(const PopulationProblem& problem);
 
 /// The population size a budget gets when the job leaves it automatic (search.population = 0):
-/// about sqrt(budget), so that the generations are about as many as the population's members
-/// (120 evaluations: 12 x 9 generations; 600: 24 x 24), and within the algorithm's rules.
+/// NSGA-II and MOEA/D 16 from 96 evaluations on (120: 16 x 6 generations, 600: 16 x 36), NSPSO
+/// and smaller budgets about sqrt(budget) (NSPSO at 120: 11 x 10, at 600: 24 x 24), within the
+/// algorithm's rules (NSGA-II at 24 evaluations: 8 x 2).
 int automatic_population_size(SearchAlgorithm algorithm, int budget);
 
 /// Why `population` members (0: automatic) cannot run on `budget` evaluations with this

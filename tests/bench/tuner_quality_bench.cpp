@@ -11,7 +11,7 @@
 // minutes where the benchmark needs milliseconds.
 //
 // An algorithm written A@S runs population algorithm A on the share S of the budget, then gap
-// runs (search.population_share).
+// runs (search.population_share); A#P with a population of P (search.population).
 // Usage: tuner_quality_bench [--seeds 5] [--budgets 120,600] [--threads 2]
 //          [--algorithms crs2,bobyqa,random,nsga2,moead,nspso,nspso@0.5]
 //          [--problems zdt1,zdt2,zdt3,dtlz2]
@@ -112,11 +112,13 @@ Problem dtlz2() {
   return p;
 }
 
-/// "nsga2", or "nsga2@0.5": a population algorithm on half the budget, then gap runs.
+/// "nsga2", "nsga2@0.5" (a population algorithm on half the budget, then gap runs), "nsga2#16"
+/// (a population of 16), or both ("nsga2#16@0.5").
 void set_algorithm(TuningJob& job, const std::string& spec) {
-  const std::size_t at = spec.find('@');
-  job.search.algorithm = search_algorithm_from_name(spec.substr(0, at));
+  const std::size_t at = spec.find('@'), hash = spec.find('#');
+  job.search.algorithm = search_algorithm_from_name(spec.substr(0, std::min(at, hash)));
   if (at != std::string::npos) job.search.population_share = std::atof(spec.c_str() + at + 1);
+  if (hash != std::string::npos) job.search.population = std::atoi(spec.c_str() + hash + 1);
 }
 
 TuningJob test_job(const Problem& p, const std::string& algorithm, int budget, int seed) {
