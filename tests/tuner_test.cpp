@@ -816,10 +816,14 @@ const EvaluateFunction kZdt2 = [](const std::vector<double>& x, int, const std::
 
 const std::vector<std::string> kAlgorithms = {"nsga2", "moead", "nspso"};
 
-/// The population run of a population job's result (run 1).
+/// The population run of a population job's result (run 1, or after the anchors with a
+/// population_share below 1).
 const TuningRun& population_run(const TuningResult& r) {
-  EXPECT_GE(r.runs.size(), 2u);
-  return r.runs.at(1);
+  for (const TuningRun& run : r.runs) {
+    if (run.role.rfind("population", 0) == 0) return run;
+  }
+  ADD_FAILURE() << "no population run";
+  return r.runs.at(0);
 }
 
 void expect_same_archive(const TuningResult& a, const TuningResult& b, const std::string& label) {
@@ -917,8 +921,10 @@ TEST(TunerPopulation, TheBudgetIsAHardCap) {
   }
 }
 
-// population_share: the population run gets its share of the budget, the gap runs (BOBYQA,
-// the local algorithm) the rest; still a hard cap, still thread independent and resumable.
+// population_share below 1 (the hybrid): the anchors first (BOBYQA, the local algorithm), each
+// with a third of the other half, then the population run on its share, seeded with the
+// reference and the archive's front (the anchors' ends among it), then gap runs with the rest;
+// still a hard cap, still thread independent and resumable.
 TEST(TunerPopulation, AShareOfTheBudgetThenGapRuns) {
   for (const std::string& algorithm : kAlgorithms) {
     TuningJob job = zdt1_job(algorithm, 300, 6);
@@ -926,6 +932,15 @@ TEST(TunerPopulation, AShareOfTheBudgetThenGapRuns) {
     TuningOptions two;
     two.threads = 2;
     const TuningResult r = run_tuning(job, kZdt1, two);
+    ASSERT_GE(r.runs.size(), 4u) << algorithm;
+    for (const int a : {1, 2}) {
+      EXPECT_EQ(r.runs[static_cast<std::size_t>(a)].role, "anchor " + std::to_string(a - 1)) << algorithm;
+      EXPECT_EQ(r.runs[static_cast<std::size_t>(a)].algorithm, "bobyqa") << algorithm;
+      EXPECT_EQ(r.runs[static_cast<std::size_t>(a)].budget, 50) << algorithm;
+    }
+    EXPECT_EQ(population_run(r).id, 3) << algorithm;
+    // The seeds beyond the reference are front points of the anchors' runs: answered.
+    EXPECT_GE(population_run(r).answered, 2) << algorithm;
     EXPECT_EQ(population_run(r).budget, 150) << algorithm;
     EXPECT_LE(population_run(r).evaluations, 150) << algorithm;
     EXPECT_LE(r.archive.size(), 301u) << algorithm;

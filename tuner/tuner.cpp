@@ -391,8 +391,15 @@ class PopulationDriver {
     p.algorithm = job.search.algorithm;
     p.objectives = job.objectives.size();
     p.seed = job.seed + static_cast<std::uint64_t>(record_.id);
-    for (const std::vector<double>& x : seeds) {
-      if (static_cast<int>(p.initial.size()) < size) p.initial.push_back(x);
+    // More seeds than members: the reference and an even spread of the others (the front's
+    // order), so both of its ends stay.
+    const std::size_t members = static_cast<std::size_t>(size);
+    for (std::size_t k = 0; k < std::min(seeds.size(), members); ++k) {
+      const std::size_t i =
+          seeds.size() <= members || k == 0
+              ? k
+              : 1 + (k - 1) * (seeds.size() - 2) / std::max<std::size_t>(1, members - 2);
+      p.initial.push_back(seeds[i]);
     }
     const int drawn = size - static_cast<int>(p.initial.size());
     for (std::vector<double>& x :
@@ -929,14 +936,23 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate,
       best_keys.push_back({-1, -1});
     } else {
       const bool population = is_population(job.search.algorithm);
+      // A population run on part of the budget starts after the anchors (local_algorithm), so
+      // that its first population holds the front's two ends; each anchor gets a share of the
+      // rest as large as the gap runs'.
+      const int population_evaluations = population_budget(job.search, job.budget.evaluations);
+      const bool anchored = population && population_evaluations < job.budget.evaluations;
+      const std::vector<int> anchor_budgets =
+          anchored ? split_budget(job.budget.evaluations - population_evaluations,
+                                  static_cast<int>(objectives) + 1)
+                   : budgets;
       std::vector<std::unique_ptr<RunDriver>> drivers;
-      for (std::size_t a = 0; a < objectives && !population; ++a) {
+      for (std::size_t a = 0; a < objectives && (!population || anchored); ++a) {
         const int id = static_cast<int>(a) + 1;
         result.runs.push_back(TuningRun{id,
                                         fmt::format("anchor {}", a),
                                         a == 0 ? 0.0 : 1.0,
-                                        to_string(job.search.algorithm),
-                                        budgets[a],
+                                        to_string(run_algorithm(job)),
+                                        anchor_budgets[a],
                                         0,
                                         0,
                                         0.0,
@@ -945,7 +961,7 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate,
                                         {}});
       }
       best_keys.resize(result.runs.size(), {-1, -1});
-      for (std::size_t a = 0; a < objectives && !population; ++a) {
+      for (std::size_t a = 0; a < objectives && (!population || anchored); ++a) {
         Subproblem sub;
         sub.anchor = true;
         sub.anchor_objective = a;
@@ -954,7 +970,7 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate,
         drivers.push_back(std::make_unique<RunDriver>(shared, result.runs[a + 1], best_keys[a + 1],
                                                       sub, reference_x));
       }
-      if (!population) run_phase(drivers);
+      if (!population || anchored) run_phase(drivers);
       drivers.clear();  // they refer into result.runs, which grows below
 
       // Scalarised runs at positions on the simplex (two objectives: t, for r = (t, 1 - t)),
@@ -1025,7 +1041,7 @@ TuningResult run_tuning(const TuningJob& job, const EvaluateFunction& evaluate,
       if (population) {
         // One population run over the whole budget (the reference excluded), seeded with the
         // reference gains and the archive's front (on a fresh job: the reference alone).
-        result.runs.push_back(TuningRun{1,
+        result.runs.push_back(TuningRun{static_cast<int>(result.runs.size()),
                                         "population",
                                         0.0,
                                         to_string(job.search.algorithm),
