@@ -43,10 +43,10 @@ struct TuningSearch {
   /// Evaluations the runs leave unused (a local search that converged early) go to further
   /// runs aimed at the largest gaps of the front (tuner.h, "gap runs").
   bool reuse_budget = true;
-  /// Population algorithms: the share of the budget the population run gets, (0, 1]; the rest
-  /// (and what the archive saved) goes to the gap runs with `local_algorithm` when
-  /// reuse_budget is on (a hybrid: a global population phase, then local refinement aimed at
-  /// the front's widest gaps).
+  /// Population algorithms: the share of the budget the population run gets, (0, 1]. Below 1
+  /// (a hybrid), the anchors run first with `local_algorithm`, each on 1 / (N + 1) of the rest,
+  /// and seed the population with the front's ends; what is left (and what the archive saved)
+  /// goes to the gap runs with `local_algorithm` when reuse_budget is on.
   double population_share = 1.0;
 };
 
