@@ -1,6 +1,6 @@
 // Frequency response of the closed loop (analysis/frequency_response.h): margins of a textbook
 // loop with known answers, and the measured response of the simulated loop against the
-// analytic one for PD and PID on the feed drive.
+// analytic one for PD and PID on the feed drive (tests/gantry_loop_test.cpp: on the gantry).
 
 #include "analysis/frequency_response.h"
 #include "cli_support.h"
@@ -81,7 +81,7 @@ TEST(LoopMargins, ALoopThatNeverCrossesHasInfiniteMargins) {
 Scenario feed_drive_scenario(const std::string& type, const std::string& sensor, bool delay,
                              double gain_scale = 1.0) {
   nlohmann::json sensor_block = {{"kind", sensor}};
-  if (sensor == "realistic") sensor_block["encoder_resolution_m"] = 5e-7;
+  if (sensor != "ideal") sensor_block["encoder_resolution_m"] = 5e-7;
   nlohmann::json doc = {{"name", "frequency"},
                         {"sample_time_s", 1e-4},
                         {"trajectory", {{"kind", "circle"}}},
@@ -122,7 +122,8 @@ struct LoopCase {
 constexpr LoopCase kLoopCases[] = {{"pd", "ideal", false},
                                    {"pd", "realistic", true},
                                    {"pid", "ideal", true},
-                                   {"pid", "realistic", true}};
+                                   {"pid", "realistic", true},
+                                   {"pd", "observer", true}};
 
 // The peak the tuner reads is the dense response's, found to far below a grid step.
 TEST(LoopFigures, TheSensitivityPeakIsTheDenseResponsesLargestSensitivity) {
@@ -251,6 +252,13 @@ TEST(FrequencyResponse, MeasuredEqualsAnalyticForPidWithDelayAndAnEncoder) {
   // line stays well above a count. At 300 N RMS (40 lines) that is up to about 750 Hz (20 N:
   // 180 Hz); the test states 600 Hz.
   expect_agreement(feed_drive_scenario("pid", "realistic", true), 600.0, 0.5, 5.0, 300.0, 2);
+}
+
+// The observer's prediction and correction are linear at constant velocity (its friction model
+// linearised there like the plant's): the same 0.5 dB and 5 degrees, the encoder's counts
+// limiting the band as above.
+TEST(FrequencyResponse, MeasuredEqualsAnalyticForPdWithDelayAndTheObserver) {
+  expect_agreement(feed_drive_scenario("pd", "observer", true), 600.0, 0.5, 5.0, 300.0, 2);
 }
 
 TEST(FrequencyResponse, TheAnalyticResponseSaysWhenItDoesNotApply) {

@@ -1,8 +1,12 @@
 #include "analysis/frequency_response.h"
 
 #include "plant/feed_drive_plant.h"
+#include "plant/gantry_plant.h"
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/LU>
+#include <Eigen/SVD>
+#include <unsupported/Eigen/MatrixFunctions>
 
 #include <fmt/format.h>
 
@@ -114,74 +118,202 @@ LoopResponse response_from_open_loop(std::vector<double> frequency_hz,
 
 namespace {
 
-// One channel's PD/PID loop on the linearised feed-drive axis, in discrete time (module comment).
-struct LinearLoop {
-  double ts = 0.0;
-  double ad01 = 0.0, ad11 = 0.0, bd0 = 0.0,
-         bd1 = 0.0;  // Ad = [[1, ad01], [0, ad11]], Bd = [bd0, bd1]
+// One channel's PD/PID law and the sensor that gives it its velocity (module comment).
+struct ChannelLaw {
   double kp = 0.0, kd = 0.0, ki = 0.0;
-  double alpha = 0.0;  // the encoder's velocity low-pass: vf += alpha (dq / ts - vf)
-  bool ideal_sensor = true;
-  int delay = 0;  // samples between the computed and the applied force (0 or 1)
-  // The model feedforward's nominal mass and linearised friction: m^ a_ref + c^ v_ref.
+  bool integral = false;  // PID: the error integral is a state
+  SensorKind sensor = SensorKind::kIdeal;
+  double alpha = 0.0;                   // the encoder's velocity low-pass: vf += alpha (dq/ts - vf)
+  double l1 = 0.0, l2 = 0.0, l3 = 0.0;  // the observer's gains
+  // The channel's nominal model (the controller's): the feedforward's m^ a_ref + c^ v_ref and
+  // the observer's prediction, the friction linearised at the operating velocity.
   double nominal_mass = 0.0, nominal_damping = 0.0;
-
-  // L(z), and the plant's position per applied command force P(z) z^-delay into `plant`.
-  Complex open_loop(Complex z, Complex* plant = nullptr) const {
-    const Complex zi = 1.0 / z;
-    // (zI - Ad)^-1 Bd for the upper-triangular Ad.
-    const Complex v = bd1 / (z - ad11);
-    const Complex q = (bd0 + ad01 * v) / (z - 1.0);
-    const Complex velocity =
-        ideal_sensor ? v : q * (alpha * (1.0 - zi) / ts) / (1.0 - (1.0 - alpha) * zi);
-    const Complex integral = ts / (1.0 - zi);
-    const Complex zd = std::pow(zi, delay);
-    if (plant) *plant = zd * q;
-    return zd * ((kp + ki * integral) * q + kd * velocity);
-  }
-
-  // G(z): the measured position per reference offset w, through the feedforward (which sees
-  // w's central-difference rate and acceleration, as the learning trials give them) and the
-  // feedback (w's position and rate against the measurement): G = z^-d P (kp + ki I +
-  // (kd + c^) D1 + m^ D2) / (1 + L).
-  Complex offset_to_position(Complex z) const {
-    Complex plant = 0.0;
-    const Complex l = open_loop(z, &plant);
-    const Complex zi = 1.0 / z;
-    const Complex d1 = (z - zi) / (2.0 * ts), d2 = (z - 2.0 + zi) / (ts * ts);
-    const Complex integral = ts / (1.0 - zi);
-    return plant * (kp + ki * integral + (kd + nominal_damping) * d1 + nominal_mass * d2) /
-           (1.0 + l);
-  }
-
-  // The regulator's state map over one sample (reference zero), states
-  // [q_k, v_k, q_{k-1}, vf_{k-1}, I_{k-1}, u_{k-1}]: the same loop as open_loop, so its
-  // eigenvalues are the closed-loop poles (the integral state is held at 0 without ki, and the
-  // sensor's states are inert with the ideal sensor: neither adds a pole on the unit circle).
-  Eigen::Matrix<double, 6, 6> closed_loop_map() const {
-    const auto step = [&](const Eigen::Matrix<double, 6, 1>& s) {
-      const double q = s[0], v = s[1], q_prev = s[2], vf_prev = s[3], i_prev = s[4], u_prev = s[5];
-      const double vf = ideal_sensor ? 0.0 : (1.0 - alpha) * vf_prev + alpha * (q - q_prev) / ts;
-      const double velocity = ideal_sensor ? v : vf;
-      const double integral = ki != 0.0 ? i_prev + ts * q : 0.0;
-      const double u = -(kp * q + ki * integral + kd * velocity);
-      const double w = delay == 1 ? u_prev : u;
-      Eigen::Matrix<double, 6, 1> next;
-      next << q + ad01 * v + bd0 * w, ad11 * v + bd1 * w, q, vf, integral, u;
-      return next;
-    };
-    Eigen::Matrix<double, 6, 6> a;
-    for (int c = 0; c < 6; ++c) a.col(c) = step(Eigen::Matrix<double, 6, 1>::Unit(c));
-    return a;
+  int sensor_states() const {
+    return sensor == SensorKind::kIdeal ? 0 : (sensor == SensorKind::kRealistic ? 2 : 3);
   }
 };
 
-// The channel's linear loop, or the reason there is none.
+// A discrete system s+ = a s + b d with output y = c s + dd d.
+struct StateSpace {
+  Eigen::MatrixXd a, b, c, dd;
+  // y(z) per d(z): c (zI - a)^-1 b + dd.
+  Eigen::MatrixXcd at(Complex z) const {
+    const auto n = a.rows();
+    const Eigen::MatrixXcd m = z * Eigen::MatrixXcd::Identity(n, n) - a.cast<Complex>();
+    return c.cast<Complex>() * m.partialPivLu().solve(b.cast<Complex>()) + dd.cast<Complex>();
+  }
+};
+
+// The sampled-data loop of a plant's channels under PD/PID, linearised (module comment): the
+// plant's exact zero-order-hold discretisation x+ = ad x + bd w (w the applied forces), its
+// channels' positions c_pos x and true velocities c_vel x, one law and sensor per channel, the
+// computation delay. The feed drive's axis is the one-channel case, the gantry three coupled
+// channels; `channel` is the one whose loop is broken for L.
+struct LinearLoop {
+  double ts = 0.0;
+  int delay = 0;  // samples between the computed and the applied force (0 or 1)
+  int channel = 0;
+  Eigen::MatrixXd ad, bd, c_pos, c_vel;
+  std::vector<ChannelLaw> laws;
+  // Built by finish(): every loop closed (input: forces added to the commands; output: the
+  // positions), and the loop broken at `channel` (input: its command; output: its law's u).
+  StateSpace closed, open;
+
+  int channels() const { return static_cast<int>(laws.size()); }
+  // Where channel j's states start in the loop's state [x, per channel: sensor, integral,
+  // delayed command].
+  std::vector<int> layout() const {
+    std::vector<int> start;
+    int at = static_cast<int>(ad.rows());
+    for (const ChannelLaw& law : laws) {
+      start.push_back(at);
+      at += law.sensor_states() + (law.integral ? 1 : 0) + delay;
+    }
+    start.push_back(at);
+    return start;
+  }
+
+  // One sample of the regulator (reference zero): state s, forces d added to the commands;
+  // the command of channel `broken` (-1: none) is d alone, its law's output u only read. The
+  // same loop as the simulator's (sim/simulator.cpp): sense, compute, add, delay, apply.
+  void step(const Eigen::VectorXd& s, const Eigen::VectorXd& d, int broken, Eigen::VectorXd& next,
+            Eigen::VectorXd& u) const {
+    const std::vector<int> start = layout();
+    const auto n = ad.rows();
+    const Eigen::VectorXd x = s.head(n);
+    const Eigen::VectorXd y = c_pos * x, v_true = c_vel * x;
+    next = Eigen::VectorXd::Zero(s.size());
+    u = Eigen::VectorXd::Zero(channels());
+    Eigen::VectorXd w(channels());
+    for (int j = 0; j < channels(); ++j) {
+      const ChannelLaw& law = laws[static_cast<std::size_t>(j)];
+      int at = start[static_cast<std::size_t>(j)];
+      double velocity = v_true[j];
+      // Observer: corrected by the reading now, predicted with the applied force below.
+      double q_hat = 0.0, v_hat = 0.0, w_hat = 0.0;
+      if (law.sensor == SensorKind::kRealistic) {
+        const double q_prev = s[at], vf_prev = s[at + 1];
+        velocity = (1.0 - law.alpha) * vf_prev + law.alpha * (y[j] - q_prev) / ts;
+        next[at] = y[j];
+        next[at + 1] = velocity;
+      } else if (law.sensor == SensorKind::kObserver) {
+        const double innovation = y[j] - s[at];
+        q_hat = s[at] + ts * law.l1 * innovation;
+        v_hat = s[at + 1] + ts * law.l2 * innovation;
+        w_hat = s[at + 2] + ts * law.l3 * innovation;
+        velocity = v_hat;
+      }
+      const int observer_at = at;
+      at += law.sensor_states();
+      double integral = 0.0;
+      if (law.integral) {
+        integral = s[at] + ts * y[j];
+        next[at++] = integral;
+      }
+      u[j] = -(law.kp * y[j] + law.ki * integral + law.kd * velocity);
+      const double command = (j == broken ? 0.0 : u[j]) + d[j];
+      w[j] = delay == 1 ? s[at] : command;
+      if (delay == 1) next[at] = command;
+      if (law.sensor == SensorKind::kObserver) {
+        next[observer_at] = q_hat + ts * v_hat;
+        next[observer_at + 1] =
+            v_hat + ts * ((w[j] - law.nominal_damping * v_hat) / law.nominal_mass + w_hat);
+        next[observer_at + 2] = w_hat;
+      }
+    }
+    next.head(n) = ad * x + bd * w;
+  }
+
+  void finish() {
+    const auto size = static_cast<Eigen::Index>(layout().back());
+    const auto m = static_cast<Eigen::Index>(channels());
+    const auto build = [&](int broken) {
+      StateSpace out;
+      out.a.resize(size, size);
+      out.b.resize(size, m);
+      Eigen::MatrixXd cu(m, size), du(m, m);
+      Eigen::VectorXd next, u;
+      const Eigen::VectorXd zero_s = Eigen::VectorXd::Zero(size), zero_d = Eigen::VectorXd::Zero(m);
+      for (Eigen::Index k = 0; k < size; ++k) {
+        step(Eigen::VectorXd::Unit(size, k), zero_d, broken, next, u);
+        out.a.col(k) = next;
+        cu.col(k) = u;
+      }
+      for (Eigen::Index k = 0; k < m; ++k) {
+        step(zero_s, Eigen::VectorXd::Unit(m, k), broken, next, u);
+        out.b.col(k) = next;
+        du.col(k) = u;
+      }
+      return std::pair{out, std::pair{cu, du}};
+    };
+    auto [c, c_u] = build(-1);
+    closed = std::move(c);
+    closed.c = Eigen::MatrixXd::Zero(m, size);
+    closed.c.leftCols(ad.rows()) = c_pos;
+    closed.dd = Eigen::MatrixXd::Zero(m, m);
+    auto [o, o_u] = build(channel);
+    open = std::move(o);
+    open.b = open.b.col(channel).eval();
+    open.c = o_u.first.row(channel);
+    open.dd = o_u.second.block(channel, channel, 1, 1);
+  }
+
+  // L(z): minus the law's output at `channel` per its command, the other channels closed.
+  Complex open_loop(Complex z) const { return -open.at(z)(0, 0); }
+  // Position of channel `to` per force added to the command of channel `from`, every loop
+  // closed (PS on the diagonal).
+  Eigen::MatrixXcd process_sensitivity(Complex z) const { return closed.at(z); }
+  Eigen::VectorXcd poles() const {
+    return Eigen::EigenSolver<Eigen::MatrixXd>(closed.a, false).eigenvalues();
+  }
+
+  // What a reference offset w of channel j adds to its command: the feedback's kp w + kd w'
+  // + ki I(w) and the feedforward's m^ w'' + c^ w' (the offset's central-difference rate and
+  // acceleration, as the learning trials give them).
+  Complex offset_gain(Complex z, int j) const {
+    const ChannelLaw& law = laws[static_cast<std::size_t>(j)];
+    const Complex zi = 1.0 / z;
+    const Complex d1 = (z - zi) / (2.0 * ts), d2 = (z - 2.0 + zi) / (ts * ts);
+    const Complex integral = law.integral ? ts / (1.0 - zi) : 0.0;
+    return law.kp + law.ki * integral + (law.kd + law.nominal_damping) * d1 + law.nominal_mass * d2;
+  }
+  // G(z): the positions per reference offsets, through feedforward and feedback.
+  Eigen::MatrixXcd offset_to_position(Complex z) const {
+    Eigen::MatrixXcd g = process_sensitivity(z);
+    for (int j = 0; j < channels(); ++j) g.col(j) *= offset_gain(z, j);
+    return g;
+  }
+};
+
+// The plant's ZOH discretisation of x' = a x + b w over ts: the matrix exponential of the
+// augmented [[a, b], [0, 0]] ts holds ad and bd.
+void discretise(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, double ts, LinearLoop& loop) {
+  const auto n = a.rows(), m = b.cols();
+  Eigen::MatrixXd augmented = Eigen::MatrixXd::Zero(n + m, n + m);
+  augmented.topLeftCorner(n, n) = a * ts;
+  augmented.topRightCorner(n, m) = b * ts;
+  const Eigen::MatrixXd e = augmented.exp();
+  loop.ad = e.topLeftCorner(n, n);
+  loop.bd = e.topRightCorner(n, m);
+}
+
+// The friction's slope at velocity v: c + L f'(v) (sign-shaped: flat off zero).
+double friction_slope(const AxisParameters& axis, const FrictionModel& friction, double v) {
+  if (friction.shape != FrictionShape::kSmooth) return axis.viscous;
+  const double th = std::tanh(v / friction.velocity_scale);
+  return axis.viscous + axis.coulomb * (1.0 - th * th) / friction.velocity_scale;
+}
+
+// The linear loop of the scenario's plant with `channel` broken for L, or the reason there is
+// none. The gantry is linearised at the path position `position_m` (both coordinates) moving
+// at `velocity_m_s` (both), as the measurement's constant-velocity reference puts it.
 std::optional<LinearLoop> linear_loop(const Scenario& scenario, const Controller& controller,
-                                      int channel, double velocity_m_s, std::string& reason) {
-  const auto* plant = dynamic_cast<const FeedDrivePlant*>(scenario.truth.get());
-  if (!plant) {
-    reason = fmt::format("the analytic response is for the feed drive; this plant is the {}",
+                                      int channel, double velocity_m_s, double position_m,
+                                      std::string& reason) {
+  const auto* drive_plant = dynamic_cast<const FeedDrivePlant*>(scenario.truth.get());
+  const auto* gantry_plant = dynamic_cast<const GantryPlant*>(scenario.truth.get());
+  if (!drive_plant && !gantry_plant) {
+    reason = fmt::format("the analytic response is for the feed drive and the gantry, not the {}",
                          scenario.truth->model());
     return std::nullopt;
   }
@@ -190,101 +322,122 @@ std::optional<LinearLoop> linear_loop(const Scenario& scenario, const Controller
                          controller.type());
     return std::nullopt;
   }
-  const SensorModel& sensor = scenario.options.sensor;
-  if (sensor.kind == SensorKind::kObserver) {
-    reason = "the observer sensor is not modelled analytically (the measured response covers it)";
-    return std::nullopt;
-  }
-  const FeedDrive& drive = plant->drive();
-  const AxisParameters& p = drive.axes.at(static_cast<std::size_t>(channel));
-  if (drive.friction.shape == FrictionShape::kSign && velocity_m_s == 0.0) {
+  const FeedDrive& nominal = controller.nominal();
+  if (velocity_m_s == 0.0 &&
+      (nominal.friction.shape == FrictionShape::kSign ||
+       (drive_plant && drive_plant->drive().friction.shape == FrictionShape::kSign))) {
     reason = "sign-shaped Coulomb friction has no linearisation at rest";
     return std::nullopt;
   }
-  // Friction linearised at the operating velocity: c + L f'(v0) (sign-shaped: flat off zero).
-  const auto damping = [&](const AxisParameters& axis, const FrictionModel& friction) {
-    if (friction.shape != FrictionShape::kSmooth) return axis.viscous;
-    const double th = std::tanh(velocity_m_s / friction.velocity_scale);
-    return axis.viscous + axis.coulomb * (1.0 - th * th) / friction.velocity_scale;
-  };
   LinearLoop loop;
-  const double c = damping(p, drive.friction), m = p.mass;
-  const FeedDrive& nominal = controller.nominal();
-  const AxisParameters& n = nominal.axes.at(static_cast<std::size_t>(channel));
-  loop.nominal_mass = n.mass;
-  loop.nominal_damping = damping(n, nominal.friction);
   loop.ts = scenario.options.sample_time_s;
-  // Exact zero-order-hold discretisation of q'' = (w - c q') / m (a = c / m > 0).
-  const double a = c / m, ea = std::exp(-a * loop.ts), g = (1.0 - ea) / a;
-  loop.ad01 = g;
-  loop.ad11 = ea;
-  loop.bd0 = (loop.ts - g) / (a * m);
-  loop.bd1 = g / m;
-  const GainVector& gains = controller.gains();
-  loop.kp = gains.value(gains.index("kp"));
-  loop.kd = gains.value(gains.index("kd"));
-  loop.ki = controller.type() == "pid" ? gains.value(gains.index("ki")) : 0.0;
-  loop.alpha = 1.0 - std::exp(-2.0 * kPi * sensor.velocity_filter_hz * loop.ts);
-  loop.ideal_sensor = sensor.kind == SensorKind::kIdeal;
   loop.delay = scenario.options.actuator.computation_delay ? 1 : 0;
+  std::vector<int> channels;
+  if (drive_plant) {
+    // One axis, decoupled: m q'' + (c + L f'(v0)) q' = w.
+    const FeedDrive& drive = drive_plant->drive();
+    const AxisParameters& p = drive.axes.at(static_cast<std::size_t>(channel));
+    const double c = friction_slope(p, drive.friction, velocity_m_s);
+    Eigen::Matrix2d a;
+    a << 0.0, 1.0, 0.0, -c / p.mass;
+    discretise(a, Eigen::Vector2d(0.0, 1.0 / p.mass), loop.ts, loop);
+    loop.c_pos = Eigen::RowVector2d(1.0, 0.0);
+    loop.c_vel = Eigen::RowVector2d(0.0, 1.0);
+    channels = {channel};
+    loop.channel = 0;
+  } else {
+    const GantryParameters& gp = gantry_plant->parameters();
+    const Eigen::Vector3d x0 = Eigen::Vector3d::Constant(position_m);
+    const Eigen::Vector3d q0 = gantry_coordinates<double>(gp, x0);
+    const Eigen::Vector3d qd0(velocity_m_s, 0.0, velocity_m_s / std::cos(q0[1]));
+    const GantryLinearisation lin = linearise_gantry(gp, q0, qd0);
+    discretise(lin.a, lin.b, loop.ts, loop);
+    loop.c_pos = lin.position;
+    loop.c_vel = lin.velocity;
+    channels = {0, 1, 2};
+    loop.channel = channel;
+  }
+  const SensorModel& sensor = scenario.options.sensor;
+  const GainVector& gains = controller.gains();
+  const double wo = 2.0 * kPi * sensor.observer_bandwidth_hz;
+  for (const int c : channels) {
+    ChannelLaw law;
+    law.kp = gains.value(gains.index("kp"));
+    law.kd = gains.value(gains.index("kd"));
+    law.integral = controller.type() == "pid";
+    law.ki = law.integral ? gains.value(gains.index("ki")) : 0.0;
+    law.sensor = sensor.kind;
+    law.alpha = 1.0 - std::exp(-2.0 * kPi * sensor.velocity_filter_hz * loop.ts);
+    law.l1 = 3.0 * wo;
+    law.l2 = 3.0 * wo * wo;
+    law.l3 = wo * wo * wo;
+    const AxisParameters& n = nominal.axes.at(static_cast<std::size_t>(c));
+    law.nominal_mass = n.mass;
+    law.nominal_damping = friction_slope(n, nominal.friction, velocity_m_s);
+    loop.laws.push_back(law);
+  }
+  loop.finish();
   return loop;
 }
 
-double spectral_radius(const LinearLoop& loop) {
-  return Eigen::EigenSolver<Eigen::Matrix<double, 6, 6>>(loop.closed_loop_map(), false)
-      .eigenvalues()
-      .cwiseAbs()
-      .maxCoeff();
-}
+double spectral_radius(const LinearLoop& loop) { return loop.poles().cwiseAbs().maxCoeff(); }
 
 }  // namespace
 
 AnalyticResponse analytic_response(const Scenario& scenario, const Controller& controller,
                                    int channel, double velocity_m_s,
-                                   const std::vector<double>& frequency_hz) {
+                                   const std::vector<double>& frequency_hz, double position_m) {
   AnalyticResponse out;
   const std::optional<LinearLoop> loop =
-      linear_loop(scenario, controller, channel, velocity_m_s, out.reason);
+      linear_loop(scenario, controller, channel, velocity_m_s, position_m, out.reason);
   if (!loop) return out;
   std::vector<Complex> open_loop, plant_response;
   for (const double f : frequency_hz) {
-    Complex plant = 0.0;
-    open_loop.push_back(loop->open_loop(std::polar(1.0, 2.0 * kPi * f * loop->ts), &plant));
-    plant_response.push_back(plant);
+    const Complex z = std::polar(1.0, 2.0 * kPi * f * loop->ts);
+    open_loop.push_back(loop->open_loop(z));
+    plant_response.push_back(loop->process_sensitivity(z)(loop->channel, loop->channel));
   }
   out.available = true;
   out.spectral_radius = spectral_radius(*loop);
   out.closed_loop_stable = out.spectral_radius < 1.0;
-  out.response = response_from_open_loop(frequency_hz, std::move(open_loop), plant_response);
+  out.response = response_from_open_loop(frequency_hz, std::move(open_loop));
+  out.response.process_sensitivity = std::move(plant_response);
   return out;
 }
 
 Complex analytic_open_loop_at(const Scenario& scenario, const Controller& controller, int channel,
-                              double velocity_m_s, Complex z) {
+                              double velocity_m_s, Complex z, double position_m) {
   std::string reason;
   const std::optional<LinearLoop> loop =
-      linear_loop(scenario, controller, channel, velocity_m_s, reason);
+      linear_loop(scenario, controller, channel, velocity_m_s, position_m, reason);
   if (!loop) throw std::invalid_argument(reason);
   return loop->open_loop(z);
 }
 
 std::vector<Complex> analytic_closed_loop_poles(const Scenario& scenario,
                                                 const Controller& controller, int channel,
-                                                double velocity_m_s) {
+                                                double velocity_m_s, double position_m,
+                                                double channel_gain_scale) {
   std::string reason;
-  const std::optional<LinearLoop> loop =
-      linear_loop(scenario, controller, channel, velocity_m_s, reason);
+  std::optional<LinearLoop> loop =
+      linear_loop(scenario, controller, channel, velocity_m_s, position_m, reason);
   if (!loop) throw std::invalid_argument(reason);
-  const auto poles =
-      Eigen::EigenSolver<Eigen::Matrix<double, 6, 6>>(loop->closed_loop_map(), false).eigenvalues();
+  if (channel_gain_scale != 1.0) {
+    ChannelLaw& law = loop->laws[static_cast<std::size_t>(loop->channel)];
+    law.kp *= channel_gain_scale;
+    law.kd *= channel_gain_scale;
+    law.ki *= channel_gain_scale;
+    loop->finish();
+  }
+  const Eigen::VectorXcd poles = loop->poles();
   return {poles.data(), poles.data() + poles.size()};
 }
 
 SensitivityPeak sensitivity_peak(const Scenario& scenario, const Controller& controller,
-                                 int channel, double velocity_m_s) {
+                                 int channel, double velocity_m_s, double position_m) {
   SensitivityPeak out;
   const std::optional<LinearLoop> loop =
-      linear_loop(scenario, controller, channel, velocity_m_s, out.reason);
+      linear_loop(scenario, controller, channel, velocity_m_s, position_m, out.reason);
   if (!loop) return out;
   out.available = true;
   out.closed_loop_stable = spectral_radius(*loop) < 1.0;
@@ -340,7 +493,7 @@ SensitivityPeak sensitivity_peak(const Scenario& scenario, const Controller& con
 
 LearningResponse learning_response(const Scenario& scenario, const ScenarioController& controller,
                                    int channel, double velocity_m_s,
-                                   const std::vector<double>& frequency_hz) {
+                                   const std::vector<double>& frequency_hz, double position_m) {
   LearningResponse out;
   if (scenario.trials.trials < 2 || !controller.learning) {
     out.reason = "the controller does not learn over trials (trials < 2 or \"learning\": false)";
@@ -353,17 +506,22 @@ LearningResponse learning_response(const Scenario& scenario, const ScenarioContr
     return out;
   }
   const std::optional<LinearLoop> loop =
-      linear_loop(scenario, *controller.controller, channel, velocity_m_s, out.reason);
+      linear_loop(scenario, *controller.controller, channel, velocity_m_s, position_m, out.reason);
   if (!loop) return out;
   out.available = true;
   // The Q filter run forward and backward: |H|^2 of the bilinear, pre-warped Butterworth.
   const double warped_cutoff = std::tan(kPi * law.q_cutoff_hz * loop->ts);
-  out.max_factor = 0.0;
+  out.max_factor = out.coupled_max_factor = 0.0;
+  const auto m = static_cast<Eigen::Index>(loop->channels());
   for (const double f : frequency_hz) {
     const Complex z = std::polar(1.0, 2.0 * kPi * f * loop->ts);
     const double q = 1.0 / (1.0 + std::pow(std::tan(kPi * f * loop->ts) / warped_cutoff, 4.0));
     const Complex lead = std::pow(z, law.lead_samples);
-    const Complex factor = q * (1.0 - law.gain * lead * loop->offset_to_position(z));
+    // Every channel learns at once: the trial map of the error vector is Q (I - gamma z^lead G).
+    const Eigen::MatrixXcd map =
+        q * (Eigen::MatrixXcd::Identity(m, m) - law.gain * lead * loop->offset_to_position(z));
+    const Complex factor = map(loop->channel, loop->channel);
+    const double coupled = Eigen::JacobiSVD<Eigen::MatrixXcd>(map).singularValues()[0];
     out.frequency_hz.push_back(f);
     out.factor.push_back(factor);
     out.residual.push_back(1.0 - q);
@@ -371,14 +529,17 @@ LearningResponse learning_response(const Scenario& scenario, const ScenarioContr
       out.max_factor = std::abs(factor);
       out.max_factor_hz = f;
     }
+    out.coupled_max_factor = std::max(out.coupled_max_factor, coupled);
   }
-  out.monotonic = out.max_factor < 1.0;
+  out.monotonic = out.coupled_max_factor < 1.0;
   return out;
 }
 
 void add_loop_figures(const Scenario& scenario, const ScenarioController& controller,
                       ScenarioRun& run) {
-  const double velocity = ExcitationOptions{}.velocity_m_s;
+  const ExcitationOptions defaults;
+  const double velocity = defaults.velocity_m_s;
+  const double position = operating_position_m(defaults, scenario.options.sample_time_s);
   const auto write = [](const SensitivityPeak& peak, AxisMetrics& axis) {
     axis.has_loop = true;
     axis.closed_loop_stable = peak.closed_loop_stable;
@@ -387,7 +548,8 @@ void add_loop_figures(const Scenario& scenario, const ScenarioController& contro
   };
   const int channels = scenario.truth->channels();
   for (int c = 0; c < channels; ++c) {
-    const SensitivityPeak peak = sensitivity_peak(scenario, *controller.controller, c, velocity);
+    const SensitivityPeak peak =
+        sensitivity_peak(scenario, *controller.controller, c, velocity, position);
     if (!peak.available) return;
     const auto k = static_cast<std::size_t>(c);
     if (k < run.summary.metrics.axes.size()) write(peak, run.summary.metrics.axes[k]);
@@ -395,6 +557,10 @@ void add_loop_figures(const Scenario& scenario, const ScenarioController& contro
       if (k < trial.metrics.axes.size()) write(peak, trial.metrics.axes[k]);
     }
   }
+}
+
+double operating_position_m(const ExcitationOptions& o, double sample_time_s) {
+  return o.velocity_m_s * sample_time_s * o.period_samples * (o.settle_periods + 0.5 * o.periods);
 }
 
 std::vector<int> excitation_harmonics(const ExcitationOptions& o, double sample_time_s) {

@@ -9,14 +9,26 @@
 //             PS = position / added force, S = applied force / added force (times z^delay),
 //             T = 1 - S and L = T / S. It works for every controller: for the sliding-mode
 //             ones it is a describing function at the stated amplitude.
-//   analytic  for PD and PID (with feedforward, which L does not see) on a feed-drive axis
-//             linearised at the operating point (m q'' + (c + L f'(v0)) q' = force), in
-//             discrete time: the exact zero-order-hold plant, the computation delay z^-1 when
-//             on, and the sensor (ideal: the true velocity; realistic: the encoder's backward
-//             difference through its first-order low-pass; the observer is not modelled).
+//   analytic  for PD and PID (with feedforward, which L does not see) on the plant linearised
+//             at the operating point, in discrete time: the plant's exact zero-order-hold
+//             discretisation (the matrix exponential of [[A, B], [0, 0]] Ts), the computation
+//             delay z^-1 when on, and each channel's sensor: ideal (the true velocity),
+//             realistic (the encoder's backward difference through its first-order low-pass)
+//             or observer (sim/sensor.h's correction and prediction, its nominal friction
+//             linearised at the operating velocity; encoder quantisation is not modelled).
+//             The feed drive's axis is m q'' + (c + L f'(v0)) q' = force, one channel; the
+//             gantry is linearised about every carriage moving at v0 from the path position
+//             p0 (plant/gantry_plant.h, linearise_gantry: M(q0), the carriage friction's slope,
+//             the flexure, the Coriolis vector's q'-Jacobian, the outputs x = J q), three
+//             coupled channels with one controller per carriage.
 //
-// All transfer functions are of one channel with the others held by their own loops (the
-// feed drive's axes are decoupled).
+// The state map of the whole loop over one sample gives the closed-loop poles (its
+// eigenvalues). A channel's L is the loop broken at that channel's command with every other
+// channel closed (the MIMO "loop-at-a-time" L, and so its margins): what the measured S of an
+// excitation on that one channel gives, S = 1 / (1 + L). On the feed drive, whose axes are
+// decoupled, it is the axis's own loop; on the gantry the other carriages' loops and the
+// flexure are inside it. Margins of one loop at a time do not bound simultaneous changes of
+// several carriages' gains.
 
 #include "sim/scenario.h"
 
@@ -80,22 +92,28 @@ struct AnalyticResponse {
 };
 
 /// The analytic response of `channel` under `controller` on the scenario's true plant at the
-/// operating velocity `velocity_m_s` (module comment). Not available (with the reason) for
-/// other controllers, other plants than the feed drive, or the observer sensor.
+/// operating velocity `velocity_m_s` (module comment); the gantry is linearised at the path
+/// position `position_m` (both coordinates; operating_position_m gives the measurement's).
+/// Not available (with the reason) for other controllers than PD and PID, or sign-shaped
+/// friction at rest.
 AnalyticResponse analytic_response(const Scenario& scenario, const Controller& controller,
                                    int channel, double velocity_m_s,
-                                   const std::vector<double>& frequency_hz);
+                                   const std::vector<double>& frequency_hz,
+                                   double position_m = 0.0);
 
 /// L(z) of the analytic model at any complex z (its poles and zeros are checked against the
 /// closed-loop poles in tests). Throws std::invalid_argument where the model does not apply.
 Complex analytic_open_loop_at(const Scenario& scenario, const Controller& controller, int channel,
-                              double velocity_m_s, Complex z);
+                              double velocity_m_s, Complex z, double position_m = 0.0);
 /// The closed-loop poles of the analytic model: the eigenvalues of its one-sample state map
-/// (position, velocity, the encoder filter's two states, the integral, the delayed force).
+/// (the plant's positions and velocities, each channel's sensor states, integral and delayed
+/// force), with `channel`'s gains (kp, kd, ki) scaled by `channel_gain_scale` and the other
+/// channels' as they are: stability is lost at the scale its loop-at-a-time gain margin gives.
 /// Throws std::invalid_argument where the model does not apply.
 std::vector<Complex> analytic_closed_loop_poles(const Scenario& scenario,
                                                 const Controller& controller, int channel,
-                                                double velocity_m_s);
+                                                double velocity_m_s, double position_m = 0.0,
+                                                double channel_gain_scale = 1.0);
 
 /// The peak of |S| over frequency (1 mHz to Nyquist), the inverse of the modulus margin:
 /// 20 log10 max|S| = -20 log10 min|1 + L|. The textbook robustness bound, modulus margin at
@@ -108,7 +126,7 @@ struct SensitivityPeak {
   double frequency_hz = LoopMargins::kNaN;  ///< where the peak is
 };
 SensitivityPeak sensitivity_peak(const Scenario& scenario, const Controller& controller,
-                                 int channel, double velocity_m_s);
+                                 int channel, double velocity_m_s, double position_m = 0.0);
 
 /// The standard learning law's trial-to-trial map on the analytic loop (sim/learning.h;
 /// Bristow, Tharayil and Alleyne 2006). With G the measured position per reference offset
@@ -119,6 +137,10 @@ SensitivityPeak sensitivity_peak(const Scenario& scenario, const Controller& con
 /// learning converges monotonically where |factor| < 1 at every frequency, and what it cannot
 /// remove is the (1 - Q) share of the first trial's error, about (1 - Q) / (1 - factor) of it.
 /// The trial's ends (the lead's repeated last samples, the filter's padding) are not modelled.
+/// Every channel learns with the same law at once, so on the gantry G is a matrix (an offset
+/// on one carriage moves the others): `factor` is the channel's own entry of
+/// Q (I - gamma z^lead G), and monotonic convergence of the error vector is its largest
+/// singular value below 1 (`coupled_max_factor`).
 struct LearningResponse {
   bool available = false;
   std::string reason;  ///< why not: no learning, another law, or no analytic loop
@@ -127,15 +149,20 @@ struct LearningResponse {
   std::vector<double> residual;           ///< 1 - Q
   double max_factor = LoopMargins::kNaN;  ///< the largest |factor| over the frequencies
   double max_factor_hz = LoopMargins::kNaN;
-  bool monotonic = false;  ///< max_factor < 1
+  /// The largest singular value of the channels' joint map Q (I - gamma z^lead G), G the
+  /// positions per every channel's offset, over the frequencies: every channel learns at once,
+  /// and on the gantry an offset of one carriage moves the others. max_factor on one channel.
+  double coupled_max_factor = LoopMargins::kNaN;
+  bool monotonic = false;  ///< coupled_max_factor < 1: the error vector shrinks every trial
 };
 LearningResponse learning_response(const Scenario& scenario, const ScenarioController& controller,
                                    int channel, double velocity_m_s,
-                                   const std::vector<double>& frequency_hz);
+                                   const std::vector<double>& frequency_hz,
+                                   double position_m = 0.0);
 
 /// Writes each channel's sensitivity peak into the run's metrics (the headline and every trial)
-/// when the analytic model applies to the controller (linear, on the feed drive), linearised at
-/// the frequency command's default operating velocity (ExcitationOptions::velocity_m_s). The
+/// when the analytic model applies to the controller (PD, PID), linearised at the frequency
+/// command's default operating point (ExcitationOptions' velocity, operating_position_m). The
 /// batch engine and `simulate` call it, so every results record carries the figure.
 void add_loop_figures(const Scenario& scenario, const ScenarioController& controller,
                       ScenarioRun& run);
@@ -163,6 +190,11 @@ struct MeasuredResponse {
   double max_applied_force_n = 0.0;
   bool saturated = false;  ///< the force limit clipped the command
 };
+
+/// The path position [m] (both coordinates) at the middle of the analysed periods: where the
+/// measurement's constant-velocity reference, starting at 0, has the machine while it is
+/// measured, and so where the analytic model of the gantry is linearised to compare with it.
+double operating_position_m(const ExcitationOptions& options, double sample_time_s);
 
 /// The excitation's harmonics (indices into one period) for the options and sample time.
 std::vector<int> excitation_harmonics(const ExcitationOptions& options, double sample_time_s);

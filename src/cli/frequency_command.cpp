@@ -78,6 +78,8 @@ int run_frequency(const FrequencyArguments& args) {
   }
   OutputFiles out("frequency", {args.scenario}, args.force);
   out.claim_results(args.output, default_results_path(scenario.name, "frequency"));
+  // The gantry's linearisation holds where the measurement has the machine (mid-analysis).
+  const double position = operating_position_m(x, scenario.options.sample_time_s);
   std::vector<ChannelAnalysis> analyses;
   for (const ScenarioController& c : scenario.controllers) {
     for (int channel = 0; channel < scenario.truth->channels(); ++channel) {
@@ -87,11 +89,13 @@ int run_frequency(const FrequencyArguments& args) {
       a.channel = scenario.truth->channel_name(channel);
       a.measured = measure_response(scenario, c, channel, x);
       a.measured_margins = loop_margins(a.measured.response);
-      a.analytic = analytic_response(scenario, *c.controller, channel, x.velocity_m_s,
-                                     analytic_grid(x.min_hz, scenario.options.sample_time_s));
+      a.analytic =
+          analytic_response(scenario, *c.controller, channel, x.velocity_m_s,
+                            analytic_grid(x.min_hz, scenario.options.sample_time_s), position);
       if (a.analytic.available) a.analytic_margins = loop_margins(a.analytic.response);
-      a.learning = learning_response(scenario, c, channel, x.velocity_m_s,
-                                     analytic_grid(x.min_hz, scenario.options.sample_time_s));
+      a.learning =
+          learning_response(scenario, c, channel, x.velocity_m_s,
+                            analytic_grid(x.min_hz, scenario.options.sample_time_s), position);
       analyses.push_back(std::move(a));
     }
   }
@@ -114,8 +118,13 @@ int run_frequency(const FrequencyArguments& args) {
                             a.analytic.spectral_radius);
       fmt::print("{:<14} {:<3} analytic: {}\n", "", "", analytic);
       if (a.learning.available) {
-        fmt::print("{:<14} {:<3} learning: largest per-trial factor {:.3g} at {:.4g} Hz ({})\n", "",
-                   "", a.learning.max_factor, a.learning.max_factor_hz,
+        // Coupled channels (the gantry) learn at once: their joint map decides convergence.
+        const std::string coupled =
+            a.learning.coupled_max_factor != a.learning.max_factor
+                ? fmt::format(", all channels at once {:.3g}", a.learning.coupled_max_factor)
+                : "";
+        fmt::print("{:<14} {:<3} learning: largest per-trial factor {:.3g} at {:.4g} Hz{} ({})\n",
+                   "", "", a.learning.max_factor, a.learning.max_factor_hz, coupled,
                    a.learning.monotonic ? "converges monotonically"
                                         : "not monotonic: errors there grow over trials");
       }

@@ -89,6 +89,7 @@ nlohmann::ordered_json frequency_results_json(const Scenario& scenario, const Ex
       learning["monotonic"] = l.monotonic;
       learning["max_factor"] = number(l.max_factor);
       learning["max_factor_hz"] = number(l.max_factor_hz);
+      learning["coupled_max_factor"] = number(l.coupled_max_factor);
       learning["frequency_hz"] = l.frequency_hz;
       learning["factor"] = function_json(l.factor);
       learning["residual"] = residual;
@@ -113,6 +114,7 @@ nlohmann::ordered_json frequency_results_json(const Scenario& scenario, const Ex
            {{"kind", "multisine on the command (Schroeder phases)"},
             {"amplitude_rms_n", x.amplitude_n},
             {"operating_velocity_m_s", x.velocity_m_s},
+            {"operating_position_m", operating_position_m(x, scenario.options.sample_time_s)},
             {"period_samples", x.period_samples},
             {"settle_periods", x.settle_periods},
             {"periods", x.periods},

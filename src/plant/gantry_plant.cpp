@@ -1,5 +1,7 @@
 #include "plant/gantry_plant.h"
 
+#include <Eigen/LU>
+
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -74,6 +76,66 @@ FeedDrive gantry_channel_models(const GantryParameters& p, const GantryMotor& mo
   d.motors.assign(3, MotorConstants{motor.force_constant, motor.resistance});
   d.friction = FrictionModel{FrictionShape::kSmooth, p.friction_velocity_scale};
   return d;
+}
+
+GantryLinearisation linearise_gantry(const GantryParameters& p, const Vector3& q0,
+                                     const Vector3& qd0) {
+  if (qd0[1] != 0.0 || !(std::cos(q0[1]) > 0.0))
+    throw std::invalid_argument(fmt::format(
+        "gantry linearisation: the operating point needs Theta' = 0 (got {}) and |Theta| < pi/2 "
+        "(got {})",
+        qd0[1], q0[1]));
+  const double half = 0.5 * p.l_ca, c = std::cos(q0[1]), s = std::sin(q0[1]);
+  const GantryInertia<double> g = gantry_inertia(p, q0);
+  const Eigen::Matrix3d jac = gantry_jacobian(p, q0);
+  const Vector3 xd0 = jac * qd0;
+  const Vector3 f0 = gantry_motor_forces<double>(p, q0, qd0, Vector3::Zero(), Vector3::Zero());
+  const Vector3 w0 = f0 - gantry_carriage_friction(p, xd0);
+  // d(J^T w0)/dq: J^T w = [w0 + w1, half c (w0 - w1) - Y s w2, c w2].
+  Eigen::Matrix3d djtw = Eigen::Matrix3d::Zero();
+  djtw(1, 1) = -half * s * (w0[0] - w0[1]) - q0[2] * c * w0[2];
+  djtw(2, 1) = -s * w0[2];
+  djtw(1, 2) = -s * w0[2];
+  // d(J q0')/dq: J q' = [X' + half c Theta', X' - half c Theta', -Y s Theta' + c Y'].
+  Eigen::Matrix3d djqd = Eigen::Matrix3d::Zero();
+  djqd(0, 1) = -half * s * qd0[1];
+  djqd(1, 1) = half * s * qd0[1];
+  djqd(2, 1) = -q0[2] * c * qd0[1] - s * qd0[2];
+  djqd(2, 2) = -s * qd0[1];
+  // dc/dq'(i, l) = Mdot(i, l) + (dM_l q')_i - (dM_i q')_l.
+  Eigen::Matrix3d mdot = Eigen::Matrix3d::Zero(), columns, rows;
+  for (int k = 0; k < 3; ++k) {
+    mdot += g.dm[k] * qd0[k];
+    columns.col(k) = g.dm[k] * qd0;
+    rows.row(k) = (g.dm[k] * qd0).transpose();
+  }
+  const Eigen::Matrix3d dcdqd = mdot + columns - rows;
+  // Carriage friction's slope: viscous plus the tanh Coulomb term's.
+  const double vs = p.friction_velocity_scale;
+  const Vector3 coulomb(p.coulomb1, p.coulomb2, p.coulomb_y), viscous(p.mu_k1, p.mu_k2, p.mu_ky);
+  Vector3 slope;
+  for (int k = 0; k < 3; ++k) {
+    const double th = std::tanh(xd0[k] / vs);
+    slope[k] = viscous[k] + coulomb[k] * (1.0 - th * th) / vs;
+  }
+  const Eigen::Matrix3d phi = slope.asDiagonal();
+  Eigen::Matrix3d damping_tau = Eigen::Matrix3d::Zero(), stiffness = Eigen::Matrix3d::Zero();
+  damping_tau(1, 1) = p.mu_tau1 + p.mu_tau2;
+  stiffness(1, 1) = p.k_tau1 + p.k_tau2;
+  const Eigen::Matrix3d dr_dq = djtw - jac.transpose() * phi * djqd - stiffness;
+  const Eigen::Matrix3d dr_dqd = -jac.transpose() * phi * jac - dcdqd - damping_tau;
+  const Eigen::Matrix3d m_inv = g.m.inverse();
+  GantryLinearisation out;
+  out.a.setZero();
+  out.a.topRightCorner<3, 3>().setIdentity();
+  out.a.bottomLeftCorner<3, 3>() = m_inv * dr_dq;
+  out.a.bottomRightCorner<3, 3>() = m_inv * dr_dqd;
+  out.b.setZero();
+  out.b.bottomRows<3>() = m_inv * jac.transpose();
+  out.position << jac, Eigen::Matrix3d::Zero();
+  out.velocity << djqd, jac;
+  out.force = f0;
+  return out;
 }
 
 GantryPlant::GantryPlant(GantryParameters parameters, GantryMotor motor)

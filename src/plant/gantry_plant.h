@@ -69,4 +69,29 @@ std::string validate(const GantryParameters& parameters);
 /// and the gantry's friction shape.
 FeedDrive gantry_channel_models(const GantryParameters& parameters, const GantryMotor& motor);
 
+/// The gantry linearised about a motion at constant velocity: q = q0 + q0' t + dq with
+/// q0'' = 0, held by the motor forces F0 = gantry_motor_forces(q0, q0', 0, 0) (F = F0 + dF):
+///   d/dt [dq; dq'] = a [dq; dq'] + b dF,  dx = position [dq; dq'],  dx' = velocity [dq; dq']
+/// for the carriages' positions x and velocities x'. From M(q0) dq'' = dr with
+///   dr = J0^T dF + d(J^T w0)/dq dq - J0^T Phi (J0 dq' + d(J q0')/dq dq) - dc/dq' dq'
+///        - D_tau dq' - K dq,
+/// w0 = F0 - f(J0 q0') the net carriage forces, Phi = diag(mu_k + L_k (1 - tanh^2(x0'/v_s)) /
+/// v_s) the carriage friction's slope at the operating velocities, dc/dq' the Coriolis
+/// vector's Jacobian from dM/dq (gantry_coriolis). The Coriolis vector's q-Jacobian is zero:
+/// with Theta' = 0 every term of c(q, q') vanishes for all q (the X'Y' terms' coefficients
+/// dM_01/dY = dM_02/dTheta = -m_e cos Theta cancel, the rest carry Theta'), so the operating
+/// point must have Theta0' = 0 (the carriages x1, x2 at one velocity). The frozen position is
+/// the caller's: along a constant-velocity motion M(q) drifts with X and Y, and a
+/// linearisation holds near the q0 it was taken at. Throws std::invalid_argument when
+/// q0'[1] != 0 or cos Theta0 <= 0.
+struct GantryLinearisation {
+  Eigen::Matrix<double, 6, 6> a;
+  Eigen::Matrix<double, 6, 3> b;
+  Eigen::Matrix<double, 3, 6> position;  ///< dx of [dq; dq']: [J0, 0]
+  Eigen::Matrix<double, 3, 6> velocity;  ///< dx' of [dq; dq']: [d(J q0')/dq, J0]
+  Eigen::Vector3d force;                 ///< F0 [N]
+};
+GantryLinearisation linearise_gantry(const GantryParameters& parameters, const Eigen::Vector3d& q0,
+                                     const Eigen::Vector3d& qd0);
+
 }  // namespace feedtune
