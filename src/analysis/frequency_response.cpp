@@ -156,8 +156,9 @@ struct LinearLoop {
   Eigen::MatrixXd ad, bd, c_pos, c_vel;
   std::vector<ChannelLaw> laws;
   // Built by finish(): every loop closed (input: forces added to the commands; output: the
-  // positions), and the loop broken at `channel` (input: its command; output: its law's u).
-  StateSpace closed, open;
+  // positions), the loop broken at `channel` (input: its command; output: its law's u), and
+  // broken at every channel (inputs: the commands; outputs: the laws' u).
+  StateSpace closed, open, open_all;
 
   int channels() const { return static_cast<int>(laws.size()); }
   // Where channel j's states start in the loop's state [x, per channel: sensor, integral,
@@ -174,10 +175,10 @@ struct LinearLoop {
   }
 
   // One sample of the regulator (reference zero): state s, forces d added to the commands;
-  // the command of channel `broken` (-1: none) is d alone, its law's output u only read. The
+  // the command of each channel in the mask `broken` is d alone, its law's output u only read. The
   // same loop as the simulator's (sim/simulator.cpp): sense, compute, add, delay, apply.
-  void step(const Eigen::VectorXd& s, const Eigen::VectorXd& d, int broken, Eigen::VectorXd& next,
-            Eigen::VectorXd& u) const {
+  void step(const Eigen::VectorXd& s, const Eigen::VectorXd& d, unsigned broken,
+            Eigen::VectorXd& next, Eigen::VectorXd& u) const {
     const std::vector<int> start = layout();
     const auto n = ad.rows();
     const Eigen::VectorXd x = s.head(n);
@@ -211,7 +212,7 @@ struct LinearLoop {
         next[at++] = integral;
       }
       u[j] = -(law.kp * y[j] + law.ki * integral + law.kd * velocity);
-      const double command = (j == broken ? 0.0 : u[j]) + d[j];
+      const double command = ((broken >> j) & 1u ? 0.0 : u[j]) + d[j];
       w[j] = delay == 1 ? s[at] : command;
       if (delay == 1) next[at] = command;
       if (law.sensor == SensorKind::kObserver) {
@@ -227,11 +228,15 @@ struct LinearLoop {
   void finish() {
     const auto size = static_cast<Eigen::Index>(layout().back());
     const auto m = static_cast<Eigen::Index>(channels());
-    const auto build = [&](int broken) {
+    // The loop with the channels of the mask `broken` open; outputs the laws' u.
+    const auto build = [&](unsigned broken) {
       StateSpace out;
       out.a.resize(size, size);
       out.b.resize(size, m);
-      Eigen::MatrixXd cu(m, size), du(m, m);
+      Eigen::MatrixXd& cu = out.c;
+      Eigen::MatrixXd& du = out.dd;
+      cu.resize(m, size);
+      du.resize(m, m);
       Eigen::VectorXd next, u;
       const Eigen::VectorXd zero_s = Eigen::VectorXd::Zero(size), zero_d = Eigen::VectorXd::Zero(m);
       for (Eigen::Index k = 0; k < size; ++k) {
@@ -244,27 +249,61 @@ struct LinearLoop {
         out.b.col(k) = next;
         du.col(k) = u;
       }
-      return std::pair{out, std::pair{cu, du}};
+      return out;
     };
-    auto [c, c_u] = build(-1);
-    closed = std::move(c);
+    closed = build(0u);
     closed.c = Eigen::MatrixXd::Zero(m, size);
     closed.c.leftCols(ad.rows()) = c_pos;
     closed.dd = Eigen::MatrixXd::Zero(m, m);
-    auto [o, o_u] = build(channel);
-    open = std::move(o);
+    open = build(1u << channel);
     open.b = open.b.col(channel).eval();
-    open.c = o_u.first.row(channel);
-    open.dd = o_u.second.block(channel, channel, 1, 1);
+    open.c = open.c.row(channel).eval();
+    open.dd = open.dd.block(channel, channel, 1, 1).eval();
+    open_all = build((1u << m) - 1u);
   }
 
   // L(z): minus the law's output at `channel` per its command, the other channels closed.
   Complex open_loop(Complex z) const { return -open.at(z)(0, 0); }
+  // The loop transfer matrix broken at every command: minus the laws' u per the commands.
+  Eigen::MatrixXcd loop_matrix(Complex z) const { return -open_all.at(z); }
   // Position of channel `to` per force added to the command of channel `from`, every loop
   // closed (PS on the diagonal).
   Eigen::MatrixXcd process_sensitivity(Complex z) const { return closed.at(z); }
+  // The eigenvalues of the closed map, balanced first: its states mix metres, radians and
+  // newtons (entries from 1e-9 to 1e7), and the gantry's nearly symmetric carriages give
+  // nearly double poles, which an unbalanced matrix puts off by far more than rounding.
   Eigen::VectorXcd poles() const {
-    return Eigen::EigenSolver<Eigen::MatrixXd>(closed.a, false).eigenvalues();
+    return Eigen::EigenSolver<Eigen::MatrixXd>(balanced(closed.a), false).eigenvalues();
+  }
+  // D^-1 a D with D diagonal (powers of 2, so exact) making each row's and column's
+  // off-diagonal norms alike: Parlett and Reinsch's balancing, as LAPACK's gebal does it.
+  static Eigen::MatrixXd balanced(Eigen::MatrixXd a) {
+    const Eigen::Index n = a.rows();
+    for (bool converged = false; !converged;) {
+      converged = true;
+      for (Eigen::Index i = 0; i < n; ++i) {
+        const double c = a.col(i).cwiseAbs().sum() - std::abs(a(i, i)),
+                     r = a.row(i).cwiseAbs().sum() - std::abs(a(i, i));
+        if (c == 0.0 || r == 0.0) continue;
+        double f = 1.0, cc = c, rr = r;
+        while (cc < rr / 2.0) {
+          cc *= 2.0;
+          rr /= 2.0;
+          f *= 2.0;
+        }
+        while (cc >= rr * 2.0) {
+          cc /= 2.0;
+          rr *= 2.0;
+          f /= 2.0;
+        }
+        if (cc + rr < 0.95 * (c + r)) {
+          converged = false;
+          a.col(i) *= f;
+          a.row(i) /= f;
+        }
+      }
+    }
+    return a;
   }
 
   // What a reference offset w of channel j adds to its command: the feedback's kp w + kd w'
@@ -412,6 +451,16 @@ Complex analytic_open_loop_at(const Scenario& scenario, const Controller& contro
       linear_loop(scenario, controller, channel, velocity_m_s, position_m, reason);
   if (!loop) throw std::invalid_argument(reason);
   return loop->open_loop(z);
+}
+
+Complex analytic_return_difference_at(const Scenario& scenario, const Controller& controller,
+                                      double velocity_m_s, Complex z, double position_m) {
+  std::string reason;
+  const std::optional<LinearLoop> loop =
+      linear_loop(scenario, controller, 0, velocity_m_s, position_m, reason);
+  if (!loop) throw std::invalid_argument(reason);
+  const auto m = static_cast<Eigen::Index>(loop->channels());
+  return (Eigen::MatrixXcd::Identity(m, m) + loop->loop_matrix(z)).determinant();
 }
 
 std::vector<Complex> analytic_closed_loop_poles(const Scenario& scenario,

@@ -105,6 +105,12 @@ AnalyticResponse analytic_response(const Scenario& scenario, const Controller& c
 /// closed-loop poles in tests). Throws std::invalid_argument where the model does not apply.
 Complex analytic_open_loop_at(const Scenario& scenario, const Controller& controller, int channel,
                               double velocity_m_s, Complex z, double position_m = 0.0);
+/// det(I + L(z)) of the analytic model at any complex z, L the loop transfer matrix broken at
+/// every channel's command (one channel on the feed drive, where it is 1 + L): the return
+/// difference, zero at each closed-loop pole that no open-loop pole cancels. Throws
+/// std::invalid_argument where the model does not apply.
+Complex analytic_return_difference_at(const Scenario& scenario, const Controller& controller,
+                                      double velocity_m_s, Complex z, double position_m = 0.0);
 /// The closed-loop poles of the analytic model: the eigenvalues of its one-sample state map
 /// (the plant's positions and velocities, each channel's sensor states, integral and delayed
 /// force), with `channel`'s gains (kp, kd, ki) scaled by `channel_gain_scale` and the other

@@ -116,7 +116,7 @@ struct AxisMetrics {
   double chatter_band_power_n2 = 0.0;
   bool has_step = false;  ///< the trajectory is a point-to-point move
   StepMetrics step;
-  /// A linear controller on the feed drive: its analytic loop's figures at the frequency
+  /// A linear controller (PD, PID; either machine): its analytic loop's figures at the frequency
   /// command's operating point (analysis/frequency_response.h, added by add_loop_figures).
   bool has_loop = false;
   bool closed_loop_stable = false;
