@@ -9,6 +9,7 @@
 #include "cli_support.h"
 #include "io/scenario_json.h"
 #include "plant/gantry_plant.h"
+#include "sim/learning.h"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -282,6 +283,72 @@ TEST(GantryLoop, RunsCarryTheSensitivityPeakAndTheTunerMayBoundIt) {
                      "smc.json", ".");
   EXPECT_NE(metric_unavailable_reason(Metric::kSensitivityPeakDb, smc).find("gismc"),
             std::string::npos);
+}
+
+// Every carriage's error line of trial `trial` at `frequency_hz`, by a DFT over 0.5 s to 1.5 s
+// (whole periods of the tested frequency, away from the start transient and the ends).
+Eigen::Vector3cd trial_lines(const Scenario& scenario, int trial, double frequency_hz) {
+  TrialPlan plan = scenario.trials;
+  plan.log_trial = trial;
+  SimulationOptions options = scenario.options;
+  options.log_every = 1;
+  const TrialRuns runs = run_trials(*scenario.truth, scenario.disturbances, *scenario.trajectory,
+                                    *scenario.controllers.front().controller, options, plan, true);
+  const TimeSeries& log = runs.trials.at(static_cast<std::size_t>(trial - 1)).log;
+  const auto column = [&](const std::string& name) {
+    return static_cast<std::size_t>(std::find(log.columns.begin(), log.columns.end(), name) -
+                                    log.columns.begin());
+  };
+  const double ts = scenario.options.sample_time_s;
+  const std::size_t width = log.columns.size();
+  Eigen::Vector3cd lines = Eigen::Vector3cd::Zero();
+  int c = 0;
+  for (const char* name : {"x1", "x2", "y"}) {
+    const std::size_t ref = column(std::string("ref_") + name),
+                      pos = column(std::string("pos_") + name);
+    for (std::size_t k = 10000; k < 30000; ++k) {
+      const double e = log.values[k * width + ref] - log.values[k * width + pos];
+      lines[c] += e * std::polar(1.0, -2.0 * kPi * frequency_hz * static_cast<double>(k) * ts);
+    }
+    ++c;
+  }
+  return lines;
+}
+
+// The learning law on the gantry's coupled loop: every carriage learns at once, so trial 2's
+// error lines are ((1 - Q) I + Q (I - gamma z^lead G)) times trial 1's, G the 3 x 3 positions
+// per offsets. A sinusoidal force on every carriage puts a line into trial 1's errors; the
+// machine is linear there (no Coulomb friction, a 1 mm circle: M(q) hardly changes).
+TEST(GantryLoop, TheMeasuredTrialToTrialMapIsTheAnalyticCoupledOne) {
+  for (const double f : {12.0, 30.0}) {
+    const nlohmann::json doc = {
+        {"name", "gantry_learning"},
+        {"plant",
+         {{"model", "gantry"},
+          {"gantry", {{"coulomb1_n", 0.0}, {"coulomb2_n", 0.0}, {"coulomb_y_n", 0.0}}}}},
+        {"trajectory", {{"kind", "circle"}, {"radius_m", 1e-3}, {"duration_s", 2.0}}},
+        {"sample_time_s", 5e-5},
+        {"substeps", 2},
+        {"disturbances", {{{"kind", "sinusoid"}, {"amplitude_n", 20.0}, {"frequency_hz", f}}}},
+        {"sensor", {{"kind", "ideal"}}},
+        {"trials", 2},
+        {"learning", {{"gain", 0.8}, {"lead_samples", 5}, {"q_cutoff_hz", 80.0}}},
+        {"controllers", {{{"name", "pd"}, {"type", "pd"}, {"gains", {{"kp", 8e5}, {"kd", 4e3}}}}}}};
+    const Scenario scenario = parse_scenario(doc, "gantry_learning.json", ".");
+    const LearningResponse analytic =
+        learning_response(scenario, scenario.controllers.front(), 0, 0.01, {f});
+    ASSERT_TRUE(analytic.available) << analytic.reason;
+    const Eigen::Matrix3cd step =
+        analytic.residual[0] * Eigen::Matrix3cd::Identity() + analytic.map[0];
+    const Eigen::Vector3cd e1 = trial_lines(scenario, 1, f), e2 = trial_lines(scenario, 2, f);
+    const Eigen::Vector3cd predicted = step * e1;
+    // The diagonal alone (each carriage learning as if alone) is off by the coupling.
+    const Eigen::Vector3cd decoupled = step.diagonal().cwiseProduct(e1);
+    std::printf("%g Hz: |e2 - predicted| / |e1| = %.3g, the coupling's share %.3g\n", f,
+                (e2 - predicted).norm() / e1.norm(), (predicted - decoupled).norm() / e1.norm());
+    EXPECT_LT((e2 - predicted).norm(), 1e-3 * e1.norm()) << f << " Hz";
+    EXPECT_GT((predicted - decoupled).norm(), 1e-2 * e1.norm()) << "the coupling matters";
+  }
 }
 
 // Through the binary on the shipped gantry scenario: every controller and carriage has its

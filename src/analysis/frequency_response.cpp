@@ -572,6 +572,7 @@ LearningResponse learning_response(const Scenario& scenario, const ScenarioContr
     const Complex factor = map(loop->channel, loop->channel);
     const double coupled = Eigen::JacobiSVD<Eigen::MatrixXcd>(map).singularValues()[0];
     out.frequency_hz.push_back(f);
+    out.map.push_back(map);
     out.factor.push_back(factor);
     out.residual.push_back(1.0 - q);
     if (std::abs(factor) > out.max_factor) {

@@ -32,6 +32,8 @@
 
 #include "sim/scenario.h"
 
+#include <Eigen/Core>
+
 #include <complex>
 #include <limits>
 #include <string>
@@ -151,7 +153,10 @@ struct LearningResponse {
   bool available = false;
   std::string reason;  ///< why not: no learning, another law, or no analytic loop
   std::vector<double> frequency_hz;
-  std::vector<Complex> factor;            ///< Q (1 - gamma z^lead G)
+  std::vector<Complex> factor;  ///< Q (1 - gamma z^lead G)
+  /// Per frequency, the joint map Q (I - gamma z^lead G) of every channel's error line
+  /// (channels x channels; `factor` is its (channel, channel) entry).
+  std::vector<Eigen::MatrixXcd> map;
   std::vector<double> residual;           ///< 1 - Q
   double max_factor = LoopMargins::kNaN;  ///< the largest |factor| over the frequencies
   double max_factor_hz = LoopMargins::kNaN;
