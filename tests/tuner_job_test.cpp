@@ -115,17 +115,18 @@ TEST_F(TunerJobTest, BadFieldsAreNamed) {
       {[](nlohmann::json& j) { j["hypervolume"] = {{"reference_point", {0.0, 100.0}}}; }, "/hypervolume/reference_point/0",
        "must be > 0"},
       // A metric some scenario of the set cannot give, as an objective or a constraint: the
-      // scenario and the reason are named (here: a circle is no move; the observer sensor has
-      // no analytic loop).
+      // scenario and the reason are named (here: a circle is no move; a sliding-mode controller
+      // has no analytic loop).
       {[](nlohmann::json& j) { j["objectives"][1]["metric"] = "overshoot_percent"; }, "/objectives/1/metric",
        "scenario 0 of the set"},
       {[](nlohmann::json& j) { j["constraints"][0]["metric"] = "settling_time_s"; }, "/constraints/0/metric",
        "point-to-point move"},
       {[](nlohmann::json& j) {
-         j["scenario_set"]["base"]["sensor"] = {{"kind", "observer"}};
+         j["controller"] = {{"type", "artsm"}};
+         j["free_gains"] = {"lam1"};
          j["constraints"].push_back({{"metric", "sensitivity_peak_db"}, {"max", 6.0}});
        },
-       "/constraints/1/metric", "observer"},
+       "/constraints/1/metric", "not artsm"},
   };
   for (const Case& c : cases) {
     nlohmann::json job = quick();
