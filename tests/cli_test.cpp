@@ -82,11 +82,20 @@ TEST_F(CliTest, EveryShippedGantryScenarioRunsItsTrialsThroughSimulate) {
   const int count = run_every_shipped(*this, "gantry", "simulate", [](const std::string& file, const nlohmann::json& j) {
     EXPECT_EQ(j.at("kind"), "simulate");
     EXPECT_EQ(j.at("scenario").at("plant"), "gantry");
+    // As many trials as the scenario asks for (paper 001's learning scenarios: 6; a single
+    // run writes no trial list).
+    const auto trials = feedtune::testing::read_json(file).value("trials", 1);
     for (const auto& run : j.at("runs")) {
-      ASSERT_EQ(run.at("trials").size(), 6u) << file;
-      for (const auto& t : run.at("trials")) EXPECT_EQ(t.at("status"), "completed");
-      // The headline is the last trial; the carriages are the channels.
-      EXPECT_EQ(run.at("metrics"), run.at("trials").back().at("metrics"));
+      EXPECT_EQ(run.at("status"), "completed") << file << " " << run.at("controller");
+      if (trials > 1) {
+        ASSERT_EQ(run.at("trials").size(), static_cast<std::size_t>(trials)) << file;
+        for (const auto& t : run.at("trials")) EXPECT_EQ(t.at("status"), "completed");
+        // The headline is the last trial.
+        EXPECT_EQ(run.at("metrics"), run.at("trials").back().at("metrics"));
+      } else {
+        EXPECT_FALSE(run.contains("trials")) << file;
+      }
+      // The carriages are the channels.
       EXPECT_EQ(run.at("metrics").at("axes").at(0).at("axis"), "x1");
       EXPECT_EQ(run.at("metrics").at("axes").at(2).at("axis"), "y");
     }

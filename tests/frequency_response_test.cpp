@@ -4,6 +4,7 @@
 
 #include "analysis/frequency_response.h"
 #include "cli_support.h"
+#include "frequency_test_support.h"
 #include "io/scenario_json.h"
 #include "sim/learning.h"
 
@@ -217,27 +218,10 @@ void expect_agreement(const Scenario& scenario, double up_to_hz, double gain_db,
       analytic_response(scenario, *scenario.controllers.front().controller, 0, options.velocity_m_s,
                         measured.response.frequency_hz);
   ASSERT_TRUE(analytic.available) << analytic.reason;
-  int compared = 0;
-  for (std::size_t i = 0; i < measured.response.frequency_hz.size(); ++i) {
-    const double f = measured.response.frequency_hz[i];
-    if (f > up_to_hz) break;
-    const auto pairs = {
-        std::pair{measured.response.sensitivity[i], analytic.response.sensitivity[i]},
-        std::pair{measured.response.complementary[i], analytic.response.complementary[i]},
-        std::pair{measured.response.process_sensitivity[i],
-                  analytic.response.process_sensitivity[i]},
-        std::pair{measured.response.open_loop[i], analytic.response.open_loop[i]}};
-    int k = 0;
-    for (const auto& [m, a] : pairs) {
-      EXPECT_NEAR(20.0 * std::log10(std::abs(m) / std::abs(a)), 0.0, gain_db)
-          << "at " << f << " Hz, function " << k;
-      EXPECT_NEAR(std::remainder(std::arg(m / a) * 180.0 / kPi, 360.0), 0.0, phase_deg)
-          << "at " << f << " Hz, function " << k;
-      ++k;
-    }
-    ++compared;
-  }
-  EXPECT_GE(compared, 25);
+  const feedtune::testing::LoopAgreement agreement =
+      feedtune::testing::expect_loop_responses_agree(measured.response, analytic.response,
+                                                     up_to_hz, gain_db, phase_deg, "channel 0");
+  EXPECT_GE(agreement.compared, 25);
 }
 
 // Ideal sensor: the loop is linear at constant velocity, so the two agree to the integrator's

@@ -7,6 +7,7 @@
 #include "analysis/frequency_response.h"
 #include "batch/metric_availability.h"
 #include "cli_support.h"
+#include "frequency_test_support.h"
 #include "io/scenario_json.h"
 #include "plant/gantry_plant.h"
 #include "sim/learning.h"
@@ -145,34 +146,13 @@ void expect_gantry_agreement(const Scenario& scenario, double up_to_hz, double g
                           options.velocity_m_s, measured.response.frequency_hz, position);
     ASSERT_TRUE(analytic.available) << analytic.reason;
     EXPECT_TRUE(analytic.closed_loop_stable);
-    int compared = 0;
-    double worst_db = 0.0, worst_deg = 0.0;
-    for (std::size_t i = 0; i < measured.response.frequency_hz.size(); ++i) {
-      const double f = measured.response.frequency_hz[i];
-      if (f > up_to_hz) break;
-      const auto pairs = {
-          std::pair{measured.response.sensitivity[i], analytic.response.sensitivity[i]},
-          std::pair{measured.response.complementary[i], analytic.response.complementary[i]},
-          std::pair{measured.response.process_sensitivity[i],
-                    analytic.response.process_sensitivity[i]},
-          std::pair{measured.response.open_loop[i], analytic.response.open_loop[i]}};
-      int k = 0;
-      for (const auto& [m, a] : pairs) {
-        const double db = 20.0 * std::log10(std::abs(m) / std::abs(a));
-        const double deg = std::remainder(std::arg(m / a) * 180.0 / kPi, 360.0);
-        worst_db = std::max(worst_db, std::abs(db));
-        worst_deg = std::max(worst_deg, std::abs(deg));
-        EXPECT_NEAR(db, 0.0, gain_db)
-            << "channel " << channel << " at " << f << " Hz, function " << k;
-        EXPECT_NEAR(deg, 0.0, phase_deg)
-            << "channel " << channel << " at " << f << " Hz, function " << k;
-        ++k;
-      }
-      ++compared;
-    }
-    EXPECT_GE(compared, 25);
-    std::printf("channel %d: worst %.3g dB, %.3g deg up to %g Hz\n", channel, worst_db, worst_deg,
-                up_to_hz);
+    const feedtune::testing::LoopAgreement agreement =
+        feedtune::testing::expect_loop_responses_agree(measured.response, analytic.response,
+                                                       up_to_hz, gain_db, phase_deg,
+                                                       "channel " + std::to_string(channel));
+    EXPECT_GE(agreement.compared, 25);
+    std::printf("channel %d: worst %.3g dB, %.3g deg up to %g Hz\n", channel, agreement.worst_db,
+                agreement.worst_deg, up_to_hz);
   }
 }
 

@@ -15,6 +15,8 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
+#include <fstream>
 #include <map>
 #include <random>
 #include <stdexcept>
@@ -1055,9 +1057,23 @@ int thread_count() {
   return threads;
 }
 
+/// The names of this process's threads (Linux: /proc/self/task/TID/comm), for a failure.
+std::string thread_names() {
+  std::string names;
+  for (const auto& task : std::filesystem::directory_iterator("/proc/self/task")) {
+    std::ifstream comm(task.path() / "comm");
+    std::string name;
+    std::getline(comm, name);
+    names += task.path().filename().string() + ":" + name + " ";
+  }
+  return names;
+}
+
 // pagmo links TBB, whose workers would run beside the tuner's OpenMP threads, unbounded by
-// --jobs. pagmo starts them only for thread_bfe, islands and archipelagos, which the tuner
-// does not use: after an OpenMP run has made its team, a population run adds no thread.
+// --jobs. The tuner uses no thread_bfe, islands or archipelagos, and pagmo's own checks of each
+// batch (a TBB parallel_for) run with TBB held serial: after an OpenMP run has made its team,
+// a population run adds no thread. Run alone (the process's first TBB user) this failed on
+// the checks' parallel_for before TBB was held serial.
 TEST(TunerPopulation, StartsNoThreadsOfItsOwn) {
   if (thread_count() < 0) GTEST_SKIP() << "no /proc/self/status";
   TuningOptions options;
@@ -1066,7 +1082,7 @@ TEST(TunerPopulation, StartsNoThreadsOfItsOwn) {
   const int before = thread_count();
   for (const std::string& algorithm : kAlgorithms) {
     run_tuning(zdt1_job(algorithm, 120, 6), kZdt1, options);
-    EXPECT_EQ(thread_count(), before) << algorithm;
+    EXPECT_EQ(thread_count(), before) << algorithm << "; threads " << thread_names();
   }
 }
 

@@ -11,6 +11,7 @@
 #include <pagmo/types.hpp>
 
 #include <fmt/format.h>
+#include <tbb/global_control.h>
 
 #include <algorithm>
 #include <cmath>
@@ -115,6 +116,12 @@ PopulationResult evolve_population(const PopulationProblem& p) {
   const auto size = static_cast<int>(p.initial.size());
   const unsigned generations = static_cast<unsigned>(std::max(0, p.generations));
   const unsigned seed = pagmo_seed(p.seed);
+  // pagmo checks each batch's inputs and outputs with TBB's parallel_for, which would start
+  // TBB's workers (one per core) beside the tuner's OpenMP threads, unbounded by --jobs and
+  // outside the ThreadSanitizer's view. TBB is serial from the first population run to the
+  // process's end (only pagmo uses TBB here; lifting the limit again would start TBB's
+  // thread): the checks are microseconds, and the evaluations stay on the tuner's threads.
+  static const tbb::global_control serial_tbb(tbb::global_control::max_allowed_parallelism, 1);
   try {
     pagmo::problem problem(UnitBoxProblem{&context});
     const pagmo::bfe batch(Batch{&context});
