@@ -255,16 +255,9 @@ TEST(FrequencyResponse, TheAnalyticResponseSaysWhenItDoesNotApply) {
 
 // One trial's tracking error e = ref - pos of the first channel, from the log of `trial`.
 std::vector<double> trial_error(const Scenario& scenario, int trial) {
-  TrialPlan plan = scenario.trials;
-  plan.log_trial = trial;
-  SimulationOptions options = scenario.options;
-  options.log_every = 1;
-  const TrialRuns runs = run_trials(*scenario.truth, scenario.disturbances, *scenario.trajectory,
-                                    *scenario.controllers.front().controller, options, plan, true);
-  const TimeSeries& log = runs.trials.at(static_cast<std::size_t>(trial - 1)).log;
+  const TimeSeries log = feedtune::testing::logged_trial(scenario, trial);
   const auto column = [&](const std::string& name) {
-    return static_cast<std::size_t>(std::find(log.columns.begin(), log.columns.end(), name) -
-                                    log.columns.begin());
+    return feedtune::testing::column_index(log, name);
   };
   const std::size_t ref = column("ref_x"), pos = column("pos_x"), width = log.columns.size();
   std::vector<double> e;

@@ -3,6 +3,8 @@
 // the feed drive's and the gantry's agreement tests.
 
 #include "analysis/frequency_response.h"
+#include "sim/learning.h"
+#include "sim/simulator.h"
 
 #include <gtest/gtest.h>
 
@@ -48,6 +50,23 @@ inline LoopAgreement expect_loop_responses_agree(const LoopResponse& measured,
     ++out.compared;
   }
   return out;
+}
+
+/// The log of learning trial `trial` (1-based) of the scenario's first controller, every sample.
+inline TimeSeries logged_trial(const Scenario& scenario, int trial) {
+  TrialPlan plan = scenario.trials;
+  plan.log_trial = trial;
+  SimulationOptions options = scenario.options;
+  options.log_every = 1;
+  TrialRuns runs = run_trials(*scenario.truth, scenario.disturbances, *scenario.trajectory,
+                              *scenario.controllers.front().controller, options, plan, true);
+  return std::move(runs.trials.at(static_cast<std::size_t>(trial - 1)).log);
+}
+
+/// The index of the log's column `name` (columns.size() when there is none).
+inline std::size_t column_index(const TimeSeries& log, const std::string& name) {
+  return static_cast<std::size_t>(std::find(log.columns.begin(), log.columns.end(), name) -
+                                  log.columns.begin());
 }
 
 }  // namespace feedtune::testing

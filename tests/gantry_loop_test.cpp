@@ -268,16 +268,9 @@ TEST(GantryLoop, RunsCarryTheSensitivityPeakAndTheTunerMayBoundIt) {
 // Every carriage's error line of trial `trial` at `frequency_hz`, by a DFT over 0.5 s to 1.5 s
 // (whole periods of the tested frequency, away from the start transient and the ends).
 Eigen::Vector3cd trial_lines(const Scenario& scenario, int trial, double frequency_hz) {
-  TrialPlan plan = scenario.trials;
-  plan.log_trial = trial;
-  SimulationOptions options = scenario.options;
-  options.log_every = 1;
-  const TrialRuns runs = run_trials(*scenario.truth, scenario.disturbances, *scenario.trajectory,
-                                    *scenario.controllers.front().controller, options, plan, true);
-  const TimeSeries& log = runs.trials.at(static_cast<std::size_t>(trial - 1)).log;
+  const TimeSeries log = feedtune::testing::logged_trial(scenario, trial);
   const auto column = [&](const std::string& name) {
-    return static_cast<std::size_t>(std::find(log.columns.begin(), log.columns.end(), name) -
-                                    log.columns.begin());
+    return feedtune::testing::column_index(log, name);
   };
   const double ts = scenario.options.sample_time_s;
   const std::size_t width = log.columns.size();
