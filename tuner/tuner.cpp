@@ -195,6 +195,21 @@ struct Shared {
   }
 };
 
+/// A failed or infeasible evaluation's value: worse than every feasible value seen
+/// (max(1, worst) + 1), plus the unfinished fraction of the simulated time and each relative
+/// constraint violation (capped at 1), so a search is pulled towards gains that survive longer
+/// and break constraints less. One rule for the scalarised runs and the population run.
+double failure_penalty(const TuningJob& job, const Evaluation& e, double worst_feasible) {
+  double penalty = std::max(1.0, worst_feasible) + 1.0 + (1.0 - e.completed_fraction);
+  for (std::size_t j = 0; j < e.constraints.size() && j < job.constraints.size(); ++j) {
+    const ConstraintSpec& c = job.constraints[j];
+    const double scale = c.limit != 0.0 ? std::abs(c.limit) : 1.0;
+    if (std::isfinite(e.constraints[j]))
+      penalty += std::min(1.0, std::max(0.0, (e.constraints[j] - c.limit) / scale));
+  }
+  return penalty;
+}
+
 /// One search run: its subproblem, its own penalty memory and evaluation counter.
 class RunDriver {
  public:
@@ -333,14 +348,7 @@ class RunDriver {
       if (e.feasible) worst_feasible_ = std::max(worst_feasible_, v);
       return v;
     }
-    double penalty = std::max(1.0, worst_feasible_) + 1.0 + (1.0 - e.completed_fraction);
-    for (std::size_t j = 0; j < e.constraints.size(); ++j) {
-      const ConstraintSpec& c = shared_.job->constraints[j];
-      const double scale = c.limit != 0.0 ? std::abs(c.limit) : 1.0;
-      if (std::isfinite(e.constraints[j]))
-        penalty += std::min(1.0, std::max(0.0, (e.constraints[j] - c.limit) / scale));
-    }
-    return penalty;
+    return failure_penalty(*shared_.job, e, worst_feasible_);
   }
 
   Shared& shared_;
@@ -500,14 +508,7 @@ class PopulationDriver {
       for (std::size_t k = 0; k < count; ++k) worst_[k] = std::max(worst_[k], f[k]);
       return f;
     }
-    double extra = 1.0 + (1.0 - e.completed_fraction);
-    for (std::size_t j = 0; j < e.constraints.size() && j < job.constraints.size(); ++j) {
-      const ConstraintSpec& c = job.constraints[j];
-      const double scale = c.limit != 0.0 ? std::abs(c.limit) : 1.0;
-      if (std::isfinite(e.constraints[j]))
-        extra += std::min(1.0, std::max(0.0, (e.constraints[j] - c.limit) / scale));
-    }
-    for (std::size_t k = 0; k < count; ++k) f[k] = std::max(1.0, worst_[k]) + extra;
+    for (std::size_t k = 0; k < count; ++k) f[k] = failure_penalty(job, e, worst_[k]);
     return f;
   }
 
