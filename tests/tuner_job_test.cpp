@@ -15,6 +15,8 @@
 #include <chrono>
 #include <csignal>
 #include <filesystem>
+#include <map>
+#include <set>
 #include <thread>
 
 namespace feedtune {
@@ -338,6 +340,57 @@ TEST_F(TunerJobTest, RealisticHardwareRejectsIdealSensorGainsAndTuningDominatesT
   std::printf("realistic hardware, 60 evaluations: %d front points dominate Table 3 (%.4g um, %.4g J excess)\n",
               dominating, table3.objectives[0], table3.objectives[1]);
   EXPECT_GT(dominating, 0);
+}
+
+// The realistic main jobs (scenarios/tune/realistic_set.json for ARTSM, realistic_set_pd.json
+// for PD with feedforward) are issue 17's matrix: butterfly, circle and cardioid x three
+// disturbance sets, on 20 kHz hardware with a 0.5 um encoder, computation delay, a force limit,
+// and a chattering constraint. Their reference gains hold every constraint on all nine
+// scenarios, and Table 3's ARTSM is more than 100x more accurate in worst-case RMS contour error
+// than the default PD there (0.16 um against 84 um when this was written).
+TEST_F(TunerJobTest, RealisticSetJobsCoverTheMatrixAndTheirReferencesAreFeasible) {
+  std::map<std::string, double> worst_rms_um;
+  for (const char* name : {"realistic_set", "realistic_set_pd"}) {
+    const TuningJob job = load_tuning_job(kSource + "/scenarios/tune/" + name + ".json");
+    ASSERT_EQ(job.scenario_set.jobs.size(), 9u) << name;
+    std::set<std::pair<std::string, std::string>> cells;
+    for (const BatchJob& j : job.scenario_set.jobs) {
+      const Scenario& s = j.scenario;
+      EXPECT_DOUBLE_EQ(s.options.sample_time_s, 5e-5) << name;
+      EXPECT_DOUBLE_EQ(s.options.sensor.encoder_resolution_m, 0.5e-6) << name;
+      EXPECT_TRUE(s.options.actuator.computation_delay) << name;
+      EXPECT_DOUBLE_EQ(s.options.actuator.force_limit_n, 2000.0) << name;
+      std::string disturbance;
+      for (const auto& [factor, label] : j.labels) {
+        if (factor == "disturbances") disturbance = label;
+      }
+      cells.insert({std::string(s.trajectory->name()), disturbance});
+    }
+    std::set<std::string> paths, sets;
+    for (const auto& [path, set] : cells) {
+      paths.insert(path);
+      sets.insert(set);
+    }
+    EXPECT_EQ(cells.size(), 9u) << name << ": every path under every disturbance set";
+    EXPECT_EQ(paths, (std::set<std::string>{"butterfly", "circle", "cardioid"})) << name;
+    EXPECT_EQ(sets.size(), 3u) << name;
+    bool chattering = false, saturation = false;
+    for (const ConstraintSpec& c : job.constraints) {
+      chattering = chattering || c.metric == Metric::kChatterBandPowerN2;
+      saturation = saturation || (c.metric == Metric::kSaturationTimeS && c.limit == 0.0);
+    }
+    EXPECT_TRUE(chattering && saturation) << name;
+    ASSERT_EQ(job.objectives.front().metric, Metric::kRmsContourErrorUm) << name;
+
+    const Evaluator evaluator(job);
+    const std::optional<Evaluation> reference = evaluator.evaluate(evaluator.reference_x(), 2, nullptr);
+    ASSERT_TRUE(reference.has_value()) << name;
+    EXPECT_TRUE(reference->feasible) << name << ": " << reference->status << " " << reference->reason;
+    EXPECT_DOUBLE_EQ(reference->completed_fraction, 1.0) << name;
+    worst_rms_um[name] = reference->objectives.front();
+  }
+  EXPECT_LT(100.0 * worst_rms_um["realistic_set"], worst_rms_um["realistic_set_pd"])
+      << worst_rms_um["realistic_set"] << " um against " << worst_rms_um["realistic_set_pd"] << " um";
 }
 
 // Interrupting the binary at any point and resuming gives the uninterrupted front.
