@@ -410,8 +410,11 @@ class TunerResumeTest : public TunerJobTest {
     j.erase("points_scenario_file");
     return j.dump();
   }
-  void interrupt(int signal, const std::string& out, int after_lines) const {
-    const pid_t pid = start_feedtune({"tune", job_file(), "-q", "--jobs", "2", "-o", out});
+  void interrupt(int signal, const std::string& out, int after_lines,
+                 const std::vector<std::string>& extra = {}) const {
+    std::vector<std::string> args = {"tune", job_file(), "-q", "--jobs", "2", "-o", out};
+    args.insert(args.end(), extra.begin(), extra.end());
+    const pid_t pid = start_feedtune(args);
     const std::string checkpoint = out + ".checkpoint.jsonl";
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(300);
     while (count_lines(checkpoint) < after_lines && std::chrono::steady_clock::now() < deadline) {
@@ -444,6 +447,23 @@ TEST_F(TunerResumeTest, SigkillThenResumeEqualsUninterruptedRun) {
   // The comparison covers points answered from the archive (BOBYQA runs restart from archive
   // points).
   EXPECT_GT(read_json(path("full.json"))["archive_hits"].get<int>(), 0);
+}
+
+// The same for each population algorithm (pagmo2's), chosen on the command line: the kill
+// lands inside a generation, and the resumed run replays the checkpoint and evolves on.
+TEST_F(TunerResumeTest, SigkillThenResumeEqualsUninterruptedRunForEachPopulationAlgorithm) {
+  for (const std::string algorithm : {"nsga2", "moead", "nspso"}) {
+    const std::string full = path("full_" + algorithm + ".json"), killed = path("killed_" + algorithm + ".json");
+    const std::string choose = " --algorithm " + algorithm;
+    ASSERT_EQ(run_feedtune("tune " + job_file() + " -q --jobs 2 -o " + full + choose).exit_code, 0) << algorithm;
+    interrupt(SIGKILL, killed, 25, {"--algorithm", algorithm});
+    const CommandResult r = run_feedtune("tune " + job_file() + " --resume --jobs 1 -o " + killed + choose);
+    ASSERT_EQ(r.exit_code, 0) << algorithm << ": " << r.output;
+    EXPECT_NE(r.output.find("from the checkpoint"), std::string::npos) << r.output;
+    const nlohmann::json finished = read_json(full);
+    EXPECT_EQ(finished["job"]["search"]["algorithm"], algorithm);
+    EXPECT_EQ(comparable(read_json(killed)), comparable(finished)) << algorithm;
+  }
 }
 
 TEST_F(TunerResumeTest, SigintWritesPartialResultsAndResumes) {
