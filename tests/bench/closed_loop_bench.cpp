@@ -36,7 +36,7 @@
 // law's extra cost on the feed drive, flat/<type> - flat/pd (yardstick_of()).
 //
 // Checks, each failing its benchmark with SkipWithError:
-//   - allocations: operator new is counted; a 0.1 s and a 1 s simulate() run must allocate
+//   - allocations: operator new is counted; a 4 s and an 8 s simulate() run must allocate
 //     the same number of times (nothing per step), and the flat loops not at all;
 //   - same maths: before it is timed, each flat loop's tracking errors and energies (on the
 //     gantry also the flexure dissipation and the stored-energy change) must equal
@@ -57,6 +57,7 @@
 #include "trajectory/builtin.h"
 
 #include <benchmark/benchmark.h>
+#include <fmt/format.h>
 #include <sys/resource.h>
 #include <unistd.h>
 
@@ -171,8 +172,12 @@ Yardstick yardstick_of(const std::string& type, bool gantry) {
 
 constexpr double kSampleTime = 1e-4;  // Ts [s]
 constexpr int kSubsteps = 4;          // RK4 steps per sample
-constexpr double kShortRunS = 0.1;    // the allocation check compares these two durations [s]
-constexpr double kLongRunS = 1.0;
+// The allocation check compares runs of these two durations [s]. Both are long enough for the
+// spectra's Welch segment to have reached its cap (8192 samples, from 32768 samples on:
+// default_segment_length()) on both machines, so both runs build FFT plans of the same size:
+// a plan's allocations grow with its size, which is set once per run, not per step.
+constexpr double kShortRunS = 4.0;
+constexpr double kLongRunS = 8.0;
 // All benchmarks, PD and sliding mode, run at this Ts. The default SMC gains chatter there
 // (paper 000's scenario uses 2.5e-5 s, 1 sub-step), but the runs stay within the abort
 // bounds and the cost of the maths per axis-step is what is measured.
@@ -1072,9 +1077,8 @@ const AllocationCheck& allocation_check(const std::string& name, const std::stri
   check.short_run = allocations_of_one_run(make(type, contour, kShortRunS), &check.failure);
   check.long_run = allocations_of_one_run(make(type, contour, kLongRunS), &check.failure);
   if (check.failure.empty() && check.short_run != check.long_run) {
-    check.failure = "simulate() allocates per step: " + std::to_string(check.short_run) +
-                    " allocations in a 0.1 s run, " + std::to_string(check.long_run) +
-                    " in a 1 s run";
+    check.failure = fmt::format("simulate() allocates per step: {} allocations in a {:g} s run, {} in a {:g} s run",
+                                check.short_run, kShortRunS, check.long_run, kLongRunS);
   }
   return g_allocation_checks.emplace(name, check).first->second;
 }
