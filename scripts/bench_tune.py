@@ -9,8 +9,11 @@ With --default-job it also times the README's default job (scenarios/tune/defaul
 once at --jobs 2. Every evaluation of this set is one 10 s, 40 kHz simulation of ARTSM, so
 evaluations/s is also closed-loop seconds simulated per wall second / 10.
 
+With --job it measures another job instead, for example the realistic set (issue 17:
+scenarios/tune/realistic_set.json, nine 20 kHz scenarios per evaluation).
+
 Usage: python3 scripts/bench_tune.py [--binary build/feedtune] [--evaluations 36]
-           [--algorithm crs2] [--repetitions 3] [--default-job]
+           [--algorithm crs2] [--repetitions 3] [--default-job] [--job JOB.json]
 """
 import argparse
 import json
@@ -45,8 +48,9 @@ def main():
     p.add_argument("--algorithm", default="crs2")
     p.add_argument("--repetitions", type=int, default=3)
     p.add_argument("--default-job", action="store_true")
+    p.add_argument("--job", default=os.path.join(ROOT, "scenarios", "tune", "paper000_artsm.json"))
     args = p.parse_args()
-    job = os.path.join(ROOT, "scenarios", "tune", "paper000_artsm.json")
+    job = args.job
     out_dir = tempfile.mkdtemp(prefix="feedtune_bench_tune_")
     rates = {1: [], 2: []}
     for rep in range(args.repetitions):
@@ -56,7 +60,7 @@ def main():
             rates[jobs].append(rate)
             print(f"repetition {rep + 1}, --jobs {jobs}: {rate:.3f} evaluations/s ({wall:.1f} s wall)")
     m1, m2 = statistics.median(rates[1]), statistics.median(rates[2])
-    print(f"paper 000 set, {args.algorithm}, {args.evaluations + 1} evaluations: median {m1:.3f} evaluations/s "
+    print(f"{os.path.basename(job)}, {args.algorithm}, {args.evaluations + 1} evaluations: median {m1:.3f} evaluations/s "
           f"at 1 thread, {m2:.3f} at 2 threads; ratio {m2 / m1:.2f}x")
     if args.default_job:
         _, wall, r = run(args.binary, os.path.join(ROOT, "scenarios", "tune", "default.json"), 2, 0, "",
