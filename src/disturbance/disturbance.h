@@ -86,15 +86,32 @@ class StepDisturbance final : public DisturbanceComponent {
 /// [f_min, f_max] with random phases drawn from `seed` (std::mt19937_64), scaled so that the
 /// RMS over a long run is `rms`. A pure function of time: replaying a seed replays the force,
 /// and its spectrum is exactly confined to the band.
+///
+/// How it is evaluated: the tones are evenly spaced, w_k = w_0 + k dw, so
+///   sum_k sin(w_k t + p_k) = Im( e^{i w_0 t} sum_k c_k z^k ),  c_k = e^{i p_k}, z = e^{i dw t},
+/// a polynomial in the unit phasor z (two sincos and one complex multiply-add per tone instead
+/// of one sin per tone: the simulator asks for it twice per sample, once per axis, and with 64
+/// tones the sines were most of a realistic run's cost). The polynomial is split into four
+/// interleaved Horner chains in z^4 so that they overlap in the pipeline. Its rounding error
+/// grows like k ulps of dw t; the direct sum's is an ulp of w_k t for each tone: the two agree
+/// with a long-double sum to the same order (test: RandomDisturbance.*).
 class RandomDisturbance final : public DisturbanceComponent {
  public:
   RandomDisturbance(double rms_n, double f_min_hz, double f_max_hz, int tones, std::uint64_t seed);
   std::string kind() const override { return "random"; }
   AxisDisturbance evaluate(double t, const AxisReference&) const override;
 
+  /// The same sum evaluated tone by tone, sin(w_k t + p_k) (the definition; for tests).
+  double direct_sum(double t) const;
+
  private:
+  static constexpr std::size_t kChains = 4;
   double tone_amplitude_;
-  std::vector<double> omega_, phase_;
+  double omega_0_ = 0.0, delta_omega_ = 0.0;  ///< w_0 and dw [rad/s]
+  std::vector<double> phase_;                 ///< p_k
+  /// c_k = e^{i p_k} in chain order: chain r holds k = r, r + 4, r + 8, ... (zero-padded to a
+  /// whole number of rows of kChains), real and imaginary parts apart.
+  std::vector<double> coefficient_re_, coefficient_im_;
 };
 
 /// The disturbances of a scenario: components, each on a subset of axes.
