@@ -9,7 +9,8 @@ With --default-job it also times the README's default job (scenarios/tune/defaul
 once at --jobs 2. Every evaluation of this set is one 10 s, 40 kHz simulation of ARTSM, so
 evaluations/s is also closed-loop seconds simulated per wall second / 10.
 
-With --job it measures another job instead, for example the realistic set (issue 17:
+With --baseline OLD_BINARY it measures an older build in the same run, interleaved, and
+prints the speed-up. With --job it measures another job instead, for example the realistic set (issue 17:
 scenarios/tune/realistic_set.json, nine 20 kHz scenarios per evaluation).
 
 Usage: python3 scripts/bench_tune.py [--binary build/feedtune] [--evaluations 36]
@@ -44,6 +45,9 @@ def run(binary, job, jobs, evaluations, algorithm, out):
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--binary", default=os.path.join(ROOT, "build", "feedtune"))
+    p.add_argument("--baseline", default="",
+                   help="a second feedtune binary (an older build) measured in the same run, "
+                        "interleaved: prints the speed-up of --binary over it")
     p.add_argument("--evaluations", type=int, default=36)
     p.add_argument("--algorithm", default="crs2")
     p.add_argument("--repetitions", type=int, default=3)
@@ -52,16 +56,38 @@ def main():
     args = p.parse_args()
     job = args.job
     out_dir = tempfile.mkdtemp(prefix="feedtune_bench_tune_")
-    rates = {1: [], 2: []}
+    binaries = {"binary": args.binary}
+    if args.baseline:
+        binaries["baseline"] = args.baseline
+    rates = {(b, j): [] for b in binaries for j in (1, 2)}
+    results = {}
     for rep in range(args.repetitions):
-        for jobs in ((1, 2) if rep % 2 == 0 else (2, 1)):
-            rate, wall, _ = run(args.binary, job, jobs, args.evaluations, args.algorithm,
-                                os.path.join(out_dir, f"r{rep}_j{jobs}.json"))
-            rates[jobs].append(rate)
-            print(f"repetition {rep + 1}, --jobs {jobs}: {rate:.3f} evaluations/s ({wall:.1f} s wall)")
-    m1, m2 = statistics.median(rates[1]), statistics.median(rates[2])
-    print(f"{os.path.basename(job)}, {args.algorithm}, {args.evaluations + 1} evaluations: median {m1:.3f} evaluations/s "
-          f"at 1 thread, {m2:.3f} at 2 threads; ratio {m2 / m1:.2f}x")
+        order = [(b, j) for j in ((1, 2) if rep % 2 == 0 else (2, 1))
+                 for b in (binaries if rep % 2 == 0 else reversed(list(binaries)))]
+        for name, jobs in order:
+            rate, wall, r = run(binaries[name], job, jobs, args.evaluations, args.algorithm,
+                                os.path.join(out_dir, f"r{rep}_{name}_j{jobs}.json"))
+            rates[(name, jobs)].append(rate)
+            results[name] = r
+            print(f"repetition {rep + 1}, {name}, --jobs {jobs}: {rate:.3f} evaluations/s ({wall:.1f} s wall)")
+    label = f"{os.path.basename(job)}, {args.algorithm}, {args.evaluations + 1} evaluations"
+    for name in binaries:
+        m1, m2 = statistics.median(rates[(name, 1)]), statistics.median(rates[(name, 2)])
+        print(f"{label}, {name} ({binaries[name]}): median {m1:.3f} evaluations/s at 1 thread, "
+              f"{m2:.3f} at 2 threads; ratio {m2 / m1:.2f}x")
+    if args.baseline:
+        for jobs in (1, 2):
+            new = statistics.median(rates[("binary", jobs)])
+            old = statistics.median(rates[("baseline", jobs)])
+            print(f"speed-up over the baseline at {jobs} thread(s): {new / old:.2f}x (medians)")
+        worst = 0.0
+        pairs = zip(results["binary"]["evaluations"], results["baseline"]["evaluations"])
+        for a, b in pairs:
+            for x, y in zip(a["objectives"], b["objectives"]):
+                if isinstance(x, (int, float)) and isinstance(y, (int, float)) and x == x and y == y:
+                    worst = max(worst, abs(x - y) / max(abs(y), 1e-300))
+        print(f"objectives of the last repetition's evaluations: largest relative difference "
+              f"between the binaries {worst:.3g}")
     if args.default_job:
         _, wall, r = run(args.binary, os.path.join(ROOT, "scenarios", "tune", "default.json"), 2, 0, "",
                          os.path.join(out_dir, "default.json"))

@@ -210,6 +210,21 @@ TEST(TrajectoryButterfly, ExtentsAndPeaksMatchTheNotes) {
   EXPECT_NEAR(peak_acceleration, 0.4719, kAccelerationTolerance);
 }
 
+// The butterfly's formula written out with direct sines and cosines of u and 4u (the path
+// derives sin 4u and cos 4u by doubling): the same point to a few roundings of u times
+// |dq/du| (about 0.1 m; measured at most 1.7e-16 m).
+TEST(TrajectoryButterfly, IsTheFormulaWithDirectTrigonometry) {
+  const TrajectoryPtr path = make_butterfly({});
+  for (int i = 0; i <= 400; ++i) {
+    const double t = 10.0 * static_cast<double>(i) / 400.0;
+    const double tau = t / 10.0;
+    const double u = 2.0 * std::numbers::pi * tau * tau * tau * (10.0 - 15.0 * tau + 6.0 * tau * tau);
+    const double r = std::exp(std::cos(u)) - 2.0 * std::cos(4.0 * u);
+    const Vector2d expected(0.01 * std::sin(u) * r, 0.01 * (std::cos(u) * r - (std::numbers::e - 2.0)));
+    EXPECT_LE((path->evaluate(t).position - expected).norm(), 64.0 * kEpsilon * 0.03) << "t = " << t;
+  }
+}
+
 TEST(TrajectoryButterfly, ScalesWithAmplitudeAndPeriod) {
   const TrajectoryPtr reference = make_butterfly({});
   const TrajectoryPtr scaled = make_butterfly({.period_s = 5.0, .amplitude_m = 0.03});

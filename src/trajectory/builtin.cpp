@@ -108,8 +108,11 @@ class Butterfly final : public Trajectory {
     const double amplitude = options_.amplitude_m;
     const double s = std::sin(u);
     const double c = std::cos(u);
-    const double s4 = std::sin(4.0 * u);
-    const double c4 = std::cos(4.0 * u);
+    // sin 4u and cos 4u by doubling twice (one sincos fewer per evaluation: the simulator and
+    // the contour search evaluate the path several times per sample); each doubling adds
+    // about an ulp of 1 in absolute terms.
+    const double s2 = 2.0 * s * c, c2 = (c - s) * (c + s);
+    const double s4 = 2.0 * s2 * c2, c4 = (c2 - s2) * (c2 + s2);
     const double ec = std::exp(c);
     const double r0 = ec - 2.0 * c4;
     const double r1 = -s * ec + 8.0 * s4;
@@ -222,11 +225,15 @@ class Heart final : public Trajectory {
     jet.dq.y() = 0.0;
     jet.d2q.y() = 0.0;
     jet.d3q.y() = 0.0;
+    // sin ku and cos ku by the angle-addition recurrence from (s, c): one sincos per
+    // evaluation instead of five (each step adds about an ulp of 1 in absolute terms).
+    double sk = 0.0, ck = 1.0;
     for (int k = 1; k <= 4; ++k) {
       const double kd = static_cast<double>(k);
       const double b = scale * kHeartY[k - 1];
-      const double sk = std::sin(kd * law.u);
-      const double ck = std::cos(kd * law.u);
+      const double next_s = sk * c + ck * s;
+      ck = ck * c - sk * s;
+      sk = next_s;
       jet.q.y() += b * ck;
       jet.dq.y() -= kd * b * sk;
       jet.d2q.y() -= kd * kd * b * ck;
@@ -267,12 +274,15 @@ class Cardioid final : public Trajectory {
   // y = a (1 - cos th) sin th = a (sin th - sin 2th / 2): the derivatives follow from the
   // second forms. The position uses the first, with 1 - cos th = 2 sin^2(th / 2), so that
   // near the cusp it keeps its relative accuracy instead of cancelling to a few ulps of a.
+  // Every trigonometric value comes from one sincos of th / 2, by doubling (each doubling
+  // adds about an ulp of 1 in absolute terms), so an evaluation costs one sincos, not three.
   CurveJet curve(double th) const {
-    const double s = std::sin(th);
-    const double c = std::cos(th);
-    const double s2 = std::sin(2.0 * th);
-    const double c2 = std::cos(2.0 * th);
     const double half = std::sin(0.5 * th);
+    const double half_c = std::cos(0.5 * th);
+    const double s = 2.0 * half * half_c;
+    const double c = (half_c - half) * (half_c + half);
+    const double s2 = 2.0 * s * c;
+    const double c2 = (c - s) * (c + s);
     const double radius = 2.0 * size_ * half * half;  // a (1 - cos th)
 
     CurveJet jet;
