@@ -3,6 +3,9 @@
 #include "sim/simulator.h"
 
 #include "test_support.h"
+#include "sim/run_size.h"
+#include "trajectory/builtin.h"
+#include "trajectory/sampled_trajectory.h"
 
 #include <gtest/gtest.h>
 
@@ -179,6 +182,48 @@ TEST(Simulator, RerunIsBitIdentical) {
   o.seed = 43;
   const SimulationSummary other = run(drive, d, *butterfly(), *c, o);
   EXPECT_NE(a.metrics.axes[0].tracking.rms, other.metrics.axes[0].tracking.rms);
+}
+
+// A run on a SampledTrajectory (the tuner's precomputed references) is the run on the path
+// itself, bit for bit: the table answers the simulator's grid and midpoint times with the
+// path's own values, the contour search's other times go to the path. Checked on paths with
+// dear evaluations (butterfly, cardioid) and a cusp, with the realistic sensor, a random
+// disturbance, the exact contour error, and a duration past the path's end (the clamped tail).
+TEST(Simulator, RunOnSampledReferencesIsBitIdentical) {
+  const FeedDrive drive = paper000_feed_drive();
+  DisturbanceSet d;
+  d.add(std::make_shared<RandomDisturbance>(20.0, 1.0, 200.0, 32, 7), {});
+  const std::vector<TrajectoryPtr> paths = {butterfly(), make_cardioid(CardioidOptions{})};
+  for (const std::string type : {"pd", "pid"}) {
+    for (const TrajectoryPtr& path : paths) {
+      const auto c = controller(type, drive, kTs);
+      SimulationOptions o;
+      o.sensor.kind = SensorKind::kRealistic;
+      o.sensor.noise_std_m = 0.2e-6;
+      o.metrics.contour = true;
+      o.duration_s = path->duration() + 0.05;
+      o.log_every = 7;
+      o.sample_time_s = kTs;
+      const std::int64_t samples = sample_count(o.duration_s, kTs);
+      const SampledTrajectory sampled(path, kTs, samples);
+      // The table's own answers: the grid and midpoints from it, another time from the path.
+      EXPECT_EQ(sampled.evaluate(0.0).velocity, path->evaluate(0.0).velocity);
+      EXPECT_EQ(sampled.evaluate(17.0 * kTs + 0.5 * kTs).jerk, path->evaluate(17.0 * kTs + 0.5 * kTs).jerk);
+      EXPECT_EQ(sampled.evaluate(0.123456789).position, path->evaluate(0.123456789).position);
+      const SimulationSummary a = run(drive, d, *path, *c, o);
+      const SimulationSummary b = run(drive, d, sampled, *c, o);
+      const std::string label = type + " on " + std::string(path->name());
+      ASSERT_EQ(a.status, RunStatus::kCompleted) << label << ": " << a.reason;
+      EXPECT_EQ(a.log.values, b.log.values) << label;
+      EXPECT_EQ(a.metrics.contour.exact.rms, b.metrics.contour.exact.rms) << label;
+      EXPECT_EQ(a.metrics.contour.exact.max_abs, b.metrics.contour.exact.max_abs) << label;
+      for (std::size_t axis = 0; axis < 2; ++axis) {
+        EXPECT_EQ(a.metrics.axes[axis].tracking.rms, b.metrics.axes[axis].tracking.rms) << label;
+        EXPECT_EQ(a.metrics.axes[axis].energy.ideal, b.metrics.axes[axis].energy.ideal) << label;
+        EXPECT_EQ(a.metrics.axes[axis].energy.net(), b.metrics.axes[axis].energy.net()) << label;
+      }
+    }
+  }
 }
 
 TEST(Simulator, UnstableLoopIsAResultNotACrash) {

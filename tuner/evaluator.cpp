@@ -2,6 +2,8 @@
 
 #include "batch/engine.h"
 #include "controller/registry.h"
+#include "sim/run_size.h"
+#include "trajectory/sampled_trajectory.h"
 
 #include <fmt/format.h>
 
@@ -9,10 +11,54 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <map>
+#include <mutex>
+#include <nlohmann/json.hpp>
 
 namespace feedtune {
 
-Evaluator::Evaluator(const TuningJob& job) : job_(job) {}
+struct Evaluator::ReferenceTables {
+  std::once_flag built;
+  std::vector<TrajectoryPtr> trajectories;  ///< per job of the set
+};
+
+Evaluator::Evaluator(const TuningJob& job) : job_(job), tables_(std::make_shared<ReferenceTables>()) {}
+
+const std::vector<TrajectoryPtr>& Evaluator::reference_tables() const {
+  std::call_once(tables_->built, [this] {
+    // Every evaluation runs the same scenarios: their references are the same at every
+    // evaluation, so they are computed once here (about a fifth of a realistic evaluation's
+    // time went into the paths' trigonometry). Scenarios sharing a trajectory and a grid
+    // share one table.
+    std::map<std::string, TrajectoryPtr> shared;
+    double bytes = 0.0;
+    for (const BatchJob& j : job_.scenario_set.jobs) {
+      const Scenario& s = j.scenario;
+      const double ts = s.options.sample_time_s;
+      const double duration = s.options.duration_s > 0.0 ? s.options.duration_s : s.trajectory->duration();
+      const std::int64_t samples = sample_count(duration, ts);
+      std::string key;
+      try {
+        const nlohmann::json doc = nlohmann::json::parse(j.document);
+        if (doc.contains("trajectory")) key = doc.at("trajectory").dump();
+      } catch (const nlohmann::json::exception&) {
+      }
+      key = key.empty() ? fmt::format("job {}", j.index) : key + fmt::format("|{:a}|{}", ts, samples);
+      TrajectoryPtr& table = shared[key];
+      if (!table) {
+        const double need = SampledTrajectory::table_bytes(samples);
+        if (samples > kMaxSamples || bytes + need > kReferenceTableBytes) {
+          table = s.trajectory;  // too large to keep: evaluated at every sample, as without tables
+        } else {
+          table = std::make_shared<const SampledTrajectory>(s.trajectory, ts, samples);
+          bytes += need;
+        }
+      }
+      tables_->trajectories.push_back(table);
+    }
+  });
+  return tables_->trajectories;
+}
 
 std::vector<double> Evaluator::reference_x() const {
   std::vector<double> x(static_cast<std::size_t>(job_.free_gains.size()));
@@ -80,6 +126,7 @@ BatchJob Evaluator::job_at(const std::vector<double>& x, int index) const {
   // The plant, disturbances and trajectory objects are shared, immutable; the controller is
   // rebuilt at these gains.
   BatchJob job = job_.scenario_set.jobs.at(static_cast<std::size_t>(index));
+  job.scenario.trajectory = reference_tables().at(static_cast<std::size_t>(index));
   job.scenario.trials.learning = learning_at(x, job.scenario.trials.learning);
   job.scenario.controllers.front().controller =
       make_controller(job_.controller_type, gains_at(x), job.scenario.nominal->channel_models(),

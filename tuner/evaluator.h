@@ -5,6 +5,7 @@
 #include "tuning_job.h"
 
 #include <atomic>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -48,8 +49,19 @@ class Evaluator {
   /// The reference gains' normalised coordinates.
   std::vector<double> reference_x() const;
 
+  /// Bound of the memory the scenarios' precomputed references may take [bytes]: the job's
+  /// scenarios, in set order, get a SampledTrajectory (trajectory/sampled_trajectory.h) while
+  /// the tables fit; one table serves every scenario with the same trajectory and time grid.
+  static constexpr double kReferenceTableBytes = 256.0 * 1024.0 * 1024.0;
+
  private:
+  /// The scenarios' trajectories with their references on each run's grid, built at the
+  /// first job_at() (an Evaluator that only maps points builds none), then read-only.
+  struct ReferenceTables;
+  const std::vector<TrajectoryPtr>& reference_tables() const;
+
   const TuningJob& job_;
+  std::shared_ptr<ReferenceTables> tables_;
 };
 
 }  // namespace feedtune
