@@ -54,6 +54,7 @@
 #include "plant/feed_drive.h"
 #include "plant/gantry_plant.h"
 #include "sim/simulator.h"
+#include "simd_yardstick.h"
 #include "trajectory/builtin.h"
 
 #include <benchmark/benchmark.h>
@@ -69,6 +70,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <memory>
 #include <new>
@@ -1077,8 +1079,9 @@ const AllocationCheck& allocation_check(const std::string& name, const std::stri
   check.short_run = allocations_of_one_run(make(type, contour, kShortRunS), &check.failure);
   check.long_run = allocations_of_one_run(make(type, contour, kLongRunS), &check.failure);
   if (check.failure.empty() && check.short_run != check.long_run) {
-    check.failure = fmt::format("simulate() allocates per step: {} allocations in a {:g} s run, {} in a {:g} s run",
-                                check.short_run, kShortRunS, check.long_run, kLongRunS);
+    check.failure = fmt::format(
+        "simulate() allocates per step: {} allocations in a {:g} s run, {} in a {:g} s run",
+        check.short_run, kShortRunS, check.long_run, kLongRunS);
   }
   return g_allocation_checks.emplace(name, check).first->second;
 }
@@ -1157,7 +1160,8 @@ void flat_gantry_benchmark(benchmark::State& state, const std::string& name,
     g_same_maths[name] = worst;
   }
   const FlatGantryProblem problem = flat_gantry_problem(c);
-  time_flat_loop(state, [&] { return loop(problem); }, c.channel_steps(), "the flat gantry loop allocated");
+  time_flat_loop(
+      state, [&] { return loop(problem); }, c.channel_steps(), "the flat gantry loop allocated");
 }
 
 /// Empty when every tracking error and energy of `r` is finite, else what is not.
@@ -1204,7 +1208,203 @@ void flat_benchmark(benchmark::State& state, const std::string& name, const std:
     g_stand_in_max_error[name] = worst;
   }
   const FlatProblem problem = flat_problem(c);
-  time_flat_loop(state, [&] { return loop(problem); }, c.channel_steps(), "the flat loop allocated");
+  time_flat_loop(
+      state, [&] { return loop(problem); }, c.channel_steps(), "the flat loop allocated");
+}
+
+// ---------------------------------------------------------------------------------------
+// The flat SIMD yardstick (simd_yardstick.h): the flat PD and ARTSM loops for 64 axis-loops
+// in SIMD lanes, 32 copies of the butterfly case with gains of their own.
+
+using feedtune_bench::kSimdLanes;
+using feedtune_bench::SimdProblem;
+using feedtune_bench::SimdRunResult;
+
+constexpr int kSimdCopies = static_cast<int>(kSimdLanes) / 2;  // lane 2k axis x, 2k + 1 axis y
+// Copy k runs with kp (PD) or lam1 (ARTSM) scaled by 1 + k kSimdGainStep, so that no two lanes
+// do the same work.
+constexpr double kSimdGainStep = 1e-3;
+// Agreement of each lane with the scalar flat loop at that lane's gains. PD tracks smoothly,
+// so xsimd's tanh (a few ulps from std::tanh) moves every metric only at rounding level:
+// measured 2e-13 relative at most over the 10 s butterfly; the bound leaves room for other
+// machines' libm but not for a different model.
+constexpr double kSimdPdTolerance = 1e-9;
+// ARTSM's default gains chatter at Ts 1e-4 s: an ulp of difference in pow or tanh grows into a
+// different (equally valid) switching sequence, so lanes agree with the scalar loop only
+// statistically. Measured over the 32 copies (10 s): RMS and mean |e| within 0.9%, max |e|
+// within 3%, energies within 0.1%; bounds on the tracking-error RMS and every energy term:
+constexpr double kSimdArtsmRmsTolerance = 0.05;
+constexpr double kSimdArtsmEnergyTolerance = 0.05;
+
+/// Does this CPU run simd_yardstick.cpp's instructions?
+bool simd_cpu_supported() {
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+}
+
+/// The flat problem of copy `copy`: the butterfly case's with its gain scaled.
+FlatProblem simd_copy(const FlatProblem& base, bool artsm, int copy) {
+  FlatProblem p = base;
+  const double scale = 1.0 + kSimdGainStep * copy;
+  if (artsm) {
+    p.smc.lam1 *= scale;
+  } else {
+    p.law.kp *= scale;
+  }
+  return p;
+}
+
+void simd_reference(const void* context, double t, feedtune_bench::SimdReference& out) {
+  const PathSample s = static_cast<const Trajectory*>(context)->evaluate(t);
+  for (int i = 0; i < feedtune_bench::kSimdAxes; ++i) {
+    const auto a = static_cast<std::size_t>(i);
+    out.position[a] = s.position[i];
+    out.velocity[a] = s.velocity[i];
+    out.acceleration[a] = s.acceleration[i];
+  }
+}
+
+/// The 64 lanes of `base` (flat_problem() of the butterfly case): copy k on lanes 2k, 2k + 1.
+std::unique_ptr<SimdProblem> simd_problem(const FlatProblem& base, bool artsm) {
+  auto p = std::make_unique<SimdProblem>();
+  p->reference = &simd_reference;
+  p->reference_context = base.path;
+  p->samples = base.samples;
+  p->sample_time = base.sample_time;
+  p->substeps = base.substeps;
+  p->velocity_scale = base.velocity_scale;
+  p->disturbance_constant = base.disturbance.constant_n;
+  p->disturbance_position = base.disturbance.position_n_per_m;
+  p->disturbance_velocity = base.disturbance.velocity_n_s_per_m;
+  p->disturbance_acceleration = base.disturbance.acceleration_kg;
+  for (int copy = 0; copy < kSimdCopies; ++copy) {
+    const FlatProblem c = simd_copy(base, artsm, copy);
+    for (std::size_t a = 0; a < 2; ++a) {
+      const std::size_t l = 2 * static_cast<std::size_t>(copy) + a;
+      p->mass[l] = c.truth[a].mass;
+      p->viscous[l] = c.truth[a].viscous;
+      p->coulomb[l] = c.truth[a].coulomb;
+      p->nominal_mass[l] = c.nominal[a].mass;
+      p->nominal_viscous[l] = c.nominal[a].viscous;
+      p->nominal_coulomb[l] = c.nominal[a].coulomb;
+      p->force_constant[l] = c.motors[a].force_constant;
+      p->resistance[l] = c.motors[a].resistance;
+      p->kp[l] = c.law.kp;
+      p->kd[l] = c.law.kd;
+      p->lam1[l] = c.smc.lam1;
+      p->lam2[l] = c.smc.lam2;
+      p->g1[l] = c.smc.g1;
+      p->g2[l] = c.smc.g2;
+      p->lam[l] = c.smc.lam;
+      p->v_ratio[l] = c.smc.v_ratio;
+      p->beta[l] = c.smc.beta;
+      for (std::size_t j = 0; j < 4; ++j) {
+        p->eta_i_inv[j][l] = c.smc.eta_i_inv[j];
+        p->eta_p_inv[j][l] = c.smc.eta_p_inv[j];
+        p->a_initial[j][l] = c.smc.a_initial[j];
+      }
+    }
+  }
+  return p;
+}
+
+/// Largest relative differences of the SIMD lanes from the scalar flat loop run at each
+/// lane's gains.
+struct SimdAgreement {
+  double rms = 0.0;           ///< tracking-error RMS
+  double mean_and_max = 0.0;  ///< mean |e| and max |e|
+  double energy = 0.0;        ///< the seven energy terms
+};
+
+std::map<std::string, SimdAgreement> g_simd_agreement;  // flat_simd name -> agreement
+
+/// Empty when every lane of `r` agrees with the scalar flat loop at its gains within the law's
+/// tolerance, else what differs; `agreement` gets the measured differences.
+std::string compare_simd_with_flat(const FlatProblem& base, bool artsm, const SimdRunResult& r,
+                                   SimdAgreement& agreement) {
+  const FlatLoop loop =
+      artsm ? &flat_smc_closed_loop<true, ExactPower> : &flat_pd_closed_loop<FlatLaw::kPd>;
+  const double rms_bound = artsm ? kSimdArtsmRmsTolerance : kSimdPdTolerance;
+  const double energy_bound = artsm ? kSimdArtsmEnergyTolerance : kSimdPdTolerance;
+  const double mean_max_bound = artsm ? std::numeric_limits<double>::infinity() : kSimdPdTolerance;
+  std::string failure;
+  const auto relative = [](double a, double b) {
+    return std::abs(a - b) / std::max({std::abs(a), std::abs(b), 1e-300});
+  };
+  for (int copy = 0; copy < kSimdCopies; ++copy) {
+    const FlatRunResult f = loop(simd_copy(base, artsm, copy));
+    if (f.samples != r.samples) {
+      return "the SIMD loop recorded " + std::to_string(r.samples) + " samples, the flat loop " +
+             std::to_string(f.samples);
+    }
+    const double samples = f.samples;
+    for (std::size_t a = 0; a < 2; ++a) {
+      const std::size_t l = 2 * static_cast<std::size_t>(copy) + a;
+      const FlatAxisResult& fa = f.axes[a];
+      const std::string where = "lane " + std::to_string(l) + " (copy " + std::to_string(copy) +
+                                ", axis " + std::to_string(a) + ") ";
+      const auto check = [&](double& worst, double bound, const std::string& name, double simd,
+                             double flat) {
+        const double rel = relative(simd, flat);
+        if (rel > worst) worst = rel;
+        if (rel > bound && failure.empty()) {
+          failure = "flat_simd differs from the flat loop: " + where + name +
+                    " relative difference " + fmt::format("{:.3g}", rel) + " > " +
+                    fmt::format("{:.3g}", bound);
+        }
+      };
+      check(agreement.rms, rms_bound, "rms e", std::sqrt(r.sum_sq_error[l] / samples),
+            std::sqrt(fa.sum_sq_error / samples));
+      check(agreement.mean_and_max, mean_max_bound, "mean |e|", r.sum_abs_error[l] / samples,
+            fa.sum_abs_error / samples);
+      check(agreement.mean_and_max, mean_max_bound, "max |e|", r.max_abs_error[l],
+            fa.max_abs_error);
+      const AxisEnergy& e = fa.energy;
+      check(agreement.energy, energy_bound, "copper", r.copper[l], e.copper);
+      check(agreement.energy, energy_bound, "ideal", r.ideal[l], e.ideal);
+      check(agreement.energy, energy_bound, "mechanical", r.mechanical[l], e.mechanical);
+      check(agreement.energy, energy_bound, "no-regen mechanical", r.no_regen_mechanical[l],
+            e.no_regen_mechanical);
+      check(agreement.energy, energy_bound, "viscous", r.viscous[l], e.viscous);
+      check(agreement.energy, energy_bound, "coulomb", r.coulomb[l], e.coulomb);
+      check(agreement.energy, energy_bound, "disturbance", r.disturbance[l], e.disturbance);
+    }
+  }
+  return failure;
+}
+
+/// flat_simd/pd and flat_simd/artsm: the agreement check once, then the 64-lane loop timed.
+void flat_simd_benchmark(benchmark::State& state, const std::string& name,
+                         const std::string& type) {
+  if (!simd_cpu_supported()) {
+    state.SkipWithError("this CPU lacks AVX2 or FMA, which simd_yardstick.cpp is built for");
+    return;
+  }
+  const bool artsm = type == "artsm";
+  const ClosedLoopCase c = make_case(type, false, g_duration_s);
+  const FlatProblem base = flat_problem(c);
+  const std::unique_ptr<SimdProblem> problem = simd_problem(base, artsm);
+  const auto result = std::make_unique<SimdRunResult>();
+  const auto run =
+      artsm ? &feedtune_bench::simd_artsm_closed_loop : &feedtune_bench::simd_pd_closed_loop;
+  if (!g_simd_agreement.contains(name)) {
+    run(*problem, *result);
+    SimdAgreement agreement;
+    const std::string failure = compare_simd_with_flat(base, artsm, *result, agreement);
+    if (!failure.empty()) {
+      state.SkipWithError(failure.c_str());
+      return;
+    }
+    g_simd_agreement[name] = agreement;
+  }
+  const double channel_steps = static_cast<double>(c.samples()) * static_cast<double>(kSimdLanes);
+  time_flat_loop(
+      state,
+      [&] {
+        run(*problem, *result);
+        return result->sum_sq_error[0];
+      },
+      channel_steps, "the flat SIMD loop allocated");
 }
 
 // ---------------------------------------------------------------------------------------
@@ -1334,8 +1534,10 @@ class CollectingReporter final : public benchmark::ConsoleReporter {
   std::map<std::string, Measured> measured_;
 };
 
-constexpr double kTargetRatio = 1.3;       // the bound on framework / flat
-constexpr double kContourTargetNs = 30.0;  // the bound on the contour error per axis-step
+constexpr double kTargetRatio = 1.3;  // the bound on framework / flat
+constexpr double kContourTargetNs = 30.0;
+constexpr double kLockstepTargetRatio = 1.5;  // the bound on lockstep / flat_simd  // the
+                                              // issue's bound on the contour error per axis-step
 
 /// Prints medians, ratios and allocation counts; returns false if a benchmark failed.
 bool print_summary(const std::map<std::string, Measured>& measured) {
@@ -1434,6 +1636,33 @@ bool print_summary(const std::map<std::string, Measured>& measured) {
           "simulator.cpp's loop: virtual calls, sensors, metrics, references, checks)\n",
           ns(framework->best() - both->best()));
     }
+  }
+  std::printf(
+      "== flat SIMD yardstick (per axis-step, %zu lanes in xsimd AVX2 batches): flat / flat_simd "
+      "is the SIMD gain, framework / flat_simd the distance of simulate() from it (lockstep "
+      "target <= %.2f)\n",
+      kSimdLanes, kLockstepTargetRatio);
+  for (const std::string type : {"pd", "artsm"}) {
+    const Measured* simd = get("flat_simd/" + type);
+    if (!simd) continue;
+    std::printf("  flat_simd/%-6s %6.1f ns", type.c_str(), ns(simd->best()));
+    if (const Measured* flat = get("flat/" + type)) {
+      std::printf("   flat / flat_simd %.2f (min-based %.2f)", flat->best() / simd->best(),
+                  flat->minimum() / simd->minimum());
+    }
+    if (const Measured* framework = get("framework/" + type)) {
+      const double ratio = framework->best() / simd->best();
+      std::printf("   framework / flat_simd %.2f (min-based %.2f): %s", ratio,
+                  framework->minimum() / simd->minimum(),
+                  ratio <= kLockstepTargetRatio ? "met" : "NOT met");
+    }
+    std::printf("\n");
+  }
+  for (const auto& [name, a] : g_simd_agreement) {
+    std::printf(
+        "  %s agrees with the scalar flat loop at each lane's gains: largest relative "
+        "difference rms e %.3g, mean/max |e| %.3g, energies %.3g\n",
+        name.c_str(), a.rms, a.mean_and_max, a.energy);
   }
   for (const auto& [name, worst] : g_same_maths) {
     std::printf("  %s reproduces simulate(): largest relative difference %.3g\n", name.c_str(),
@@ -1605,6 +1834,13 @@ int main(int argc, char** argv) {
     benchmark::RegisterBenchmark(tracked ? "contour/tracked" : "contour/exact",
                                  [tracked](benchmark::State& s) { contour_benchmark(s, tracked); })
         ->Unit(benchmark::kMillisecond);
+  }
+
+  for (const std::string type : {"pd", "artsm"}) {
+    const std::string name = "flat_simd/" + type;
+    benchmark::RegisterBenchmark(name.c_str(), [name, type](benchmark::State& s) {
+      flat_simd_benchmark(s, name, type);
+    })->Unit(benchmark::kMillisecond);
   }
 
   CollectingReporter reporter;
