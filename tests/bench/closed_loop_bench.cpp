@@ -1079,9 +1079,8 @@ const AllocationCheck& allocation_check(const std::string& name, const std::stri
   check.short_run = allocations_of_one_run(make(type, contour, kShortRunS), &check.failure);
   check.long_run = allocations_of_one_run(make(type, contour, kLongRunS), &check.failure);
   if (check.failure.empty() && check.short_run != check.long_run) {
-    check.failure = fmt::format(
-        "simulate() allocates per step: {} allocations in a {:g} s run, {} in a {:g} s run",
-        check.short_run, kShortRunS, check.long_run, kLongRunS);
+    check.failure = fmt::format("simulate() allocates per step: {} allocations in a {:g} s run, {} in a {:g} s run",
+                                check.short_run, kShortRunS, check.long_run, kLongRunS);
   }
   return g_allocation_checks.emplace(name, check).first->second;
 }
@@ -1160,8 +1159,7 @@ void flat_gantry_benchmark(benchmark::State& state, const std::string& name,
     g_same_maths[name] = worst;
   }
   const FlatGantryProblem problem = flat_gantry_problem(c);
-  time_flat_loop(
-      state, [&] { return loop(problem); }, c.channel_steps(), "the flat gantry loop allocated");
+  time_flat_loop(state, [&] { return loop(problem); }, c.channel_steps(), "the flat gantry loop allocated");
 }
 
 /// Empty when every tracking error and energy of `r` is finite, else what is not.
@@ -1208,8 +1206,7 @@ void flat_benchmark(benchmark::State& state, const std::string& name, const std:
     g_stand_in_max_error[name] = worst;
   }
   const FlatProblem problem = flat_problem(c);
-  time_flat_loop(
-      state, [&] { return loop(problem); }, c.channel_steps(), "the flat loop allocated");
+  time_flat_loop(state, [&] { return loop(problem); }, c.channel_steps(), "the flat loop allocated");
 }
 
 // ---------------------------------------------------------------------------------------

@@ -19,26 +19,109 @@
 namespace feedtune_bench {
 namespace {
 
-using Batch = xsimd::batch<double>;
-constexpr std::size_t kWidth = Batch::size;
+using Simd = xsimd::batch<double>;
+constexpr std::size_t kSimdWidth = Simd::size;
 // With -mavx2 -mfma xsimd picks 4-wide AVX2 batches. The lanes' axis pattern x, y, x, y ...
 // repeats within every batch, so a batch of the shared reference is the same for all.
-static_assert(kWidth == 4, "simd_yardstick.cpp must be compiled with -mavx2 -mfma");
-static_assert(kSimdLanes % kWidth == 0 && kWidth % kSimdAxes == 0);
+static_assert(kSimdWidth == 4, "simd_yardstick.cpp must be compiled with -mavx2 -mfma");
 
-Batch load(const SimdLanes& x, std::size_t lane) { return Batch::load_aligned(x.v.data() + lane); }
-void store(SimdLanes& x, std::size_t lane, const Batch& b) { b.store_aligned(x.v.data() + lane); }
+// The loops advance kGroup xsimd batches side by side: each RK4 stage is a chain of dependent
+// operations (v / v_s, tanh, the acceleration, the next stage's v), so one batch at a time
+// waits on latencies; independent batches interleaved fill the pipelines.
+constexpr std::size_t kGroup = 4;
+constexpr std::size_t kWidth = kGroup * kSimdWidth;  // lanes per group
+static_assert(kSimdLanes % kWidth == 0 && kSimdWidth % kSimdAxes == 0);
 
-/// The batch (x, y, x, y) of a per-axis shared quantity.
+/// kGroup xsimd batches under one name, operated on element-wise.
+struct Batch {
+  std::array<Simd, kGroup> b;
+  Batch() = default;
+  explicit Batch(double x) { b.fill(Simd(x)); }
+  explicit Batch(const Simd& x) { b.fill(x); }
+};
+
+template <class F>
+inline Batch map(const Batch& x, F f) {
+  Batch r;
+  for (std::size_t i = 0; i < kGroup; ++i) r.b[i] = f(x.b[i]);
+  return r;
+}
+template <class F>
+inline Batch map(const Batch& x, const Batch& y, F f) {
+  Batch r;
+  for (std::size_t i = 0; i < kGroup; ++i) r.b[i] = f(x.b[i], y.b[i]);
+  return r;
+}
+inline Batch operator+(const Batch& x, const Batch& y) {
+  return map(x, y, [](const Simd& a, const Simd& c) { return a + c; });
+}
+inline Batch operator-(const Batch& x, const Batch& y) {
+  return map(x, y, [](const Simd& a, const Simd& c) { return a - c; });
+}
+inline Batch operator*(const Batch& x, const Batch& y) {
+  return map(x, y, [](const Simd& a, const Simd& c) { return a * c; });
+}
+inline Batch operator/(const Batch& x, const Batch& y) {
+  return map(x, y, [](const Simd& a, const Simd& c) { return a / c; });
+}
+inline Batch operator-(const Batch& x) {
+  return map(x, [](const Simd& a) { return -a; });
+}
+inline Batch& operator+=(Batch& x, const Batch& y) { return x = x + y; }
+inline Batch vabs(const Batch& x) {
+  return map(x, [](const Simd& a) { return xsimd::abs(a); });
+}
+inline Batch vmax(const Batch& x, const Batch& y) {
+  return map(x, y, [](const Simd& a, const Simd& c) { return xsimd::max(a, c); });
+}
+inline Batch vcopysign(const Batch& x, const Batch& y) {
+  return map(x, y, [](const Simd& a, const Simd& c) { return xsimd::copysign(a, c); });
+}
+inline Batch vpow(const Batch& x, const Batch& y) {
+  return map(x, y, [](const Simd& a, const Simd& c) { return xsimd::pow(a, c); });
+}
+inline Batch vsign(const Batch& x) {
+  return map(x, [](const Simd& a) { return xsimd::sign(a); });
+}
+
+Batch load(const SimdLanes& x, std::size_t lane) {
+  Batch r;
+  for (std::size_t i = 0; i < kGroup; ++i) {
+    r.b[i] = Simd::load_aligned(x.v.data() + lane + i * kSimdWidth);
+  }
+  return r;
+}
+void store(SimdLanes& x, std::size_t lane, const Batch& r) {
+  for (std::size_t i = 0; i < kGroup; ++i) {
+    r.b[i].store_aligned(x.v.data() + lane + i * kSimdWidth);
+  }
+}
+
+/// The lanes (x, y, x, y ...) of a per-axis shared quantity.
 Batch per_axis(const double (&axes)[kSimdAxes]) {
-  alignas(64) double lanes[kWidth];
-  for (std::size_t i = 0; i < kWidth; ++i) lanes[i] = axes[i % kSimdAxes];
-  return Batch::load_aligned(lanes);
+  alignas(64) double lanes[kSimdWidth];
+  for (std::size_t i = 0; i < kSimdWidth; ++i) lanes[i] = axes[i % kSimdAxes];
+  return Batch(Simd::load_aligned(lanes));
 }
 
 /// sig(x)^y = copysign(|x|^y, x), as feedtune::signed_power computes it.
-Batch signed_power(const Batch& x, const Batch& y) {
-  return xsimd::copysign(xsimd::pow(xsimd::abs(x), y), x);
+Batch signed_power(const Batch& x, const Batch& y) { return vcopysign(vpow(vabs(x), y), x); }
+
+// From |x| = 20 on, tanh(x) is +-1 in double precision (1 - tanh(20) = 8.5e-18, below half an
+// ulp of 1), and xsimd::tanh rounds to exactly that.
+constexpr double kTanhSaturation = 20.0;
+
+/// xsimd::tanh, without its exp and divisions when every lane of the group is saturated: the
+/// friction's tanh(v / v_s) with v_s = 1e-5 m/s is, except within 0.2 mm/s of a velocity
+/// reversal. The scalar loops get the same shortcut from the C library (glibc's tanh returns
+/// +-1 from |x| = 22 on), so this keeps the comparison fair rather than favouring the lanes.
+[[gnu::always_inline]] inline Batch tanh_of(const Batch& x) {
+  const Simd limit(kTanhSaturation);
+  bool saturated = true;
+  for (std::size_t i = 0; i < kGroup; ++i)
+    saturated = saturated && xsimd::all(xsimd::abs(x.b[i]) >= limit);
+  if (saturated) return vcopysign(Batch(1.0), x);
+  return map(x, [](const Simd& a) { return xsimd::tanh(a); });
 }
 
 /// Time derivative of [q, q', W_mech, W_mech_no_regen, W_viscous, W_coulomb, W_disturbance]
@@ -51,13 +134,33 @@ struct PlantLanes {
   Batch mass, viscous, coulomb, force_constant, resistance;
 };
 
-inline Rate rate(const PlantLanes& p, const Batch& vs, const Batch& d, const Batch& tau,
-                 const Batch& v) {
-  const Batch f = xsimd::tanh(v / vs);
+[[gnu::always_inline]] inline Rate rate(const PlantLanes& p, const Batch& vs, const Batch& d,
+                                        const Batch& tau, const Batch& v) {
+  const Batch f = tanh_of(v / vs);
   const Batch acc = (tau - (p.viscous * v + p.coulomb * f) - d) / p.mass;
   const Batch power = tau * v;
-  return {v,    acc, power, xsimd::max(power, Batch(0.0)), p.viscous * v * v, p.coulomb * f * v,
-          d * v};
+  return {v, acc, power, vmax(power, Batch(0.0)), p.viscous * v * v, p.coulomb * f * v, d * v};
+}
+
+/// sum += weight k, component by component.
+[[gnu::always_inline]] inline void add_rate(Rate& sum, const Batch& weight, const Rate& k) {
+  sum.q = sum.q + weight * k.q;
+  sum.v = sum.v + weight * k.v;
+  sum.mechanical = sum.mechanical + weight * k.mechanical;
+  sum.no_regen = sum.no_regen + weight * k.no_regen;
+  sum.viscous = sum.viscous + weight * k.viscous;
+  sum.coulomb = sum.coulomb + weight * k.coulomb;
+  sum.disturbance = sum.disturbance + weight * k.disturbance;
+}
+/// sum += k, component by component.
+[[gnu::always_inline]] inline void add_rate(Rate& sum, const Rate& k) {
+  sum.q = sum.q + k.q;
+  sum.v = sum.v + k.v;
+  sum.mechanical = sum.mechanical + k.mechanical;
+  sum.no_regen = sum.no_regen + k.no_regen;
+  sum.viscous = sum.viscous + k.viscous;
+  sum.coulomb = sum.coulomb + k.coulomb;
+  sum.disturbance = sum.disturbance + k.disturbance;
 }
 
 /// Energy books and tracking-error sums of one batch of lanes, held in registers for a sample.
@@ -89,7 +192,7 @@ inline void plant_interval(const SimdProblem& pb, const PlantLanes& p, const Bat
                            Batch& q, Batch& v, Books& energy) {
   const double h = pb.sample_time / pb.substeps;
   const Batch ts(pb.sample_time);
-  const Batch tau_ideal = p.mass * ra + (p.viscous * rv + p.coulomb * xsimd::tanh(rv / vs)) + d;
+  const Batch tau_ideal = p.mass * ra + (p.viscous * rv + p.coulomb * tanh_of(rv / vs)) + d;
   const Batch i_ideal = tau_ideal / p.force_constant;
   energy.ideal += (p.resistance * i_ideal * i_ideal + tau_ideal * rv) * ts;
   const Batch current = tau / p.force_constant;
@@ -99,19 +202,22 @@ inline void plant_interval(const SimdProblem& pb, const PlantLanes& p, const Bat
   const Batch zero(0.0), two(2.0), half_h(0.5 * h), hh(h), h6(h / 6.0);
   Rate w{zero, zero, zero, zero, zero, zero, zero};
   for (int s = 0; s < pb.substeps; ++s) {
+    // The weighted sum k1 + 2 k2 + 2 k3 + k4 of each component, added in the scalar loop's
+    // order, as one running sum so that only it and the last stage stay live.
     const Rate k1 = rate(p, vs, d, tau, vv);
+    Rate sum = k1;
     const Rate k2 = rate(p, vs, d, tau, vv + half_h * k1.v);
+    add_rate(sum, two, k2);
     const Rate k3 = rate(p, vs, d, tau, vv + half_h * k2.v);
-    const Rate k4 = rate(p, vs, d, tau, vv + hh * k3.v);
-    qq = qq + h6 * (k1.q + two * k2.q + two * k3.q + k4.q);
-    vv = vv + h6 * (k1.v + two * k2.v + two * k3.v + k4.v);
-    w.mechanical +=
-        h6 * (k1.mechanical + two * k2.mechanical + two * k3.mechanical + k4.mechanical);
-    w.no_regen += h6 * (k1.no_regen + two * k2.no_regen + two * k3.no_regen + k4.no_regen);
-    w.viscous += h6 * (k1.viscous + two * k2.viscous + two * k3.viscous + k4.viscous);
-    w.coulomb += h6 * (k1.coulomb + two * k2.coulomb + two * k3.coulomb + k4.coulomb);
-    w.disturbance +=
-        h6 * (k1.disturbance + two * k2.disturbance + two * k3.disturbance + k4.disturbance);
+    add_rate(sum, two, k3);
+    add_rate(sum, rate(p, vs, d, tau, vv + hh * k3.v));
+    qq = qq + h6 * sum.q;
+    vv = vv + h6 * sum.v;
+    w.mechanical += h6 * sum.mechanical;
+    w.no_regen += h6 * sum.no_regen;
+    w.viscous += h6 * sum.viscous;
+    w.coulomb += h6 * sum.coulomb;
+    w.disturbance += h6 * sum.disturbance;
   }
   q = qq;
   v = vv;
@@ -140,10 +246,10 @@ Batch disturbance(const SimdProblem& pb, const SimdReference& ref) {
 
 /// The tracking-error sums at one sample instant.
 void record_errors(SimdRunResult& out, std::size_t l, const Batch& r, const Batch& q) {
-  const Batch e = xsimd::abs(r - q);
+  const Batch e = vabs(r - q);
   store(out.sum_abs_error, l, load(out.sum_abs_error, l) + e);
   store(out.sum_sq_error, l, load(out.sum_sq_error, l) + e * e);
-  store(out.max_abs_error, l, xsimd::max(load(out.max_abs_error, l), e));
+  store(out.max_abs_error, l, vmax(load(out.max_abs_error, l), e));
 }
 
 /// The shared reference of one sample: at t_k (law, errors) and at the interval's midpoint
@@ -176,7 +282,7 @@ void closed_loop(const SimdProblem& pb, SimdRunResult& out) {
       const Batch zero(0.0);
       // The true acceleration at rest with no force, under the disturbance at t = 0.
       store(acc, l,
-            (zero - (p.viscous * zero + p.coulomb * xsimd::tanh(zero / vs)) - start_d) / p.mass);
+            (zero - (p.viscous * zero + p.coulomb * tanh_of(zero / vs)) - start_d) / p.mass);
       for (std::size_t j = 0; j < 4; ++j) store(a_integral[j], l, load(pb.a_initial[j], l));
     }
   }
@@ -207,7 +313,7 @@ void closed_loop(const SimdProblem& pb, SimdRunResult& out) {
       Batch force;
       if constexpr (!kArtsm) {
         const Batch e = s.r - ql, de = s.rv - vl;
-        const Batch feedforward = m0 * s.ra + (c0 * s.rv + l0 * xsimd::tanh(s.rv / vs));
+        const Batch feedforward = m0 * s.ra + (c0 * s.rv + l0 * tanh_of(s.rv / vs));
         force = feedforward + load(pb.kp, l) * e + load(pb.kd, l) * de;
       } else {
         const Batch accl = load(acc, l);
@@ -220,9 +326,9 @@ void closed_loop(const SimdProblem& pb, SimdRunResult& out) {
         if (k == 0) sigma_i = -((dde + velocity_term) + position_term) / lam;
         const Batch sigma = dde + surface;
         const Batch sl = sigma + lam * sigma_i;
-        const Batch abs_s = xsimd::abs(sl);
-        const Batch magnitude[4] = {Batch(1.0), xsimd::abs(ql), xsimd::abs(vl), xsimd::abs(accl)};
-        const Batch abs_s_beta = xsimd::pow(abs_s, load(pb.beta, l));
+        const Batch abs_s = vabs(sl);
+        const Batch magnitude[4] = {Batch(1.0), vabs(ql), vabs(vl), vabs(accl)};
+        const Batch abs_s_beta = vpow(abs_s, load(pb.beta, l));
         Batch gain_sum(0.0);  // sum_j a_j |q^(j)|
         Batch a_i[4];
         for (std::size_t j = 0; j < 4; ++j) {
@@ -231,9 +337,9 @@ void closed_loop(const SimdProblem& pb, SimdRunResult& out) {
               (a_i[j] + load(pb.eta_p_inv[j], l) * magnitude[j] * abs_s_beta) * magnitude[j];
         }
         const Batch sw = load(switching, l);
-        force = m0 * (s.ra + surface + lam * sigma_i) + (c0 * vl + l0 * xsimd::tanh(vl / vs)) + sw;
+        force = m0 * (s.ra + surface + lam * sigma_i) + (c0 * vl + l0 * tanh_of(vl / vs)) + sw;
         const Batch sigma_rate = signed_power(sigma, load(pb.v_ratio, l));
-        const Batch switching_rate = m0 * gain_sum * xsimd::sign(sl);
+        const Batch switching_rate = m0 * gain_sum * vsign(sl);
         store(sigma_integral, l, sigma_i + ts_b * sigma_rate);
         store(switching, l, sw + ts_b * switching_rate);
         for (std::size_t j = 0; j < 4; ++j) {
@@ -249,8 +355,7 @@ void closed_loop(const SimdProblem& pb, SimdRunResult& out) {
       store(v, l, vl);
       if constexpr (kArtsm) {
         // The true acceleration at t_(k+1)-, with the force and disturbance of this interval.
-        store(acc, l,
-              (force - (p.viscous * vl + p.coulomb * xsimd::tanh(vl / vs)) - s.mid_d) / p.mass);
+        store(acc, l, (force - (p.viscous * vl + p.coulomb * tanh_of(vl / vs)) - s.mid_d) / p.mass);
       }
     }
   }
