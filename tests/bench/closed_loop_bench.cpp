@@ -20,6 +20,13 @@
 //                             Controller)
 //   flat_gantry_<variant>/gismc  the C1 loop with work simulate() does added back
 //                             (kFlatGantryVariants), to split framework - flat into its parts
+//   flat_simd/pd, flat_simd/artsm  the flat SIMD yardstick of the lockstep engine (issue 17,
+//                             item 6; simd_yardstick.{h,cpp}): flat/pd's and flat/artsm's maths
+//                             for 64 axis-loops at once in xsimd AVX2 batches with xsimd's
+//                             vector tanh and pow, 32 copies of the butterfly run (lane 2k axis
+//                             x, 2k + 1 axis y), copy k with kp or lam1 scaled by 1 + 0.001 k;
+//                             the shared path is evaluated once per sample and broadcast.
+//                             Skipped with an error on a CPU without AVX2 and FMA.
 //   framework/<type>          simulate() on the feed drive, for every registered type
 //   framework/gantry_<type>   simulate() on the gantry, for every registered type
 //   framework_contour/...     the same with the exact contour error on (kContourControllers),
@@ -41,10 +48,14 @@
 //   - same maths: before it is timed, each flat loop's tracking errors and energies (on the
 //     gantry also the flexure dissipation and the stored-energy change) must equal
 //     simulate()'s on the same case (they do bit for bit; the stand-in flat_nopow loops are
-//     only checked to stay finite: they run a different law).
+//     only checked to stay finite: they run a different law);
+//   - lanes: before it is timed, every lane of flat_simd/<type> must agree with the scalar
+//     flat loop run at that lane's gains (PD within 1e-9 relative on every metric: measured bit
+//     for bit; ARTSM, which chatters, statistically: RMS error and energies within 5%).
 //
 // After the benchmarks it prints the medians over the repetitions, framework / flat per type
-// and machine, the gantry's breakdown and the allocation counts. Extra flag after Google
+// and machine, flat / flat_simd (the SIMD gain) and framework / flat_simd against the
+// lockstep target 1.5, the gantry's breakdown and the allocation counts. Extra flag after Google
 // Benchmark's own: --duration_s=<s>, the simulated time per run (default 10 s, the whole
 // butterfly; the gantry runs min(--duration_s, 1.25 s), its circle).
 
@@ -1222,14 +1233,15 @@ constexpr int kSimdCopies = static_cast<int>(kSimdLanes) / 2;  // lane 2k axis x
 // do the same work.
 constexpr double kSimdGainStep = 1e-3;
 // Agreement of each lane with the scalar flat loop at that lane's gains. PD tracks smoothly,
-// so xsimd's tanh (a few ulps from std::tanh) moves every metric only at rounding level:
-// measured 2e-13 relative at most over the 10 s butterfly; the bound leaves room for other
-// machines' libm but not for a different model.
+// and xsimd's tanh matches std::tanh on its arguments here: every lane reproduces the scalar
+// loop bit for bit (measured over the 10 s butterfly); the bound allows ulp-level differences
+// of another libm or xsimd build, not a different model.
 constexpr double kSimdPdTolerance = 1e-9;
-// ARTSM's default gains chatter at Ts 1e-4 s: an ulp of difference in pow or tanh grows into a
-// different (equally valid) switching sequence, so lanes agree with the scalar loop only
-// statistically. Measured over the 32 copies (10 s): RMS and mean |e| within 0.9%, max |e|
-// within 3%, energies within 0.1%; bounds on the tracking-error RMS and every energy term:
+// ARTSM's default gains chatter at Ts 1e-4 s: an ulp of difference in xsimd::pow (exp(y log
+// x)) against std::pow grows into a different, equally valid switching sequence, so the lanes
+// agree with the scalar loop only statistically. Measured over the 32 copies, 10 s: RMS error
+// within 0.15%, mean and max |e| within 0.12%, energies within 0.01% (2 s: 0.25%, 0.3%,
+// 0.04%). Bounds on the RMS error and every energy term (mean and max |e| are reported):
 constexpr double kSimdArtsmRmsTolerance = 0.05;
 constexpr double kSimdArtsmEnergyTolerance = 0.05;
 
