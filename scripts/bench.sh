@@ -9,6 +9,8 @@
 # machines (with the exact contour error for the types with a flat loop), the framework /
 # flat ratio per type and machine against the 1.3x target (naming the yardstick of
 # the types without a flat loop of their own), where the gantry's framework cost goes, the
+# flat SIMD yardstick (flat_simd/pd, flat_simd/artsm: the flat loops for 64 lanes in AVX2
+# batches) with flat / flat_simd and framework / flat_simd against the lockstep target 1.5, the
 # share of the flat SMC loops spent in fractional powers, the same-maths checks and the
 # allocation check. The JSON results (with a context block) go to
 # build-bench/closed_loop_bench.json.
