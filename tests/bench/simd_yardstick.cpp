@@ -9,8 +9,13 @@
 // scalar loop (by ulps); closed_loop_bench.cpp checks the consequence before timing.
 //
 // Loop order: per control sample the shared reference (path and disturbance) is evaluated
-// once, in scalar code, and broadcast; then every batch of lanes runs its law and its plant
-// interval, loading and storing its state in structure-of-arrays form.
+// once, in scalar code, and broadcast; then every group of kGroup batches (16 lanes) runs its
+// law and its plant interval, loading and storing its state in structure-of-arrays form.
+//
+// Measured choices (closed_loop_bench, 2 s, flat_simd/pd): one batch at a time 107 ns per
+// axis-step, 2 batches 89, 4 batches 78, 8 batches 93 (spills); without the saturated-tanh
+// shortcut (tanh_of) 221 ns at one batch. Multiplying by 1 / v_s and 1 / mass instead of
+// dividing gained nothing measurable, so the divisions stay and PD stays bit for bit.
 
 #include "simd_yardstick.h"
 
