@@ -22,6 +22,7 @@
 #include <fmt/format.h>
 #include <CLI/CLI.hpp>
 
+#include <malloc.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -264,6 +265,13 @@ int run_gains(const std::string& type) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // A run's metric buffers are megabytes, allocated before its first sample and freed after
+  // its last. Above glibc's mmap threshold each would go back to the kernel and come back as
+  // fresh zeroed pages at the next run, and the page faults took a tenth of a tuning job's
+  // CPU time (`perf stat -e page-faults,task-clock`: 34k faults, 5.6 s, against 18k and 4.7 s
+  // on realistic_set.json with these settings). Keep such blocks in the heap for reuse.
+  mallopt(M_MMAP_THRESHOLD, 256 * 1024 * 1024);
+  mallopt(M_TRIM_THRESHOLD, 1024 * 1024 * 1024);
   const cluster::Session mpi(argc, argv);  // a no-op unless started as one of several MPI ranks
   CLI::App app{"feedtune: simulate, benchmark and tune motion controllers for feed drives"};
   app.require_subcommand(1);
