@@ -12,7 +12,7 @@ reference path and the disturbances, pow to the law, tanh/expm1 to the plant. Th
 reading, not a measurement: it says where a lockstep engine's lanes would save time.
 
 Usage: python3 scripts/profile_tune.py [--binary build/feedtune]
-           [--job scenarios/tune/realistic_set.json] [--evaluations 20]
+           [--job scenarios/tune/realistic_set.json] [--evaluations 24]
 """
 import argparse
 import collections
@@ -45,14 +45,15 @@ def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--binary", default=os.path.join(ROOT, "build", "feedtune"))
     p.add_argument("--job", default=os.path.join(ROOT, "scenarios", "tune", "realistic_set.json"))
-    p.add_argument("--evaluations", type=int, default=20)
+    p.add_argument("--evaluations", type=int, default=24)
     args = p.parse_args()
     work = tempfile.mkdtemp(prefix="feedtune_profile_")
     data = os.path.join(work, "perf.data")
     cmd = ["perf", "record", "-q", "-o", data, args.binary, "tune", args.job, "-q", "--jobs", "1",
            "--evaluations", str(args.evaluations), "-o", os.path.join(work, "tune.json")]
     if subprocess.run(cmd, stdout=subprocess.DEVNULL).returncode != 0:
-        print("perf record failed (is linux-perf installed, and perf_event_paranoid low enough?)")
+        print("perf record or the tuning job failed (see above; perf is Debian's linux-perf, "
+              "--evaluations must be at least the job's front_points)")
         return 1
     report = subprocess.run(["perf", "report", "-i", data, "--no-children", "--sort", "sym",
                              "--stdio", "-q"], capture_output=True, text=True, check=True).stdout
