@@ -16,6 +16,9 @@ FILTER='BatchTest.ResultsDoNotDependOnThreadCount:BatchTest.ResumeAfterSigkillEq
 FILTER+=':CliTest.EveryShippedStudyRuns'
 FILTER+=':TunerJobTest.ThreadCountDoesNotChangeTheResult:TunerResumeTest.*'
 FILTER+=':Tuner.*:TunerPopulation.*'  # the population algorithms' parallel batches (pagmo)
+# The binary's SIGKILL and resume for each population algorithm repeats, three times over,
+# what TunerResumeTest.SigkillThenResumeEqualsUninterruptedRun and TunerPopulation.* check here.
+FILTER+='-TunerResumeTest.SigkillThenResumeEqualsUninterruptedRunForEachPopulationAlgorithm'
 
 GENERATOR=()
 if command -v ninja >/dev/null 2>&1 && [ ! -f "$BUILD/Makefile" ]; then GENERATOR=(-G Ninja); fi
