@@ -60,7 +60,7 @@ TEST(RandomDisturbance, PhasorSumEqualsTheToneByToneSum) {
                   c.tones, c.f_min, c.f_max, horizon, worst_phasor, worst_direct);
       // Both carry the rounding of the phase arguments (an ulp of w t: 2e-10 rad at 2 kHz and
       // 100 s); the phasor's grows with k instead. Measured, it is never the larger by more
-      // than 10% (and mostly the smaller).
+      // than 13% (and mostly the smaller).
       EXPECT_LE(worst_phasor, 1.5 * worst_direct + 1e-14 * c.tones) << c.tones << " tones";
     }
   }
