@@ -47,7 +47,7 @@ const std::vector<TrajectoryPtr>& Evaluator::reference_tables() const {
       TrajectoryPtr& table = shared[key];
       if (!table) {
         const double need = SampledTrajectory::table_bytes(samples);
-        if (samples > kMaxSamples || bytes + need > kReferenceTableBytes) {
+        if (bytes + need > kReferenceTableBytes) {
           table = s.trajectory;  // too large to keep: evaluated at every sample, as without tables
         } else {
           table = std::make_shared<const SampledTrajectory>(s.trajectory, ts, samples);

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include "core/zero_phase_filter.h"
+#include "trajectory/sampled_trajectory.h"
 
 #include <algorithm>
 #include <cmath>
@@ -92,7 +93,7 @@ TrialRuns run_trials(const Plant& truth, const DisturbanceSet& disturbances,
   std::vector<std::vector<double>> measured(channels);
   std::array<AxisReference, kMaxAxes> r{};
   for (std::size_t k = 0; k <= n; ++k) {
-    truth.channel_references(trajectory.evaluate(static_cast<double>(k) * ts), r.data());
+    truth.channel_references(trajectory.evaluate(sample_instant(static_cast<std::int64_t>(k), ts)), r.data());
     for (std::size_t c = 0; c < channels; ++c) reference[c][k] = r[c].position;
   }
   const int log_trial = plan.log_trial > 0 ? plan.log_trial : plan.trials;

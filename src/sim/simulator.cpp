@@ -1,6 +1,7 @@
 #include "sim/simulator.h"
 
 #include "plant/feed_drive_plant.h"
+#include "trajectory/sampled_trajectory.h"
 
 #include <fmt/format.h>
 
@@ -250,7 +251,7 @@ SimulationSummary simulate(const Plant& truth, const DisturbanceSet& disturbance
   std::int64_t reported = 0;  // samples already added to samples_done
   std::int64_t k = 0;
   for (; k <= n; ++k) {
-    const double t = static_cast<double>(k) * ts;
+    const double t = sample_instant(k, ts);
     if (monitored && k % kMonitorStride == 0 && k > 0) {
       if (samples_done) samples_done->fetch_add(k - reported, std::memory_order_relaxed);
       reported = k;
@@ -373,7 +374,7 @@ SimulationSummary simulate(const Plant& truth, const DisturbanceSet& disturbance
     if (!control_this_sample) break;
 
     // Hold the command over [t, t + Ts]; disturbances at the interval midpoint.
-    const double t_mid = t + 0.5 * ts;
+    const double t_mid = interval_midpoint(k, ts);
     truth.channel_references(trajectory.evaluate(t_mid), mid_ref.data());
     for (std::size_t a = 0; a < channels; ++a) {
       dist[a] = disturbances.evaluate(t_mid, static_cast<int>(a), mid_ref[a]);

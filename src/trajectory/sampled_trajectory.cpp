@@ -6,14 +6,6 @@
 
 namespace feedtune {
 
-namespace {
-
-// The grid's times as the simulator computes them: t = k Ts, and t + 0.5 Ts.
-double grid_time(std::int64_t k, double ts) { return static_cast<double>(k) * ts; }
-double midpoint_time(std::int64_t k, double ts) { return grid_time(k, ts) + 0.5 * ts; }
-
-}  // namespace
-
 SampledTrajectory::SampledTrajectory(TrajectoryPtr path, double sample_time_s, std::int64_t samples)
     : path_(std::move(path)), ts_(sample_time_s), samples_(samples) {
   if (!path_ || !(ts_ > 0.0) || samples_ < 0) {
@@ -22,8 +14,8 @@ SampledTrajectory::SampledTrajectory(TrajectoryPtr path, double sample_time_s, s
   at_.resize(static_cast<std::size_t>(samples_ + 1));
   mid_.resize(static_cast<std::size_t>(samples_));
   for (std::int64_t k = 0; k <= samples_; ++k) {
-    at_[static_cast<std::size_t>(k)] = path_->evaluate(grid_time(k, ts_));
-    if (k < samples_) mid_[static_cast<std::size_t>(k)] = path_->evaluate(midpoint_time(k, ts_));
+    at_[static_cast<std::size_t>(k)] = path_->evaluate(sample_instant(k, ts_));
+    if (k < samples_) mid_[static_cast<std::size_t>(k)] = path_->evaluate(interval_midpoint(k, ts_));
   }
 }
 
@@ -37,10 +29,10 @@ PathSample SampledTrajectory::evaluate(double t) const {
   // included (the comparisons fail), goes to the path.
   if (steps >= 0.0 && steps <= static_cast<double>(samples_) + 1.0) {
     const auto k = static_cast<std::int64_t>(std::llround(steps));
-    if (k <= samples_ && grid_time(k, ts_) == t) return at_[static_cast<std::size_t>(k)];
+    if (k <= samples_ && sample_instant(k, ts_) == t) return at_[static_cast<std::size_t>(k)];
     // A midpoint's steps lie within rounding of k + 1/2, never near an integer: floor is k.
     const auto m = static_cast<std::int64_t>(std::floor(steps));
-    if (m < samples_ && midpoint_time(m, ts_) == t) return mid_[static_cast<std::size_t>(m)];
+    if (m < samples_ && interval_midpoint(m, ts_) == t) return mid_[static_cast<std::size_t>(m)];
   }
   return path_->evaluate(t);
 }

@@ -2,8 +2,8 @@
 // A trajectory with its samples on one run's time grid computed once and kept: what a tuning
 // job's scenarios need at every evaluation (the reference does not depend on the gains).
 //
-// The simulator asks for the path at t_k = k Ts and at the interval midpoints t_k + Ts / 2
-// (sim/simulator.cpp), computed exactly as below; SampledTrajectory answers those times from
+// The simulator asks for the path at t_k = k Ts and at the interval midpoints t_k + Ts / 2,
+// computed by sample_instant() and interval_midpoint() below; SampledTrajectory answers those times from
 // its table with the very values the wrapped path gives (bit for bit: they were computed by
 // it at the same doubles), and every other time (the contour search's probes) from the wrapped
 // path. So a run on it equals a run on the path itself, at a fraction of the path's cost when
@@ -15,6 +15,12 @@
 #include <vector>
 
 namespace feedtune {
+
+/// The time of sample k of a run with sample time `ts` [s]: the one definition the simulator
+/// and the tables use, so that a table answers the simulator's times bit for bit.
+inline double sample_instant(std::int64_t k, double ts) { return static_cast<double>(k) * ts; }
+/// The midpoint of sample interval k, where the simulator evaluates disturbances [s].
+inline double interval_midpoint(std::int64_t k, double ts) { return sample_instant(k, ts) + 0.5 * ts; }
 
 class SampledTrajectory final : public Trajectory {
  public:
@@ -29,8 +35,6 @@ class SampledTrajectory final : public Trajectory {
   PathSample evaluate(double t) const override;
   std::optional<PointToPointMove> move() const override { return path_->move(); }
   std::optional<CircleGeometry> circle() const override { return path_->circle(); }
-
-  const Trajectory& wrapped() const { return *path_; }
 
  private:
   TrajectoryPtr path_;
