@@ -151,7 +151,11 @@ void wait_for_lines(const std::string& file, int lines) {
   }
 }
 
-// Jobs long enough (about 0.3 s each) to stop a study in the middle: 8 jobs.
+// A study to stop in the middle: the tests signal it once two jobs are in the checkpoint and
+// expect it to end before the last. Many jobs, not slow ones, keep that window wide however fast
+// the engine gets and however loaded the machine (8 jobs of 0.15 s were once all done before
+// mpirun's signal reached the ranks).
+constexpr int kSlowStudyJobs = 32;
 nlohmann::json slow_study() {
   return {{"name", "slow"},
           {"base", {{"sample_time_s", 5e-5}, {"substeps", 2}, {"sensor", {{"kind", "realistic"}, {"noise_std_m", 1e-7}}}}},
@@ -160,7 +164,7 @@ nlohmann::json slow_study() {
                             {{"name", "noise"}, {"disturbances", {{{"kind", "random"}, {"rms_n", 10.0}}}}}}},
           {"trajectories", {{{"name", "butterfly"}, {"trajectory", {{"kind", "butterfly"}}}}}},
           {"controllers", {{{"name", "pd"}, {"type", "pd"}}, {{"name", "pid"}, {"type", "pid"}}}},
-          {"seeds", {1}}};
+          {"seeds", {1, 2, 3, 4}}};  // 2 plants x 2 disturbance sets x 2 controllers x 4 seeds
 }
 
 TEST_F(MpiTest, AShippedStudyAndATuningJobGiveTheSingleProcessResults) {
@@ -204,7 +208,7 @@ TEST_F(MpiTest, AKilledJobResumesToTheSingleProcessResults) {
   EXPECT_EQ(ranks.size(), 3u);
   const int finished_before = count_lines(checkpoint) - 1;
   EXPECT_GT(finished_before, 0);
-  EXPECT_LT(finished_before, 8);
+  EXPECT_LT(finished_before, kSlowStudyJobs);
   EXPECT_FALSE(fs::exists(out)) << "no results file before the study ends";
   const auto r = mpirun(3, {"batch", study, "--resume", "-o", out});
   ASSERT_EQ(r.exit_code, 0) << r.output;
@@ -234,7 +238,7 @@ TEST_F(MpiTest, SigintWritesPartialResultsThatResume) {
     EXPECT_EQ(partial["complete"], false);
     const int finished = partial["finished_jobs"].get<int>();
     EXPECT_GE(finished, 2);
-    EXPECT_LT(finished, 8);
+    EXPECT_LT(finished, kSlowStudyJobs);
     const auto r = mpirun(3, {"batch", study, "-q", "--resume", "-o", out});
     ASSERT_EQ(r.exit_code, 0) << r.output;
     EXPECT_EQ(comparable(read_json(out)), comparable(read_json(path("full.json"))));
@@ -243,7 +247,7 @@ TEST_F(MpiTest, SigintWritesPartialResultsThatResume) {
 
 TEST_F(MpiTest, AnInterruptedTuningJobResumesToTheSingleProcessFront) {
   nlohmann::json job = read_json(kSource + "/scenarios/tune/pd_quick.json");
-  job["budget"]["evaluations"] = 30;
+  job["budget"]["evaluations"] = 80;  // stopped after 7: a wide window, as for slow_study
   job["scenario_set"]["base"]["sample_time_s"] = 5e-5;  // about 0.1 s per evaluation
   const std::string file = write("slow_tune.json", job);
   ASSERT_EQ(run_feedtune("tune " + file + " -q --jobs 2 -o " + path("full.json")).exit_code, 0);
@@ -293,10 +297,10 @@ TEST_F(MpiTest, AJobThatThrowsOnAWorkerIsARecordedFailure) {
   ASSERT_EQ(r.exit_code, 0) << r.output;
   nlohmann::json mpi = read_json(path("mpi.json"));
   nlohmann::json full = read_json(path("full.json"));
-  ASSERT_EQ(mpi["jobs"].size(), 8u);
+  ASSERT_EQ(mpi["jobs"].size(), static_cast<std::size_t>(kSlowStudyJobs));
   EXPECT_EQ(mpi["jobs"][3]["status"], "failed");
   EXPECT_EQ(mpi["jobs"][3]["reason"], "injected failure of job 3");
-  for (std::size_t i = 0; i < 8; ++i) {
+  for (std::size_t i = 0; i < kSlowStudyJobs; ++i) {
     if (i == 3) continue;
     EXPECT_EQ(comparable(mpi["jobs"][i]), comparable(full["jobs"][i])) << "job " << i;
   }
@@ -313,7 +317,7 @@ TEST_F(MpiTest, ADeadWorkerEndsTheJobAndLosesNoFinishedJob) {
   EXPECT_NE(died.exit_code, 0) << died.output;  // mpirun ends the whole job, no hang
   const int finished_before = count_lines(out + ".checkpoint.jsonl") - 1;
   EXPECT_GE(finished_before, 1);
-  EXPECT_LT(finished_before, 8);
+  EXPECT_LT(finished_before, kSlowStudyJobs);
   const auto r = mpirun(2, {"batch", study, "-q", "--resume", "-o", out});
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(comparable(read_json(out)), comparable(read_json(path("full.json"))));

@@ -598,5 +598,60 @@ TEST_F(TunerJobTest, Nsga2RunsThroughTheBinary) {
   EXPECT_EQ(testing::snapshot(dir_), before) << "a file was created, changed or removed";
 }
 
+// A job that names no algorithm gets the hybrid (NSPSO on half the budget between BOBYQA anchors
+// and gap runs) when its budget holds two NSPSO populations on that half (15 evaluations: 8 for
+// the swarm), BOBYQA below; a
+// --evaluations override decides again, and "hybrid" may be named in the file or on the line.
+TEST_F(TunerJobTest, TheDefaultAlgorithmIsTheHybridWhereTheBudgetHoldsIt) {
+  nlohmann::json job = quick();
+  job["search"].erase("algorithm");
+  for (const int evaluations : {15, 120}) {
+    job["budget"]["evaluations"] = evaluations;
+    const TuningJob j = load_tuning_job(write("hybrid.json", job));
+    EXPECT_EQ(j.search.algorithm, SearchAlgorithm::kNspso) << evaluations;
+    EXPECT_EQ(j.search.population_share, kHybridPopulationShare) << evaluations;
+    EXPECT_TRUE(j.search.algorithm_is_default);
+  }
+  job["budget"]["evaluations"] = 14;  // 7 for NSPSO, which needs 8: a population of 4, one generation
+  EXPECT_EQ(load_tuning_job(write("small.json", job)).search.algorithm, SearchAlgorithm::kBobyqa);
+  nlohmann::json no_search = job;
+  no_search.erase("search");
+  no_search["budget"]["evaluations"] = 40;
+  EXPECT_EQ(load_tuning_job(write("bare.json", no_search)).search.algorithm, SearchAlgorithm::kNspso);
+
+  nlohmann::json named = quick();
+  named["search"]["algorithm"] = "hybrid";
+  named["search"]["population_share"] = 0.7;
+  const TuningJob h = load_tuning_job(write("named.json", named));
+  EXPECT_EQ(h.search.algorithm, SearchAlgorithm::kNspso);
+  EXPECT_EQ(h.search.population_share, 0.7);
+  EXPECT_FALSE(h.search.algorithm_is_default);
+  named["search"]["algorithm"] = "nspso";
+  named["search"].erase("population_share");
+  EXPECT_EQ(load_tuning_job(write("nspso.json", named)).search.population_share, 1.0);
+  named["search"]["algorithm"] = "hybrid";
+  named["budget"]["evaluations"] = 12;  // named, so refused rather than replaced
+  EXPECT_NE(error_of(named).find("2 populations"), std::string::npos) << error_of(named);
+
+  // Through the binary: the default at 40 evaluations runs anchors, the swarm and gap runs; at
+  // --evaluations 10 it is BOBYQA, where an explicit hybrid is refused.
+  job["budget"]["evaluations"] = 40;
+  const std::string file = write("job.json", job);
+  CommandResult r = run_feedtune("tune " + file + " -q --jobs 2 -o " + path("h.json"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  nlohmann::json results = read_json(path("h.json"));
+  EXPECT_EQ(results["job"]["search"]["algorithm"], "nspso");
+  EXPECT_EQ(results["job"]["search"]["population_share"], kHybridPopulationShare);
+  std::set<std::string> algorithms;
+  for (const auto& run : results["runs"]) algorithms.insert(run["algorithm"].get<std::string>());
+  EXPECT_TRUE(algorithms.count("nspso") && algorithms.count("bobyqa")) << results["runs"].dump();
+  r = run_feedtune("tune " + file + " -q --evaluations 10 -o " + path("b.json"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(read_json(path("b.json"))["job"]["search"]["algorithm"], "bobyqa");
+  r = run_feedtune("tune " + file + " -q --algorithm hybrid --evaluations 10 -o " + path("x.json"));
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_FALSE(fs::exists(path("x.json")));
+}
+
 }  // namespace
 }  // namespace feedtune

@@ -122,6 +122,33 @@ GainSpec learning_parameter_spec(LearningParameter parameter, const Study& set,
 
 }  // namespace
 
+const std::vector<std::string>& job_algorithm_names() {
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> all = search_algorithm_names();
+    all.emplace_back(kHybridAlgorithmName);
+    return all;
+  }();
+  return names;
+}
+
+void set_job_algorithm(TuningSearch& search, const std::string& name, bool keep_share) {
+  search.algorithm_is_default = false;
+  if (name != kHybridAlgorithmName) {
+    search.algorithm = search_algorithm_from_name(name);
+    return;
+  }
+  search.algorithm = SearchAlgorithm::kNspso;
+  if (!keep_share) search.population_share = kHybridPopulationShare;
+}
+
+void choose_default_algorithm(TuningSearch& search, int evaluations) {
+  if (!search.algorithm_is_default) return;
+  const bool fits = population_rule_violation(SearchAlgorithm::kNspso, search.population,
+                                              population_budget(search, evaluations))
+                        .empty();
+  search.algorithm = fits ? SearchAlgorithm::kNspso : SearchAlgorithm::kBobyqa;
+}
+
 TuningJob load_tuning_job(const std::string& path) {
   return as_input_error(path, [&]() -> TuningJob {
     const std::string text = read_text_file(path, "the tuning job");
@@ -206,8 +233,9 @@ TuningJob load_tuning_job(const std::string& path) {
     }
     if (r.has("search")) {
       JsonReader s = r.object("search");
-      job.search.algorithm =
-          search_algorithm_from_name(s.string("algorithm", "bobyqa", search_algorithm_names()));
+      job.search.algorithm_is_default = !s.has("algorithm");
+      const std::string algorithm =
+          s.string("algorithm", kHybridAlgorithmName, job_algorithm_names());
       std::vector<std::string> local_names;
       for (const char* n : {"bobyqa", "sbplx", "cobyla"}) local_names.emplace_back(n);
       job.search.local_algorithm =
@@ -220,9 +248,15 @@ TuningJob load_tuning_job(const std::string& path) {
           static_cast<int>(s.integer("front_points", job.search.front_points, 2));
       job.search.population = static_cast<int>(s.integer("population", 0, 0));
       job.search.reuse_budget = s.boolean("reuse_budget", true);
-      job.search.population_share = s.number("population_share", 1.0, NumberRule::kPositive);
+      const bool hybrid = algorithm == kHybridAlgorithmName;
+      job.search.population_share = s.number(
+          "population_share", hybrid ? kHybridPopulationShare : 1.0, NumberRule::kPositive);
       if (job.search.population_share > 1.0)
         s.fail("population_share", "expected a share of the budget in (0, 1]");
+      const bool is_default = job.search.algorithm_is_default;
+      set_job_algorithm(job.search, algorithm, /*keep_share=*/true);
+      job.search.algorithm_is_default = is_default;
+      choose_default_algorithm(job.search, job.budget.evaluations);
       if (job.objectives.size() > 2 &&
           job.search.scalarization == Scalarization::kEpsilonConstraint)
         s.fail("scalarization",
@@ -242,7 +276,9 @@ TuningJob load_tuning_job(const std::string& path) {
         r.fail("budget", why);
       s.finish();
     } else {
-      job.search.algorithm = SearchAlgorithm::kBobyqa;
+      set_job_algorithm(job.search, kHybridAlgorithmName, /*keep_share=*/false);
+      job.search.algorithm_is_default = true;
+      choose_default_algorithm(job.search, job.budget.evaluations);
     }
     if (job.search.algorithm != SearchAlgorithm::kRandom &&
         job.budget.evaluations < job.search.front_points) {

@@ -6,8 +6,26 @@
 #include <nlohmann/json.hpp>
 
 #include <string>
+#include <vector>
 
 namespace feedtune {
+
+/// "hybrid": NSPSO on a share of the budget (kHybridPopulationShare unless the job gives
+/// population_share) between anchors and gap runs of the local algorithm (tuner/README.md,
+/// "Population algorithms"). The default of a job that names no algorithm: the best mean and
+/// worst seed of the algorithms measured on the test problems and the default job.
+inline constexpr const char* kHybridAlgorithmName = "hybrid";
+inline constexpr double kHybridPopulationShare = 0.5;
+/// What a job's search.algorithm and `tune --algorithm` accept: search_algorithm_names() and
+/// "hybrid".
+const std::vector<std::string>& job_algorithm_names();
+/// Sets the named algorithm; "hybrid" is NSPSO at kHybridPopulationShare (a share the job file
+/// gave is kept when `keep_share`). Not a default any more after this.
+void set_job_algorithm(TuningSearch& search, const std::string& name, bool keep_share);
+/// A job that names no algorithm gets the hybrid when the budget holds it (two NSPSO
+/// populations of 4 on its share: 15 evaluations at 0.5) and BOBYQA below. Runs after the job file
+/// is read and again after a --evaluations override, so either budget decides.
+void choose_default_algorithm(TuningSearch& search, int evaluations);
 
 /// Reads and validates a job file: every error names the file, the JSON pointer, the value
 /// and the rule (InputError). The scenario set is expanded and validated here, before any

@@ -48,6 +48,9 @@ struct TuningSearch {
   /// and seed the population with the front's ends; what is left (and what the archive saved)
   /// goes to the gap runs with `local_algorithm` when reuse_budget is on.
   double population_share = 1.0;
+  /// The job named no algorithm: the tuner's default, the hybrid where the budget holds it and
+  /// BOBYQA below (choose_default_algorithm, tuner/tune_json.h).
+  bool algorithm_is_default = false;
 };
 
 /// The population run's budget: population_share of the job's evaluations, at least 1.

@@ -130,7 +130,7 @@ CLI::App* register_tune(CLI::App& app, TuneArguments& args) {
       ->check(CLI::Range(0, std::numeric_limits<int>::max()));
   tune->add_option("--algorithm", args.algorithm,
                    "Override the job's search algorithm (e.g. random, for a yardstick)")
-      ->check(CLI::IsMember(search_algorithm_names()));
+      ->check(CLI::IsMember(job_algorithm_names()));
   tune->add_flag("--resume", args.resume, "Continue an interrupted tuning job from its checkpoint");
   tune->add_flag("--restart", args.restart, "Discard an earlier run's checkpoint and start over");
   add_force_flag(tune, args.force);
@@ -150,7 +150,7 @@ int run_tune(const TuneArguments& args) {
   }
   check_batch_memory(job.scenario_set.jobs, args.threads, args.job);
   if (!args.algorithm.empty()) {
-    job.search.algorithm = search_algorithm_from_name(args.algorithm);
+    set_job_algorithm(job.search, args.algorithm, /*keep_share=*/false);
     job.fingerprint += "-a" + args.algorithm;
   }
   if (args.evaluations > 0) {
@@ -162,6 +162,7 @@ int run_tune(const TuneArguments& args) {
     }
     job.budget.evaluations = args.evaluations;
     job.fingerprint += fmt::format("-e{}", args.evaluations);
+    choose_default_algorithm(job.search, job.budget.evaluations);
   }
   if (const std::string why =
           population_rule_violation(job.search.algorithm, job.search.population,
