@@ -233,7 +233,6 @@ TuningJob load_tuning_job(const std::string& path) {
     }
     if (r.has("search")) {
       JsonReader s = r.object("search");
-      job.search.algorithm_is_default = !s.has("algorithm");
       const std::string algorithm =
           s.string("algorithm", kHybridAlgorithmName, job_algorithm_names());
       std::vector<std::string> local_names;
@@ -253,9 +252,8 @@ TuningJob load_tuning_job(const std::string& path) {
           "population_share", hybrid ? kHybridPopulationShare : 1.0, NumberRule::kPositive);
       if (job.search.population_share > 1.0)
         s.fail("population_share", "expected a share of the budget in (0, 1]");
-      const bool is_default = job.search.algorithm_is_default;
       set_job_algorithm(job.search, algorithm, /*keep_share=*/true);
-      job.search.algorithm_is_default = is_default;
+      job.search.algorithm_is_default = !s.has("algorithm");
       choose_default_algorithm(job.search, job.budget.evaluations);
       if (job.objectives.size() > 2 &&
           job.search.scalarization == Scalarization::kEpsilonConstraint)
