@@ -600,8 +600,8 @@ TEST_F(TunerJobTest, Nsga2RunsThroughTheBinary) {
 
 // A job that names no algorithm gets the hybrid (NSPSO on half the budget between BOBYQA anchors
 // and gap runs) when its budget holds two NSPSO populations on that half (15 evaluations: 8 for
-// the swarm), BOBYQA below; a
-// --evaluations override decides again, and "hybrid" may be named in the file or on the line.
+// the swarm), BOBYQA below; a --evaluations override decides again, and "hybrid" may be named
+// in the file or on the command line.
 TEST_F(TunerJobTest, TheDefaultAlgorithmIsTheHybridWhereTheBudgetHoldsIt) {
   nlohmann::json job = quick();
   job["search"].erase("algorithm");
