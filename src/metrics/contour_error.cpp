@@ -242,6 +242,10 @@ constexpr double kModelTolerance = 1e-12;
 /// the paths' speeds, and it is still above the rounding of t (~1e-16 s at t ~ 10 s).
 constexpr double kModelStep = 1e-14;
 constexpr int kModelIterations = 12;
+/// Newton on the model trusts its quadratic convergence bound only once a step is this small
+/// relative to the bound's scale (M / 2m) step <= kQuadraticStep, where the curvature and the
+/// third derivative cannot have changed by more than the bound's factors of 2 allow.
+constexpr double kQuadraticStep = 0.01;
 /// A foot this far outside the verified interval [s] still counts as inside: even a kink of
 /// the path there (a velocity jump of 1 m/s) moves it by at most 1e-12 m... that is the
 /// model tolerance again.
@@ -286,6 +290,7 @@ struct ModelFoot {
   double t = 0.0;                       ///< the model's foot [s]
   Vector2d offset = Vector2d::Zero();   ///< p - T(t)
   Vector2d tangent = Vector2d::Zero();  ///< T'(t)
+  ModelPoint model;                     ///< T, T', T'' at t
 };
 
 /// Newton on |p - T(t)|^2 / 2 for the model T about `a`, from t_start, confined to [lo, hi].
@@ -296,6 +301,7 @@ ModelFoot model_foot(const Jet& a, const Jet& b, const Vector2d& p, double t_sta
                      double hi) {
   ModelFoot out;
   const PathSample& ja = *a.sample;
+  const double jerk = ja.jerk.norm();
   double s = std::clamp(t_start, lo, hi) - a.t;
   bool converged = false;
   for (int iteration = 0; iteration < kModelIterations; ++iteration) {
@@ -308,9 +314,19 @@ ModelFoot model_foot(const Jet& a, const Jet& b, const Vector2d& p, double t_sta
       return out;
     }
     const double next = std::clamp(a.t + (s - d1 / d2), lo, hi) - a.t;
-    const double step = next - s;
+    const double step = std::abs(next - s);
     s = next;
-    if (std::abs(step) <= kModelStep) {
+    // Converged when the step is below kModelStep, or when Newton's quadratic convergence
+    // bounds what is left below it, which saves the iteration that would only confirm a
+    // step that small: near the foot the error after a step is at most (M / 2m) step^2,
+    // with |phi'''| <= M = 2 (3 |v.a| + |p - T| |j|) and phi'' >= m = d2 / 2 over the step
+    // (the factors 2 cover how little these change over it, which the second condition
+    // keeps small).
+    const double contraction =
+        (3.0 * std::abs(m.velocity.dot(m.acceleration)) + offset.norm() * jerk) / (0.5 * d2);
+    if (step <= kModelStep ||
+        (contraction * step * step <= kModelStep && contraction * step <= kQuadraticStep &&
+         next > lo - a.t && next < hi - a.t)) {
       converged = true;
       break;
     }
@@ -323,6 +339,7 @@ ModelFoot model_foot(const Jet& a, const Jet& b, const Vector2d& p, double t_sta
   out.t = a.t + s;
   out.offset = p - m.position;
   out.tangent = m.velocity;
+  out.model = m;
   const double speed2 = m.velocity.squaredNorm();
   const double d2 = speed2 - out.offset.dot(m.acceleration);
   if (!(speed2 > 0.0 && d2 >= kConvexity * speed2)) {
@@ -346,6 +363,62 @@ ModelFoot model_foot(const Jet& a, const Jet& b, const Vector2d& p, double t_sta
       kNoiseRoundings * kEpsilon * (p.norm() + ja.position.norm()) + kPositionResolution;
   if (2.0 * mismatch + noise <= kModelTolerance) out.outcome = ModelOutcome::kAccepted;
   return out;
+}
+
+/// Newton's error contracts by at least this factor per step, from the reference time on, for
+/// a foot to count as where contour_error()'s Newton goes. The contraction bound is computed on
+/// the cubic model at the foot; 1/8 rather than the 1/2 that keeps the iterates in their
+/// interval leaves the true path's third derivative a factor of 4 beyond the model's.
+constexpr double kContraction = 0.125;
+
+/// Whether contour_error()'s Newton iteration from t0 (newton_search(): undamped, clamped to
+/// [lo, hi], stopping when a step falls below the time tolerance or moves the path point by
+/// less than its rounding; failing on a non-positive curvature, a rise of phi or running out
+/// of iterations) must converge to the foot found on the cubic model about a jet (`at_foot`:
+/// the model's point there, `jerk`: its constant third derivative, `offset`: p - T(foot)).
+/// Constant work, no path evaluation.
+///
+/// Why: with phi = |p - r(t)|^2 / 2, phi'' >= m > 0 and |phi'''| <= M on
+/// J = [foot - e0, foot + e0], e0 = |t0 - foot|, Newton's error obeys e_next <= (M / 2m) e^2.
+/// With q = M e0 / 2m <= kContraction every iterate stays in J and the error shrinks at least
+/// q-fold per step, so the iteration converges to the foot and stops within a time tolerance
+/// of it (the distances then agree to |v| times that tolerance). phi falls at every step when
+/// q^2 M2 < m, M2 >= phi'' on J, because phi - phi(foot) lies between m e^2 / 2 and
+/// M2 e^2 / 2. On the model (v, a of the foot, j constant) the third derivative
+/// 3 v.a - (p - r).j is bounded on J by 3 min(V A, |v.a|_foot + e0 (A^2 + V |j|)) + D |j|,
+/// with V, A, D bounds of |v|, |a|, |p - r| over J, and phi'' at the foot +- M e0 bounds
+/// phi'' on J. The steps until one is
+/// below the tolerance are counted on e_next = (M / 2m) e^2 and must fit in
+/// options.max_iterations.
+bool newton_from_reference_reaches(const ModelPoint& at_foot, const Vector2d& jerk,
+                                   const Vector2d& offset, double foot, double t0, double lo,
+                                   double hi, const ContourErrorOptions& options) {
+  const double e0 = std::abs(t0 - foot);
+  if (!(foot - e0 >= lo && foot + e0 <= hi)) return false;  // no clamp on the way
+  const double j = jerk.norm();
+  const double acceleration = at_foot.acceleration.norm();
+  const double a = acceleration + j * e0;
+  const double v = at_foot.velocity.norm() + e0 * (acceleration + 0.5 * j * e0);
+  const double d = offset.norm() + v * e0;
+  // |v.a| on J: its value at the foot plus e0 times a bound of (v.a)' = |a|^2 + v.j (tight
+  // where v and a are orthogonal, as on a circle).
+  const double va = std::abs(at_foot.velocity.dot(at_foot.acceleration)) + e0 * (a * a + v * j);
+  const double third = 3.0 * std::min(va, v * a) + d * j;  // >= |phi'''| on J
+  const double curvature = at_foot.velocity.squaredNorm() - offset.dot(at_foot.acceleration);
+  const double m = curvature - third * e0;   // <= phi'' on J
+  const double m2 = curvature + third * e0;  // >= phi'' on J
+  if (!(m > 0.0)) return false;
+  const double k = third / (2.0 * m);  // e_next <= k e^2
+  const double q = k * e0;
+  if (!(q <= kContraction && q * q * m2 < m)) return false;
+  // newton_search() stops at the first iterate whose step is below the tolerance; the step
+  // from an iterate with error e is at most e (1 + q).
+  double e = e0;
+  for (int iteration = 0; iteration < options.max_iterations; ++iteration) {
+    if (e * (1.0 + q) <= options.tolerance_s) return true;
+    e = k * e * e;
+  }
+  return false;
 }
 
 }  // namespace
@@ -408,12 +481,14 @@ ContourPoint ContourTracker::next(const Eigen::Vector2d& p, double t_ref,
   // still at the reference, v = 0, is not).
   // The path standing still at the reference on the scale of a sample interval (its speed
   // below what its acceleration adds over one) is left to the exact search too.
-  const DistanceProbe at_reference = probe_of(reference, p, t);
+  // (Squared norms throughout: the comparisons need no square root.)
   const double reference_speed2 = reference.velocity.squaredNorm();
+  const double reference_d2phi =
+      reference_speed2 - (p - reference.position).dot(reference.acceleration);
   const double sample_interval =
       std::abs(t - history_times_[static_cast<std::size_t>(history_head_)]);
-  if (!(reference_speed2 > 0.0 && at_reference.d2phi >= kConvexity * reference_speed2 &&
-        at_reference.speed > at_reference.acceleration * sample_interval)) {
+  if (!(reference_speed2 > 0.0 && reference_d2phi >= kConvexity * reference_speed2 &&
+        reference_speed2 > reference.acceleration.squaredNorm() * sample_interval * sample_interval)) {
     return fall_back(p, t, reference, ContourFallback::kCurvature);
   }
 
@@ -468,46 +543,53 @@ ContourPoint ContourTracker::next(const Eigen::Vector2d& p, double t_ref,
       // The path standing still at the foot on the scale of a sample is left to the exact
       // search, as at the reference.
       const PathSample& at_foot = *a.sample;
-      const ModelPoint m = model_at(at_foot, foot.t - a.t);
-      if (!(m.velocity.norm() > m.acceleration.norm() * sample_interval)) {
+      const ModelPoint& m = foot.model;
+      if (!(m.velocity.squaredNorm() >
+            m.acceleration.squaredNorm() * sample_interval * sample_interval)) {
         return fall_back(p, t, reference, ContourFallback::kCurvature);
       }
-      // contour_error()'s Newton from t_ref (newton_search()), replayed step for step on the
-      // models, with its tests: it must stop at this foot, not fail, not stop elsewhere (as
-      // it does where the path barely moves and a step moves it less than the rounding).
-      const double p_norm = p.norm();
-      double x = t;
-      bool reached = false;
-      for (int iteration = 0; iteration < options_.max_iterations; ++iteration) {
-        Jet near = a, far = a;
-        bracket(x, near, far);
-        const PathSample& jet = *near.sample;
-        const ModelPoint at_x = model_at(jet, x - near.t);
-        const Vector2d offset = p - at_x.position;
-        const double d2 = at_x.velocity.squaredNorm() - offset.dot(at_x.acceleration);
-        if (!(d2 > 0.0)) break;
-        const double next = std::clamp(x + offset.dot(at_x.velocity) / d2, lo, hi);
-        const double step = std::abs(next - x);
-        if (step <= options_.tolerance_s) {
-          reached = std::abs(x - foot.t) <= kBranchMatch;
-          break;
+      // contour_error()'s Newton from t_ref (newton_search()) must stop at this foot: not
+      // fail, not stop elsewhere (as it does where the path barely moves and a step moves it
+      // less than the rounding), not run out of iterations. A bound on Newton's contraction
+      // proves it in constant work for most samples; where the bound is too coarse (a large
+      // lag, a slow path) the iteration is replayed step for step on the models of the kept
+      // samples, with its tests.
+      bool reached = newton_from_reference_reaches(m, at_foot.jerk, foot.offset, foot.t, t, lo,
+                                                   hi, options_);
+      if (!reached) {
+        const double p_norm = p.norm();
+        double x = t;
+        for (int iteration = 0; iteration < options_.max_iterations; ++iteration) {
+          Jet near = a, far = a;
+          bracket(x, near, far);
+          const PathSample& jet = *near.sample;
+          const ModelPoint at_x = model_at(jet, x - near.t);
+          const Vector2d offset = p - at_x.position;
+          const double d2 = at_x.velocity.squaredNorm() - offset.dot(at_x.acceleration);
+          if (!(d2 > 0.0)) break;
+          const double next = std::clamp(x + offset.dot(at_x.velocity) / d2, lo, hi);
+          const double step = std::abs(next - x);
+          if (step <= options_.tolerance_s) {
+            reached = std::abs(x - foot.t) <= kBranchMatch;
+            break;
+          }
+          const double path_move =
+              step * (at_x.velocity.norm() +
+                      step * (0.5 * at_x.acceleration.norm() + step * jet.jerk.norm() / 6.0));
+          const double noise =
+              kNoiseRoundings * kEpsilon * (p_norm + at_x.position.norm()) + kPositionResolution;
+          if (path_move <= noise) {
+            reached = std::abs(x - foot.t) <= kBranchMatch;
+            break;
+          }
+          const ModelPoint at_next = model_at(jet, next - near.t);
+          const double phi = 0.5 * offset.squaredNorm();
+          if (!(0.5 * (p - at_next.position).squaredNorm() <=
+                phi + noise * (std::sqrt(2.0 * phi) + noise))) {
+            break;
+          }
+          x = next;
         }
-        const double path_move =
-            step * (at_x.velocity.norm() +
-                    step * (0.5 * at_x.acceleration.norm() + step * jet.jerk.norm() / 6.0));
-        const double noise =
-            kNoiseRoundings * kEpsilon * (p_norm + at_x.position.norm()) + kPositionResolution;
-        if (path_move <= noise) {
-          reached = std::abs(x - foot.t) <= kBranchMatch;
-          break;
-        }
-        const ModelPoint at_next = model_at(jet, next - near.t);
-        const double phi = 0.5 * offset.squaredNorm();
-        if (!(0.5 * (p - at_next.position).squaredNorm() <=
-              phi + noise * (std::sqrt(2.0 * phi) + noise))) {
-          break;
-        }
-        x = next;
       }
       if (!reached) return fall_back(p, t, reference, ContourFallback::kBranch);
       ++(evaluations == 0 ? stats_.modelled : stats_.refined);
