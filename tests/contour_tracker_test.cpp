@@ -79,6 +79,7 @@ std::vector<std::string> shipped_scenarios() {
 
 TEST(ContourTrackerScenarios, EqualsTheExactSearchOnEverySampleOfEveryShippedScenario) {
   int runs = 0;
+  std::int64_t tracked = 0, certified = 0;  // over all runs
   for (const std::string& file : shipped_scenarios()) {
     const Scenario scenario = load_scenario(file);
     if (!scenario.truth->planar()) continue;
@@ -139,10 +140,11 @@ TEST(ContourTrackerScenarios, EqualsTheExactSearchOnEverySampleOfEveryShippedSce
       };
       std::printf(
           "[ contour  ] %-40s %-22s %7lld samples: max |tracked - exact| %.3g m (logged %.3g m);"
-          " modelled %.1f%%, refined %.1f%%, exact %.2f%%, %.3f evaluations/sample\n",
+          " modelled %.1f%%, refined %.1f%%, exact %.2f%% (certified %.1f%%), %.3f"
+          " evaluations/sample\n",
           std::filesystem::path(file).filename().c_str(), controller.name.c_str(),
           static_cast<long long>(st.samples), worst, worst_logged, percent(st.modelled),
-          percent(st.refined), percent(st.exact),
+          percent(st.refined), percent(st.exact), percent(st.certified),
           static_cast<double>(st.evaluations) / static_cast<double>(st.samples));
       EXPECT_LE(worst, kAgreement) << file << ", " << controller.name;
       EXPECT_LE(worst_logged, kAgreement) << file << ", " << controller.name;
@@ -151,10 +153,16 @@ TEST(ContourTrackerScenarios, EqualsTheExactSearchOnEverySampleOfEveryShippedSce
       if (!path.move()) {
         EXPECT_GT(st.modelled + st.refined, st.samples / 2) << file << ", " << controller.name;
       }
+      tracked += st.modelled + st.refined;
+      certified += st.certified;
       ++runs;
     }
   }
   EXPECT_GE(runs, 10);
+  // The constant-work proof that the exact search's Newton reaches the tracked foot carries
+  // most of the tracked samples; the step-by-step replay is the exception (large lags).
+  EXPECT_GE(static_cast<double>(certified), 0.75 * static_cast<double>(tracked))
+      << certified << " of " << tracked << " tracked samples certified";
 }
 
 // ---------------------------------------------------------------------------------------

@@ -319,11 +319,11 @@ ModelFoot model_foot(const Jet& a, const Jet& b, const Vector2d& p, double t_sta
     // Converged when the step is below kModelStep, or when Newton's quadratic convergence
     // bounds what is left below it, which saves the iteration that would only confirm a
     // step that small: near the foot the error after a step is at most (M / 2m) step^2,
-    // with |phi'''| <= M = 2 (3 |v.a| + |p - T| |j|) and phi'' >= m = d2 / 2 over the step
+    // with |phi'''| <= M = 2 (3 |v.a| + |p - T|_1 |j|) and phi'' >= m = d2 / 2 over the step
     // (the factors 2 cover how little these change over it, which the second condition
     // keeps small).
     const double contraction =
-        (3.0 * std::abs(m.velocity.dot(m.acceleration)) + offset.norm() * jerk) / (0.5 * d2);
+        (3.0 * std::abs(m.velocity.dot(m.acceleration)) + offset.lpNorm<1>() * jerk) / (0.5 * d2);
     if (step <= kModelStep ||
         (contraction * step * step <= kModelStep && contraction * step <= kQuadraticStep &&
          next > lo - a.t && next < hi - a.t)) {
@@ -357,11 +357,16 @@ ModelFoot model_foot(const Jet& a, const Jet& b, const Vector2d& p, double t_sta
   // knot whose position terms happen to cancel).
   const double h = b.t - a.t;
   const ModelPoint at_b = model_at(ja, h);
-  const double mismatch = std::max((at_b.position - b.sample->position).norm(),
-                                   (at_b.velocity - b.sample->velocity).norm() * std::abs(h));
-  const double noise =
-      kNoiseRoundings * kEpsilon * (p.norm() + ja.position.norm()) + kPositionResolution;
-  if (2.0 * mismatch + noise <= kModelTolerance) out.outcome = ModelOutcome::kAccepted;
+  // 2 mismatch + noise <= kModelTolerance, compared in squares; the noise takes the 1-norms
+  // of the points, which bound their lengths, so it is never underestimated.
+  const double noise = kNoiseRoundings * kEpsilon * (p.lpNorm<1>() + ja.position.lpNorm<1>()) +
+                       kPositionResolution;
+  const double allowed = 0.5 * (kModelTolerance - noise);
+  const double allowed2 = allowed * allowed;
+  if (allowed > 0.0 && (at_b.position - b.sample->position).squaredNorm() <= allowed2 &&
+      (at_b.velocity - b.sample->velocity).squaredNorm() * (h * h) <= allowed2) {
+    out.outcome = ModelOutcome::kAccepted;
+  }
   return out;
 }
 
@@ -446,6 +451,7 @@ ContourPoint ContourTracker::fall_back(const Eigen::Vector2d& p, double t,
   const ContourPoint exact = contour_error(*path_, p, t, options_);
   has_lag_ = std::isfinite(exact.signed_distance);
   lag_ = exact.path_time - t;
+  lag_step_ = 0.0;
   remember(t, reference);
   return exact;
 }
@@ -473,7 +479,9 @@ ContourPoint ContourTracker::next(const Eigen::Vector2d& p, double t_ref,
   // The inner half of the window: a foot beyond it is left to the exact search.
   const double inner_lo = std::max(lo, t - 0.5 * window);
   const double inner_hi = std::min(hi, t + 0.5 * window);
-  const double predicted = has_lag_ ? t + lag_ : t;
+  // The lag extrapolated by its last change: Newton on the model then starts within the
+  // lag's second difference of the foot and mostly converges in one step.
+  const double predicted = has_lag_ ? t + lag_ + lag_step_ : t;
   const double max_jump = 0.25 * window;
 
   // Newton from t_ref, as contour_error() starts: it must not fail at once,
@@ -556,6 +564,7 @@ ContourPoint ContourTracker::next(const Eigen::Vector2d& p, double t_ref,
       // samples, with its tests.
       bool reached = newton_from_reference_reaches(m, at_foot.jerk, foot.offset, foot.t, t, lo,
                                                    hi, options_);
+      if (reached) ++stats_.certified;
       if (!reached) {
         const double p_norm = p.norm();
         double x = t;
@@ -594,6 +603,7 @@ ContourPoint ContourTracker::next(const Eigen::Vector2d& p, double t_ref,
       if (!reached) return fall_back(p, t, reference, ContourFallback::kBranch);
       ++(evaluations == 0 ? stats_.modelled : stats_.refined);
       last_fallback_ = ContourFallback::kNone;
+      lag_step_ = has_lag_ ? foot.t - t - lag_ : 0.0;
       has_lag_ = true;
       lag_ = foot.t - t;
       remember(t, reference);

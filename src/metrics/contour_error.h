@@ -69,6 +69,9 @@ struct ContourTrackerStats {
   std::int64_t modelled = 0;     ///< answered from the reference samples alone
   std::int64_t refined = 0;      ///< answered after 1 to kMaxEvaluations path evaluations
   std::int64_t exact = 0;        ///< fell back to contour_error()
+  /// Of the modelled and refined: where a bound on Newton's contraction proved that
+  /// contour_error() would reach the same foot (the others replayed its iteration).
+  std::int64_t certified = 0;
   std::int64_t evaluations = 0;  ///< path evaluations of the tracking (the fallback's excluded)
 };
 
@@ -93,12 +96,19 @@ struct ContourTrackerStats {
 /// tracker accepts a foot only where Newton from t_ref must converge to it: |p - r|^2 is
 /// strongly convex at t_ref and at the foot (d2 >= |v|^2 / 2: p nearer than half the radius
 /// of curvature), the path moves at both (its speed above what its acceleration adds over a
-/// sample interval: no standstill, no cusp), contour_error()'s Newton iteration from t_ref,
-/// replayed on the models of the kept samples, reaches the foot (to 1e-9 s, inside its
-/// strongly convex basin), and the foot is inside the inner half of the window (so no window end
+/// sample interval: no standstill, no cusp), contour_error()'s Newton iteration from t_ref
+/// provably reaches the foot, and the foot is inside the inner half of the window (so no window end
 /// and no other branch, the self-intersection guarantee). Everywhere else, or for a jump of the
 /// foot of more than a quarter window, a first sample, or non-finite input, it calls
 /// contour_error() (ContourFallback says why).
+///
+/// The proof that Newton from t_ref reaches the foot is, for most samples, a bound on its
+/// contraction: the distance's curvature and third derivative bounded over the interval
+/// around the foot that holds t_ref, from the model, give Newton's quadratic convergence from
+/// t_ref to the foot with every step lowering the distance, in fewer steps than its iteration
+/// limit (constant work, no path evaluation; stats().certified counts them). Where that bound
+/// is too coarse (a lag of many samples, a slowly moving path), the iteration is replayed step
+/// for step on the models of the kept samples and must come to within 1e-9 s of the foot.
 ///
 /// Contract: `reference` must be path.evaluate(t_ref) (not checked: it is what makes the
 /// model exact), t_ref non-decreasing over calls is the efficient case (any order is
@@ -152,6 +162,7 @@ class ContourTracker {
   PathSample ahead_sample_;
   bool has_lag_ = false;
   double lag_ = 0.0;  ///< previous foot time - previous reference time [s]
+  double lag_step_ = 0.0;  ///< the lag's change at the previous call [s] (0 after a fallback)
   ContourTrackerStats stats_;
   ContourFallback last_fallback_ = ContourFallback::kNone;
 };

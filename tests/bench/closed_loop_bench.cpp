@@ -1708,13 +1708,15 @@ bool print_summary(const std::map<std::string, Measured>& measured) {
         "== contour metric alone over a recorded %s run (%zu samples): exact %.1f ns, tracked "
         "%.1f ns per axis-step, exact / tracked = %.2f; tracked target <= %.0f ns: %s\n"
         "   tracked: %.1f%% of the samples from the reference samples alone, %.1f%% refined, "
-        "%.2f%% exact search; %.3f path evaluations per sample; max |tracked - exact| %.3g m\n",
+        "%.2f%% exact search; %.1f%% certified by the contraction bound; %.3f path evaluations "
+        "per sample; max |tracked - exact| %.3g m\n",
         kContourRunController, r.times.size(), ns(exact->best()), ns(tracked->best()),
         exact->best() / tracked->best(), kContourTargetNs,
         ns(tracked->best()) <= kContourTargetNs ? "met" : "NOT met",
         100.0 * static_cast<double>(st.modelled) / samples,
         100.0 * static_cast<double>(st.refined) / samples,
         100.0 * static_cast<double>(st.exact) / samples,
+        100.0 * static_cast<double>(st.certified) / samples,
         static_cast<double>(st.evaluations) / samples, worst);
   }
   return ok;
