@@ -9,9 +9,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <numbers>
 #include <stdexcept>
+#include <string_view>
+#include <utility>
 #include <vector>
 
 namespace feedtune {
@@ -510,6 +513,58 @@ TEST(ContourErrorApproximation, UseTheDirectionOfTravelWhereTheReferenceIsAtRest
   const TrajectoryPtr butterfly = make_butterfly({});
   const PathSample start = butterfly->evaluate(0.0);
   EXPECT_DOUBLE_EQ(contour_error_tangential(start, Vector2d(0.0, 3e-6)), 3e-6);
+}
+
+
+// ---------------------------------------------------------------------------------------
+// The scan's samples kept between calls (ContourScanSamples)
+
+/// A path that counts its evaluations.
+class CountedPath final : public Trajectory {
+ public:
+  explicit CountedPath(TrajectoryPtr path) : path_(std::move(path)) {}
+  std::string_view name() const override { return path_->name(); }
+  double duration() const override { return path_->duration(); }
+  PathSample evaluate(double t) const override {
+    ++evaluations;
+    return path_->evaluate(t);
+  }
+  mutable long evaluations = 0;
+
+ private:
+  TrajectoryPtr path_;
+};
+
+TEST(ContourErrorScanSamples, KeptSamplesGiveTheSameAnswersBitForBitAtAFractionOfTheEvaluations) {
+  // Points inside the cardioid's cusp (t = 2 s, where the path stands still) and within
+  // 20 ms of it, where Newton fails for most of them and the call scans its window: kept
+  // samples must change no answer and spare most of the scan's evaluations.
+  const CountedPath path(
+      make_cardioid(CardioidOptions{.size_m = 0.01, .period_s = 2.0, .duration_s = 4.0}));
+  ContourScanSamples kept;
+  long plain_evaluations = 0, kept_evaluations = 0;
+  int calls = 0;
+  for (double t = 1.98; t <= 2.02; t += 5e-5, ++calls) {
+    const PathSample s = path.evaluate(t - 2e-4);
+    for (const double offset : {1e-3, 3e-4}) {
+      const Vector2d p = s.position + offset * testing::left_normal(s);
+      path.evaluations = 0;
+      const ContourPoint plain = contour_error(path, p, t);
+      plain_evaluations += path.evaluations;
+      path.evaluations = 0;
+      const ContourPoint with_kept = contour_error(path, p, t, {}, &kept);
+      kept_evaluations += path.evaluations;
+      ASSERT_EQ(plain.signed_distance, with_kept.signed_distance) << "t " << t;
+      ASSERT_EQ(plain.path_time, with_kept.path_time) << "t " << t;
+    }
+  }
+  std::printf("[ scan     ] %d calls of 2 points: %ld path evaluations, %ld with kept samples\n",
+              calls, plain_evaluations, kept_evaluations);
+  ASSERT_GT(calls, 700);
+  // The scans dominate: over 100 evaluations per call (of two points) without kept samples.
+  EXPECT_GT(plain_evaluations, 100L * calls);
+  EXPECT_LT(kept_evaluations, plain_evaluations / 4)
+      << kept_evaluations << " against " << plain_evaluations;
 }
 
 }  // namespace

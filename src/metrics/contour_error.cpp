@@ -16,10 +16,12 @@ using Eigen::Vector2d;
 
 constexpr double kEpsilon = std::numeric_limits<double>::epsilon();
 
-/// Samples of the window scanned when Newton fails. 128 intervals of the default 0.5 s
-/// window are 4 ms apart: 0.38 mm of the butterfly at its 95 mm/s peak speed, about the
-/// radius of its tightest turns away from the ends (0.3 mm), so separate approaches of the
-/// path to the point are seen as separate minima.
+/// Scan intervals per whole window (2 window_s wide) when Newton fails. 128 intervals of the
+/// default 0.5 s window are 4 ms apart: 0.38 mm of the butterfly at its 95 mm/s peak speed,
+/// about the radius of its tightest turns away from the ends (0.3 mm), so separate approaches
+/// of the path to the point are seen as separate minima. The scan samples the path at the
+/// multiples of that spacing inside the window (and at its ends), fixed path times that
+/// consecutive scans share, so a ContourScanSamples cache answers most of them.
 constexpr int kScanIntervals = 128;
 
 /// Bound on the bracketed refinement after the scan. Bisection alone shrinks a 4 ms bracket
@@ -134,25 +136,31 @@ DistanceProbe refine_bracket(const Trajectory& path, const Vector2d& p, const Di
   return best;
 }
 
-/// Coarse scan of [lo, hi]: every sample is a candidate, and every interval where phi'
-/// turns from negative to positive is refined to its minimum. Returns the nearest candidate
-/// (or `best` if nothing in the window beats it). No allocation: candidates are kept one
-/// at a time.
+/// Coarse scan of [lo, hi] at lo, the multiples of `spacing` inside it and hi: every sample
+/// is a candidate, and every interval where phi' turns from negative to positive is refined
+/// to its minimum. Returns the nearest candidate (or `best` if nothing in the window beats
+/// it). No allocation: candidates are kept one at a time. The samples at the multiples come
+/// from `samples` when given (the same path values, kept between calls).
 DistanceProbe scan_window(const Trajectory& path, const Vector2d& p, double lo, double hi,
-                          double tolerance, DistanceProbe best) {
+                          double spacing, double tolerance, DistanceProbe best,
+                          ContourScanSamples* samples) {
   DistanceProbe previous = probe(path, p, lo);
   if (previous.phi < best.phi) best = previous;
-  for (int i = 1; i <= kScanIntervals; ++i) {
-    const double t =
-        i == kScanIntervals ? hi : lo + (hi - lo) * (static_cast<double>(i) / kScanIntervals);
-    const DistanceProbe current = probe(path, p, t);
+  const auto consider = [&](const DistanceProbe& current) {
     if (current.phi < best.phi) best = current;
     if (previous.dphi < 0.0 && current.dphi > 0.0) {
       const DistanceProbe refined = refine_bracket(path, p, previous, current, tolerance);
       if (refined.phi < best.phi) best = refined;
     }
     previous = current;
+  };
+  for (auto i = static_cast<std::int64_t>(std::floor(lo / spacing)) + 1;; ++i) {
+    const double t = static_cast<double>(i) * spacing;
+    if (t <= lo) continue;  // rounding of the floor
+    if (t >= hi) break;
+    consider(samples ? probe_of(samples->at(path, spacing, i), p, t) : probe(path, p, t));
   }
+  consider(probe(path, p, hi));
   return best;
 }
 
@@ -203,8 +211,27 @@ void validate(const ContourErrorOptions& options, double t_guess) {
 
 }  // namespace
 
+const PathSample& ContourScanSamples::at(const Trajectory& path, double spacing,
+                                         std::int64_t index) {
+  if (spacing != spacing_) {
+    index_.fill(-1);
+    spacing_ = spacing;
+  }
+  const auto slot = static_cast<std::size_t>(index & (kSlots - 1));
+  if (index_[slot] != index) {
+    samples_[slot] = path.evaluate(static_cast<double>(index) * spacing);
+    index_[slot] = index;
+  }
+  return samples_[slot];
+}
+
 ContourPoint contour_error(const Trajectory& path, const Eigen::Vector2d& p, double t_guess,
                            const ContourErrorOptions& options) {
+  return contour_error(path, p, t_guess, options, nullptr);
+}
+
+ContourPoint contour_error(const Trajectory& path, const Eigen::Vector2d& p, double t_guess,
+                           const ContourErrorOptions& options, ContourScanSamples* samples) {
   validate(options, t_guess);
   const double duration = path.duration();
   const double start = std::clamp(t_guess, 0.0, duration);
@@ -217,7 +244,8 @@ ContourPoint contour_error(const Trajectory& path, const Eigen::Vector2d& p, dou
 
   DistanceProbe nearest = probe(path, p, start);
   if (!newton_search(path, p, lo, hi, options, nearest)) {
-    nearest = scan_window(path, p, lo, hi, options.tolerance_s, nearest);
+    nearest = scan_window(path, p, lo, hi, 2.0 * options.window_s / kScanIntervals,
+                          options.tolerance_s, nearest, samples);
   }
 
   const PathSample foot = path.evaluate(nearest.t);
@@ -448,7 +476,7 @@ ContourPoint ContourTracker::fall_back(const Eigen::Vector2d& p, double t,
                                        const PathSample& reference, ContourFallback reason) {
   ++stats_.exact;
   last_fallback_ = reason;
-  const ContourPoint exact = contour_error(*path_, p, t, options_);
+  const ContourPoint exact = contour_error(*path_, p, t, options_, &scan_samples_);
   has_lag_ = std::isfinite(exact.signed_distance);
   lag_ = exact.path_time - t;
   lag_step_ = 0.0;

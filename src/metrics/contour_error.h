@@ -37,8 +37,9 @@ struct ContourPoint {
 ///
 /// Newton needs positive curvature of |p - r(t)|^2, which fails where the path stands still
 /// (the butterfly at t = 0 and t = T, the ramped circle at t = 0) or overshoots; the scan
-/// (128 intervals, each interval where the distance turns from falling to rising refined by
-/// safeguarded Newton) then returns the nearest point of the window. When Newton converges
+/// (the window's ends and the multiples of window_s / 64 between them: up to 128 intervals,
+/// at fixed path times, each interval where the distance turns from falling to rising refined
+/// by safeguarded Newton) then returns the nearest point of the window. When Newton converges
 /// its local minimum is the answer even if the window holds a nearer one. The sign uses the
 /// direction of travel at the nearest point: v, or where v = 0 the first non-zero of a, j
 /// (a reversed when arriving at the end of the path), or a short chord of the path.
@@ -47,6 +48,28 @@ struct ContourPoint {
 /// (a diverged simulation) gives a NaN distance.
 ContourPoint contour_error(const Trajectory& path, const Eigen::Vector2d& p, double t_guess,
                            const ContourErrorOptions& options = {});
+
+/// The path's samples at the scan times of contour_error() (the multiples of its scan
+/// spacing), kept between calls on one path: consecutive scans of a run share almost all of
+/// them, so a scan then evaluates the path only at its window's ends, its new grid times
+/// and its refinements. 256 slots, indexed by the multiple: a window's 129 fit with room.
+class ContourScanSamples {
+ public:
+  ContourScanSamples() { index_.fill(-1); }
+  /// path.evaluate(index * spacing), kept; a new spacing forgets what was kept.
+  const PathSample& at(const Trajectory& path, double spacing, std::int64_t index);
+
+ private:
+  static constexpr int kSlots = 256;
+  double spacing_ = 0.0;
+  std::array<std::int64_t, kSlots> index_{};
+  std::array<PathSample, kSlots> samples_{};
+};
+
+/// The same, its scan's grid samples taken from (and added to) `samples` (null: none). The
+/// result is bit for bit the one without: the kept values are the path's at the same times.
+ContourPoint contour_error(const Trajectory& path, const Eigen::Vector2d& p, double t_guess,
+                           const ContourErrorOptions& options, ContourScanSamples* samples);
 
 /// Why a ContourTracker step fell back to contour_error() (kNone: it did not).
 enum class ContourFallback {
@@ -165,6 +188,7 @@ class ContourTracker {
   double lag_step_ = 0.0;  ///< the lag's change at the previous call [s] (0 after a fallback)
   ContourTrackerStats stats_;
   ContourFallback last_fallback_ = ContourFallback::kNone;
+  ContourScanSamples scan_samples_;  ///< the fallback's scan samples, shared between calls
 };
 
 /// Tangential approximation: component of the tracking error (p - r) normal to the
