@@ -82,7 +82,8 @@ enum class ContourFallback {
   kWindow,        ///< the foot reached the window around the reference time, or left its
                   ///< inner half
   kJump,          ///< the foot moved more than a quarter window from the predicted one
-  kBranch,        ///< Newton from the reference time would not head for the tracked foot
+  kBranch,        ///< neither the contraction bound nor the replay shows Newton from the
+                  ///< reference time reaching the tracked foot
   kNotConverged,  ///< no certified foot after kMaxEvaluations path evaluations
 };
 
