@@ -347,11 +347,15 @@ ModelFoot model_foot(const Jet& a, const Jet& b, const Vector2d& p, double t_sta
     // Converged when the step is below kModelStep, or when Newton's quadratic convergence
     // bounds what is left below it, which saves the iteration that would only confirm a
     // step that small: near the foot the error after a step is at most (M / 2m) step^2,
-    // with |phi'''| <= M = 2 (3 |v.a| + |p - T|_1 |j|) and phi'' >= m = d2 / 2 over the step
-    // (the factors 2 cover how little these change over it, which the second condition
-    // keeps small).
+    // with phi'' >= m = d2 / 2 over the step and |phi'''| = |3 v.a - (p - T).j| <= M =
+    // 2 (3 (|v.a| + (|a|^2 + |v|_1 |j|) step) + |p - T|_1 |j|), v.a moving by at most
+    // (|a|^2 + |v| |j|) step over it (the factors 2 cover how little the rest changes over
+    // the step, which the second condition keeps small).
+    const double velocity_acceleration =
+        std::abs(m.velocity.dot(m.acceleration)) +
+        (m.acceleration.squaredNorm() + m.velocity.lpNorm<1>() * jerk) * step;
     const double contraction =
-        (3.0 * std::abs(m.velocity.dot(m.acceleration)) + offset.lpNorm<1>() * jerk) / (0.5 * d2);
+        (3.0 * velocity_acceleration + offset.lpNorm<1>() * jerk) / (0.5 * d2);
     if (step <= kModelStep ||
         (contraction * step * step <= kModelStep && contraction * step <= kQuadraticStep &&
          next > lo - a.t && next < hi - a.t)) {
