@@ -163,6 +163,8 @@ TEST(ContourTrackerScenarios, EqualsTheExactSearchOnEverySampleOfEveryShippedSce
   // most of the tracked samples; the step-by-step replay is the exception (large lags).
   EXPECT_GE(static_cast<double>(certified), 0.75 * static_cast<double>(tracked))
       << certified << " of " << tracked << " tracked samples certified";
+  // ... and the replay is exercised too (paper 001's gantry lags by many samples).
+  EXPECT_LT(certified, tracked);
 }
 
 // ---------------------------------------------------------------------------------------
