@@ -317,8 +317,7 @@ struct ModelFoot {
   ContourFallback doubt = ContourFallback::kNone;
   double t = 0.0;                       ///< the model's foot [s]
   Vector2d offset = Vector2d::Zero();   ///< p - T(t)
-  Vector2d tangent = Vector2d::Zero();  ///< T'(t)
-  ModelPoint model;                     ///< T, T', T'' at t
+  ModelPoint model;                     ///< T, T' (the tangent), T'' at t
 };
 
 /// Newton on |p - T(t)|^2 / 2 for the model T about `a`, from t_start, confined to [lo, hi].
@@ -370,7 +369,6 @@ ModelFoot model_foot(const Jet& a, const Jet& b, const Vector2d& p, double t_sta
   const ModelPoint m = model_at(ja, s);
   out.t = a.t + s;
   out.offset = p - m.position;
-  out.tangent = m.velocity;
   out.model = m;
   const double speed2 = m.velocity.squaredNorm();
   const double d2 = speed2 - out.offset.dot(m.acceleration);
@@ -596,8 +594,9 @@ ContourPoint ContourTracker::next(const Eigen::Vector2d& p, double t_ref,
       // samples, with its tests.
       bool reached = newton_from_reference_reaches(m, at_foot.jerk, foot.offset, foot.t, t, lo,
                                                    hi, options_);
-      if (reached) ++stats_.certified;
-      if (!reached) {
+      if (reached) {
+        ++stats_.certified;
+      } else {
         const double p_norm = p.norm();
         double x = t;
         for (int iteration = 0; iteration < options_.max_iterations; ++iteration) {
@@ -639,7 +638,7 @@ ContourPoint ContourTracker::next(const Eigen::Vector2d& p, double t_ref,
       has_lag_ = true;
       lag_ = foot.t - t;
       remember(t, reference);
-      return {std::copysign(foot.offset.norm(), cross(foot.tangent, foot.offset)), foot.t};
+      return {std::copysign(foot.offset.norm(), cross(foot.model.velocity, foot.offset)), foot.t};
     }
     start = foot.t;
     // The foot lies outside the interval the model is verified on: two kept reference
