@@ -12,6 +12,8 @@ endif()
 option(FEEDTUNE_WERROR "Treat warnings as errors (CI turns this on)" OFF)
 option(FEEDTUNE_SANITIZE "Build with address and undefined-behaviour sanitizers" OFF)
 option(FEEDTUNE_BENCHMARKS "Build the Google Benchmark programs" OFF)
+# FEEDTUNE_FUZZ implies FEEDTUNE_SANITIZE's instrumentation, so one sanitized build serves the
+# suite and the fuzz targets (CI's stages 2 and 4 share build-sanitize/).
 option(FEEDTUNE_FUZZ "Build the libFuzzer targets of tests/fuzz under ASan+UBSan (clang only)" OFF)
 option(FEEDTUNE_TSAN "Build with ThreadSanitizer (clang with libomp: libgomp is not instrumented)" OFF)
 option(FEEDTUNE_PCH "Precompile the library headers most objects parse (Eigen, fmt, json, Ceres, GoogleTest)" ON)
@@ -51,7 +53,7 @@ endif()
 
 add_library(feedtune_options INTERFACE)
 target_compile_options(feedtune_options INTERFACE ${FEEDTUNE_WARNINGS})
-if(FEEDTUNE_SANITIZE)
+if(FEEDTUNE_SANITIZE OR FEEDTUNE_FUZZ)
   target_compile_options(feedtune_options INTERFACE -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
   target_link_options(feedtune_options INTERFACE -fsanitize=address,undefined)
   # GCC's maybe-uninitialized analysis gives false positives under the sanitizers' instrumentation
@@ -60,11 +62,15 @@ if(FEEDTUNE_SANITIZE)
     target_compile_options(feedtune_options INTERFACE -Wno-maybe-uninitialized)
   endif()
 endif()
+# libFuzzer's coverage instrumentation, on the objects that read files (the io layer and the
+# tuner, whose tune_json.cpp reads tuning jobs) and the fuzz targets; only the targets link its
+# main. The layers below stay uninstrumented (still sanitized): the readers check their input
+# there only in a user path's points (src/trajectory/user_path.cpp, which its unit tests cover),
+# and the sanitized suite in the same build runs the engine at ASan's speed, not slowed further
+# by counters on every edge and comparison.
+add_library(feedtune_fuzz_coverage INTERFACE)
 if(FEEDTUNE_FUZZ)
-  # Coverage instrumentation for libFuzzer in every object; only the fuzz targets link its main.
-  target_compile_options(feedtune_options INTERFACE -fsanitize=fuzzer-no-link,address,undefined
-    -fno-sanitize-recover=all -fno-omit-frame-pointer -g)
-  target_link_options(feedtune_options INTERFACE -fsanitize=address,undefined)
+  target_compile_options(feedtune_fuzz_coverage INTERFACE -fsanitize=fuzzer-no-link)
 endif()
 if(FEEDTUNE_TSAN)
   target_compile_options(feedtune_options INTERFACE -fsanitize=thread -fno-omit-frame-pointer -g)
@@ -204,7 +210,7 @@ feedtune_stage_layer(io FEEDTUNE_IO_SOURCES)
 add_library(feedtune_io STATIC ${FEEDTUNE_IO_SOURCES})
 target_include_directories(feedtune_io PUBLIC ${FEEDTUNE_LAYER_ROOT}/io)
 target_link_libraries(feedtune_io PUBLIC feedtune_identification nlohmann_json::nlohmann_json
-  PRIVATE feedtune_options)
+  PRIVATE feedtune_options feedtune_fuzz_coverage)
 feedtune_precompile(feedtune_io ${FEEDTUNE_PCH_IO})
 # Only the results' context block reads these: defined on that one file, so a new revision at
 # reconfigure time rebuilds one object, not the library.
@@ -217,7 +223,7 @@ file(GLOB FEEDTUNE_TUNER_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tuner/*.c
 add_library(feedtune_tuner STATIC ${FEEDTUNE_TUNER_SOURCES})
 target_include_directories(feedtune_tuner PUBLIC ${CMAKE_SOURCE_DIR}/tuner)
 target_link_libraries(feedtune_tuner PUBLIC feedtune_simulation nlohmann_json::nlohmann_json
-  PRIVATE feedtune_io NLopt::nlopt Pagmo::pagmo feedtune_options)
+  PRIVATE feedtune_io NLopt::nlopt Pagmo::pagmo feedtune_options feedtune_fuzz_coverage)
 feedtune_precompile(feedtune_tuner ${FEEDTUNE_PCH_IO})
 
 feedtune_stage_layer(program FEEDTUNE_CLI_SOURCES)

@@ -6,7 +6,10 @@
 # grows is kept in build-fuzz/corpus/ between runs. Prints executions per target; exits non-zero
 # when any target finds a crash, a sanitizer report, a leak, a time-out or an out-of-memory
 # (the input is then in build-fuzz/artifacts/TARGET/).
-# FEEDTUNE_BINARY: a feedtune binary for the seed log (default: build it in build-fuzz/).
+# FEEDTUNE_FUZZ_BUILD_DIR: the build folder (default build-fuzz/); any clang folder configured
+# with -DFEEDTUNE_FUZZ=ON serves, such as CI's sanitized build-sanitize/, where the targets are
+# already built beside the suite.
+# FEEDTUNE_BINARY: a feedtune binary for the seed log (default: build it in the build folder).
 # FEEDTUNE_FUZZ_WORKERS: parallel fuzzing processes per target (default 1).
 # FEEDTUNE_FUZZ_KEEP_GOING=1: go on past a finding (libFuzzer's fork mode, one child at a time),
 # for long local runs while a known finding is open; every finding still fails the script.
