@@ -19,12 +19,28 @@ FILTER+=':Tuner.*:TunerPopulation.*'  # the population algorithms' parallel batc
 # The binary's SIGKILL and resume for each population algorithm repeats, three times over,
 # what TunerResumeTest.SigkillThenResumeEqualsUninterruptedRun and TunerPopulation.* check here.
 FILTER+='-TunerResumeTest.SigkillThenResumeEqualsUninterruptedRunForEachPopulationAlgorithm'
+# The test files that hold them: only these are built (FEEDTUNE_TEST_FILES). Set
+# FEEDTUNE_TSAN_TEST_FILES= (empty) to build every test file, to run other tests.
+TEST_FILES="${FEEDTUNE_TSAN_TEST_FILES-batch_test.cpp;cli_test.cpp;tuner_job_test.cpp;tuner_test.cpp}"
 
 GENERATOR=()
 if command -v ninja >/dev/null 2>&1 && [ ! -f "$BUILD/Makefile" ]; then GENERATOR=(-G Ninja); fi
 cmake -S "$ROOT" -B "$BUILD" "${GENERATOR[@]}" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DCMAKE_CXX_COMPILER="$CLANG" -DFEEDTUNE_TSAN=ON -DFEEDTUNE_MPI=OFF >/dev/null  # Open MPI is not instrumented
+  -DCMAKE_CXX_COMPILER="$CLANG" -DFEEDTUNE_TSAN=ON -DFEEDTUNE_MPI=OFF \
+  "-DFEEDTUNE_TEST_FILES=$TEST_FILES" >/dev/null  # Open MPI is not instrumented
 cmake --build "$BUILD" -j "${FEEDTUNE_JOBS:-2}" --target feedtune feedtune_tests
+
+# Each pattern of the filter must select a test of the program built: a test moved to a file
+# not built here would otherwise drop out of this stage unnoticed.
+if [ $# -eq 0 ]; then
+  IFS=: read -r -a patterns <<<"${FILTER%%-*}"
+  for pattern in "${patterns[@]}"; do
+    if ! "$BUILD/tests/feedtune_tests" --gtest_list_tests --gtest_filter="$pattern" | grep -q '^  '; then
+      echo "tsan: no test matches '$pattern' in the files built ($TEST_FILES)" >&2
+      exit 1
+    fi
+  done
+fi
 
 # libomp's own synchronisation is not instrumented; Archer, LLVM's OpenMP tool for TSan, tells
 # TSan about it (barriers, critical sections, the end of a parallel region), and

@@ -2,7 +2,22 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 # Every tests/*_test.cpp goes into one test program; ctest lists each TEST separately.
-file(GLOB FEEDTUNE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+# FEEDTUNE_TEST_FILES names a subset instead (file names in tests/, e.g.
+# "batch_test.cpp;tuner_test.cpp"): scripts/tsan.sh builds only the files of the threaded tests
+# it runs, 4 of the 35, which saves most of the test program's build under ThreadSanitizer.
+set(FEEDTUNE_TEST_FILES "" CACHE STRING
+  "Build the test program from these tests/*_test.cpp files only (empty: every one)")
+if(FEEDTUNE_TEST_FILES)
+  set(FEEDTUNE_TEST_SOURCES)
+  foreach(file ${FEEDTUNE_TEST_FILES})
+    if(NOT file MATCHES "_test\\.cpp$" OR NOT EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${file})
+      message(FATAL_ERROR "FEEDTUNE_TEST_FILES: '${file}' is not a tests/*_test.cpp file")
+    endif()
+    list(APPEND FEEDTUNE_TEST_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/${file})
+  endforeach()
+else()
+  file(GLOB FEEDTUNE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+endif()
 add_executable(feedtune_tests ${FEEDTUNE_TEST_SOURCES})
 target_link_libraries(feedtune_tests PRIVATE feedtune_tuner feedtune_io Ceres::ceres GTest::gtest GTest::gtest_main feedtune_options)
 feedtune_precompile(feedtune_tests ${FEEDTUNE_PCH_IO} <filesystem> <gtest/gtest.h>)

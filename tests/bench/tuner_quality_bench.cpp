@@ -15,7 +15,7 @@
 // Usage: tuner_quality_bench [--seeds 5] [--budgets 120,600] [--threads 2]
 //          [--algorithms crs2,bobyqa,random,nsga2,moead,nspso,nspso@0.5]
 //          [--problems zdt1,zdt2,zdt3,dtlz2]
-//          [--job scenarios/tune/default.json ...]
+//          [--job scenarios/tune/default.json ...]   (--problems none: the jobs only)
 // Built with -DFEEDTUNE_BENCHMARKS=ON (target tuner_quality_bench).
 
 #include "pareto.h"
@@ -182,15 +182,38 @@ int main(int argc, char** argv) {
   std::vector<std::string> algorithms = {"crs2", "bobyqa", "random", "nsga2", "moead", "nspso"};
   std::vector<std::string> problem_names = {"zdt1", "zdt2", "zdt3", "dtlz2"};
   std::vector<std::string> jobs;
-  for (int i = 1; i + 1 < argc; i += 2) {
-    const std::string key = argv[i], value = argv[i + 1];
+  const char* usage =
+      "usage: tuner_quality_bench [--seeds N] [--budgets B,...] [--threads N] [--algorithms "
+      "A,...] [--problems zdt1,zdt2,zdt3,dtlz2|none] [--job FILE ...]\n";
+  // A count option's value: a whole number >= 1, else the usage error (exit 2).
+  const auto count = [&](const std::string& key, const std::string& value) {
+    char* end = nullptr;
+    const long n = std::strtol(value.c_str(), &end, 10);
+    if (value.empty() || *end != '\0' || n < 1 || n > 1000000) {
+      std::fprintf(stderr, "tuner_quality_bench: %s %s: must be a whole number >= 1\n%s",
+                   key.c_str(), value.c_str(), usage);
+      std::exit(2);
+    }
+    return static_cast<int>(n);
+  };
+  for (int i = 1; i < argc; i += 2) {
+    const std::string key = argv[i];
+    if (key == "--help" || key == "-h") {
+      std::fputs(usage, stdout);
+      return 0;
+    }
+    if (i + 1 == argc) {
+      std::fprintf(stderr, "tuner_quality_bench: %s needs a value\n%s", key.c_str(), usage);
+      return 2;
+    }
+    const std::string value = argv[i + 1];
     if (key == "--seeds") {
-      seeds = std::atoi(value.c_str());
+      seeds = count(key, value);
     } else if (key == "--threads") {
-      threads = std::atoi(value.c_str());
+      threads = count(key, value);
     } else if (key == "--budgets") {
       budgets.clear();
-      for (const std::string& b : split(value)) budgets.push_back(std::atoi(b.c_str()));
+      for (const std::string& b : split(value)) budgets.push_back(count(key, b));
     } else if (key == "--algorithms") {
       algorithms = split(value);
     } else if (key == "--problems") {
@@ -198,7 +221,7 @@ int main(int argc, char** argv) {
     } else if (key == "--job") {
       jobs.push_back(value);
     } else {
-      std::fprintf(stderr, "tuner_quality_bench: unknown option %s\n", key.c_str());
+      std::fprintf(stderr, "tuner_quality_bench: unknown option %s\n%s", key.c_str(), usage);
       return 2;
     }
   }
