@@ -190,6 +190,27 @@ TEST_F(CliTest, FailedRunLeavesExistingOutputUntouched) {
   }
 }
 
+// A thread count beyond kMaxThreads is a usage error naming the option, the value and the rule,
+// for every command that takes one, before anything runs or is written (100,000 threads
+// crashed the process on this machine).
+TEST_F(CliTest, AThreadCountAboveTheLimitIsAUsageErrorNamingTheRule) {
+  const std::string root = std::string(FEEDTUNE_SOURCE_DIR) + "/scenarios/";
+  const std::string out = path("out.json");
+  const std::vector<std::string> commands = {
+      "batch " + root + "studies/baseline_matrix.json --jobs 100000",
+      "tune " + root + "tune/default.json --jobs 100000",
+      "identify " + root + "figure_eight.csv --threads 100000",
+  };
+  for (const std::string& command : commands) {
+    fs::remove(out);
+    const CommandResult r = run_feedtune(command + " -o " + out);
+    EXPECT_EQ(r.exit_code, 2) << command << "\n" << r.output;
+    EXPECT_NE(r.output.find("100000"), std::string::npos) << command << "\n" << r.output;
+    EXPECT_NE(r.output.find("from 1 to 1024"), std::string::npos) << command << "\n" << r.output;
+    EXPECT_FALSE(fs::exists(out)) << command;
+  }
+}
+
 TEST_F(CliTest, UsageErrorExitsTwo) {
   EXPECT_EQ(run_feedtune("simulate").exit_code, 2);
   EXPECT_EQ(run_feedtune("no-such-command").exit_code, 2);

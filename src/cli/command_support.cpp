@@ -67,19 +67,28 @@ CLI::Option* add_force_flag(CLI::App* command, bool& force) {
       "Replace existing output files that another command or input wrote (never an input)");
 }
 
-const CLI::Validator& at_least_one() {
-  static const CLI::Validator validator(
-      [](std::string& text) -> std::string {
+namespace {
+CLI::Validator integer_from_one_to(int maximum) {
+  return CLI::Validator(
+      [maximum](std::string& text) -> std::string {
         long long value = 0;
         const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
-        if (ec != std::errc() || end != text.data() + text.size() || value < 1 ||
-            value > std::numeric_limits<int>::max()) {
-          return fmt::format("must be an integer from 1 to {} (got {})",
-                             std::numeric_limits<int>::max(), text);
+        if (ec != std::errc() || end != text.data() + text.size() || value < 1 || value > maximum) {
+          return fmt::format("must be an integer from 1 to {} (got {})", maximum, text);
         }
         return {};
       },
       "");
+}
+}  // namespace
+
+const CLI::Validator& at_least_one() {
+  static const CLI::Validator validator = integer_from_one_to(std::numeric_limits<int>::max());
+  return validator;
+}
+
+const CLI::Validator& thread_count() {
+  static const CLI::Validator validator = integer_from_one_to(kMaxThreads);
   return validator;
 }
 

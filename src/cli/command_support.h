@@ -32,9 +32,17 @@ CLI::Option* add_output_option(CLI::App* command, std::string& output,
 /// --force: replace existing files that another command or input wrote.
 CLI::Option* add_force_flag(CLI::App* command, bool& force);
 
-/// An integer option that must be >= 1 (threads, evaluations, every-n-th), with a readable
-/// message: "must be an integer >= 1".
+/// An integer option that must be >= 1 (evaluations, every-n-th), with a readable message:
+/// "must be an integer from 1 to 2147483647 (got X)".
 const CLI::Validator& at_least_one();
+
+/// The most threads a command takes (--jobs, --threads): far above a machine's cores, and far
+/// below what an operating system lets one process start (100,000 OpenMP threads crashed the
+/// process here, past the user's process limit, instead of an error).
+inline constexpr int kMaxThreads = 1024;
+
+/// A thread count: an integer from 1 to kMaxThreads, with the same kind of message.
+const CLI::Validator& thread_count();
 
 /// A real-valued option that must be finite and > 0 (or >= 0), with a readable message
 /// (CLI11's own prints the whole range of a double).

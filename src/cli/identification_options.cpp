@@ -137,7 +137,7 @@ void add_identification_options(CLI::App* c, EstimationArguments& e, LogFormatAr
                   " block of a failed fit (not converged, at a bound, rank deficient, no "
                   "intervals) and exit 0; the results still say it failed")
       ->group(group);
-  c->add_option("--threads", e.threads, "Ceres threads")->check(CLI::Range(1, 256));
+  c->add_option("--threads", e.threads, "Ceres threads")->check(thread_count());
   c->add_flag("-q,--quiet", e.quiet, "Print nothing on success");
 }
 

@@ -305,7 +305,7 @@ int main(int argc, char** argv) {
       app.add_subcommand("batch", "Run every job of a study (scenario matrix) in parallel");
   batch->add_option("study", batch_args.study, "Study JSON file")->required();
   add_output_option(batch, batch_args.output, "results/<study name>_batch.json");
-  batch->add_option("--jobs", batch_args.jobs, "Threads")->check(at_least_one());
+  batch->add_option("--jobs", batch_args.jobs, "Threads")->check(thread_count());
   batch->add_flag("--resume", batch_args.resume,
                   "Continue an interrupted study from its checkpoint");
   batch->add_flag("--restart", batch_args.restart,

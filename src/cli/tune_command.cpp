@@ -124,7 +124,7 @@ CLI::App* register_tune(CLI::App& app, TuneArguments& args) {
       "Tune a controller's gains: Pareto front of 2 or 3 objectives (contour error, energy, ...)");
   tune->add_option("job", args.job, "Tuning job JSON file (tuner/README.md)")->required();
   add_output_option(tune, args.output, "results/<job name>_tune.json");
-  tune->add_option("--jobs", args.threads, "Threads")->check(at_least_one());
+  tune->add_option("--jobs", args.threads, "Threads")->check(thread_count());
   tune->add_option("--evaluations", args.evaluations,
                    "Override the job's evaluation budget (0: the job's)")
       ->check(CLI::Range(0, std::numeric_limits<int>::max()));
