@@ -211,6 +211,30 @@ TEST_F(CliTest, AThreadCountAboveTheLimitIsAUsageErrorNamingTheRule) {
   }
 }
 
+// "-" (stdout) is for the results JSON only: a log named "-" is refused with one controller
+// and with several (whose per-controller names, "-_pd", would otherwise pass as files), with
+// or without -o -, and no file is written.
+TEST_F(CliTest, ALogNamedDashIsRefusedWhateverTheControllerCount) {
+  const std::string several = std::string(FEEDTUNE_SOURCE_DIR) + "/scenarios/circle.json";  // pd, pid
+  const std::string single = write("single.json", minimal().dump());                        // pd
+  // Run in the scratch folder: a log named "-..." would land in the working folder.
+  const std::string in_scratch = "cd '" + dir_.string() + "' && " + FEEDTUNE_BINARY;
+  for (const std::string& scenario : {several, single}) {
+    for (const std::string& output : {path("out.json"), std::string("-")}) {
+      const CommandResult r =
+          run_feedtune("simulate " + scenario + " -q --log - -o " + output, in_scratch);
+      EXPECT_EQ(r.exit_code, 2) << scenario << " -o " << output << "\n" << r.output;
+      EXPECT_NE(r.output.find("--log"), std::string::npos) << r.output;
+      EXPECT_NE(r.output.find("only the results JSON (-o -) can go to stdout"), std::string::npos)
+          << r.output;
+    }
+  }
+  EXPECT_FALSE(fs::exists(path("out.json")));
+  for (const auto& e : fs::directory_iterator(dir_)) {
+    EXPECT_NE(e.path().filename().string().front(), '-') << "written: " << e.path();
+  }
+}
+
 TEST_F(CliTest, UsageErrorExitsTwo) {
   EXPECT_EQ(run_feedtune("simulate").exit_code, 2);
   EXPECT_EQ(run_feedtune("no-such-command").exit_code, 2);
