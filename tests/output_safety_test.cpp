@@ -221,6 +221,37 @@ TEST_F(OutputSafetyTest, ACheckpointIsNeverDiscardedSilently) {
   EXPECT_TRUE(fs::exists(dir_ / "b.json"));
 }
 
+// --resume on a checkpoint damaged from outside (not by a kill, which tears only the last line)
+// is refused naming the line, the file untouched: neither starting afresh nor reading on past
+// the damage may drop the records it holds. Only a torn header alone starts afresh.
+TEST_F(OutputSafetyTest, ADamagedCheckpointIsRefusedOnResumeNamingTheLine) {
+  write("job.json", kTuneJob);
+  const std::string checkpoint = "t.json.checkpoint.jsonl";
+  write(checkpoint, std::string(1, '\0') + "\xff garbage\n{\"run\": 0}\n");
+  expect_refused("tune job.json -q -o t.json --resume",
+                 {checkpoint, "line 1", "not a feedtune checkpoint", "--restart"});
+  write(checkpoint, "[1, 2]\n");
+  expect_refused("tune job.json -q -o t.json --resume",
+                 {checkpoint, "line 1", "no job_fingerprint", "--restart"});
+  // The job's own header: the fingerprint a mismatching header's refusal names.
+  write(checkpoint, "{\"feedtune_checkpoint\": 1, \"job_fingerprint\": \"0000\"}\n");
+  const CommandResult mismatch = here("tune job.json -q -o t.json --resume");
+  const std::size_t open = mismatch.output.find("input (");
+  ASSERT_NE(open, std::string::npos) << mismatch.output;
+  const std::size_t close = mismatch.output.find(')', open);
+  const std::string fingerprint = mismatch.output.substr(open + 7, close - open - 7);
+  const std::string header =
+      nlohmann::json{{"feedtune_checkpoint", 1}, {"job_fingerprint", fingerprint}}.dump() + "\n";
+  write(checkpoint, header + "{\"run\": 0, \"ind\n{\"run\": 0}\n");
+  expect_refused("tune job.json -q -o t.json --resume",
+                 {checkpoint, "line 2", "not JSON", "--restart"});
+  // A header torn by a kill (no newline) is no record: the run starts afresh and completes.
+  write(checkpoint, header.substr(0, 10));
+  const CommandResult fresh = here("tune job.json -q -o t.json --resume");
+  EXPECT_EQ(fresh.exit_code, 0) << fresh.output;
+  EXPECT_TRUE(fs::exists(dir_ / "t.json"));
+}
+
 TEST_F(OutputSafetyTest, NamesThatBecomePathsAreChecked) {
   for (const std::string name : {"../../escaped", "a/b", ".hidden", "tab\there"}) {
     nlohmann::json s = nlohmann::json::parse(kScenario);

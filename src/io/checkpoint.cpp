@@ -26,16 +26,31 @@ JsonlCheckpoint::JsonlCheckpoint(const std::string& path, const std::string& fin
     std::ifstream in(path, std::ios::binary);
     std::string line;
     std::size_t offset = 0;
+    int line_number = 0;
+    // A record is written whole with its newline, so only the last line can be torn (a kill
+    // mid-write); it is dropped. Any complete line that does not read is damage from outside:
+    // refused, the file untouched, since reading on past it or starting afresh would destroy
+    // the records it holds.
+    const auto damaged = [&](const std::string& rule) {
+      const std::string excerpt = nlohmann::json(line.substr(0, 40)).dump(
+          -1, ' ', false, nlohmann::json::error_handler_t::replace);
+      return InputError(path, fmt::format("line {}", line_number), excerpt,
+                        rule + ": move the file away, or give --restart to replace it");
+    };
     while (std::getline(in, line)) {
       if (in.eof()) break;  // torn last line (no newline): drop it
+      ++line_number;
       nlohmann::ordered_json j;
       try {
         j = nlohmann::ordered_json::parse(line);
       } catch (const nlohmann::json::parse_error&) {
-        break;
+        throw damaged(have_header ? "a complete record that is not JSON (a damaged checkpoint)"
+                                  : "not a feedtune checkpoint (its first line is not JSON)");
       }
       if (!have_header) {
-        if (!j.is_object() || !j.contains(fingerprint_key)) break;
+        if (!j.is_object() || !j.contains(fingerprint_key)) {
+          throw damaged("not a feedtune checkpoint (no " + fingerprint_key + " in its first line)");
+        }
         if (j[fingerprint_key] != fingerprint) {
           throw InputError(path, fingerprint_key, j[fingerprint_key].dump(),
                            "this checkpoint belongs to another version of the input (" + fingerprint +

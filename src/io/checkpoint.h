@@ -15,8 +15,11 @@ namespace feedtune {
 class JsonlCheckpoint {
  public:
   /// Opens `path`. With `resume` and an existing file, reads back the records after the header
-  /// (up to the first torn or unparsable line, which is cut off) and throws InputError if the
-  /// header's `fingerprint_key` differs from `fingerprint`; otherwise starts a new file whose
+  /// (a torn last line, without its newline, is cut off) and throws InputError, the file
+  /// untouched, if the header's `fingerprint_key` differs from `fingerprint`, if the first
+  /// complete line is no such header, or if a later complete line is not JSON (naming the
+  /// line); an empty file, or one holding only a torn header, starts afresh. Otherwise starts a
+  /// new file whose
   /// header is {"feedtune_checkpoint": 1, fingerprint_key: fingerprint} plus `header_extra`.
   /// Throws std::runtime_error on I/O failure.
   JsonlCheckpoint(const std::string& path, const std::string& fingerprint_key, const std::string& fingerprint,
