@@ -229,6 +229,11 @@ TEST_F(CliTest, ALogNamedDashIsRefusedWhateverTheControllerCount) {
           << r.output;
     }
   }
+  // The same rule in claim() itself, with the results on stdout too: batch's --csv.
+  const std::string study = std::string(FEEDTUNE_SOURCE_DIR) + "/scenarios/studies/baseline_matrix.json";
+  const CommandResult csv = run_feedtune("batch " + study + " -q -o - --csv -", in_scratch);
+  EXPECT_EQ(csv.exit_code, 2) << csv.output;
+  EXPECT_NE(csv.output.find("--csv"), std::string::npos) << csv.output;
   EXPECT_FALSE(fs::exists(path("out.json")));
   for (const auto& e : fs::directory_iterator(dir_)) {
     EXPECT_NE(e.path().filename().string().front(), '-') << "written: " << e.path();

@@ -89,11 +89,8 @@ std::string log_path_for(const std::string& base, const std::string& controller,
 /// names without --log), claimed as outputs.
 std::vector<std::string> claim_logs(OutputFiles& out, const std::string& log,
                                     const std::vector<std::string>& controllers) {
-  // The rule claim() applies to "-", checked on the name given: the per-controller names
-  // derived from it ("-_pd") would pass as files.
-  if (log == "-") {
-    throw InputError(log, "--log", "-", "only the results JSON (-o -) can go to stdout");
-  }
+  // On the name given: the per-controller names derived from it ("-_pd") would pass as files.
+  OutputFiles::refuse_stdout(log, "--log");
   std::vector<std::string> files;
   for (const std::string& name : controllers) {
     files.push_back(log.empty() ? "" : log_path_for(log, name, controllers.size() > 1));

@@ -19,8 +19,8 @@ class JsonlCheckpoint {
   /// untouched, if the header's `fingerprint_key` differs from `fingerprint`, if the first
   /// complete line is no such header, or if a later complete line is not JSON (naming the
   /// line); an empty file, or one holding only a torn header, starts afresh. Otherwise starts a
-  /// new file whose
-  /// header is {"feedtune_checkpoint": 1, fingerprint_key: fingerprint} plus `header_extra`.
+  /// new file whose header is {"feedtune_checkpoint": 1, fingerprint_key: fingerprint} plus
+  /// `header_extra`.
   /// Throws std::runtime_error on I/O failure.
   JsonlCheckpoint(const std::string& path, const std::string& fingerprint_key, const std::string& fingerprint,
                   bool resume, const nlohmann::ordered_json& header_extra = nlohmann::ordered_json::object());

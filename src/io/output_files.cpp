@@ -110,10 +110,15 @@ std::string OutputFiles::claim_results(const std::string& requested,
   return results_;
 }
 
-void OutputFiles::claim(const std::string& path, const std::string& option, bool existing_ok) {
-  if (path == "-" && path != results_) {
+void OutputFiles::refuse_stdout(const std::string& path, const std::string& option) {
+  if (path == "-") {
     throw InputError(path, option, "-", "only the results JSON (-o -) can go to stdout");
   }
+}
+
+void OutputFiles::claim(const std::string& path, const std::string& option, bool existing_ok) {
+  // claim_results() takes "-" itself; here it is always another output, with -o - or without.
+  refuse_stdout(path, option);
   check_not_input(path, option);
   const std::string r = resolved(path).string();
   if (std::find(claimed_.begin(), claimed_.end(), r) != claimed_.end()) {

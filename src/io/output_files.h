@@ -39,6 +39,9 @@ class OutputFiles {
   /// an existing file is accepted as it is (a checkpoint that --resume continues). Throws
   /// InputError.
   void claim(const std::string& path, const std::string& option, bool existing_ok = false);
+  /// The stdout rule claim() applies, for a name other outputs' names are derived from (a log
+  /// per controller): "-" is refused, since only the results JSON goes to stdout.
+  static void refuse_stdout(const std::string& path, const std::string& option);
 
   bool results_to_stdout() const { return to_stdout_; }
   const std::string& results_path() const { return results_; }
