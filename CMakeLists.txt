@@ -43,6 +43,7 @@ find_package(fmt REQUIRED)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(Ceres REQUIRED)
 find_package(NLopt REQUIRED)
+find_package(xsimd REQUIRED)  # core/lanes.h: the lockstep lanes' batches and vector maths
 find_package(Pagmo REQUIRED)  # tuner/population_search.cpp only (NSGA-II, MOEA/D, NSPSO)
 
 set(FEEDTUNE_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wsign-conversion
@@ -163,6 +164,10 @@ add_library(feedtune_model STATIC ${FEEDTUNE_MODEL_SOURCES})
 target_include_directories(feedtune_model PUBLIC ${FEEDTUNE_LAYER_ROOT}/model)
 target_link_libraries(feedtune_model PUBLIC Eigen3::Eigen fmt::fmt OpenMP::OpenMP_CXX
   PRIVATE feedtune_options)
+# Debian's xsimd target names "xtl" as a link library without finding it (xtl is only for its
+# complex-number extension, unused here): take the header-only target's include directories.
+target_include_directories(feedtune_model SYSTEM PUBLIC
+  $<TARGET_PROPERTY:xsimd,INTERFACE_INCLUDE_DIRECTORIES>)
 feedtune_precompile(feedtune_model ${FEEDTUNE_PCH_MODEL})
 
 feedtune_stage_layer(simulation FEEDTUNE_SIMULATION_SOURCES)

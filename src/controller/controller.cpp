@@ -28,4 +28,11 @@ ControllerState Controller::make_state() const {
   return s;
 }
 
+void Controller::compute_lanes(std::span<const ControllerLane> lanes) const {
+  for (const ControllerLane& lane : lanes) {
+    lane.controller->compute(*lane.state, *lane.input,
+                             std::span<double>(lane.force, lane.input->reference.size()));
+  }
+}
+
 }  // namespace feedtune

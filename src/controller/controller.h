@@ -43,6 +43,17 @@ struct ControllerInput {
   double force_limit_n = std::numeric_limits<double>::infinity();
 };
 
+class Controller;
+
+/// One lane of Controller::compute_lanes: a run's controller, its state, what it sees and
+/// where its command goes (one force per channel of the input).
+struct ControllerLane {
+  const Controller* controller = nullptr;
+  ControllerState* state = nullptr;
+  const ControllerInput* input = nullptr;
+  double* force = nullptr;
+};
+
 class Controller {
  public:
   /// Throws std::invalid_argument if sample_time <= 0 or the nominal drive is not physical.
@@ -71,6 +82,12 @@ class Controller {
   /// One sample: updates state, writes one force command per axis [N] into `force`.
   virtual void compute(ControllerState& state, const ControllerInput& input,
                        std::span<double> force) const = 0;
+  /// compute() for up to kMaxLanes runs at once, lane by lane the same bits as each alone.
+  /// Every lane's controller has this controller's dynamic type and its inputs the same
+  /// channel count (the engine groups runs so). The default computes one lane after the
+  /// other; a law with a lane kernel (PD, PID, SO-RTSM, ARTSM) computes them in lockstep,
+  /// and its compute() is that kernel's one-lane case.
+  virtual void compute_lanes(std::span<const ControllerLane> lanes) const;
 
  protected:
   /// Gain value by index, for subclasses that cache indices.

@@ -1,6 +1,8 @@
 #include "plant/feed_drive_plant.h"
 
+#include "core/lanes.h"
 #include "core/rk4.h"
+#include "plant/friction_lanes.h"
 
 #include <fmt/format.h>
 
@@ -12,18 +14,19 @@ namespace feedtune {
 
 namespace {
 
-// Axis state augmented with the energy quadratures integrated alongside it. Plain scalars,
-// not an Eigen 7-vector: the vector's unaligned fill and aligned reads stalled store-to-load
-// forwarding on every RK4 stage (about 50 ns per axis-step, measured by the benchmark).
-struct AxisAugmentedState {
-  double q, v, mechanical, no_regen, viscous, coulomb, disturbance;
+// Axis state of the lanes augmented with the energy quadratures integrated alongside it.
+// Plain members, not an Eigen vector: a vector's unaligned fill and aligned reads stalled
+// store-to-load forwarding on every RK4 stage (about 50 ns per axis-step, measured by the
+// benchmark when the state was scalar).
+struct AxisAugmentedLanes {
+  Lanes q, v, mechanical, no_regen, viscous, coulomb, disturbance;
 
-  friend AxisAugmentedState operator+(const AxisAugmentedState& a, const AxisAugmentedState& b) {
+  friend AxisAugmentedLanes operator+(const AxisAugmentedLanes& a, const AxisAugmentedLanes& b) {
     return {a.q + b.q,           a.v + b.v,         a.mechanical + b.mechanical,
             a.no_regen + b.no_regen, a.viscous + b.viscous, a.coulomb + b.coulomb,
             a.disturbance + b.disturbance};
   }
-  friend AxisAugmentedState operator*(double h, const AxisAugmentedState& k) {
+  friend AxisAugmentedLanes operator*(double h, const AxisAugmentedLanes& k) {
     return {h * k.q,       h * k.v,       h * k.mechanical, h * k.no_regen,
             h * k.viscous, h * k.coulomb, h * k.disturbance};
   }
@@ -95,41 +98,68 @@ Eigen::Vector2d FeedDrivePlant::contour_point(const PlantState& x) const {
 }
 
 void FeedDrivePlant::advance(PlantState& state, const double* force, const AxisDisturbance* dist,
-                             double ts, int substeps, AxisEnergy* energy, PlantEnergy&) const {
+                             double ts, int substeps, AxisEnergy* energy,
+                             PlantEnergy& plant_energy) const {
+  const PlantLane lane{this, &state, force, dist, energy, &plant_energy};
+  advance_lanes(std::span<const PlantLane>(&lane, 1), ts, substeps);
+}
+
+void FeedDrivePlant::advance_lanes(std::span<const PlantLane> lanes, double ts,
+                                   int substeps) const {
+  // Idle lanes (fewer runs than kMaxLanes) repeat lane 0; their results are not stored.
+  const std::size_t runs = lanes.size();
+  const auto lane = [&](std::size_t l) -> const PlantLane& { return lanes[l < runs ? l : 0]; };
+  const auto drive_of = [&](std::size_t l) -> const FeedDrive& {
+    return static_cast<const FeedDrivePlant*>(lane(l).plant)->drive_;
+  };
   const double h = ts / substeps;
-  const FrictionModel& friction = drive_.friction;
   for (int i = 0; i < drive_.axis_count(); ++i) {
     const auto a = static_cast<std::size_t>(i);
-    const AxisParameters& p = drive_.axes[a];
-    const AxisDisturbance& d = dist[i];
-    const double tau = force[i];
+    const auto per_lane = [&](auto value) { return Lanes::gather(value); };
+    const Lanes mass = per_lane([&](std::size_t l) { return drive_of(l).axes[a].mass; });
+    const FrictionLanes friction = FrictionLanes::gather(
+        [&](std::size_t l) -> const AxisParameters& { return drive_of(l).axes[a]; },
+        [&](std::size_t l) -> const FrictionModel& { return drive_of(l).friction; });
+    const Lanes& viscous = friction.viscous;
+    const Lanes exogenous = per_lane([&](std::size_t l) { return lane(l).disturbance[i].exogenous; });
+    const Lanes k_q = per_lane([&](std::size_t l) { return lane(l).disturbance[i].k_q; });
+    const Lanes k_v = per_lane([&](std::size_t l) { return lane(l).disturbance[i].k_v; });
+    const Lanes k_a = per_lane([&](std::size_t l) { return lane(l).disturbance[i].k_a; });
+    const Lanes tau = per_lane([&](std::size_t l) { return lane(l).force[i]; });
+    const Lanes zero(0.0);
     // Stage rate; the friction shape is evaluated once and shared by the acceleration and
     // the Coulomb power (tanh is the costliest operation of the loop).
-    const auto rate = [&](double, const AxisAugmentedState& x) {
-      const double f = friction_shape(friction, x.v);
-      const double coulomb = p.coulomb * f;
-      const double acc =
-          (tau - (p.viscous * x.v + coulomb) - d.exogenous - d.k_q * x.q - d.k_v * x.v) /
-          (p.mass + d.k_a);
-      const double power = tau * x.v;
-      return AxisAugmentedState{x.v,
+    const auto rate = [&](double, const AxisAugmentedLanes& x) {
+      const Lanes coulomb = friction.coulomb * friction.shape(x.v);
+      const Lanes acc =
+          (tau - (viscous * x.v + coulomb) - exogenous - k_q * x.q - k_v * x.v) / (mass + k_a);
+      const Lanes power = tau * x.v;
+      return AxisAugmentedLanes{x.v,
                                 acc,
                                 power,
-                                std::max(power, 0.0),
-                                p.viscous * x.v * x.v,
+                                max(power, zero),
+                                viscous * x.v * x.v,
                                 coulomb * x.v,
-                                (d.exogenous + d.k_q * x.q + d.k_v * x.v + d.k_a * acc) * x.v};
+                                (exogenous + k_q * x.q + k_v * x.v + k_a * acc) * x.v};
     };
-    AxisAugmentedState x{state[2 * a], state[2 * a + 1], 0.0, 0.0, 0.0, 0.0, 0.0};
+    AxisAugmentedLanes x{per_lane([&](std::size_t l) { return (*lane(l).state)[2 * a]; }),
+                         per_lane([&](std::size_t l) { return (*lane(l).state)[2 * a + 1]; }),
+                         zero, zero, zero, zero, zero};
     for (int s = 0; s < substeps; ++s) x = rk4_step(rate, 0.0, x, h);
-    state[2 * a] = x.q;
-    state[2 * a + 1] = x.v;
-    AxisEnergy& e = energy[i];
-    e.mechanical += x.mechanical;
-    e.no_regen_mechanical += x.no_regen;
-    e.viscous += x.viscous;
-    e.coulomb += x.coulomb;
-    e.disturbance += x.disturbance;
+    const auto q = x.q.values(), v = x.v.values(), mechanical = x.mechanical.values(),
+               no_regen = x.no_regen.values(), viscous_work = x.viscous.values(),
+               coulomb_work = x.coulomb.values(), disturbance_work = x.disturbance.values();
+    for (std::size_t l = 0; l < runs; ++l) {
+      PlantState& state = *lanes[l].state;
+      state[2 * a] = q[l];
+      state[2 * a + 1] = v[l];
+      AxisEnergy& e = lanes[l].energy[i];
+      e.mechanical += mechanical[l];
+      e.no_regen_mechanical += no_regen[l];
+      e.viscous += viscous_work[l];
+      e.coulomb += coulomb_work[l];
+      e.disturbance += disturbance_work[l];
+    }
   }
 }
 

@@ -27,6 +27,9 @@ class FeedDrivePlant final : public Plant {
   void advance(PlantState& x, const double* force, const AxisDisturbance* disturbance,
                double sample_time_s, int substeps, AxisEnergy* energy,
                PlantEnergy& plant) const override;
+  /// The lanes in lockstep (core/lanes.h); advance() is its one-lane case.
+  void advance_lanes(std::span<const PlantLane> lanes, double sample_time_s,
+                     int substeps) const override;
   void ideal_forces(const AxisReference* reference, const AxisDisturbance* disturbance,
                     double* force) const override;
   double stored_energy(const PlantState& x, const AxisDisturbance* disturbance) const override;
