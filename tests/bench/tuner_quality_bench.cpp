@@ -22,6 +22,8 @@
 #include "tune_json.h"
 #include "tuner.h"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -125,8 +127,10 @@ TuningJob test_job(const Problem& p, const std::string& algorithm, int budget, i
   TuningJob job;
   job.name = p.name;
   std::vector<GainSpec> gains;
-  for (int i = 0; i < kVariables; ++i)
-    gains.push_back(GainSpec{"x" + std::to_string(i), 0.5, 0.0, 1.0, GainScale::kLinear, "", ""});
+  for (int i = 0; i < kVariables; ++i) {
+    // fmt, not "x" + std::to_string(i): GCC 12's -Wrestrict misreads that concatenation here.
+    gains.push_back(GainSpec{fmt::format("x{}", i), 0.5, 0.0, 1.0, GainScale::kLinear, "", ""});
+  }
   job.free_gains = GainVector(gains);
   job.objectives.resize(p.objectives);
   set_algorithm(job, algorithm);
