@@ -1,11 +1,12 @@
 // Lockstep lanes (core/lanes.h, sim/simulator.h simulate_lanes): a run gives the same bits in
 // a lane beside others as alone, on every shipped scenario; a lane that diverges, stops early
 // or ends sooner leaves its neighbours' numbers alone; batch and tune give the same results
-// with lanes on and off; the vector maths stays within a few ulps of the C library's.
+// with lanes on and off; the lanes' maths is the C library's and gives the same bits on both
+// instruction sets the kernels are built for.
 
 #include "batch/engine.h"
 #include "controller/registry.h"
-#include "core/lanes.h"
+#include "lanes/kernels.h"
 #include "evaluator.h"
 #include "io/results_json.h"
 #include "io/scenario_json.h"
@@ -31,11 +32,6 @@ namespace {
 
 const std::filesystem::path kSource = FEEDTUNE_SOURCE_DIR;
 
-/// Distance in units in the last place between two finite doubles of the same sign.
-std::int64_t ulps(double a, double b) {
-  return std::abs(std::bit_cast<std::int64_t>(a) - std::bit_cast<std::int64_t>(b));
-}
-
 bool same_bits(double a, double b) { return std::bit_cast<std::uint64_t>(a) == std::bit_cast<std::uint64_t>(b); }
 
 /// Empty when the two summaries hold the same bits (the wall time aside), else what differs.
@@ -55,36 +51,77 @@ std::string difference(const SimulationSummary& a, const SimulationSummary& b) {
   return {};
 }
 
+/// `function` lane by lane on the kernels' instruction set `isa` (false: the CPU lacks it).
+bool maths(const std::string& isa, LaneFunction function, const LaneValues& x, const LaneValues& y,
+           LaneValues& out) {
+  return lane_maths(isa, function, x, y, out);
+}
+LaneValues all(double x) {
+  LaneValues v;
+  v.fill(x);
+  return v;
+}
+double one(LaneFunction function, double x, double y = 0.0) {
+  LaneValues out;
+  maths("baseline", function, all(x), all(y), out);
+  return out[0];
+}
+
 TEST(LanesTest, TanhIsExactlyOneFromTwenty) {
-  // The saturated shortcut of tanh(Lanes) relies on it: a lane's value must not depend on
-  // whether its neighbours are saturated.
-  for (double x = kTanhSaturation; x < 1e300; x *= 1.0 + 1.0 / 64.0) {
+  // The saturated shortcut of the lanes' tanh relies on it: a lane's value must not depend on
+  // whether its neighbours are saturated, and must be std::tanh's.
+  for (double x = 20.0; x < 1e300; x *= 1.0 + 1.0 / 64.0) {
     for (double s : {x, -x}) {
-      ASSERT_EQ(xsimd::tanh(LaneBatch(s)).get(0), std::copysign(1.0, s)) << s;
+      LaneValues mixed = {s, 0.3, -25.0, 1e-3}, out;
+      for (const char* isa : {"baseline", "avx2"}) {
+        if (!maths(isa, LaneFunction::kTanh, mixed, mixed, out)) continue;
+        ASSERT_EQ(out[0], std::copysign(1.0, s)) << s << " " << isa;
+        ASSERT_EQ(std::tanh(s), std::copysign(1.0, s)) << s;
+        ASSERT_TRUE(same_bits(out[1], one(LaneFunction::kTanh, 0.3)));
+      }
     }
-  }
-  const std::vector<double> mixed = {20.5, 0.3, -25.0, 1e-3};
-  const auto lanes = tanh(Lanes::gather([&](std::size_t l) { return mixed[l % mixed.size()]; })).values();
-  for (std::size_t l = 0; l < kMaxLanes; ++l) {
-    EXPECT_TRUE(same_bits(lanes[l], tanh(Lanes(mixed[l % mixed.size()])).values()[0])) << l;
   }
 }
 
-TEST(LanesTest, VectorMathsIsWithinUlpsOfTheCLibrary) {
+TEST(LanesTest, BothInstructionSetsGiveTheSameBits) {
+  // The kernels run on AVX2 where the CPU has it and on the baseline elsewhere: no FMA and
+  // no contraction in either, so the same arguments give the same bits.
+  std::mt19937_64 engine(11);
+  std::uniform_real_distribution<double> exponent10(-12.0, 3.0), power(0.05, 1.0), any(-30.0, 30.0);
+  LaneValues x, y, base, wide;
+  if (!maths("avx2", LaneFunction::kPow, all(1.0), all(1.0), wide)) GTEST_SKIP() << "no AVX2 here";
+  for (int i = 0; i < 20000; ++i) {
+    for (std::size_t l = 0; l < kMaxLanes; ++l) {
+      x[l] = std::pow(10.0, exponent10(engine)) * (l % 2 ? -1.0 : 1.0);
+      y[l] = power(engine);
+    }
+    for (LaneFunction f : {LaneFunction::kSignedPower, LaneFunction::kSign}) {
+      maths("baseline", f, x, y, base);
+      maths("avx2", f, x, y, wide);
+      for (std::size_t l = 0; l < kMaxLanes; ++l) ASSERT_TRUE(same_bits(base[l], wide[l])) << x[l] << " " << y[l];
+    }
+    for (std::size_t l = 0; l < kMaxLanes; ++l) x[l] = any(engine);
+    maths("baseline", LaneFunction::kTanh, x, y, base);
+    maths("avx2", LaneFunction::kTanh, x, y, wide);
+    for (std::size_t l = 0; l < kMaxLanes; ++l) ASSERT_TRUE(same_bits(base[l], wide[l])) << x[l];
+  }
+  EXPECT_TRUE(lane_instruction_set() == "avx2" || lane_instruction_set() == "baseline");
+}
+
+TEST(LanesTest, TheMathsIsTheCLibrarysBitForBit) {
+  // tanh and pow are the C library's lane by lane (lanes.h), so the lanes keep the scalar
+  // engine's bits; the saturated tanh shortcut and sgn give the same values.
   std::mt19937_64 engine(7);
   std::uniform_real_distribution<double> exponent10(-12.0, 3.0), power(0.5, 1.0), tanh_arg(-25.0, 25.0);
-  std::int64_t worst_pow = 0, worst_tanh = 0;
   for (int i = 0; i < 100000; ++i) {
     const double x = std::pow(10.0, exponent10(engine)), y = power(engine), z = tanh_arg(engine);
-    worst_pow = std::max(worst_pow, ulps(pow(Lanes(x), Lanes(y)).values()[0], std::pow(x, y)));
-    worst_tanh = std::max(worst_tanh, ulps(tanh(Lanes(z)).values()[0], std::tanh(z)));
+    ASSERT_TRUE(same_bits(one(LaneFunction::kPow, x, y), std::pow(x, y))) << x << " " << y;
+    ASSERT_TRUE(same_bits(one(LaneFunction::kSignedPower, -x, y), signed_power(-x, y))) << x << " " << y;
+    ASSERT_TRUE(same_bits(one(LaneFunction::kTanh, z), std::tanh(z))) << z;
+    ASSERT_TRUE(same_bits(one(LaneFunction::kSign, z), sign(z))) << z;
   }
-  // Measured: 15 and 2 (pow is exp(y log x), whose error grows with |y log x|).
-  EXPECT_LE(worst_pow, 32);
-  EXPECT_LE(worst_tanh, 4);
-  EXPECT_EQ(pow(Lanes(0.0), Lanes(0.9)).values()[0], 0.0);
-  EXPECT_LE(ulps(signed_power(Lanes(-8.0), Lanes(1.0 / 3.0)).values()[0], -2.0), 32);
-  EXPECT_EQ(sign(Lanes(-0.0)).values()[0], 0.0);
+  EXPECT_EQ(one(LaneFunction::kPow, 0.0, 0.9), 0.0);
+  EXPECT_EQ(one(LaneFunction::kSign, -0.0), 0.0);
 }
 
 /// A scenario's run of one controller, owned with its scenario.

@@ -9,6 +9,7 @@
 
 #include "core/gain_vector.h"
 #include "core/signals.h"
+#include "lanes/kernels.h"
 #include "plant/feed_drive.h"
 
 #include <limits>
@@ -101,5 +102,9 @@ class Controller {
 };
 
 using ControllerPtr = std::shared_ptr<const Controller>;
+
+/// Channel `channel` of each lane's input and nominal axis model, for the law kernels
+/// (lanes/kernels.h); lanes beyond the runs repeat lane 0.
+ChannelLanes channel_lanes(std::span<const ControllerLane> lanes, std::size_t channel);
 
 }  // namespace feedtune

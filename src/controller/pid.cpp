@@ -1,7 +1,6 @@
 #include "controller/pid.h"
 
-#include "core/lanes.h"
-#include "plant/friction_lanes.h"
+#include "lanes/kernels.h"
 
 #include <utility>
 
@@ -9,38 +8,13 @@ namespace feedtune {
 
 namespace {
 
-/// What the PD and PID kernels share, gathered for one channel of the lanes: the tracking
-/// errors and the model feedforward m0 q_ref'' + c0 q_ref' + L0 f(q_ref') of the nominal axis.
-struct ChannelLanes {
-  Lanes e, de, feedforward;
-};
-
-ChannelLanes channel_lanes(std::span<const ControllerLane> lanes, std::size_t a) {
-  // Idle lanes (fewer runs than kMaxLanes) repeat lane 0; their results are not stored.
-  const auto lane = [&](std::size_t l) -> const ControllerLane& {
-    return lanes[l < lanes.size() ? l : 0];
-  };
-  const auto input = [&](auto field) {
-    return Lanes::gather([&](std::size_t l) { return field(*lane(l).input); });
-  };
-  const Lanes rp = input([&](const ControllerInput& in) { return in.reference[a].position; });
-  const Lanes rv = input([&](const ControllerInput& in) { return in.reference[a].velocity; });
-  const Lanes ra = input([&](const ControllerInput& in) { return in.reference[a].acceleration; });
-  const Lanes yp = input([&](const ControllerInput& in) { return in.measurement[a].position; });
-  const Lanes yv = input([&](const ControllerInput& in) { return in.measurement[a].velocity; });
-  const Lanes mass =
-      Lanes::gather([&](std::size_t l) { return lane(l).controller->nominal().axes[a].mass; });
-  const FrictionLanes friction = FrictionLanes::gather(
-      [&](std::size_t l) -> const AxisParameters& { return lane(l).controller->nominal().axes[a]; },
-      [&](std::size_t l) -> const FrictionModel& { return lane(l).controller->nominal().friction; });
-  return {rp - yp, rv - yv, mass * ra + friction.force(rv)};
-}
-
-/// Gain `index` of each lane's controller.
-Lanes gain_lanes(std::span<const ControllerLane> lanes, int index) {
-  return Lanes::gather([&](std::size_t l) {
-    return lanes[l < lanes.size() ? l : 0].controller->gains().value(index);
-  });
+/// Gain `index` of each lane's controller (idle lanes, beyond the runs, repeat lane 0).
+LaneValues gain_lanes(std::span<const ControllerLane> lanes, int index) {
+  LaneValues v;
+  for (std::size_t l = 0; l < kMaxLanes; ++l) {
+    v[l] = lanes[l < lanes.size() ? l : 0].controller->gains().value(index);
+  }
+  return v;
 }
 
 }  // namespace
@@ -66,10 +40,10 @@ void PdFeedforwardController::compute(ControllerState& state, const ControllerIn
 }
 
 void PdFeedforwardController::compute_lanes(std::span<const ControllerLane> lanes) const {
-  const Lanes kp = gain_lanes(lanes, kp_), kd = gain_lanes(lanes, kd_);
+  const LaneValues kp = gain_lanes(lanes, kp_), kd = gain_lanes(lanes, kd_);
+  LaneValues force;
   for (std::size_t a = 0; a < lanes.front().input->reference.size(); ++a) {
-    const ChannelLanes c = channel_lanes(lanes, a);
-    const auto force = (c.feedforward + kp * c.e + kd * c.de).values();
+    pd_law(lanes.size(), channel_lanes(lanes, a), kp, kd, force);
     for (std::size_t l = 0; l < lanes.size(); ++l) lanes[l].force[a] = force[l];
   }
 }
@@ -100,32 +74,20 @@ void PidController::compute(ControllerState& state, const ControllerInput& in,
 }
 
 void PidController::compute_lanes(std::span<const ControllerLane> lanes) const {
-  const Lanes kp = gain_lanes(lanes, kp_), kd = gain_lanes(lanes, kd_), ki = gain_lanes(lanes, ki_);
-  const double ts = sample_time();
-  const auto lane = [&](std::size_t l) -> const ControllerLane& {
-    return lanes[l < lanes.size() ? l : 0];
-  };
+  PidLanes pid;
+  pid.kp = gain_lanes(lanes, kp_);
+  pid.kd = gain_lanes(lanes, kd_);
+  pid.ki = gain_lanes(lanes, ki_);
   for (std::size_t a = 0; a < lanes.front().input->reference.size(); ++a) {
     const int axis = static_cast<int>(a);
-    const ChannelLanes c = channel_lanes(lanes, a);
-    const Lanes commanded =
-        Lanes::gather([&](std::size_t l) { return lane(l).input->actuator[a].commanded; });
-    const Lanes applied =
-        Lanes::gather([&](std::size_t l) { return lane(l).input->actuator[a].applied; });
-    const Lanes integral =
-        Lanes::gather([&](std::size_t l) { return lane(l).state->axis_states(axis)[0]; });
-    // The integrator holds while the error would wind it further into a saturated actuator.
-    const Lanes one(1.0);
-    const Lanes winding_up = (one - equal_as_one(commanded, applied)) *
-                             equal_as_one(sign(c.e), sign(commanded - applied));
-    const Lanes next = select_where(winding_up, integral, integral + ts * c.e);
-    const Lanes integral_force = ki * next;
-    const auto force = (c.feedforward + kp * c.e + kd * c.de + integral_force).values();
-    const auto next_value = next.values(), integral_force_value = integral_force.values();
+    for (std::size_t l = 0; l < kMaxLanes; ++l) {
+      pid.integral[l] = lanes[l < lanes.size() ? l : 0].state->axis_states(axis)[0];
+    }
+    pid_law(lanes.size(), channel_lanes(lanes, a), pid, sample_time());
     for (std::size_t l = 0; l < lanes.size(); ++l) {
-      lanes[l].force[a] = force[l];
-      lanes[l].state->axis_states(axis)[0] = next_value[l];
-      lanes[l].state->axis_signals(axis)[0] = integral_force_value[l];
+      lanes[l].force[a] = pid.force[l];
+      lanes[l].state->axis_states(axis)[0] = pid.integral[l];
+      lanes[l].state->axis_signals(axis)[0] = pid.integral_force[l];
     }
   }
 }

@@ -1,8 +1,5 @@
 #include "controller/recursive_terminal_smc.h"
 
-#include "core/lanes.h"
-#include "plant/friction_lanes.h"
-
 #include <array>
 #include <cmath>
 #include <string>
@@ -102,105 +99,46 @@ void RecursiveTerminalSmc::compute_lanes(std::span<const ControllerLane> lanes) 
   // Idle lanes (fewer runs than kMaxLanes) repeat lane 0; their results are not stored.
   const std::size_t runs = lanes.size();
   const auto lane = [&](std::size_t l) -> const ControllerLane& { return lanes[l < runs ? l : 0]; };
-  const auto law = [&](std::size_t l) -> const RecursiveTerminalSmc& {
-    return static_cast<const RecursiveTerminalSmc&>(*lane(l).controller);
-  };
-  const auto gains = [&](auto member) {
-    return Lanes::gather([&](std::size_t l) { return law(l).*member; });
-  };
-  const Lanes lam1 = gains(&RecursiveTerminalSmc::lam1_), lam2 = gains(&RecursiveTerminalSmc::lam2_),
-              g1 = gains(&RecursiveTerminalSmc::g1_), g2 = gains(&RecursiveTerminalSmc::g2_),
-              lam = gains(&RecursiveTerminalSmc::lam_), v_ratio = gains(&RecursiveTerminalSmc::v_ratio_),
-              beta = gains(&RecursiveTerminalSmc::beta_);
-  // The baseline has no proportional gains: its lanes skip their power.
-  const Lanes proposed = Lanes::gather(
-      [&](std::size_t l) { return law(l).variant_ == Variant::kProposed ? 1.0 : 0.0; });
-  bool any_proposed = false;
-  for (std::size_t l = 0; l < runs; ++l) any_proposed = any_proposed || law(l).variant_ == Variant::kProposed;
-  std::array<Lanes, 4> eta_i_inv, eta_p_inv;
-  for (std::size_t j = 0; j < 4; ++j) {
-    eta_i_inv[j] = Lanes::gather([&](std::size_t l) { return law(l).eta_i_inv_[j]; });
-    eta_p_inv[j] = Lanes::gather([&](std::size_t l) { return law(l).eta_p_inv_[j]; });
+  RtsmLanes k;
+  for (std::size_t l = 0; l < kMaxLanes; ++l) {
+    const auto& law = static_cast<const RecursiveTerminalSmc&>(*lane(l).controller);
+    k.lam1[l] = law.lam1_;
+    k.lam2[l] = law.lam2_;
+    k.g1[l] = law.g1_;
+    k.g2[l] = law.g2_;
+    k.lam[l] = law.lam_;
+    k.v_ratio[l] = law.v_ratio_;
+    k.beta[l] = law.beta_;
+    const bool proposed = law.variant_ == Variant::kProposed;
+    k.proposed[l] = proposed ? 1.0 : 0.0;
+    k.any_proposed = k.any_proposed || proposed;
+    for (std::size_t j = 0; j < 4; ++j) {
+      k.eta_i_inv[j][l] = law.eta_i_inv_[j];
+      k.eta_p_inv[j][l] = law.eta_p_inv_[j];
+    }
   }
-  const double ts = sample_time();
-  const Lanes zero(0.0), one(1.0);
-  const std::size_t channels = lanes.front().input->reference.size();
-  for (std::size_t a = 0; a < channels; ++a) {
+  for (std::size_t a = 0; a < lanes.front().input->reference.size(); ++a) {
     const int axis = static_cast<int>(a);
-    const auto input = [&](auto field) {
-      return Lanes::gather([&](std::size_t l) { return field(*lane(l).input); });
-    };
-    const Lanes rp = input([&](const ControllerInput& in) { return in.reference[a].position; });
-    const Lanes rv = input([&](const ControllerInput& in) { return in.reference[a].velocity; });
-    const Lanes ra = input([&](const ControllerInput& in) { return in.reference[a].acceleration; });
-    const Lanes yp = input([&](const ControllerInput& in) { return in.measurement[a].position; });
-    const Lanes yv = input([&](const ControllerInput& in) { return in.measurement[a].velocity; });
-    const Lanes ya = input([&](const ControllerInput& in) { return in.measurement[a].acceleration; });
-    const Lanes commanded = input([&](const ControllerInput& in) { return in.actuator[a].commanded; });
-    const Lanes applied = input([&](const ControllerInput& in) { return in.actuator[a].applied; });
-    const auto state = [&](int k) {
-      return Lanes::gather([&](std::size_t l) { return lane(l).state->axis_states(axis)[k]; });
-    };
-    const Lanes sigma_integral = state(kSigmaIntegral), switching_force = state(kSwitchingForce);
-    std::array<Lanes, 4> integral_gain;
-    for (int j = 0; j < 4; ++j) integral_gain[static_cast<std::size_t>(j)] = state(kIntegralGain0 + j);
-    const Lanes mass = Lanes::gather([&](std::size_t l) { return law(l).nominal().axes[a].mass; });
-    const FrictionLanes friction = FrictionLanes::gather(
-        [&](std::size_t l) -> const AxisParameters& { return law(l).nominal().axes[a]; },
-        [&](std::size_t l) -> const FrictionModel& { return law(l).nominal().friction; });
-
-    const Lanes e = rp - yp;
-    const Lanes de = rv - yv;
-    const Lanes dde = ra - ya;
-    const Lanes surface_terms = lam2 * signed_power(de, g2) + lam1 * signed_power(e, g1);
-    const Lanes sigma = dde + surface_terms;
-    const Lanes s = sigma + lam * sigma_integral;
-    const Lanes abs_s = abs(s);
-    const Lanes abs_s_beta = any_proposed ? select_where(proposed, pow(abs_s, beta), zero) : zero;
-
-    // |q^(j)| for j = 0..3 with |q^(0)| := 1.
-    const std::array<Lanes, 4> magnitude = {one, abs(yp), abs(yv), abs(ya)};
-    Lanes gain_sum = zero;  // sum_j a_j |q^(j)|
-    std::array<Lanes, 4> adaptive_gain;
-    for (std::size_t j = 0; j < 4; ++j) {
-      adaptive_gain[j] = integral_gain[j] + eta_p_inv[j] * magnitude[j] * abs_s_beta;
-      gain_sum = gain_sum + adaptive_gain[j] * magnitude[j];
+    for (std::size_t l = 0; l < kMaxLanes; ++l) {
+      const double* x = lane(l).state->axis_states(axis);
+      k.sigma_integral[l] = x[kSigmaIntegral];
+      k.switching_force[l] = x[kSwitchingForce];
+      for (std::size_t j = 0; j < 4; ++j) k.integral_gain[j][l] = x[kIntegralGain0 + static_cast<int>(j)];
     }
-    const Lanes command = mass * (ra + surface_terms + lam * sigma_integral) +
-                          friction.force(yv) + switching_force;
-
-    // Integrator steps, each skipped while it would wind further into a saturated actuator.
-    const Lanes clipped_side = sign(commanded - applied);
-    const Lanes saturated = one - equal_as_one(commanded, applied);
-    const Lanes sigma_rate = signed_power(sigma, v_ratio);
-    const Lanes switching_rate = mass * gain_sum * sign(s);
-    const Lanes keep_sigma = one - saturated * equal_as_one(sign(sigma_rate), clipped_side);
-    const Lanes keep_switching = one - saturated * equal_as_one(sign(switching_rate), clipped_side);
-    const Lanes next_sigma_integral = sigma_integral + keep_sigma * ts * sigma_rate;
-    const Lanes next_switching_force = switching_force + keep_switching * ts * switching_rate;
-    std::array<std::array<double, kMaxLanes>, 4> next_gain, gain_signal;
-    for (std::size_t j = 0; j < 4; ++j) {
-      next_gain[j] = (integral_gain[j] + (one - saturated) * ts * eta_i_inv[j] * magnitude[j] * abs_s).values();
-      gain_signal[j] = adaptive_gain[j].values();
-    }
-
-    const auto force = command.values(), s_value = s.values(), sigma_value = sigma.values(),
-               switching_value = switching_force.values(),
-               sigma_integral_value = next_sigma_integral.values(),
-               switching_force_value = next_switching_force.values();
+    rtsm_law(runs, channel_lanes(lanes, a), k, sample_time());
     for (std::size_t l = 0; l < runs; ++l) {
       ControllerState& st = *lanes[l].state;
-      lanes[l].force[a] = force[l];
+      lanes[l].force[a] = k.force[l];
       double* sig = st.axis_signals(axis);
-      sig[kSignalS] = s_value[l];
-      sig[kSignalSigma] = sigma_value[l];
-      sig[kSignalSwitchingForce] = switching_value[l];
+      sig[kSignalS] = k.s[l];
+      sig[kSignalSigma] = k.sigma[l];
+      sig[kSignalSwitchingForce] = k.switching_signal[l];
       double* x = st.axis_states(axis);
-      x[kSigmaIntegral] = sigma_integral_value[l];
-      x[kSwitchingForce] = switching_force_value[l];
+      x[kSigmaIntegral] = k.sigma_integral[l];
+      x[kSwitchingForce] = k.switching_force[l];
       for (std::size_t j = 0; j < 4; ++j) {
-        sig[kSignalGain0 + static_cast<int>(j)] = gain_signal[j][l];
-        x[kIntegralGain0 + static_cast<int>(j)] = next_gain[j][l];
+        sig[kSignalGain0 + static_cast<int>(j)] = k.adaptive_gain[j][l];
+        x[kIntegralGain0 + static_cast<int>(j)] = k.integral_gain[j][l];
       }
     }
   }

@@ -1,8 +1,6 @@
 #include "plant/feed_drive_plant.h"
 
-#include "core/lanes.h"
-#include "core/rk4.h"
-#include "plant/friction_lanes.h"
+#include "lanes/kernels.h"
 
 #include <fmt/format.h>
 
@@ -13,24 +11,6 @@
 namespace feedtune {
 
 namespace {
-
-// Axis state of the lanes augmented with the energy quadratures integrated alongside it.
-// Plain members, not an Eigen vector: a vector's unaligned fill and aligned reads stalled
-// store-to-load forwarding on every RK4 stage (about 50 ns per axis-step, measured by the
-// benchmark when the state was scalar).
-struct AxisAugmentedLanes {
-  Lanes q, v, mechanical, no_regen, viscous, coulomb, disturbance;
-
-  friend AxisAugmentedLanes operator+(const AxisAugmentedLanes& a, const AxisAugmentedLanes& b) {
-    return {a.q + b.q,           a.v + b.v,         a.mechanical + b.mechanical,
-            a.no_regen + b.no_regen, a.viscous + b.viscous, a.coulomb + b.coulomb,
-            a.disturbance + b.disturbance};
-  }
-  friend AxisAugmentedLanes operator*(double h, const AxisAugmentedLanes& k) {
-    return {h * k.q,       h * k.v,       h * k.mechanical, h * k.no_regen,
-            h * k.viscous, h * k.coulomb, h * k.disturbance};
-  }
-};
 
 // RK4's stability interval on the negative real axis is about [-2.785, 0]; stay inside it
 // with margin for the smooth friction's stiff slope L / (m v_s) near zero speed.
@@ -115,50 +95,32 @@ void FeedDrivePlant::advance_lanes(std::span<const PlantLane> lanes, double ts,
   const double h = ts / substeps;
   for (int i = 0; i < drive_.axis_count(); ++i) {
     const auto a = static_cast<std::size_t>(i);
-    const auto per_lane = [&](auto value) { return Lanes::gather(value); };
-    const Lanes mass = per_lane([&](std::size_t l) { return drive_of(l).axes[a].mass; });
-    const FrictionLanes friction = FrictionLanes::gather(
-        [&](std::size_t l) -> const AxisParameters& { return drive_of(l).axes[a]; },
-        [&](std::size_t l) -> const FrictionModel& { return drive_of(l).friction; });
-    const Lanes& viscous = friction.viscous;
-    const Lanes exogenous = per_lane([&](std::size_t l) { return lane(l).disturbance[i].exogenous; });
-    const Lanes k_q = per_lane([&](std::size_t l) { return lane(l).disturbance[i].k_q; });
-    const Lanes k_v = per_lane([&](std::size_t l) { return lane(l).disturbance[i].k_v; });
-    const Lanes k_a = per_lane([&](std::size_t l) { return lane(l).disturbance[i].k_a; });
-    const Lanes tau = per_lane([&](std::size_t l) { return lane(l).force[i]; });
-    const Lanes zero(0.0);
-    // Stage rate; the friction shape is evaluated once and shared by the acceleration and
-    // the Coulomb power (tanh is the costliest operation of the loop).
-    const auto rate = [&](double, const AxisAugmentedLanes& x) {
-      const Lanes coulomb = friction.coulomb * friction.shape(x.v);
-      const Lanes acc =
-          (tau - (viscous * x.v + coulomb) - exogenous - k_q * x.q - k_v * x.v) / (mass + k_a);
-      const Lanes power = tau * x.v;
-      return AxisAugmentedLanes{x.v,
-                                acc,
-                                power,
-                                max(power, zero),
-                                viscous * x.v * x.v,
-                                coulomb * x.v,
-                                (exogenous + k_q * x.q + k_v * x.v + k_a * acc) * x.v};
-    };
-    AxisAugmentedLanes x{per_lane([&](std::size_t l) { return (*lane(l).state)[2 * a]; }),
-                         per_lane([&](std::size_t l) { return (*lane(l).state)[2 * a + 1]; }),
-                         zero, zero, zero, zero, zero};
-    for (int s = 0; s < substeps; ++s) x = rk4_step(rate, 0.0, x, h);
-    const auto q = x.q.values(), v = x.v.values(), mechanical = x.mechanical.values(),
-               no_regen = x.no_regen.values(), viscous_work = x.viscous.values(),
-               coulomb_work = x.coulomb.values(), disturbance_work = x.disturbance.values();
+    FeedDriveAxisLanes axis;
+    axis.friction = friction_lanes([&](std::size_t l) -> const AxisParameters& { return drive_of(l).axes[a]; },
+                                   [&](std::size_t l) -> const FrictionModel& { return drive_of(l).friction; });
+    for (std::size_t l = 0; l < kMaxLanes; ++l) {
+      const PlantLane& run = lane(l);
+      const AxisDisturbance& d = run.disturbance[i];
+      axis.mass[l] = drive_of(l).axes[a].mass;
+      axis.exogenous[l] = d.exogenous;
+      axis.k_q[l] = d.k_q;
+      axis.k_v[l] = d.k_v;
+      axis.k_a[l] = d.k_a;
+      axis.force[l] = run.force[i];
+      axis.q[l] = (*run.state)[2 * a];
+      axis.v[l] = (*run.state)[2 * a + 1];
+    }
+    advance_feed_drive_axis(runs, axis, h, substeps);
     for (std::size_t l = 0; l < runs; ++l) {
       PlantState& state = *lanes[l].state;
-      state[2 * a] = q[l];
-      state[2 * a + 1] = v[l];
+      state[2 * a] = axis.q[l];
+      state[2 * a + 1] = axis.v[l];
       AxisEnergy& e = lanes[l].energy[i];
-      e.mechanical += mechanical[l];
-      e.no_regen_mechanical += no_regen[l];
-      e.viscous += viscous_work[l];
-      e.coulomb += coulomb_work[l];
-      e.disturbance += disturbance_work[l];
+      e.mechanical += axis.mechanical[l];
+      e.no_regen_mechanical += axis.no_regen[l];
+      e.viscous += axis.viscous_work[l];
+      e.coulomb += axis.coulomb_work[l];
+      e.disturbance += axis.disturbance_work[l];
     }
   }
 }
