@@ -43,7 +43,6 @@ find_package(fmt REQUIRED)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(Ceres REQUIRED)
 find_package(NLopt REQUIRED)
-find_package(xsimd REQUIRED)  # src/lanes: the lockstep lanes' batches and vector maths
 find_package(Pagmo REQUIRED)  # tuner/population_search.cpp only (NSGA-II, MOEA/D, NSPSO)
 
 set(FEEDTUNE_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wsign-conversion
@@ -110,7 +109,7 @@ endif()
 # (configuring fails until it is). tests/layering/check_layer.cmake proves the rule (ctest
 # -R layering).
 set(FEEDTUNE_LAYERS model simulation identification io tuner program)
-set(FEEDTUNE_LAYER_model_FOLDERS core lanes plant trajectory controller disturbance)
+set(FEEDTUNE_LAYER_model_FOLDERS core plant trajectory controller disturbance)
 set(FEEDTUNE_LAYER_simulation_FOLDERS sim metrics batch distributed analysis)
 set(FEEDTUNE_LAYER_identification_FOLDERS identification)
 set(FEEDTUNE_LAYER_io_FOLDERS io)
@@ -160,22 +159,10 @@ endfunction()
 # Eigen, fmt and OpenMP are on every object as before the split (Eigen parallelises its
 # products under _OPENMP: one setting everywhere keeps the numbers where they were).
 feedtune_stage_layer(model FEEDTUNE_MODEL_SOURCES)
-# The lane kernels' AVX2 build (src/lanes/kernels.h says why); never FMA, and no contraction,
-# so that it gives the baseline build's bits. kernels.cpp calls it only on an AVX2 CPU.
-# Both skip the precompiled headers, which would bring the library's headers (and their
-# inline functions, built for AVX2) into them.
-set_source_files_properties(${CMAKE_SOURCE_DIR}/src/lanes/kernels_avx2.cpp
-  PROPERTIES COMPILE_OPTIONS "-mavx2;-mno-fma;-ffp-contract=off" SKIP_PRECOMPILE_HEADERS ON)
-set_source_files_properties(${CMAKE_SOURCE_DIR}/src/lanes/kernels_baseline.cpp
-  PROPERTIES COMPILE_OPTIONS "-ffp-contract=off" SKIP_PRECOMPILE_HEADERS ON)
 add_library(feedtune_model STATIC ${FEEDTUNE_MODEL_SOURCES})
 target_include_directories(feedtune_model PUBLIC ${FEEDTUNE_LAYER_ROOT}/model)
 target_link_libraries(feedtune_model PUBLIC Eigen3::Eigen fmt::fmt OpenMP::OpenMP_CXX
   PRIVATE feedtune_options)
-# Debian's xsimd target names "xtl" as a link library without finding it (xtl is only for its
-# complex-number extension, unused here): take the header-only target's include directories.
-target_include_directories(feedtune_model SYSTEM PUBLIC
-  $<TARGET_PROPERTY:xsimd,INTERFACE_INCLUDE_DIRECTORIES>)
 feedtune_precompile(feedtune_model ${FEEDTUNE_PCH_MODEL})
 
 feedtune_stage_layer(simulation FEEDTUNE_SIMULATION_SOURCES)

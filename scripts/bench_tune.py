@@ -13,11 +13,8 @@ With --baseline OLD_BINARY it measures an older build in the same run, interleav
 prints the speed-up. With --job it measures another job instead, for example the realistic set (issue 17:
 scenarios/tune/realistic_set.json, nine 20 kHz scenarios per evaluation).
 
-With --simd-off it also measures --binary with `--simd off` (every scenario alone, the
-one-lane case of the same kernels; the same results) and prints the lanes' speed-up.
 Usage: python3 scripts/bench_tune.py [--binary build/feedtune] [--evaluations 36]
-           [--algorithm crs2] [--repetitions 3] [--default-job] [--job JOB.json] [--simd-off]
-           [--baseline OLD_BINARY]
+           [--algorithm crs2] [--repetitions 3] [--default-job] [--job JOB.json]
 """
 import argparse
 import json
@@ -32,8 +29,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def run(binary, job, jobs, evaluations, algorithm, out):
-    binary, extra = binary if isinstance(binary, tuple) else (binary, [])
-    cmd = [binary, "tune", job, "-q", "--jobs", str(jobs), "-o", out] + extra
+    cmd = [binary, "tune", job, "-q", "--jobs", str(jobs), "-o", out]
     if evaluations:
         cmd += ["--evaluations", str(evaluations)]
     if algorithm:
@@ -52,9 +48,6 @@ def main():
     p.add_argument("--baseline", default="",
                    help="a second feedtune binary (an older build) measured in the same run, "
                         "interleaved: prints the speed-up of --binary over it")
-    p.add_argument("--simd-off", action="store_true",
-                   help="also measure --binary with --simd off (each scenario alone) in the same "
-                        "run, interleaved: prints the lockstep lanes' speed-up over it")
     p.add_argument("--evaluations", type=int, default=36)
     p.add_argument("--algorithm", default="crs2")
     p.add_argument("--repetitions", type=int, default=3)
@@ -66,8 +59,6 @@ def main():
     binaries = {"binary": args.binary}
     if args.baseline:
         binaries["baseline"] = args.baseline
-    if args.simd_off:
-        binaries["simd_off"] = (args.binary, ["--simd", "off"])
     rates = {(b, j): [] for b in binaries for j in (1, 2)}
     results = {}
     for rep in range(args.repetitions):
@@ -82,17 +73,13 @@ def main():
     label = f"{os.path.basename(job)}, {args.algorithm}, {args.evaluations + 1} evaluations"
     for name in binaries:
         m1, m2 = statistics.median(rates[(name, 1)]), statistics.median(rates[(name, 2)])
-        shown = binaries[name] if isinstance(binaries[name], str) else ' '.join([binaries[name][0]] + binaries[name][1])
-        print(f"{label}, {name} ({shown}): median {m1:.3f} evaluations/s at 1 thread, "
+        print(f"{label}, {name} ({binaries[name]}): median {m1:.3f} evaluations/s at 1 thread, "
               f"{m2:.3f} at 2 threads; ratio {m2 / m1:.2f}x")
-    for other, what in (("simd_off", "--simd off"), ("baseline", "the baseline")):
-        if other not in binaries:
-            continue
+    if args.baseline:
         for jobs in (1, 2):
             new = statistics.median(rates[("binary", jobs)])
-            old = statistics.median(rates[(other, jobs)])
-            print(f"speed-up over {what} at {jobs} thread(s): {new / old:.2f}x (medians)")
-    if args.baseline:
+            old = statistics.median(rates[("baseline", jobs)])
+            print(f"speed-up over the baseline at {jobs} thread(s): {new / old:.2f}x (medians)")
         worst = 0.0
         pairs = zip(results["binary"]["evaluations"], results["baseline"]["evaluations"])
         for a, b in pairs:

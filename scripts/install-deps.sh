@@ -17,7 +17,7 @@ PACKAGES=(
   libcereal-dev          # binary messages between MPI ranks (header-only)
   libgtest-dev libgmock-dev  # unit and system tests
   libbenchmark-dev       # closed-loop cost benchmark
-  libxsimd-dev           # the lockstep lanes (src/core/lanes.h) and the benchmark yardstick: batches, vector pow/tanh (header-only)
+  libxsimd-dev           # the benchmark's flat SIMD yardstick: batches and vector pow/tanh (header-only)
   python3 python3-matplotlib python3-numpy  # reports and plots
   chromium fonts-dejavu-core  # the report test renders the HTML page headless
   clang libclang-rt-14-dev  # libFuzzer and the sanitizer runtimes (scripts/fuzz.sh, scripts/tsan.sh)

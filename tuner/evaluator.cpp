@@ -22,8 +22,7 @@ struct Evaluator::ReferenceTables {
   std::vector<TrajectoryPtr> trajectories;  ///< per job of the set
 };
 
-Evaluator::Evaluator(const TuningJob& job, int lanes)
-    : job_(job), lanes_(lanes), tables_(std::make_shared<ReferenceTables>()) {}
+Evaluator::Evaluator(const TuningJob& job) : job_(job), tables_(std::make_shared<ReferenceTables>()) {}
 
 const std::vector<TrajectoryPtr>& Evaluator::reference_tables() const {
   std::call_once(tables_->built, [this] {
@@ -164,7 +163,6 @@ std::optional<Evaluation> Evaluator::evaluate(const std::vector<double>& x, int 
   std::vector<JobResult> results(jobs.size());
   BatchOptions options;
   options.threads = threads;
-  options.lanes = lanes_;
   options.cancel = cancel;
   options.distributable = true;  // a worker rebuilds job i from (i, x): job_at
   options.job_parameters = x;

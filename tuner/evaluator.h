@@ -30,9 +30,7 @@ struct Evaluation {
 
 class Evaluator {
  public:
-  /// `lanes`: scenarios one thread runs in lockstep (BatchOptions::lanes); the same results at
-  /// any value.
-  explicit Evaluator(const TuningJob& job, int lanes = static_cast<int>(kMaxLanes));
+  explicit Evaluator(const TuningJob& job);
   /// Simulates the set at normalised free gains `x`, `threads` scenarios at a time. Returns
   /// std::nullopt if `cancel` was raised before every scenario finished (nothing is kept).
   std::optional<Evaluation> evaluate(const std::vector<double>& x, int threads,
@@ -63,7 +61,6 @@ class Evaluator {
   const std::vector<TrajectoryPtr>& reference_tables() const;
 
   const TuningJob& job_;
-  int lanes_;
   std::shared_ptr<ReferenceTables> tables_;
 };
 

@@ -816,7 +816,7 @@ void summarise_front(const TuningJob& job, TuningResult& r) {
 }
 
 TuningResult run_tuning(const TuningJob& job, const TuningOptions& options) {
-  const Evaluator evaluator(job, options.lanes);
+  const Evaluator evaluator(job);
   const EvaluateFunction evaluate = [&evaluator](const std::vector<double>& x, int threads,
                                                  const std::atomic<bool>* cancel) {
     return evaluator.evaluate(x, threads, cancel);

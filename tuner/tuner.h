@@ -65,8 +65,6 @@ namespace feedtune {
 
 struct TuningOptions {
   int threads = 1;
-  /// Scenarios one thread runs in lockstep (BatchOptions::lanes): the same results at any value.
-  int lanes = static_cast<int>(kMaxLanes);
   const std::atomic<bool>* cancel = nullptr;
   /// Called once per new evaluation (not for replayed ones), serialised.
   std::function<void(const Evaluation&)> on_evaluation;

@@ -7,7 +7,6 @@
 // message.
 
 #include "sim/scenario.h"
-#include "core/signals.h"
 
 #include <atomic>
 #include <functional>
@@ -46,9 +45,6 @@ struct BatchOptions {
   bool distributable = false;
   /// What a worker's factory needs beside the job index (the tuner: the normalised gains).
   std::vector<double> job_parameters;
-  /// Jobs one thread runs in lockstep (sim/simulator.h simulate_lanes), 1 to kMaxLanes: the
-  /// results are the same bits at any value; 1 runs each job alone (`--simd off`).
-  int lanes = static_cast<int>(kMaxLanes);
 };
 
 struct BatchSummary {
@@ -66,17 +62,6 @@ void check_batch_memory(const std::vector<BatchJob>& jobs, int threads, const st
 
 /// Runs one job in this thread; an exception becomes a failed result with its message.
 JobResult run_job(const BatchJob& job);
-
-/// Runs the jobs as lockstep groups (sim/simulator.h simulate_lanes): lane_compatible() jobs
-/// of one trial, up to kMaxLanes of them, share a group; any other job runs alone (run_job).
-/// Each result carries its job's index; their order is not the jobs'.
-std::vector<JobResult> run_jobs_in_lanes(const std::vector<const BatchJob*>& jobs);
-
-/// The lockstep groups run_batch makes of the `pending` job indices for `threads` threads and
-/// at most `lanes` lanes: compatible jobs in index order, each group at most `lanes` and as
-/// even in size as the count allows while every thread gets work.
-std::vector<std::vector<int>> lane_groups(const std::vector<BatchJob>& jobs,
-                                          const std::vector<int>& pending, int lanes, int threads);
 
 /// Runs every job whose index is not marked in `skip` (size = jobs.size(), or empty): on the
 /// worker ranks when `options.distributable` and this is rank 0 of an MPI job of several

@@ -92,17 +92,6 @@ const CLI::Validator& thread_count() {
   return validator;
 }
 
-CLI::Option* add_simd_option(CLI::App* command, std::string& simd) {
-  return command
-      ->add_option("--simd", simd,
-                   "on: run jobs in lockstep SIMD lanes (the default); off: each job alone, for "
-                   "comparison (the same results)")
-      ->check(CLI::IsMember({"on", "off"}))
-      ->capture_default_str();
-}
-
-int lanes_of(const std::string& simd) { return simd == "off" ? 1 : static_cast<int>(kMaxLanes); }
-
 namespace {
 CLI::Validator real_at_least(double minimum, bool strict) {
   return CLI::Validator(

@@ -44,13 +44,6 @@ inline constexpr int kMaxThreads = 1024;
 /// A thread count: an integer from 1 to kMaxThreads, with the same kind of message.
 const CLI::Validator& thread_count();
 
-/// --simd on|off (default on): `batch` and `tune` run jobs in lockstep lanes
-/// (sim/simulator.h simulate_lanes), or each alone with off, for comparison; the results are
-/// the same bits either way.
-CLI::Option* add_simd_option(CLI::App* command, std::string& simd);
-/// BatchOptions::lanes for a --simd value: kMaxLanes for "on", 1 for "off".
-int lanes_of(const std::string& simd);
-
 /// A real-valued option that must be finite and > 0 (or >= 0), with a readable message
 /// (CLI11's own prints the whole range of a double).
 const CLI::Validator& positive_number();

@@ -171,7 +171,6 @@ int run_simulate(const SimulateArguments& args) {
 struct BatchArguments {
   std::string study, output, csv;
   int jobs = 1;
-  std::string simd = "on";  ///< "off": each job alone (BatchOptions::lanes = 1)
   bool resume = false, restart = false, quiet = false, progress = false, force = false;
 };
 
@@ -212,7 +211,6 @@ int run_batch_command(const BatchArguments& args) {
   progress.update(done);
   BatchOptions options;
   options.threads = args.jobs;
-  options.lanes = lanes_of(args.simd);
   options.cancel = &g_interrupted;
   options.distributable = true;
   options.on_finished = [&](const JobResult& r) {
@@ -310,7 +308,6 @@ int main(int argc, char** argv) {
   batch->add_option("study", batch_args.study, "Study JSON file")->required();
   add_output_option(batch, batch_args.output, "results/<study name>_batch.json");
   batch->add_option("--jobs", batch_args.jobs, "Threads")->check(thread_count());
-  add_simd_option(batch, batch_args.simd);
   batch->add_flag("--resume", batch_args.resume,
                   "Continue an interrupted study from its checkpoint");
   batch->add_flag("--restart", batch_args.restart,

@@ -125,7 +125,6 @@ CLI::App* register_tune(CLI::App& app, TuneArguments& args) {
   tune->add_option("job", args.job, "Tuning job JSON file (tuner/README.md)")->required();
   add_output_option(tune, args.output, "results/<job name>_tune.json");
   tune->add_option("--jobs", args.threads, "Threads")->check(thread_count());
-  add_simd_option(tune, args.simd);
   tune->add_option("--evaluations", args.evaluations,
                    "Override the job's evaluation budget (0: the job's)")
       ->check(CLI::Range(0, std::numeric_limits<int>::max()));
@@ -190,7 +189,6 @@ int run_tune(const TuneArguments& args) {
   // Over MPI the scenarios go to the workers: rank 0 runs as many searches at once as the
   // workers have threads (the results do not depend on it), so a phase keeps them all busy.
   options.threads = cluster::active() ? args.threads * (cluster::size() - 1) : args.threads;
-  options.lanes = lanes_of(args.simd);
   options.cancel = &g_tune_interrupted;
   for (const nlohmann::ordered_json& line : checkpoint.resumed()) {
     try {

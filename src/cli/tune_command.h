@@ -21,7 +21,6 @@ struct TuneArguments {
   std::string job;
   std::string output;    ///< default results/<job name>_tune.json; "-" for stdout
   int threads = 1;
-  std::string simd = "on";  ///< "off": each scenario alone (BatchOptions::lanes = 1)
   int evaluations = 0;   ///< > 0: overrides the job's budget
   std::string algorithm; ///< non-empty: overrides the job's search algorithm
   bool resume = false;

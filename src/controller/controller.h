@@ -9,7 +9,6 @@
 
 #include "core/gain_vector.h"
 #include "core/signals.h"
-#include "lanes/kernels.h"
 #include "plant/feed_drive.h"
 
 #include <limits>
@@ -44,17 +43,6 @@ struct ControllerInput {
   double force_limit_n = std::numeric_limits<double>::infinity();
 };
 
-class Controller;
-
-/// One lane of Controller::compute_lanes: a run's controller, its state, what it sees and
-/// where its command goes (one force per channel of the input).
-struct ControllerLane {
-  const Controller* controller = nullptr;
-  ControllerState* state = nullptr;
-  const ControllerInput* input = nullptr;
-  double* force = nullptr;
-};
-
 class Controller {
  public:
   /// Throws std::invalid_argument if sample_time <= 0 or the nominal drive is not physical.
@@ -83,12 +71,6 @@ class Controller {
   /// One sample: updates state, writes one force command per axis [N] into `force`.
   virtual void compute(ControllerState& state, const ControllerInput& input,
                        std::span<double> force) const = 0;
-  /// compute() for up to kMaxLanes runs at once, lane by lane the same bits as each alone.
-  /// Every lane's controller has this controller's dynamic type and its inputs the same
-  /// channel count (the engine groups runs so). The default computes one lane after the
-  /// other; a law with a lane kernel (PD, PID, SO-RTSM, ARTSM) computes them in lockstep,
-  /// and its compute() is that kernel's one-lane case.
-  virtual void compute_lanes(std::span<const ControllerLane> lanes) const;
 
  protected:
   /// Gain value by index, for subclasses that cache indices.
@@ -102,9 +84,5 @@ class Controller {
 };
 
 using ControllerPtr = std::shared_ptr<const Controller>;
-
-/// Channel `channel` of each lane's input and nominal axis model, for the law kernels
-/// (lanes/kernels.h); lanes beyond the runs repeat lane 0.
-ChannelLanes channel_lanes(std::span<const ControllerLane> lanes, std::size_t channel);
 
 }  // namespace feedtune

@@ -1,23 +1,13 @@
 #include "controller/pid.h"
 
-#include "lanes/kernels.h"
-
 #include <utility>
 
 namespace feedtune {
 
-namespace {
-
-/// Gain `index` of each lane's controller (idle lanes, beyond the runs, repeat lane 0).
-LaneValues gain_lanes(std::span<const ControllerLane> lanes, int index) {
-  LaneValues v;
-  for (std::size_t l = 0; l < kMaxLanes; ++l) {
-    v[l] = lanes[l < lanes.size() ? l : 0].controller->gains().value(index);
-  }
-  return v;
+double model_feedforward(const AxisParameters& nominal, const FrictionModel& friction,
+                         const AxisReference& r) {
+  return nominal.mass * r.acceleration + friction_force(nominal, friction, r.velocity);
 }
-
-}  // namespace
 
 std::vector<GainSpec> PdFeedforwardController::gain_specs() {
   // Defaults: about 34 Hz bandwidth and damping ratio 0.64 on the 88 kg axis.
@@ -33,18 +23,15 @@ PdFeedforwardController::PdFeedforwardController(GainVector gains, FeedDrive nom
       kp_(this->gains().index("kp")),
       kd_(this->gains().index("kd")) {}
 
-void PdFeedforwardController::compute(ControllerState& state, const ControllerInput& in,
+void PdFeedforwardController::compute(ControllerState&, const ControllerInput& in,
                                       std::span<double> force) const {
-  const ControllerLane lane{this, &state, &in, force.data()};
-  compute_lanes(std::span<const ControllerLane>(&lane, 1));
-}
-
-void PdFeedforwardController::compute_lanes(std::span<const ControllerLane> lanes) const {
-  const LaneValues kp = gain_lanes(lanes, kp_), kd = gain_lanes(lanes, kd_);
-  LaneValues force;
-  for (std::size_t a = 0; a < lanes.front().input->reference.size(); ++a) {
-    pd_law(lanes.size(), channel_lanes(lanes, a), kp, kd, force);
-    for (std::size_t l = 0; l < lanes.size(); ++l) lanes[l].force[a] = force[l];
+  const double kp = gain(kp_), kd = gain(kd_);
+  for (std::size_t i = 0; i < force.size(); ++i) {
+    const AxisReference& r = in.reference[i];
+    const AxisMeasurement& y = in.measurement[i];
+    const double e = r.position - y.position;
+    const double de = r.velocity - y.velocity;
+    force[i] = model_feedforward(nominal().axes[i], nominal().friction, r) + kp * e + kd * de;
   }
 }
 
@@ -69,26 +56,21 @@ void PidController::initialize(ControllerState& state, const ControllerInput&) c
 
 void PidController::compute(ControllerState& state, const ControllerInput& in,
                             std::span<double> force) const {
-  const ControllerLane lane{this, &state, &in, force.data()};
-  compute_lanes(std::span<const ControllerLane>(&lane, 1));
-}
-
-void PidController::compute_lanes(std::span<const ControllerLane> lanes) const {
-  PidLanes pid;
-  pid.kp = gain_lanes(lanes, kp_);
-  pid.kd = gain_lanes(lanes, kd_);
-  pid.ki = gain_lanes(lanes, ki_);
-  for (std::size_t a = 0; a < lanes.front().input->reference.size(); ++a) {
-    const int axis = static_cast<int>(a);
-    for (std::size_t l = 0; l < kMaxLanes; ++l) {
-      pid.integral[l] = lanes[l < lanes.size() ? l : 0].state->axis_states(axis)[0];
-    }
-    pid_law(lanes.size(), channel_lanes(lanes, a), pid, sample_time());
-    for (std::size_t l = 0; l < lanes.size(); ++l) {
-      lanes[l].force[a] = pid.force[l];
-      lanes[l].state->axis_states(axis)[0] = pid.integral[l];
-      lanes[l].state->axis_signals(axis)[0] = pid.integral_force[l];
-    }
+  const double kp = gain(kp_), kd = gain(kd_), ki = gain(ki_);
+  const double ts = sample_time();
+  for (std::size_t i = 0; i < force.size(); ++i) {
+    const int axis = static_cast<int>(i);
+    const AxisReference& r = in.reference[i];
+    const AxisMeasurement& y = in.measurement[i];
+    const AxisActuatorFeedback& act = in.actuator[i];
+    const double e = r.position - y.position;
+    const double de = r.velocity - y.velocity;
+    double& z = state.axis_states(axis)[0];
+    const double excess = act.commanded - act.applied;
+    const bool winding_up = act.saturated() && sign(e) == sign(excess);
+    if (!winding_up) z += ts * e;
+    force[i] = model_feedforward(nominal().axes[i], nominal().friction, r) + kp * e + kd * de + ki * z;
+    state.axis_signals(axis)[0] = ki * z;
   }
 }
 

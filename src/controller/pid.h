@@ -25,8 +25,6 @@ class PdFeedforwardController final : public Controller {
   void initialize(ControllerState&, const ControllerInput&) const override {}
   void compute(ControllerState& state, const ControllerInput& input,
                std::span<double> force) const override;
-  /// The lanes in lockstep (core/lanes.h); compute() is its one-lane case.
-  void compute_lanes(std::span<const ControllerLane> lanes) const override;
 
  private:
   int kp_, kd_;
@@ -52,12 +50,13 @@ class PidController final : public Controller {
   void initialize(ControllerState& state, const ControllerInput& input) const override;
   void compute(ControllerState& state, const ControllerInput& input,
                std::span<double> force) const override;
-  /// The lanes in lockstep (core/lanes.h); compute() is its one-lane case.
-  void compute_lanes(std::span<const ControllerLane> lanes) const override;
 
  private:
   int kp_, kd_, ki_;
 };
 
+/// m0 q_ref'' + c0 q_ref' + L0 f(q_ref') for one axis.
+double model_feedforward(const AxisParameters& nominal, const FrictionModel& friction,
+                         const AxisReference& reference);
 
 }  // namespace feedtune

@@ -1,6 +1,5 @@
 #include "controller/recursive_terminal_smc.h"
 
-#include <array>
 #include <cmath>
 #include <string>
 #include <utility>
@@ -91,55 +90,53 @@ void RecursiveTerminalSmc::initialize(ControllerState& state, const ControllerIn
 
 void RecursiveTerminalSmc::compute(ControllerState& state, const ControllerInput& in,
                                    std::span<double> force) const {
-  const ControllerLane lane{this, &state, &in, force.data()};
-  compute_lanes(std::span<const ControllerLane>(&lane, 1));
-}
-
-void RecursiveTerminalSmc::compute_lanes(std::span<const ControllerLane> lanes) const {
-  // Idle lanes (fewer runs than kMaxLanes) repeat lane 0; their results are not stored.
-  const std::size_t runs = lanes.size();
-  const auto lane = [&](std::size_t l) -> const ControllerLane& { return lanes[l < runs ? l : 0]; };
-  RtsmLanes k;
-  for (std::size_t l = 0; l < kMaxLanes; ++l) {
-    const auto& law = static_cast<const RecursiveTerminalSmc&>(*lane(l).controller);
-    k.lam1[l] = law.lam1_;
-    k.lam2[l] = law.lam2_;
-    k.g1[l] = law.g1_;
-    k.g2[l] = law.g2_;
-    k.lam[l] = law.lam_;
-    k.v_ratio[l] = law.v_ratio_;
-    k.beta[l] = law.beta_;
-    const bool proposed = law.variant_ == Variant::kProposed;
-    k.proposed[l] = proposed ? 1.0 : 0.0;
-    k.any_proposed = k.any_proposed || proposed;
-    for (std::size_t j = 0; j < 4; ++j) {
-      k.eta_i_inv[j][l] = law.eta_i_inv_[j];
-      k.eta_p_inv[j][l] = law.eta_p_inv_[j];
-    }
-  }
-  for (std::size_t a = 0; a < lanes.front().input->reference.size(); ++a) {
+  const double ts = sample_time();
+  for (std::size_t a = 0; a < force.size(); ++a) {
     const int axis = static_cast<int>(a);
-    for (std::size_t l = 0; l < kMaxLanes; ++l) {
-      const double* x = lane(l).state->axis_states(axis);
-      k.sigma_integral[l] = x[kSigmaIntegral];
-      k.switching_force[l] = x[kSwitchingForce];
-      for (std::size_t j = 0; j < 4; ++j) k.integral_gain[j][l] = x[kIntegralGain0 + static_cast<int>(j)];
+    const AxisReference& r = in.reference[a];
+    const AxisMeasurement& y = in.measurement[a];
+    const AxisParameters& p = nominal().axes[a];
+    double* x = state.axis_states(axis);
+
+    const double e = r.position - y.position;
+    const double de = r.velocity - y.velocity;
+    const double dde = r.acceleration - y.acceleration;
+    const double surface_terms = lam2_ * signed_power(de, g2_) + lam1_ * signed_power(e, g1_);
+    const double sigma = dde + surface_terms;
+    const double s = sigma + lam_ * x[kSigmaIntegral];
+    const double abs_s = std::abs(s);
+    // The baseline has no proportional gains: skip their power (a per-controller constant,
+    // not a data-dependent branch).
+    const double abs_s_beta = variant_ == Variant::kProposed ? std::pow(abs_s, beta_) : 0.0;
+
+    // |q^(j)| for j = 0..3 with |q^(0)| := 1.
+    const double magnitude[4] = {1.0, std::abs(y.position), std::abs(y.velocity), std::abs(y.acceleration)};
+    double gain_sum = 0.0;  // sum_j a_j |q^(j)|
+    double* sig = state.axis_signals(axis);
+    for (int j = 0; j < 4; ++j) {
+      const double a_j = x[kIntegralGain0 + j] + eta_p_inv_[j] * magnitude[j] * abs_s_beta;
+      sig[kSignalGain0 + j] = a_j;
+      gain_sum += a_j * magnitude[j];
     }
-    rtsm_law(runs, channel_lanes(lanes, a), k, sample_time());
-    for (std::size_t l = 0; l < runs; ++l) {
-      ControllerState& st = *lanes[l].state;
-      lanes[l].force[a] = k.force[l];
-      double* sig = st.axis_signals(axis);
-      sig[kSignalS] = k.s[l];
-      sig[kSignalSigma] = k.sigma[l];
-      sig[kSignalSwitchingForce] = k.switching_signal[l];
-      double* x = st.axis_states(axis);
-      x[kSigmaIntegral] = k.sigma_integral[l];
-      x[kSwitchingForce] = k.switching_force[l];
-      for (std::size_t j = 0; j < 4; ++j) {
-        sig[kSignalGain0 + static_cast<int>(j)] = k.adaptive_gain[j][l];
-        x[kIntegralGain0 + static_cast<int>(j)] = k.integral_gain[j][l];
-      }
+
+    force[a] = p.mass * (r.acceleration + surface_terms + lam_ * x[kSigmaIntegral]) +
+               friction_force(p, nominal().friction, y.velocity) + x[kSwitchingForce];
+    sig[kSignalS] = s;
+    sig[kSignalSigma] = sigma;
+    sig[kSignalSwitchingForce] = x[kSwitchingForce];
+
+    // Integrator steps, each skipped while it would wind further into a saturated actuator.
+    const AxisActuatorFeedback& act = in.actuator[a];
+    const double clipped_side = sign(act.commanded - act.applied);
+    const double saturated = act.saturated() ? 1.0 : 0.0;
+    const double sigma_rate = signed_power(sigma, v_ratio_);
+    const double switching_rate = p.mass * gain_sum * sign(s);
+    const double keep_sigma = 1.0 - saturated * (sign(sigma_rate) == clipped_side ? 1.0 : 0.0);
+    const double keep_switching = 1.0 - saturated * (sign(switching_rate) == clipped_side ? 1.0 : 0.0);
+    x[kSigmaIntegral] += keep_sigma * ts * sigma_rate;
+    x[kSwitchingForce] += keep_switching * ts * switching_rate;
+    for (int j = 0; j < 4; ++j) {
+      x[kIntegralGain0 + j] += (1.0 - saturated) * ts * eta_i_inv_[j] * magnitude[j] * abs_s;
     }
   }
 }

@@ -52,8 +52,6 @@ class RecursiveTerminalSmc final : public Controller {
   void initialize(ControllerState& state, const ControllerInput& input) const override;
   void compute(ControllerState& state, const ControllerInput& input,
                std::span<double> force) const override;
-  /// The lanes in lockstep (core/lanes.h); compute() is its one-lane case.
-  void compute_lanes(std::span<const ControllerLane> lanes) const override;
 
   // State layout per axis.
   static constexpr int kSigmaIntegral = 0;

@@ -1,16 +1,11 @@
 #pragma once
 // Per-axis signal structs passed between trajectory, sensors, controller and simulator.
 
-#include <cstddef>
-
 namespace feedtune {
 
 /// Largest number of independent axes one simulation carries (fixed so the hot loop
 /// uses stack arrays only).
 inline constexpr int kMaxAxes = 4;
-
-/// Closed loops one lockstep step advances together (core/lanes.h, sim/simulator.h).
-inline constexpr std::size_t kMaxLanes = 4;
 
 /// Reference of one axis at one instant.
 struct AxisReference {

@@ -1,6 +1,6 @@
 #include "plant/feed_drive_plant.h"
 
-#include "lanes/kernels.h"
+#include "core/rk4.h"
 
 #include <fmt/format.h>
 
@@ -11,6 +11,23 @@
 namespace feedtune {
 
 namespace {
+
+// Axis state augmented with the energy quadratures integrated alongside it. Plain scalars,
+// not an Eigen 7-vector: the vector's unaligned fill and aligned reads stalled store-to-load
+// forwarding on every RK4 stage (about 50 ns per axis-step, measured by the benchmark).
+struct AxisAugmentedState {
+  double q, v, mechanical, no_regen, viscous, coulomb, disturbance;
+
+  friend AxisAugmentedState operator+(const AxisAugmentedState& a, const AxisAugmentedState& b) {
+    return {a.q + b.q,           a.v + b.v,         a.mechanical + b.mechanical,
+            a.no_regen + b.no_regen, a.viscous + b.viscous, a.coulomb + b.coulomb,
+            a.disturbance + b.disturbance};
+  }
+  friend AxisAugmentedState operator*(double h, const AxisAugmentedState& k) {
+    return {h * k.q,       h * k.v,       h * k.mechanical, h * k.no_regen,
+            h * k.viscous, h * k.coulomb, h * k.disturbance};
+  }
+};
 
 // RK4's stability interval on the negative real axis is about [-2.785, 0]; stay inside it
 // with margin for the smooth friction's stiff slope L / (m v_s) near zero speed.
@@ -78,50 +95,41 @@ Eigen::Vector2d FeedDrivePlant::contour_point(const PlantState& x) const {
 }
 
 void FeedDrivePlant::advance(PlantState& state, const double* force, const AxisDisturbance* dist,
-                             double ts, int substeps, AxisEnergy* energy,
-                             PlantEnergy& plant_energy) const {
-  const PlantLane lane{this, &state, force, dist, energy, &plant_energy};
-  advance_lanes(std::span<const PlantLane>(&lane, 1), ts, substeps);
-}
-
-void FeedDrivePlant::advance_lanes(std::span<const PlantLane> lanes, double ts,
-                                   int substeps) const {
-  // Idle lanes (fewer runs than kMaxLanes) repeat lane 0; their results are not stored.
-  const std::size_t runs = lanes.size();
-  const auto lane = [&](std::size_t l) -> const PlantLane& { return lanes[l < runs ? l : 0]; };
-  const auto drive_of = [&](std::size_t l) -> const FeedDrive& {
-    return static_cast<const FeedDrivePlant*>(lane(l).plant)->drive_;
-  };
+                             double ts, int substeps, AxisEnergy* energy, PlantEnergy&) const {
   const double h = ts / substeps;
+  const FrictionModel& friction = drive_.friction;
   for (int i = 0; i < drive_.axis_count(); ++i) {
     const auto a = static_cast<std::size_t>(i);
-    FeedDriveAxisLanes axis;
-    axis.friction = friction_lanes([&](std::size_t l) -> const AxisParameters& { return drive_of(l).axes[a]; },
-                                   [&](std::size_t l) -> const FrictionModel& { return drive_of(l).friction; });
-    for (std::size_t l = 0; l < kMaxLanes; ++l) {
-      const PlantLane& run = lane(l);
-      const AxisDisturbance& d = run.disturbance[i];
-      axis.mass[l] = drive_of(l).axes[a].mass;
-      axis.exogenous[l] = d.exogenous;
-      axis.k_q[l] = d.k_q;
-      axis.k_v[l] = d.k_v;
-      axis.k_a[l] = d.k_a;
-      axis.force[l] = run.force[i];
-      axis.q[l] = (*run.state)[2 * a];
-      axis.v[l] = (*run.state)[2 * a + 1];
-    }
-    advance_feed_drive_axis(runs, axis, h, substeps);
-    for (std::size_t l = 0; l < runs; ++l) {
-      PlantState& state = *lanes[l].state;
-      state[2 * a] = axis.q[l];
-      state[2 * a + 1] = axis.v[l];
-      AxisEnergy& e = lanes[l].energy[i];
-      e.mechanical += axis.mechanical[l];
-      e.no_regen_mechanical += axis.no_regen[l];
-      e.viscous += axis.viscous_work[l];
-      e.coulomb += axis.coulomb_work[l];
-      e.disturbance += axis.disturbance_work[l];
-    }
+    const AxisParameters& p = drive_.axes[a];
+    const AxisDisturbance& d = dist[i];
+    const double tau = force[i];
+    // Stage rate; the friction shape is evaluated once and shared by the acceleration and
+    // the Coulomb power (tanh is the costliest operation of the loop).
+    const auto rate = [&](double, const AxisAugmentedState& x) {
+      const double f = friction_shape(friction, x.v);
+      const double coulomb = p.coulomb * f;
+      const double acc =
+          (tau - (p.viscous * x.v + coulomb) - d.exogenous - d.k_q * x.q - d.k_v * x.v) /
+          (p.mass + d.k_a);
+      const double power = tau * x.v;
+      return AxisAugmentedState{x.v,
+                                acc,
+                                power,
+                                std::max(power, 0.0),
+                                p.viscous * x.v * x.v,
+                                coulomb * x.v,
+                                (d.exogenous + d.k_q * x.q + d.k_v * x.v + d.k_a * acc) * x.v};
+    };
+    AxisAugmentedState x{state[2 * a], state[2 * a + 1], 0.0, 0.0, 0.0, 0.0, 0.0};
+    for (int s = 0; s < substeps; ++s) x = rk4_step(rate, 0.0, x, h);
+    state[2 * a] = x.q;
+    state[2 * a + 1] = x.v;
+    AxisEnergy& e = energy[i];
+    e.mechanical += x.mechanical;
+    e.no_regen_mechanical += x.no_regen;
+    e.viscous += x.viscous;
+    e.coulomb += x.coulomb;
+    e.disturbance += x.disturbance;
   }
 }
 

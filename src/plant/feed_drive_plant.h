@@ -2,10 +2,7 @@
 // The feed drive (feed_drive.h) as an engine plant: independent axes, channel i = axis i, the
 // end effector at (q_x, q_y).
 
-#include "lanes/kernels.h"
 #include "plant/plant.h"
-
-#include <cstddef>
 
 namespace feedtune {
 
@@ -30,9 +27,6 @@ class FeedDrivePlant final : public Plant {
   void advance(PlantState& x, const double* force, const AxisDisturbance* disturbance,
                double sample_time_s, int substeps, AxisEnergy* energy,
                PlantEnergy& plant) const override;
-  /// The lanes in lockstep (core/lanes.h); advance() is its one-lane case.
-  void advance_lanes(std::span<const PlantLane> lanes, double sample_time_s,
-                     int substeps) const override;
   void ideal_forces(const AxisReference* reference, const AxisDisturbance* disturbance,
                     double* force) const override;
   double stored_energy(const PlantState& x, const AxisDisturbance* disturbance) const override;
@@ -46,24 +40,6 @@ class FeedDrivePlant final : public Plant {
  private:
   FeedDrive drive_;
 };
-
-/// Each lane's friction for the lane kernels (lanes/kernels.h), from axis_of(l) (its
-/// AxisParameters) and friction_of(l) (its FrictionModel) for every l < kMaxLanes.
-template <class AxisOf, class FrictionOf>
-FrictionLaneValues friction_lanes(const AxisOf& axis_of, const FrictionOf& friction_of) {
-  FrictionLaneValues f;
-  for (std::size_t l = 0; l < kMaxLanes; ++l) {
-    const AxisParameters& p = axis_of(l);
-    const FrictionModel& model = friction_of(l);
-    const bool sign_shape = model.shape == FrictionShape::kSign;
-    f.viscous[l] = p.viscous;
-    f.coulomb[l] = p.coulomb;
-    f.velocity_scale[l] = sign_shape ? 1.0 : model.velocity_scale;
-    f.sign_shape[l] = sign_shape ? 1.0 : 0.0;
-    f.any_sign = f.any_sign || sign_shape;
-  }
-  return f;
-}
 
 /// The drive of a feed-drive plant. Throws std::invalid_argument for another model.
 const FeedDrive& as_feed_drive(const Plant& plant);

@@ -24,7 +24,6 @@
 
 #include <array>
 #include <memory>
-#include <span>
 #include <string>
 #include <vector>
 
@@ -64,17 +63,6 @@ using PlantState = std::array<double, kMaxPlantStates>;
 class Plant;
 using PlantPtr = std::shared_ptr<const Plant>;
 
-/// One lane of Plant::advance_lanes: a run's plant, its state and what acts on it over the
-/// interval, as advance() takes them.
-struct PlantLane {
-  const Plant* plant = nullptr;
-  PlantState* state = nullptr;
-  const double* force = nullptr;
-  const AxisDisturbance* disturbance = nullptr;
-  AxisEnergy* energy = nullptr;
-  PlantEnergy* plant_energy = nullptr;
-};
-
 class Plant {
  public:
   virtual ~Plant() = default;
@@ -113,13 +101,6 @@ class Plant {
   virtual void advance(PlantState& x, const double* force, const AxisDisturbance* disturbance,
                        double sample_time_s, int substeps, AxisEnergy* energy,
                        PlantEnergy& plant) const = 0;
-  /// advance() for up to kMaxLanes runs at once, lane by lane the same bits as each alone.
-  /// Every lane's plant has this plant's dynamic type and channel count (the engine groups
-  /// runs so). The default advances one lane after the other; a model with a lane kernel
-  /// (the feed drive) advances them in lockstep, and its advance() is that kernel's one-lane
-  /// case.
-  virtual void advance_lanes(std::span<const PlantLane> lanes, double sample_time_s,
-                             int substeps) const;
   /// Inverse dynamics: the channel forces that make the machine follow `reference` exactly
   /// under `disturbance` (the ideal energy's force).
   virtual void ideal_forces(const AxisReference* reference, const AxisDisturbance* disturbance,

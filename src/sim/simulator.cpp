@@ -9,10 +9,8 @@
 #include <array>
 #include <chrono>
 #include <cmath>
-#include <memory>
 #include <optional>
 #include <stdexcept>
-#include <typeinfo>
 
 namespace feedtune {
 
@@ -143,388 +141,272 @@ SimulationSummary simulate(const FeedDrive& truth, const DisturbanceSet& disturb
   return simulate(FeedDrivePlant(truth), disturbances, trajectory, controller, o);
 }
 
-namespace {
+SimulationSummary simulate(const Plant& truth, const DisturbanceSet& disturbances,
+                           const Trajectory& trajectory, const Controller& controller,
+                           const SimulationOptions& o, const ReferenceLearning* learning) {
+  if (const std::string err = validate(o, truth, controller, trajectory); !err.empty()) {
+    throw std::invalid_argument(err);
+  }
+  const auto wall_start = std::chrono::steady_clock::now();
+  const int axes = truth.channels();
+  const auto channels = static_cast<std::size_t>(axes);
+  const std::int64_t n = sample_count(run_duration(o, trajectory), o.sample_time_s);
+  const double ts = o.sample_time_s;
+  const bool planar = truth.planar();
+  // The end-effector point is needed only when the contour error or the ballbar is recorded.
+  const bool records_point = planar && (o.metrics.contour || trajectory.circle().has_value());
+  const std::string channel_kind = truth.model() == "gantry" ? "carriage " : "axis ";
+  const auto channel_label = [&](int i) { return channel_kind + truth.channel_name(i); };
 
-/// One closed loop of a lockstep group: everything simulate() keeps across samples, and the
-/// loop body cut where the lanes meet (the control law and the plant interval).
-class ClosedLoop {
- public:
-  explicit ClosedLoop(const LaneRun& run)
-      : truth_(*run.truth), disturbances_(*run.disturbances), trajectory_(*run.trajectory),
-        controller_(*run.controller), o_(*run.options), axes_(truth_.channels()),
-        channels_(static_cast<std::size_t>(axes_)),
-        n_(sample_count(run_duration(o_, trajectory_), o_.sample_time_s)),
-        ts_(o_.sample_time_s),
-        // The end-effector point is needed only when the contour error or the ballbar is
-        // recorded.
-        records_point_(truth_.planar() && (o_.metrics.contour || trajectory_.circle().has_value())),
-        cstate_(controller_.make_state()),
-        signal_names_(controller_.signal_names()),
-        state_names_(truth_.state_names()),
-        recorder_(o_.metrics, trajectory_, axes_, n_ + 1, ts_, signal_names_, truth_.planar()),
-        sensor_(o_.sensor, ts_, o_.seed, controller_.nominal()),
-        limit_(o_.actuator.force_limit_n) {
-    if (const std::optional<PointToPointMove> move = trajectory_.move()) {
-      // The step metrics see channels: map the move's end points through the plant.
-      std::array<AxisReference, kMaxAxes> from{}, to{};
-      PathSample at;
-      at.position = move->start;
-      truth_.channel_references(at, from.data());
-      at.position = move->end;
-      truth_.channel_references(at, to.data());
-      std::array<double, kMaxAxes> start{}, end{};
-      for (std::size_t a = 0; a < channels_; ++a) {
-        start[a] = from[a].position;
-        end[a] = to[a].position;
-      }
-      recorder_.set_move(start.data(), end.data());
+  ControllerState cstate = controller.make_state();
+  const std::vector<std::string> signal_names = controller.signal_names();
+  const int n_signals = static_cast<int>(signal_names.size());
+  const std::vector<std::string> state_names = truth.state_names();
+  MetricsRecorder recorder(o.metrics, trajectory, axes, n + 1, ts, signal_names, planar);
+  if (const std::optional<PointToPointMove> move = trajectory.move()) {
+    // The step metrics see channels: map the move's end points through the plant.
+    std::array<AxisReference, kMaxAxes> from{}, to{};
+    PathSample at;
+    at.position = move->start;
+    truth.channel_references(at, from.data());
+    at.position = move->end;
+    truth.channel_references(at, to.data());
+    std::array<double, kMaxAxes> start{}, end{};
+    for (std::size_t a = 0; a < channels; ++a) {
+      start[a] = from[a].position;
+      end[a] = to[a].position;
     }
-    // Learning: the offset on each channel's reference, its rate and its acceleration (central
-    // differences: the offset is low-pass filtered, so smooth), and the measured positions.
-    if (const ReferenceLearning* learning = run.learning) {
-      offset_ = learning->offset;
-      measured_ = learning->measured;
-      for (std::size_t c = 0; c < channels_; ++c) {
-        if (offset_[c] && offset_[c]->size() != static_cast<std::size_t>(n_ + 1)) {
-          throw std::invalid_argument(fmt::format("learning offset of channel {} has {} samples, the run {}",
-                                                  c, offset_[c]->size(), n_ + 1));
-        }
-        if (measured_[c]) measured_[c]->assign(static_cast<std::size_t>(n_ + 1), 0.0);
-      }
-    }
-    start_log();
+    recorder.set_move(start.data(), end.data());
+  }
+  SensorState sensor(o.sensor, ts, o.seed, controller.nominal());
 
-    // The machine starts at rest at the reference start (plus the initial offset).
-    const PathSample start = trajectory_.evaluate(0.0);
-    truth_.channel_references(start, ref_.data());
-    std::array<double, kMaxAxes> q0{};
-    for (std::size_t a = 0; a < channels_; ++a) {
-      q0[a] = ref_[a].position + (o_.initial_offset_m.empty() ? 0.0 : o_.initial_offset_m[a]);
-      dist_[a] = disturbances_.evaluate(0.0, static_cast<int>(a), ref_[a]);
+  // Learning: the offset on each channel's reference, its rate and its acceleration (central
+  // differences: the offset is low-pass filtered, so smooth), and the measured positions.
+  std::array<const std::vector<double>*, kMaxAxes> offset{};
+  std::array<std::vector<double>*, kMaxAxes> measured{};
+  if (learning) {
+    offset = learning->offset;
+    measured = learning->measured;
+    for (std::size_t c = 0; c < channels; ++c) {
+      if (offset[c] && offset[c]->size() != static_cast<std::size_t>(n + 1)) {
+        throw std::invalid_argument(fmt::format("learning offset of channel {} has {} samples, the run {}",
+                                                c, offset[c]->size(), n + 1));
+      }
+      if (measured[c]) measured[c]->assign(static_cast<std::size_t>(n + 1), 0.0);
     }
-    x_ = truth_.rest_state(q0.data());
-    // The true acceleration (the plant's forward dynamics at t_k-) reaches a controller only
-    // through ideal sensors, and only one that reads it needs it (the gantry's costs a solve).
-    true_acceleration_ = o_.sensor.kind == SensorKind::kIdeal && controller_.reads_acceleration();
-    stored_start_ = truth_.stored_energy(x_, dist_.data());
-    truth_.channel_kinematics(x_, force_.data(), dist_.data(), kinematics_.data(), true_acceleration_);
-    std::array<double, kMaxAxes> p0{};
-    for (std::size_t a = 0; a < channels_; ++a) p0[a] = kinematics_[a].position;
-    sensor_.reset(axes_, p0.data());
   }
 
-  bool running() const { return running_; }
-
-  /// Sample k up to the control law: the reference, what the machine did, the abort bounds
-  /// and the sensors. True when the law is to run at this sample; false when the run has
-  /// stopped (a bound, divergence, an interrupt, or its last sample, which is logged).
-  bool sense(std::int64_t k) {
-    k_ = k;
-    t_ = sample_instant(k, ts_);
-    const bool monitored = o_.monitor.samples_done != nullptr || o_.monitor.cancel != nullptr;
-    if (monitored && k % kMonitorStride == 0 && k > 0) {
-      if (o_.monitor.samples_done) o_.monitor.samples_done->fetch_add(k - reported_, std::memory_order_relaxed);
-      reported_ = k;
-      if (o_.monitor.cancel && o_.monitor.cancel->load(std::memory_order_relaxed)) {
-        summary_.interrupted = true;
-        summary_.reason = fmt::format("interrupted at t = {:.6g} s", t_);
-        return stop();
+  SimulationSummary summary;
+  TimeSeries& log = summary.log;
+  if (o.log_every > 0) {
+    log.columns.push_back("t");
+    for (int i = 0; i < axes; ++i) {
+      for (const char* c : {"ref_", "pos_", "meas_", "vel_", "force_", "command_"}) {
+        log.columns.push_back(std::string(c) + truth.channel_name(i));
       }
     }
-    sample_ = trajectory_.evaluate(t_);
-    truth_.channel_references(sample_, ref_.data());
+    log.columns.push_back("contour_error");
+    for (int i = 0; i < axes; ++i) {
+      for (const std::string& s : signal_names) log.columns.push_back(s + "_" + truth.channel_name(i));
+    }
+    for (const std::string& s : state_names) log.columns.push_back(s);
+    log.values.reserve(static_cast<std::size_t>(n / o.log_every + 2) * log.columns.size());
+  }
+
+  std::array<double, kMaxAxes> commanded{}, applied{}, delayed{}, force{}, ideal{};
+  std::array<AxisReference, kMaxAxes> ref{}, command_ref{}, mid_ref{};
+  std::array<AxisMeasurement, kMaxAxes> meas{}, kinematics{};
+  std::array<AxisActuatorFeedback, kMaxAxes> feedback{};
+  std::array<AxisDisturbance, kMaxAxes> dist{};
+  std::array<AxisEnergy, kMaxAxes> energy{};
+  std::array<double, kMaxAxes> saturated_time{};
+  std::array<double, kMaxPlantStates> state_values{};
+  PlantEnergy plant_energy;
+
+  // The machine starts at rest at the reference start (plus the initial offset).
+  const PathSample start = trajectory.evaluate(0.0);
+  truth.channel_references(start, ref.data());
+  std::array<double, kMaxAxes> q0{};
+  for (std::size_t a = 0; a < channels; ++a) {
+    q0[a] = ref[a].position + (o.initial_offset_m.empty() ? 0.0 : o.initial_offset_m[a]);
+    dist[a] = disturbances.evaluate(0.0, static_cast<int>(a), ref[a]);
+  }
+  PlantState x = truth.rest_state(q0.data());
+  // The true acceleration (the plant's forward dynamics at t_k-) reaches a controller only
+  // through ideal sensors, and only one that reads it needs it (the gantry's costs a solve).
+  const bool true_acceleration =
+      o.sensor.kind == SensorKind::kIdeal && controller.reads_acceleration();
+  const double stored_start = truth.stored_energy(x, dist.data());
+  truth.channel_kinematics(x, force.data(), dist.data(), kinematics.data(), true_acceleration);
+  {
+    std::array<double, kMaxAxes> p0{};
+    for (std::size_t a = 0; a < channels; ++a) p0[a] = kinematics[a].position;
+    sensor.reset(axes, p0.data());
+  }
+
+  const double limit = o.actuator.force_limit_n;
+  std::atomic<std::int64_t>* const samples_done = o.monitor.samples_done;
+  const std::atomic<bool>* const cancel = o.monitor.cancel;
+  const bool monitored = samples_done != nullptr || cancel != nullptr;
+  std::int64_t reported = 0;  // samples already added to samples_done
+  std::int64_t k = 0;
+  for (; k <= n; ++k) {
+    const double t = sample_instant(k, ts);
+    if (monitored && k % kMonitorStride == 0 && k > 0) {
+      if (samples_done) samples_done->fetch_add(k - reported, std::memory_order_relaxed);
+      reported = k;
+      if (cancel && cancel->load(std::memory_order_relaxed)) {
+        summary.interrupted = true;
+        summary.reason = fmt::format("interrupted at t = {:.6g} s", t);
+        break;
+      }
+    }
+    const PathSample sample = trajectory.evaluate(t);
+    truth.channel_references(sample, ref.data());
     if (k > 0) {
-      truth_.channel_kinematics(x_, applied_.data(), dist_.data(), kinematics_.data(), true_acceleration_);
+      truth.channel_kinematics(x, applied.data(), dist.data(), kinematics.data(), true_acceleration);
     }
     bool finite = true;
     for (std::size_t i = 0; i < static_cast<std::size_t>(kMaxPlantStates); ++i) {
-      finite = finite && std::isfinite(x_[i]);
+      finite = finite && std::isfinite(x[i]);
     }
     if (!finite) {
-      return stop(RunStatus::kDiverged, fmt::format("plant state became non-finite at t = {:.6g} s", t_));
+      summary.status = RunStatus::kDiverged;
+      summary.reason = fmt::format("plant state became non-finite at t = {:.6g} s", t);
+      break;
     }
     double worst_error = 0.0;
     int worst_axis = 0;
     std::array<double, kMaxAxes> position{};
-    for (std::size_t a = 0; a < channels_; ++a) {
-      position[a] = kinematics_[a].position;
-      const double e = std::abs(ref_[a].position - position[a]);
+    for (std::size_t a = 0; a < channels; ++a) {
+      position[a] = kinematics[a].position;
+      const double e = std::abs(ref[a].position - position[a]);
       if (e > worst_error) {
         worst_error = e;
         worst_axis = static_cast<int>(a);
       }
     }
-    contour_ = recorder_.record_position(t_, sample_, ref_.data(), position.data(),
-                                         records_point_ ? truth_.contour_point(x_) : Eigen::Vector2d::Zero());
-    if (std::abs(contour_) > o_.abort.max_contour_error_m) {
-      return stop(RunStatus::kOutOfBounds,
-                  fmt::format("contour error {:.4g} m exceeds the bound {:.4g} m at t = {:.6g} s",
-                              std::abs(contour_), o_.abort.max_contour_error_m, t_));
+    const double contour =
+        recorder.record_position(t, sample, ref.data(), position.data(),
+                                 records_point ? truth.contour_point(x) : Eigen::Vector2d::Zero());
+    if (std::abs(contour) > o.abort.max_contour_error_m) {
+      summary.status = RunStatus::kOutOfBounds;
+      summary.reason = fmt::format("contour error {:.4g} m exceeds the bound {:.4g} m at t = {:.6g} s",
+                                   std::abs(contour), o.abort.max_contour_error_m, t);
+      break;
     }
-    if (worst_error > o_.abort.max_tracking_error_m) {
-      return stop(RunStatus::kOutOfBounds,
-                  fmt::format("{} tracking error {:.4g} m exceeds the bound {:.4g} m at t = {:.6g} s",
-                              channel_label(worst_axis), worst_error, o_.abort.max_tracking_error_m, t_));
+    if (worst_error > o.abort.max_tracking_error_m) {
+      summary.status = RunStatus::kOutOfBounds;
+      summary.reason = fmt::format("{} tracking error {:.4g} m exceeds the bound {:.4g} m at t = {:.6g} s",
+                                   channel_label(worst_axis), worst_error,
+                                   o.abort.max_tracking_error_m, t);
+      break;
     }
 
     // The sensors read every sample (the last too, for the log and for learning).
-    for (std::size_t a = 0; a < channels_; ++a) {
-      meas_[a] = sensor_.measure(static_cast<int>(a), kinematics_[a].position, kinematics_[a].velocity,
-                                 kinematics_[a].acceleration);
-      if (measured_[a]) (*measured_[a])[static_cast<std::size_t>(k)] = meas_[a].position;
+    for (std::size_t a = 0; a < channels; ++a) {
+      meas[a] = sensor.measure(static_cast<int>(a), kinematics[a].position, kinematics[a].velocity,
+                               kinematics[a].acceleration);
+      if (measured[a]) (*measured[a])[static_cast<std::size_t>(k)] = meas[a].position;
     }
-    if (k >= n_) {
-      log_sample();
-      return stop();
-    }
-    command_ref_ = ref_;
-    for (std::size_t a = 0; a < channels_; ++a) {
-      if (!offset_[a]) continue;
-      const std::vector<double>& w = *offset_[a];
-      const auto kk = static_cast<std::size_t>(k);
-      const std::size_t kp = std::min(kk + 1, static_cast<std::size_t>(n_)), km = kk == 0 ? 0 : kk - 1;
-      command_ref_[a].position += w[kk];
-      command_ref_[a].velocity += (w[kp] - w[km]) / (static_cast<double>(kp - km) * ts_);
-      if (kp - km == 2) command_ref_[a].acceleration += (w[kp] - 2.0 * w[kk] + w[km]) / (ts_ * ts_);
-    }
-    input_ = ControllerInput{t_, std::span<const AxisReference>(command_ref_.data(), channels_),
-                             std::span<const AxisMeasurement>(meas_.data(), channels_),
-                             std::span<const AxisActuatorFeedback>(feedback_.data(), channels_)};
-    input_.force_limit_n = limit_;
-    if (k == 0) controller_.initialize(cstate_, input_);
-    return true;
-  }
-
-  /// This run's lane of the control law.
-  ControllerLane control_lane() { return {&controller_, &cstate_, &input_, force_.data()}; }
-
-  /// Sample k after the law: the actuator, its bounds, the log, and the interval's
-  /// disturbances and energies. True when the plant is to be advanced over the interval.
-  bool actuate() {
-    for (std::size_t a = 0; a < channels_; ++a) {
-      if (o_.command_excitation[a]) force_[a] += (*o_.command_excitation[a])[static_cast<std::size_t>(k_)];
-    }
-    bool command_finite = true;
-    for (std::size_t a = 0; a < channels_; ++a) {
-      command_finite = command_finite && std::isfinite(force_[a]);
-      commanded_[a] = o_.actuator.computation_delay ? delayed_[a] : force_[a];
-      delayed_[a] = force_[a];
-      applied_[a] = std::clamp(commanded_[a], -limit_, limit_);
-      feedback_[a] = AxisActuatorFeedback{commanded_[a], applied_[a]};
-      sensor_.apply(static_cast<int>(a), applied_[a]);
-    }
-    if (!command_finite) {
-      return stop(RunStatus::kDiverged, fmt::format("controller command became non-finite at t = {:.6g} s", t_));
-    }
-    recorder_.record_control(applied_.data(), commanded_.data(), cstate_.signals.data());
-    std::string saturated;
-    for (int i = 0; i < axes_; ++i) {
-      const auto a = static_cast<std::size_t>(i);
-      if (applied_[a] != commanded_[a]) saturated_time_[a] += ts_;
-      if (saturated_time_[a] > o_.abort.max_saturation_time_s) {
-        saturated = fmt::format("{} saturated for {:.4g} s, more than the bound {:.4g} s, at t = {:.6g} s",
-                                channel_label(i), saturated_time_[a], o_.abort.max_saturation_time_s, t_);
+    const bool control_this_sample = k < n;
+    if (control_this_sample) {
+      command_ref = ref;
+      for (std::size_t a = 0; a < channels; ++a) {
+        if (!offset[a]) continue;
+        const std::vector<double>& w = *offset[a];
+        const auto kk = static_cast<std::size_t>(k);
+        const std::size_t kp = std::min(kk + 1, static_cast<std::size_t>(n)), km = kk == 0 ? 0 : kk - 1;
+        command_ref[a].position += w[kk];
+        command_ref[a].velocity += (w[kp] - w[km]) / (static_cast<double>(kp - km) * ts);
+        if (kp - km == 2) command_ref[a].acceleration += (w[kp] - 2.0 * w[kk] + w[km]) / (ts * ts);
       }
+      ControllerInput input{t, std::span<const AxisReference>(command_ref.data(), channels),
+                            std::span<const AxisMeasurement>(meas.data(), channels),
+                            std::span<const AxisActuatorFeedback>(feedback.data(), channels)};
+      input.force_limit_n = limit;
+      if (k == 0) controller.initialize(cstate, input);
+      controller.compute(cstate, input, std::span<double>(force.data(), channels));
+      for (std::size_t a = 0; a < channels; ++a) {
+        if (o.command_excitation[a]) force[a] += (*o.command_excitation[a])[static_cast<std::size_t>(k)];
+      }
+      bool command_finite = true;
+      for (std::size_t a = 0; a < channels; ++a) {
+        command_finite = command_finite && std::isfinite(force[a]);
+        commanded[a] = o.actuator.computation_delay ? delayed[a] : force[a];
+        delayed[a] = force[a];
+        applied[a] = std::clamp(commanded[a], -limit, limit);
+        feedback[a] = AxisActuatorFeedback{commanded[a], applied[a]};
+        sensor.apply(static_cast<int>(a), applied[a]);
+      }
+      if (!command_finite) {
+        summary.status = RunStatus::kDiverged;
+        summary.reason = fmt::format("controller command became non-finite at t = {:.6g} s", t);
+        break;
+      }
+      recorder.record_control(applied.data(), commanded.data(), cstate.signals.data());
+      for (int i = 0; i < axes; ++i) {
+        const auto a = static_cast<std::size_t>(i);
+        if (applied[a] != commanded[a]) saturated_time[a] += ts;
+        if (saturated_time[a] > o.abort.max_saturation_time_s) {
+          summary.status = RunStatus::kOutOfBounds;
+          summary.reason = fmt::format("{} saturated for {:.4g} s, more than the bound {:.4g} s, at t = {:.6g} s",
+                                       channel_label(i), saturated_time[a], o.abort.max_saturation_time_s, t);
+        }
+      }
+      if (summary.status != RunStatus::kCompleted) break;
     }
-    if (!saturated.empty()) return stop(RunStatus::kOutOfBounds, saturated);
-    log_sample();
+
+    if (o.log_every > 0 && (k % o.log_every == 0 || k == n)) {
+      log.values.push_back(t);
+      for (std::size_t a = 0; a < channels; ++a) {
+        for (double value : {ref[a].position, kinematics[a].position, meas[a].position,
+                             kinematics[a].velocity, applied[a], commanded[a]})
+          log.values.push_back(value);
+      }
+      log.values.push_back(contour);
+      for (int i = 0; i < axes; ++i) {
+        for (int s = 0; s < n_signals; ++s) log.values.push_back(cstate.axis_signals(i)[s]);
+      }
+      truth.state_values(x, state_values.data());
+      for (std::size_t s = 0; s < state_names.size(); ++s) log.values.push_back(state_values[s]);
+    }
+    if (!control_this_sample) break;
 
     // Hold the command over [t, t + Ts]; disturbances at the interval midpoint.
-    const double t_mid = interval_midpoint(k_, ts_);
-    truth_.channel_references(trajectory_.evaluate(t_mid), mid_ref_.data());
-    for (std::size_t a = 0; a < channels_; ++a) {
-      dist_[a] = disturbances_.evaluate(t_mid, static_cast<int>(a), mid_ref_[a]);
+    const double t_mid = interval_midpoint(k, ts);
+    truth.channel_references(trajectory.evaluate(t_mid), mid_ref.data());
+    for (std::size_t a = 0; a < channels; ++a) {
+      dist[a] = disturbances.evaluate(t_mid, static_cast<int>(a), mid_ref[a]);
     }
     // Energy of the force that makes the true plant follow the reference exactly (midpoint
     // rule), and the copper loss of the applied force.
-    truth_.ideal_forces(mid_ref_.data(), dist_.data(), ideal_.data());
-    const FeedDrive& models = truth_.channel_models();
-    for (std::size_t a = 0; a < channels_; ++a) {
+    truth.ideal_forces(mid_ref.data(), dist.data(), ideal.data());
+    const FeedDrive& models = truth.channel_models();
+    for (std::size_t a = 0; a < channels; ++a) {
       const MotorConstants& motor = models.motors[a];
-      const double i_ideal = ideal_[a] / motor.force_constant;
-      energy_[a].ideal += (motor.resistance * i_ideal * i_ideal + ideal_[a] * mid_ref_[a].velocity) * ts_;
-      const double current = applied_[a] / motor.force_constant;
-      energy_[a].copper += motor.resistance * current * current * ts_;
+      const double i_ideal = ideal[a] / motor.force_constant;
+      energy[a].ideal += (motor.resistance * i_ideal * i_ideal + ideal[a] * mid_ref[a].velocity) * ts;
+      const double current = applied[a] / motor.force_constant;
+      energy[a].copper += motor.resistance * current * current * ts;
     }
-    return true;
+    truth.advance(x, applied.data(), dist.data(), ts, o.substeps, energy.data(), plant_energy);
   }
 
-  /// This run's lane of the plant interval.
-  PlantLane plant_lane() {
-    return {&truth_, &x_, applied_.data(), dist_.data(), energy_.data(), &plant_energy_};
+  if (samples_done)
+    samples_done->fetch_add(std::min(k + 1, n + 1) - reported, std::memory_order_relaxed);
+  summary.end_time_s = static_cast<double>(std::min(k, n)) * ts;
+  summary.metrics = recorder.finish(summary.end_time_s);
+  truth.channel_kinetic_change(x, dist.data(), energy.data());
+  plant_energy.stored_change = truth.stored_energy(x, dist.data()) - stored_start;
+  for (std::size_t a = 0; a < channels; ++a) {
+    summary.metrics.axes[a].energy = energy[a];
+    summary.metrics.axes[a].channel = truth.channel_name(static_cast<int>(a));
   }
-
-  /// The summary once the run has stopped; `wall_time_s` is the run's share of its group's.
-  SimulationSummary finish(double wall_time_s) {
-    if (o_.monitor.samples_done) {
-      o_.monitor.samples_done->fetch_add(std::min(k_ + 1, n_ + 1) - reported_, std::memory_order_relaxed);
-    }
-    summary_.end_time_s = static_cast<double>(std::min(k_, n_)) * ts_;
-    summary_.metrics = recorder_.finish(summary_.end_time_s);
-    truth_.channel_kinetic_change(x_, dist_.data(), energy_.data());
-    plant_energy_.stored_change = truth_.stored_energy(x_, dist_.data()) - stored_start_;
-    for (std::size_t a = 0; a < channels_; ++a) {
-      summary_.metrics.axes[a].energy = energy_[a];
-      summary_.metrics.axes[a].channel = truth_.channel_name(static_cast<int>(a));
-    }
-    summary_.metrics.plant_energy = plant_energy_;
-    summary_.wall_time_s = wall_time_s;
-    return std::move(summary_);
-  }
-
- private:
-  bool stop(RunStatus status = RunStatus::kCompleted, std::string reason = {}) {
-    if (status != RunStatus::kCompleted) {
-      summary_.status = status;
-      summary_.reason = std::move(reason);
-    }
-    running_ = false;
-    return false;
-  }
-
-  std::string channel_label(int i) const {
-    return (truth_.model() == "gantry" ? "carriage " : "axis ") + truth_.channel_name(i);
-  }
-
-  void start_log() {
-    if (o_.log_every <= 0) return;
-    TimeSeries& log = summary_.log;
-    log.columns.push_back("t");
-    for (int i = 0; i < axes_; ++i) {
-      for (const char* c : {"ref_", "pos_", "meas_", "vel_", "force_", "command_"}) {
-        log.columns.push_back(std::string(c) + truth_.channel_name(i));
-      }
-    }
-    log.columns.push_back("contour_error");
-    for (int i = 0; i < axes_; ++i) {
-      for (const std::string& s : signal_names_) log.columns.push_back(s + "_" + truth_.channel_name(i));
-    }
-    for (const std::string& s : state_names_) log.columns.push_back(s);
-    log.values.reserve(static_cast<std::size_t>(n_ / o_.log_every + 2) * log.columns.size());
-  }
-
-  void log_sample() {
-    if (o_.log_every <= 0 || (k_ % o_.log_every != 0 && k_ != n_)) return;
-    std::vector<double>& values = summary_.log.values;
-    values.push_back(t_);
-    for (std::size_t a = 0; a < channels_; ++a) {
-      for (double value : {ref_[a].position, kinematics_[a].position, meas_[a].position,
-                           kinematics_[a].velocity, applied_[a], commanded_[a]})
-        values.push_back(value);
-    }
-    values.push_back(contour_);
-    const int n_signals = static_cast<int>(signal_names_.size());
-    for (int i = 0; i < axes_; ++i) {
-      for (int s = 0; s < n_signals; ++s) values.push_back(cstate_.axis_signals(i)[s]);
-    }
-    truth_.state_values(x_, state_values_.data());
-    for (std::size_t s = 0; s < state_names_.size(); ++s) values.push_back(state_values_[s]);
-  }
-
-  const Plant& truth_;
-  const DisturbanceSet& disturbances_;
-  const Trajectory& trajectory_;
-  const Controller& controller_;
-  const SimulationOptions& o_;
-  const int axes_;
-  const std::size_t channels_;
-  const std::int64_t n_;
-  const double ts_;
-  const bool records_point_;
-  ControllerState cstate_;
-  const std::vector<std::string> signal_names_;
-  const std::vector<std::string> state_names_;
-  MetricsRecorder recorder_;
-  SensorState sensor_;
-  const double limit_;
-  std::array<const std::vector<double>*, kMaxAxes> offset_{};
-  std::array<std::vector<double>*, kMaxAxes> measured_{};
-  SimulationSummary summary_;
-
-  std::array<double, kMaxAxes> commanded_{}, applied_{}, delayed_{}, force_{}, ideal_{};
-  std::array<AxisReference, kMaxAxes> ref_{}, command_ref_{}, mid_ref_{};
-  std::array<AxisMeasurement, kMaxAxes> meas_{}, kinematics_{};
-  std::array<AxisActuatorFeedback, kMaxAxes> feedback_{};
-  std::array<AxisDisturbance, kMaxAxes> dist_{};
-  std::array<AxisEnergy, kMaxAxes> energy_{};
-  std::array<double, kMaxAxes> saturated_time_{};
-  std::array<double, kMaxPlantStates> state_values_{};
-  PlantEnergy plant_energy_;
-  PlantState x_{};
-  bool true_acceleration_ = false;
-  double stored_start_ = 0.0;
-
-  bool running_ = true;
-  std::int64_t k_ = 0;         // the sample being simulated (where the run stopped, after)
-  std::int64_t reported_ = 0;  // samples already added to samples_done
-  double t_ = 0.0;
-  PathSample sample_;
-  double contour_ = 0.0;
-  ControllerInput input_;
-};
-
-}  // namespace
-
-bool lane_compatible(const LaneRun& a, const LaneRun& b) {
-  return typeid(*a.truth) == typeid(*b.truth) && typeid(*a.controller) == typeid(*b.controller) &&
-         a.truth->channels() == b.truth->channels() &&
-         a.options->sample_time_s == b.options->sample_time_s &&
-         a.options->substeps == b.options->substeps;
-}
-
-std::vector<SimulationSummary> simulate_lanes(std::span<const LaneRun> runs) {
-  if (runs.empty() || runs.size() > kMaxLanes) {
-    throw std::invalid_argument(fmt::format("{} runs in one lockstep group: 1 to {}", runs.size(), kMaxLanes));
-  }
-  for (const LaneRun& run : runs) {
-    if (const std::string err = validate(*run.options, *run.truth, *run.controller, *run.trajectory);
-        !err.empty()) {
-      throw std::invalid_argument(err);
-    }
-    if (!lane_compatible(runs.front(), run)) {
-      throw std::invalid_argument("runs of one lockstep group differ in plant or controller type, "
-                                  "channels, sample time or sub-steps");
-    }
-  }
-  const auto wall_start = std::chrono::steady_clock::now();
-  std::vector<std::unique_ptr<ClosedLoop>> loops;
-  for (const LaneRun& run : runs) loops.push_back(std::make_unique<ClosedLoop>(run));
-  const Controller& law = *runs.front().controller;
-  const Plant& plant = *runs.front().truth;
-  const double ts = runs.front().options->sample_time_s;
-  const int substeps = runs.front().options->substeps;
-
-  std::array<ClosedLoop*, kMaxLanes> stepping{};
-  std::array<ControllerLane, kMaxLanes> control{};
-  std::array<PlantLane, kMaxLanes> motion{};
-  for (std::int64_t k = 0;; ++k) {
-    std::size_t controlled = 0;
-    for (const auto& loop : loops) {
-      if (loop->running() && loop->sense(k)) {
-        stepping[controlled] = loop.get();
-        control[controlled++] = loop->control_lane();
-      }
-    }
-    if (controlled == 0) break;
-    law.compute_lanes(std::span<const ControllerLane>(control.data(), controlled));
-    std::size_t moving = 0;
-    for (std::size_t l = 0; l < controlled; ++l) {
-      if (stepping[l]->actuate()) motion[moving++] = stepping[l]->plant_lane();
-    }
-    if (moving > 0) plant.advance_lanes(std::span<const PlantLane>(motion.data(), moving), ts, substeps);
-  }
-  const double wall =
+  summary.metrics.plant_energy = plant_energy;
+  summary.wall_time_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
-  std::vector<SimulationSummary> summaries;
-  for (const auto& loop : loops) summaries.push_back(loop->finish(wall / static_cast<double>(runs.size())));
-  return summaries;
-}
-
-SimulationSummary simulate(const Plant& truth, const DisturbanceSet& disturbances,
-                           const Trajectory& trajectory, const Controller& controller,
-                           const SimulationOptions& o, const ReferenceLearning* learning) {
-  const LaneRun run{&truth, &disturbances, &trajectory, &controller, &o, learning};
-  return std::move(simulate_lanes(std::span<const LaneRun>(&run, 1)).front());
+  return summary;
 }
 
 }  // namespace feedtune

@@ -25,7 +25,6 @@
 #include <atomic>
 #include <cstdint>
 #include <limits>
-#include <span>
 #include <string>
 #include <vector>
 
@@ -140,31 +139,6 @@ SimulationSummary simulate(const Plant& truth, const DisturbanceSet& disturbance
                            const Trajectory& trajectory, const Controller& controller,
                            const SimulationOptions& options,
                            const ReferenceLearning* learning = nullptr);
-
-/// One run of simulate_lanes(): what simulate() takes (the pointers outlive the call).
-struct LaneRun {
-  const Plant* truth = nullptr;
-  const DisturbanceSet* disturbances = nullptr;
-  const Trajectory* trajectory = nullptr;
-  const Controller* controller = nullptr;
-  const SimulationOptions* options = nullptr;
-  const ReferenceLearning* learning = nullptr;
-};
-
-/// Whether two runs can share a lockstep group: the same plant and controller types, channel
-/// count, sample time and sub-steps. Trajectories, disturbances, parameters, gains, sensors,
-/// seeds, durations and bounds may all differ.
-bool lane_compatible(const LaneRun& a, const LaneRun& b);
-
-/// Runs 1 to kMaxLanes lane_compatible() closed loops in lockstep, one per lane: at each
-/// sample every running loop is sensed, then the control law computes all of them together
-/// (Controller::compute_lanes), then the plant advances them together
-/// (Plant::advance_lanes). A run that stops (its end, a bound, divergence, an interrupt)
-/// leaves its lane idle; it never changes another lane's numbers. Each summary is bit for bit
-/// what simulate() gives for that run alone (simulate() is the one-lane case), except
-/// wall_time_s, the group's wall time shared equally. Throws std::invalid_argument as
-/// simulate() does, or for runs that are not lane_compatible().
-std::vector<SimulationSummary> simulate_lanes(std::span<const LaneRun> runs);
 
 /// The same on a feed drive.
 SimulationSummary simulate(const FeedDrive& truth, const DisturbanceSet& disturbances,

@@ -63,7 +63,6 @@
 #include "disturbance/disturbance.h"
 #include "metrics/contour_error.h"
 #include "plant/feed_drive.h"
-#include "plant/feed_drive_plant.h"
 #include "plant/gantry_plant.h"
 #include "sim/simulator.h"
 #include "simd_yardstick.h"
@@ -1417,37 +1416,6 @@ void flat_simd_benchmark(benchmark::State& state, const std::string& name,
       channel_steps, "the flat SIMD loop allocated");
 }
 
-/// lockstep/<type>: simulate_lanes() on kMaxLanes copies of the feed-drive case, each lane
-/// at its own gains (the first gain scaled by 1 + 2% per lane), per axis-step of one lane.
-void lockstep_benchmark(benchmark::State& state, const std::string& type) {
-  std::vector<ClosedLoopCase> cases;
-  for (std::size_t l = 0; l < kMaxLanes; ++l) {
-    ClosedLoopCase c = make_case(type, false, g_duration_s);
-    GainVector gains = c.controller->gains();
-    gains.set(gains.specs().front().name, gains.value(0) * (1.0 + 0.02 * static_cast<double>(l)));
-    c.controller = make_controller(type, gains, c.truth, kSampleTime);
-    cases.push_back(std::move(c));
-  }
-  std::vector<FeedDrivePlant> plants;
-  for (const ClosedLoopCase& c : cases) plants.emplace_back(c.truth);
-  std::vector<LaneRun> lanes;
-  for (std::size_t l = 0; l < kMaxLanes; ++l) {
-    const ClosedLoopCase& c = cases[l];
-    lanes.push_back({&plants[l], &c.disturbances, c.path.get(), c.controller.get(), &c.options, nullptr});
-  }
-  bool completed = true;
-  for (auto _ : state) {
-    const std::vector<SimulationSummary> s = simulate_lanes(lanes);
-    for (const SimulationSummary& r : s) completed = completed && r.status == RunStatus::kCompleted;
-    benchmark::DoNotOptimize(s.front().metrics.axes[0].tracking.rms);
-  }
-  if (!completed) {
-    state.SkipWithError("a lane stopped early");
-    return;
-  }
-  set_counters(state, cases.front().channel_steps() * static_cast<double>(kMaxLanes), 0);
-}
-
 // ---------------------------------------------------------------------------------------
 // The contour metric alone, over a recorded run
 
@@ -1692,19 +1660,12 @@ bool print_summary(const std::map<std::string, Measured>& measured) {
                   flat->minimum() / simd->minimum());
     }
     if (const Measured* framework = get("framework/" + type)) {
-      std::printf("   framework / flat_simd %.2f (min-based %.2f)", framework->best() / simd->best(),
-                  framework->minimum() / simd->minimum());
-    }
-    std::printf("\n");
-    if (const Measured* lockstep = get("lockstep/" + type)) {
-      const double ratio = lockstep->best() / simd->best();
-      std::printf("  lockstep/%-7s %6.1f ns   framework / lockstep %.2f   lockstep / flat_simd %.2f "
-                  "(min-based %.2f): %s\n",
-                  type.c_str(), ns(lockstep->best()),
-                  get("framework/" + type) ? get("framework/" + type)->best() / lockstep->best() : 0.0,
-                  ratio, lockstep->minimum() / simd->minimum(),
+      const double ratio = framework->best() / simd->best();
+      std::printf("   framework / flat_simd %.2f (min-based %.2f): %s", ratio,
+                  framework->minimum() / simd->minimum(),
                   ratio <= kLockstepTargetRatio ? "met" : "NOT met");
     }
+    std::printf("\n");
   }
   for (const auto& [name, a] : g_simd_agreement) {
     std::printf(
@@ -1891,12 +1852,6 @@ int main(int argc, char** argv) {
     benchmark::RegisterBenchmark(name.c_str(), [name, type](benchmark::State& s) {
       flat_simd_benchmark(s, name, type);
     })->Unit(benchmark::kMillisecond);
-  }
-
-  for (const std::string type : {"pd", "artsm"}) {
-    benchmark::RegisterBenchmark(("lockstep/" + type).c_str(),
-                                 [type](benchmark::State& s) { lockstep_benchmark(s, type); })
-        ->Unit(benchmark::kMillisecond);
   }
 
   CollectingReporter reporter;
