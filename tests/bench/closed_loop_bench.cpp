@@ -74,6 +74,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <random>
 #include <array>
 #include <atomic>
 #include <chrono>
@@ -1227,6 +1228,8 @@ void flat_benchmark(benchmark::State& state, const std::string& name, const std:
 using feedtune_bench::kSimdLanes;
 using feedtune_bench::SimdProblem;
 using feedtune_bench::SimdRunResult;
+using feedtune_bench::SimdMaths;
+using feedtune_bench::simd_maths;
 
 constexpr int kSimdCopies = static_cast<int>(kSimdLanes) / 2;  // lane 2k axis x, 2k + 1 axis y
 // Copy k runs with kp (PD) or lam1 (ARTSM) scaled by 1 + k kSimdGainStep, so that no two lanes
@@ -1414,6 +1417,38 @@ void flat_simd_benchmark(benchmark::State& state, const std::string& name,
         return result->sum_sq_error[0];
       },
       channel_steps, "the flat SIMD loop allocated");
+}
+
+/// maths/<library>_<function>: the cost per argument of pow(x, 0.9) over |x| in [1e-9, 1e-3]
+/// (the sliding-mode laws' sig(e)^g) and of tanh(x) over x in [-30, 30] (the friction's
+/// tanh(v / v_s) near reversals, half of it saturated), with the C library (libm_) and with
+/// xsimd's AVX2 + FMA vector maths (xsimd_): what lanes can gain on their transcendentals.
+void maths_benchmark(benchmark::State& state, bool vector, SimdMaths function) {
+  if (vector && !simd_cpu_supported()) {
+    state.SkipWithError("this CPU lacks AVX2 or FMA, which simd_yardstick.cpp is built for");
+    return;
+  }
+  constexpr std::size_t kArguments = 4096;
+  std::vector<double> x(kArguments), out(kArguments);
+  for (std::size_t i = 0; i < kArguments; ++i) {
+    const double u = static_cast<double>(i) / kArguments;
+    x[i] = function == SimdMaths::kPow ? std::pow(10.0, -9.0 + 6.0 * u) : -30.0 + 60.0 * u;
+  }
+  std::mt19937_64 engine(3);
+  std::shuffle(x.begin(), x.end(), engine);
+  for (auto _ : state) {
+    if (vector) {
+      simd_maths(function, x.data(), 0.9, out.data(), kArguments);
+    } else if (function == SimdMaths::kPow) {
+      for (std::size_t i = 0; i < kArguments; ++i) out[i] = std::pow(x[i], 0.9);
+    } else {
+      for (std::size_t i = 0; i < kArguments; ++i) out[i] = std::tanh(x[i]);
+    }
+    benchmark::DoNotOptimize(out.data());
+    benchmark::ClobberMemory();
+  }
+  state.counters["time_per_channel_step"] = benchmark::Counter(
+      static_cast<double>(kArguments), benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
 }
 
 // ---------------------------------------------------------------------------------------
@@ -1667,6 +1702,14 @@ bool print_summary(const std::map<std::string, Measured>& measured) {
     }
     std::printf("\n");
   }
+  for (const std::string function : {"pow", "tanh"}) {
+    const Measured* libm = get("maths/libm_" + function);
+    const Measured* vector = get("maths/xsimd_" + function);
+    if (libm && vector) {
+      std::printf("  %s per argument: C library %.2f ns, xsimd AVX2 + FMA %.2f ns (%.2fx)\n",
+                  function.c_str(), ns(libm->best()), ns(vector->best()), libm->best() / vector->best());
+    }
+  }
   for (const auto& [name, a] : g_simd_agreement) {
     std::printf(
         "  %s agrees with the scalar flat loop at each lane's gains: largest relative "
@@ -1852,6 +1895,16 @@ int main(int argc, char** argv) {
     benchmark::RegisterBenchmark(name.c_str(), [name, type](benchmark::State& s) {
       flat_simd_benchmark(s, name, type);
     })->Unit(benchmark::kMillisecond);
+  }
+
+  for (const bool vector : {false, true}) {
+    for (const SimdMaths function : {SimdMaths::kPow, SimdMaths::kTanh}) {
+      const std::string name = std::string("maths/") + (vector ? "xsimd_" : "libm_") +
+                               (function == SimdMaths::kPow ? "pow" : "tanh");
+      benchmark::RegisterBenchmark(name.c_str(), [vector, function](benchmark::State& s) {
+        maths_benchmark(s, vector, function);
+      });
+    }
   }
 
   CollectingReporter reporter;

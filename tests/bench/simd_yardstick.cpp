@@ -376,4 +376,13 @@ void simd_artsm_closed_loop(const SimdProblem& problem, SimdRunResult& out) {
   closed_loop<true>(problem, out);
 }
 
+void simd_maths(SimdMaths function, const double* x, double y, double* out, std::size_t count) {
+  const Simd exponent(y);
+  for (std::size_t i = 0; i < count; i += kSimdWidth) {
+    const Simd a = Simd::load_unaligned(x + i);
+    const Simd r = function == SimdMaths::kPow ? xsimd::pow(a, exponent) : xsimd::tanh(a);
+    r.store_unaligned(out + i);
+  }
+}
+
 }  // namespace feedtune_bench

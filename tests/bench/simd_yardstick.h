@@ -76,4 +76,9 @@ void simd_pd_closed_loop(const SimdProblem& problem, SimdRunResult& out);
 /// The ARTSM flat loop (std::pow replaced by xsimd::pow) for every lane. Allocates nothing.
 void simd_artsm_closed_loop(const SimdProblem& problem, SimdRunResult& out);
 
+/// The vector maths alone (maths/xsimd_*): out[i] = pow(x[i], y) or tanh(x[i]) with xsimd's
+/// AVX2 + FMA functions, batch by batch; count a multiple of 4.
+enum class SimdMaths { kPow, kTanh };
+void simd_maths(SimdMaths function, const double* x, double y, double* out, std::size_t count);
+
 }  // namespace feedtune_bench
