@@ -37,6 +37,9 @@
 //                             ContourTracker::next() given the reference sample the simulator
 //                             has anyway; per axis-step, with their ratio and the issue's
 //                             30 ns target
+//   maths/libm_<f>, maths/xsimd_<f>  pow and tanh per argument, the C library against xsimd's
+//                             AVX2 + FMA vector maths (README "Lockstep lanes: tried, not
+//                             adopted")
 // Target (issue): framework costs at most 1.3 x flat for every controller type, both plants.
 // Every type has a flat loop of its own on each machine except so_rtsm and artsm on the
 // gantry, which are measured against flat_gantry/pd and against flat_gantry/pd plus the
