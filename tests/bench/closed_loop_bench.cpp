@@ -1450,6 +1450,7 @@ void maths_benchmark(benchmark::State& state, bool vector, SimdMaths function) {
     benchmark::DoNotOptimize(out.data());
     benchmark::ClobberMemory();
   }
+  // The counter the summary reads for every benchmark; here it is the time per argument.
   state.counters["time_per_channel_step"] = benchmark::Counter(
       static_cast<double>(kArguments), benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
 }
